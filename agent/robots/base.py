@@ -1,0 +1,46 @@
+"""The `Robot` protocol: what the behaviour loop needs from a robot, simulated or real.
+
+After py_trees: middleware is connected in `setup()`, not in `__init__` (there may be no robot
+around when the object is made). Every backend records what it did in `actions_log`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+from perception.types import Frame
+
+#: Speech volumes (0..1, as ALTextToSpeech.setVolume takes them) for the two speech actions.
+LOUD_VOLUME = 0.9
+QUIET_VOLUME = 0.35
+
+
+@runtime_checkable
+class Robot(Protocol):
+    name: str
+    #: Every call that reached the robot, as {"action": ..., ...} dicts, in order.
+    actions_log: list[dict[str, Any]]
+
+    def setup(self) -> None:
+        """Connect to the middleware / open devices. Raises RobotConnectionError on failure."""
+
+    def arrive(self, location: str) -> None:
+        """The robot is now at `location` (a sim switches its scene; a real robot is brought there)."""
+
+    def capture(self, duration_s: float, fps: float, sweep: bool = True) -> list[Frame]:
+        """Capture frames for `duration_s` at about `fps`, sweeping the head centre -> left -> right."""
+
+    def say(self, text: str, volume: float | None = None) -> None:
+        """Speak `text` (volume 0..1; None keeps the current volume)."""
+
+    def listen(self, duration_s: float) -> str | None:
+        """Process incoming audio for `duration_s`; return what was heard, if anything."""
+
+    def watch(self, duration_s: float) -> list[Frame]:
+        """Capture images for processing, without sweeping the head."""
+
+    def walk(self, x: float, y: float, theta: float = 0.0) -> None:
+        """Move by (x, y) metres and turn by theta radians in the robot frame."""
+
+    def close(self) -> None:
+        """Release the devices / disconnect. Safe to call twice."""

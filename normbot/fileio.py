@@ -1,0 +1,79 @@
+"""Crash-safe file writing (after pip's `adjacent_tmp_file`) and a lock for concurrent writers.
+
+`atomic_write` writes a temporary file beside the target, flushes and fsyncs it, then
+`os.replace`s it over the target: a crash leaves either the old file or the new one, never half.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+from typing import IO, Iterator
+
+from .errors import NormbotError
+
+
+def _check_target(path: Path, error: type[NormbotError]) -> None:
+    if path.is_dir():
+        raise error(f"{path}: is a directory; give a file path instead")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise error(f"{path}: folder {parent} does not exist; create it first")
+    if not os.access(parent, os.W_OK):
+        raise error(f"{path}: folder {parent} is not writable; choose another path")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise error(f"{path}: file is not writable; check its permissions")
+
+
+@contextlib.contextmanager
+def atomic_write(
+    path: str | os.PathLike[str], mode: str = "w", error: type[NormbotError] = NormbotError
+) -> Iterator[IO]:
+    """Yield a file object whose content replaces `path` atomically when the block ends.
+
+    If the block raises, the temporary file is removed and `path` is untouched.
+    """
+    target = Path(path)
+    _check_target(target, error)
+    fd, tmp = tempfile.mkstemp(dir=target.parent or ".", prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        if target.exists():
+            os.chmod(tmp, target.stat().st_mode & 0o777)
+        else:
+            os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    with contextlib.suppress(OSError):  # make the rename itself durable where the OS allows
+        dfd = os.open(target.parent or ".", os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
+
+
+@contextlib.contextmanager
+def file_lock(path: str | os.PathLike[str], timeout_s: float = 30.0) -> Iterator[None]:
+    """Hold an exclusive inter-process lock on `path` (a `path.lock` file beside it)."""
+    from filelock import FileLock, Timeout
+
+    lock = FileLock(str(path) + ".lock")
+    try:
+        lock.acquire(timeout=timeout_s)
+    except Timeout as exc:
+        raise NormbotError(
+            f"{path}: another normbot process holds {path}.lock for over {timeout_s:.0f} s; "
+            "wait for it or remove a stale lock file"
+        ) from exc
+    try:
+        yield
+    finally:
+        lock.release()
