@@ -15,7 +15,8 @@ from typing import IO, Iterator
 from .errors import NormbotError
 
 
-def _check_target(path: Path, error: type[NormbotError]) -> None:
+def check_writable(path: Path, error: type[NormbotError] = NormbotError) -> None:
+    """Raise `error` with a clear message unless `path` can be (re)written as a file."""
     if path.is_dir():
         raise error(f"{path}: is a directory; give a file path instead")
     parent = path.parent if str(path.parent) else Path(".")
@@ -33,10 +34,11 @@ def atomic_write(
 ) -> Iterator[IO]:
     """Yield a file object whose content replaces `path` atomically when the block ends.
 
-    If the block raises, the temporary file is removed and `path` is untouched.
+    If the block raises, the temporary file is removed and `path` is untouched. As in pip, the
+    folder is not fsynced: after a power cut the file is the old one or the new one, never half.
     """
     target = Path(path)
-    _check_target(target, error)
+    check_writable(target, error)
     fd, tmp = tempfile.mkstemp(dir=target.parent or ".", prefix=f".{target.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
@@ -52,12 +54,6 @@ def atomic_write(
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
-    with contextlib.suppress(OSError):  # make the rename itself durable where the OS allows
-        dfd = os.open(target.parent or ".", os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
 
 
 @contextlib.contextmanager

@@ -1,0 +1,116 @@
+"""`normbot kb ...`: inspect and edit a norm knowledge base file from the shell."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+_ANSWERS = {"yes": True, "y": True, "no": False, "n": False, "unknown": None, "idk": None}
+
+
+def _answer(args: argparse.Namespace) -> int:
+    from knowledge.store import edit_kb
+
+    with edit_kb(args.kb, rule=args.rule) as kb:
+        if args.is_a:
+            kb.add_context(args.context, is_a=args.is_a)
+        ev = kb.add_answer(args.context, args.action, args.operator, _ANSWERS[args.answer],
+                           location=args.location, source=args.source, reliability=args.reliability)
+        iv = kb.interval(args.context, args.action, args.operator)
+    print(f"{args.operator}({args.action}) in {args.context}: {iv}   [evidence {ev.id} saved to {args.kb}]")
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    from knowledge import NormKB
+    from knowledge.table import render_json, render_markdown, render_text
+
+    kb = NormKB.load(args.kb)
+    if args.rule:
+        kb = kb.with_rule(args.rule)
+    render = render_json if args.json else render_markdown if args.markdown else render_text
+    print(render(kb, args.operator))
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from knowledge import NormKB
+
+    kb = NormKB.load(args.kb)
+    print(f"{args.kb}: valid: {len(kb.contexts)} contexts, {len(kb.actions)} actions, "
+          f"{len(kb)} evidence records, {len(kb.norms())} norms")
+    return 0
+
+
+def _merge(args: argparse.Namespace) -> int:
+    from knowledge import NormKB
+
+    a, b = NormKB.load(args.a), NormKB.load(args.b)
+    merged = a.merge(b)
+    merged.save(args.output)
+    print(f"merged {len(a)} + {len(b)} evidence records into {len(merged)} (shared ids counted once) -> {args.output}")
+    return 0
+
+
+def _pack(args: argparse.Namespace) -> int:
+    from knowledge.store import edit_kb
+
+    with edit_kb(args.kb) as kb:
+        added = kb.load_pack(args.pack)
+    print(f"{args.pack}: {added} new given norms added to {args.kb}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    kb = sub.add_parser("kb", help="inspect and edit a norm knowledge base (YAML)",
+                        description="Norms are Dempster-Shafer intervals D_C^[bel,pl] A kept in a YAML file.")
+    kb_sub = kb.add_subparsers(dest="kb_command", metavar="ACTION")
+    kb.set_defaults(func=lambda a: kb.print_help() or 2)
+
+    p = kb_sub.add_parser("answer", help="append one yes/no/unknown answer (creates KB if absent)",
+                          description="Record a human's answer to 'is ACTION <operator> in CONTEXT?' and "
+                          "update the norm's interval under the KB's rule. The file is locked and saved atomically.")
+    p.add_argument("kb", type=Path, metavar="KB", help="knowledge base file (created if absent)")
+    p.add_argument("context", metavar="CONTEXT", help="scene category, e.g. library")
+    p.add_argument("action", metavar="ACTION", help="e.g. talkQuietly (one of the KB's actions)")
+    p.add_argument("answer", choices=["yes", "no", "unknown"], metavar="yes|no|unknown",
+                   help="the answer; unknown is logged but adds no evidence")
+    p.add_argument("--operator", choices=["P", "O", "F"], default="P",
+                   help="P permissible (default), O obligatory, F forbidden")
+    p.add_argument("--location", help="location id, e.g. library-1")
+    p.add_argument("--source", default="human", help="who answered (default: human)")
+    p.add_argument("--reliability", type=float, help="the source's reliability in [0, 1]")
+    p.add_argument("--is-a", dest="is_a", metavar="PARENT", help="declare CONTEXT a kind of PARENT")
+    p.add_argument("--rule", default="paper", choices=["paper", "dempster"],
+                   help="rule for a new KB (default: paper); an existing KB keeps its own")
+    p.set_defaults(func=_answer)
+
+    p = kb_sub.add_parser("show", help="print the norm table (like the paper's Table 2)",
+                          description="Rows are actions, columns contexts in first-seen order; cells are "
+                          "[bel,pl] rounded to 2 decimals, '-' where never asked.")
+    p.add_argument("kb", type=Path, metavar="KB")
+    p.add_argument("--operator", choices=["P", "O", "F"], default="P", help="which operator (default P)")
+    p.add_argument("--rule", choices=["paper", "dempster"], help="recompute the intervals under another rule")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--markdown", action="store_true", help="a Markdown table")
+    fmt.add_argument("--json", action="store_true",
+                     help='{"CONTEXT": {"ACTION": [bel, pl]}} for the asked norms only')
+    p.set_defaults(func=_show)
+
+    p = kb_sub.add_parser("validate", help="check a KB file; exit 2 with the problem if invalid")
+    p.add_argument("kb", type=Path, metavar="KB")
+    p.set_defaults(func=_validate)
+
+    p = kb_sub.add_parser("merge", help="combine two KBs' evidence (each evidence id once)")
+    p.add_argument("a", type=Path, metavar="A")
+    p.add_argument("b", type=Path, metavar="B")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="where to write the result")
+    p.set_defaults(func=_merge)
+
+    p = kb_sub.add_parser("pack", help="load a norm pack (YAML of given norms) into a KB",
+                          description="A norm pack gives norms for a site or culture; see knowledge/store.py.")
+    p.add_argument("kb", type=Path, metavar="KB")
+    p.add_argument("pack", type=Path, metavar="PACK")
+    p.set_defaults(func=_pack)
+

@@ -1,0 +1,390 @@
+"""`NormKB`: the robot's norm knowledge graph.
+
+A graph with a node per context and per action. A norm edge context -> action, keyed by its
+primary operator (P or O, see `deontic`), holds the norm's interval; `is_a` edges context ->
+context form an optional hierarchy whose norms a context inherits, discounted, where it has no
+evidence of its own. Every answer is kept as an evidence row (see rows.py), so the intervals can
+be recomputed under another rule (`with_rule`) and two knowledge bases merged without counting
+the same evidence twice.
+
+The graph is kept as plain dicts, which keeps `interval` queries at a few microseconds and
+`import knowledge` free of networkx (200 ms); `NormKB.graph` gives it as a networkx
+MultiDiGraph, built on demand, for graph algorithms and `node_link_data` export.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Sequence
+
+from normbot.errors import KnowledgeBaseError
+
+from . import deontic
+from .deontic import OPERATORS, PRIMARY, check_operator, primary_of
+from .ds import VACUOUS, Interval
+from .rows import SEP, Evidence, Row, from_row, to_row, unescape
+from .rules import CombinationRule, make_rule
+
+PEPPER_ACTIONS: tuple[str, ...] = ("talkLoudly", "talkQuietly", "beQuiet", "listen", "watch", "walk")
+ACTION_DESCRIPTIONS: dict[str, str] = {
+    "talkLoudly": "speak at a higher volume",
+    "talkQuietly": "lower volume when speaking",
+    "beQuiet": "do not speak",
+    "listen": "process incoming audio",
+    "watch": "capture images for processing",
+    "walk": "move around",
+}
+RuleSpec = "str | dict[str, Any] | CombinationRule"
+
+
+def now_iso() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="microseconds")
+
+
+@dataclass(frozen=True)
+class Norm:
+    """A norm D_C^[bel,pl] A as seen at query time (deontic rules and inheritance applied)."""
+
+    context: str
+    action: str
+    operator: str
+    interval: Interval
+    evidence: tuple[Evidence, ...]
+    inherited_from: str | None = None
+
+
+def fold(rule: CombinationRule, evidence: Iterable[Evidence]) -> dict[str, Interval]:
+    """The primary intervals {P, O} (those with evidence) that `evidence`, in order, gives."""
+    out: dict[str, Interval] = {}
+    for ev in evidence:
+        for op, iv in updates(rule, ev, out.get):
+            out[op] = iv
+    return out
+
+
+def updates(rule: CombinationRule, ev: Evidence, own: Any) -> list[tuple[str, Interval]]:
+    """The new primary intervals one evidence record gives; `own(op)` reads the current ones."""
+    if ev.answer is not None:
+        return [(op, rule.update(own(op), pol, ev.reliability)) for op, pol in deontic.implications(ev.operator, ev.answer)]
+    if ev.given is not None:
+        given = ev.given if ev.reliability is None else ev.given.discount(ev.reliability)
+        return [(op, rule.combine(own(op), iv)) for op, iv in deontic.given_implications(ev.operator, given)]
+    return []
+
+
+def _bears_on(ev: Evidence, primary: str) -> bool:
+    if ev.answer is not None:
+        return any(op == primary for op, _ in deontic.implications(ev.operator, ev.answer))
+    if ev.given is not None:
+        return any(op == primary for op, _ in deontic.given_implications(ev.operator, ev.given))
+    return primary_of(ev.operator) == primary  # a don't-know is logged with the norm it was about
+
+
+class NormKB:
+    """Context-specific norms as Dempster-Shafer intervals, updated answer by answer.
+
+    >>> kb = NormKB()
+    >>> _ = kb.add_answer("library", "talkQuietly", "P", False, location="library-1")
+    >>> _ = kb.add_answer("library", "talkQuietly", "P", True, location="library-2")
+    >>> kb.interval("library", "talkQuietly", "P")
+    Interval(bel=0.0, pl=0.5)
+    """
+
+    def __init__(self, rule: RuleSpec = "paper", *, actions: Iterable[str] = PEPPER_ACTIONS,
+                 inherit_reliability: float = 0.8) -> None:
+        if not 0.0 <= inherit_reliability <= 1.0:
+            raise KnowledgeBaseError(f"inherit_reliability must be in [0, 1], got {inherit_reliability}")
+        self.rule: CombinationRule = make_rule(rule)
+        self.inherit_reliability = float(inherit_reliability)
+        self._actions: dict[str, str] = {}
+        self._contexts: dict[str, None] = {}
+        self._parents: dict[str, str] = {}
+        self._norms: dict[tuple[str, str, str], Interval] = {}
+        self._rows: dict[str, Row] = {}
+        self._by_pair: dict[tuple[str, str], list[str]] | None = {}  # None: to be rebuilt from _rows
+        for name in actions:
+            self.add_action(name, ACTION_DESCRIPTIONS.get(name, ""))
+
+    # -- vocabulary -----------------------------------------------------------------------------
+    @property
+    def actions(self) -> tuple[str, ...]:
+        return tuple(self._actions)
+
+    @property
+    def contexts(self) -> list[str]:
+        """Contexts in the order they were first seen."""
+        return list(self._contexts)
+
+    def action_description(self, action: str) -> str:
+        return self._actions[self._check_action(action)]
+
+    def add_action(self, name: str, description: str = "") -> None:
+        """Register an action the robot can do (the six Pepper actions are registered by default)."""
+        if not isinstance(name, str) or not name.strip():
+            raise KnowledgeBaseError(f"an action name must be a non-empty string, got {name!r}")
+        self._actions[name] = description or self._actions.get(name, "")
+
+    def add_context(self, name: str, is_a: str | None = None) -> None:
+        """Register a context, optionally as a kind of `is_a` (whose norms it inherits)."""
+        if not isinstance(name, str) or not name.strip():
+            raise KnowledgeBaseError(f"a context name must be a non-empty string, got {name!r}")
+        self._contexts.setdefault(name, None)
+        if is_a is not None:
+            self.set_parent(name, is_a)
+
+    def set_parent(self, context: str, parent: str) -> None:
+        """Make `context` inherit the norms of `parent` (an `is_a` edge); cycles are refused."""
+        self.add_context(context)
+        self.add_context(parent)
+        node: str | None = parent
+        while node is not None:
+            if node == context:
+                raise KnowledgeBaseError(f"{context} is_a {parent} would make a cycle in the hierarchy")
+            node = self._parents.get(node)
+        self._parents[context] = parent
+
+    def parent(self, context: str) -> str | None:
+        return self._parents.get(context)
+
+    def _check_action(self, action: str) -> str:
+        if action not in self._actions:
+            raise KnowledgeBaseError(f"unknown action {action!r}; known actions: {', '.join(self._actions)} "
+                                     "(register new ones with add_action)")
+        return action
+
+    @property
+    def graph(self) -> Any:
+        """The knowledge graph as a networkx MultiDiGraph (a fresh snapshot on every call).
+
+        Nodes "context:NAME" (kind=context) and "action:NAME" (kind=action, description); norm
+        edges context -> action keyed P or O with `interval`; `is_a` edges child -> parent.
+        """
+        import networkx as nx
+
+        g = nx.MultiDiGraph()
+        for name, desc in self._actions.items():
+            g.add_node(f"action:{name}", kind="action", name=name, description=desc)
+        for name in self._contexts:
+            g.add_node(f"context:{name}", kind="context", name=name)
+        for child, parent in self._parents.items():
+            g.add_edge(f"context:{child}", f"context:{parent}", key="is_a")
+        for (c, a, op), iv in self._norms.items():
+            g.add_edge(f"context:{c}", f"action:{a}", key=op, interval=tuple(iv))
+        return g
+
+    # -- evidence -------------------------------------------------------------------------------
+    def add_answer(self, context: str, action: str, operator: str, answer: bool | None, *,
+                   location: str | None = None, source: str = "human", reliability: float | None = None,
+                   time: str | None = None, evidence_id: str | None = None) -> Evidence:
+        """Record one yes (True) / no (False) / don't know (None) answer and update the norms."""
+        if answer is not None and not isinstance(answer, bool):
+            raise KnowledgeBaseError(f"answer must be True, False or None, got {answer!r}")
+        ev = Evidence(evidence_id or f"ev-{uuid.uuid4().hex[:20]}", context, action, operator, answer,
+                      source, location, time or now_iso(), reliability)
+        self.add_evidence(ev)
+        return ev
+
+    def add_evidence(self, ev: Evidence) -> bool:
+        """Add one evidence record; False (and no change) if this very record is already here."""
+        old = self._rows.get(ev.id)
+        if old is not None:
+            if from_row(old) != ev:
+                raise KnowledgeBaseError(f"evidence id {ev.id!r} already holds a different record; ids must be unique")
+            return False
+        self._check_evidence(ev)
+        new = updates(self.rule, ev, lambda op: self._norms.get((ev.context, ev.action, op)))
+        self.add_context(ev.context)  # only after the rule succeeded: a failure changes nothing
+        self._rows[ev.id] = to_row(ev)
+        self._pairs().setdefault((ev.context, ev.action), []).append(ev.id)
+        for op, iv in new:
+            self._norms[(ev.context, ev.action, op)] = iv
+        return True
+
+    def _check_evidence(self, ev: Evidence) -> None:
+        for name in ("id", "context", "source", "time"):
+            value = getattr(ev, name)
+            if not isinstance(value, str) or not value.strip():
+                raise KnowledgeBaseError(f"evidence {name} must be a non-empty string, got {value!r}")
+        self._check_action(ev.action)
+        check_operator(ev.operator)
+        if ev.reliability is not None and not (0.0 <= ev.reliability <= 1.0):
+            raise KnowledgeBaseError(f"reliability must be in [0, 1], got {ev.reliability!r}")
+
+    def _pairs(self) -> dict[tuple[str, str], list[str]]:
+        """Evidence ids by (context, action); rebuilt on first use after a load."""
+        if self._by_pair is None:
+            index: dict[tuple[str, str], list[str]] = {}
+            for eid, row in self._rows.items():
+                _, context, action, _ = row.split(SEP, 3)
+                index.setdefault((unescape(context), unescape(action)), []).append(eid)
+            self._by_pair = index
+        return self._by_pair
+
+    @property
+    def evidence(self) -> list[Evidence]:
+        """Every evidence record, in the order it was added."""
+        return [from_row(r) for r in self._rows.values()]
+
+    def _pair_evidence(self, context: str, action: str) -> list[Evidence]:
+        return [from_row(self._rows[i]) for i in self._pairs().get((context, action), ())]
+
+    def evidence_for(self, context: str, action: str, operator: str = "P") -> list[Evidence]:
+        """The records that bear on this norm (by the deontic rules), don't-knows included."""
+        primary = primary_of(check_operator(operator))
+        return [ev for ev in self._pair_evidence(context, action) if _bears_on(ev, primary)]
+
+    # -- queries --------------------------------------------------------------------------------
+    def _own(self, context: str, action: str, op: str) -> Interval | None:
+        return self._norms.get((context, action, op))
+
+    def _primary(self, context: str, action: str, op: str) -> tuple[Interval, str | None]:
+        """The primary interval and the context it came from (itself, an ancestor, or None)."""
+        ctx: str | None = context
+        discount = 1.0
+        while ctx is not None:
+            iv = self._norms.get((ctx, action, op))
+            if iv is not None:
+                return (iv if discount == 1.0 else iv.discount(discount)), ctx
+            ctx = self._parents.get(ctx)
+            discount *= self.inherit_reliability
+        return VACUOUS, None
+
+    def interval(self, context: str, action: str, operator: str = "P") -> Interval:
+        """The norm's interval [Bel, Pl]; vacuous [0, 1] if nothing is known (nor inherited)."""
+        if action not in self._actions:
+            self._check_action(action)
+        if operator not in OPERATORS:
+            check_operator(operator)
+        p, o = deontic.close(self._primary(context, action, "P")[0], self._primary(context, action, "O")[0])
+        return deontic.read(operator, p, o)
+
+    def norm(self, context: str, action: str, operator: str = "P") -> Norm:
+        interval = self.interval(context, action, operator)
+        _, origin = self._primary(context, action, primary_of(operator))
+        return Norm(context, action, operator, interval, tuple(self.evidence_for(context, action, operator)),
+                    inherited_from=origin if origin not in (None, context) else None)
+
+    def has_evidence(self, context: str, action: str, operator: str = "P") -> bool:
+        """True when some answer bears on this norm here (directly or by the deontic rules)."""
+        self._check_action(action)
+        return (context, action, primary_of(check_operator(operator))) in self._norms
+
+    def implied(self, context: str, action: str, operator: str) -> bool | None:
+        """True/False when answers about the *other* operators already settle this norm.
+
+        E.g. O(A) answered yes implies P(A) yes; P(A) answered no implies O(A) no; an answer to
+        P(A) settles F(A) and the reverse. None when they do not (or there are none).
+        """
+        self._check_action(action)
+        check_operator(operator)
+        own = fold(self.rule, [ev for ev in self._pair_evidence(context, action) if ev.operator != operator])
+        if not own:
+            return None
+        p, o = deontic.close(own.get("P", VACUOUS), own.get("O", VACUOUS))
+        iv = deontic.read(operator, p, o)
+        return (iv.bel > 0.5) if iv.is_categorical else None
+
+    def norms(self, operator: str | None = None) -> list[Norm]:
+        """Every norm with evidence of its own: contexts in first-seen order, then actions."""
+        ops = OPERATORS if operator is None else (check_operator(operator),)
+        return [self.norm(c, a, op) for c in self._contexts for a in self._actions for op in ops
+                if (c, a, primary_of(op)) in self._norms]
+
+    def table(self, operator: str = "P") -> dict[str, dict[str, Interval]]:
+        """{context: {action: interval}} for the norms with evidence, like the paper's Table 2."""
+        primary = primary_of(check_operator(operator))
+        out: dict[str, dict[str, Interval]] = {}
+        for c in self._contexts:
+            row = {a: self.interval(c, a, operator) for a in self._actions if (c, a, primary) in self._norms}
+            if row:
+                out[c] = row
+        return out
+
+    def verify(self) -> list[str]:
+        """Recompute every norm from the evidence; the disagreements (empty when consistent)."""
+        problems = []
+        for (c, a), ids in self._pairs().items():
+            fresh = fold(self.rule, (from_row(self._rows[i]) for i in ids))
+            for op in PRIMARY:
+                stored, want = self._norms.get((c, a, op)), fresh.get(op)
+                if (stored is None) != (want is None) or (stored and want and not stored.isclose(want)):
+                    problems.append(f"norm {c}/{a}/{op}: stored {list(stored) if stored else 'none'}, "
+                                    f"evidence gives {list(want) if want else 'none'}")
+        stray = {k[:2] for k in self._norms} - set(self._pairs())
+        problems += [f"norm {c}/{a}: has an interval but no evidence" for c, a in sorted(stray)]
+        return problems
+
+    # -- whole-KB operations ----------------------------------------------------------------------
+    def _empty_like(self, rule: RuleSpec | None = None) -> "NormKB":
+        kb = NormKB(rule if rule is not None else self.rule, actions=[], inherit_reliability=self.inherit_reliability)
+        kb._actions = dict(self._actions)
+        for c in self._contexts:
+            kb.add_context(c)
+        for c, p in self._parents.items():
+            kb.set_parent(c, p)
+        return kb
+
+    def with_rule(self, rule: RuleSpec) -> "NormKB":
+        """A copy whose intervals are recomputed from the same evidence under another rule."""
+        kb = self._empty_like(rule)
+        for ev in self.evidence:
+            kb.add_evidence(ev)
+        return kb
+
+    def merge(self, other: "NormKB") -> "NormKB":
+        """A new KB with both KBs' evidence, each evidence id counted once, in time order.
+
+        The rule and inheritance discount are this KB's; actions, contexts and hierarchy are the union.
+        """
+        kb = self._empty_like()
+        for name in other.actions:
+            kb.add_action(name, other.action_description(name))
+        for c in other.contexts:
+            kb.add_context(c)
+        for c, p in other._parents.items():
+            if kb._parents.get(c, p) != p:
+                raise KnowledgeBaseError(f"cannot merge: {c} is_a {kb._parents[c]} in one KB and is_a {p} in the other")
+            kb.set_parent(c, p)
+        merged = {ev.id: ev for ev in self.evidence}
+        for ev in other.evidence:
+            if merged.setdefault(ev.id, ev) != ev:
+                raise KnowledgeBaseError(f"cannot merge: evidence id {ev.id!r} differs between the two KBs")
+        for ev in sorted(merged.values(), key=lambda e: e.time):  # stable: ties keep their order
+            kb.add_evidence(ev)
+        return kb
+
+    def load_pack(self, path: "str | Path") -> int:
+        """Load a norm pack (YAML file of given norms) into this KB; returns how many were new."""
+        from .store import read_pack
+
+        return sum(self.add_evidence(ev) for ev in read_pack(path))
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def __iter__(self) -> Iterator[Norm]:
+        return iter(self.norms())
+
+    def __repr__(self) -> str:
+        return (f"NormKB(rule={self.rule.to_dict()}, contexts={len(self._contexts)}, "
+                f"actions={len(self._actions)}, evidence={len(self._rows)})")
+
+    # -- persistence (see store.py) ---------------------------------------------------------------
+    def save(self, path: "str | Path") -> None:
+        """Write the KB to a YAML file atomically, under a lock against concurrent writers."""
+        from .store import save_kb
+
+        save_kb(self, path)
+
+    @classmethod
+    def load(cls, path: "str | Path") -> "NormKB":
+        """Read a KB saved by `save`; malformed files raise KnowledgeBaseError naming the problem."""
+        from .store import load_kb
+
+        return load_kb(path)
+
+
+__all__: Sequence[str] = ("ACTION_DESCRIPTIONS", "PEPPER_ACTIONS", "Evidence", "Norm", "NormKB", "fold", "now_iso")

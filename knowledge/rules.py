@@ -1,0 +1,106 @@
+"""Answer-update rules: how one more piece of evidence changes a norm's interval.
+
+A `CombinationRule` is a plug-in. Two are built in (see RULES):
+
+* ``paper`` (default, after Ayub & Wagner): the first answer about a norm sets it to [1,1] (yes)
+  or [0,0] (no); each later answer is a simple support function of weight ``weight`` (0.5) for A
+  or for not A, combined with the current masses by Yager's rule. So no, yes -> [0,0.5];
+  yes, no -> [0.5,1]; yes, yes -> [1,1]; no, yes, yes -> [0.25,0.75]. Order matters.
+* ``dempster``: every answer is a simple support function whose weight is the source's
+  reliability r, combined by Dempster's rule; the result does not depend on the order.
+
+A source's reliability r < 1 discounts the first answer under ``paper`` too, and scales the
+weight of the later ones.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Protocol, runtime_checkable
+
+from normbot.errors import KnowledgeBaseError
+
+from .ds import Interval, dempster, yager
+
+
+@runtime_checkable
+class CombinationRule(Protocol):
+    """Updates a norm's interval with one answer, or with a given interval (from a norm pack)."""
+
+    name: str
+
+    def update(self, current: Interval | None, answer: bool, reliability: float | None) -> Interval:
+        """`current` is None for a norm with no evidence yet. `reliability` None: the rule's default."""
+
+    def combine(self, current: Interval | None, given: Interval) -> Interval:
+        """Fold a given interval (a norm pack's belief) into the current one."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Name and parameters, as saved in a knowledge base file."""
+
+
+class PaperRule:
+    """The paper's rule: first answer categorical, later answers weight-w support via Yager."""
+
+    name = "paper"
+
+    def __init__(self, weight: float = 0.5) -> None:
+        if not 0.0 < weight <= 1.0:
+            raise ValueError(f"paper rule weight must be in (0, 1], got {weight}")
+        self.weight = float(weight)
+
+    def update(self, current: Interval | None, answer: bool, reliability: float | None) -> Interval:
+        r = 1.0 if reliability is None else reliability
+        if current is None:
+            return Interval.simple_support(answer, r)
+        return yager(current, Interval.simple_support(answer, self.weight * r))
+
+    def combine(self, current: Interval | None, given: Interval) -> Interval:
+        return given if current is None else yager(current, given)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "weight": self.weight}
+
+
+class DempsterRule:
+    """Each answer a simple support function of weight r (reliability), fused by Dempster's rule."""
+
+    name = "dempster"
+
+    def __init__(self, reliability: float = 0.8) -> None:
+        if not 0.0 <= reliability <= 1.0:
+            raise ValueError(f"dempster rule reliability must be in [0, 1], got {reliability}")
+        self.reliability = float(reliability)
+
+    def update(self, current: Interval | None, answer: bool, reliability: float | None) -> Interval:
+        r = self.reliability if reliability is None else reliability
+        support = Interval.simple_support(answer, r)
+        return support if current is None else dempster(current, support)
+
+    def combine(self, current: Interval | None, given: Interval) -> Interval:
+        return given if current is None else dempster(current, given)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "reliability": self.reliability}
+
+
+RULES: dict[str, Callable[..., CombinationRule]] = {"paper": PaperRule, "dempster": DempsterRule}
+
+
+def make_rule(spec: "str | dict[str, Any] | CombinationRule") -> CombinationRule:
+    """A rule from its name, its saved dict ({"name": ..., params}) or an instance."""
+    if isinstance(spec, str):
+        spec = {"name": spec}
+    if isinstance(spec, dict):
+        params = dict(spec)
+        name = params.pop("name", None)
+        if name not in RULES:
+            raise KnowledgeBaseError(
+                f"unknown combination rule {name!r}; choose one of {', '.join(RULES)}"
+            )
+        try:
+            return RULES[name](**params)
+        except (TypeError, ValueError) as exc:
+            raise KnowledgeBaseError(f"bad parameters for rule {name!r}: {exc}") from exc
+    if isinstance(spec, (PaperRule, DempsterRule)) or isinstance(spec, CombinationRule):
+        return spec  # the cheap check first: a runtime Protocol check costs about 0.1 ms
+    raise KnowledgeBaseError(f"not a combination rule: {spec!r}")

@@ -1,0 +1,63 @@
+"""`normbot kb ...` as a user runs it: real subprocesses, exit codes, one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def normbot(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "agent.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd)
+
+
+def test_answer_show_validate_merge(tmp_path):
+    kb = tmp_path / "kb.yaml"
+    assert normbot("kb", "answer", kb, "library", "talkQuietly", "no", "--location", "library-1").returncode == 0
+    r = normbot("kb", "answer", kb, "library", "talkQuietly", "yes", "--location", "library-2")
+    assert r.returncode == 0 and "[0,0.5]" in r.stdout
+    normbot("kb", "answer", kb, "kitchen", "talkLoudly", "yes")
+    normbot("kb", "answer", kb, "kitchen", "walk", "unknown")
+    shown = normbot("kb", "show", kb)
+    assert shown.returncode == 0
+    lines = shown.stdout.splitlines()
+    assert lines[0].split() == ["action", "library", "kitchen"]
+    assert lines[2].split() == ["talkLoudly", "-", "[1,1]"]
+    assert lines[3].split() == ["talkQuietly", "[0,0.5]", "-"]
+    assert json.loads(normbot("kb", "show", kb, "--json").stdout) == {
+        "library": {"talkQuietly": [0.0, 0.5]}, "kitchen": {"talkLoudly": [1.0, 1.0]}}
+    assert json.loads(normbot("kb", "show", kb, "--json", "--operator", "F").stdout)["kitchen"] == {
+        "talkLoudly": [0.0, 0.0]}
+    md = normbot("kb", "show", kb, "--markdown").stdout
+    assert md.startswith("| action | library | kitchen |")
+    assert "valid" in normbot("kb", "validate", kb).stdout
+    other = tmp_path / "other.yaml"
+    normbot("kb", "answer", other, "office", "walk", "yes", "--operator", "O")
+    out = tmp_path / "merged.yaml"
+    assert normbot("kb", "merge", kb, other, "-o", out).returncode == 0
+    merged = json.loads(normbot("kb", "show", out, "--json").stdout)
+    assert merged["office"] == {"walk": [1.0, 1.0]} and merged["library"] == {"talkQuietly": [0.0, 0.5]}
+
+
+@pytest.mark.parametrize("args,message", [
+    (["kb", "answer", "{kb}", "library", "fly", "yes"], "unknown action 'fly'"),
+    (["kb", "show", "{dir}"], "is a directory"),
+    (["kb", "show", "{dir}/missing.yaml"], "no such knowledge base file"),
+    (["kb", "validate", "{bad}"], "malformed YAML at line"),
+    (["kb", "answer", "{dir}/no/such/dir/kb.yaml", "library", "walk", "yes"], "does not exist"),
+])
+def test_user_errors_are_one_line_and_exit_2(tmp_path, args, message):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("schema_version: 1\nevidence: [\n")
+    args = [a.format(kb=tmp_path / "kb.yaml", dir=tmp_path, bad=bad) for a in args]
+    r = normbot(*args)
+    assert r.returncode == 2
+    assert message in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_help_for_every_kb_command():
+    for cmd in ["answer", "show", "validate", "merge", "pack"]:
+        r = normbot("kb", cmd, "--help")
+        assert r.returncode == 0 and "usage: normbot kb " + cmd in r.stdout

@@ -1,0 +1,180 @@
+"""YAML persistence: round trips, validation errors, atomicity, locking."""
+
+import os
+import threading
+
+import pytest
+import yaml
+
+from knowledge import KnowledgeBaseError, NormKB, SchemaVersionError
+from knowledge.store import edit_kb
+
+
+def sample_kb():
+    kb = NormKB()
+    kb.add_context("reading_room", is_a="library")
+    kb.add_answer("library", "talkQuietly", "P", False, location="library-1", time="2026-01-01T00:00:00+00:00",
+                  evidence_id="e1")
+    kb.add_answer("library", "talkQuietly", "P", True, location="library-2", time="2026-01-02T00:00:00+00:00",
+                  evidence_id="e2")
+    kb.add_answer("library", "beQuiet", "O", None, location="library-2", evidence_id="e3")
+    kb.add_answer("kitchen", "walk", "F", False, source="cook", reliability=0.9, evidence_id="e4")
+    return kb
+
+
+def test_save_load_save_is_byte_identical(tmp_path):
+    a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    kb = sample_kb()
+    kb.save(a)
+    again = NormKB.load(a)
+    again.save(b)
+    assert a.read_bytes() == b.read_bytes()
+    assert again.table() == kb.table() and again.parent("reading_room") == "library"
+    assert [e.id for e in again.evidence] == ["e1", "e2", "e3", "e4"]
+    data = yaml.safe_load(a.read_text())
+    assert data["schema_version"] == 1 and "library|talkQuietly|P|0.0|0.5" in data["norms"].splitlines()
+    assert data["evidence"].splitlines()[0].startswith("e1|library|talkQuietly|P|no|human|library-1|2026-01-01")
+
+
+def test_evidence_kept_so_rules_can_be_swapped(tmp_path):
+    sample_kb().save(tmp_path / "kb.yaml")
+    d = NormKB.load(tmp_path / "kb.yaml").with_rule("dempster")
+    assert d.interval("library", "talkQuietly").isclose((0.8 * 0.2 / 0.36, 1 - 0.8 * 0.2 / 0.36))
+
+
+def corrupt(tmp_path, mutate):
+    path = tmp_path / "kb.yaml"
+    sample_kb().save(path)
+    data = yaml.safe_load(path.read_text())
+    data["evidence"] = [line.split("|") for line in data["evidence"].splitlines()]
+    data["norms"] = [line.split("|") for line in data["norms"].splitlines()]
+    mutate(data)
+    for block in ("evidence", "norms"):
+        data[block] = "".join("|".join(row) + "\n" for row in data[block])
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def set_field(block, row, col, value):
+    return lambda d: d[block][row].__setitem__(col, value)
+
+
+@pytest.mark.parametrize("mutate,message", [
+    (lambda d: d.update(schema_version=99), "schema_version is 99"),
+    (set_field("evidence", 0, 3, "Z"), r"evidence line 1 \(id e1\) field 'operator'.*unknown operator"),
+    (set_field("evidence", 1, 4, "maybe"), r"evidence line 2 \(id e2\) field 'answer'"),
+    (set_field("evidence", 3, 8, "1.5"), r"evidence line 4 \(id e4\) field 'reliability'.*\[0, 1\]"),
+    (set_field("evidence", 3, 8, "nan"), r"field 'reliability'.*finite"),
+    (set_field("evidence", 0, 2, "fly"), r"evidence line 1 \(id e1\) field 'action'.*unknown action 'fly'"),
+    (set_field("evidence", 0, 1, "attic"), r"evidence line 1.*context 'attic' is not in the contexts"),
+    (set_field("evidence", 0, 7, ""), r"evidence line 1.*field 'time'.*empty"),
+    (lambda d: d["evidence"][0].pop(), r"evidence line 1: expected 9 '\|'-separated fields"),
+    (lambda d: (d["evidence"].append(list(d["evidence"][0])), d["counts"].update(evidence=5)), r"evidence line 5 \(id e1\).*duplicate evidence id"),
+    (set_field("norms", 0, 3, "0.7"), r"norms line 1.*bel <= pl"),
+    (set_field("norms", 0, 4, "1.2"), r"norms line 1 field 'pl'.*\[0, 1\]"),
+    (set_field("norms", 0, 4, "nan"), r"norms line 1 field 'pl'.*finite"),
+    (set_field("norms", 0, 2, "F"), r"norms line 1 field 'operator'"),
+    (lambda d: d["rule"].update(name="vote"), "unknown combination rule 'vote'"),
+    (lambda d: d.update(contexts="library"), "contexts: expected a list"),
+])
+def test_validation_errors_name_file_entry_and_field(tmp_path, mutate, message):
+    path = corrupt(tmp_path, mutate)
+    before = path.read_bytes()
+    with pytest.raises(KnowledgeBaseError, match=message) as info:
+        NormKB.load(path)
+    assert str(path) in str(info.value)
+    assert path.read_bytes() == before  # a failed load never touches the file
+
+
+def test_verify_recomputes_norms_from_evidence(tmp_path):
+    path = corrupt(tmp_path, set_field("norms", 0, 4, "0.9"))  # library/talkQuietly/P: [0, 0.9]
+    kb = NormKB.load(path)
+    assert kb.verify() == ["norm library/talkQuietly/P: stored [0.0, 0.9], evidence gives [0.0, 0.5]"]
+    assert sample_kb().verify() == []
+
+
+def test_wrong_schema_is_its_own_error(tmp_path):
+    path = corrupt(tmp_path, lambda d: d.update(schema_version=2))
+    with pytest.raises(SchemaVersionError):
+        NormKB.load(path)
+
+
+def test_truncated_and_malformed_yaml(tmp_path):
+    path = tmp_path / "kb.yaml"
+    sample_kb().save(path)
+    text = path.read_text()
+    path.write_text(text.replace("schema_version: 1", "schema_version: [1"))
+    with pytest.raises(KnowledgeBaseError, match=r"malformed YAML at line \d+"):
+        NormKB.load(path)
+    path.write_text(text[: text.index("|talkQuietly|P|0.0|0.5") + 5])  # cut inside a line
+    with pytest.raises(KnowledgeBaseError, match="truncated"):
+        NormKB.load(path)
+    path.write_text(text[: text.rindex("\n", 0, len(text) - 1) + 1])  # cut at the end of a line
+    with pytest.raises(KnowledgeBaseError, match="evidence: holds 3 lines but the file says 4"):
+        NormKB.load(path)
+    path.write_text("")
+    with pytest.raises(KnowledgeBaseError, match="empty or truncated"):
+        NormKB.load(path)
+
+
+def test_bad_paths(tmp_path):
+    with pytest.raises(KnowledgeBaseError, match="is a directory"):
+        NormKB.load(tmp_path)
+    with pytest.raises(KnowledgeBaseError, match="is a directory"):
+        sample_kb().save(tmp_path)
+    with pytest.raises(KnowledgeBaseError, match="no such"):
+        NormKB.load(tmp_path / "missing.yaml")
+    with pytest.raises(KnowledgeBaseError, match="does not exist"):
+        sample_kb().save(tmp_path / "nope" / "kb.yaml")
+
+
+def test_unwritable_folder_and_file(tmp_path, monkeypatch):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    (ro / "kb.yaml").write_text("keep me")
+    ro.chmod(0o500)
+    if os.geteuid() == 0:  # root ignores permission bits: make os.access answer as for a user
+        real = os.access
+        monkeypatch.setattr(os, "access", lambda p, m: False if str(p).startswith(str(ro)) else real(p, m))
+    with pytest.raises(KnowledgeBaseError, match="not writable"):
+        sample_kb().save(ro / "kb.yaml")
+    ro.chmod(0o700)
+    assert (ro / "kb.yaml").read_text() == "keep me"
+
+
+def test_failed_save_leaves_old_file_intact(tmp_path, monkeypatch):
+    path = tmp_path / "kb.yaml"
+    sample_kb().save(path)
+    before = path.read_bytes()
+    kb = NormKB.load(path)
+    kb.add_answer("office", "walk", "P", True)
+
+    def boom(*a, **k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "fsync", boom)
+    with pytest.raises(OSError):
+        kb.save(path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")] == []
+
+
+def test_concurrent_writers_lose_nothing(tmp_path):
+    path = tmp_path / "kb.yaml"
+    errors = []
+
+    def writer(i):
+        try:
+            for j in range(5):
+                with edit_kb(path) as kb:
+                    kb.add_answer(f"room{i}", "walk", "P", j % 2 == 0, location=f"room{i}-{j}")
+        except Exception as exc:  # reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=writer, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    assert len(NormKB.load(path)) == 20
