@@ -1,0 +1,128 @@
+"""Scene labels: one canonical form, and near-duplicate detection before a new category is made.
+
+Canonical form: lower-case snake_case (letters, digits and "_"), the last word singular:
+"Dining Room", "dining-room", "Dining_Rooms " -> "dining_room". A leading "a", "an", "the",
+"this is", "it is", "it's" is dropped ("It's a kitchen" -> "kitchen"). Plurals are undone on the
+last word only, by simple English rules with a short list of exceptions (see `singular`).
+
+A typed label that is not known but lies close to a known one ("bath room", "bathrom") is
+confirmed with the human ("Did you mean bathroom?") rather than silently made a new category.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Iterable
+
+from normbot.errors import DialogueError
+
+_DROP = re.compile(r"[^\w]+")
+#: Leading words dropped from a typed label ("it's a kitchen" -> "kitchen"), as word tuples.
+_LEADING_FILLERS = (("this", "is"), ("that", "is"), ("it", "is"), ("its",), ("a",), ("an",), ("the",))
+
+#: Words ending in "s" that are not plurals (or whose singular is themselves).
+_NOT_PLURAL = frozenset(
+    {
+        "bus", "campus", "canvas", "chaos", "class", "glass", "gas", "lens", "news", "series",
+        "species", "status", "corpus", "atlas", "chorus", "physics", "gymnastics", "always",
+        "this", "its", "is", "was", "has", "yes", "us", "plus", "christmas", "analysis",
+        "terrace", "oasis", "thesis", "basis", "crisis", "tennis", "billiards", "barracks",
+    }
+)
+_IRREGULAR = {"men": "man", "women": "woman", "children": "child", "people": "person"}
+
+
+def singular(word: str) -> str:
+    """The singular of one lower-case English word, by simple rules.
+
+    "bathrooms" -> "bathroom", "libraries" -> "library", "benches" -> "bench",
+    "boxes" -> "box", "class" -> "class", "bus" -> "bus".
+    """
+    if word in _IRREGULAR:
+        return _IRREGULAR[word]
+    if len(word) <= 3 or word in _NOT_PLURAL or not word.endswith("s"):
+        return word
+    if word.endswith(("ss", "us", "is")):
+        return word
+    if word.endswith("ies") and len(word) > 4:
+        return word[:-3] + "y"
+    if word.endswith(("ches", "shes", "sses", "xes", "zes")):
+        return word[:-2]
+    return word[:-1]
+
+
+def normalise_label(text: str) -> str:
+    """The canonical form of a scene label typed or spoken by a human; see the module docstring.
+
+    Raises DialogueError when nothing usable is left ("", "the", "!!!").
+    """
+    if not isinstance(text, str):
+        raise DialogueError(f"a scene label must be text, got {type(text).__name__}")
+    parts = _DROP.sub(" ", text.casefold().replace("'", "").replace("\u2019", "")).replace("_", " ").split()
+    stripped = True
+    while stripped and parts:
+        stripped = False
+        for filler in _LEADING_FILLERS:
+            if len(parts) > len(filler) and tuple(parts[: len(filler)]) == filler:
+                parts = parts[len(filler) :]
+                stripped = True
+                break
+    if not parts:
+        raise DialogueError(f"scene label {text!r} has no letters or digits; type a name like 'kitchen'")
+    parts[-1] = singular(parts[-1])
+    return "_".join(parts)
+
+
+def compact(label: str) -> str:
+    """A label with its separators removed, for near-duplicate checks: "bath_room" -> "bathroom"."""
+    return label.replace("_", "")
+
+
+def edit_distance(a: str, b: str) -> int:
+    """Optimal-string-alignment distance: insertions, deletions, substitutions, adjacent swaps."""
+    if a == b:
+        return 0
+    prev2: list[int] = []
+    prev = list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        cur = [i] + [0] * len(b)
+        for j, cb in enumerate(b, 1):
+            cost = 0 if ca == cb else 1
+            cur[j] = min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + cost)
+            if i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                cur[j] = min(cur[j], prev2[j - 2] + 1)
+        prev2, prev = prev, cur
+    return prev[len(b)]
+
+
+def near_threshold(label: str) -> int:
+    """How many edits still count as "close": 1 up to 7 letters, 2 from 8 (compact length)."""
+    return 1 if len(compact(label)) < 8 else 2
+
+
+def find_near_duplicate(label: str, known: Iterable[str]) -> str | None:
+    """The known label that `label` (canonical) probably means, or None.
+
+    None when `label` is itself known or nothing is close. "Close": the same letters once the
+    separators are removed ("bath_room" ~ "bathroom"), or within `near_threshold` edits of the
+    compact forms. Among several, the fewest edits wins, then the first in `known`'s order.
+    """
+    known = list(known)
+    if label in known:
+        return None
+    target = compact(label)
+    best: tuple[int, int, str] | None = None
+    for index, other in enumerate(known):
+        other_compact = compact(other)
+        if other_compact == target:
+            distance = 0
+        else:
+            limit = min(near_threshold(label), near_threshold(other))
+            if abs(len(other_compact) - len(target)) > limit:
+                continue
+            distance = edit_distance(target, other_compact)
+            if distance > limit:
+                continue
+        if best is None or (distance, index) < best[:2]:
+            best = (distance, index, other)
+    return None if best is None else best[2]

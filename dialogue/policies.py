@@ -1,0 +1,259 @@
+"""Question policies: which norm to ask about next, one question at a time.
+
+A `QuestionPolicy` picks the next `Question` for a context given the knowledge base and what was
+already asked at this location (so each answer informs the next pick), or None when nothing is
+worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` previews a few.
+
+- `random` (the paper's): permission questions about actions chosen at random, no repeat at a
+  location; seeded (the sequence of picks is reproducible for a seed).
+- `uncertainty` (default): the question whose answer is expected to change the robot's decisions
+  most. Score of a candidate (action a, operator family f), see docs/dialogue.md:
+
+      score = w_f * w_plan(a) * v,   v = (1 + u) / 2          if no answer bears on the norm yet
+                                     v = (u + k) / 2          otherwise
+      u = Pl - Bel (ignorance),  k = 2 min(yes, no) / (yes + no) (conflict in the evidence log)
+      w_f = 1 (permission), obligation_weight (obligation, default 0.5)
+      w_plan(a) = planned_weight (default 2) if a is in `planned`, else 1
+
+  Only candidates with score > min_score (default 0) are asked; ties go to the never-asked norm,
+  then to the action's order in kb.actions, then permission before obligation. A norm whose
+  answer the deontic rules already settle (`kb.implied`) is skipped. The permission family is
+  asked as P, or as F ("is it forbidden ...?") when the robot leans to forbidden (Bel+Pl < 1);
+  P and F are duals, so at most one of them is asked per action and location.
+"""
+
+from __future__ import annotations
+
+import random
+from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence, runtime_checkable
+
+from normbot.errors import DialogueError
+
+from .questions import OPERATORS, Question
+
+if TYPE_CHECKING:  # pragma: no cover
+    from knowledge import NormKB
+
+
+@runtime_checkable
+class QuestionPolicy(Protocol):
+    """Picks the next norm question for `context`, or None when none is worth asking."""
+
+    name: str
+
+    def next_question(
+        self, kb: "NormKB", context: str, *, asked: Sequence[Question], planned: Sequence[str] = ()
+    ) -> Question | None: ...
+
+
+def _asked_at(asked: Sequence[Question], context: str) -> set[tuple[str, str]]:
+    """(action, family) pairs already asked here; F counts as the permission family P."""
+    return {(q.action, "O" if q.operator == "O" else "P") for q in asked if q.context == context}
+
+
+class RandomPolicy:
+    """The paper's policy: P questions about random actions, no repeat at a location (seeded)."""
+
+    name = "random"
+
+    def __init__(self, seed: int = 0) -> None:
+        self.seed = seed
+        self._rng = random.Random(seed)
+
+    def next_question(
+        self, kb: "NormKB", context: str, *, asked: Sequence[Question], planned: Sequence[str] = ()
+    ) -> Question | None:
+        done = _asked_at(asked, context)
+        left = [a for a in kb.actions if (a, "P") not in done]
+        if not left:
+            return None
+        return Question(context, self._rng.choice(left), "P")
+
+
+#: An answer's polarity for the primary norm it bears on (knowledge.deontic's table, read back).
+_POLARITY: dict[tuple[str, str, bool], bool] = {
+    ("P", "P", True): True, ("P", "P", False): False, ("P", "F", True): False,
+    ("P", "F", False): True, ("P", "O", True): True,
+    ("O", "O", True): True, ("O", "O", False): False, ("O", "P", False): False, ("O", "F", True): False,
+}
+
+
+def _informative(kb: "NormKB", context: str, action: str, family: str) -> list[Any]:
+    return [ev for ev in kb.evidence_for(context, action, family) if ev.answer is not None]
+
+
+def _conflict_of(records: Sequence[Any], family: str) -> float:
+    yes = no = 0
+    for ev in records:
+        polarity = _POLARITY.get((family, ev.operator, ev.answer))
+        if polarity is True:
+            yes += 1
+        elif polarity is False:
+            no += 1
+    return 0.0 if yes + no == 0 else 2.0 * min(yes, no) / (yes + no)
+
+
+def conflict(kb: "NormKB", context: str, action: str, family: str) -> float:
+    """k = 2 min(yes, no) / (yes + no) over the answers bearing on the norm; 0 if none.
+
+    `family` is "P" (permission; F answers count with their polarity inverted) or "O".
+    """
+    return _conflict_of(_informative(kb, context, action, family), family)
+
+
+Implied = Callable[["NormKB", str, str, str], "bool | None"]
+
+
+def _kb_implied(kb: "NormKB", context: str, action: str, operator: str) -> bool | None:
+    return kb.implied(context, action, operator)
+
+
+def _settled_from(kb: "NormKB", context: str, action: str, family: str, records: Sequence[Any],
+                  implied: Implied = _kb_implied) -> bool:
+    ops = {ev.operator for ev in records}
+    if family == "O":  # only a P/F answer can settle O (kb.implied looks at the other operators)
+        return bool(ops & {"P", "F"}) and implied(kb, context, action, "O") is not None
+    if not (ops & {"O", "F"} and ops & {"O", "P"}):  # cheap test before the exact one
+        return False
+    p, f = implied(kb, context, action, "P"), implied(kb, context, action, "F")
+    return p is not None and f is not None and p != f
+
+
+def settled(kb: "NormKB", context: str, action: str, family: str) -> bool:
+    """Whether the deontic rules already settle the answer of this family's question.
+
+    Obligation: `kb.implied(O)` (e.g. a "no" to P settles O as no). Permission: both forms are
+    implied and agree (e.g. O answered yes settles P yes and F no); an answer to P alone settles
+    only F, which is the same question, so it does not count.
+    """
+    return _settled_from(kb, context, action, family, _informative(kb, context, action, family))
+
+
+class UncertaintyPolicy:
+    """Asks where the answer is expected to change the robot's decisions most (module docstring)."""
+
+    name = "uncertainty"
+
+    def __init__(
+        self,
+        *,
+        operators: Sequence[str] = OPERATORS,
+        planned_weight: float = 2.0,
+        obligation_weight: float = 0.5,
+        min_score: float = 0.0,
+        seed: int = 0,
+    ) -> None:
+        bad = [op for op in operators if op not in OPERATORS]
+        if bad or not operators:
+            raise DialogueError(f"operators must be a non-empty subset of {OPERATORS}, got {tuple(operators)}")
+        if planned_weight <= 0 or obligation_weight < 0:
+            raise DialogueError("planned_weight must be > 0 and obligation_weight >= 0")
+        self.operators = tuple(operators)
+        self.planned_weight = float(planned_weight)
+        self.obligation_weight = float(obligation_weight)
+        self.min_score = float(min_score)
+        self.seed = seed  # unused: the policy is deterministic; kept so make_policy(seed=...) works
+        self._implied_cache: dict[tuple[Any, ...], bool | None] = {}
+
+    def _implied(self, kb: "NormKB", context: str, action: str, operator: str) -> bool | None:
+        """kb.implied, memoised on the evidence it depends on (a pure function of it and the rule).
+
+        kb.implied replays the pair's evidence into a scratch KB (~0.3 ms); within a tour only
+        the pair just answered changes, so the others come from here.
+        """
+        ids = tuple(ev.id for fam in ("P", "O") for ev in kb.evidence_for(context, action, fam))
+        key = (kb.rule, context, action, operator, ids)
+        try:
+            return self._implied_cache[key]
+        except KeyError:
+            pass
+        except TypeError:  # an unhashable rule object: no memo
+            return kb.implied(context, action, operator)
+        if len(self._implied_cache) > 50_000:
+            self._implied_cache.clear()
+        value = self._implied_cache[key] = kb.implied(context, action, operator)
+        return value
+
+    def scores(
+        self, kb: "NormKB", context: str, *, asked: Sequence[Question] = (), planned: Sequence[str] = ()
+    ) -> list[tuple[float, Question]]:
+        """Every candidate still askable here with its score, best first (for tests and audits)."""
+        done = _asked_at(asked, context)
+        planned_set = set(planned)
+        families = []
+        if "P" in self.operators or "F" in self.operators:
+            families.append("P")
+        if "O" in self.operators:
+            families.append("O")
+        ranked: list[tuple[float, int, int, int, Question]] = []
+        for index, action in enumerate(kb.actions):
+            for f_index, family in enumerate(families):
+                if (action, family) in done:
+                    continue
+                fresh = not kb.has_evidence(context, action, family)
+                records = [] if fresh else _informative(kb, context, action, family)
+                if records and _settled_from(kb, context, action, family, records, self._implied):
+                    continue
+                interval = kb.interval(context, action, family)
+                u = interval.pl - interval.bel
+                value = (1.0 + u) / 2.0 if fresh else (u + _conflict_of(records, family)) / 2.0
+                weight = (1.0 if family == "P" else self.obligation_weight) * (
+                    self.planned_weight if action in planned_set else 1.0
+                )
+                score = weight * value
+                if score <= self.min_score:
+                    continue
+                operator = family if family == "O" else self._permission_form(interval.bel + interval.pl)
+                ranked.append((score, 0 if fresh else 1, index, f_index, Question(context, action, operator)))
+        ranked.sort(key=lambda r: (-r[0], r[1], r[2], r[3]))
+        return [(r[0], r[4]) for r in ranked]
+
+    def _permission_form(self, bel_plus_pl: float) -> str:
+        if "P" not in self.operators:
+            return "F"
+        if "F" not in self.operators:
+            return "P"
+        return "F" if bel_plus_pl < 1.0 - 1e-12 else "P"
+
+    def next_question(
+        self, kb: "NormKB", context: str, *, asked: Sequence[Question], planned: Sequence[str] = ()
+    ) -> Question | None:
+        ranked = self.scores(kb, context, asked=asked, planned=planned)
+        return ranked[0][1] if ranked else None
+
+
+def plan(
+    policy: QuestionPolicy, kb: "NormKB", context: str, budget: int = 3, *,
+    asked: Sequence[Question] = (), planned: Sequence[str] = (),
+) -> list[Question]:
+    """Up to `budget` questions the policy would ask if no answer came in between (a preview).
+
+    The real dialogue asks one at a time (`session.ask_norms`), so answers change later picks.
+    Note: a seeded random policy advances its generator here too.
+    """
+    if budget < 0:
+        raise DialogueError(f"budget must be >= 0, got {budget}")
+    out: list[Question] = []
+    for _ in range(budget):
+        q = policy.next_question(kb, context, asked=[*asked, *out], planned=planned)
+        if q is None:
+            break
+        out.append(q)
+    return out
+
+
+#: Built-in policies by name (for a CLI --policy option).
+POLICIES: dict[str, type] = {"random": RandomPolicy, "uncertainty": UncertaintyPolicy}
+DEFAULT_POLICY = "uncertainty"
+
+
+def make_policy(name: str = DEFAULT_POLICY, seed: int = 0, **kwargs: Any) -> QuestionPolicy:
+    """Build the policy registered as `name`; an unknown name is a DialogueError."""
+    try:
+        cls = POLICIES[name]
+    except KeyError:
+        raise DialogueError(f"unknown question policy {name!r}; choose one of {', '.join(POLICIES)}") from None
+    try:
+        return cls(seed=seed, **kwargs)
+    except TypeError as exc:
+        raise DialogueError(f"policy {name!r}: {exc}") from exc

@@ -1,0 +1,155 @@
+"""The dialogue at one location, as the agent's loop calls it: confirm the scene, then ask norms.
+
+`confirm_scene` returns the confirmed canonical label; `ask_norms` asks up to `budget` questions
+chosen one at a time by a policy and adds each answer to the knowledge base as soon as it is
+given, so when the human leaves (SessionEnded) everything answered so far is already in the KB
+and the caller only has to save it.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Iterable, Sequence
+
+from normbot.errors import DialogueError, SessionEnded
+
+from .answers import Reply, ask_yes_no, parse_reply
+from .channels import Channel, ask_via
+from .labels import find_near_duplicate, normalise_label
+from .policies import QuestionPolicy
+from .questions import (
+    NAME_AFTER_NO,
+    NAME_UNKNOWN,
+    Question,
+    SceneTurn,
+    confirm_text,
+    did_you_mean_text,
+    read_back_text,
+)
+from .transcript import Transcript
+
+if TYPE_CHECKING:  # pragma: no cover
+    from knowledge import NormKB
+
+NAME_HINT = "Please tell me the name of this place, for example: kitchen."
+
+
+def _ask_label(channel: Channel, text: str, *, transcript: Transcript | None, location: str | None,
+               max_tries: int) -> str:
+    """Ask for a place's name until a usable label comes back; canonical form.
+
+    Empty replies, punctuation and yes/no/don't-know replies are not names: asked again with a hint.
+    """
+    prompt = text
+    about = SceneTurn("name")
+    for _ in range(max_tries):
+        if transcript is not None:
+            transcript.robot(prompt, about=about, location=location)
+        reply = ask_via(channel, prompt, about)
+        label: str | None = None
+        if parse_reply(reply) is None:  # "yes", "no", "I don't know" are not names
+            try:
+                label = normalise_label(reply)
+            except DialogueError:
+                label = None
+        if transcript is not None:
+            transcript.human(reply, about=about, location=location, label=label)
+        if label is not None:
+            return label
+        prompt = f"{NAME_HINT} {text}"
+    raise SessionEnded(f"no usable place name after {max_tries} tries")
+
+
+def confirm_scene(
+    channel: Channel,
+    prediction: str | None,
+    known_labels: Iterable[str],
+    *,
+    transcript: Transcript | None = None,
+    location: str | None = None,
+    max_tries: int = 3,
+) -> str:
+    """Agree on the scene's label with the human; return it in canonical form.
+
+    prediction: the scene model's label, or None for an unknown scene. For a prediction the robot
+    asks "I think this is a kitchen. Am I right?"; yes ends the turn. Otherwise (no, don't know,
+    or an unknown scene) it asks for the name, reads it back ("So this is a kitchen, right?"),
+    and, for a new label close to a known one, first asks "Did you mean bathroom?". A "no" to the
+    read-back asks for the name again, `max_tries` rounds in all; then SessionEnded.
+    """
+    known = [normalise_label(k) for k in known_labels]
+    if prediction is not None:
+        predicted = normalise_label(prediction)
+        reply = ask_yes_no(channel, confirm_text(predicted), about=SceneTurn("confirm", predicted),
+                           transcript=transcript, location=location, max_tries=max_tries)
+        if reply is Reply.YES:
+            _confirmed(transcript, predicted)
+            return predicted
+        first = NAME_AFTER_NO
+    else:
+        first = NAME_UNKNOWN
+    question = first
+    for _ in range(max_tries):
+        label = _ask_label(channel, question, transcript=transcript, location=location, max_tries=max_tries)
+        question = NAME_AFTER_NO
+        near = find_near_duplicate(label, known)
+        if near is not None:
+            reply = ask_yes_no(channel, did_you_mean_text(near), about=SceneTurn("did_you_mean", near),
+                               transcript=transcript, location=location, max_tries=max_tries)
+            if reply is Reply.YES:
+                _confirmed(transcript, near)
+                return near
+        reply = ask_yes_no(channel, read_back_text(label), about=SceneTurn("read_back", label),
+                           transcript=transcript, location=location, max_tries=max_tries)
+        if reply is Reply.YES:
+            _confirmed(transcript, label)
+            return label
+    raise SessionEnded(f"the place's name was not confirmed after {max_tries} rounds")
+
+
+def _confirmed(transcript: Transcript | None, label: str) -> None:
+    if transcript is not None:
+        transcript.annotate_last(label=label, confirmed=True)
+
+
+def ask_norms(
+    channel: Channel,
+    kb: "NormKB",
+    context: str,
+    policy: QuestionPolicy,
+    *,
+    budget: int = 3,
+    planned: Sequence[str] = (),
+    location: str | None = None,
+    source: str = "human",
+    reliability: float | None = None,
+    transcript: Transcript | None = None,
+    max_tries: int = 3,
+) -> list[tuple[Question, bool | None]]:
+    """Ask up to `budget` norm questions about `context`, updating `kb` after each answer.
+
+    Each question is picked by `policy` after the previous answer is in the KB. Returns the
+    (question, answer) pairs, answer None for "don't know" (logged in the KB, no evidence).
+    SessionEnded propagates; the answers before it are already in `kb`.
+    """
+    if budget < 0:
+        raise DialogueError(f"budget must be >= 0, got {budget}")
+    asked: list[Question] = []
+    out: list[tuple[Question, bool | None]] = []
+    for _ in range(budget):
+        question = policy.next_question(kb, context, asked=asked, planned=planned)
+        if question is None:
+            break
+        if question.context != context:
+            raise DialogueError(f"policy {policy.name!r} asked about {question.context!r}, not {context!r}")
+        if question in asked:
+            raise DialogueError(f"policy {policy.name!r} repeated {question} at one location")
+        asked.append(question)
+        reply = ask_yes_no(channel, question.text, about=question, transcript=transcript,
+                           location=location, max_tries=max_tries)
+        evidence = kb.add_answer(context, question.action, question.operator, reply.answer,
+                                 location=location, source=source, reliability=reliability)
+        if transcript is not None:
+            transcript.annotate_last(source=source, evidence_id=getattr(evidence, "id", None),
+                                     evidence_time=getattr(evidence, "time", None), reliability=reliability)
+        out.append((question, reply.answer))
+    return out

@@ -1,0 +1,192 @@
+"""A JSONL transcript of every turn, enough to replay a session and audit a norm's interval.
+
+One JSON object a line, appended and flushed as each turn happens (a crash loses at most the turn
+being written). Fields of a turn:
+
+- `t`: UTC time, ISO 8601 with milliseconds; `location`: the location id or null;
+- `speaker`: "robot" or "human"; `text`: what was said;
+- `question`: {"context", "action", "operator"} when the turn is about a norm question;
+- `scene`: {"step", "label"} when it is about the scene turn;
+- human turns to a yes/no prompt: `answer` ("yes" | "no" | "unknown", or null when not
+  understood and asked again) and `understood` (false when the answer was given up on);
+- the human turn that settled a norm answer: `source`, `reliability` and the knowledge base's
+  `evidence_id` and `evidence_time` (set with `Transcript.annotate_last`);
+- a confirmed scene label: `label` (canonical).
+
+`replay` adds the norm answers of a transcript to a NormKB, in order, with their locations,
+sources and evidence ids, so the KB's intervals can be rebuilt and each traced back to turns.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any, Callable, Iterable
+
+from normbot.errors import DialogueError
+
+from .questions import Question, SceneTurn, Topic
+
+if TYPE_CHECKING:  # pragma: no cover
+    from knowledge import NormKB
+
+
+def utc_now() -> str:
+    """The current UTC time as ISO 8601 with milliseconds."""
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+class Transcript:
+    """Records turns to a JSONL file (appending) and keeps them in `turns`.
+
+    path None keeps them in memory only. fsync=True also fsyncs each line (slower; use it on a
+    real robot where power may be cut). `clock` gives the time stamps (tests pass a fixed one).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str] | None = None,
+        *,
+        fsync: bool = False,
+        clock: Callable[[], str] = utc_now,
+    ) -> None:
+        self.path = None if path is None else Path(path)
+        self.fsync = fsync
+        self.clock = clock
+        self.turns: list[dict[str, Any]] = []
+        self._fh: IO[str] | None = None
+        if self.path is not None:
+            if self.path.is_dir():
+                raise DialogueError(f"{self.path}: is a directory; give a transcript file path")
+            try:
+                self._fh = open(self.path, "a", encoding="utf-8")
+            except OSError as exc:
+                raise DialogueError(f"{self.path}: cannot open the transcript for appending: {exc}") from exc
+
+    def record(self, speaker: str, text: str, *, about: Topic | None = None,
+               location: str | None = None, **fields: Any) -> dict[str, Any]:
+        """Append one turn (see the module docstring for the fields) and write it out."""
+        if speaker not in ("robot", "human"):
+            raise DialogueError(f"transcript speaker must be 'robot' or 'human', got {speaker!r}")
+        turn: dict[str, Any] = {"t": self.clock(), "location": location, "speaker": speaker, "text": text}
+        if isinstance(about, Question):
+            turn["question"] = about.as_dict()
+        elif isinstance(about, SceneTurn):
+            turn["scene"] = {"step": about.step, "label": about.label}
+        turn.update(fields)
+        self.turns.append(turn)
+        self._write(turn)
+        return turn
+
+    def robot(self, text: str, **kw: Any) -> dict[str, Any]:
+        """Record something the robot said or asked."""
+        return self.record("robot", text, **kw)
+
+    def human(self, text: str, **kw: Any) -> dict[str, Any]:
+        """Record a reply of the human."""
+        return self.record("human", text, **kw)
+
+    def annotate_last(self, **fields: Any) -> None:
+        """Add fields to the last turn: it is written again as a separate `{"annotates": n}` line.
+
+        Used to attach the knowledge base's evidence id to the reply that produced it.
+        """
+        if not self.turns:
+            raise DialogueError("annotate_last on an empty transcript")
+        self.turns[-1].update(fields)
+        self._write({"annotates": len(self.turns) - 1, **fields})
+
+    def _write(self, obj: dict[str, Any]) -> None:
+        if self._fh is None:
+            return
+        self._fh.write(json.dumps(obj, ensure_ascii=False, sort_keys=True) + "\n")
+        self._fh.flush()
+        if self.fsync:
+            os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        """Close the file. Safe to call twice."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def __enter__(self) -> "Transcript":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_transcript(path: str | os.PathLike[str], *, strict: bool = False) -> list[dict[str, Any]]:
+    """The turns of a JSONL transcript, with `annotates` lines folded into their turns.
+
+    A malformed line is a DialogueError naming the file and line, except a truncated last line
+    (a crash mid-write), which is skipped with a warning unless strict=True.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise DialogueError(f"{path}: cannot read the transcript: {exc}") from exc
+    turns: list[dict[str, Any]] = []
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            obj = json.loads(line)
+        except json.JSONDecodeError as exc:
+            if number == len(lines) and not strict:
+                warnings.warn(f"{path}:{number}: truncated last line skipped ({exc.msg})", stacklevel=2)
+                continue
+            raise DialogueError(f"{path}:{number}: not a JSON line ({exc.msg}); the transcript is damaged") from exc
+        if not isinstance(obj, dict):
+            raise DialogueError(f"{path}:{number}: a turn must be a JSON object, got {type(obj).__name__}")
+        if "annotates" in obj:
+            index = obj.pop("annotates")
+            if not isinstance(index, int) or not 0 <= index < len(turns):
+                raise DialogueError(f"{path}:{number}: annotates turn {index!r}, which does not exist")
+            turns[index].update(obj)
+            continue
+        for key in ("t", "speaker", "text"):
+            if key not in obj:
+                raise DialogueError(f"{path}:{number}: turn without {key!r}")
+        turns.append(obj)
+    return turns
+
+
+_ANSWERS = {"yes": True, "no": False, "unknown": None}
+
+
+def norm_answers(turns: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The human turns that settled a norm question (answer yes/no/unknown), in order."""
+    return [
+        turn
+        for turn in turns
+        if turn.get("speaker") == "human" and "question" in turn and turn.get("answer") in _ANSWERS
+    ]
+
+
+def replay(
+    transcript: str | os.PathLike[str] | Iterable[dict[str, Any]], kb: "NormKB | None" = None
+) -> "NormKB":
+    """Add every norm answer of `transcript` (a path or turns) to `kb` (a new NormKB if None).
+
+    Answers keep their location, source, reliability, evidence id and time: replaying into a
+    fresh KB with the same combination rule reproduces the session's intervals, and replaying
+    into the KB that recorded them adds nothing (the same evidence is not counted twice).
+    """
+    from knowledge import NormKB
+
+    turns = read_transcript(transcript) if isinstance(transcript, (str, os.PathLike)) else list(transcript)
+    kb = NormKB() if kb is None else kb
+    for turn in norm_answers(turns):
+        q = turn["question"]
+        kwargs: dict[str, Any] = {"location": turn.get("location"), "source": turn.get("source", "human")}
+        for key, arg in (("evidence_id", "evidence_id"), ("evidence_time", "time"), ("reliability", "reliability")):
+            if turn.get(key) is not None:
+                kwargs[arg] = turn[key]
+        kb.add_answer(q["context"], q["action"], q["operator"], _ANSWERS[turn["answer"]], **kwargs)
+    return kb

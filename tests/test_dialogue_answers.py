@@ -1,0 +1,131 @@
+"""Answer parsing and the re-ask loop: every listed form, garbage, the limit, leaving the session."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dialogue.answers import HINT, Reply, ask_yes_no, parse_reply
+from dialogue.channels import ScriptedChannel, ask_via
+from dialogue.questions import Question
+from dialogue.transcript import Transcript
+from normbot.errors import DialogueError, SessionEnded
+
+YES = ["y", "Y", "yes", "Yes!", "YES.", "yeah", "yep", "yup", "sure", "Sure.", "of course", "Of course!",
+       "correct", "right", "ok", "OK", "okay", "definitely", "absolutely", "certainly", "yes it is",
+       "Yes, you can.", "that's right", "you're right", "yes please", "  yes  ", "Yeah, sure", "uh huh",
+       "I think so", "why not"]
+NO = ["n", "N", "no", "No.", "nope", "nah", "not really", "no way", "never", "definitely not",
+      "absolutely not", "of course not", "Not at all", "no, it isn't", "No it is not", "wrong",
+      "I don't think so", "no you can't", "certainly not", "nope, not allowed", "NO!"]
+UNKNOWN = ["I don't know", "i dont know", "I do not know", "don't know", "dunno", "not sure",
+           "I'm not sure", "skip", "?", "??", "idk", "no idea", "I have no idea", "pass", "maybe",
+           "It depends", "I don’t know"]
+GARBAGE = ["", "   ", "banana", "yes and no", "no, yes", "the kitchen", "42", "!!!", "maybe yes",
+           "sure not sure", "yes I don't know", "what?", "please repeat", "definitely maybe"]
+
+
+@pytest.mark.parametrize("text", YES)
+def test_yes_forms(text: str) -> None:
+    assert parse_reply(text) is Reply.YES
+
+
+@pytest.mark.parametrize("text", NO)
+def test_no_forms(text: str) -> None:
+    assert parse_reply(text) is Reply.NO
+
+
+@pytest.mark.parametrize("text", UNKNOWN)
+def test_unknown_forms(text: str) -> None:
+    assert parse_reply(text) is Reply.UNKNOWN
+
+
+@pytest.mark.parametrize("text", GARBAGE)
+def test_garbage_is_not_understood(text: str) -> None:
+    assert parse_reply(text) is None
+
+
+def test_reply_answers_map_to_kb_values() -> None:
+    assert (Reply.YES.answer, Reply.NO.answer, Reply.UNKNOWN.answer) == (True, False, None)
+
+
+def test_non_text_reply_is_an_error() -> None:
+    with pytest.raises(DialogueError):
+        parse_reply(None)  # type: ignore[arg-type]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(max_size=40))
+def test_parse_never_crashes(text: str) -> None:
+    assert parse_reply(text) in (Reply.YES, Reply.NO, Reply.UNKNOWN, None)
+
+
+def test_reask_with_hint_then_understood() -> None:
+    ch = ScriptedChannel(["banana", "yes"])
+    assert ask_yes_no(ch, "Am I allowed to walk around here?") is Reply.YES
+    assert ch.asked == ["Am I allowed to walk around here?", f"{HINT} Am I allowed to walk around here?"]
+
+
+def test_reask_limit_three_then_unknown() -> None:
+    ch = ScriptedChannel(["banana", "cherry", "durian", "yes"])
+    tr = Transcript()
+    assert ask_yes_no(ch, "Q?", transcript=tr) is Reply.UNKNOWN
+    assert len(ch.asked) == 3 and ch.remaining == 1  # the fourth reply is never read
+    human = [t for t in tr.turns if t["speaker"] == "human"]
+    assert [t["answer"] for t in human] == [None, None, "unknown"]
+    assert human[-1]["understood"] is False
+
+
+def test_reask_limit_can_end_the_session() -> None:
+    ch = ScriptedChannel(["xx", "zz top", "ww"])
+    with pytest.raises(SessionEnded):
+        ask_yes_no(ch, "Q?", on_exhausted="end")
+
+
+def test_max_tries_is_configurable_and_checked() -> None:
+    assert ask_yes_no(ScriptedChannel(["x"]), "Q?", max_tries=1) is Reply.UNKNOWN
+    with pytest.raises(DialogueError):
+        ask_yes_no(ScriptedChannel(["yes"]), "Q?", max_tries=0)
+
+
+@pytest.mark.parametrize("exc", [EOFError(), KeyboardInterrupt()])
+def test_eof_and_ctrl_c_end_the_session(exc: BaseException) -> None:
+    ch = ScriptedChannel([exc])
+    with pytest.raises(SessionEnded):
+        ask_yes_no(ch, "Q?")
+
+
+def test_scripted_channel_running_out_ends_the_session() -> None:
+    with pytest.raises(SessionEnded):
+        ask_yes_no(ScriptedChannel([]), "Q?")
+
+
+class PlainChannel:
+    """A channel with only say/ask, as the Pepper channel in agent/ is."""
+
+    def __init__(self, replies: list[str]) -> None:
+        self.replies = replies
+        self.asked: list[str] = []
+
+    def say(self, text: str) -> None:
+        pass
+
+    def ask(self, text: str) -> str:
+        self.asked.append(text)
+        return self.replies.pop(0)
+
+
+def test_plain_say_ask_channel_works() -> None:
+    ch = PlainChannel(["nope"])
+    assert ask_yes_no(ch, "Q?", about=Question("kitchen", "walk", "P")) is Reply.NO
+    assert ch.asked == ["Q?"]
+
+
+def test_channel_returning_non_text_is_an_error() -> None:
+    class Bad(PlainChannel):
+        def ask(self, text: str) -> str:
+            return 3  # type: ignore[return-value]
+
+    with pytest.raises(DialogueError, match="not text"):
+        ask_via(Bad([]), "Q?")

@@ -1,0 +1,198 @@
+"""Label normalisation, near-duplicate detection, question phrasing and the scene turn."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from dialogue.channels import ScriptedChannel
+from dialogue.labels import edit_distance, find_near_duplicate, normalise_label, singular
+from dialogue.questions import (
+    ACTION_PHRASES,
+    Question,
+    SceneTurn,
+    action_phrase,
+    confirm_text,
+    read_back_text,
+)
+from dialogue.session import confirm_scene
+from dialogue.transcript import Transcript
+from normbot.errors import DialogueError, SessionEnded
+
+PEPPER = ("talkLoudly", "talkQuietly", "beQuiet", "listen", "watch", "walk")
+
+
+@pytest.mark.parametrize(
+    "raw, canonical",
+    [
+        ("kitchen", "kitchen"), ("Kitchen", "kitchen"), ("  KITCHEN  ", "kitchen"),
+        ("Bathrooms", "bathroom"), ("bathroom ", "bathroom"), ("Dining Room", "dining_room"),
+        ("dining-room", "dining_room"), ("dining_room", "dining_room"), (" Dining_Rooms ", "dining_room"),
+        ("dining   room", "dining_room"), ("Living rooms", "living_room"), ("libraries", "library"),
+        ("Offices", "office"), ("classes", "class"), ("class", "class"), ("glass", "glass"),
+        ("the library", "library"), ("It's a kitchen", "kitchen"), ("this is an office", "office"),
+        ("entrance hall.", "entrance_hall"), ("Children's room", "childrens_room"), ("office 2", "office_2"),
+        ("benches", "bench"), ("boxes", "box"), ("bus", "bus"),
+    ],
+)
+def test_normalise_label(raw: str, canonical: str) -> None:
+    assert normalise_label(raw) == canonical
+
+
+@pytest.mark.parametrize("raw", ["", "   ", "!!!", "-_-", "'"])
+def test_normalise_label_rejects_empty(raw: str) -> None:
+    with pytest.raises(DialogueError, match="no letters"):
+        normalise_label(raw)
+
+
+@given(st.text(alphabet=st.characters(categories=["Ll", "Lu", "Nd", "Zs", "Pd", "Pc"]), max_size=30))
+def test_normalise_label_is_idempotent(text: str) -> None:
+    try:
+        once = normalise_label(text)
+    except DialogueError:
+        return
+    assert normalise_label(once) == once
+    assert once == once.casefold() and " " not in once
+
+
+def test_a_lone_filler_word_is_kept() -> None:
+    assert normalise_label("the") == "the"  # fillers are dropped only when a word remains
+
+
+def test_singular_rules() -> None:
+    assert [singular(w) for w in ["rooms", "libraries", "stores", "news", "is"]] == [
+        "room", "library", "store", "news", "is"]
+
+
+def test_edit_distance() -> None:
+    assert edit_distance("kitchen", "kitchen") == 0
+    assert edit_distance("kitchen", "kitchne") == 1  # adjacent swap
+    assert edit_distance("bathrom", "bathroom") == 1
+    assert edit_distance("", "abc") == 3
+
+
+@pytest.mark.parametrize(
+    "label, expected",
+    [("bath_room", "bathroom"), ("bathrom", "bathroom"), ("kitchne", "kitchen"), ("livingroom", "living_room"),
+     ("bathroom", None), ("bedroom", None), ("garage", None), ("classroom", None)],
+)
+def test_find_near_duplicate(label: str, expected: str | None) -> None:
+    known = ["bathroom", "kitchen", "living_room", "bedroom"]
+    assert find_near_duplicate(label, known) == expected
+
+
+def test_near_duplicate_prefers_fewest_edits_then_order() -> None:
+    assert find_near_duplicate("stoe", ["stove", "store"]) == "stove"  # both 1 edit: first known wins
+    assert find_near_duplicate("store_room", ["storeroom", "store_rooms"]) == "storeroom"
+
+
+# -- questions -----------------------------------------------------------------------------------
+
+
+def test_every_operator_and_action_has_a_natural_question() -> None:
+    texts = {Question("library", a, op).text for a in PEPPER for op in "POF"}
+    assert len(texts) == 18 and set(ACTION_PHRASES) == set(PEPPER)
+    assert Question("library", "talkLoudly", "P").text == "Am I allowed to talk loudly here?"
+    assert Question("library", "beQuiet", "O").text == "Do I have to stay quiet here?"
+    assert Question("library", "walk", "F").text == "Is it forbidden to walk around here?"
+    assert all(t.endswith("here?") for t in texts)
+
+
+def test_fallback_phrasing_for_added_actions() -> None:
+    assert action_phrase("openTheDoor") == "open the door"
+    assert action_phrase("play_music") == "play music"
+    assert Question("kitchen", "takePhotoHDR", "P").text == "Am I allowed to take photo hdr here?"
+
+
+def test_question_validation() -> None:
+    with pytest.raises(DialogueError, match="operator"):
+        Question("kitchen", "walk", "X")
+    with pytest.raises(DialogueError):
+        Question("", "walk", "P")
+    with pytest.raises(DialogueError):
+        SceneTurn("name", "kitchen")
+
+
+def test_scene_phrases() -> None:
+    assert confirm_text("kitchen") == "I think this is a kitchen. Am I right?"
+    assert confirm_text("office") == "I think this is an office. Am I right?"
+    assert read_back_text("dining_room") == "So this is a dining room, right?"
+
+
+# -- the scene turn ------------------------------------------------------------------------------
+
+KNOWN = ["kitchen", "bathroom", "office"]
+
+
+def test_confirm_prediction_yes() -> None:
+    ch = ScriptedChannel(["yes"])
+    assert confirm_scene(ch, "Kitchen", KNOWN) == "kitchen"
+    assert ch.asked == ["I think this is a kitchen. Am I right?"]
+    assert ch.abouts == [SceneTurn("confirm", "kitchen")]
+
+
+def test_confirm_prediction_no_then_known_label() -> None:
+    ch = ScriptedChannel(["no", "Bathrooms", "yep"])
+    assert confirm_scene(ch, "kitchen", KNOWN) == "bathroom"
+    assert ch.asked[1:] == ["What is this place called?", "So this is a bathroom, right?"]
+
+
+def test_unknown_scene_new_label_read_back() -> None:
+    ch = ScriptedChannel(["Dining Room", "yes"])
+    tr = Transcript()
+    assert confirm_scene(ch, None, KNOWN, transcript=tr, location="loc-3") == "dining_room"
+    assert ch.asked == ["I don't know this place. What is it called?", "So this is a dining room, right?"]
+    assert tr.turns[-1]["label"] == "dining_room" and tr.turns[-1]["confirmed"] is True
+    assert all(t["location"] == "loc-3" for t in tr.turns)
+
+
+@pytest.mark.parametrize("typed", ["bath room", "Bath-Room", "bathrom"])
+def test_near_duplicate_is_confirmed_before_a_new_category(typed: str) -> None:
+    ch = ScriptedChannel([typed, "yes"])
+    assert confirm_scene(ch, None, KNOWN) == "bathroom"
+    assert ch.asked[-1] == "Did you mean bathroom?"
+
+
+def test_near_duplicate_refused_makes_a_new_category_after_read_back() -> None:
+    ch = ScriptedChannel(["bath room", "no", "yes"])
+    assert confirm_scene(ch, None, KNOWN) == "bath_room"
+    assert ch.asked[1:] == ["Did you mean bathroom?", "So this is a bath room, right?"]
+
+
+def test_exact_known_label_typed_with_spaces_needs_no_did_you_mean() -> None:
+    ch = ScriptedChannel(["Bathroom ", "yes"])
+    assert confirm_scene(ch, None, KNOWN) == "bathroom"
+    assert "Did you mean bathroom?" not in ch.asked
+
+
+def test_read_back_refused_asks_again() -> None:
+    ch = ScriptedChannel(["garage", "no", "garden", "yes"])
+    assert confirm_scene(ch, None, KNOWN) == "garden"
+
+
+def test_empty_name_is_asked_again_with_a_hint() -> None:
+    ch = ScriptedChannel(["", "!!", "garage", "yes"])
+    assert confirm_scene(ch, None, KNOWN) == "garage"
+    assert ch.asked[1].startswith("Please tell me the name of this place")
+
+
+def test_yes_no_or_dont_know_is_not_a_name() -> None:
+    ch = ScriptedChannel(["no", "I don't know", "yes", "the garage", "yes"])
+    assert confirm_scene(ch, "kitchen", KNOWN) == "garage"
+    assert len(ch.asked) == 5
+
+
+def test_no_usable_name_ends_the_session() -> None:
+    with pytest.raises(SessionEnded):
+        confirm_scene(ScriptedChannel(["", "", ""]), None, KNOWN)
+
+
+def test_never_confirmed_ends_the_session() -> None:
+    with pytest.raises(SessionEnded):
+        confirm_scene(ScriptedChannel(["a1", "no", "b2", "no", "c3", "no"]), None, KNOWN)
+
+
+def test_eof_during_scene_turn_ends_the_session() -> None:
+    with pytest.raises(SessionEnded):
+        confirm_scene(ScriptedChannel(["no", EOFError()]), "kitchen", KNOWN)
