@@ -16,6 +16,7 @@ from normbot.errors import NormbotError
 
 COMMAND_MODULES = [
     "agent.commands.kb",
+    "agent.commands.sim_pepper",
 ]
 
 

@@ -1,0 +1,124 @@
+"""`normbot sim-pepper`: a simulated Pepper serving NAOqi services over a real libqi session."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from typing import Any, Sequence
+
+DESCRIPTION = """\
+Run a simulated Pepper in the foreground until Ctrl-C. It listens on --listen with a real
+libqi session (qi.Session().listenStandalone) and serves ALVideoDevice, ALTextToSpeech, ALMotion,
+ALMemory and ALSpeechRecognition the way NAOqi 2.5 does, plus NormbotSim (getLog, hear).
+Its top camera serves the images of --images (one per getImageRemote, cycled) or the frames of
+--video (looped), resized to 320x240 RGB; without either, a test pattern. Every call it receives
+(speech, volume, head motion, moveTo, camera subscriptions) is printed.
+
+Point the agent at it from another terminal:
+
+  normbot sim-pepper --images photos/kitchen
+  normbot run --robot pepper --qi-url tcp://127.0.0.1:9559
+
+A line typed here (e.g. "yes") is heard by its ALSpeechRecognition, for sessions that answer by
+speech. With --listen tcp://127.0.0.1:0 it picks a free port and prints the URL.
+"""
+
+
+def register(subparsers: Any) -> None:
+    """Add `sim-pepper` to the normbot command line."""
+    parser = subparsers.add_parser(
+        "sim-pepper", help="run a simulated Pepper (NAOqi services over libqi) for --robot pepper",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of sim-pepper (shared with `python -m agent.robots.naoqi_sim`)."""
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--images", metavar="DIR", help="folder of images the camera serves")
+    source.add_argument("--video", metavar="FILE", help="video file the camera serves (looped)")
+    parser.add_argument("--listen", metavar="URL", default="tcp://127.0.0.1:9559",
+                        help="where to listen (default: %(default)s; port 0 picks a free one)")
+    parser.add_argument("--time-scale", type=float, default=1.0, metavar="S",
+                        help="how long say/angleInterpolation/moveTo block, relative to the "
+                        "robot (default: %(default)s; 0 = instant)")
+    parser.add_argument("--hear", action="append", default=[], metavar="WORD",
+                        help="a word the speech recognizer hears at its next subscribe "
+                        "(repeatable, in order)")
+    parser.add_argument("--quiet", action="store_true", help="do not print each recorded call")
+
+
+def _describe(entry: dict[str, Any]) -> str:
+    args = ", ".join(f"{k}={v!r}" for k, v in entry["args"].items())
+    stamp = time.strftime("%H:%M:%S", time.localtime(entry["t"]))
+    return f"[{stamp}] {entry['service']}.{entry['method']}({args})"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Serve until Ctrl-C (or end of the process); print the URL first."""
+    from agent.robots.naoqi_sim import SimPepperServer
+
+    def show(entry: dict[str, Any]) -> None:
+        if not args.quiet:
+            print(_describe(entry), flush=True)
+
+    server = SimPepperServer(images=args.images, video=args.video, listen_url=args.listen,
+                             time_scale=args.time_scale, on_record=show)
+    def on_term(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, on_term)  # `kill` stops it as cleanly as Ctrl-C
+    try:
+        with server:
+            for word in args.hear:
+                server.hear(word)
+            print(f"sim-pepper listening on {server.url}", flush=True)
+            print(f"connect with: normbot run --robot pepper --qi-url {server.url}   "
+                  "(Ctrl-C to stop)", flush=True)
+            threading.Thread(target=_hear_stdin, args=(server,), daemon=True).start()
+            while True:
+                time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("sim-pepper stopped", flush=True)
+    return 0
+
+
+def _hear_stdin(server: Any) -> None:
+    """Each line typed on stdin is a word the robot hears (until end of input)."""
+    from normbot.errors import RobotError
+
+    for line in sys.stdin:
+        word = line.strip()
+        if word:
+            try:
+                delivered = server.hear(word)
+            except RobotError as exc:  # the server stopped meanwhile
+                print(f"sim-pepper: {exc}", flush=True)
+                return
+            state = "heard" if delivered else "queued for the next listen"
+            print(f"sim-pepper: {word!r} {state}", flush=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of `python -m agent.robots.naoqi_sim`: sim-pepper without the rest of normbot."""
+    parser = argparse.ArgumentParser(prog="python -m agent.robots.naoqi_sim",
+                                     description=DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    from normbot.errors import NormbotError
+
+    try:
+        return run(args)
+    except NormbotError as exc:
+        print(f"sim-pepper: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # python -m agent.commands.sim_pepper [options]
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""`PepperChannel`: the dialogue Channel (say, ask) spoken by Pepper and answered by a human.
+
+Questions are spoken through ALTextToSpeech and also printed for the experimenter. The answer is
+typed at the keyboard (as in the paper), or, with `speech=True`, recognised by
+ALSpeechRecognition over a yes/no vocabulary; when nothing is recognised within `timeout_s`, the
+channel falls back to the keyboard (or returns "" with `keyboard_fallback=False`).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+from .pepper import PepperRobot
+
+
+class PepperChannel:
+    """A Channel over a connected PepperRobot: `say(text)`, `ask(text) -> str`.
+
+    As dialogue's Channel protocol asks, end of input (EOFError) and Ctrl-C at the keyboard
+    propagate; `dialogue.channels.ask_via` turns them into SessionEnded.
+    """
+
+    name = "pepper"
+
+    def __init__(
+        self,
+        robot: PepperRobot,
+        *,
+        speech: bool = False,
+        vocabulary: Sequence[str] = ("yes", "no"),
+        timeout_s: float = 8.0,
+        min_confidence: float = 0.4,
+        keyboard_fallback: bool = True,
+        input_fn: Callable[[str], str] = input,
+        print_fn: Callable[[str], None] = print,
+        volume: float | None = None,
+    ) -> None:
+        self.robot = robot
+        self.speech = speech
+        self.vocabulary = list(vocabulary)
+        self.timeout_s = float(timeout_s)
+        self.min_confidence = float(min_confidence)
+        self.keyboard_fallback = keyboard_fallback
+        self.input_fn = input_fn
+        self.print_fn = print_fn
+        self.volume = volume
+        #: (speaker, text) pairs: "robot" for what was said, "human" for the answers.
+        self.transcript: list[tuple[str, str]] = []
+
+    def say(self, text: str) -> None:
+        """Speak `text` and print it."""
+        self.print_fn(f"pepper: {text}")
+        self.robot.say(text, volume=self.volume)
+        self.transcript.append(("robot", text))
+
+    def ask(self, text: str) -> str:
+        """Speak the question, then return the human's answer (speech or keyboard)."""
+        self.say(text)
+        answer: str | None = None
+        if self.speech:
+            answer = self.robot.recognize(self.vocabulary, self.timeout_s, self.min_confidence)
+            if answer is not None:
+                self.print_fn(f"(heard) {answer}")
+            elif not self.keyboard_fallback:
+                self.print_fn(f"(heard nothing in {self.timeout_s:g} s)")
+                answer = ""
+            else:
+                self.print_fn(f"(heard nothing in {self.timeout_s:g} s; type the answer)")
+        if answer is None:
+            answer = self.input_fn("> ").strip()
+        self.transcript.append(("human", answer))
+        return answer

@@ -1,0 +1,176 @@
+"""`SimRobot`: a robot that sees through frame sources and records what it would have done.
+
+Deterministic and instant: it never sleeps. A simulated clock (`clock_s`) advances by what each
+action would have taken, and every entry of `actions_log` carries it as `t`. The camera replays a
+`FrameSource` (a photo folder, a video, a webcam, a pan sweep), sub-sampled or cycled to the asked
+fps and duration; a mapping location -> source switches the scene on `arrive`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable, Iterator, Mapping
+
+from normbot.errors import RobotError
+from perception.types import Frame, FrameSource
+
+#: Head sweep of the capture: HeadYaw angles (radians, + is left) reached at these fractions of
+#: the clip. Pepper's head turns from centre to the left, then to the right, and back to centre.
+SWEEP_ANGLES = (0.6, -0.6, 0.0)
+SWEEP_FRACTIONS = (0.25, 0.75, 1.0)
+
+#: Seconds per character of speech, for the simulated clock only.
+SPEECH_S_PER_CHAR = 0.06
+#: Walking speed (m/s) and turning speed (rad/s), for the simulated clock only.
+WALK_SPEED = 0.35
+TURN_SPEED = 0.8
+
+
+def sweep_keyframes(duration_s: float, yaw: float = SWEEP_ANGLES[0]) -> tuple[list[float], list[float]]:
+    """HeadYaw angles and their times (s) for a centre -> left -> right -> centre sweep."""
+    angles = [yaw, -yaw, 0.0]
+    duration = max(float(duration_s), 0.3)
+    times = [round(f * duration, 6) for f in SWEEP_FRACTIONS]
+    return angles, times
+
+
+class SimRobot:
+    """A simulated robot: frames from `FrameSource`s, every action recorded in `actions_log`.
+
+    `source` is one FrameSource for every location, or a mapping location -> FrameSource chosen
+    on `arrive` (an unknown location keeps no source, and capturing there raises RobotError).
+    `heard` is a script of utterances that `listen` returns one by one (then None).
+    """
+
+    name = "sim"
+
+    def __init__(
+        self,
+        source: FrameSource | Mapping[str, FrameSource] | None = None,
+        *,
+        heard: Iterable[str] = (),
+        volume: float = 0.7,
+        sweep_yaw: float = SWEEP_ANGLES[0],
+    ) -> None:
+        self.actions_log: list[dict[str, Any]] = []
+        self.clock_s = 0.0
+        self.volume = float(volume)
+        self.location: str | None = None
+        self.sweep_yaw = float(sweep_yaw)
+        self._sources: Mapping[str, FrameSource] | None = None
+        self._source: FrameSource | None = None
+        if isinstance(source, Mapping):
+            self._sources = dict(source)
+        else:
+            self._source = source
+        self._heard = list(heard)
+        self._closed = False
+
+    # -- protocol -------------------------------------------------------------------------
+
+    def setup(self) -> None:
+        """Nothing to connect; recorded so a log shows the session start."""
+        self._record("setup")
+
+    def arrive(self, location: str) -> None:
+        """Switch to `location`'s frame source when a mapping was given."""
+        self.location = location
+        if self._sources is not None:
+            self._source = self._sources.get(location)
+        self._record("arrive", location=location)
+
+    def capture(self, duration_s: float, fps: float, sweep: bool = True) -> list[Frame]:
+        """Frames for `duration_s` at `fps` from the current source, with the head sweep recorded."""
+        if sweep:
+            angles, times = sweep_keyframes(duration_s, self.sweep_yaw)
+            self._record("motion", method="angleInterpolation", joint="HeadYaw",
+                         angles=angles, times=times)
+        frames = self._frames(duration_s, fps)
+        self._record("capture", duration_s=float(duration_s), fps=float(fps), sweep=bool(sweep),
+                     frames=len(frames))
+        self.clock_s += float(duration_s)
+        return frames
+
+    def say(self, text: str, volume: float | None = None) -> None:
+        """Record `text` at `volume` (None keeps the current volume)."""
+        if volume is not None:
+            if not 0.0 <= float(volume) <= 1.0:
+                raise RobotError(f"volume must lie in [0, 1], got {volume}")
+            self.volume = float(volume)
+        self._record("say", text=text, volume=self.volume)
+        self.clock_s += SPEECH_S_PER_CHAR * len(text)
+
+    def listen(self, duration_s: float) -> str | None:
+        """Return the next scripted utterance (or None), recording the listening time."""
+        heard = self._heard.pop(0) if self._heard else None
+        self._record("listen", duration_s=float(duration_s), heard=heard)
+        self.clock_s += float(duration_s)
+        return heard
+
+    def watch(self, duration_s: float, fps: float = 2.0) -> list[Frame]:
+        """Capture frames without sweeping the head."""
+        frames = self._frames(duration_s, fps)
+        self._record("watch", duration_s=float(duration_s), fps=float(fps), frames=len(frames))
+        self.clock_s += float(duration_s)
+        return frames
+
+    def walk(self, x: float, y: float, theta: float = 0.0) -> None:
+        """Record a moveTo(x, y, theta) in the robot frame."""
+        self._record("walk", x=float(x), y=float(y), theta=float(theta))
+        self.clock_s += math.hypot(x, y) / WALK_SPEED + abs(theta) / TURN_SPEED
+
+    def close(self) -> None:
+        """Record the end of the session once."""
+        if not self._closed:
+            self._closed = True
+            self._record("close")
+
+    # -- internals ------------------------------------------------------------------------
+
+    def _record(self, action: str, **fields: Any) -> None:
+        entry: dict[str, Any] = {"action": action, "t": round(self.clock_s, 6)}
+        if self.location is not None:
+            entry["location"] = self.location
+        entry.update(fields)
+        self.actions_log.append(entry)
+
+    def _frames(self, duration_s: float, fps: float) -> list[Frame]:
+        if fps <= 0 or duration_s < 0:
+            raise RobotError(f"capture needs fps > 0 and duration_s >= 0, got fps={fps}, "
+                             f"duration_s={duration_s}")
+        if self._source is None:
+            where = f" at location {self.location!r}" if self.location is not None else ""
+            raise RobotError(f"the simulated robot has no frame source{where}: give SimRobot a "
+                             "FrameSource, or a mapping location -> FrameSource that names it")
+        count = max(1, int(round(duration_s * fps)))
+        return list(_resample(self._source, count, fps))
+
+
+def _resample(source: FrameSource, count: int, fps: float) -> Iterator[Frame]:
+    """`count` frames at times k / fps: the source sub-sampled by its timestamps, cycled if short.
+
+    Within one pass over the source, a frame is taken when its time (from the pass's first frame)
+    has reached the next target time; frames without increasing timestamps are taken in order.
+    When the source runs out, it is read again from the start.
+    """
+    step = 1.0 / fps
+    produced = 0
+    while produced < count:
+        first_t: float | None = None
+        prev_t: float | None = None
+        pass_start = produced
+        for frame in source.frames():
+            t = float(frame.t)
+            if first_t is None:
+                first_t = t
+            timed = prev_t is None or t > prev_t
+            prev_t = t
+            if timed and (t - first_t) + 1e-9 < (produced - pass_start) * step:
+                continue
+            yield Frame(image=frame.image, t=round(produced * step, 6), origin=frame.origin)
+            produced += 1
+            if produced >= count:
+                return
+        if first_t is None:
+            name = getattr(source, "name", type(source).__name__)
+            raise RobotError(f"frame source {name!r} yielded no frames")
