@@ -15,7 +15,10 @@ from typing import Sequence
 from normbot.errors import NormbotError
 
 COMMAND_MODULES = [
+    "agent.commands.demo",
     "agent.commands.kb",
+    "agent.commands.run",
+    "agent.commands.scenario",
     "agent.commands.sim_pepper",
 ]
 

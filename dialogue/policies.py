@@ -9,9 +9,12 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
 - `uncertainty` (default): the question whose answer is expected to change the robot's decisions
   most. Score of a candidate (action a, operator family f), see docs/dialogue.md:
 
-      score = w_f * w_plan(a) * v,   v = (1 + u) / 2          if no answer bears on the norm yet
-                                     v = (u + k) / 2          otherwise
+      score = w_f * w_plan(a) * v,   v = (1 + u) / 2              if no answer bears on the norm yet
+                                     v = (u + k) / 2 + c / (1 + n)  otherwise
       u = Pl - Bel (ignorance),  k = 2 min(yes, no) / (yes + no) (conflict in the evidence log)
+      n = answers bearing on the norm, c = confirm_weight (default 0.25): a norm known from a
+      single answer is worth re-asking once nothing is unknown any more (a human can be wrong;
+      under the paper's rule one answer is already categorical, [1,1] or [0,0])
       w_f = 1 (permission), obligation_weight (obligation, default 0.5)
       w_plan(a) = planned_weight (default 2) if a is in `planned`, else 1
 
@@ -140,6 +143,7 @@ class UncertaintyPolicy:
         operators: Sequence[str] = OPERATORS,
         planned_weight: float = 2.0,
         obligation_weight: float = 0.5,
+        confirm_weight: float = 0.25,
         min_score: float = 0.0,
         seed: int = 0,
     ) -> None:
@@ -151,6 +155,9 @@ class UncertaintyPolicy:
         self.operators = tuple(operators)
         self.planned_weight = float(planned_weight)
         self.obligation_weight = float(obligation_weight)
+        if confirm_weight < 0:
+            raise DialogueError("confirm_weight must be >= 0")
+        self.confirm_weight = float(confirm_weight)
         self.min_score = float(min_score)
         self.seed = seed  # unused: the policy is deterministic; kept so make_policy(seed=...) works
         self._implied_cache: dict[tuple[Any, ...], bool | None] = {}
@@ -196,7 +203,8 @@ class UncertaintyPolicy:
                     continue
                 interval = kb.interval(context, action, family)
                 u = interval.pl - interval.bel
-                value = (1.0 + u) / 2.0 if fresh else (u + _conflict_of(records, family)) / 2.0
+                value = (1.0 + u) / 2.0 if fresh else (
+                    (u + _conflict_of(records, family)) / 2.0 + self.confirm_weight / (1 + len(records)))
                 weight = (1.0 if family == "P" else self.obligation_weight) * (
                     self.planned_weight if action in planned_set else 1.0
                 )

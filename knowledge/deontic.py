@@ -85,12 +85,12 @@ def given_implications(op: str, given: Interval) -> tuple[tuple[str, Interval], 
 
 def close(p: Interval, o: Interval) -> tuple[Interval, Interval]:
     """Make P and O agree with O -> P: raise Bel(P) to Bel(O); cap Pl(O) at Pl(P)."""
-    if p.bel >= o.bel and o.pl <= p.pl:
+    if p[0] >= o[0] and o[1] <= p[1]:  # the usual case; indexing, not .bel/.pl, on this hot path
         return p, o
-    p_bel = max(p.bel, o.bel)
-    p2 = Interval(p_bel, max(p.pl, p_bel))
-    o_pl = min(o.pl, p2.pl)
-    return p2, Interval(min(o.bel, o_pl), o_pl)
+    p_bel = max(p[0], o[0])
+    p2 = Interval(p_bel, max(p[1], p_bel))
+    o_pl = min(o[1], p2[1])
+    return p2, Interval(min(o[0], o_pl), o_pl)
 
 
 def read(op: str, p: Interval, o: Interval) -> Interval:

@@ -55,6 +55,11 @@ class Interval(tuple):
 
     # -- constructors ---------------------------------------------------------------------------
     @classmethod
+    def trusted(cls, bel: float, pl: float) -> "Interval":
+        """No checks: for hot paths whose arithmetic keeps 0 <= bel <= pl <= 1 by construction."""
+        return tuple.__new__(cls, (bel, pl))
+
+    @classmethod
     def from_masses(cls, m_a: float, m_not_a: float) -> "Interval":
         """The interval of masses m(A), m(not A); rounding noise of 1e-12 is clamped away."""
         bel = min(max(m_a, 0.0), 1.0)

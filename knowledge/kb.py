@@ -261,6 +261,17 @@ class NormKB:
         p, o = deontic.close(self._primary(context, action, "P")[0], self._primary(context, action, "O")[0])
         return deontic.read(operator, p, o)
 
+    def primary_intervals(self, context: str, action: str) -> tuple[Interval, Interval]:
+        """(P, O) for one context and action, deontic rules and inheritance applied: one call
+        where the reasoner would otherwise make two `interval` queries (no argument checks)."""
+        norms = self._norms
+        p = norms.get((context, action, "P"))
+        o = norms.get((context, action, "O"))
+        if (p is None or o is None) and context in self._parents:
+            p = p or self._primary(context, action, "P")[0]
+            o = o or self._primary(context, action, "O")[0]
+        return deontic.close(p or VACUOUS, o or VACUOUS)
+
     def norm(self, context: str, action: str, operator: str = "P") -> Norm:
         interval = self.interval(context, action, operator)
         _, origin = self._primary(context, action, primary_of(operator))

@@ -116,7 +116,19 @@ def test_uncertainty_prefers_conflicted_norms_over_certain_ones() -> None:
     policy = UncertaintyPolicy(operators=("P", "F"))
     q = policy.next_question(kb, C, asked=[])
     assert (q.action, q.operator) == ("talkQuietly", "F")  # leans to forbidden: asked as F
-    assert [qq.action for _, qq in policy.scores(kb, C)] == ["talkQuietly"]  # the others are settled
+    ranked = [qq.action for _, qq in policy.scores(kb, C)]
+    assert ranked[0] == "talkQuietly"  # the others are certain: only worth a confirmation
+    no_confirm = UncertaintyPolicy(operators=("P", "F"), confirm_weight=0.0)
+    assert [qq.action for _, qq in no_confirm.scores(kb, C)] == ["talkQuietly"]
+
+
+def test_single_answers_are_confirmed_once_nothing_is_unknown() -> None:
+    kb = answered(*all_permissions_certain())
+    kb.add_answer(C, "walk", "P", True)  # walk has two answers, the others one each
+    policy = UncertaintyPolicy(operators=("P", "F"))
+    scores = dict((q.action, s) for s, q in policy.scores(kb, C))
+    assert scores["walk"] < scores["talkLoudly"] == scores["listen"]
+    assert scores["listen"] == 0.25 / 2  # c / (1 + n) with n = 1
 
 
 def test_conflict_in_the_evidence_log_counts_under_dempster() -> None:
@@ -138,7 +150,7 @@ def test_conflict_reads_f_answers_as_permission() -> None:
 def test_implied_answers_are_skipped() -> None:
     kb = answered(("walk", "O", True), ("talkLoudly", "P", False))
     assert settled(kb, C, "walk", "P") and settled(kb, C, "talkLoudly", "O")
-    asked = {(q.action, q.operator) for _, q in UncertaintyPolicy().scores(kb, C)}
+    asked = {(q.action, q.operator) for _, q in UncertaintyPolicy(confirm_weight=0.0).scores(kb, C)}
     assert not asked & {("walk", "P"), ("walk", "F"), ("talkLoudly", "O")}
     assert ("walk", "O") not in asked  # answered: [1,1], nothing to learn
     assert ("talkLoudly", "P") not in asked and ("talkLoudly", "F") not in asked
@@ -176,8 +188,13 @@ def test_planned_actions_are_weighted() -> None:
 
 def test_nothing_worth_asking_returns_none() -> None:
     kb = answered(*[(a, "P", False) for a in PEPPER_ACTIONS])  # all forbidden: O settled too
-    assert UncertaintyPolicy().next_question(kb, C, asked=[]) is None
-    assert ask_norms(ScriptedChannel([]), kb, C, UncertaintyPolicy()) == []
+    policy = UncertaintyPolicy(confirm_weight=0.0)
+    assert policy.next_question(kb, C, asked=[]) is None
+    assert ask_norms(ScriptedChannel([]), kb, C, policy) == []
+    # with the default confirmation bonus, a norm known from one answer may be asked once more,
+    # but never one the deontic rules settle (O here)
+    q = UncertaintyPolicy().next_question(kb, C, asked=[])
+    assert q is not None and q.operator in ("P", "F")
 
 
 def test_uncertainty_is_deterministic() -> None:

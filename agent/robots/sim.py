@@ -79,6 +79,12 @@ class SimRobot:
             self._source = self._sources.get(location)
         self._record("arrive", location=location)
 
+    def show(self, source: FrameSource | None) -> None:
+        """Put the robot in front of `source` from now on (an interactive sim tour)."""
+        self._sources = None
+        self._source = source
+        self._record("show", source=getattr(source, "name", None))
+
     def capture(self, duration_s: float, fps: float, sweep: bool = True) -> list[Frame]:
         """Frames for `duration_s` at `fps` from the current source, with the head sweep recorded."""
         if sweep:
@@ -108,8 +114,9 @@ class SimRobot:
         return heard
 
     def watch(self, duration_s: float, fps: float = 2.0) -> list[Frame]:
-        """Capture frames without sweeping the head."""
-        frames = self._frames(duration_s, fps)
+        """Capture frames without sweeping the head (none when the sim has no camera source:
+        watching is still an action the reasoner filters, even with nothing to see)."""
+        frames = self._frames(duration_s, fps) if self._source is not None else []
         self._record("watch", duration_s=float(duration_s), fps=float(fps), frames=len(frames))
         self.clock_s += float(duration_s)
         return frames

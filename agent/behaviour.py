@@ -1,0 +1,128 @@
+"""The planned behaviour at a location, and its execution through the reasoner's filter.
+
+A behaviour is a list of steps, each one of the robot's actions or a wish to speak:
+
+    - speak: "Hello, I am Pepper."     # becomes talkLoudly, talkQuietly or beQuiet (the reasoner)
+    - listen: 3                         # seconds
+    - watch: 2
+    - walk: [1.0, 0.0, 0.0]             # x, y metres and theta radians, in the robot frame
+    - talkQuietly: "Excuse me."         # a speech action named explicitly
+
+Only what the reasoner permits reaches the robot; a blocked step is said (through the dialogue
+channel, so in a quiet place it is printed, not spoken) and logged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+from normbot.errors import ScenarioError
+
+from .reasoner import Decision, speech_choice
+from .robots.base import LOUD_VOLUME, QUIET_VOLUME
+
+STEP_KINDS = ("speak", "talkLoudly", "talkQuietly", "beQuiet", "listen", "watch", "walk")
+
+
+@dataclass(frozen=True)
+class Step:
+    kind: str
+    text: str = ""
+    duration_s: float = 2.0
+    move: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def actions(self) -> tuple[str, ...]:
+        """The actions this step may become (a wish to speak may become any speech mode)."""
+        return ("talkLoudly", "talkQuietly") if self.kind == "speak" else (self.kind,)
+
+
+@dataclass
+class Outcome:
+    step: Step
+    action: str  # what it became (speak -> talkQuietly, ...)
+    executed: bool
+    reason: str
+    detail: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"step": self.step.kind, "action": self.action, "executed": self.executed, "reason": self.reason,
+                **({"text": self.step.text} if self.step.text else {}), **self.detail}
+
+
+def parse_behaviour(raw: Any, where: str = "behaviour") -> list[Step]:
+    """Steps from their YAML form (see the module docstring)."""
+    if raw is None:
+        return []
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{where}: expected a list of steps, got {type(raw).__name__}")
+    steps = []
+    for i, item in enumerate(raw):
+        if isinstance(item, str):
+            item = {item: None}
+        if not isinstance(item, dict) or len(item) != 1:
+            raise ScenarioError(f"{where}[{i}]: a step is one of {', '.join(STEP_KINDS)} with its argument, "
+                                f"e.g. '- speak: Hello' or '- walk: [1, 0, 0]'; got {item!r}")
+        (kind, arg), = item.items()
+        if kind not in STEP_KINDS:
+            raise ScenarioError(f"{where}[{i}]: unknown step {kind!r}; use one of {', '.join(STEP_KINDS)}")
+        try:
+            if kind == "walk":
+                move = tuple(float(v) for v in (arg if isinstance(arg, list) else [arg or 0.5, 0, 0]))
+                if len(move) != 3:
+                    raise ValueError("walk takes [x, y, theta]")
+                steps.append(Step(kind, move=move))  # type: ignore[arg-type]
+            elif kind in ("listen", "watch"):
+                steps.append(Step(kind, duration_s=float(arg if arg is not None else 2.0)))
+            else:
+                steps.append(Step(kind, text=str(arg or "")))
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(f"{where}[{i}] ({kind}): bad argument {arg!r}: {exc}") from exc
+    return steps
+
+
+def planned_actions(steps: Sequence[Step]) -> list[str]:
+    """The actions the robot plans here, for the question policy's weighting."""
+    out: list[str] = []
+    for s in steps:
+        out += [a for a in s.actions if a not in out]
+    return out
+
+
+def execute(steps: Sequence[Step], decisions: Mapping[str, Decision], robot: Any,
+            tell: Callable[[str], None]) -> list[Outcome]:
+    """Run the steps on the robot, only those the decisions permit; returns what happened."""
+    outcomes = []
+    for step in steps:
+        action = speech_choice(decisions) if step.kind == "speak" else step.kind
+        d = decisions[action]
+        fallback = step.kind == "speak" and action == "beQuiet"  # no speech permitted: stay quiet
+        if not d.permitted and not fallback:
+            outcomes.append(Outcome(step, action, False, d.reason))
+            tell(f"I will not {_verb(action)} here: {d.reason}.")
+            continue
+        if action == "beQuiet":  # Pepper says nothing
+            reason = f"no speech is permitted: {decisions['talkQuietly'].reason}" if fallback else d.reason
+            outcomes.append(Outcome(step, action, True, reason, {"silenced": step.text} if step.text else {}))
+            continue
+        detail: dict[str, Any] = {}
+        if action in ("talkLoudly", "talkQuietly"):
+            volume = LOUD_VOLUME if action == "talkLoudly" else QUIET_VOLUME
+            robot.say(step.text or "Hello.", volume)
+            detail["volume"] = volume
+        elif action == "listen":
+            heard = robot.listen(step.duration_s)
+            detail["heard"] = heard
+        elif action == "watch":
+            detail["frames"] = len(robot.watch(step.duration_s))
+        elif action == "walk":
+            robot.walk(*step.move)
+            detail["move"] = list(step.move)
+        outcomes.append(Outcome(step, action, True, d.reason, detail))
+    return outcomes
+
+
+def _verb(action: str) -> str:
+    return {"listen": "listen", "watch": "watch", "walk": "walk around", "talkLoudly": "talk loudly",
+            "talkQuietly": "talk quietly", "beQuiet": "stay quiet"}.get(action, action)

@@ -1,0 +1,144 @@
+"""`normbot run`: an interactive session, the human answering at the keyboard (as in the paper)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+DEFAULT_BEHAVIOUR = [{"speak": "Hello! I am Pepper."}, {"listen": 3}, {"watch": 2}, {"walk": [0.5, 0.0, 0.0]}]
+
+
+def _behaviour(path: Path | None) -> list:
+    from agent.behaviour import parse_behaviour
+
+    if path is None:
+        return parse_behaviour(DEFAULT_BEHAVIOUR)
+    import yaml
+
+    from normbot.errors import ScenarioError
+
+    try:
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise ScenarioError(f"{path}: cannot read the behaviour: {exc}") from exc
+    return parse_behaviour(raw, str(path))
+
+
+def _sim_source(where: str, fps: float):
+    from perception.sources import PanSource, VideoSource, list_images
+    from normbot.errors import PerceptionError
+
+    path = Path(where).expanduser()
+    if path.is_dir():
+        photos = list_images(path)
+        if not photos:
+            raise PerceptionError(f"{path}: no images in this folder")
+        return PanSource(photos, fps=fps)
+    if path.is_file():
+        return VideoSource(path, fps=fps)
+    raise PerceptionError(f"{path}: no such folder of photos or video file")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from agent.loop import Agent, AgentConfig, Visit
+    from agent.reasoner import Thresholds
+    from agent.report import print_report, print_table
+    from agent.robots import make_robot
+    from agent.state import StateDir
+    from dialogue import SessionEnded, TerminalChannel, make_policy
+    from knowledge import NormKB
+    from normbot.errors import RobotConnectionError
+    from perception import CBCLPR, make_extractor
+
+    state = StateDir(args.state)
+    kb = NormKB.load(state.kb) if state.kb.exists() else NormKB(args.rule)
+    extractor = make_extractor(args.extractor, weights=args.weights, device=args.device)
+    model = CBCLPR.load(state.model) if state.model.with_suffix(".npz").exists() else CBCLPR(extractor=extractor.name, seed=args.seed)
+    behaviour = _behaviour(args.behaviour)
+    tours = None
+    if args.robot == "pepper":
+        robot = make_robot("pepper", qi_url=args.qi_url)
+    else:
+        robot = make_robot("sim")
+        if args.images:
+            folders = sorted(p for p in Path(args.images).iterdir() if p.is_dir()) or [Path(args.images)]
+            tours = [str(f) for f in folders]
+        elif args.video:
+            tours = [str(args.video)]
+    robot.setup()
+    if args.robot == "pepper":
+        from agent.robots.pepper_channel import PepperChannel
+
+        channel = PepperChannel(robot, speech=args.speech)
+    else:
+        channel = TerminalChannel()
+    config = AgentConfig(budget=args.budget, default=args.default, thresholds=Thresholds(), clip_s=args.clip, fps=args.fps)
+    agent = Agent(robot, channel, kb, make_policy(args.policy, seed=args.seed), model=model, extractor=extractor,
+                  config=config, state=state, on_report=lambda r: print_report(r))
+    print(f"normbot: session in {state.path} ({len(agent.done)} locations done before); "
+          f"{'Ctrl-C or an empty answer stops' if tours is None else 'Ctrl-C stops'}; everything is saved.")
+    n = len(agent.done)
+    try:
+        while True:
+            if tours is not None:
+                if not tours:
+                    break
+                where = tours.pop(0)
+            elif args.robot == "sim":
+                where = input("\nA folder of photos or a video for the next place (empty to stop): ").strip()
+                if not where:
+                    break
+            else:
+                if input("\nTake me to the next place and press Enter (q to stop): ").strip().lower() == "q":
+                    break
+                where = ""
+            n += 1
+            vid = f"loc-{n}"
+            if args.robot == "sim":
+                robot.show(_sim_source(where, args.fps))
+            print(f"\n=== location {vid} {('(' + where + ')') if where else ''} ===")
+            agent.visit(Visit(vid, behaviour=behaviour))
+    except (SessionEnded, EOFError, KeyboardInterrupt) as exc:
+        print(f"\nnormbot: session ended ({type(exc).__name__}); saving.", file=sys.stderr)
+    except RobotConnectionError as exc:
+        agent._save()
+        print(f"normbot: error: {exc}; everything learned so far is saved in {state.path}", file=sys.stderr)
+        return 3
+    finally:
+        agent._save()
+        agent.events.close()
+        robot.close()
+    print_table(kb)
+    print(f"\nsaved: {state.kb}, {state.model}.npz, events in {state.events}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="an interactive session: you answer at the keyboard, as in the paper",
+                       description="At each place the robot looks around (a 20 s head sweep), says what it thinks "
+                       "the place is, asks you to confirm or name it, learns it, asks up to --budget yes/no norm "
+                       "questions, then does its planned behaviour, filtered through the learned norms. The KB, "
+                       "the scene model, the events and the transcript are saved in --state after every place; "
+                       "running again with the same --state resumes.")
+    p.add_argument("--robot", choices=["sim", "pepper"], default="sim", help="sim (photos/video) or pepper (NAOqi)")
+    p.add_argument("--qi-url", default="tcp://127.0.0.1:9559", help="Pepper's NAOqi URL (default %(default)s)")
+    p.add_argument("--speech", action="store_true", help="pepper: take answers by speech recognition (yes/no)")
+    p.add_argument("--images", type=Path, metavar="DIR",
+                   help="sim: a folder whose sub-folders are the places to visit, in order (else you are asked)")
+    p.add_argument("--video", type=Path, metavar="FILE", help="sim: one video file as the only place")
+    p.add_argument("--state", type=Path, default=Path("normbot-session"), metavar="DIR",
+                   help="where the session is saved and resumed from (default %(default)s)")
+    p.add_argument("--behaviour", type=Path, metavar="FILE", help="a YAML list of steps to do at each place")
+    p.add_argument("--policy", choices=["random", "uncertainty"], default="uncertainty")
+    p.add_argument("--budget", type=int, default=3, help="questions per place (default 3)")
+    p.add_argument("--default", choices=["cautious", "permissive"], default="cautious",
+                   help="what to do with an action whose norm is unknown (default cautious: don't)")
+    p.add_argument("--rule", choices=["paper", "dempster"], default="paper", help="answer-update rule of a new KB")
+    p.add_argument("--extractor", default="efficientnet_lite0", help="feature extractor (default %(default)s)")
+    p.add_argument("--weights", metavar="FILE", help="weights file for the places365 extractors")
+    p.add_argument("--device", default="cpu", help="cpu or cuda")
+    p.add_argument("--clip", type=float, default=20.0, help="seconds of head sweep per place (default 20)")
+    p.add_argument("--fps", type=float, default=2.0, help="frames per second kept from the sweep (default 2)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_run)

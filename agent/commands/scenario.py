@@ -1,0 +1,50 @@
+"""`normbot scenario run FILE`: run a YAML tour on the simulated robot and check its expectations."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _run(args: argparse.Namespace) -> int:
+    from agent.report import EchoChannel, print_location_header, print_report, print_table
+    from agent.scenario import load_scenario, run_scenario
+    from agent.state import StateDir
+
+    sc = load_scenario(args.file)
+    quiet = args.json or args.quiet
+    out = sys.stderr if args.json else sys.stdout
+    wrap = None if quiet else (lambda ch: EchoChannel(ch, out))
+    result = run_scenario(
+        sc, channel_wrap=wrap, state=StateDir(args.state) if args.state else None,
+        on_visit=None if quiet else (lambda loc: print_location_header(loc.visit.id, out)),
+        on_report=None if quiet else (lambda r, _agent: print_report(r, out)))
+    if args.json:
+        print(json.dumps(result.to_dict(), default=str))
+    else:
+        if not quiet:
+            print_table(result.kb, out)
+        print(f"\nscenario {sc.name}: {'PASSED' if result.passed else 'FAILED'} "
+              f"({len(result.reports)} locations, {len(result.failures)} failed expectations)")
+        for f in result.failures:
+            print(f"  - {f}")
+    return 0 if result.passed else 1
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("scenario", help="run YAML tours (scenarios/*.yaml) and check their expectations",
+                       description="Scenarios are tours written as data: locations, a human, planned behaviour "
+                       "and expectations. See docs/scenarios.md.")
+    ssub = p.add_subparsers(dest="scenario_command", metavar="ACTION")
+    p.set_defaults(func=lambda a: p.print_help() or 2)
+    r = ssub.add_parser("run", help="run one scenario; exit 1 if an expectation fails",
+                        description="Run a scenario on the simulated robot, print the dialogue, decisions and the "
+                        "learned norms, then check its expectations (exit 1 on a failed one).")
+    r.add_argument("file", type=Path, metavar="FILE", help="a scenario YAML file, e.g. scenarios/paper_table2.yaml")
+    r.add_argument("--json", action="store_true", help="print the result as JSON on stdout (dialogue to stderr: none)")
+    r.add_argument("--quiet", action="store_true", help="print only the verdict")
+    r.add_argument("--state", type=Path, metavar="DIR",
+                   help="keep the KB, model, events and transcript in DIR (resumes a stopped run)")
+    r.set_defaults(func=_run)

@@ -1,0 +1,229 @@
+"""The behaviour loop: what the robot does at each location.
+
+    capture a clip (head sweep) -> perceive (CBCL-PR: a label or unknown, with a distance) ->
+    confirm the label with the human -> learn the scene (the frames are then dropped) ->
+    ask norm questions (policy, budget) -> decide the six actions (reasoner) -> ask about the
+    planned actions still uncertain, while the budget lasts -> save -> execute the behaviour,
+    only what the reasoner permits.
+
+The KB and the scene model are saved after every location, and when anything stops the
+session (the human leaves, Ctrl-C, a lost robot connection) whatever was learned is saved first.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from dialogue import Question, Transcript, ask_norms, confirm_scene, say_via
+from knowledge import NormKB
+from normbot.errors import NormbotError
+
+from .behaviour import Outcome, Step, execute, planned_actions
+from .reasoner import UNKNOWN, Decision, Status, Thresholds, decide
+from .state import EventLog, StateDir
+
+
+@dataclass
+class AgentConfig:
+    budget: int = 3  # norm questions per location (the paper: at most three)
+    default: str = "cautious"  # what to do with an uncertain action: cautious | permissive
+    thresholds: Thresholds = field(default_factory=Thresholds)
+    clip_s: float = 20.0  # the head sweep's length (the paper: about 20 s)
+    fps: float = 2.0
+    ask_uncertain: bool = True  # spend the budget's rest on planned actions still uncertain
+
+
+@dataclass
+class Visit:
+    """One location of a tour. With no label, features or belief, the robot's camera is used."""
+
+    id: str
+    label: str | None = None  # given: no perception, no scene dialogue
+    features: np.ndarray | None = None  # a precomputed clip [n, dim] (the demo)
+    belief: dict[str, float] | None = None  # given perception output (action-filtering scenarios)
+    confirm: bool = True  # ask the human to confirm or name the scene
+    truth: str | None = None  # the true label, for a simulated human
+    behaviour: list[Step] = field(default_factory=list)
+
+
+@dataclass
+class VisitReport:
+    id: str
+    prediction: str | None = None
+    distance: float | None = None
+    belief: dict[str, float] = field(default_factory=dict)
+    label: str | None = None
+    new_category: bool = False
+    questions: list[tuple[Question, bool | None]] = field(default_factory=list)
+    decisions: dict[str, Decision] = field(default_factory=dict)
+    outcomes: list[Outcome] = field(default_factory=list)
+    timing_s: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "id": self.id, "prediction": self.prediction, "distance": self.distance, "belief": self.belief,
+            "label": self.label, "new_category": self.new_category,
+            "questions": [{"action": q.action, "operator": q.operator, "answer": a} for q, a in self.questions],
+            "decisions": {a: d.to_dict() for a, d in self.decisions.items()},
+            "outcomes": [o.to_dict() for o in self.outcomes], "timing_s": self.timing_s,
+        }
+
+
+class TargetedPolicy:
+    """Asks P about the given actions, in order (the loop's follow-up on uncertain planned actions)."""
+
+    name = "targeted"
+
+    def __init__(self, actions: Sequence[str]) -> None:
+        self.actions = list(actions)
+
+    def next_question(self, kb: NormKB, context: str, *, asked: Sequence[Question],
+                      planned: Sequence[str] = ()) -> Question | None:
+        done = {q.action for q in asked}
+        for a in self.actions:
+            if a not in done:
+                return Question(context, a, "P")
+        return None
+
+
+class Agent:
+    """Runs locations one after another on a robot, talking through a dialogue channel."""
+
+    def __init__(self, robot: Any, channel: Any, kb: NormKB, policy: Any, *, model: Any = None,
+                 extractor: Any = None, config: AgentConfig | None = None, state: StateDir | None = None,
+                 events: EventLog | None = None, transcript: Transcript | None = None,
+                 on_report: Callable[[VisitReport], None] | None = None) -> None:
+        self.robot, self.channel, self.kb, self.policy = robot, channel, kb, policy
+        self.model, self.extractor = model, extractor
+        self.config = config or AgentConfig()
+        self.state = state
+        self.events = events or EventLog(state.events if state else None)
+        self.transcript = transcript if transcript is not None else Transcript(state.transcript if state else None)
+        self.on_report = on_report
+        self.done: list[str] = state.done() if state else []
+        self._current: str | None = None
+
+    # -- one location ---------------------------------------------------------------------------
+    def visit(self, visit: Visit) -> VisitReport:
+        report = VisitReport(visit.id)
+        self._current = visit.id
+        ev = self.events
+        ev.emit("location", id=visit.id)
+        if hasattr(self.channel, "set_scene") and visit.truth:
+            self.channel.set_scene(visit.truth)
+        X = self._perceive(visit, report)
+        label = self._confirm(visit, report)
+        if label is not None and X is not None and self.model is not None:
+            t0 = time.perf_counter()
+            self.model.learn_many(X, label)
+            report.timing_s["learn"] = time.perf_counter() - t0
+            ev.emit("learned", id=visit.id, label=label, frames=len(X))
+        del X  # the frames are not kept
+        planned = planned_actions(visit.behaviour)
+        if label is not None:
+            self.kb.add_context(label)
+            report.questions = ask_norms(self.channel, self.kb, label, self.policy, budget=self.config.budget,
+                                         planned=planned, location=visit.id, transcript=self.transcript)
+        report.decisions = self._decide(report, label, planned)
+        self._save()
+        report.outcomes = execute(visit.behaviour, report.decisions, self.robot, self._tell)
+        for o in report.outcomes:
+            ev.emit("executed" if o.executed else "blocked", id=visit.id, **o.to_dict())
+        self.done.append(visit.id)
+        self._save()
+        if self.on_report:
+            self.on_report(report)
+        return report
+
+    def _perceive(self, visit: Visit, report: VisitReport) -> np.ndarray | None:
+        if visit.label is not None and visit.features is None:
+            report.belief = {visit.label: 1.0}
+            return None
+        if visit.belief is not None:
+            report.belief = dict(visit.belief)
+            report.prediction = max(visit.belief, key=visit.belief.get) if visit.belief else UNKNOWN
+            self.events.emit("perceived", id=visit.id, belief=report.belief, given=True)
+            return None
+        t0 = time.perf_counter()
+        if visit.features is not None:
+            X = np.asarray(visit.features, dtype=np.float32)
+        else:
+            if self.extractor is None:
+                raise NormbotError(f"location {visit.id}: no feature extractor to see with")
+            self.robot.arrive(visit.id)
+            frames = self.robot.capture(self.config.clip_s, self.config.fps, sweep=True)
+            X = self.extractor.embed([f.image for f in frames])
+        report.timing_s["extract"] = time.perf_counter() - t0
+        if self.model is None:
+            raise NormbotError(f"location {visit.id}: no scene model to perceive with")
+        t0 = time.perf_counter()
+        report.prediction = self.model.predict(X)
+        report.distance = float(self.model.distance(X))
+        report.belief = {k: float(v) for k, v in self.model.predict_proba(X).items()}
+        if report.prediction == UNKNOWN:
+            report.belief = {UNKNOWN: 1.0}
+        report.timing_s["predict"] = time.perf_counter() - t0
+        self.events.emit("perceived", id=visit.id, prediction=report.prediction, distance=report.distance,
+                         belief=report.belief, frames=len(X))
+        return X
+
+    def _confirm(self, visit: Visit, report: VisitReport) -> str | None:
+        if visit.label is not None:
+            report.label = visit.label
+        elif visit.confirm:
+            pred = None if report.prediction in (None, UNKNOWN) else report.prediction
+            report.label = confirm_scene(self.channel, pred, self.kb.contexts, transcript=self.transcript,
+                                         location=visit.id)
+        if report.label is not None:
+            report.new_category = report.label not in self.kb.contexts
+            report.belief = {report.label: 1.0}
+            self.events.emit("label", id=visit.id, label=report.label, new=report.new_category)
+        return report.label
+
+    def _decide(self, report: VisitReport, label: str | None, planned: list[str]) -> dict[str, Decision]:
+        cfg = self.config
+        decisions = decide(self.kb, report.belief, thresholds=cfg.thresholds, default=cfg.default)
+        left = cfg.budget - len(report.questions)
+        unsure = [a for a in planned if decisions[a].status is Status.UNCERTAIN]
+        if cfg.ask_uncertain and label is not None and left > 0 and unsure:
+            asked = {q.action for q, _ in report.questions if q.operator in ("P", "F")}
+            follow = ask_norms(self.channel, self.kb, label, TargetedPolicy([a for a in unsure if a not in asked]),
+                               budget=left, location=report.id, transcript=self.transcript)
+            report.questions += follow
+            if follow:
+                decisions = decide(self.kb, report.belief, thresholds=cfg.thresholds, default=cfg.default)
+        self.events.emit("decisions", id=report.id, belief=report.belief,
+                         decisions={a: d.to_dict() for a, d in decisions.items()})
+        return decisions
+
+    def _tell(self, text: str) -> None:
+        say_via(self.channel, text, transcript=self.transcript, location=self._current)
+
+    # -- saving ---------------------------------------------------------------------------------
+    def _save(self) -> None:
+        if self.state is None:
+            return
+        self.kb.save(self.state.kb)
+        if self.model is not None:
+            self.model.save(self.state.model)
+        self.state.mark_done(self.done)
+
+    def run(self, visits: Sequence[Visit]) -> list[VisitReport]:
+        """Visit each location not already done; save whatever was learned however it stops."""
+        reports = []
+        try:
+            for visit in visits:
+                if visit.id in self.done:
+                    self.events.emit("skipped", id=visit.id, reason="done in an earlier run")
+                    continue
+                reports.append(self.visit(visit))
+        finally:
+            try:
+                self._save()
+            finally:
+                self.events.emit("stopped", done=len(self.done))
+        return reports

@@ -1,0 +1,186 @@
+"""The action reasoner: may the robot do each of its actions here, given what it believes?
+
+Pure and fast: `decide(kb, belief)` returns one `Decision` per action. The rules, in order:
+
+1. Mixing. The belief is a probability over contexts (from perception, or 1.0 on the label the
+   human confirmed); its `unknown` mass, and the mass of contexts below `min_weight`, stand for
+   a context about which nothing is known, i.e. the vacuous interval [0, 1]. The mixed interval
+   of an operator is the belief-weighted average of the per-context bounds (a mixture of mass
+   functions is linear in the masses): Bel = sum w_c Bel_c, Pl = sum w_c Pl_c.
+2. Blocked: Pl(P) < `block_pl` (equivalently Bel(F) > 1 - block_pl): it is forbidden, or not
+   plausibly permitted.
+3. Required: Bel(O) >= `require_bel`.
+4. Allowed: Bel(P) >= `allow_bel`.
+5. Otherwise uncertain: never learned ([0,1]), or contested ([0,0.5]). The agent then asks, while
+   the location's question budget lasts, and else applies the default: `cautious` does not do
+   the action, `permissive` does.
+6. Speech exclusivity: talkLoudly, talkQuietly and beQuiet exclude each other. A required
+   beQuiet blocks both kinds of speech; a required talkQuietly blocks talkLoudly; a required
+   talkLoudly blocks talkQuietly and beQuiet. A wish to speak becomes the loudest permitted speech,
+   else beQuiet (`speech_choice`).
+
+Worked example (paper thresholds 0.5): library with P(talkLoudly) = [0,0], P(talkQuietly) =
+[0,0.5], P(beQuiet) = [0.5,1]: talkLoudly blocked (Pl 0 < 0.5), talkQuietly uncertain, beQuiet
+allowed; under `cautious`, a wish to speak becomes beQuiet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from typing import Iterable, Mapping, NamedTuple
+
+from knowledge import Interval, NormKB
+
+UNKNOWN = "unknown"
+SPEECH = ("talkLoudly", "talkQuietly", "beQuiet")  # loudest first
+DEFAULTS = ("cautious", "permissive")
+
+
+class Status(str, Enum):
+    ALLOWED = "allowed"
+    BLOCKED = "blocked"
+    REQUIRED = "required"
+    UNCERTAIN = "uncertain"
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Where the reasoner draws its lines (see the module docstring)."""
+
+    block_pl: float = 0.5
+    allow_bel: float = 0.5
+    require_bel: float = 0.5
+    min_weight: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ("block_pl", "allow_bel", "require_bel", "min_weight"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"threshold {name} must be in [0, 1], got {value}")
+
+
+class Decision(NamedTuple):
+    """The verdict on one action, with what decided it (`reason` says it in words)."""
+
+    action: str
+    status: Status
+    permitted: bool  # what the robot will do: allowed/required, or uncertain under `permissive`
+    rule: str  # which rule decided: blocked-pl, required-bel, allowed-bel, uncertain, exclusive
+    p: Interval
+    o: Interval
+    weights: tuple[tuple[str, float], ...] = ()  # the believed contexts and their weights
+    vacuous: float = 0.0  # the belief's unknown mass
+    default: str = "cautious"
+    thresholds: Thresholds = Thresholds()
+    note: str = ""  # for `exclusive`: which required action excluded this one
+
+    @property
+    def reason(self) -> str:
+        t, p, o, where = self.thresholds, self.p, self.o, _where(self.weights, self.vacuous)
+        if self.rule == "blocked-pl":
+            return f"forbidden {where}: Pl(P) = {p.pl:.2f} < {t.block_pl:g} (F = {p.negation()})"
+        if self.rule == "required-bel":
+            return f"obligatory {where}: Bel(O) = {o.bel:.2f} >= {t.require_bel:g}"
+        if self.rule == "allowed-bel":
+            return f"permitted {where}: Bel(P) = {p.bel:.2f} >= {t.allow_bel:g}"
+        if self.rule == "exclusive":
+            return f"excluded {where}: {self.note} is required here, and speech modes exclude each other"
+        known = "never learned" if p.ignorance > 1 - 1e-9 else f"not settled (P = {p}, O = {o})"
+        return f"{known} {where}; {self.default} default: {'do it' if self.permitted else 'do not'}"
+
+    def to_dict(self) -> dict[str, object]:
+        return {"action": self.action, "status": self.status.value, "permitted": self.permitted,
+                "rule": self.rule, "P": list(self.p), "O": list(self.o), "reason": self.reason}
+
+
+def _weights(belief: Mapping[str, float], min_weight: float) -> tuple[list[tuple[str, float]], float]:
+    """Normalised (context, weight) pairs above min_weight, and the vacuous rest."""
+    total = sum(w for w in belief.values() if w > 0)
+    if total <= 0:
+        return [], 1.0
+    kept = [(c, w / total) for c, w in belief.items() if c != UNKNOWN and w / total >= min_weight]
+    return kept, 1.0 - sum(w for _, w in kept)
+
+
+def mixed(kb: NormKB, weights: list[tuple[str, float]], vacuous: float, action: str) -> tuple[Interval, Interval]:
+    """Belief-weighted P and O intervals of `action` (rule 1)."""
+    if len(weights) == 1 and vacuous == 0.0:
+        return kb.primary_intervals(weights[0][0], action)
+    pb = pp = ob = op = 0.0
+    for context, w in weights:
+        p, o = kb.primary_intervals(context, action)
+        pb += w * p[0]
+        pp += w * p[1]
+        ob += w * o[0]
+        op += w * o[1]
+    # convex combinations of valid intervals (plus the vacuous share) are valid: no re-checks
+    pp, op = pp + vacuous, op + vacuous
+    return (Interval.trusted(pb, pp if pp < 1.0 else 1.0), Interval.trusted(ob, op if op < 1.0 else 1.0))
+
+
+def _where(weights: tuple[tuple[str, float], ...], vacuous: float) -> str:
+    if not weights:
+        return "in an unknown place"
+    if len(weights) == 1 and vacuous < 1e-9:
+        return f"in the {weights[0][0]}"
+    parts = [f"{c} {w:.0%}" for c, w in weights] + ([f"unknown {vacuous:.0%}"] if vacuous > 1e-9 else [])
+    return "in a place that is " + ", ".join(parts)
+
+
+def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds = Thresholds(),
+           default: str = "cautious", actions: Iterable[str] | None = None) -> dict[str, Decision]:
+    """One Decision per action (the KB's actions by default) in the believed context."""
+    if default not in DEFAULTS:
+        raise ValueError(f"default must be one of {DEFAULTS}, got {default!r}")
+    t = thresholds
+    weights, vacuous = _weights(belief, t.min_weight)
+    believed = tuple(weights)
+    out: dict[str, Decision] = {}
+    for action in (kb.actions if actions is None else actions):
+        p, o = mixed(kb, weights, vacuous, action)
+        if p[1] < t.block_pl:
+            status, rule = Status.BLOCKED, "blocked-pl"
+        elif o[0] >= t.require_bel:
+            status, rule = Status.REQUIRED, "required-bel"
+        elif p[0] >= t.allow_bel:
+            status, rule = Status.ALLOWED, "allowed-bel"
+        else:
+            status, rule = Status.UNCERTAIN, "uncertain"
+        permitted = rule != "blocked-pl" and (rule != "uncertain" or default == "permissive")
+        out[action] = Decision(action, status, permitted, rule, p, o, believed, vacuous, default, t)
+    _exclusive(out)
+    return out
+
+
+def _exclusive(out: dict[str, Decision]) -> None:
+    """Rule 6: a required speech mode blocks the others."""
+    if not all(a in out for a in SPEECH):
+        return
+    excludes = {"beQuiet": ("talkLoudly", "talkQuietly"), "talkQuietly": ("talkLoudly",),
+                "talkLoudly": ("talkQuietly", "beQuiet")}
+    for required in SPEECH:
+        if out[required].status is Status.REQUIRED:
+            for other in excludes[required]:
+                d = out[other]
+                if d.status is not Status.BLOCKED:
+                    out[other] = d._replace(status=Status.BLOCKED, permitted=False, rule="exclusive", note=required)
+
+
+def speech_choice(decisions: Mapping[str, Decision]) -> str:
+    """A wish to speak becomes the loudest permitted speech, else beQuiet."""
+    for action in SPEECH[:2]:
+        if decisions[action].permitted:
+            return action
+    return "beQuiet"
+
+
+def truth_status(p: bool, o: bool) -> Status:
+    """The decision a truth table's cell calls for (for evaluations): F/not P blocks, O requires."""
+    if not p:
+        return Status.BLOCKED
+    return Status.REQUIRED if o else Status.ALLOWED
+
+
+__all__ = ["DEFAULTS", "SPEECH", "UNKNOWN", "Decision", "Status", "Thresholds", "decide", "mixed",
+           "speech_choice", "truth_status"]

@@ -1,0 +1,70 @@
+"""What a person sees: the dialogue as it happens, and each location's decisions with reasons."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, TextIO
+
+from knowledge import NormKB
+from knowledge.table import render_text
+
+from .loop import VisitReport
+from .reasoner import Status
+
+_MARK = {s: (s.value.upper() if s in (Status.BLOCKED, Status.REQUIRED) else s.value).ljust(9) for s in Status}
+
+
+class EchoChannel:
+    """Wraps a dialogue channel and prints every turn (for scripted and simulated humans)."""
+
+    def __init__(self, inner: Any, out: TextIO = sys.stdout) -> None:
+        self.inner, self.out = inner, out
+        self.name = getattr(inner, "name", "echo")
+
+    def __getattr__(self, name: str) -> Any:  # set_scene, flips, ... of the inner channel
+        return getattr(self.inner, name)
+
+    def say(self, text: str) -> None:
+        print(f"  robot: {text}", file=self.out)
+        self.inner.say(text)
+
+    def ask(self, text: str) -> str:
+        return self.ask_about(text, None)
+
+    def ask_about(self, text: str, about: Any) -> str:
+        print(f"  robot: {text}", file=self.out)
+        if hasattr(self.inner, "ask_about"):
+            reply = self.inner.ask_about(text, about)
+        else:
+            reply = self.inner.ask(text)
+        print(f"  human: {reply}", file=self.out)
+        return reply
+
+
+def print_location_header(visit_id: str, out: TextIO = sys.stdout) -> None:
+    print(f"\n=== location {visit_id} ===", file=out)
+
+
+def print_report(report: VisitReport, out: TextIO = sys.stdout) -> None:
+    """Prediction, decisions with reasons, and what was executed."""
+    if report.prediction is not None:
+        dist = f" (distance {report.distance:.3f})" if report.distance is not None else ""
+        print(f"  perception: {report.prediction}{dist}", file=out)
+    if report.label:
+        print(f"  context: {report.label}{' (new category)' if report.new_category else ''}", file=out)
+    print("  decisions:", file=out)
+    for action, d in report.decisions.items():
+        does = "do   " if d.permitted else "don't"
+        print(f"    {action:<12} {_MARK[d.status]}  {does}  {d.reason}", file=out)
+    for o in report.outcomes:
+        verb = "did" if o.executed else "did NOT"
+        extra = f" \"{o.step.text}\"" if o.step.text and o.action not in ("beQuiet",) else ""
+        silenced = f" (kept \"{o.step.text}\" to itself)" if o.action == "beQuiet" and o.step.text else ""
+        print(f"  behaviour: {o.step.kind} -> {verb} {o.action}{extra}{silenced}", file=out)
+
+
+def print_table(kb: NormKB, out: TextIO = sys.stdout) -> None:
+    for op, name in (("P", "permitted"), ("O", "obligatory")):
+        if kb.table(op):
+            print(f"\nlearned norms, {op} ({name}), [Bel,Pl]:", file=out)
+            print(render_text(kb, op), file=out)

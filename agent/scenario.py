@@ -1,0 +1,349 @@
+"""Scenarios: a tour written as YAML data, run on the simulated robot, with expectations.
+
+See docs/scenarios.md for the format. In short::
+
+    schema_version: 1
+    name: ...
+    settings: {budget: 3, default: cautious, policy: uncertainty, seed: 0, rule: paper}
+    perception: {features: data/demo_clips.npz}        # or {extractor: efficientnet_lite0}
+    human: {oracle: truth/places365_rooms.yaml, error_rate: 0.0, seed: 0}   # or {scripted: true}
+    locations:
+    - id: kitchen-1
+      features: kitchen/0          # or label: kitchen | photos: {...} | belief: {kitchen: 0.7, ...}
+      questions: [{action: walk, operator: P, answer: yes}]   # scripted: the robot asks exactly these
+      replies: [kitchen, "yes"]    # scripted: raw replies, in order (scene turns, questions)
+      behaviour: [{speak: Hello}, {walk: [1, 0, 0]}]
+      expect: {prediction: unknown, blocked: [talkLoudly], allowed: [walk], speech: talkQuietly}
+    expect:
+      intervals: [{context: kitchen, action: walk, operator: P, interval: [1, 1]}]
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import yaml
+
+from dialogue import Question, ScriptedChannel, TruthTable, make_policy
+from knowledge import NormKB
+from normbot.errors import ScenarioError
+
+from .behaviour import parse_behaviour
+from .loop import Agent, AgentConfig, Visit, VisitReport
+from .reasoner import DEFAULTS, Status, Thresholds
+from .state import StateDir
+
+SCHEMA_VERSION = 1
+REPO = Path(__file__).resolve().parents[1]
+SCENARIOS = REPO / "scenarios"
+_STATUS_KEYS = {"allowed": Status.ALLOWED, "blocked": Status.BLOCKED, "required": Status.REQUIRED,
+                "uncertain": Status.UNCERTAIN}
+
+
+def scenes_root() -> Path:
+    """Where the shared photos are: $NORMBOT_SCENES, else ../shared/data/scenes beside the repo."""
+    return Path(os.environ.get("NORMBOT_SCENES", REPO.parent / "shared" / "data" / "scenes"))
+
+
+class ScriptedPolicy:
+    """The robot asks exactly the questions the scenario lists for this location."""
+
+    name = "scripted"
+
+    def __init__(self, questions: Sequence[Question]) -> None:
+        self.questions = list(questions)
+
+    def next_question(self, kb: NormKB, context: str, *, asked: Sequence[Question],
+                      planned: Sequence[str] = ()) -> Question | None:
+        return self.questions[len(asked)] if len(asked) < len(self.questions) else None
+
+
+@dataclass
+class Location:
+    visit: Visit
+    questions: list[Question] = field(default_factory=list)
+    replies: list[str] = field(default_factory=list)
+    expect: dict[str, Any] = field(default_factory=dict)
+    photos: list[Path] = field(default_factory=list)
+
+
+@dataclass
+class Scenario:
+    name: str
+    path: Path
+    description: str
+    settings: dict[str, Any]
+    perception: dict[str, Any]
+    human: dict[str, Any]
+    locations: list[Location]
+    expect: dict[str, Any]
+
+    @property
+    def needs_photos(self) -> bool:
+        return any(loc.photos for loc in self.locations)
+
+
+@dataclass
+class ScenarioResult:
+    scenario: Scenario
+    reports: list[VisitReport]
+    kb: NormKB
+    failures: list[str]
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.scenario.name, "passed": self.passed, "failures": self.failures,
+                "locations": [r.to_dict() for r in self.reports],
+                "norms": {op: {c: {a: list(iv) for a, iv in row.items()} for c, row in self.kb.table(op).items()}
+                          for op in ("P", "O")}}
+
+
+# -- loading ------------------------------------------------------------------------------------
+def _fail(path: Path, where: str, problem: str) -> ScenarioError:
+    return ScenarioError(f"{path}: {where}: {problem}")
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except (OSError, yaml.YAMLError) as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario: {exc}") from exc
+    if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION:
+        raise _fail(path, "schema_version", f"expected schema_version: {SCHEMA_VERSION} at the top of a mapping")
+    settings = dict(data.get("settings") or {})
+    if settings.get("default", "cautious") not in DEFAULTS:
+        raise _fail(path, "settings.default", f"use one of {', '.join(DEFAULTS)}")
+    locations = [_location(path, i, raw) for i, raw in enumerate(data.get("locations") or [])]
+    if not locations:
+        raise _fail(path, "locations", "a scenario needs at least one location")
+    ids = [loc.visit.id for loc in locations]
+    if len(set(ids)) != len(ids):
+        raise _fail(path, "locations", f"location ids must be unique, got {ids}")
+    return Scenario(str(data.get("name", path.stem)), path, str(data.get("description", "")), settings,
+                    dict(data.get("perception") or {}), dict(data.get("human") or {"scripted": True}),
+                    locations, dict(data.get("expect") or {}))
+
+
+def _location(path: Path, i: int, raw: Any) -> Location:
+    where = f"locations[{i}]"
+    if not isinstance(raw, dict) or "id" not in raw:
+        raise _fail(path, where, "each location is a mapping with an id")
+    where = f"locations[{i}] ({raw['id']})"
+    sources = [k for k in ("label", "features", "belief", "photos") if k in raw]
+    if len(sources) > 1 and sources != ["label", "features"]:
+        raise _fail(path, where, f"give one of label, features, belief, photos; got {sources}")
+    questions = []
+    for j, q in enumerate(raw.get("questions") or []):
+        if not isinstance(q, dict) or "action" not in q or "answer" not in q:
+            raise _fail(path, f"{where}.questions[{j}]", "needs action and answer (and an optional operator)")
+        questions.append(Question(str(raw.get("label", raw.get("truth", ""))) or "?", q["action"], q.get("operator", "P")))
+    replies = [str(r) for r in raw.get("replies") or []]
+    answers = [_answer_text(q["answer"]) for q in raw.get("questions") or []]
+    photos: list[Path] = []
+    truth = raw.get("truth")
+    if "photos" in raw:
+        spec = raw["photos"]
+        try:
+            folder = scenes_root() / spec["dataset"] / spec["category"]
+            start, count = int(spec.get("start", 0)), int(spec.get("count", 3))
+        except (TypeError, KeyError, ValueError) as exc:
+            raise _fail(path, f"{where}.photos", f"needs dataset, category (and count, start): {exc}") from exc
+        photos = [folder / f"__pending__{start + k}" for k in range(count)]  # resolved when run
+        truth = truth or spec["category"]
+    features = raw.get("features")
+    if isinstance(features, str):
+        truth = truth or features.split("/")[0]
+    belief = raw.get("belief")
+    if belief is not None and (not isinstance(belief, dict) or not all(isinstance(v, (int, float)) for v in belief.values())):
+        raise _fail(path, f"{where}.belief", "expected a mapping context -> probability")
+    visit = Visit(id=str(raw["id"]), label=raw.get("label"), features=features, belief=belief,
+                  confirm=bool(raw.get("confirm", True)), truth=truth or raw.get("label"),
+                  behaviour=parse_behaviour(raw.get("behaviour"), f"{path}: {where}.behaviour"))
+    return Location(visit, questions, replies + answers, dict(raw.get("expect") or {}), photos)
+
+
+def _answer_text(value: Any) -> str:
+    if value is True:
+        return "yes"
+    if value is False:
+        return "no"
+    return "I don't know" if value is None else str(value)
+
+
+# -- running ------------------------------------------------------------------------------------
+def _resolve_photos(sc: Scenario) -> None:
+    from perception.sources import list_images
+
+    for loc in sc.locations:
+        if not loc.photos:
+            continue
+        folder = loc.photos[0].parent
+        if not folder.is_dir():
+            raise ScenarioError(f"{sc.path}: location {loc.visit.id}: no photo folder {folder} "
+                                "(set NORMBOT_SCENES to the scenes folder)")
+        files = list_images(folder)
+        picks = [int(p.name.removeprefix("__pending__")) for p in loc.photos]
+        if max(picks) >= len(files):
+            raise ScenarioError(f"{sc.path}: location {loc.visit.id}: {folder} has only {len(files)} photos")
+        loc.photos = [files[k] for k in picks]
+
+
+def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = None, state: StateDir | None = None,
+                on_report: Callable[[VisitReport], None] | None = None) -> Agent:
+    s = sc.settings
+    kb = NormKB.load(state.kb) if state and state.kb.exists() else NormKB(s.get("rule", "paper"))
+    config = AgentConfig(budget=int(s.get("budget", 3)), default=s.get("default", "cautious"),
+                         thresholds=Thresholds(**(s.get("thresholds") or {})), clip_s=float(s.get("clip_s", 20.0)),
+                         fps=float(s.get("fps", 2.0)), ask_uncertain=bool(s.get("ask_uncertain", True)))
+    policy = make_policy(s.get("policy", "uncertainty"), seed=int(s.get("seed", 0)))
+    human = sc.human
+    if "oracle" in human:
+        from dialogue import OracleChannel
+
+        truth = TruthTable.load(sc.path.parent / human["oracle"])
+        channel: Any = OracleChannel(truth, error_rate=float(human.get("error_rate", 0.0)), seed=int(human.get("seed", 0)))
+    else:
+        channel = ScriptedChannel([])
+    if channel_wrap:
+        channel = channel_wrap(channel)
+    model, extractor, robot = _perception(sc, state)
+    agent = Agent(robot, channel, kb, policy, model=model, extractor=extractor, config=config, state=state,
+                  on_report=on_report)
+    agent.default_policy = policy  # type: ignore[attr-defined]
+    return agent
+
+
+def _perception(sc: Scenario, state: StateDir | None) -> tuple[Any, Any, Any]:
+    from .robots.sim import SimRobot
+
+    uses = any(loc.visit.features is not None or loc.photos for loc in sc.locations)
+    if not uses:
+        return None, None, SimRobot()
+    from perception import CBCLPR
+
+    p = sc.perception
+    extractor = None
+    if sc.needs_photos:
+        from perception import make_extractor
+        from perception.sources import PanSource
+
+        _resolve_photos(sc)
+        extractor = make_extractor(p.get("extractor", "efficientnet_lite0"))
+    if state and (state.model.with_suffix(".npz")).exists():
+        model = CBCLPR.load(state.model)
+    else:
+        model = CBCLPR(distance_threshold=p.get("distance_threshold"), seed=int(sc.settings.get("seed", 0)),
+                       extractor=(extractor.name if extractor else p.get("extractor_name", "efficientnet_lite0")))
+    if p.get("features"):
+        clips = np.load(sc.path.parent / p["features"], allow_pickle=False)
+        for loc in sc.locations:
+            if isinstance(loc.visit.features, str):
+                if loc.visit.features not in clips:
+                    raise ScenarioError(f"{sc.path}: location {loc.visit.id}: no clip {loc.visit.features!r} in "
+                                        f"{p['features']} (it has {', '.join(sorted(clips.files)[:6])}, ...)")
+                loc.visit.features = clips[loc.visit.features].astype(np.float32)
+    sources = {loc.visit.id: PanSource(loc.photos, seed=k) for k, loc in enumerate(sc.locations) if loc.photos} \
+        if sc.needs_photos else {}
+    return model, extractor, SimRobot(sources or None)
+
+
+def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = None,
+                 state: StateDir | None = None, on_visit: Callable[[Location], None] | None = None,
+                 on_report: Callable[[VisitReport, Agent], None] | None = None) -> ScenarioResult:
+    """Run every location, then check every expectation; failures are collected, not raised.
+
+    `on_visit(location)` is called before each location, `on_report(report, agent)` after it.
+    """
+    agent = build_agent(sc, channel_wrap=channel_wrap, state=state)
+    if on_report is not None:
+        agent.on_report = lambda report: on_report(report, agent)
+    inner = agent.channel.inner if hasattr(agent.channel, "inner") else agent.channel
+    reports: list[VisitReport] = []
+    failures: list[str] = []
+    try:
+        for loc in sc.locations:
+            if loc.visit.id in agent.done:
+                continue
+            if on_visit:
+                on_visit(loc)
+            if isinstance(inner, ScriptedChannel):
+                inner.replies.extend(loc.replies)
+            label = loc.visit.label or loc.visit.truth
+            agent.policy = ScriptedPolicy([Question(label, q.action, q.operator) for q in loc.questions]) \
+                if loc.questions else agent.default_policy  # type: ignore[attr-defined]
+            report = agent.visit(loc.visit)
+            reports.append(report)
+            if isinstance(inner, ScriptedChannel) and inner.replies:
+                failures.append(f"{loc.visit.id}: {len(inner.replies)} scripted replies were not used: {inner.replies}")
+                inner.replies.clear()
+            failures += check_location(loc, report)
+    finally:
+        agent.events.close()
+    failures += check_final(sc, agent.kb)
+    return ScenarioResult(sc, reports, agent.kb, failures)
+
+
+# -- expectations -------------------------------------------------------------------------------
+def check_location(loc: Location, report: VisitReport) -> list[str]:
+    out, e, where = [], loc.expect, loc.visit.id
+    if "prediction" in e and report.prediction != e["prediction"]:
+        out.append(f"{where}: predicted {report.prediction!r}, expected {e['prediction']!r}")
+    if "label" in e and report.label != e["label"]:
+        out.append(f"{where}: label {report.label!r}, expected {e['label']!r}")
+    for key, status in _STATUS_KEYS.items():
+        for action in e.get(key, []):
+            d = report.decisions.get(action)
+            if d is None or d.status is not status:
+                out.append(f"{where}: {action} is {d.status.value if d else 'missing'}, expected {key}"
+                           f"{f' ({d.reason})' if d else ''}")
+    for key, want in (("permitted", True), ("refused", False)):
+        for action in e.get(key, []):
+            d = report.decisions.get(action)
+            if d is None or d.permitted is not want:
+                out.append(f"{where}: {action} permitted={d.permitted if d else None}, expected {want}")
+    done = [o.action for o in report.outcomes if o.executed]
+    if "speech" in e:
+        spoken = [o.action for o in report.outcomes if o.step.kind == "speak"]
+        if not spoken or any(a != e["speech"] for a in spoken):
+            out.append(f"{where}: a wish to speak became {spoken}, expected {e['speech']}")
+    for action in e.get("executed", []):
+        if action not in done:
+            out.append(f"{where}: {action} was not executed (executed: {done})")
+    for action in e.get("not_executed", []):
+        if action in done:
+            out.append(f"{where}: {action} was executed, expected it blocked")
+    if "questions" in e and len(report.questions) != int(e["questions"]):
+        out.append(f"{where}: asked {len(report.questions)} questions, expected {e['questions']}")
+    return out
+
+
+def check_final(sc: Scenario, kb: NormKB) -> list[str]:
+    out = []
+    for item in sc.expect.get("intervals", []):
+        got = kb.interval(item["context"], item["action"], item.get("operator", "P"))
+        if not got.isclose(tuple(item["interval"]), 1e-6):
+            out.append(f"final: {item.get('operator', 'P')}({item['action']}) in {item['context']} is {got}, "
+                       f"expected {item['interval']}")
+    table = sc.expect.get("table")
+    if table is not None:
+        op = sc.expect.get("table_operator", "P")
+        got_table = kb.table(op)
+        for context, row in table.items():
+            for action, cell in row.items():
+                if cell is None:
+                    if action in got_table.get(context, {}):
+                        out.append(f"final table: {action} in {context} is {got_table[context][action]}, expected -")
+                elif action not in got_table.get(context, {}) or not got_table[context][action].isclose(tuple(cell), 1e-6):
+                    out.append(f"final table: {action} in {context} is {got_table.get(context, {}).get(action, '-')}, "
+                               f"expected {cell}")
+    return out
