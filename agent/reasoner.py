@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
-from typing import Iterable, Mapping, NamedTuple
+from typing import Iterable, Mapping, NamedTuple, Sequence
 
 from knowledge import Interval, NormKB
 
@@ -103,20 +103,24 @@ def _weights(belief: Mapping[str, float], min_weight: float) -> tuple[list[tuple
     return kept, 1.0 - sum(w for _, w in kept)
 
 
-def mixed(kb: NormKB, weights: list[tuple[str, float]], vacuous: float, action: str) -> tuple[Interval, Interval]:
-    """Belief-weighted P and O intervals of `action` (rule 1)."""
-    if len(weights) == 1 and vacuous == 0.0:
-        return kb.primary_intervals(weights[0][0], action)
-    pb = pp = ob = op = 0.0
-    for context, w in weights:
-        p, o = kb.primary_intervals(context, action)
-        pb += w * p[0]
-        pp += w * p[1]
-        ob += w * o[0]
-        op += w * o[1]
-    # convex combinations of valid intervals (plus the vacuous share) are valid: no re-checks
-    pp, op = pp + vacuous, op + vacuous
-    return (Interval.trusted(pb, pp if pp < 1.0 else 1.0), Interval.trusted(ob, op if op < 1.0 else 1.0))
+def mixed(kb: NormKB, weights: Sequence[tuple[str, float]], vacuous: float) -> list[tuple[Interval, Interval]]:
+    """Belief-weighted (P, O) of every action, in kb.actions order (rule 1)."""
+    rows = [(kb.closed_intervals(c), w) for c, w in weights]
+    if len(rows) == 1 and vacuous == 0.0:
+        return list(rows[0][0])
+    out = []
+    for i in range(len(kb.actions)):
+        pb = pp = ob = op = 0.0
+        for row, w in rows:
+            p, o = row[i]
+            pb += w * p[0]
+            pp += w * p[1]
+            ob += w * o[0]
+            op += w * o[1]
+        # convex combinations of valid intervals (plus the vacuous share) are valid: no re-checks
+        pp, op = pp + vacuous, op + vacuous
+        out.append((Interval.trusted(pb, pp if pp < 1.0 else 1.0), Interval.trusted(ob, op if op < 1.0 else 1.0)))
+    return out
 
 
 def _where(weights: tuple[tuple[str, float], ...], vacuous: float) -> str:
@@ -137,8 +141,10 @@ def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds = 
     weights, vacuous = _weights(belief, t.min_weight)
     believed = tuple(weights)
     out: dict[str, Decision] = {}
-    for action in (kb.actions if actions is None else actions):
-        p, o = mixed(kb, weights, vacuous, action)
+    wanted = None if actions is None else set(actions)
+    for action, (p, o) in zip(kb.actions, mixed(kb, weights, vacuous)):
+        if wanted is not None and action not in wanted:
+            continue
         if p[1] < t.block_pl:
             status, rule = Status.BLOCKED, "blocked-pl"
         elif o[0] >= t.require_bel:

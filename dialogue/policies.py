@@ -9,13 +9,19 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
 - `uncertainty` (default): the question whose answer is expected to change the robot's decisions
   most. Score of a candidate (action a, operator family f), see docs/dialogue.md:
 
-      score = w_f * w_plan(a) * v,   v = (1 + u) / 2              if no answer bears on the norm yet
-                                     v = (u + k) / 2 + c / (1 + n)  otherwise
+      score = w_f * w_plan(a) * v,   v = (1 + u) / 2                          if never asked
+                                     v = max((u + k) / 2, 2 c P_wrong)         otherwise
       u = Pl - Bel (ignorance),  k = 2 min(yes, no) / (yes + no) (conflict in the evidence log)
-      n = answers bearing on the norm, c = confirm_weight (default 0.25): a norm known from a
-      single answer is worth re-asking once nothing is unknown any more (a human can be wrong;
-      under the paper's rule one answer is already categorical, [1,1] or [0,0])
-      w_f = 1 (permission), obligation_weight (obligation, default 0.5)
+      P_wrong = the chance that the majority answer is wrong for a human who errs with
+      probability eps (`chance_wrong`), eps estimated from the disagreements in the whole KB
+      (`human_error_rate`); c = confirm_weight (default 1). Under the paper's rule one answer
+      is already categorical ([1,1] or [0,0]): this term is what makes a fallible human's single
+      answers worth confirming, and it fades when the human never contradicts themselves.
+      w_f = 1 (permission); for obligation, obligation_weight (0.5) x 2 x max(0, r (1 - eps) -
+      (1 - r) eps), r = the rate of yes answers to obligation questions so far ((yes + 1) /
+      (asked + 2), `obligation_rate`): an unasked obligation is decided "not required", so
+      asking pays when it is one and the human says so (r (1 - eps)) and costs when it is not
+      and the human wrongly says yes ((1 - r) eps)
       w_plan(a) = planned_weight (default 2) if a is in `planned`, else 1
 
   Only candidates with score > min_score (default 0) are asked; ties go to the never-asked norm,
@@ -85,7 +91,8 @@ def _informative(kb: "NormKB", context: str, action: str, family: str) -> list[A
     return [ev for ev in kb.evidence_for(context, action, family) if ev.answer is not None]
 
 
-def _conflict_of(records: Sequence[Any], family: str) -> float:
+def _counts(records: Sequence[Any], family: str) -> tuple[int, int]:
+    """(yes, no) answers for the family's norm, F answers read with their polarity inverted."""
     yes = no = 0
     for ev in records:
         polarity = _POLARITY.get((family, ev.operator, ev.answer))
@@ -93,7 +100,55 @@ def _conflict_of(records: Sequence[Any], family: str) -> float:
             yes += 1
         elif polarity is False:
             no += 1
+    return yes, no
+
+
+def _conflict_of(records: Sequence[Any], family: str) -> float:
+    yes, no = _counts(records, family)
     return 0.0 if yes + no == 0 else 2.0 * min(yes, no) / (yes + no)
+
+
+def human_error_rate(kb: "NormKB", prior: tuple[float, float] = (0.5, 10.0)) -> float:
+    """An estimate of how often the human answers wrong, from the disagreements in the KB.
+
+    Over every norm asked more than once, the minority answers count as errors; with a prior of
+    `prior[0]` errors in `prior[1]` answers: eps = (minority + a) / (answers + b). A human who
+    never contradicts themselves drives eps toward 0; one who does, toward their error rate.
+    """
+    a, b = prior
+    tally: dict[tuple[str, str, str], list[int]] = {}
+    for ev in kb.evidence:
+        if ev.answer is None:
+            continue
+        for family in ("P", "O"):
+            polarity = _POLARITY.get((family, ev.operator, ev.answer))
+            if polarity is not None:
+                yes_no = tally.setdefault((ev.context, ev.action, family), [0, 0])
+                yes_no[0 if polarity else 1] += 1
+    minority = answers = 0
+    for yes, no in tally.values():
+        if yes + no > 1:
+            minority += min(yes, no)
+            answers += yes + no
+    return min((minority + a) / (answers + b), 0.5)
+
+
+def obligation_rate(kb: "NormKB") -> float:
+    """How often an obligation question was answered yes in this KB, (yes + 1) / (asked + 2)."""
+    yes = asked = 0
+    for ev in kb.evidence:
+        if ev.operator == "O" and ev.answer is not None:
+            asked += 1
+            yes += ev.answer
+    return (yes + 1) / (asked + 2)
+
+
+def chance_wrong(yes: int, no: int, eps: float) -> float:
+    """P(the majority answer is wrong) for a human wrong with probability eps, even prior."""
+    if eps <= 0.0:
+        return 0.0 if yes != no else 0.5
+    odds = (eps / (1.0 - eps)) ** abs(yes - no)
+    return odds / (1.0 + odds)
 
 
 def conflict(kb: "NormKB", context: str, action: str, family: str) -> float:
@@ -143,7 +198,7 @@ class UncertaintyPolicy:
         operators: Sequence[str] = OPERATORS,
         planned_weight: float = 2.0,
         obligation_weight: float = 0.5,
-        confirm_weight: float = 0.25,
+        confirm_weight: float = 1.0,
         min_score: float = 0.0,
         seed: int = 0,
     ) -> None:
@@ -158,6 +213,7 @@ class UncertaintyPolicy:
         if confirm_weight < 0:
             raise DialogueError("confirm_weight must be >= 0")
         self.confirm_weight = float(confirm_weight)
+        self._eps_cache: tuple[int, int, float, float] = (-1, -1, 0.0, 0.5)
         self.min_score = float(min_score)
         self.seed = seed  # unused: the policy is deterministic; kept so make_policy(seed=...) works
         self._implied_cache: dict[tuple[Any, ...], bool | None] = {}
@@ -193,6 +249,10 @@ class UncertaintyPolicy:
         if "O" in self.operators:
             families.append("O")
         ranked: list[tuple[float, int, int, int, Question]] = []
+        eps, o_rate = self._rates(kb)
+        # an unasked obligation is decided "not required": asking pays when it is one and the
+        # human says so, and costs when it is not and the human wrongly says yes
+        o_weight = self.obligation_weight * 2.0 * max(0.0, o_rate * (1.0 - eps) - (1.0 - o_rate) * eps)
         for index, action in enumerate(kb.actions):
             for f_index, family in enumerate(families):
                 if (action, family) in done:
@@ -203,9 +263,13 @@ class UncertaintyPolicy:
                     continue
                 interval = kb.interval(context, action, family)
                 u = interval.pl - interval.bel
-                value = (1.0 + u) / 2.0 if fresh else (
-                    (u + _conflict_of(records, family)) / 2.0 + self.confirm_weight / (1 + len(records)))
-                weight = (1.0 if family == "P" else self.obligation_weight) * (
+                if fresh:
+                    value = (1.0 + u) / 2.0
+                else:
+                    yes, no = _counts(records, family)
+                    k = 0.0 if yes + no == 0 else 2.0 * min(yes, no) / (yes + no)
+                    value = max((u + k) / 2.0, 2.0 * self.confirm_weight * chance_wrong(yes, no, eps))
+                weight = (1.0 if family == "P" else o_weight) * (
                     self.planned_weight if action in planned_set else 1.0
                 )
                 score = weight * value
@@ -215,6 +279,14 @@ class UncertaintyPolicy:
                 ranked.append((score, 0 if fresh else 1, index, f_index, Question(context, action, operator)))
         ranked.sort(key=lambda r: (-r[0], r[1], r[2], r[3]))
         return [(r[0], r[4]) for r in ranked]
+
+    def _rates(self, kb: "NormKB") -> tuple[float, float]:
+        """(human_error_rate, obligation_rate) of the KB, recomputed only when it has new evidence."""
+        key = (id(kb), len(kb))
+        if self._eps_cache[:2] != key:
+            eps = human_error_rate(kb) if self.confirm_weight else 0.0
+            self._eps_cache = (*key, eps, obligation_rate(kb))
+        return self._eps_cache[2], self._eps_cache[3]
 
     def _permission_form(self, bel_plus_pl: float) -> str:
         if "P" not in self.operators:

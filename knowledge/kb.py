@@ -105,6 +105,7 @@ class NormKB:
         self._norms: dict[tuple[str, str, str], Interval] = {}
         self._rows: dict[str, Row] = {}
         self._by_pair: dict[tuple[str, str], list[str]] | None = {}  # None: to be rebuilt from _rows
+        self._closed: dict[str, tuple[tuple[Interval, Interval], ...]] = {}  # closed_intervals' cache
         for name in actions:
             self.add_action(name, ACTION_DESCRIPTIONS.get(name, ""))
 
@@ -126,6 +127,7 @@ class NormKB:
         if not isinstance(name, str) or not name.strip():
             raise KnowledgeBaseError(f"an action name must be a non-empty string, got {name!r}")
         self._actions[name] = description or self._actions.get(name, "")
+        self._closed.clear()
 
     def add_context(self, name: str, is_a: str | None = None) -> None:
         """Register a context, optionally as a kind of `is_a` (whose norms it inherits)."""
@@ -145,6 +147,7 @@ class NormKB:
                 raise KnowledgeBaseError(f"{context} is_a {parent} would make a cycle in the hierarchy")
             node = self._parents.get(node)
         self._parents[context] = parent
+        self._closed.clear()
 
     def parent(self, context: str) -> str | None:
         return self._parents.get(context)
@@ -201,6 +204,8 @@ class NormKB:
         self._pairs().setdefault((ev.context, ev.action), []).append(ev.id)
         for op, iv in new:
             self._norms[(ev.context, ev.action, op)] = iv
+        if new:
+            self._closed.clear()  # inheritance: a context's change reaches its descendants
         return True
 
     def _check_evidence(self, ev: Evidence) -> None:
@@ -271,6 +276,14 @@ class NormKB:
             p = p or self._primary(context, action, "P")[0]
             o = o or self._primary(context, action, "O")[0]
         return deontic.close(p or VACUOUS, o or VACUOUS)
+
+    def closed_intervals(self, context: str) -> tuple[tuple[Interval, Interval], ...]:
+        """(P, O) of every action (in `actions` order) in `context`, cached until the KB changes:
+        the reasoner's hot path."""
+        row = self._closed.get(context)
+        if row is None:
+            row = self._closed[context] = tuple(self.primary_intervals(context, a) for a in self._actions)
+        return row
 
     def norm(self, context: str, action: str, operator: str = "P") -> Norm:
         interval = self.interval(context, action, operator)

@@ -123,28 +123,39 @@ def test_uncertainty_prefers_conflicted_norms_over_certain_ones() -> None:
 
 
 def test_single_answers_are_confirmed_once_nothing_is_unknown() -> None:
+    from dialogue.policies import chance_wrong, human_error_rate
+
     kb = answered(*all_permissions_certain())
     kb.add_answer(C, "walk", "P", True)  # walk has two answers, the others one each
     policy = UncertaintyPolicy(operators=("P", "F"))
     scores = dict((q.action, s) for s, q in policy.scores(kb, C))
     assert scores["walk"] < scores["talkLoudly"] == scores["listen"]
-    assert scores["listen"] == 0.25 / 2  # c / (1 + n) with n = 1
+    eps = human_error_rate(kb)  # no disagreement yet: the prior, 0.5 errors in 10 + 2 answers
+    assert eps == pytest.approx(0.5 / 12)
+    assert scores["listen"] == pytest.approx(2 * chance_wrong(1, 0, eps))
 
 
-def test_conflict_in_the_evidence_log_counts_under_dempster() -> None:
-    kb = answered(("watch", "P", True), ("watch", "P", True),
-                  ("listen", "P", True), ("listen", "P", False), rule="dempster")
-    assert conflict(kb, C, "listen", "P") == 1.0 and conflict(kb, C, "watch", "P") == 0.0
-    policy = UncertaintyPolicy(operators=("P", "F"))
-    ranked = [q.action for _, q in policy.scores(kb, C)]
-    assert ranked.index("listen") < ranked.index("watch")
-    fresh = [a for a in PEPPER_ACTIONS if a not in ("watch", "listen")]
-    assert ranked[: len(fresh)] == fresh  # never-asked first
+def test_error_rate_estimate_and_chance_wrong() -> None:
+    from dialogue.policies import chance_wrong, human_error_rate
+
+    kb = answered(("walk", "P", True), ("walk", "P", False), ("walk", "P", True),
+                  ("listen", "P", True), ("listen", "P", True))
+    assert human_error_rate(kb) == pytest.approx((1 + 0.5) / (5 + 10))
+    assert chance_wrong(1, 1, 0.1) == 0.5 and chance_wrong(3, 0, 0.0) == 0.0
+    assert chance_wrong(1, 0, 0.1) == pytest.approx(0.1)
+    assert chance_wrong(2, 0, 0.1) == pytest.approx(0.01 / (0.01 + 0.81))
 
 
-def test_conflict_reads_f_answers_as_permission() -> None:
-    kb = answered(("walk", "P", True), ("walk", "F", True))
-    assert conflict(kb, C, "walk", "P") == 1.0
+def test_obligations_are_not_asked_of_a_noisy_human_when_they_are_rare() -> None:
+    kb = answered(*all_permissions_certain())
+    for action in PEPPER_ACTIONS:  # every obligation asked so far was a no; the human contradicts often
+        kb.add_answer("elsewhere", action, "O", False)
+        kb.add_answer("elsewhere", action, "P", True)
+        kb.add_answer("elsewhere", action, "P", False)
+    offered = [q.operator for _, q in UncertaintyPolicy().scores(kb, C)]
+    assert "O" not in offered
+    quiet = answered(*all_permissions_certain())  # a consistent human: obligations are asked
+    assert "O" in [q.operator for _, q in UncertaintyPolicy().scores(quiet, C)]
 
 
 def test_implied_answers_are_skipped() -> None:

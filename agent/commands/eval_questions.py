@@ -1,0 +1,58 @@
+"""`normbot eval questions`: compare question policies with a simulated (oracle) human."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from agent.evaluate import eval_questions
+    from dialogue import TruthTable
+
+    if args.tours < 1 or args.visits < 1 or args.budget < 0 or not 0.0 <= args.noise <= 1.0:
+        print("normbot: error: need --tours >= 1, --visits >= 1, --budget >= 0 and 0 <= --noise <= 1", file=sys.stderr)
+        return 2
+    truth = TruthTable.load(args.truth)
+    bar = tqdm(total=args.tours, desc=f"{args.policy} tours", disable=not sys.stderr.isatty(), leave=False)
+    result = eval_questions(truth, policy=args.policy, tours=args.tours, noise=args.noise, visits=args.visits,
+                            budget=args.budget, seed=args.seed, default=args.default, progress=lambda k: bar.update(1))
+    bar.close()
+    q, qp = result["questions_to_all_correct"], result["questions_to_all_permissions_correct"]
+    fmt = lambda s: (f"median {s['median']:g}, mean {s['mean']:.1f} questions (reached in {s['reached']:.0%} of tours)"  # noqa: E731
+                     if s["median"] is not None else "never reached")
+    print(f"policy {args.policy}, noise {args.noise:g}, {args.tours} tours of {result['locations']} locations "
+          f"({len(truth.contexts)} contexts x {args.visits} visits, budget {args.budget})")
+    curve = " ".join(f"{x:.2f}" for x in result["accuracy_after_location"])
+    print(f"decision accuracy after each location: {curve}")
+    print(f"final decision accuracy: {result['final_accuracy']:.3f}; permission accuracy: "
+          f"{result['final_permission_accuracy']:.3f}")
+    print(f"to all-correct decisions: {fmt(q)}")
+    print(f"to all-correct permissions: {fmt(qp)}")
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def register_eval(eval_sub: argparse._SubParsersAction) -> None:
+    p = eval_sub.add_parser(
+        "questions", help="questions a policy needs until the robot decides right (oracle human)",
+        description="Random tours of a truth table's contexts with a simulated human who answers from the "
+        "table (wrong with probability --noise). After each location the reasoner decides every action in "
+        "every context; reports the accuracy curve and the questions asked to reach all-correct decisions.")
+    p.add_argument("--truth", type=Path, required=True, metavar="FILE",
+                   help="a truth table, e.g. scenarios/truth/paper_contexts.yaml")
+    p.add_argument("--policy", choices=["random", "uncertainty"], default="uncertainty")
+    p.add_argument("--tours", type=int, default=50, help="number of random tours (default 50)")
+    p.add_argument("--noise", type=float, default=0.0, help="the human's error rate (default 0)")
+    p.add_argument("--visits", type=int, default=4, help="visits per context in a tour (default 4)")
+    p.add_argument("--budget", type=int, default=3, help="questions per location (default 3)")
+    p.add_argument("--default", choices=["cautious", "permissive"], default="cautious")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path, metavar="OUT", help="write all figures to OUT as JSON")
+    p.set_defaults(func=_run)

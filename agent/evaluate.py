@@ -1,0 +1,89 @@
+"""`eval questions`: how fast each question policy teaches the robot to decide right.
+
+Over random tours of a truth table's contexts (each context visited `visits` times, in random
+order; the label is given), an oracle human answers each question from the table, wrong with
+probability `noise`. After every location the reasoner decides every action in every context of
+the table; a decision is correct when it is the one the table calls for (F / not P: blocked,
+O: required, else allowed; an uncertain decision is never correct). We report the mean
+accuracy after each location and the questions asked until every decision was right.
+
+Because the paper's `random` policy asks only about permission, it can never learn an
+obligation; the same figures are also given for permission alone (may the robot do it or not:
+the decision's `permitted` against the table's P), where both policies can reach 100%.
+"""
+
+from __future__ import annotations
+
+import random
+import statistics
+from typing import Any, Callable
+
+from dialogue import OracleChannel, TruthTable, ask_norms, make_policy
+from knowledge import NormKB
+
+from .reasoner import Status, decide, truth_status
+
+
+def _score(kb: NormKB, truth: TruthTable, default: str) -> tuple[float, float]:
+    right = permitted_right = total = 0
+    for context in truth.contexts:
+        decisions = decide(kb, {context: 1.0}, default=default)
+        for action in truth.actions(context):
+            want = truth_status(truth.answer(context, action, "P"), truth.answer(context, action, "O"))
+            d = decisions[action]
+            right += d.status is want
+            permitted_right += d.permitted == (want is not Status.BLOCKED)
+            total += 1
+    return right / total, permitted_right / total
+
+
+def run_tour(truth: TruthTable, policy_name: str, *, seed: int, noise: float, visits: int, budget: int,
+             default: str = "cautious", rule: str = "paper") -> dict[str, Any]:
+    rng = random.Random(seed)
+    order = [c for c in truth.contexts for _ in range(visits)]
+    rng.shuffle(order)
+    kb = NormKB(rule)
+    policy = make_policy(policy_name, seed=seed)
+    human = OracleChannel(truth, error_rate=noise, seed=seed + 7919)
+    acc, perm, asked = [], [], []
+    total = 0
+    for k, context in enumerate(order):
+        human.set_scene(context)
+        kb.add_context(context)
+        total += len(ask_norms(human, kb, context, policy, budget=budget, location=f"{context}-{k}", source="oracle"))
+        a, p = _score(kb, truth, default)
+        acc.append(a)
+        perm.append(p)
+        asked.append(total)
+    first = lambda curve: next((asked[i] for i, x in enumerate(curve) if x >= 1.0 - 1e-12), None)  # noqa: E731
+    return {"accuracy": acc, "permission_accuracy": perm, "questions": asked,
+            "to_all_correct": first(acc), "to_all_permissions_correct": first(perm), "wrong_answers": human.flips}
+
+
+def _summary(values: list[int | None]) -> dict[str, Any]:
+    reached = [v for v in values if v is not None]
+    return {"reached": len(reached) / len(values), "median": statistics.median(reached) if reached else None,
+            "mean": statistics.fmean(reached) if reached else None}
+
+
+def eval_questions(truth: TruthTable, *, policy: str = "uncertainty", tours: int = 50, noise: float = 0.0,
+                   visits: int = 4, budget: int = 3, seed: int = 0, default: str = "cautious",
+                   progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+    runs = []
+    for t in range(tours):
+        runs.append(run_tour(truth, policy, seed=seed + t, noise=noise, visits=visits, budget=budget, default=default))
+        if progress:
+            progress(t + 1)
+    n = len(runs[0]["accuracy"])
+    mean_curve = lambda key: [statistics.fmean(r[key][i] for r in runs) for i in range(n)]  # noqa: E731
+    return {
+        "policy": policy, "tours": tours, "noise": noise, "visits": visits, "budget": budget, "seed": seed,
+        "contexts": truth.contexts, "locations": n,
+        "accuracy_after_location": mean_curve("accuracy"),
+        "permission_accuracy_after_location": mean_curve("permission_accuracy"),
+        "final_accuracy": statistics.fmean(r["accuracy"][-1] for r in runs),
+        "final_permission_accuracy": statistics.fmean(r["permission_accuracy"][-1] for r in runs),
+        "questions_to_all_correct": _summary([r["to_all_correct"] for r in runs]),
+        "questions_to_all_permissions_correct": _summary([r["to_all_permissions_correct"] for r in runs]),
+        "questions_asked": statistics.fmean(r["questions"][-1] for r in runs),
+    }
