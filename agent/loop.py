@@ -18,7 +18,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from dialogue import Question, Transcript, ask_norms, confirm_scene, say_via
+from dialogue import Question, ScriptedPolicy, Transcript, ask_norms, confirm_scene, say_via
 from knowledge import NormKB
 from normbot.errors import NormbotError
 
@@ -71,23 +71,6 @@ class VisitReport:
             "decisions": {a: d.to_dict() for a, d in self.decisions.items()},
             "outcomes": [o.to_dict() for o in self.outcomes], "timing_s": self.timing_s,
         }
-
-
-class TargetedPolicy:
-    """Asks P about the given actions, in order (the loop's follow-up on uncertain planned actions)."""
-
-    name = "targeted"
-
-    def __init__(self, actions: Sequence[str]) -> None:
-        self.actions = list(actions)
-
-    def next_question(self, kb: NormKB, context: str, *, asked: Sequence[Question],
-                      planned: Sequence[str] = ()) -> Question | None:
-        done = {q.action for q in asked}
-        for a in self.actions:
-            if a not in done:
-                return Question(context, a, "P")
-        return None
 
 
 class Agent:
@@ -191,7 +174,8 @@ class Agent:
         unsure = [a for a in planned if decisions[a].status is Status.UNCERTAIN]
         if cfg.ask_uncertain and label is not None and left > 0 and unsure:
             asked = {q.action for q, _ in report.questions if q.operator in ("P", "F")}
-            follow = ask_norms(self.channel, self.kb, label, TargetedPolicy([a for a in unsure if a not in asked]),
+            follow = ask_norms(self.channel, self.kb, label,
+                               ScriptedPolicy([Question(label, a, "P") for a in unsure if a not in asked]),
                                budget=left, location=report.id, transcript=self.transcript)
             report.questions += follow
             if follow:
@@ -208,7 +192,7 @@ class Agent:
         if self.state is None:
             return
         self.kb.save(self.state.kb)
-        if self.model is not None:
+        if self.model is not None and self.model.is_fitted:
             self.model.save(self.state.model)
         self.state.mark_done(self.done)
 

@@ -23,12 +23,12 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 import yaml
 
-from dialogue import Question, ScriptedChannel, TruthTable, make_policy
+from dialogue import Question, ScriptedChannel, ScriptedPolicy, TruthTable, make_policy
 from knowledge import NormKB
 from normbot.errors import ScenarioError
 
@@ -47,19 +47,6 @@ _STATUS_KEYS = {"allowed": Status.ALLOWED, "blocked": Status.BLOCKED, "required"
 def scenes_root() -> Path:
     """Where the shared photos are: $NORMBOT_SCENES, else ../shared/data/scenes beside the repo."""
     return Path(os.environ.get("NORMBOT_SCENES", REPO.parent / "shared" / "data" / "scenes"))
-
-
-class ScriptedPolicy:
-    """The robot asks exactly the questions the scenario lists for this location."""
-
-    name = "scripted"
-
-    def __init__(self, questions: Sequence[Question]) -> None:
-        self.questions = list(questions)
-
-    def next_question(self, kb: NormKB, context: str, *, asked: Sequence[Question],
-                      planned: Sequence[str] = ()) -> Question | None:
-        return self.questions[len(asked)] if len(asked) < len(self.questions) else None
 
 
 @dataclass
@@ -232,18 +219,19 @@ def _perception(sc: Scenario, state: StateDir | None) -> tuple[Any, Any, Any]:
     from perception import CBCLPR
 
     p = sc.perception
+    name = p.get("extractor", "efficientnet_lite0")  # for features: the extractor that made them
     extractor = None
     if sc.needs_photos:
         from perception import make_extractor
         from perception.sources import PanSource
 
         _resolve_photos(sc)
-        extractor = make_extractor(p.get("extractor", "efficientnet_lite0"))
-    if state and (state.model.with_suffix(".npz")).exists():
-        model = CBCLPR.load(state.model)
+        extractor = make_extractor(name)
+    if state and state.model.exists():
+        model = CBCLPR.load(state.model, extractor=name)
     else:
         model = CBCLPR(distance_threshold=p.get("distance_threshold"), seed=int(sc.settings.get("seed", 0)),
-                       extractor=(extractor.name if extractor else p.get("extractor_name", "efficientnet_lite0")))
+                       extractor=name)
     if p.get("features"):
         clips = np.load(sc.path.parent / p["features"], allow_pickle=False)
         for loc in sc.locations:

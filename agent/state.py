@@ -1,7 +1,7 @@
 """A session's files: the KB, the scene model, the event log, the transcript and the progress.
 
     STATE_DIR/kb.yaml            the norm knowledge base (saved after every location)
-    STATE_DIR/model.npz, .json   the CBCL-PR scene model (saved after every location)
+    STATE_DIR/model.npz          the CBCL-PR scene model, arrays + a JSON header (after every location)
     STATE_DIR/session.json       which locations are done (a restarted session resumes after them)
     STATE_DIR/events.jsonl       one JSON event per line, flushed as it happens
     STATE_DIR/transcript.jsonl   every dialogue turn (see dialogue.transcript)
@@ -59,7 +59,7 @@ class StateDir:
             raise NormbotError(f"{self.path}: cannot create the state folder: {exc}") from exc
 
     kb = property(lambda self: self.path / "kb.yaml")
-    model = property(lambda self: self.path / "model")
+    model = property(lambda self: self.path / "model.npz")
     session = property(lambda self: self.path / "session.json")
     events = property(lambda self: self.path / "events.jsonl")
     transcript = property(lambda self: self.path / "transcript.jsonl")

@@ -27,6 +27,7 @@ from .policies import (
     POLICIES,
     QuestionPolicy,
     RandomPolicy,
+    ScriptedPolicy,
     UncertaintyPolicy,
     make_policy,
     plan,
@@ -39,7 +40,7 @@ from .truth import TruthTable, TruthTableError
 __all__ = [
     "CHANNELS", "DEFAULT_POLICY", "HINT", "OPERATORS", "POLICIES", "Channel", "DialogueError",
     "OracleChannel", "Question", "QuestionPolicy", "RandomPolicy", "Reply", "SceneTurn",
-    "ScriptedChannel", "SessionEnded", "SpeechChannel", "TerminalChannel", "Topic", "Transcript",
+    "ScriptedChannel", "ScriptedPolicy", "SessionEnded", "SpeechChannel", "TerminalChannel", "Topic", "Transcript",
     "TruthTable", "TruthTableError", "UncertaintyPolicy", "action_phrase", "ask_norms", "ask_via",
     "ask_yes_no", "confirm_scene", "find_near_duplicate", "make_channel", "make_policy",
     "normalise_label", "parse_reply", "plan", "read_transcript", "replay", "say_via",

@@ -322,6 +322,20 @@ def plan(
     return out
 
 
+class ScriptedPolicy:
+    """Asks a fixed list of questions, in order (a scenario's script; the agent's follow-ups)."""
+
+    name = "scripted"
+
+    def __init__(self, questions: Sequence[Question]) -> None:
+        self.questions = list(questions)
+
+    def next_question(
+        self, kb: "NormKB", context: str, *, asked: Sequence[Question], planned: Sequence[str] = ()
+    ) -> Question | None:
+        return next((q for q in self.questions if q not in asked), None)
+
+
 #: Built-in policies by name (for a CLI --policy option).
 POLICIES: dict[str, type] = {"random": RandomPolicy, "uncertainty": UncertaintyPolicy}
 DEFAULT_POLICY = "uncertainty"

@@ -158,6 +158,22 @@ def test_obligations_are_not_asked_of_a_noisy_human_when_they_are_rare() -> None
     assert "O" in [q.operator for _, q in UncertaintyPolicy().scores(quiet, C)]
 
 
+def test_conflict_in_the_evidence_log_counts_under_dempster() -> None:
+    kb = answered(("watch", "P", True), ("watch", "P", True),
+                  ("listen", "P", True), ("listen", "P", False), rule="dempster")
+    assert conflict(kb, C, "listen", "P") == 1.0 and conflict(kb, C, "watch", "P") == 0.0
+    policy = UncertaintyPolicy(operators=("P", "F"))
+    ranked = [q.action for _, q in policy.scores(kb, C)]
+    assert ranked.index("listen") < ranked.index("watch")
+    fresh = [a for a in PEPPER_ACTIONS if a not in ("watch", "listen")]
+    assert ranked[: len(fresh)] == fresh  # never-asked first
+
+
+def test_conflict_reads_f_answers_as_permission() -> None:
+    kb = answered(("walk", "P", True), ("walk", "F", True))
+    assert conflict(kb, C, "walk", "P") == 1.0
+
+
 def test_implied_answers_are_skipped() -> None:
     kb = answered(("walk", "O", True), ("talkLoudly", "P", False))
     assert settled(kb, C, "walk", "P") and settled(kb, C, "talkLoudly", "O")

@@ -54,7 +54,8 @@ def _run(args: argparse.Namespace) -> int:
     state = StateDir(args.state)
     kb = NormKB.load(state.kb) if state.kb.exists() else NormKB(args.rule)
     extractor = make_extractor(args.extractor, weights=args.weights, device=args.device)
-    model = CBCLPR.load(state.model) if state.model.with_suffix(".npz").exists() else CBCLPR(extractor=extractor.name, seed=args.seed)
+    model = CBCLPR.load(state.model, extractor=extractor.name) if state.model.exists() \
+        else CBCLPR(extractor=extractor.name, seed=args.seed)
     behaviour = _behaviour(args.behaviour)
     tours = None
     if args.robot == "pepper":
@@ -110,7 +111,7 @@ def _run(args: argparse.Namespace) -> int:
         agent.events.close()
         robot.close()
     print_table(kb)
-    print(f"\nsaved: {state.kb}, {state.model}.npz, events in {state.events}")
+    print(f"\nsaved: {state.kb}, {state.model}, events in {state.events}")
     return 0
 
 
