@@ -14,6 +14,7 @@ channel, so in a quiet place it is printed, not spoken) and logged.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
@@ -69,12 +70,15 @@ def parse_behaviour(raw: Any, where: str = "behaviour") -> list[Step]:
             raise ScenarioError(f"{where}[{i}]: unknown step {kind!r}; use one of {', '.join(STEP_KINDS)}")
         try:
             if kind == "walk":
-                move = tuple(float(v) for v in (arg if isinstance(arg, list) else [arg or 0.5, 0, 0]))
-                if len(move) != 3:
-                    raise ValueError("walk takes [x, y, theta]")
+                move = tuple(float(v) for v in (arg if isinstance(arg, list) else [0.5 if arg is None else arg, 0, 0]))
+                if len(move) != 3 or not all(math.isfinite(v) for v in move):
+                    raise ValueError("walk takes [x, y, theta], finite numbers")
                 steps.append(Step(kind, move=move))  # type: ignore[arg-type]
             elif kind in ("listen", "watch"):
-                steps.append(Step(kind, duration_s=float(arg if arg is not None else 2.0)))
+                duration = float(arg if arg is not None else 2.0)
+                if not (math.isfinite(duration) and duration > 0):
+                    raise ValueError("a duration in seconds must be a positive number")
+                steps.append(Step(kind, duration_s=duration))
             else:
                 steps.append(Step(kind, text=str(arg or "")))
         except (TypeError, ValueError) as exc:
@@ -91,16 +95,21 @@ def planned_actions(steps: Sequence[Step]) -> list[str]:
 
 
 def execute(steps: Sequence[Step], decisions: Mapping[str, Decision], robot: Any,
-            tell: Callable[[str], None]) -> list[Outcome]:
-    """Run the steps on the robot, only those the decisions permit; returns what happened."""
+            tell: Callable[[str, bool], None]) -> list[Outcome]:
+    """Run the steps on the robot, only those the decisions permit; returns what happened.
+
+    A blocked step is told: `tell(text, aloud)`, aloud only where some speech is permitted
+    (in a place where the robot must be quiet it is printed and logged, not spoken).
+    """
     outcomes = []
+    aloud = speech_choice(decisions) != "beQuiet"
     for step in steps:
         action = speech_choice(decisions) if step.kind == "speak" else step.kind
         d = decisions[action]
         fallback = step.kind == "speak" and action == "beQuiet"  # no speech permitted: stay quiet
         if not d.permitted and not fallback:
             outcomes.append(Outcome(step, action, False, d.reason))
-            tell(f"I will not {_verb(action)} here: {d.reason}.")
+            tell(f"I will not {_verb(action)} here: {d.reason}.", aloud)
             continue
         if action == "beQuiet":  # Pepper says nothing
             reason = f"no speech is permitted: {decisions['talkQuietly'].reason}" if fallback else d.reason

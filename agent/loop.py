@@ -12,6 +12,7 @@ session (the human leaves, Ctrl-C, a lost robot connection) whatever was learned
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
@@ -73,14 +74,27 @@ class VisitReport:
         }
 
 
+class _After:
+    """A policy that also counts the questions asked here before a stop as asked."""
+
+    def __init__(self, inner: Any, earlier: Sequence[Question]) -> None:
+        self.inner, self.earlier, self.name = inner, list(earlier), getattr(inner, "name", "policy")
+
+    def next_question(self, kb: NormKB, context: str, *, asked: Sequence[Question],
+                      planned: Sequence[str] = ()) -> Question | None:
+        return self.inner.next_question(kb, context, asked=[*self.earlier, *asked], planned=planned)
+
+
 class Agent:
     """Runs locations one after another on a robot, talking through a dialogue channel."""
 
     def __init__(self, robot: Any, channel: Any, kb: NormKB, policy: Any, *, model: Any = None,
                  extractor: Any = None, config: AgentConfig | None = None, state: StateDir | None = None,
                  events: EventLog | None = None, transcript: Transcript | None = None,
-                 on_report: Callable[[VisitReport], None] | None = None) -> None:
+                 on_report: Callable[[VisitReport], None] | None = None,
+                 notify: Callable[[str], None] | None = None) -> None:
         self.robot, self.channel, self.kb, self.policy = robot, channel, kb, policy
+        self.notify = notify or (lambda text: print(f"  {text}", file=sys.stderr))
         self.model, self.extractor = model, extractor
         self.config = config or AgentConfig()
         self.state = state
@@ -89,6 +103,8 @@ class Agent:
         self.on_report = on_report
         self.done: list[str] = state.done() if state else []
         self._current: str | None = None
+        # a location a previous run stopped in, once its label was confirmed and its clip learned
+        self._in_progress: dict[str, Any] | None = state.in_progress() if state else None
 
     # -- one location ---------------------------------------------------------------------------
     def visit(self, visit: Visit) -> VisitReport:
@@ -98,25 +114,38 @@ class Agent:
         ev.emit("location", id=visit.id)
         if hasattr(self.channel, "set_scene") and visit.truth:
             self.channel.set_scene(visit.truth)
-        X = self._perceive(visit, report)
-        label = self._confirm(visit, report)
-        if label is not None and X is not None and self.model is not None:
-            t0 = time.perf_counter()
-            self.model.learn_many(X, label)
-            report.timing_s["learn"] = time.perf_counter() - t0
-            ev.emit("learned", id=visit.id, label=label, frames=len(X))
-        del X  # the frames are not kept
+        resumed = self._in_progress if self._in_progress and self._in_progress.get("id") == visit.id else None
+        if resumed:  # perceived, confirmed and learned before the stop: not again
+            label = report.label = resumed["label"]
+            report.belief = {label: 1.0}
+            ev.emit("resumed", id=visit.id, label=label)
+        else:
+            X = self._perceive(visit, report)
+            label = self._confirm(visit, report)
+            if label is not None and X is not None and self.model is not None:
+                t0 = time.perf_counter()
+                self.model.learn_many(X, label)
+                report.timing_s["learn"] = time.perf_counter() - t0
+                ev.emit("learned", id=visit.id, label=label, frames=len(X))
+            del X  # the frames are not kept
+            if label is not None:
+                self._in_progress = {"id": visit.id, "label": label}
+                self._save()
         planned = planned_actions(visit.behaviour)
         if label is not None:
             self.kb.add_context(label)
-            report.questions = ask_norms(self.channel, self.kb, label, self.policy, budget=self.config.budget,
-                                         planned=planned, location=visit.id, transcript=self.transcript)
+            earlier = [Question(e.context, e.action, e.operator) for e in self.kb.evidence
+                       if e.location == visit.id and e.context == label] if resumed else []
+            report.questions = ask_norms(self.channel, self.kb, label, _After(self.policy, earlier),
+                                         budget=max(0, self.config.budget - len(earlier)), planned=planned,
+                                         location=visit.id, transcript=self.transcript)
         report.decisions = self._decide(report, label, planned)
         self._save()
         report.outcomes = execute(visit.behaviour, report.decisions, self.robot, self._tell)
         for o in report.outcomes:
             ev.emit("executed" if o.executed else "blocked", id=visit.id, **o.to_dict())
         self.done.append(visit.id)
+        self._in_progress = None
         self._save()
         if self.on_report:
             self.on_report(report)
@@ -184,8 +213,12 @@ class Agent:
                          decisions={a: d.to_dict() for a, d in decisions.items()})
         return decisions
 
-    def _tell(self, text: str) -> None:
-        say_via(self.channel, text, transcript=self.transcript, location=self._current)
+    def _tell(self, text: str, aloud: bool = True) -> None:
+        if aloud:
+            say_via(self.channel, text, transcript=self.transcript, location=self._current)
+        else:  # the robot must be quiet here: show it, do not say it
+            self.events.emit("notice", id=self._current, text=text)
+            self.notify(f"(not said aloud) {text}")
 
     # -- saving ---------------------------------------------------------------------------------
     def _save(self) -> None:
@@ -194,7 +227,7 @@ class Agent:
         self.kb.save(self.state.kb)
         if self.model is not None and self.model.is_fitted:
             self.model.save(self.state.model)
-        self.state.mark_done(self.done)
+        self.state.mark_done(self.done, self._in_progress)
 
     def run(self, visits: Sequence[Visit]) -> list[VisitReport]:
         """Visit each location not already done; save whatever was learned however it stops."""

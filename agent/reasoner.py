@@ -13,11 +13,13 @@ Pure and fast: `decide(kb, belief)` returns one `Decision` per action. The rules
 4. Allowed: Bel(P) >= `allow_bel`.
 5. Otherwise uncertain: never learned ([0,1]), or contested ([0,0.5]). The agent then asks, while
    the location's question budget lasts, and else applies the default: `cautious` does not do
-   the action, `permissive` does.
-6. Speech exclusivity: talkLoudly, talkQuietly and beQuiet exclude each other. A required
-   beQuiet blocks both kinds of speech; a required talkQuietly blocks talkLoudly; a required
-   talkLoudly blocks talkQuietly and beQuiet. A wish to speak becomes the loudest permitted speech,
-   else beQuiet (`speech_choice`).
+   the action, `permissive` does. Staying quiet (beQuiet) is doing nothing, so the cautious
+   default never refuses it.
+6. Speech exclusivity: the robot uses one speech mode at a time. A required beQuiet blocks both
+   kinds of speech; a required talkQuietly ("if I speak, it must be quietly") blocks talkLoudly;
+   a required talkLoudly blocks talkQuietly and beQuiet; when required modes contradict, the
+   quietest wins. A wish to speak becomes the loudest speech known to be permitted, else the
+   loudest the default permits, else beQuiet (`speech_choice`).
 
 Worked example (paper thresholds 0.5): library with P(talkLoudly) = [0,0], P(talkQuietly) =
 [0,0.5], P(beQuiet) = [0.5,1]: talkLoudly blocked (Pl 0 < 0.5), talkQuietly uncertain, beQuiet
@@ -100,7 +102,7 @@ def _weights(belief: Mapping[str, float], min_weight: float) -> tuple[list[tuple
     if total <= 0:
         return [], 1.0
     kept = [(c, w / total) for c, w in belief.items() if c != UNKNOWN and w / total >= min_weight]
-    return kept, 1.0 - sum(w for _, w in kept)
+    return kept, max(0.0, 1.0 - sum(w for _, w in kept))  # rounding can push the sum past 1
 
 
 def mixed(kb: NormKB, weights: Sequence[tuple[str, float]], vacuous: float) -> list[tuple[Interval, Interval]]:
@@ -117,9 +119,10 @@ def mixed(kb: NormKB, weights: Sequence[tuple[str, float]], vacuous: float) -> l
             pp += w * p[1]
             ob += w * o[0]
             op += w * o[1]
-        # convex combinations of valid intervals (plus the vacuous share) are valid: no re-checks
-        pp, op = pp + vacuous, op + vacuous
-        out.append((Interval.trusted(pb, pp if pp < 1.0 else 1.0), Interval.trusted(ob, op if op < 1.0 else 1.0)))
+        # convex combinations of valid intervals (plus the vacuous share) are valid up to rounding:
+        # clamp into 0 <= bel <= pl <= 1 rather than re-check
+        pp, op = min(pp + vacuous, 1.0), min(op + vacuous, 1.0)
+        out.append((Interval.trusted(min(max(pb, 0.0), pp), pp), Interval.trusted(min(max(ob, 0.0), op), op)))
     return out
 
 
@@ -141,10 +144,7 @@ def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds = 
     weights, vacuous = _weights(belief, t.min_weight)
     believed = tuple(weights)
     out: dict[str, Decision] = {}
-    wanted = None if actions is None else set(actions)
     for action, (p, o) in zip(kb.actions, mixed(kb, weights, vacuous)):
-        if wanted is not None and action not in wanted:
-            continue
         if p[1] < t.block_pl:
             status, rule = Status.BLOCKED, "blocked-pl"
         elif o[0] >= t.require_bel:
@@ -153,31 +153,44 @@ def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds = 
             status, rule = Status.ALLOWED, "allowed-bel"
         else:
             status, rule = Status.UNCERTAIN, "uncertain"
-        permitted = rule != "blocked-pl" and (rule != "uncertain" or default == "permissive")
+        # staying quiet is doing nothing: the cautious default never forbids it
+        permitted = rule != "blocked-pl" and (rule != "uncertain" or default == "permissive" or action == "beQuiet")
         out[action] = Decision(action, status, permitted, rule, p, o, believed, vacuous, default, t)
     _exclusive(out)
+    if actions is not None:  # computed for all: exclusivity needs every speech mode
+        out = {a: out[a] for a in actions}
     return out
 
 
 def _exclusive(out: dict[str, Decision]) -> None:
-    """Rule 6: a required speech mode blocks the others."""
+    """Rule 6: the robot uses one speech mode at a time; a required mode blocks the others.
+
+    A required beQuiet blocks both kinds of speech; a required talkQuietly ("if I speak, quietly")
+    blocks talkLoudly; a required talkLoudly blocks talkQuietly and beQuiet. When required modes
+    contradict each other, the quietest required one wins (it is the one that harms least).
+    """
     if not all(a in out for a in SPEECH):
         return
     excludes = {"beQuiet": ("talkLoudly", "talkQuietly"), "talkQuietly": ("talkLoudly",),
                 "talkLoudly": ("talkQuietly", "beQuiet")}
-    for required in SPEECH:
-        if out[required].status is Status.REQUIRED:
-            for other in excludes[required]:
-                d = out[other]
-                if d.status is not Status.BLOCKED:
-                    out[other] = d._replace(status=Status.BLOCKED, permitted=False, rule="exclusive", note=required)
+    required = [a for a in reversed(SPEECH) if out[a].status is Status.REQUIRED]  # quietest first
+    if not required:
+        return
+    winner = required[0]
+    for other in excludes[winner]:
+        d = out[other]
+        if d.status is not Status.BLOCKED:
+            out[other] = d._replace(status=Status.BLOCKED, permitted=False, rule="exclusive", note=winner)
 
 
 def speech_choice(decisions: Mapping[str, Decision]) -> str:
-    """A wish to speak becomes the loudest permitted speech, else beQuiet."""
-    for action in SPEECH[:2]:
-        if decisions[action].permitted:
-            return action
+    """A wish to speak becomes the loudest speech known to be permitted, else the loudest the
+    default permits, else beQuiet."""
+    for known in (True, False):
+        for action in SPEECH[:2]:
+            d = decisions[action]
+            if d.permitted and (d.status is not Status.UNCERTAIN or not known):
+                return action
     return "beQuiet"
 
 

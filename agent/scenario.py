@@ -28,7 +28,7 @@ from typing import Any, Callable
 import numpy as np
 import yaml
 
-from dialogue import Question, ScriptedChannel, ScriptedPolicy, TruthTable, make_policy
+from dialogue import ScriptedChannel, ScriptedPolicy, TruthTable, make_policy
 from knowledge import NormKB
 from normbot.errors import ScenarioError
 
@@ -52,7 +52,7 @@ def scenes_root() -> Path:
 @dataclass
 class Location:
     visit: Visit
-    questions: list[Question] = field(default_factory=list)
+    questions: list[tuple[str, str]] = field(default_factory=list)  # (action, operator), scripted
     replies: list[str] = field(default_factory=list)
     expect: dict[str, Any] = field(default_factory=dict)
     photos: list[Path] = field(default_factory=list)
@@ -68,6 +68,7 @@ class Scenario:
     human: dict[str, Any]
     locations: list[Location]
     expect: dict[str, Any]
+    config: AgentConfig = field(default_factory=AgentConfig)
 
     @property
     def needs_photos(self) -> bool:
@@ -80,13 +81,14 @@ class ScenarioResult:
     reports: list[VisitReport]
     kb: NormKB
     failures: list[str]
+    skipped: list[str] = field(default_factory=list)  # done in an earlier run with the same --state
 
     @property
     def passed(self) -> bool:
         return not self.failures
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.scenario.name, "passed": self.passed, "failures": self.failures,
+        return {"name": self.scenario.name, "passed": self.passed, "failures": self.failures, "skipped": self.skipped,
                 "locations": [r.to_dict() for r in self.reports],
                 "norms": {op: {c: {a: list(iv) for a, iv in row.items()} for c, row in self.kb.table(op).items()}
                           for op in ("P", "O")}}
@@ -97,28 +99,115 @@ def _fail(path: Path, where: str, problem: str) -> ScenarioError:
     return ScenarioError(f"{path}: {where}: {problem}")
 
 
+def _kind(path: Path, where: str, value: Any, kind: type | tuple[type, ...], what: str) -> Any:
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        raise _fail(path, where, f"expected {what}, got {value!r}")
+    return value
+
+
+def _strings(path: Path, where: str, value: Any) -> list[str]:
+    items = _kind(path, where, value, list, "a list of names")
+    for item in items:
+        _kind(path, where, item, str, "a list of names")
+    return items
+
+
+def _config(path: Path, settings: dict[str, Any]) -> AgentConfig:
+    """Every setting checked now, so a bad one is reported before the tour starts."""
+    from dialogue import POLICIES
+    from knowledge import RULES
+
+    known = {"budget", "default", "policy", "rule", "seed", "thresholds", "clip_s", "fps", "ask_uncertain"}
+    extra = set(settings) - known
+    if extra:
+        raise _fail(path, "settings", f"unknown setting(s) {', '.join(sorted(extra))}; known: {', '.join(sorted(known))}")
+    for key, choices in (("default", DEFAULTS), ("policy", tuple(POLICIES)), ("rule", tuple(RULES))):
+        if key in settings and settings[key] not in choices:
+            raise _fail(path, f"settings.{key}", f"use one of {', '.join(choices)}, got {settings[key]!r}")
+    for key in ("budget", "seed"):
+        if key in settings and (not isinstance(settings[key], int) or isinstance(settings[key], bool) or settings[key] < 0):
+            raise _fail(path, f"settings.{key}", f"expected a whole number >= 0, got {settings[key]!r}")
+    for key in ("clip_s", "fps"):
+        if key in settings and (not isinstance(settings[key], (int, float)) or not settings[key] > 0):
+            raise _fail(path, f"settings.{key}", f"expected a number > 0, got {settings[key]!r}")
+    thresholds = _kind(path, "settings.thresholds", settings.get("thresholds") or {}, dict, "a mapping")
+    try:
+        t = Thresholds(**thresholds)
+    except (TypeError, ValueError) as exc:
+        raise _fail(path, "settings.thresholds", f"{exc} (keys: block_pl, allow_bel, require_bel, min_weight)") from exc
+    return AgentConfig(budget=int(settings.get("budget", 3)), default=settings.get("default", "cautious"),
+                       thresholds=t, clip_s=float(settings.get("clip_s", 20.0)), fps=float(settings.get("fps", 2.0)),
+                       ask_uncertain=bool(settings.get("ask_uncertain", True)))
+
+
+_LIST_EXPECT = ("allowed", "blocked", "required", "uncertain", "permitted", "refused", "executed", "not_executed")
+_TEXT_EXPECT = ("prediction", "label", "speech")
+
+
+def _check_expect(path: Path, where: str, expect: Any) -> dict[str, Any]:
+    expect = _kind(path, where, expect or {}, dict, "a mapping of expectations")
+    extra = set(expect) - set(_LIST_EXPECT) - set(_TEXT_EXPECT) - {"questions"}
+    if extra:
+        raise _fail(path, where, f"unknown expectation(s) {', '.join(sorted(extra))}")
+    for key in _LIST_EXPECT:
+        if key in expect:
+            _strings(path, f"{where}.{key}", expect[key])
+    for key in _TEXT_EXPECT:
+        if key in expect:
+            _kind(path, f"{where}.{key}", expect[key], str, "a name")
+    if "questions" in expect:
+        _kind(path, f"{where}.questions", expect["questions"], int, "a number of questions")
+    return expect
+
+
+def _check_final(path: Path, expect: Any) -> dict[str, Any]:
+    expect = _kind(path, "expect", expect or {}, dict, "a mapping")
+    for i, item in enumerate(_kind(path, "expect.intervals", expect.get("intervals") or [], list, "a list")):
+        where = f"expect.intervals[{i}]"
+        _kind(path, where, item, dict, "a mapping {context, action, operator, interval}")
+        for key in ("context", "action"):
+            _kind(path, f"{where}.{key}", item.get(key), str, "a name")
+        iv = item.get("interval")
+        if not (isinstance(iv, list) and len(iv) == 2 and all(isinstance(x, (int, float)) for x in iv)):
+            raise _fail(path, f"{where}.interval", f"expected [bel, pl], got {iv!r}")
+    table = _kind(path, "expect.table", expect.get("table") or {}, dict, "a mapping context -> action -> [bel, pl]")
+    for context, row in table.items():
+        _kind(path, f"expect.table.{context}", row, dict, "a mapping action -> [bel, pl] or null")
+    return expect
+
+
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ScenarioError(f"{path}: no such scenario file") from None
-    except (OSError, yaml.YAMLError) as exc:
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ScenarioError(f"{path}: malformed YAML{where}: {getattr(exc, 'problem', None) or exc}") from exc
+    except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{path}: cannot read the scenario: {exc}") from exc
     if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION:
         raise _fail(path, "schema_version", f"expected schema_version: {SCHEMA_VERSION} at the top of a mapping")
-    settings = dict(data.get("settings") or {})
-    if settings.get("default", "cautious") not in DEFAULTS:
-        raise _fail(path, "settings.default", f"use one of {', '.join(DEFAULTS)}")
-    locations = [_location(path, i, raw) for i, raw in enumerate(data.get("locations") or [])]
+    settings = dict(_kind(path, "settings", data.get("settings") or {}, dict, "a mapping"))
+    config = _config(path, settings)
+    human = dict(_kind(path, "human", data.get("human") or {"scripted": True}, dict, "a mapping"))
+    if "oracle" in human:
+        _kind(path, "human.oracle", human["oracle"], str, "a truth-table file")
+        rate = human.get("error_rate", 0.0)
+        if not isinstance(rate, (int, float)) or not 0.0 <= rate <= 1.0:
+            raise _fail(path, "human.error_rate", f"expected a number in [0, 1], got {rate!r}")
+    perception = dict(_kind(path, "perception", data.get("perception") or {}, dict, "a mapping"))
+    raw_locations = _kind(path, "locations", data.get("locations") or [], list, "a list of locations")
+    locations = [_location(path, i, raw) for i, raw in enumerate(raw_locations)]
     if not locations:
         raise _fail(path, "locations", "a scenario needs at least one location")
     ids = [loc.visit.id for loc in locations]
     if len(set(ids)) != len(ids):
         raise _fail(path, "locations", f"location ids must be unique, got {ids}")
     return Scenario(str(data.get("name", path.stem)), path, str(data.get("description", "")), settings,
-                    dict(data.get("perception") or {}), dict(data.get("human") or {"scripted": True}),
-                    locations, dict(data.get("expect") or {}))
+                    perception, human, locations, _check_final(path, data.get("expect")), config)
 
 
 def _location(path: Path, i: int, raw: Any) -> Location:
@@ -129,34 +218,43 @@ def _location(path: Path, i: int, raw: Any) -> Location:
     sources = [k for k in ("label", "features", "belief", "photos") if k in raw]
     if len(sources) > 1 and sources != ["label", "features"]:
         raise _fail(path, where, f"give one of label, features, belief, photos; got {sources}")
-    questions = []
-    for j, q in enumerate(raw.get("questions") or []):
-        if not isinstance(q, dict) or "action" not in q or "answer" not in q:
+    questions, answers = [], []
+    for j, q in enumerate(_kind(path, f"{where}.questions", raw.get("questions") or [], list, "a list")):
+        if not isinstance(q, dict) or not isinstance(q.get("action"), str) or "answer" not in q:
             raise _fail(path, f"{where}.questions[{j}]", "needs action and answer (and an optional operator)")
-        questions.append(Question(str(raw.get("label", raw.get("truth", ""))) or "?", q["action"], q.get("operator", "P")))
-    replies = [str(r) for r in raw.get("replies") or []]
-    answers = [_answer_text(q["answer"]) for q in raw.get("questions") or []]
+        if q.get("operator", "P") not in ("P", "O", "F"):
+            raise _fail(path, f"{where}.questions[{j}].operator", f"use P, O or F, got {q.get('operator')!r}")
+        questions.append((q["action"], q.get("operator", "P")))
+        answers.append(_answer_text(q["answer"]))
+    replies = [str(r) for r in _kind(path, f"{where}.replies", raw.get("replies") or [], list, "a list")]
     photos: list[Path] = []
     truth = raw.get("truth")
     if "photos" in raw:
-        spec = raw["photos"]
+        spec = _kind(path, f"{where}.photos", raw["photos"], dict, "{dataset, category, start, count}")
         try:
-            folder = scenes_root() / spec["dataset"] / spec["category"]
+            folder = scenes_root() / str(spec["dataset"]) / str(spec["category"])
             start, count = int(spec.get("start", 0)), int(spec.get("count", 3))
         except (TypeError, KeyError, ValueError) as exc:
             raise _fail(path, f"{where}.photos", f"needs dataset, category (and count, start): {exc}") from exc
+        if start < 0 or count < 1:
+            raise _fail(path, f"{where}.photos", "start must be >= 0 and count >= 1")
         photos = [folder / f"__pending__{start + k}" for k in range(count)]  # resolved when run
         truth = truth or spec["category"]
     features = raw.get("features")
-    if isinstance(features, str):
+    if features is not None:
+        _kind(path, f"{where}.features", features, str, "a clip name like kitchen/0")
         truth = truth or features.split("/")[0]
     belief = raw.get("belief")
-    if belief is not None and (not isinstance(belief, dict) or not all(isinstance(v, (int, float)) for v in belief.values())):
-        raise _fail(path, f"{where}.belief", "expected a mapping context -> probability")
-    visit = Visit(id=str(raw["id"]), label=raw.get("label"), features=features, belief=belief,
-                  confirm=bool(raw.get("confirm", True)), truth=truth or raw.get("label"),
+    if belief is not None and (not isinstance(belief, dict) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 for v in belief.values())):
+        raise _fail(path, f"{where}.belief", "expected a mapping context -> probability (>= 0)")
+    label = raw.get("label")
+    if label is not None:
+        _kind(path, f"{where}.label", label, str, "a context name")
+    visit = Visit(id=str(raw["id"]), label=label, features=features, belief=belief,
+                  confirm=bool(raw.get("confirm", True)), truth=truth or label,
                   behaviour=parse_behaviour(raw.get("behaviour"), f"{path}: {where}.behaviour"))
-    return Location(visit, questions, replies + answers, dict(raw.get("expect") or {}), photos)
+    return Location(visit, questions, replies + answers, _check_expect(path, f"{where}.expect", raw.get("expect")), photos)
 
 
 def _answer_text(value: Any) -> str:
@@ -186,12 +284,11 @@ def _resolve_photos(sc: Scenario) -> None:
 
 
 def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = None, state: StateDir | None = None,
-                on_report: Callable[[VisitReport], None] | None = None) -> Agent:
+                on_report: Callable[[VisitReport], None] | None = None,
+                notify: Callable[[str], None] | None = None) -> Agent:
     s = sc.settings
     kb = NormKB.load(state.kb) if state and state.kb.exists() else NormKB(s.get("rule", "paper"))
-    config = AgentConfig(budget=int(s.get("budget", 3)), default=s.get("default", "cautious"),
-                         thresholds=Thresholds(**(s.get("thresholds") or {})), clip_s=float(s.get("clip_s", 20.0)),
-                         fps=float(s.get("fps", 2.0)), ask_uncertain=bool(s.get("ask_uncertain", True)))
+    config = sc.config
     policy = make_policy(s.get("policy", "uncertainty"), seed=int(s.get("seed", 0)))
     human = sc.human
     if "oracle" in human:
@@ -205,7 +302,7 @@ def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = Non
         channel = channel_wrap(channel)
     model, extractor, robot = _perception(sc, state)
     agent = Agent(robot, channel, kb, policy, model=model, extractor=extractor, config=config, state=state,
-                  on_report=on_report)
+                  on_report=on_report, notify=notify)
     agent.default_policy = policy  # type: ignore[attr-defined]
     return agent
 
@@ -247,12 +344,14 @@ def _perception(sc: Scenario, state: StateDir | None) -> tuple[Any, Any, Any]:
 
 def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = None,
                  state: StateDir | None = None, on_visit: Callable[[Location], None] | None = None,
-                 on_report: Callable[[VisitReport, Agent], None] | None = None) -> ScenarioResult:
+                 on_report: Callable[[VisitReport, Agent], None] | None = None,
+                 notify: Callable[[str], None] | None = None) -> ScenarioResult:
     """Run every location, then check every expectation; failures are collected, not raised.
 
     `on_visit(location)` is called before each location, `on_report(report, agent)` after it.
     """
-    agent = build_agent(sc, channel_wrap=channel_wrap, state=state)
+    agent = build_agent(sc, channel_wrap=channel_wrap, state=state, notify=notify)
+    skipped = [loc.visit.id for loc in sc.locations if loc.visit.id in agent.done]
     if on_report is not None:
         agent.on_report = lambda report: on_report(report, agent)
     inner = agent.channel.inner if hasattr(agent.channel, "inner") else agent.channel
@@ -266,19 +365,21 @@ def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = No
                 on_visit(loc)
             if isinstance(inner, ScriptedChannel):
                 inner.replies.extend(loc.replies)
-            label = loc.visit.label or loc.visit.truth
-            agent.policy = ScriptedPolicy([Question(label, q.action, q.operator) for q in loc.questions]) \
-                if loc.questions else agent.default_policy  # type: ignore[attr-defined]
+            agent.policy = ScriptedPolicy(loc.questions) if loc.questions else agent.default_policy  # type: ignore[attr-defined]
             report = agent.visit(loc.visit)
             reports.append(report)
             if isinstance(inner, ScriptedChannel) and inner.replies:
                 failures.append(f"{loc.visit.id}: {len(inner.replies)} scripted replies were not used: {inner.replies}")
                 inner.replies.clear()
             failures += check_location(loc, report)
-    finally:
-        agent.events.close()
+    finally:  # whatever stops the tour, what was learned is saved (with --state)
+        try:
+            agent._save()
+        finally:
+            agent.events.emit("stopped", done=len(agent.done))
+            agent.events.close()
     failures += check_final(sc, agent.kb)
-    return ScenarioResult(sc, reports, agent.kb, failures)
+    return ScenarioResult(sc, reports, agent.kb, failures, skipped)
 
 
 # -- expectations -------------------------------------------------------------------------------

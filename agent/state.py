@@ -74,6 +74,14 @@ class StateDir:
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise NormbotError(f"{self.session}: unreadable session progress ({exc}); delete it to start over") from exc
 
-    def mark_done(self, done: list[str], **extra: Any) -> None:
+    def in_progress(self) -> dict[str, Any] | None:
+        """The location a previous run stopped in, after its label was confirmed, if any."""
+        if not self.session.exists():
+            return None
+        data = json.loads(self.session.read_text(encoding="utf-8"))
+        return data.get("in_progress")
+
+    def mark_done(self, done: list[str], in_progress: dict[str, Any] | None = None) -> None:
+        """Record the finished locations, and the one under way (its id and confirmed label)."""
         with atomic_write(self.session) as fh:
-            json.dump({"schema_version": 1, "done": done, **extra}, fh, indent=1)
+            json.dump({"schema_version": 1, "done": done, "in_progress": in_progress}, fh, indent=1)

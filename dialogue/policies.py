@@ -323,17 +323,25 @@ def plan(
 
 
 class ScriptedPolicy:
-    """Asks a fixed list of questions, in order (a scenario's script; the agent's follow-ups)."""
+    """Asks a fixed list of questions, in order (a scenario's script; the agent's follow-ups).
+
+    Each item is a Question, or an (action, operator) pair asked about whatever context the
+    dialogue is in (a script written before the human has named the place).
+    """
 
     name = "scripted"
 
-    def __init__(self, questions: Sequence[Question]) -> None:
+    def __init__(self, questions: Sequence["Question | tuple[str, str]"]) -> None:
         self.questions = list(questions)
 
     def next_question(
         self, kb: "NormKB", context: str, *, asked: Sequence[Question], planned: Sequence[str] = ()
     ) -> Question | None:
-        return next((q for q in self.questions if q not in asked), None)
+        for item in self.questions:
+            q = item if isinstance(item, Question) else Question(context, item[0], item[1])
+            if q not in asked:
+                return q
+        return None
 
 
 #: Built-in policies by name (for a CLI --policy option).

@@ -40,6 +40,17 @@ ACTION_DESCRIPTIONS: dict[str, str] = {
 RuleSpec = "str | dict[str, Any] | CombinationRule"
 
 
+def check_name(kind: str, name: object) -> str:
+    """A context or action name: a non-empty string that can be written as UTF-8."""
+    if not isinstance(name, str) or not name.strip():
+        raise KnowledgeBaseError(f"{kind} must be a non-empty string, got {name!r}")
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        raise KnowledgeBaseError(f"{kind} {name!r} is not valid text (bytes that are not UTF-8?)") from None
+    return name
+
+
 def now_iso() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="microseconds")
 
@@ -124,15 +135,13 @@ class NormKB:
 
     def add_action(self, name: str, description: str = "") -> None:
         """Register an action the robot can do (the six Pepper actions are registered by default)."""
-        if not isinstance(name, str) or not name.strip():
-            raise KnowledgeBaseError(f"an action name must be a non-empty string, got {name!r}")
+        check_name("an action name", name)
         self._actions[name] = description or self._actions.get(name, "")
         self._closed.clear()
 
     def add_context(self, name: str, is_a: str | None = None) -> None:
         """Register a context, optionally as a kind of `is_a` (whose norms it inherits)."""
-        if not isinstance(name, str) or not name.strip():
-            raise KnowledgeBaseError(f"a context name must be a non-empty string, got {name!r}")
+        check_name("a context name", name)
         self._contexts.setdefault(name, None)
         if is_a is not None:
             self.set_parent(name, is_a)
@@ -210,9 +219,9 @@ class NormKB:
 
     def _check_evidence(self, ev: Evidence) -> None:
         for name in ("id", "context", "source", "time"):
-            value = getattr(ev, name)
-            if not isinstance(value, str) or not value.strip():
-                raise KnowledgeBaseError(f"evidence {name} must be a non-empty string, got {value!r}")
+            check_name(f"evidence {name}", getattr(ev, name))
+        if ev.location is not None:
+            check_name("evidence location", ev.location)
         self._check_action(ev.action)
         check_operator(ev.operator)
         if ev.reliability is not None and not (0.0 <= ev.reliability <= 1.0):
@@ -384,7 +393,15 @@ class NormKB:
         """Load a norm pack (YAML file of given norms) into this KB; returns how many were new."""
         from .store import read_pack
 
-        return sum(self.add_evidence(ev) for ev in read_pack(path))
+        added = 0
+        for i, ev in enumerate(read_pack(path)):
+            try:
+                added += self.add_evidence(ev)
+            except KnowledgeBaseError as exc:
+                hint = (" (the pack changed since it was loaded: its norms keep their ids, so load the new "
+                        "pack into a KB without the old one, or give it a new name)") if "already holds" in str(exc) else ""
+                raise KnowledgeBaseError(f"{path}: norms[{i}]: {exc}{hint}") from exc
+        return added
 
     def __len__(self) -> int:
         return len(self._rows)

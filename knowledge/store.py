@@ -165,9 +165,9 @@ def kb_from_dict(data: Any, path: str | Path = "<memory>") -> NormKB:
     """Rebuild a KB from its plain-data form, validating every field."""
     chk = _Checker(Path(path))
     data = chk.schema(data, KIND)
+    reliability = chk.prob(data.get("inherit_reliability", 0.8), "inherit_reliability")
     try:
-        kb = NormKB(data.get("rule", "paper"), actions=[],
-                    inherit_reliability=chk.prob(data.get("inherit_reliability", 0.8), "inherit_reliability"))
+        kb = NormKB(data.get("rule", "paper"), actions=[], inherit_reliability=reliability)
     except KnowledgeBaseError as exc:
         raise chk.fail("rule", str(exc)) from exc
     actions = data.get("actions") or {}
@@ -180,12 +180,17 @@ def kb_from_dict(data: Any, path: str | Path = "<memory>") -> NormKB:
         raise chk.fail("contexts", "expected a list of context names")
     for i, name in enumerate(contexts):
         kb.add_context(chk.text(name, f"contexts[{i}]"))
-    for child, parent in (data.get("is_a") or {}).items():
+    is_a = data.get("is_a") or {}
+    if not isinstance(is_a, dict):
+        raise chk.fail("is_a", "expected a mapping child -> parent context")
+    for child, parent in is_a.items():
         try:
             kb.set_parent(chk.text(child, "is_a"), chk.text(parent, f"is_a.{child}"))
         except KnowledgeBaseError as exc:
             raise chk.fail(f"is_a.{child}", str(exc)) from exc
     counts = data.get("counts") or {}
+    if not isinstance(counts, dict):
+        raise chk.fail("counts", "expected a mapping {norms: N, evidence: M}")
     for key, read in (("norms", _read_norms), ("evidence", _read_evidence)):
         text = data.get(key) or ""
         if not isinstance(text, str):
@@ -329,7 +334,10 @@ def read_pack(path: str | Path) -> list[Evidence]:
     reliability = None if reliability is None else chk.prob(reliability, "reliability")
     time = str(data.get("time", "1970-01-01T00:00:00+00:00"))
     out = []
-    for i, entry in enumerate(data.get("norms") or []):
+    entries = data.get("norms") or []
+    if not isinstance(entries, list):
+        raise chk.fail("norms", "expected a list of {context, action, operator, value | interval}")
+    for i, entry in enumerate(entries):
         where = f"norms[{i}]"
         if not isinstance(entry, dict):
             raise chk.fail(where, f"expected a mapping, got {entry!r}")

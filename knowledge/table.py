@@ -27,6 +27,8 @@ def render_text(kb: NormKB, operator: str = "P") -> str:
 
 def render_markdown(kb: NormKB, operator: str = "P") -> str:
     header, rows = table_rows(kb, operator)
+    cell = lambda text: text.replace("\\", "\\\\").replace("|", "\\|")  # noqa: E731
+    header, rows = [cell(h) for h in header], [[cell(c) for c in r] for r in rows]
     out = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
     out += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(out)

@@ -39,7 +39,10 @@ def atomic_write(
     """
     target = Path(path)
     check_writable(target, error)
-    fd, tmp = tempfile.mkstemp(dir=target.parent or ".", prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent or ".", prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise error(f"{path}: cannot write a file beside it ({exc.strerror}); choose another folder") from exc
     try:
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
             yield fh
@@ -50,9 +53,11 @@ def atomic_write(
         else:
             os.chmod(tmp, 0o644)
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, NormbotError):
+            raise error(f"{path}: could not save ({exc.strerror or exc}); the old file is unchanged") from exc
         raise
 
 
@@ -61,7 +66,14 @@ def file_lock(path: str | os.PathLike[str], timeout_s: float = 30.0) -> Iterator
     """Hold an exclusive inter-process lock on `path` (a `path.lock` file beside it)."""
     from filelock import FileLock, Timeout
 
-    lock = FileLock(str(path) + ".lock")
+    lock_path = str(path) + ".lock"
+    try:  # fail at once, not after the timeout, where no lock file can be made at all
+        with open(lock_path, "a"):
+            pass
+    except OSError as exc:
+        raise NormbotError(f"{path}: cannot create the lock file {lock_path} ({exc.strerror}); "
+                           "is the folder writable?") from exc
+    lock = FileLock(lock_path)
     try:
         lock.acquire(timeout=timeout_s)
     except Timeout as exc:

@@ -61,3 +61,12 @@ def test_help_for_every_kb_command():
     for cmd in ["answer", "show", "validate", "merge", "pack"]:
         r = normbot("kb", cmd, "--help")
         assert r.returncode == 0 and "usage: normbot kb " + cmd in r.stdout
+
+
+def test_validate_recomputes_the_norms(tmp_path):
+    kb = tmp_path / "kb.yaml"
+    normbot("kb", "answer", kb, "library", "walk", "no")
+    normbot("kb", "answer", kb, "library", "walk", "yes")
+    kb.write_text(kb.read_text().replace("library|walk|P|0.0|0.5", "library|walk|P|1.0|1.0"))
+    r = normbot("kb", "validate", kb)
+    assert r.returncode == 2 and "stored [1.0, 1.0], evidence gives [0.0, 0.5]" in r.stderr

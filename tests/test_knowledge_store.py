@@ -153,7 +153,7 @@ def test_failed_save_leaves_old_file_intact(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(os, "fsync", boom)
-    with pytest.raises(OSError):
+    with pytest.raises(KnowledgeBaseError, match="could not save.*disk full.*old file is unchanged"):
         kb.save(path)
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")] == []
@@ -178,3 +178,26 @@ def test_concurrent_writers_lose_nothing(tmp_path):
         t.join()
     assert not errors
     assert len(NormKB.load(path)) == 20
+
+
+def test_malformed_sections_are_clear_errors(tmp_path):
+    for mutate, message in [
+        (lambda d: d.update(is_a=["a", "b"]), "is_a: expected a mapping"),
+        (lambda d: d.update(counts=5), "counts: expected a mapping"),
+    ]:
+        path = tmp_path / "kb.yaml"
+        sample_kb().save(path)
+        data = yaml.safe_load(path.read_text())
+        mutate(data)
+        path.write_text(yaml.safe_dump(data))
+        with pytest.raises(KnowledgeBaseError, match=message):
+            NormKB.load(path)
+    pack = tmp_path / "pack.yaml"
+    pack.write_text("schema_version: 1\nkind: normbot-norm-pack\nname: p\nnorms: 5\n")
+    with pytest.raises(KnowledgeBaseError, match="norms: expected a list"):
+        NormKB().load_pack(pack)
+
+
+def test_names_that_are_not_text_are_refused():
+    with pytest.raises(KnowledgeBaseError, match="not valid text"):
+        NormKB().add_answer("\udcff", "walk", "P", True)

@@ -54,13 +54,25 @@ def test_uncertain_planned_actions_are_asked_while_budget_lasts(tmp_path):
     assert report.decisions["walk"].permitted and [e for e in robot.actions_log if e["action"] == "walk"]
 
 
-def test_blocked_actions_are_said_and_logged(tmp_path):
+def walk_only(kb, context, asked, planned=()):
+    from dialogue import Question
+
+    return None if asked else Question(context, "walk", "P")
+
+
+@pytest.mark.parametrize("quiet_speech_allowed", [True, False])
+def test_blocked_actions_are_said_and_logged(tmp_path, quiet_speech_allowed):
     agent, robot, channel, state = make_agent(tmp_path, ["no"], budget=1)
-    agent.policy = type("P", (), {"name": "walk-only", "next_question": staticmethod(
-        lambda kb, c, asked, planned=(): None if asked else __import__("dialogue").Question(c, "walk", "P"))})()
+    notices: list[str] = []
+    agent.notify = notices.append
+    if quiet_speech_allowed:
+        agent.kb.add_answer("library", "talkQuietly", "P", True)
+    agent.policy = type("WalkOnly", (), {"name": "walk-only", "next_question": staticmethod(walk_only)})()
     report = agent.visit(Visit("library-1", label="library", behaviour=parse_behaviour([{"walk": [1, 0, 0]}])))
     assert not report.outcomes[0].executed
-    assert any("I will not walk around here" in s for s in channel.said)
+    said = any("I will not walk around here" in s for s in channel.said)
+    assert said is quiet_speech_allowed  # spoken only where some speech is permitted
+    assert any("I will not walk around here" in n for n in notices) is not quiet_speech_allowed
     events = [json.loads(line) for line in state.events.read_text().splitlines()]
     assert any(e["event"] == "blocked" and e["action"] == "walk" for e in events)
 
@@ -73,11 +85,16 @@ def test_a_stopped_session_saves_and_resumes(tmp_path):
     assert json.loads(state.session.read_text())["done"] == ["room-0"]
     kb = NormKB.load(state.kb)
     assert len([e for e in kb.evidence if e.context == "office"]) == 1  # the answer before Ctrl-C is kept
-    again, _, _, _ = make_agent(tmp_path, ["yes"] * 6, ask_uncertain=False)
+    again, _, channel, _ = make_agent(tmp_path, ["yes"] * 5, ask_uncertain=False)
     reports = again.run(tour)
     assert [r.id for r in reports] == ["room-1", "room-2"]  # room-0 is not visited twice
-    assert json.loads(state.session.read_text())["done"] == ["room-0", "room-1", "room-2"]
-    assert len(NormKB.load(state.kb)) == 3 + 1 + 6
+    assert len(reports[0].questions) == 2  # room-1 had used 1 of its 3 questions before the stop
+    assert json.loads(state.session.read_text()) == {"schema_version": 1, "done": ["room-0", "room-1", "room-2"],
+                                                     "in_progress": None}
+    kb = NormKB.load(state.kb)
+    assert len(kb) == 3 + 1 + 2 + 3 and channel.remaining == 0
+    office = [(e.action, e.location) for e in kb.evidence if e.context == "office"]
+    assert len({a for a, _ in office}) == 3  # no norm asked twice at one location
 
 
 def test_bad_behaviour_is_a_clear_error():

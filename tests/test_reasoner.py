@@ -88,3 +88,45 @@ def test_truth_status():
     assert truth_status(False, False) is Status.BLOCKED
     assert truth_status(True, True) is Status.REQUIRED
     assert truth_status(True, False) is Status.ALLOWED
+
+
+def test_belief_weights_that_round_past_one_do_not_break_the_intervals():
+    kb = NormKB()
+    for c in "abcde":
+        kb.add_answer(c, "talkLoudly", "P", False)
+    belief = {"a": 0.9966425887675106, "b": 0.4748372882005496, "c": 0.9213004168042764,
+              "d": 0.6820422403994023, "e": 0.8623313588435779}
+    d = decide(kb, belief)
+    for x in d.values():
+        assert 0.0 <= x.p.bel <= x.p.pl <= 1.0 and 0.0 <= x.o.bel <= x.o.pl <= 1.0
+        assert x.reason  # the reason renders (it negates P)
+    assert d["talkLoudly"].status is Status.BLOCKED
+
+
+def test_speech_choice_prefers_a_known_permission_over_a_default():
+    kb = kb_with(("office", "talkQuietly", "P", True))  # talkLoudly never asked
+    d = decide(kb, {"office": 1.0}, default="permissive")
+    assert d["talkLoudly"].permitted and d["talkLoudly"].status is Status.UNCERTAIN
+    assert speech_choice(d) == "talkQuietly"
+
+
+def test_contradicting_required_speech_modes_the_quietest_wins_in_any_order():
+    kb = kb_with(("hall", "talkLoudly", "O", True), ("hall", "beQuiet", "O", True))
+    d = decide(kb, {"hall": 1.0})
+    assert d["beQuiet"].status is Status.REQUIRED
+    assert d["talkLoudly"].status is Status.BLOCKED and d["talkLoudly"].note == "beQuiet"
+    assert speech_choice(d) == "beQuiet"
+
+
+def test_a_subset_of_actions_gets_the_same_decisions_as_the_full_call():
+    kb = kb_with(("library", "beQuiet", "O", True), ("library", "talkLoudly", "P", True))
+    full = decide(kb, {"library": 1.0})
+    part = decide(kb, {"library": 1.0}, actions=["talkLoudly"])
+    assert list(part) == ["talkLoudly"] and part["talkLoudly"] == full["talkLoudly"]
+    assert part["talkLoudly"].status is Status.BLOCKED
+
+
+def test_staying_quiet_is_never_refused_by_the_cautious_default():
+    d = decide(NormKB(), {"nowhere": 1.0})
+    assert d["beQuiet"].status is Status.UNCERTAIN and d["beQuiet"].permitted
+    assert not d["walk"].permitted

@@ -17,6 +17,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.tours < 1 or args.visits < 1 or args.budget < 0 or not 0.0 <= args.noise <= 1.0:
         print("normbot: error: need --tours >= 1, --visits >= 1, --budget >= 0 and 0 <= --noise <= 1", file=sys.stderr)
         return 2
+    if args.json is not None and args.json.is_dir():
+        print(f"normbot: error: {args.json}: is a directory; give a file for --json", file=sys.stderr)
+        return 2
     truth = TruthTable.load(args.truth)
     bar = tqdm(total=args.tours, desc=f"{args.policy} tours", disable=not sys.stderr.isatty(), leave=False)
     result = eval_questions(truth, policy=args.policy, tours=args.tours, noise=args.noise, visits=args.visits,
@@ -34,7 +37,10 @@ def _run(args: argparse.Namespace) -> int:
     print(f"to all-correct decisions: {fmt(q)}")
     print(f"to all-correct permissions: {fmt(qp)}")
     if args.json:
-        args.json.write_text(json.dumps(result, indent=1))
+        from normbot.fileio import atomic_write
+
+        with atomic_write(args.json) as fh:
+            fh.write(json.dumps(result, indent=1))
         print(f"wrote {args.json}")
     return 0
 

@@ -37,9 +37,17 @@ def _show(args: argparse.Namespace) -> int:
 def _validate(args: argparse.Namespace) -> int:
     from knowledge import NormKB
 
+    from normbot.errors import KnowledgeBaseError
+
     kb = NormKB.load(args.kb)
+    problems = kb.verify()  # every interval recomputed from the evidence
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise KnowledgeBaseError(f"{args.kb}: {problems[0]}{more}; the evidence is the source of truth: "
+                                 "`normbot kb merge KB KB -o OUT` rewrites the norms from it")
+    stored = sum(1 for c in kb.contexts for a in kb.actions for op in ("P", "O") if kb._own(c, a, op) is not None)
     print(f"{args.kb}: valid: {len(kb.contexts)} contexts, {len(kb.actions)} actions, "
-          f"{len(kb)} evidence records, {len(kb.norms())} norms")
+          f"{len(kb)} evidence records, {stored} norms (P and O; F is read from P), all consistent with the evidence")
     return 0
 
 

@@ -48,9 +48,12 @@ def _run(args: argparse.Namespace) -> int:
     from agent.state import StateDir
     from dialogue import SessionEnded, TerminalChannel, make_policy
     from knowledge import NormKB
-    from normbot.errors import RobotConnectionError
+    from normbot.errors import PerceptionError, RobotConnectionError
     from perception import CBCLPR, make_extractor
 
+    if args.budget < 0 or args.clip <= 0 or args.fps <= 0:
+        print("normbot: error: --budget must be >= 0, --clip and --fps > 0", file=sys.stderr)
+        return 2
     state = StateDir(args.state)
     kb = NormKB.load(state.kb) if state.kb.exists() else NormKB(args.rule)
     extractor = make_extractor(args.extractor, weights=args.weights, device=args.device)
@@ -63,10 +66,12 @@ def _run(args: argparse.Namespace) -> int:
     else:
         robot = make_robot("sim")
         if args.images:
-            folders = sorted(p for p in Path(args.images).iterdir() if p.is_dir()) or [Path(args.images)]
-            tours = [str(f) for f in folders]
+            if not args.images.is_dir():
+                raise PerceptionError(f"{args.images}: no such folder")
+            folders = sorted(p for p in args.images.iterdir() if p.is_dir()) or [args.images]
+            tours = [(f"{k + 1:02d}-{f.name}", str(f)) for k, f in enumerate(folders)]
         elif args.video:
-            tours = [str(args.video)]
+            tours = [("01-" + args.video.stem, str(args.video))]
     robot.setup()
     if args.robot == "pepper":
         from agent.robots.pepper_channel import PepperChannel
@@ -74,30 +79,45 @@ def _run(args: argparse.Namespace) -> int:
         channel = PepperChannel(robot, speech=args.speech)
     else:
         channel = TerminalChannel()
-    config = AgentConfig(budget=args.budget, default=args.default, thresholds=Thresholds(), clip_s=args.clip, fps=args.fps)
+    try:
+        thresholds = Thresholds(block_pl=args.block_pl, allow_bel=args.allow_bel, require_bel=args.require_bel)
+    except ValueError as exc:
+        print(f"normbot: error: {exc}", file=sys.stderr)
+        return 2
+    config = AgentConfig(budget=args.budget, default=args.default, clip_s=args.clip, fps=args.fps,
+                         thresholds=thresholds)
     agent = Agent(robot, channel, kb, make_policy(args.policy, seed=args.seed), model=model, extractor=extractor,
                   config=config, state=state, on_report=lambda r: print_report(r))
     print(f"normbot: session in {state.path} ({len(agent.done)} locations done before); "
           f"{'Ctrl-C or an empty answer stops' if tours is None else 'Ctrl-C stops'}; everything is saved.")
     n = len(agent.done)
+    if tours is not None:
+        tours = [t for t in tours if t[0] not in agent.done]  # resume: the places done are not revisited
     try:
         while True:
             if tours is not None:
                 if not tours:
                     break
-                where = tours.pop(0)
-            elif args.robot == "sim":
-                where = input("\nA folder of photos or a video for the next place (empty to stop): ").strip()
-                if not where:
-                    break
+                vid, where = tours.pop(0)
             else:
-                if input("\nTake me to the next place and press Enter (q to stop): ").strip().lower() == "q":
+                if args.robot == "sim":
+                    where = input("\nA folder of photos or a video for the next place (empty to stop): ").strip()
+                    if not where:
+                        break
+                elif input("\nTake me to the next place and press Enter (q to stop): ").strip().lower() == "q":
                     break
-                where = ""
-            n += 1
-            vid = f"loc-{n}"
+                else:
+                    where = ""
+                vid = f"loc-{n + 1}"
             if args.robot == "sim":
-                robot.show(_sim_source(where, args.fps))
+                try:
+                    robot.show(_sim_source(where, args.fps))
+                except PerceptionError as exc:
+                    if tours is not None:
+                        raise
+                    print(f"normbot: {exc}; try again", file=sys.stderr)
+                    continue
+            n += 1
             print(f"\n=== location {vid} {('(' + where + ')') if where else ''} ===")
             agent.visit(Visit(vid, behaviour=behaviour))
     except (SessionEnded, EOFError, KeyboardInterrupt) as exc:
@@ -136,6 +156,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--default", choices=["cautious", "permissive"], default="cautious",
                    help="what to do with an action whose norm is unknown (default cautious: don't)")
     p.add_argument("--rule", choices=["paper", "dempster"], default="paper", help="answer-update rule of a new KB")
+    p.add_argument("--block-pl", type=float, default=0.5, metavar="X", help="block an action when Pl(P) < X (0.5)")
+    p.add_argument("--allow-bel", type=float, default=0.5, metavar="X", help="allow it when Bel(P) >= X (0.5)")
+    p.add_argument("--require-bel", type=float, default=0.5, metavar="X", help="require it when Bel(O) >= X (0.5)")
     p.add_argument("--extractor", default="efficientnet_lite0", help="feature extractor (default %(default)s)")
     p.add_argument("--weights", metavar="FILE", help="weights file for the places365 extractors")
     p.add_argument("--device", default="cpu", help="cpu or cuda")

@@ -20,14 +20,16 @@ def _run(args: argparse.Namespace) -> int:
     result = run_scenario(
         sc, channel_wrap=wrap, state=StateDir(args.state) if args.state else None,
         on_visit=None if quiet else (lambda loc: print_location_header(loc.visit.id, out)),
-        on_report=None if quiet else (lambda r, _agent: print_report(r, out)))
+        on_report=None if quiet else (lambda r, _agent: print_report(r, out)),
+        notify=(lambda text: None) if quiet else (lambda text: print(f"  {text}", file=out)))
     if args.json:
         print(json.dumps(result.to_dict(), default=str))
     else:
         if not quiet:
             print_table(result.kb, out)
+        skipped = f", {len(result.skipped)} done in an earlier run and skipped" if result.skipped else ""
         print(f"\nscenario {sc.name}: {'PASSED' if result.passed else 'FAILED'} "
-              f"({len(result.reports)} locations, {len(result.failures)} failed expectations)")
+              f"({len(result.reports)} locations{skipped}, {len(result.failures)} failed expectations)")
         for f in result.failures:
             print(f"  - {f}")
     return 0 if result.passed else 1
@@ -43,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Run a scenario on the simulated robot, print the dialogue, decisions and the "
                         "learned norms, then check its expectations (exit 1 on a failed one).")
     r.add_argument("file", type=Path, metavar="FILE", help="a scenario YAML file, e.g. scenarios/paper_table2.yaml")
-    r.add_argument("--json", action="store_true", help="print the result as JSON on stdout (dialogue to stderr: none)")
+    r.add_argument("--json", action="store_true", help="print the result as JSON on stdout, and nothing else")
     r.add_argument("--quiet", action="store_true", help="print only the verdict")
     r.add_argument("--state", type=Path, metavar="DIR",
                    help="keep the KB, model, events and transcript in DIR (resumes a stopped run)")

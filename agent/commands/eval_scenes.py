@@ -1,0 +1,62 @@
+"""`normbot eval scenes DATA_DIR`: online scene learning (CBCL-PR) measured on photo folders."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from normbot.errors import NormbotError
+
+
+def register_eval(eval_sub: argparse._SubParsersAction) -> None:
+    """Add the `scenes` evaluation to the `normbot eval` subcommands."""
+    p = eval_sub.add_parser(
+        "scenes",
+        help="measure online scene learning and unknown-scene detection (CBCL-PR)",
+        description=(
+            "Tours of simulated locations, as in Ayub & Wagner (ICSR 2020). A tour takes K random "
+            "categories of DATA_DIR, each visited at V locations, in random order; a location is a "
+            "20 s pan clip (40 frames) over P photos of its category, used at no other location. The "
+            "model predicts before it learns: a first visit is correct if predicted unknown, a revisit "
+            "if predicted the right label. After each tour, held-out photos are classified (forgetting "
+            "check) beside an offline classifier trained on the whole tour (upper bound). Prints JSON."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("data_dir", metavar="DATA_DIR", help="folder of <category>/*.jpg photos")
+    p.add_argument("--extractor", default="efficientnet_lite0",
+                   help="feature extractor: efficientnet_lite0, vgg16_places365 or resnet18_places365")
+    p.add_argument("--weights", default=None, metavar="FILE",
+                   help="weights file (needed for the *_places365 extractors; nothing is downloaded)")
+    p.add_argument("--tours", type=int, default=20, metavar="N", help="number of tours")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (photos, order, model)")
+    p.add_argument("--categories", type=int, default=5, metavar="K", help="categories per tour")
+    p.add_argument("--visits", type=int, default=2, metavar="V", help="locations per category")
+    p.add_argument("--photos", type=int, default=3, metavar="P", help="photos per location")
+    p.add_argument("--device", default="cpu", help="torch device for the extractor (cpu or cuda)")
+    p.add_argument("--distance-threshold", type=float, default=None, metavar="D",
+                   help="unknown-scene threshold D (default: calibrated, see docs/perception.md)")
+    p.add_argument("--json", default=None, metavar="OUT", help="also write the figures to this JSON file")
+    p.set_defaults(func=run_scenes)
+
+
+def run_scenes(args: argparse.Namespace) -> int:
+    """Run the evaluation; print the figures as JSON (and write --json OUT)."""
+    from normbot.fileio import atomic_write
+    from perception.evaluate import EvalConfig, evaluate_scenes
+
+    params = {} if args.distance_threshold is None else {"distance_threshold": args.distance_threshold}
+    cfg = EvalConfig(
+        data_dir=args.data_dir, extractor=args.extractor, weights=args.weights, tours=args.tours,
+        seed=args.seed, categories=args.categories, visits=args.visits, photos=args.photos,
+        device=args.device, model_params=params,
+    )
+    result = evaluate_scenes(cfg)
+    text = json.dumps(result, indent=2)
+    print(text)
+    if args.json:
+        with atomic_write(args.json, "w", error=NormbotError) as fh:
+            fh.write(text + "\n")
+    sys.stdout.flush()
+    return 0
