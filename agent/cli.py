@@ -16,6 +16,7 @@ from normbot.errors import NormbotError
 
 COMMAND_MODULES = [
     "agent.commands.demo",
+    "agent.commands.eval",
     "agent.commands.kb",
     "agent.commands.run",
     "agent.commands.scenario",

@@ -1,0 +1,373 @@
+"""CBCL-PR (Ayub & Wagner): online scene-category learning with unknown-scene detection.
+
+The estimator follows river and scikit-learn: the constructor stores hyper-parameters only; what
+is learned ends in `_`. One call of `learn_many(X, label)` learns one location (the feature
+vectors of its clip, one label); `predict(X)` says which learned category a clip shows, or
+`UNKNOWN`.
+
+How a clip is handled (X: [n_frames, dim] raw extractor features):
+
+1. Normalisation: each frame is centred on a fixed mean of the extractor's features, computed
+   on generic data (scene15_indoor, see `normalize.py`), and L2-normalised.
+2. Agg-Var (paper): the frames update their class's centroids (weighted mean, threshold
+   `cluster_threshold`), with online covariances (diagonal or full). These drive the
+   pseudo-rehearsal and the centroid budget (k-means merging).
+3. Pseudo-rehearsal + linear softmax layer (paper): trained on the new frames plus
+   pseudo-exemplars of every class, sampled from the centroids' Gaussians.
+4. Unknown detection: the clip is pooled (mean of its normalised frames, L2-normalised again) and
+   compared with each class's clip prototypes: Agg-Var applied to pooled clips (a clip farther
+   than D from every prototype of its class starts a new one, else it is merged by weighted
+   mean). `distance(X)` is the Euclidean distance from the pooled clip to the nearest prototype;
+   the clip is unknown when that is >= D. Pooling before the test averages out the frame-level
+   noise (single crops of one photo are poor evidence of a room type).
+5. Otherwise the label is the class of the nearest prototype (`classifier="prototype"`, the
+   default), or the softmax layer's argmax of the frame-averaged probabilities
+   (`classifier="softmax"`, the paper's). Measured on places365_rooms, the softmax layer
+   trained online with the authors' settings on normalised features labelled revisits far
+   worse (see docs/perception.md), so the default uses the layer for nothing but the
+   held-out forgetting check, which reports both.
+
+D: a number given as `distance_threshold` is used as is. `None` (the default) calibrates it
+from the data the robot has, never from labels it has not been told: on the first clip,
+D = r * (mean distance of the clip's frames to its pooled vector), with r = D/spread measured
+on scene15_indoor (shipped with the extractor's statistics; 2.0 without them); once two
+categories are learned, D = beta * (median distance between the prototypes of different learned
+categories), recomputed after each location (beta = `calibration_beta`, 0.85, the value that
+balanced new- and known-category accuracy on scene15_indoor tours). The frames' Agg-Var
+threshold is the first clip's D unless `cluster_threshold` is given.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Hashable
+
+import numpy as np
+
+from normbot.errors import PerceptionError
+
+from .aggvar import Clusters, agg_var, budget_quotas, reduce_to
+from .normalize import FeatureTransform, shipped_stats, transform_for
+from .rehearsal import pseudo_exemplars, softmax, train_softmax
+
+UNKNOWN = "unknown"
+COVARIANCES = ("diagonal", "full")
+CLASSIFIERS = ("prototype", "softmax")
+PROTOTYPE_TEMPERATURE = 0.05  # of (d / D)^2 in the prototype classifier's softmax
+
+
+class CBCLPR:
+    """Centroid-based concept learning with pseudo-rehearsal, for one clip per location."""
+
+    def __init__(
+        self,
+        *,
+        extractor: str = "efficientnet_lite0",
+        distance_threshold: float | None = None,
+        cluster_threshold: float | None = None,
+        covariance: str = "diagonal",
+        normalization: str = "auto",
+        max_centroids: int = 2000,
+        rehearsal_cap: int | None = 400,
+        replay_budget: int | None = 2000,
+        lr: float = 0.01,
+        momentum: float = 0.9,
+        weight_decay: float = 5e-4,
+        epochs: int = 25,
+        batch_size: int = 64,
+        self_calibration_factor: float | None = None,
+        calibration_beta: float = 0.85,
+        classifier: str = "prototype",
+        seed: int = 0,
+    ) -> None:
+        self.extractor = extractor
+        self.distance_threshold = distance_threshold
+        self.cluster_threshold = cluster_threshold
+        self.covariance = covariance
+        self.normalization = normalization
+        self.max_centroids = max_centroids
+        self.rehearsal_cap = rehearsal_cap
+        self.replay_budget = replay_budget
+        self.lr = lr
+        self.momentum = momentum
+        self.weight_decay = weight_decay
+        self.epochs = epochs
+        self.batch_size = batch_size
+        self.self_calibration_factor = self_calibration_factor
+        self.calibration_beta = calibration_beta
+        self.classifier = classifier
+        self.seed = seed
+
+    # ---------------------------------------------------------------- set-up and checks
+    def get_params(self) -> dict[str, Any]:
+        """The hyper-parameters (constructor arguments), as sklearn's `get_params`."""
+        return {k: getattr(self, k) for k in _PARAMS}
+
+    @property
+    def is_fitted(self) -> bool:
+        """Whether at least one location has been learned."""
+        return bool(getattr(self, "classes_", []))
+
+    def _setup(self, dim: int) -> None:
+        if self.classifier not in CLASSIFIERS:
+            raise PerceptionError(f"classifier must be one of {CLASSIFIERS}, got {self.classifier!r}")
+        if self.covariance not in COVARIANCES:
+            raise PerceptionError(f"covariance must be one of {COVARIANCES}, got {self.covariance!r}")
+        if self.max_centroids < 1:
+            raise PerceptionError(f"max_centroids must be >= 1, got {self.max_centroids}")
+        self.transform_ = transform_for(self.extractor, self.normalization)
+        if self.transform_.mean is not None and self.transform_.mean.shape[0] != dim:
+            raise PerceptionError(
+                f"features have {dim} dimensions, but {self.extractor!r} gives {self.transform_.mean.shape[0]}; "
+                "set extractor= to the one that made them"
+            )
+        self.dim_ = dim
+        self.zdim_ = self.transform_.out_dim or dim
+        self.classes_: list[Hashable] = []
+        self.clusters_: list[Clusters] = []
+        self.prototypes_: list[Clusters] = []
+        self.coef_ = np.zeros((0, self.zdim_), dtype=np.float32)
+        self.intercept_ = np.zeros(0, dtype=np.float32)
+        self.D_ = self._initial_threshold()
+        self.n_locations_ = 0
+        self._rng = np.random.default_rng(self.seed)
+
+    def _initial_threshold(self) -> float | None:
+        if self.distance_threshold is not None:
+            if not self.distance_threshold > 0:
+                raise PerceptionError(f"distance_threshold must be > 0, got {self.distance_threshold}")
+            return float(self.distance_threshold)
+        return None  # calibrated on the first clip, then from the learned categories
+
+    def _spread_ratio(self) -> float:
+        """r of the first-clip calibration: given, else shipped for the extractor, else 2.0."""
+        if self.self_calibration_factor is not None:
+            return float(self.self_calibration_factor)
+        stats = shipped_stats(self.extractor) if self.transform_.kind != "l2" else None
+        if stats is not None and "D_center_l2" in stats and "spread_center_l2" in stats:
+            return float(stats["D_center_l2"] / stats["spread_center_l2"])
+        return 2.0
+
+    def _recalibrate(self) -> None:
+        """D from the learned categories: beta x median distance between their prototypes."""
+        if self.distance_threshold is not None or len(self.classes_) < 2:
+            return
+        P = np.vstack([p.centroids for p in self.prototypes_])
+        owner = np.concatenate([np.full(len(p.counts), k) for k, p in enumerate(self.prototypes_)])
+        dist = np.sqrt(np.maximum(((P[:, None, :] - P[None]) ** 2).sum(-1), 0.0))
+        other = owner[:, None] != owner[None, :]
+        self.D_ = float(self.calibration_beta * np.median(dist[other]))
+
+    def _check(self, X: Any) -> np.ndarray:
+        X = np.asarray(X, dtype=np.float64)
+        if X.ndim == 1:
+            X = X[None]
+        if X.ndim != 2 or len(X) == 0:
+            raise PerceptionError(f"a clip must be a non-empty [n_frames, dim] array, got shape {X.shape}")
+        if not np.all(np.isfinite(X)):
+            raise PerceptionError("a clip's features contain NaN or infinity")
+        if hasattr(self, "dim_") and X.shape[1] != self.dim_:
+            raise PerceptionError(
+                f"clip features have {X.shape[1]} dimensions, the model {self.dim_}; "
+                "were they made by another extractor?"
+            )
+        return X
+
+    # ---------------------------------------------------------------- views of the state
+    @property
+    def centroids_(self) -> np.ndarray:
+        """All Agg-Var centroids [M, d] (normalised space), class by class."""
+        return np.vstack([c.centroids for c in self.clusters_]) if self.clusters_ else np.zeros((0, self.zdim_))
+
+    @property
+    def counts_(self) -> np.ndarray:
+        """Frames each centroid represents [M]."""
+        return np.concatenate([c.counts for c in self.clusters_]) if self.clusters_ else np.zeros(0, np.int64)
+
+    @property
+    def centroid_classes_(self) -> list[Hashable]:
+        """The class of each centroid [M]."""
+        return [lab for lab, c in zip(self.classes_, self.clusters_) for _ in range(len(c.counts))]
+
+    @property
+    def covariances_(self) -> np.ndarray:
+        """Covariance per centroid: [M, d] (diagonal) or [M, d, d] (full)."""
+        if not self.clusters_:
+            return np.zeros((0, self.zdim_) if self.covariance == "diagonal" else (0, self.zdim_, self.zdim_))
+        return np.concatenate([c.covariances() for c in self.clusters_])
+
+    def pooled(self, X: Any) -> np.ndarray:
+        """The clip's pooled vector: mean of its normalised frames, L2-normalised."""
+        Z = self._normalise(self._check(X))
+        m = Z.mean(axis=0)
+        return m / max(float(np.linalg.norm(m)), 1e-12)
+
+    def _normalise(self, X: np.ndarray) -> np.ndarray:
+        transform: FeatureTransform = self.transform_ if hasattr(self, "transform_") else transform_for(
+            self.extractor, self.normalization
+        )
+        return transform(X)
+
+    # ---------------------------------------------------------------- learning
+    def learn_many(self, X: Any, label: Hashable) -> "CBCLPR":
+        """Learn one location: its clip's frame features X [n, dim], all of category `label`."""
+        X = self._check(X)
+        if label == UNKNOWN or label is None:
+            raise PerceptionError(f"cannot learn the label {label!r}; name the scene's category")
+        if not self.is_fitted:
+            self._setup(X.shape[1])
+        Z = self._normalise(X)
+        pooled = Z.mean(axis=0)
+        pooled /= max(float(np.linalg.norm(pooled)), 1e-12)
+        if self.D_ is None:  # self-calibration from the first clip's spread
+            spread = float(np.linalg.norm(Z - pooled, axis=1).mean())
+            self.D_ = max(self._spread_ratio() * spread, 1e-6)
+            self.D0_ = self.D_
+        elif not hasattr(self, "D0_"):
+            self.D0_ = self.D_
+        # pseudo-exemplars come from the clusters as they were before this location
+        t_replay = time.perf_counter()
+        old_X, old_y = self._replay()
+        t_replay = time.perf_counter() - t_replay
+        if label not in self.classes_:
+            self.classes_.append(label)
+            self.clusters_.append(Clusters.empty(self.zdim_, self.covariance == "full"))
+            self.prototypes_.append(Clusters.empty(self.zdim_, False))
+            self.coef_ = np.vstack([self.coef_, np.zeros((1, self.zdim_), np.float32)])
+            self.intercept_ = np.append(self.intercept_, np.float32(0.0))
+        k = self.classes_.index(label)
+        t0 = time.perf_counter()
+        threshold = self.cluster_threshold if self.cluster_threshold is not None else self.D0_
+        self.clusters_[k] = agg_var(self.clusters_[k], Z, threshold)
+        self.prototypes_[k] = agg_var(self.prototypes_[k], pooled[None], self.D_)
+        self._enforce_budget()
+        self._recalibrate()
+        t1 = time.perf_counter()
+        self.coef_, self.intercept_ = train_softmax(
+            np.vstack([old_X, Z]),
+            np.concatenate([old_y, np.full(len(Z), k, dtype=np.int64)]),
+            self.coef_,
+            self.intercept_,
+            lr=self.lr,
+            momentum=self.momentum,
+            weight_decay=self.weight_decay,
+            epochs=self.epochs,
+            batch_size=self.batch_size,
+            rng=self._rng,
+        )
+        self.n_locations_ += 1
+        # cluster: Agg-Var + budget; train: pseudo-exemplar sampling + the softmax layer
+        self.last_timing_ = {"cluster": t1 - t0, "train": time.perf_counter() - t1 + t_replay}
+        return self
+
+    def _replay(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pseudo-exemplars of every learned class, with their class indices: at most
+        `rehearsal_cap` per class and `replay_budget` in all (shared equally; at least one per
+        centroid, so at most max_centroids beyond the budget)."""
+        xs, ys = [np.zeros((0, getattr(self, "zdim_", 0)))], [np.zeros(0, dtype=np.int64)]
+        clusters = getattr(self, "clusters_", [])
+        cap = self.rehearsal_cap
+        if self.replay_budget is not None and clusters:  # total replay bounded: time linear in classes
+            share = max(1, self.replay_budget // len(clusters))
+            cap = share if cap is None else min(cap, share)
+        for k, cl in enumerate(clusters):
+            samples = pseudo_exemplars(cl.centroids, cl.counts, cl.covariances(), self._rng, cap)
+            xs.append(samples)
+            ys.append(np.full(len(samples), k, dtype=np.int64))
+        return np.vstack(xs), np.concatenate(ys)
+
+    def _enforce_budget(self) -> None:
+        """Merge centroids by k-means, largest classes first, while over `max_centroids`."""
+        sizes = [len(c.counts) for c in self.clusters_]
+        quotas = budget_quotas(sizes, self.max_centroids)
+        for k, (size, quota) in enumerate(zip(sizes, quotas)):
+            if quota < size:
+                self.clusters_[k] = reduce_to(self.clusters_[k], quota, self._rng)
+
+    # ---------------------------------------------------------------- prediction
+    def distance(self, X: Any) -> float:
+        """Distance from the pooled clip to the nearest class prototype (inf before learning)."""
+        if not self.is_fitted:
+            self._check(X)
+            return float("inf")
+        m = self.pooled(X)
+        protos = np.vstack([p.centroids for p in self.prototypes_])
+        return float(np.sqrt(((protos - m) ** 2).sum(axis=1)).min())
+
+    def _class_proba(self, X: np.ndarray, classifier: str | None = None) -> np.ndarray:
+        """Closed-set class probabilities of a clip (order of `classes_`).
+
+        "softmax": the linear layer's probabilities averaged over the frames. "prototype":
+        softmax over -(d_k / D)^2 / 0.05, d_k the pooled clip's distance to class k's nearest
+        prototype, so the label is the nearest prototype's class.
+        """
+        if (classifier or self.classifier) == "softmax":
+            Z = self._normalise(X).astype(np.float32)
+            return softmax(Z @ self.coef_.T + self.intercept_).mean(axis=0)
+        m = self.pooled(X)
+        d = np.array([np.sqrt(((p.centroids - m) ** 2).sum(axis=1)).min() for p in self.prototypes_])
+        return softmax((-((d / self.D_) ** 2) / PROTOTYPE_TEMPERATURE)[None])[0]
+
+    def predict_proba(self, X: Any) -> dict[Hashable, float]:
+        """Probabilities of each learned category and of UNKNOWN for a clip.
+
+        P(unknown) = sigmoid((distance - D) / (0.05 D)): 0.5 at the threshold. The rest of the
+        mass is shared by the classes as `_class_proba` says (see `classifier`).
+        """
+        X = self._check(X)
+        if not self.is_fitted:
+            return {UNKNOWN: 1.0}
+        d = self.distance(X)
+        z = float(np.clip((d - self.D_) / (0.05 * self.D_), -60, 60))
+        p_unknown = 1.0 / (1.0 + np.exp(-z))
+        probs = self._class_proba(X) * (1.0 - p_unknown)
+        out: dict[Hashable, float] = {lab: float(p) for lab, p in zip(self.classes_, probs)}
+        out[UNKNOWN] = float(p_unknown)
+        return out
+
+    def predict(self, X: Any) -> Hashable:
+        """The clip's category, or UNKNOWN when its distance is >= D (always, before learning)."""
+        X = self._check(X)
+        if not self.is_fitted or self.distance(X) >= self.D_:
+            return UNKNOWN
+        return self.classes_[int(np.argmax(self._class_proba(X)))]
+
+    # ---------------------------------------------------------------- persistence
+    def save(self, path: str) -> None:
+        """Save as one versioned .npz (arrays + a JSON header; no pickle), atomically."""
+        from .persist import save_model
+
+        save_model(self, path)
+
+    @classmethod
+    def load(cls, path: str, *, extractor: str | None = None) -> "CBCLPR":
+        """Load a saved model; ModelFormatError if malformed, of another version, or (when
+        `extractor` is given) made for another extractor."""
+        from .persist import load_model
+
+        return load_model(cls, path, extractor=extractor)
+
+    def __repr__(self) -> str:
+        state = f", classes={len(self.classes_)}, centroids={len(self.counts_)}" if self.is_fitted else ""
+        return f"CBCLPR(extractor={self.extractor!r}, covariance={self.covariance!r}{state})"
+
+
+_PARAMS = (
+    "extractor",
+    "distance_threshold",
+    "cluster_threshold",
+    "covariance",
+    "normalization",
+    "max_centroids",
+    "rehearsal_cap",
+    "replay_budget",
+    "lr",
+    "momentum",
+    "weight_decay",
+    "epochs",
+    "batch_size",
+    "self_calibration_factor",
+    "calibration_beta",
+    "classifier",
+    "seed",
+)

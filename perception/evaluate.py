@@ -1,0 +1,229 @@
+"""`normbot eval scenes`: the paper's protocol on a folder of `<category>/*.jpg` photos.
+
+A tour takes K random categories, each visited at V locations, in random order; a location is a
+pan clip over P photos of its category, used at no other location. At each location the model
+predicts before it learns: a first visit is correct if predicted UNKNOWN, a revisit if predicted
+the right label. After each tour, held-out photos of the tour's categories (whole photos, 5 per
+category) are classified closed-set by the model's classifier (the forgetting check; the
+softmax layer's figure is reported too), beside an offline linear classifier trained on all the
+tour's frames at once (the upper bound), same normalised features and training settings.
+
+Features of identical frames (same photo, same crop box) are computed once per run and reused:
+the pixels, so the features, are the same. `timing_s.extract` is the median over the clips whose
+frames were all computed afresh (always at least the first one), so it is a real clip's cost.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from normbot.errors import PerceptionError
+
+from .cbclpr import CBCLPR, UNKNOWN
+from .rehearsal import softmax, train_softmax
+from .sources import PanSource, list_images, read_image
+
+HELDOUT_PER_CATEGORY = 5
+
+
+@dataclass
+class EvalConfig:
+    """What `evaluate_scenes` runs; the defaults are the paper's (10 locations of 5 categories)."""
+
+    data_dir: str
+    extractor: str = "efficientnet_lite0"
+    weights: str | None = None
+    tours: int = 20
+    seed: int = 0
+    categories: int = 5
+    visits: int = 2
+    photos: int = 3
+    device: str = "cpu"
+    model_params: dict[str, Any] = field(default_factory=dict)
+
+
+def load_categories(data_dir: str | Path) -> dict[str, list[Path]]:
+    """The `<category>/` folders of `data_dir` and their images (sorted)."""
+    root = Path(data_dir)
+    if not root.is_dir():
+        raise PerceptionError(f"{root}: not a folder; give a folder holding <category>/*.jpg")
+    cats = {p.name: list_images(p) for p in sorted(root.iterdir()) if p.is_dir()}
+    cats = {c: imgs for c, imgs in cats.items() if imgs}
+    if len(cats) < 2:
+        raise PerceptionError(f"{root}: needs at least 2 category folders with images, found {len(cats)}")
+    return cats
+
+
+class FeatureCache:
+    """Extractor features per frame origin (photo path + crop box), computed once per run."""
+
+    def __init__(self, extractor: Any) -> None:
+        self.extractor = extractor
+        self._feats: dict[str, np.ndarray] = {}
+
+    def clip(self, source: PanSource) -> tuple[np.ndarray, float | None]:
+        """Features [n, dim] of a clip, and the seconds its extraction took if nothing was cached
+        (None otherwise)."""
+        frames = list(source.frames())
+        missing = [f for f in frames if f.origin not in self._feats]
+        t0 = time.perf_counter()
+        if missing:
+            for f, v in zip(missing, self.extractor.embed([f.image for f in missing])):
+                self._feats[f.origin] = v
+        elapsed = time.perf_counter() - t0
+        return np.stack([self._feats[f.origin] for f in frames]), (elapsed if len(missing) == len(frames) else None)
+
+    def photo(self, path: Path) -> np.ndarray:
+        """Features [1, dim] of a whole photo."""
+        key = f"{path}#full"
+        if key not in self._feats:
+            self._feats[key] = self.extractor.embed([read_image(path)])[0]
+        return self._feats[key][None]
+
+
+def _progress(total: int) -> Any:
+    """A tqdm bar on a terminal, else a silent stand-in."""
+    if sys.stderr.isatty():
+        try:
+            from tqdm import tqdm
+
+            return tqdm(total=total, desc="locations", unit="loc", file=sys.stderr)
+        except ImportError:  # pragma: no cover
+            pass
+
+    class _Silent:
+        def update(self, n: int = 1) -> None: ...
+
+        def set_postfix_str(self, s: str) -> None: ...
+
+        def close(self) -> None: ...
+
+    return _Silent()
+
+
+def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Callable[[int], Any] = _progress) -> dict[str, Any]:
+    """Run the tours and return the figures (see the module docstring for the protocol)."""
+    cats = load_categories(cfg.data_dir)
+    if not 1 <= cfg.categories <= len(cats):
+        raise PerceptionError(f"--categories {cfg.categories}: {cfg.data_dir} has {len(cats)} categories")
+    if cfg.tours < 1 or cfg.visits < 1 or cfg.photos < 1:
+        raise PerceptionError("--tours, --visits and --photos must each be at least 1")
+    need = cfg.visits * cfg.photos + HELDOUT_PER_CATEGORY
+    short = [c for c, imgs in cats.items() if len(imgs) < need]
+    if short:
+        raise PerceptionError(
+            f"categories {short} have fewer than {need} photos ({cfg.visits} visits x {cfg.photos} photos "
+            f"+ {HELDOUT_PER_CATEGORY} held out); lower --visits or --photos"
+        )
+    if extractor is None:
+        from .extractors import make_extractor
+
+        extractor = make_extractor(cfg.extractor, weights=cfg.weights, device=cfg.device)
+    cache = FeatureCache(extractor)
+    rng = np.random.default_rng(cfg.seed)
+    names = sorted(cats)
+    new_hits: list[bool] = []
+    known_hits: list[bool] = []
+    held_hits: list[bool] = []
+    held_softmax: list[bool] = []
+    off_hits: list[bool] = []
+    times: dict[str, list[float]] = {"extract": [], "predict": [], "cluster": [], "train": [], "total": []}
+    bar = progress(cfg.tours * cfg.categories * cfg.visits)
+    D_values = []
+    try:
+        for tour in range(cfg.tours):
+            chosen = [names[i] for i in rng.choice(len(names), cfg.categories, replace=False)]
+            locations, heldout = [], []
+            for c in chosen:
+                pick = rng.choice(len(cats[c]), need, replace=False)
+                photos = [cats[c][i] for i in pick]
+                for v in range(cfg.visits):
+                    locations.append((c, photos[v * cfg.photos : (v + 1) * cfg.photos]))
+                heldout += [(c, p) for p in photos[cfg.visits * cfg.photos :]]
+            order = rng.permutation(len(locations))
+            model = CBCLPR(extractor=extractor.name, seed=cfg.seed + tour, **cfg.model_params)
+            seen: set[str] = set()
+            tour_X, tour_y = [], []
+            for i in order:
+                label, photos = locations[i]
+                X, t_extract = cache.clip(PanSource(photos))
+                if t_extract is not None:
+                    times["extract"].append(t_extract)
+                t0 = time.perf_counter()
+                pred = model.predict(X)
+                t_pred = time.perf_counter() - t0
+                (known_hits if label in seen else new_hits).append(pred == (label if label in seen else UNKNOWN))
+                model.learn_many(X, label)
+                seen.add(label)
+                tour_X.append(X)
+                tour_y += [label] * len(X)
+                times["predict"].append(t_pred)
+                times["cluster"].append(model.last_timing_["cluster"])
+                times["train"].append(model.last_timing_["train"])
+                bar.update(1)
+            D_values.append(model.D_)
+            held_hits += _heldout(model, cache, heldout)
+            held_softmax += _heldout(model, cache, heldout, "softmax")
+            off_hits += _offline(model, np.vstack(tour_X), tour_y, cache, heldout, cfg.seed + tour)
+            bar.set_postfix_str(f"new {np.mean(new_hits):.2f} known {np.mean(known_hits) if known_hits else 0:.2f}")
+    finally:
+        bar.close()
+    med = {k: (statistics.median(v) if v else 0.0) for k, v in times.items()}
+    med["total"] = med["extract"] + med["predict"] + med["cluster"] + med["train"]
+    mean = lambda xs: float(np.mean(xs)) if xs else float("nan")  # noqa: E731
+    return {
+        "new_category_accuracy": mean(new_hits),
+        "known_category_accuracy": mean(known_hits),
+        "heldout_accuracy": mean(held_hits),
+        "offline_accuracy": mean(off_hits),
+        "tours": cfg.tours,
+        "locations": cfg.tours * cfg.categories * cfg.visits,
+        "timing_s": {k: round(v, 4) for k, v in med.items()},
+        "new_trials": len(new_hits),
+        "known_trials": len(known_hits),
+        "heldout_trials": len(held_hits),
+        "heldout_accuracy_softmax_layer": mean(held_softmax),
+        "extractor": extractor.name,
+        "categories": cfg.categories,
+        "visits": cfg.visits,
+        "photos": cfg.photos,
+        "seed": cfg.seed,
+        "frames_per_location": int(round(PanSource([]).duration_s * PanSource([]).fps)),
+        "distance_threshold_median": float(np.median(D_values)),
+        "data_dir": str(cfg.data_dir),
+    }
+
+
+def _heldout(model: CBCLPR, cache: FeatureCache, heldout: list[tuple[str, Path]], classifier: str | None = None) -> list[bool]:
+    """Closed-set check of the model's classifier on held-out whole photos (forgetting)."""
+    out = []
+    for label, path in heldout:
+        probs = model._class_proba(cache.photo(path), classifier)
+        out.append(model.classes_[int(np.argmax(probs))] == label)
+    return out
+
+
+def _offline(
+    model: CBCLPR, X: np.ndarray, y: list[str], cache: FeatureCache, heldout: list[tuple[str, Path]], seed: int
+) -> list[bool]:
+    """The upper bound: the same linear layer trained on all the tour's frames at once."""
+    classes = sorted(set(y))
+    Z = model._normalise(X)
+    yi = np.array([classes.index(v) for v in y])
+    W, b = train_softmax(
+        Z, yi, np.zeros((len(classes), Z.shape[1]), np.float32), np.zeros(len(classes), np.float32),
+        lr=model.lr, momentum=model.momentum, weight_decay=model.weight_decay,
+        epochs=model.epochs, batch_size=model.batch_size, rng=np.random.default_rng(seed),
+    )
+    out = []
+    for label, path in heldout:
+        p = softmax(model._normalise(cache.photo(path)).astype(np.float32) @ W.T + b).mean(axis=0)
+        out.append(classes[int(np.argmax(p))] == label)
+    return out

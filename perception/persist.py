@@ -1,0 +1,108 @@
+"""Saving and loading CBCL-PR models: one `.npz` of plain arrays plus a JSON header, no pickle.
+
+The header (UTF-8 JSON stored as the uint8 array `__header__`) holds the format name and
+version, the hyper-parameters, the extractor's name, the class labels, the threshold D and the
+random generator's state. Arrays hold the centroids, counts, Welford sums, prototypes, the linear
+layer and the normalisation. `np.load(allow_pickle=False)` reads it back; a file of another
+format, version or extractor is a `ModelFormatError`.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from normbot.errors import ModelFormatError
+from normbot.fileio import atomic_write
+
+from .aggvar import Clusters
+from .normalize import FeatureTransform
+
+FORMAT = "normbot.cbclpr"
+VERSION = 1
+T = TypeVar("T")
+
+
+def save_model(model: Any, path: str | os.PathLike[str]) -> None:
+    """Write `model` (a CBCLPR) to `path` atomically."""
+    if not model.is_fitted:
+        raise ModelFormatError(f"{path}: nothing learned yet; learn a location before saving")
+    header = {
+        "format": FORMAT,
+        "version": VERSION,
+        "params": model.get_params(),
+        "extractor": model.extractor,
+        "classes": list(model.classes_),
+        "D": model.D_,
+        "D0": model.D0_,
+        "dim": model.dim_,
+        "n_locations": model.n_locations_,
+        "transform_kind": model.transform_.kind,
+        "rng_state": model._rng.bit_generator.state,
+    }
+    try:
+        text = json.dumps(header)
+    except TypeError as exc:
+        raise ModelFormatError(f"{path}: class labels must be strings or numbers to be saved ({exc})") from exc
+    arrays: dict[str, np.ndarray] = {"__header__": np.frombuffer(text.encode("utf-8"), dtype=np.uint8)}
+    for k, (cl, pr) in enumerate(zip(model.clusters_, model.prototypes_)):
+        arrays[f"c{k}_centroids"], arrays[f"c{k}_counts"], arrays[f"c{k}_m2"] = cl.centroids, cl.counts, cl.m2
+        arrays[f"p{k}_centroids"], arrays[f"p{k}_counts"], arrays[f"p{k}_m2"] = pr.centroids, pr.counts, pr.m2
+    arrays["coef"], arrays["intercept"] = model.coef_, model.intercept_
+    arrays.update(model.transform_.arrays())
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    with atomic_write(path, "wb", error=ModelFormatError) as fh:
+        fh.write(buf.getvalue())
+
+
+def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | None = None) -> T:
+    """Read a model written by `save_model`; checks format, version and extractor."""
+    p = Path(path)
+    if not p.is_file():
+        raise ModelFormatError(f"{p}: model file not found")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as exc:  # zipfile.BadZipFile, ValueError (pickled arrays), OSError
+        raise ModelFormatError(f"{p}: not a normbot scene model (.npz without pickles): {exc}") from exc
+    try:
+        header = json.loads(arrays.pop("__header__").tobytes().decode("utf-8"))
+    except (KeyError, ValueError, UnicodeDecodeError) as exc:
+        raise ModelFormatError(f"{p}: no readable JSON header; not a normbot scene model") from exc
+    if header.get("format") != FORMAT:
+        raise ModelFormatError(f"{p}: format {header.get('format')!r}, expected {FORMAT!r}")
+    if header.get("version") != VERSION:
+        raise ModelFormatError(
+            f"{p}: model version {header.get('version')!r}; this program reads version {VERSION}: relearn the scenes"
+        )
+    if extractor is not None and header.get("extractor") != extractor:
+        raise ModelFormatError(
+            f"{p}: model made for extractor {header.get('extractor')!r}, not {extractor!r}; "
+            "use that extractor or learn a new model"
+        )
+    try:
+        model = cls(**header["params"])
+        model.transform_ = FeatureTransform.from_arrays(arrays, header["transform_kind"])
+        model.dim_ = int(header["dim"])
+        model.zdim_ = model.transform_.out_dim or model.dim_
+        model.classes_ = list(header["classes"])
+        n = len(model.classes_)
+        model.clusters_ = [Clusters(arrays[f"c{k}_centroids"], arrays[f"c{k}_counts"], arrays[f"c{k}_m2"]) for k in range(n)]
+        model.prototypes_ = [Clusters(arrays[f"p{k}_centroids"], arrays[f"p{k}_counts"], arrays[f"p{k}_m2"]) for k in range(n)]
+        model.coef_, model.intercept_ = arrays["coef"], arrays["intercept"]
+        model.D_ = float(header["D"])
+        model.D0_ = float(header["D0"])
+        model.n_locations_ = int(header["n_locations"])
+        model._rng = np.random.default_rng()
+        model._rng.bit_generator.state = header["rng_state"]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFormatError(f"{p}: incomplete or inconsistent model file ({exc!r})") from exc
+    if model.coef_.shape != (n, model.zdim_):
+        raise ModelFormatError(f"{p}: linear layer has shape {model.coef_.shape}, expected {(n, model.zdim_)}")
+    return model

@@ -1,0 +1,20 @@
+"""Shared fixtures: where the real photos are (../shared/data/scenes)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+SCENES = Path(__file__).resolve().parents[2] / "shared" / "data" / "scenes"
+
+
+@pytest.fixture(scope="session")
+def scenes_dir() -> Path:
+    """../shared/data/scenes; skips without it, but fails under CI=true (CI must have the photos)."""
+    if not (SCENES / "places365_rooms").is_dir():
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"CI=true but the scene photos are missing: {SCENES} (copy shared/ beside the clone)")
+        pytest.skip(f"real scene photos not found at {SCENES}")
+    return SCENES

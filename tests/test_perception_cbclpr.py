@@ -1,0 +1,214 @@
+"""CBCL-PR: Agg-Var, covariances, pseudo-rehearsal, learning, unknown detection, persistence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from normbot.errors import ModelFormatError, PerceptionError
+from perception.aggvar import Clusters, agg_var, budget_quotas, merge_groups, reduce_to
+from perception.cbclpr import CBCLPR, UNKNOWN
+from perception.rehearsal import pseudo_exemplars, replay_counts
+
+DIM = 16
+
+
+def test_aggvar_hand_computed() -> None:
+    X = np.array([[0.0, 0.0], [1.0, 0.0], [10.0, 0.0], [0.5, 0.0]])
+    cl = agg_var(Clusters.empty(2, full=False), X, threshold=2.0)
+    # x0 starts c0; x1 is 1 away -> c0 = (0+1)/2 = 0.5; x2 is 9.5 away -> new c1; x3 -> c0 = (2*0.5+0.5)/3
+    assert cl.counts.tolist() == [3, 1]
+    np.testing.assert_allclose(cl.centroids, [[0.5, 0.0], [10.0, 0.0]])
+    # m2 of c0 over {0, 1, 0.5}: sum of squared deviations from 0.5 = 0.5
+    np.testing.assert_allclose(cl.m2[0], [0.5, 0.0])
+    np.testing.assert_allclose(cl.covariances()[1], [0.0, 0.0])  # singleton
+
+
+def test_aggvar_threshold_is_strict() -> None:
+    cl = agg_var(Clusters.empty(1, full=False), np.array([[0.0], [1.0]]), threshold=1.0)
+    assert cl.counts.tolist() == [1, 1]  # distance 1.0 is not < D
+
+
+@pytest.mark.parametrize("full", [False, True])
+def test_covariances_match_numpy(full: bool) -> None:
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(50, 4)) * [1.0, 2.0, 0.5, 3.0]
+    cl = agg_var(Clusters.empty(4, full=full), X, threshold=1e9)  # one centroid takes all
+    assert cl.counts.tolist() == [50]
+    np.testing.assert_allclose(cl.centroids[0], X.mean(axis=0), atol=1e-12)
+    expected = np.cov(X, rowvar=False) if full else X.var(axis=0, ddof=1)
+    np.testing.assert_allclose(cl.covariances()[0], expected, rtol=1e-10, atol=1e-12)
+
+
+def test_merge_pools_counts_and_covariances_exactly() -> None:
+    rng = np.random.default_rng(2)
+    A, B = rng.normal(size=(20, 3)), rng.normal(3.0, 1.0, size=(30, 3))
+    big = 1e9
+    ca = agg_var(Clusters.empty(3, True), A, big)
+    cb = agg_var(Clusters.empty(3, True), B, big)
+    both = Clusters(np.vstack([ca.centroids, cb.centroids]), np.concatenate([ca.counts, cb.counts]),
+                    np.concatenate([ca.m2, cb.m2]))
+    merged = merge_groups(both, np.array([0, 0]))
+    all_x = np.vstack([A, B])
+    assert merged.counts.tolist() == [50]
+    np.testing.assert_allclose(merged.centroids[0], all_x.mean(axis=0))
+    np.testing.assert_allclose(merged.covariances()[0], np.cov(all_x, rowvar=False))
+
+
+def test_budget_quotas_and_reduce() -> None:
+    assert budget_quotas([2, 3], 10) == [2, 3]
+    q = budget_quotas([50, 5, 1], 20)
+    assert sum(q) <= 20 and q[1:] == [5, 1]
+    rng = np.random.default_rng(0)
+    cl = agg_var(Clusters.empty(2, False), rng.normal(size=(40, 2)) * 10, threshold=0.5)
+    small = reduce_to(cl, 4, rng)
+    assert len(small.counts) <= 4 and small.counts.sum() == cl.counts.sum()
+
+
+def test_pseudo_exemplar_counts() -> None:
+    cents = np.array([[0.0, 0.0], [5.0, 5.0], [9.0, 9.0]])
+    counts = np.array([10, 1, 4])
+    covs = np.array([[1.0, 1.0], [0.0, 0.0], [0.5, 0.5]])
+    rng = np.random.default_rng(0)
+    X = pseudo_exemplars(cents, counts, covs, rng)
+    assert len(X) == 15
+    np.testing.assert_array_equal(X[10], cents[1])  # a singleton replays as itself
+    assert replay_counts(counts, cap=None).tolist() == [10, 1, 4]
+    capped = replay_counts(np.array([100, 100, 2]), cap=50)
+    assert capped.sum() <= 50 and capped.min() >= 1
+    full = pseudo_exemplars(cents, counts, np.array([np.eye(2)] * 3), rng)
+    assert full.shape == (15, 2)
+
+
+def blob(rng: np.random.Generator, centre: np.ndarray, n: int = 30, noise: float = 0.3) -> np.ndarray:
+    return centre + noise * rng.normal(size=(n, centre.size))
+
+
+@pytest.fixture
+def centres() -> np.ndarray:
+    rng = np.random.default_rng(42)
+    return rng.normal(size=(12, DIM)) * 4.0
+
+
+def make_model(**kw: object) -> CBCLPR:
+    params = dict(extractor="synthetic", distance_threshold=0.6, normalization="l2", seed=0)
+    params.update(kw)
+    return CBCLPR(**params)  # type: ignore[arg-type]
+
+
+def test_unknown_before_learning() -> None:
+    m = make_model()
+    X = np.ones((5, DIM))
+    assert m.predict(X) == UNKNOWN
+    assert m.predict_proba(X) == {UNKNOWN: 1.0}
+    assert m.distance(X) == float("inf")
+
+
+@pytest.mark.parametrize("classifier", ["prototype", "softmax"])
+def test_separable_classes_learned_and_far_clusters_unknown(centres: np.ndarray, classifier: str) -> None:
+    rng = np.random.default_rng(0)
+    m = make_model(classifier=classifier)
+    for k in range(3):
+        m.learn_many(blob(rng, centres[k]), f"c{k}")
+    for k in range(3):
+        assert m.predict(blob(rng, centres[k])) == f"c{k}"
+        proba = m.predict_proba(blob(rng, centres[k]))
+        assert max(proba, key=proba.get) == f"c{k}"
+        assert abs(sum(proba.values()) - 1.0) < 1e-6
+    far = blob(rng, centres[7])
+    assert m.predict(far) == UNKNOWN
+    assert m.distance(far) >= m.D_ > m.distance(blob(rng, centres[0]))
+    assert m.predict_proba(far)[UNKNOWN] > 0.5
+
+
+@pytest.mark.parametrize("classifier", ["prototype", "softmax"])
+def test_no_forgetting_after_ten_more_classes(centres: np.ndarray, classifier: str) -> None:
+    rng = np.random.default_rng(3)
+    m = make_model(classifier=classifier)
+    m.learn_many(blob(rng, centres[0]), "first")
+    for k in range(1, 11):
+        m.learn_many(blob(rng, centres[k]), f"c{k}")
+    assert m.predict(blob(rng, centres[0])) == "first"
+    assert len(m.classes_) == 11
+
+
+def test_budget_bounds_centroids(centres: np.ndarray) -> None:
+    rng = np.random.default_rng(4)
+    m = make_model(max_centroids=12, cluster_threshold=0.05)
+    for k in range(4):
+        m.learn_many(blob(rng, centres[k], n=40), f"c{k}")
+    assert len(m.counts_) <= 12
+    assert m.counts_.sum() == 160  # merging keeps every frame's count
+    assert m.predict(blob(rng, centres[2])) == "c2"
+
+
+def test_revisit_updates_known_class(centres: np.ndarray) -> None:
+    rng = np.random.default_rng(5)
+    m = make_model()
+    m.learn_many(blob(rng, centres[0]), "kitchen")
+    m.learn_many(blob(rng, centres[0]), "kitchen")
+    assert m.classes_ == ["kitchen"] and m.counts_.sum() == 60
+
+
+def test_self_calibrated_threshold_scales_with_features(centres: np.ndarray) -> None:
+    rng = np.random.default_rng(6)
+    a = make_model(distance_threshold=None, self_calibration_factor=2.0)
+    a.learn_many(blob(rng, centres[0]), "x")
+    assert a.D_ > 0 and np.isfinite(a.D_)
+    a.learn_many(blob(rng, centres[1]), "y")  # two categories: D from their prototypes
+    assert a.D_ == pytest.approx(0.85 * np.linalg.norm(a.prototypes_[0].centroids[0] - a.prototypes_[1].centroids[0]))
+
+
+def test_save_load_identical(tmp_path, centres: np.ndarray) -> None:
+    rng = np.random.default_rng(7)
+    m = make_model(covariance="full")
+    for k in range(3):
+        m.learn_many(blob(rng, centres[k]), f"c{k}")
+    path = tmp_path / "scenes.npz"
+    m.save(str(path))
+    back = CBCLPR.load(str(path))
+    for k in [0, 1, 2, 9]:
+        X = blob(rng, centres[k])
+        assert back.predict(X) == m.predict(X)
+        assert back.predict_proba(X) == m.predict_proba(X)
+        assert back.distance(X) == m.distance(X)
+    np.testing.assert_array_equal(back.covariances_, m.covariances_)
+    # learning goes on identically after a reload (the random state is saved too)
+    X = blob(rng, centres[4])
+    m.learn_many(X, "c4")
+    back.learn_many(X, "c4")
+    np.testing.assert_array_equal(back.coef_, m.coef_)
+    with np.load(path, allow_pickle=False) as z:  # plain arrays only
+        assert "__header__" in z.files
+
+
+def test_load_rejects_other_extractor_and_garbage(tmp_path, centres: np.ndarray) -> None:
+    m = make_model()
+    m.learn_many(blob(np.random.default_rng(0), centres[0]), "a")
+    path = tmp_path / "m.npz"
+    m.save(str(path))
+    with pytest.raises(ModelFormatError, match="extractor"):
+        CBCLPR.load(str(path), extractor="efficientnet_lite0")
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(ModelFormatError):
+        CBCLPR.load(str(bad))
+    with pytest.raises(ModelFormatError):
+        CBCLPR.load(str(tmp_path / "missing.npz"))
+
+
+def test_wrong_dimension_is_an_error(centres: np.ndarray) -> None:
+    m = make_model()
+    m.learn_many(blob(np.random.default_rng(0), centres[0]), "a")
+    with pytest.raises(PerceptionError, match="dimensions"):
+        m.predict(np.ones((3, DIM + 1)))
+    with pytest.raises(PerceptionError):
+        m.learn_many(np.ones((3, DIM)), UNKNOWN)
+    with pytest.raises(PerceptionError):
+        make_model().learn_many(np.full((2, DIM), np.nan), "a")
+
+
+def test_hyperparameters_only_in_constructor() -> None:
+    m = make_model(epochs=3)
+    assert m.get_params()["epochs"] == 3
+    assert not any(k.endswith("_") for k in vars(m))

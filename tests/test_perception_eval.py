@@ -1,0 +1,57 @@
+"""`normbot eval scenes` on the real photos, with a small N."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import pytest
+
+pytest.importorskip("torch")
+
+from agent.commands import eval as eval_cmd  # noqa: E402
+from normbot.errors import NormbotError  # noqa: E402
+
+KEYS = {"new_category_accuracy", "known_category_accuracy", "heldout_accuracy", "offline_accuracy", "tours", "locations", "timing_s"}
+
+
+def run(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="normbot")
+    eval_cmd.register(parser.add_subparsers())
+    args = parser.parse_args(["eval", "scenes", *argv])
+    return int(args.func(args))
+
+
+def test_eval_scenes_small(scenes_dir, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "scenes.json"
+    data = scenes_dir / "places365_rooms"
+    rc = run([str(data), "--tours", "1", "--categories", "2", "--visits", "2", "--json", str(out)])
+    assert rc == 0
+    result = json.loads(out.read_text())
+    assert json.loads(capsys.readouterr().out) == result
+    assert KEYS <= set(result)
+    assert set(result["timing_s"]) == {"extract", "predict", "cluster", "train", "total"}
+    assert result["tours"] == 1 and result["locations"] == 4
+    assert result["new_trials"] == 2 and result["known_trials"] == 2
+    for key in ("new_category_accuracy", "known_category_accuracy", "heldout_accuracy", "offline_accuracy"):
+        assert 0.0 <= result[key] <= 1.0
+    # the first location is always new and nothing is learned yet: predicted unknown
+    assert result["new_category_accuracy"] >= 0.5
+    assert result["timing_s"]["extract"] > 0 and result["timing_s"]["total"] >= result["timing_s"]["extract"]
+
+
+def test_eval_scenes_errors(tmp_path, scenes_dir) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(NormbotError, match="not a folder"):
+        run([str(tmp_path / "nowhere")])
+    with pytest.raises(NormbotError, match="categories"):
+        run([str(scenes_dir / "places365_rooms"), "--categories", "9"])
+    with pytest.raises(NormbotError, match="--weights"):
+        run([str(scenes_dir / "places365_rooms"), "--extractor", "vgg16_places365", "--tours", "1"])
+
+
+def test_eval_scenes_help(capsys) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(SystemExit):
+        run(["--help"])
+    text = capsys.readouterr().out
+    for opt in ("--extractor", "--weights", "--tours", "--seed", "--categories", "--visits", "--photos", "--json"):
+        assert opt in text
