@@ -92,6 +92,8 @@ class Agent:
                  extractor: Any = None, config: AgentConfig | None = None, state: StateDir | None = None,
                  events: EventLog | None = None, transcript: Transcript | None = None,
                  on_report: Callable[[VisitReport], None] | None = None,
+                 on_decided: Callable[[VisitReport], None] | None = None,
+                 on_perceived: Callable[[VisitReport], None] | None = None,
                  notify: Callable[[str], None] | None = None) -> None:
         self.robot, self.channel, self.kb, self.policy = robot, channel, kb, policy
         self.notify = notify or (lambda text: print(f"  {text}", file=sys.stderr))
@@ -100,7 +102,9 @@ class Agent:
         self.state = state
         self.events = events or EventLog(state.events if state else None)
         self.transcript = transcript if transcript is not None else Transcript(state.transcript if state else None)
-        self.on_report = on_report
+        self.on_report = on_report  # after a location
+        self.on_decided = on_decided  # when its decisions are made, before the behaviour runs
+        self.on_perceived = on_perceived  # when perception has spoken, before the dialogue
         self.done: list[str] = state.done() if state else []
         self._current: str | None = None
         # a location a previous run stopped in, once its label was confirmed and its clip learned
@@ -121,6 +125,8 @@ class Agent:
             ev.emit("resumed", id=visit.id, label=label)
         else:
             X = self._perceive(visit, report)
+            if self.on_perceived and report.prediction is not None:
+                self.on_perceived(report)
             label = self._confirm(visit, report)
             if label is not None and X is not None and self.model is not None:
                 t0 = time.perf_counter()
@@ -141,6 +147,8 @@ class Agent:
                                          location=visit.id, transcript=self.transcript)
         report.decisions = self._decide(report, label, planned)
         self._save()
+        if self.on_decided:
+            self.on_decided(report)
         report.outcomes = execute(visit.behaviour, report.decisions, self.robot, self._tell)
         for o in report.outcomes:
             ev.emit("executed" if o.executed else "blocked", id=visit.id, **o.to_dict())

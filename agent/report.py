@@ -45,22 +45,43 @@ def print_location_header(visit_id: str, out: TextIO = sys.stdout) -> None:
     print(f"\n=== location {visit_id} ===", file=out)
 
 
-def print_report(report: VisitReport, out: TextIO = sys.stdout) -> None:
-    """Prediction, decisions with reasons, and what was executed."""
-    if report.prediction is not None:
-        dist = f" (distance {report.distance:.3f})" if report.distance is not None else ""
-        print(f"  perception: {report.prediction}{dist}", file=out)
+def print_perception(report: VisitReport, out: TextIO = sys.stdout) -> None:
+    """What the scene model made of the clip."""
+    if report.prediction is None:
+        return
+    if report.distance is None:
+        dist = ""
+    elif report.distance == float("inf"):
+        dist = " (nothing learned yet)"
+    else:
+        dist = f" (distance to the nearest learned scene {report.distance:.3f})"
+    print(f"  perception: {report.prediction}{dist}", file=out)
+
+
+def print_decisions(report: VisitReport, out: TextIO = sys.stdout) -> None:
+    """The context and the six decisions with their reasons."""
     if report.label:
         print(f"  context: {report.label}{' (new category)' if report.new_category else ''}", file=out)
     print("  decisions:", file=out)
     for action, d in report.decisions.items():
         does = "do   " if d.permitted else "don't"
         print(f"    {action:<12} {_MARK[d.status]}  {does}  {d.reason}", file=out)
+
+
+def print_outcomes(report: VisitReport, out: TextIO = sys.stdout) -> None:
+    """What the planned behaviour became."""
     for o in report.outcomes:
         verb = "did" if o.executed else "did NOT"
         extra = f" \"{o.step.text}\"" if o.step.text and o.action not in ("beQuiet",) else ""
         silenced = f" (kept \"{o.step.text}\" to itself)" if o.action == "beQuiet" and o.step.text else ""
         print(f"  behaviour: {o.step.kind} -> {verb} {o.action}{extra}{silenced}", file=out)
+
+
+def print_report(report: VisitReport, out: TextIO = sys.stdout) -> None:
+    """All of it, after the fact."""
+    print_perception(report, out)
+    print_decisions(report, out)
+    print_outcomes(report, out)
 
 
 def print_table(kb: NormKB, out: TextIO = sys.stdout) -> None:

@@ -345,6 +345,8 @@ def _perception(sc: Scenario, state: StateDir | None) -> tuple[Any, Any, Any]:
 def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = None,
                  state: StateDir | None = None, on_visit: Callable[[Location], None] | None = None,
                  on_report: Callable[[VisitReport, Agent], None] | None = None,
+                 on_decided: Callable[[VisitReport], None] | None = None,
+                 on_perceived: Callable[[VisitReport], None] | None = None,
                  notify: Callable[[str], None] | None = None) -> ScenarioResult:
     """Run every location, then check every expectation; failures are collected, not raised.
 
@@ -354,6 +356,7 @@ def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = No
     skipped = [loc.visit.id for loc in sc.locations if loc.visit.id in agent.done]
     if on_report is not None:
         agent.on_report = lambda report: on_report(report, agent)
+    agent.on_decided, agent.on_perceived = on_decided, on_perceived
     inner = agent.channel.inner if hasattr(agent.channel, "inner") else agent.channel
     reports: list[VisitReport] = []
     failures: list[str] = []

@@ -53,7 +53,8 @@ def test_a_session_on_pepper_over_qi(tmp_path, extractor):
     assert report.prediction == "unknown" and report.label == "kitchen"
     calls = [f"{e['service']}.{e['method']}" for e in log]
     assert "ALVideoDevice.subscribeCamera" in calls and "ALVideoDevice.unsubscribe" in calls
-    assert calls.count("ALVideoDevice.getImageRemote") >= 6  # 3 s at 2 fps
+    perceived = [e for e in agent.events.events if e["event"] == "perceived"]
+    assert perceived[0]["frames"] == 6  # 3 s at 2 fps, through getImageRemote over qi
     assert "ALMotion.angleInterpolation" in calls  # the head sweep
     said = [e for e in log if f"{e['service']}.{e['method']}" == "ALTextToSpeech.say"]
     assert any("What is it called" in str(e.get("args")) for e in said)

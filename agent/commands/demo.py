@@ -18,7 +18,7 @@ from pathlib import Path
 
 def _run(args: argparse.Namespace) -> int:
     from agent.evaluate import _score
-    from agent.report import EchoChannel, print_location_header, print_report, print_table
+    from agent.report import EchoChannel, print_decisions, print_location_header, print_outcomes, print_perception, print_table
     from agent.scenario import load_scenario, run_scenario
     from agent.state import StateDir
     from dialogue import TruthTable
@@ -41,7 +41,7 @@ def _run(args: argparse.Namespace) -> int:
         curve.append({"location": report.id, "first_visit": first, "prediction": report.prediction,
                       "prediction_correct": right, "decision_accuracy": acc, "questions": len(report.questions)})
         if not args.json:
-            print_report(report, out)
+            print_outcomes(report, out)
             tag = "right" if right else "WRONG"
             print(f"  scene prediction {tag} ({'new place: should be unknown' if first else 'revisit'}); "
                   f"decision accuracy over all rooms now {acc:.2f}" if acc is not None else "", file=out)
@@ -49,7 +49,8 @@ def _run(args: argparse.Namespace) -> int:
     result = run_scenario(sc, channel_wrap=None if args.json else (lambda ch: EchoChannel(ch, out)),
                           state=StateDir(args.state) if args.state else None,
                           on_visit=None if args.json else (lambda loc: print_location_header(loc.visit.id, out)),
-                          on_report=on_report)
+                          on_report=on_report, on_decided=None if args.json else (lambda r: print_decisions(r, out)),
+                          on_perceived=None if args.json else (lambda r: print_perception(r, out)))
     elapsed = time.perf_counter() - t0
     new = [c["prediction_correct"] for c in curve if c["first_visit"]]
     known = [c["prediction_correct"] for c in curve if not c["first_visit"]]
@@ -82,7 +83,7 @@ def _run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     from agent.scenario import SCENARIOS
 
-    p = sub.add_parser("demo", help="the main job: a scripted tour on the simulated robot (about 20 s)",
+    p = sub.add_parser("demo", help="the main job: a scripted tour on the simulated robot (about a second)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="draw the learned norms and the learning curve")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout (and nothing else)")

@@ -43,7 +43,7 @@ def _sim_source(where: str, fps: float):
 def _run(args: argparse.Namespace) -> int:
     from agent.loop import Agent, AgentConfig, Visit
     from agent.reasoner import Thresholds
-    from agent.report import print_report, print_table
+    from agent.report import print_decisions, print_outcomes, print_perception, print_table
     from agent.robots import make_robot
     from agent.state import StateDir
     from dialogue import SessionEnded, TerminalChannel, make_policy
@@ -87,7 +87,8 @@ def _run(args: argparse.Namespace) -> int:
     config = AgentConfig(budget=args.budget, default=args.default, clip_s=args.clip, fps=args.fps,
                          thresholds=thresholds)
     agent = Agent(robot, channel, kb, make_policy(args.policy, seed=args.seed), model=model, extractor=extractor,
-                  config=config, state=state, on_report=lambda r: print_report(r))
+                  config=config, state=state, on_report=print_outcomes, on_decided=print_decisions,
+                  on_perceived=print_perception)
     print(f"normbot: session in {state.path} ({len(agent.done)} locations done before); "
           f"{'Ctrl-C or an empty answer stops' if tours is None else 'Ctrl-C stops'}; everything is saved.")
     n = len(agent.done)

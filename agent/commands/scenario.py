@@ -9,7 +9,7 @@ from pathlib import Path
 
 
 def _run(args: argparse.Namespace) -> int:
-    from agent.report import EchoChannel, print_location_header, print_report, print_table
+    from agent.report import EchoChannel, print_decisions, print_location_header, print_outcomes, print_perception, print_table
     from agent.scenario import load_scenario, run_scenario
     from agent.state import StateDir
 
@@ -20,7 +20,9 @@ def _run(args: argparse.Namespace) -> int:
     result = run_scenario(
         sc, channel_wrap=wrap, state=StateDir(args.state) if args.state else None,
         on_visit=None if quiet else (lambda loc: print_location_header(loc.visit.id, out)),
-        on_report=None if quiet else (lambda r, _agent: print_report(r, out)),
+        on_report=None if quiet else (lambda r, _agent: print_outcomes(r, out)),
+        on_decided=None if quiet else (lambda r: print_decisions(r, out)),
+        on_perceived=None if quiet else (lambda r: print_perception(r, out)),
         notify=(lambda text: None) if quiet else (lambda text: print(f"  {text}", file=out)))
     if args.json:
         print(json.dumps(result.to_dict(), default=str))
