@@ -138,14 +138,16 @@ class Agent:
                 self._in_progress = {"id": visit.id, "label": label}
                 self._save()
         planned = planned_actions(visit.behaviour)
+        earlier: list[Question] = []
         if label is not None:
             self.kb.add_context(label)
-            earlier = [Question(e.context, e.action, e.operator) for e in self.kb.evidence
-                       if e.location == visit.id and e.context == label] if resumed else []
+            if resumed:
+                earlier = [Question(e.context, e.action, e.operator) for e in self.kb.evidence
+                           if e.location == visit.id and e.context == label]
             report.questions = ask_norms(self.channel, self.kb, label, _After(self.policy, earlier),
                                          budget=max(0, self.config.budget - len(earlier)), planned=planned,
                                          location=visit.id, transcript=self.transcript)
-        report.decisions = self._decide(report, label, planned)
+        report.decisions = self._decide(report, label, planned, asked_before=len(earlier))
         self._save()
         if self.on_decided:
             self.on_decided(report)
@@ -204,10 +206,11 @@ class Agent:
             self.events.emit("label", id=visit.id, label=report.label, new=report.new_category)
         return report.label
 
-    def _decide(self, report: VisitReport, label: str | None, planned: list[str]) -> dict[str, Decision]:
+    def _decide(self, report: VisitReport, label: str | None, planned: list[str],
+                asked_before: int = 0) -> dict[str, Decision]:
         cfg = self.config
         decisions = decide(self.kb, report.belief, thresholds=cfg.thresholds, default=cfg.default)
-        left = cfg.budget - len(report.questions)
+        left = cfg.budget - asked_before - len(report.questions)
         unsure = [a for a in planned if decisions[a].status is Status.UNCERTAIN]
         if cfg.ask_uncertain and label is not None and left > 0 and unsure:
             asked = {q.action for q, _ in report.questions if q.operator in ("P", "F")}

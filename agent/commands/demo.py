@@ -63,6 +63,9 @@ def _run(args: argparse.Namespace) -> int:
     }
     if args.json:
         print(json.dumps(summary))
+    elif not curve:
+        print(f"all {len(sc.locations)} locations were done in an earlier run with --state {args.state}; "
+              "nothing to do (delete that folder to start over)", file=out)
     else:
         print_table(result.kb, out)
         print("\nlearning curve (decision accuracy over every room of the truth table, after each location):",
