@@ -54,11 +54,13 @@ def _run(args: argparse.Namespace) -> int:
     if args.budget < 0 or args.clip <= 0 or args.fps <= 0:
         print("normbot: error: --budget must be >= 0, --clip and --fps > 0", file=sys.stderr)
         return 2
+    try:
+        thresholds = Thresholds(block_pl=args.block_pl, allow_bel=args.allow_bel, require_bel=args.require_bel)
+    except ValueError as exc:
+        print(f"normbot: error: {exc}", file=sys.stderr)
+        return 2
     state = StateDir(args.state)
     kb = NormKB.load(state.kb) if state.kb.exists() else NormKB(args.rule)
-    extractor = make_extractor(args.extractor, weights=args.weights, device=args.device)
-    model = CBCLPR.load(state.model, extractor=extractor.name) if state.model.exists() \
-        else CBCLPR(extractor=extractor.name, seed=args.seed)
     behaviour = _behaviour(args.behaviour)
     tours = None
     if args.robot == "pepper":
@@ -72,18 +74,16 @@ def _run(args: argparse.Namespace) -> int:
             tours = [(f"{k + 1:02d}-{f.name}", str(f)) for k, f in enumerate(folders)]
         elif args.video:
             tours = [("01-" + args.video.stem, str(args.video))]
-    robot.setup()
+    robot.setup()  # connect first: a robot that is not there fails before the network loads
+    extractor = make_extractor(args.extractor, weights=args.weights, device=args.device)
+    model = CBCLPR.load(state.model, extractor=extractor.name) if state.model.exists() \
+        else CBCLPR(extractor=extractor.name, seed=args.seed)
     if args.robot == "pepper":
         from agent.robots.pepper_channel import PepperChannel
 
         channel = PepperChannel(robot, speech=args.speech)
     else:
         channel = TerminalChannel()
-    try:
-        thresholds = Thresholds(block_pl=args.block_pl, allow_bel=args.allow_bel, require_bel=args.require_bel)
-    except ValueError as exc:
-        print(f"normbot: error: {exc}", file=sys.stderr)
-        return 2
     config = AgentConfig(budget=args.budget, default=args.default, clip_s=args.clip, fps=args.fps,
                          thresholds=thresholds)
     agent = Agent(robot, channel, kb, make_policy(args.policy, seed=args.seed), model=model, extractor=extractor,

@@ -1,0 +1,70 @@
+"""`normbot run`, the interactive session, driven at its keyboard (stdin) as a person would."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+cv2 = pytest.importorskip("cv2")
+
+
+def photos(folder: Path, seed: int) -> Path:
+    folder.mkdir(parents=True)
+    rng = np.random.default_rng(seed)
+    for i in range(3):
+        image = (rng.random((120, 160, 3)) * 255).astype(np.uint8)
+        image[:, : 40 + 20 * i] = (60 * seed % 255, 120, 200 - 50 * seed % 200)
+        assert cv2.imwrite(str(folder / f"{i}.jpg"), image)
+    return folder
+
+
+def run(*args, stdin: str):
+    return subprocess.run([sys.executable, "-m", "agent.cli", "run", *map(str, args)], input=stdin,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_a_sim_session_at_the_keyboard_saves_and_resumes(tmp_path):
+    tour = tmp_path / "tour"
+    photos(tour / "a_kitchen", 1)
+    photos(tour / "b_office", 2)
+    state = tmp_path / "session"
+    # place 1: unknown -> name it, confirm, 3 answers; then the input ends (Ctrl-D)
+    r = run("--robot", "sim", "--images", tour, "--state", state, "--clip", "2", "--policy", "random",
+            stdin="kitchen\nyes\nyes\nno\nyes\n")
+    assert r.returncode == 0, r.stderr
+    assert "I don't know this place. What is it called?" in r.stdout
+    assert "session ended" in r.stderr and (state / "kb.yaml").exists() and (state / "model.npz").exists()
+    session = json.loads((state / "session.json").read_text())
+    assert session["done"] == ["01-a_kitchen"]
+    # again with the same --state: the kitchen is not revisited, the office is next
+    r = run("--robot", "sim", "--images", tour, "--state", state, "--clip", "2", "--policy", "random",
+            stdin="office\nyes\nno\nno\nno\n")
+    assert r.returncode == 0, r.stderr
+    assert "=== location 02-b_office" in r.stdout and "01-a_kitchen" not in r.stdout
+    assert json.loads((state / "session.json").read_text())["done"] == ["01-a_kitchen", "02-b_office"]
+    shown = subprocess.run([sys.executable, "-m", "agent.cli", "kb", "show", state / "kb.yaml", "--json"],
+                           capture_output=True, text=True)
+    assert set(json.loads(shown.stdout)) == {"kitchen", "office"}
+
+
+def test_a_pepper_session_over_qi(tmp_path):
+    pytest.importorskip("qi")
+    from agent.robots.naoqi_sim import SimPepperServer
+
+    folder = photos(tmp_path / "room", 3)
+    with SimPepperServer(images=folder, listen_url="tcp://127.0.0.1:0", time_scale=0.0) as server:
+        r = run("--robot", "pepper", "--qi-url", server.url, "--state", tmp_path / "s", "--clip", "2",
+                stdin="\nbedroom\nyes\nyes\nyes\nyes\nq\n")
+        said = [e for e in server.log if e["service"] == "ALTextToSpeech" and e["method"] == "say"]
+    assert r.returncode == 0, r.stderr
+    assert any("What is it called" in json.dumps(e) for e in said)
+    assert (tmp_path / "s" / "kb.yaml").exists()
+
+
+def test_no_robot_to_connect_to_is_a_clear_error(tmp_path):
+    r = run("--robot", "pepper", "--qi-url", "tcp://127.0.0.1:9", "--state", tmp_path / "s", stdin="")
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert "127.0.0.1:9" in r.stderr
