@@ -43,7 +43,7 @@ YES_PHRASES = frozenset(
     "of course", "you are right", "youre right", "thats right", "that is right", "thats correct",
     "that is correct", "it is", "for sure", "sure thing", "you bet", "yes you can", "go ahead",
     "yes you are", "yes you do", "yes it is", "i think so", "i guess so", "uh huh", "why not",
-    "yes please",
+    "yes please", "no problem", "not a problem", "no problem at all", "sure no problem", "no worries",
 }
 NO_PHRASES = frozenset("n no nope nah nay never negative false wrong incorrect not".split()) | {
     "not really", "no way", "definitely not", "absolutely not", "certainly not", "of course not",
@@ -55,6 +55,7 @@ UNKNOWN_PHRASES = frozenset("dunno idk skip pass unsure maybe unknown".split()) 
     "i dont know", "dont know", "i do not know", "do not know", "not sure", "im not sure",
     "i am not sure", "no idea", "i have no idea", "no clue", "i cant say", "cant say",
     "it depends", "depends", "skip it", "next", "next question", "i dont care", "no comment",
+    "never mind", "nevermind",
 }
 _PHRASES: list[tuple[tuple[str, ...], Reply]] = sorted(
     (

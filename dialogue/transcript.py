@@ -58,9 +58,16 @@ class Transcript:
         self.clock = clock
         self.turns: list[dict[str, Any]] = []
         self._fh: IO[str] | None = None
+        self._offset = 0  # turns already in the file from an earlier session (annotations index the file)
         if self.path is not None:
             if self.path.is_dir():
                 raise DialogueError(f"{self.path}: is a directory; give a transcript file path")
+            if self.path.exists():
+                try:
+                    with open(self.path, encoding="utf-8") as fh:
+                        self._offset = sum(1 for line in fh if line.strip() and "annotates" not in json.loads(line))
+                except (OSError, UnicodeDecodeError, ValueError) as exc:
+                    raise DialogueError(f"{self.path}: cannot read the existing transcript: {exc}") from exc
             try:
                 self._fh = open(self.path, "a", encoding="utf-8")
             except OSError as exc:
@@ -97,7 +104,7 @@ class Transcript:
         if not self.turns:
             raise DialogueError("annotate_last on an empty transcript")
         self.turns[-1].update(fields)
-        self._write({"annotates": len(self.turns) - 1, **fields})
+        self._write({"annotates": self._offset + len(self.turns) - 1, **fields})
 
     def _write(self, obj: dict[str, Any]) -> None:
         if self._fh is None:

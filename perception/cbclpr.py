@@ -51,6 +51,7 @@ from .normalize import FeatureTransform, shipped_stats, transform_for
 from .rehearsal import pseudo_exemplars, softmax, train_softmax
 
 UNKNOWN = "unknown"
+MIN_SPREAD = 1e-3  # below this a spread or a distance between unit vectors counts as none
 COVARIANCES = ("diagonal", "full")
 CLASSIFIERS = ("prototype", "softmax")
 PROTOTYPE_TEMPERATURE = 0.05  # of (d / D)^2 in the prototype classifier's softmax
@@ -134,7 +135,7 @@ class CBCLPR:
 
     def _initial_threshold(self) -> float | None:
         if self.distance_threshold is not None:
-            if not self.distance_threshold > 0:
+            if not (self.distance_threshold > 0 and np.isfinite(self.distance_threshold)):
                 raise PerceptionError(f"distance_threshold must be > 0, got {self.distance_threshold}")
             return float(self.distance_threshold)
         return None  # calibrated on the first clip, then from the learned categories
@@ -148,15 +149,30 @@ class CBCLPR:
             return float(stats["D_center_l2"] / stats["spread_center_l2"])
         return 2.0
 
+    def _fallback_threshold(self) -> float:
+        """D when the first clip cannot calibrate it: the extractor's shipped D, else 1.0 (on
+        unit vectors, half the largest possible distance)."""
+        stats = shipped_stats(self.extractor) if self.transform_.kind != "l2" else None
+        if stats is not None and "D_center_l2" in stats:
+            return float(stats["D_center_l2"])
+        return 1.0
+
     def _recalibrate(self) -> None:
-        """D from the learned categories: beta x median distance between their prototypes."""
+        """D from the learned categories: beta x median distance between their prototypes.
+
+        Distances of zero (the same view named twice differently) say nothing and are left out;
+        D never falls below a quarter of the first clip's calibration, so it cannot collapse.
+        """
         if self.distance_threshold is not None or len(self.classes_) < 2:
             return
         P = np.vstack([p.centroids for p in self.prototypes_])
         owner = np.concatenate([np.full(len(p.counts), k) for k, p in enumerate(self.prototypes_)])
         dist = np.sqrt(np.maximum(((P[:, None, :] - P[None]) ** 2).sum(-1), 0.0))
-        other = owner[:, None] != owner[None, :]
-        self.D_ = float(self.calibration_beta * np.median(dist[other]))
+        between = dist[owner[:, None] != owner[None, :]]
+        between = between[between > MIN_SPREAD]
+        if len(between) == 0:
+            return
+        self.D_ = max(float(self.calibration_beta * np.median(between)), 0.25 * self.D0_)
 
     def _check(self, X: Any) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
@@ -221,7 +237,8 @@ class CBCLPR:
         pooled /= max(float(np.linalg.norm(pooled)), 1e-12)
         if self.D_ is None:  # self-calibration from the first clip's spread
             spread = float(np.linalg.norm(Z - pooled, axis=1).mean())
-            self.D_ = max(self._spread_ratio() * spread, 1e-6)
+            # a clip of one frame, or of identical frames, has no spread to calibrate from
+            self.D_ = self._spread_ratio() * spread if spread > MIN_SPREAD else self._fallback_threshold()
             self.D0_ = self.D_
         elif not hasattr(self, "D0_"):
             self.D0_ = self.D_
@@ -306,7 +323,7 @@ class CBCLPR:
             return softmax(Z @ self.coef_.T + self.intercept_).mean(axis=0)
         m = self.pooled(X)
         d = np.array([np.sqrt(((p.centroids - m) ** 2).sum(axis=1)).min() for p in self.prototypes_])
-        return softmax((-((d / self.D_) ** 2) / PROTOTYPE_TEMPERATURE)[None])[0]
+        return softmax((-((d / max(self.D_, MIN_SPREAD)) ** 2) / PROTOTYPE_TEMPERATURE)[None])[0]
 
     def predict_proba(self, X: Any) -> dict[Hashable, float]:
         """Probabilities of each learned category and of UNKNOWN for a clip.
@@ -318,7 +335,7 @@ class CBCLPR:
         if not self.is_fitted:
             return {UNKNOWN: 1.0}
         d = self.distance(X)
-        z = float(np.clip((d - self.D_) / (0.05 * self.D_), -60, 60))
+        z = float(np.clip((d - self.D_) / (0.05 * max(self.D_, MIN_SPREAD)), -60, 60))
         p_unknown = 1.0 / (1.0 + np.exp(-z))
         probs = self._class_proba(X) * (1.0 - p_unknown)
         out: dict[Hashable, float] = {lab: float(p) for lab, p in zip(self.classes_, probs)}

@@ -177,7 +177,7 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         bar.close()
     med = {k: (statistics.median(v) if v else 0.0) for k, v in times.items()}
     med["total"] = med["extract"] + med["predict"] + med["cluster"] + med["train"]
-    mean = lambda xs: float(np.mean(xs)) if xs else float("nan")  # noqa: E731
+    mean = lambda xs: float(np.mean(xs)) if xs else None  # noqa: E731  (null in JSON: no trials)
     return {
         "new_category_accuracy": mean(new_hits),
         "known_category_accuracy": mean(known_hits),

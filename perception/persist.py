@@ -97,6 +97,9 @@ def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | N
         model.prototypes_ = [Clusters(arrays[f"p{k}_centroids"], arrays[f"p{k}_counts"], arrays[f"p{k}_m2"]) for k in range(n)]
         model.coef_, model.intercept_ = arrays["coef"], arrays["intercept"]
         model.D_ = float(header["D"])
+        if not (np.isfinite(model.D_) and model.D_ > 0):
+            raise ModelFormatError(f"{p}: its distance threshold D is {model.D_}, not a positive number; "
+                                   "the file is damaged (delete it to learn again)")
         model.D0_ = float(header["D0"])
         model.n_locations_ = int(header["n_locations"])
         model._rng = np.random.default_rng()

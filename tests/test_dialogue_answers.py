@@ -129,3 +129,11 @@ def test_channel_returning_non_text_is_an_error() -> None:
 
     with pytest.raises(DialogueError, match="not text"):
         ask_via(Bad([]), "Q?")
+
+
+@pytest.mark.parametrize("text,reply", [("no problem", "yes"), ("Not a problem!", "yes"),
+                                        ("sure, no problem", "yes"), ("never mind", "unknown")])
+def test_polite_phrases_that_start_with_no(text, reply) -> None:
+    from dialogue import parse_reply
+
+    assert parse_reply(text).value == reply

@@ -168,3 +168,23 @@ def test_read_transcript_errors_and_truncated_tail(tmp_path: Path) -> None:
         Transcript(tmp_path)
     with pytest.raises(DialogueError, match="speaker"):
         Transcript().record("dog", "woof")
+
+
+def test_a_resumed_transcript_annotates_the_right_turns(tmp_path) -> None:
+    from dialogue import ScriptedChannel, Transcript, ask_norms, make_policy, read_transcript, replay
+    from knowledge import NormKB
+
+    path = tmp_path / "t.jsonl"
+    kb = NormKB()
+    first = Transcript(path)
+    ask_norms(ScriptedChannel(["yes"]), kb, "library", make_policy("random", seed=1), budget=1,
+              location="library-1", transcript=first)
+    first.close()
+    second = Transcript(path)  # a restarted session appends to the same file
+    ask_norms(ScriptedChannel(["no"]), kb, "office", make_policy("random", seed=2), budget=1,
+              location="office-1", transcript=second)
+    second.close()
+    turns = read_transcript(path)
+    ids = [t["evidence_id"] for t in turns if t.get("speaker") == "human"]
+    assert ids == [ev.id for ev in kb.evidence]  # each answer carries its own evidence id
+    assert len(replay(path, kb)) == len(kb)  # replaying into the same KB adds nothing

@@ -212,3 +212,21 @@ def test_hyperparameters_only_in_constructor() -> None:
     m = make_model(epochs=3)
     assert m.get_params()["epochs"] == 3
     assert not any(k.endswith("_") for k in vars(m))
+
+
+def test_degenerate_clips_never_collapse_the_threshold(tmp_path) -> None:
+    """The same view named twice differently, and a one-frame clip, keep D positive and usable."""
+    from perception import CBCLPR
+
+    rng = np.random.default_rng(5)
+    view = rng.normal(size=(1, 1280)).astype(np.float32)
+    model = CBCLPR()
+    model.learn_many(view, "kitchen")  # one frame: no spread to calibrate from
+    assert model.D_ > 0.1
+    model.learn_many(view, "bathroom")  # the very same features, another name
+    assert model.D_ > 0.1
+    other = rng.normal(size=(8, 1280)).astype(np.float32)
+    probs = model.predict_proba(other)
+    assert all(np.isfinite(v) for v in probs.values())
+    model.save(tmp_path / "m.npz")
+    assert CBCLPR.load(tmp_path / "m.npz").D_ == model.D_

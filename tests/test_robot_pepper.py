@@ -310,3 +310,12 @@ def test_a_test_pattern_without_images_and_bad_sources(tmp_path: Path) -> None:
         SimPepperServer(video=tmp_path / "missing.mp4")
     with pytest.raises(RobotError, match="not both"):
         SimPepperServer(images=tmp_path, video=tmp_path / "x.mp4")
+
+
+def test_a_name_is_typed_even_in_speech_mode(robot: PepperRobot) -> None:
+    from dialogue import SceneTurn
+
+    channel = PepperChannel(robot, speech=True, timeout_s=0.2, input_fn=lambda prompt: "kitchen",
+                            print_fn=lambda text: None)
+    assert channel.ask_about("What is this place called?", SceneTurn("name", None)) == "kitchen"
+    assert remote_log(robot, "ALSpeechRecognition.subscribe") == []  # the recognizer was not used

@@ -43,8 +43,13 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
 
 def run_scenes(args: argparse.Namespace) -> int:
     """Run the evaluation; print the figures as JSON (and write --json OUT)."""
-    from normbot.fileio import atomic_write
+    from pathlib import Path
+
+    from normbot.fileio import atomic_write, check_writable
     from perception.evaluate import EvalConfig, evaluate_scenes
+
+    if args.json:  # before the run, not after minutes of it
+        check_writable(Path(args.json), NormbotError)
 
     params = {} if args.distance_threshold is None else {"distance_threshold": args.distance_threshold}
     cfg = EvalConfig(
@@ -53,7 +58,7 @@ def run_scenes(args: argparse.Namespace) -> int:
         device=args.device, model_params=params,
     )
     result = evaluate_scenes(cfg)
-    text = json.dumps(result, indent=2)
+    text = json.dumps(result, indent=2, allow_nan=False)
     print(text)
     if args.json:
         with atomic_write(args.json, "w", error=NormbotError) as fh:

@@ -55,9 +55,17 @@ class PepperChannel:
 
     def ask(self, text: str) -> str:
         """Speak the question, then return the human's answer (speech or keyboard)."""
+        return self.ask_about(text, None)
+
+    def ask_about(self, text: str, about: object) -> str:
+        """As `ask`; a question that wants a place's name, not yes or no, is always typed (the
+        recognizer only knows its yes/no vocabulary)."""
         self.say(text)
         answer: str | None = None
-        if self.speech:
+        wants_name = getattr(about, "step", None) == "name"
+        if self.speech and wants_name:
+            self.print_fn("(type the name of the place)")
+        if self.speech and not wants_name:
             answer = self.robot.recognize(self.vocabulary, self.timeout_s, self.min_confidence)
             if answer is not None:
                 self.print_fn(f"(heard) {answer}")
