@@ -32,6 +32,11 @@ _NOT_PLURAL = frozenset(
 _IRREGULAR = {"men": "man", "women": "woman", "children": "child", "people": "person"}
 
 
+#: Singulars in -fe whose plural is -ves, and in -ie whose plural is -ies.
+_FE_WORDS = frozenset({"knife", "wife", "life"})
+_IE_WORDS = frozenset({"movie", "cookie", "pie", "tie", "lie", "selfie", "brownie", "prairie", "zombie"})
+
+
 def singular(word: str) -> str:
     """The singular of one lower-case English word, by simple rules.
 
@@ -44,7 +49,11 @@ def singular(word: str) -> str:
         return word
     if word.endswith(("ss", "us", "is")):
         return word
-    if word.endswith("ies") and len(word) > 4:
+    if word.endswith("es") and word[:-2] in _NOT_PLURAL:  # buses, gases, canvases, lenses
+        return word[:-2]
+    if word.endswith("ves") and word[:-3] + "fe" in _FE_WORDS:  # knives, wives
+        return word[:-3] + "fe"
+    if word.endswith("ies") and len(word) > 4 and word[:-1] not in _IE_WORDS:  # libraries, not movies
         return word[:-3] + "y"
     if word.endswith(("ches", "shes", "sses", "xes", "zes")):
         return word[:-2]

@@ -196,3 +196,9 @@ def test_never_confirmed_ends_the_session() -> None:
 def test_eof_during_scene_turn_ends_the_session() -> None:
     with pytest.raises(SessionEnded):
         confirm_scene(ScriptedChannel(["no", EOFError()]), "kitchen", KNOWN)
+
+
+@pytest.mark.parametrize("plural,single", [("buses", "bus"), ("gases", "gas"), ("knives", "knife"),
+                                           ("movies", "movie"), ("libraries", "library"), ("classes", "class")])
+def test_plural_exceptions(plural, single) -> None:
+    assert normalise_label(plural) == single

@@ -149,3 +149,15 @@ def test_bad_listen_url_is_a_clear_error() -> None:
                           timeout=30)
     assert done.returncode == 2
     assert "cannot listen on tcp://256.1.1.1:1" in done.stderr
+
+
+def test_bad_start_options_are_one_line_errors() -> None:
+    import subprocess
+    import sys
+
+    for args, message in ((["--listen", "tcp://127.0.0.1:99999"], "Port out of range"),
+                          (["--listen", "http://x:1"], "use tcp://HOST:PORT"),
+                          (["--time-scale", "-1"], "time_scale must be a number >= 0")):
+        r = subprocess.run([sys.executable, "-m", "agent.cli", "sim-pepper", *args], capture_output=True, text=True,
+                           timeout=60)
+        assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr

@@ -40,6 +40,17 @@ class SimPepperServer:
                  on_record: Callable[[dict[str, Any]], None] | None = None) -> None:
         if images is not None and video is not None:
             raise RobotError("give the simulated Pepper images or a video, not both")
+        import math
+        from urllib.parse import urlparse
+
+        if not (math.isfinite(float(time_scale)) and float(time_scale) >= 0):
+            raise RobotError(f"time_scale must be a number >= 0 (0: no waiting), got {time_scale!r}")
+        try:
+            port = urlparse(listen_url).port
+        except ValueError as exc:
+            raise RobotError(f"bad listen URL {listen_url!r}: {exc}; use tcp://HOST:PORT") from exc
+        if not listen_url.startswith("tcp://") or port is None:
+            raise RobotError(f"bad listen URL {listen_url!r}; use tcp://HOST:PORT (port 0 picks a free one)")
         self.listen_url = listen_url
         self.time_scale = float(time_scale)
         self.volume = float(volume)
