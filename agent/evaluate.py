@@ -24,7 +24,8 @@ from knowledge import NormKB
 from .reasoner import Status, decide, truth_status
 
 
-def _score(kb: NormKB, truth: TruthTable, default: str) -> tuple[float, float]:
+def score_decisions(kb: NormKB, truth: TruthTable, default: str) -> tuple[float, float]:
+    """(decision accuracy, permission accuracy) over every context and action of `truth`."""
     right = permitted_right = total = 0
     for context in truth.contexts:
         decisions = decide(kb, {context: 1.0}, default=default)
@@ -51,7 +52,7 @@ def run_tour(truth: TruthTable, policy_name: str, *, seed: int, noise: float, vi
         human.set_scene(context)
         kb.add_context(context)
         total += len(ask_norms(human, kb, context, policy, budget=budget, location=f"{context}-{k}", source="oracle"))
-        a, p = _score(kb, truth, default)
+        a, p = score_decisions(kb, truth, default)
         acc.append(a)
         perm.append(p)
         asked.append(total)

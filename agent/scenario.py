@@ -55,7 +55,8 @@ class Location:
     questions: list[tuple[str, str]] = field(default_factory=list)  # (action, operator), scripted
     replies: list[str] = field(default_factory=list)
     expect: dict[str, Any] = field(default_factory=dict)
-    photos: list[Path] = field(default_factory=list)
+    photos: list[Path] = field(default_factory=list)  # filled from `photo_spec` when the tour runs
+    photo_spec: tuple[Path, int, int] | None = None  # (folder, first photo, how many)
 
 
 @dataclass
@@ -72,7 +73,7 @@ class Scenario:
 
     @property
     def needs_photos(self) -> bool:
-        return any(loc.photos for loc in self.locations)
+        return any(loc.photo_spec for loc in self.locations)
 
 
 @dataclass
@@ -227,7 +228,7 @@ def _location(path: Path, i: int, raw: Any) -> Location:
         questions.append((q["action"], q.get("operator", "P")))
         answers.append(_answer_text(q["answer"]))
     replies = [str(r) for r in _kind(path, f"{where}.replies", raw.get("replies") or [], list, "a list")]
-    photos: list[Path] = []
+    photo_spec = None
     truth = raw.get("truth")
     if "photos" in raw:
         spec = _kind(path, f"{where}.photos", raw["photos"], dict, "{dataset, category, start, count}")
@@ -238,7 +239,7 @@ def _location(path: Path, i: int, raw: Any) -> Location:
             raise _fail(path, f"{where}.photos", f"needs dataset, category (and count, start): {exc}") from exc
         if start < 0 or count < 1:
             raise _fail(path, f"{where}.photos", "start must be >= 0 and count >= 1")
-        photos = [folder / f"__pending__{start + k}" for k in range(count)]  # resolved when run
+        photo_spec = (folder, start, count)  # resolved when run: the folder may be absent here
         truth = truth or spec["category"]
     features = raw.get("features")
     if features is not None:
@@ -254,7 +255,8 @@ def _location(path: Path, i: int, raw: Any) -> Location:
     visit = Visit(id=str(raw["id"]), label=label, features=features, belief=belief,
                   confirm=bool(raw.get("confirm", True)), truth=truth or label,
                   behaviour=parse_behaviour(raw.get("behaviour"), f"{path}: {where}.behaviour"))
-    return Location(visit, questions, replies + answers, _check_expect(path, f"{where}.expect", raw.get("expect")), photos)
+    return Location(visit, questions, replies + answers, _check_expect(path, f"{where}.expect", raw.get("expect")),
+                    photo_spec=photo_spec)
 
 
 def _answer_text(value: Any) -> str:
@@ -270,15 +272,15 @@ def _resolve_photos(sc: Scenario) -> None:
     from perception.sources import list_images
 
     for loc in sc.locations:
-        if not loc.photos:
+        if not loc.photo_spec:
             continue
-        folder = loc.photos[0].parent
+        folder, start, count = loc.photo_spec
         if not folder.is_dir():
             raise ScenarioError(f"{sc.path}: location {loc.visit.id}: no photo folder {folder} "
                                 "(set NORMBOT_SCENES to the scenes folder)")
         files = list_images(folder)
-        picks = [int(p.name.removeprefix("__pending__")) for p in loc.photos]
-        if max(picks) >= len(files):
+        picks = range(start, start + count)
+        if picks[-1] >= len(files):
             raise ScenarioError(f"{sc.path}: location {loc.visit.id}: {folder} has only {len(files)} photos")
         loc.photos = [files[k] for k in picks]
 
@@ -310,7 +312,7 @@ def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = Non
 def _perception(sc: Scenario, state: StateDir | None) -> tuple[Any, Any, Any]:
     from .robots.sim import SimRobot
 
-    uses = any(loc.visit.features is not None or loc.photos for loc in sc.locations)
+    uses = any(loc.visit.features is not None or loc.photo_spec for loc in sc.locations)
     if not uses:
         return None, None, SimRobot()
     from perception import CBCLPR

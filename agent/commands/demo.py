@@ -17,7 +17,7 @@ from pathlib import Path
 
 
 def _run(args: argparse.Namespace) -> int:
-    from agent.evaluate import _score
+    from agent.evaluate import score_decisions
     from agent.report import EchoChannel, print_decisions, print_location_header, print_outcomes, print_perception, print_table
     from agent.scenario import load_scenario, run_scenario
     from agent.state import StateDir
@@ -37,7 +37,7 @@ def _run(args: argparse.Namespace) -> int:
         first = truth_label not in seen
         seen.add(truth_label)
         right = (report.prediction == UNKNOWN) if first else (report.prediction == truth_label)
-        acc = _score(kb, truth, sc.settings.get("default", "cautious"))[0] if truth else None
+        acc = score_decisions(kb, truth, sc.settings.get("default", "cautious"))[0] if truth else None
         curve.append({"location": report.id, "first_visit": first, "prediction": report.prediction,
                       "prediction_correct": right, "decision_accuracy": acc, "questions": len(report.questions)})
         if not args.json:
