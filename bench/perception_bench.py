@@ -5,7 +5,9 @@
    when that folder is absent): extraction, prediction, Agg-Var clustering, pseudo-rehearsal +
    training, on a model that already knows 4 categories. Median of --repeats clips.
 2. learn_many time vs the number of learned classes (synthetic 1280-d features, 40 frames per
-   location, one location per class), up to --max-classes.
+   location, one location per class), up to --max-classes; twice: with the default
+   normalisation of efficientnet_lite0 (projection onto 64 principal directions, so the model
+   works in 64-d) and with plain L2 (the model works in all 1280-d: the worst case).
 3. Memory per learned class: bytes of the learned arrays (in memory and saved) per class.
 
 Run: python bench/perception_bench.py [--repeats 5] [--max-classes 100]
@@ -97,12 +99,14 @@ def compute_per_location(repeats: int) -> None:
         print(f"  {k:8s} {statistics.median(v):.3f}  (min {min(v):.3f}, max {max(v):.3f})")
 
 
-def scaling(max_classes: int) -> None:
+def scaling(max_classes: int, normalization: str) -> None:
     rng = np.random.default_rng(1)
     dim = 1280
     centres = rng.normal(size=(max_classes, dim))
-    model = CBCLPR(extractor="synthetic", normalization="l2", distance_threshold=1.0, seed=0)
-    print("learn_many time vs learned classes (synthetic, 40 frames per location; cluster / train s):")
+    extractor = "efficientnet_lite0" if normalization != "l2" else "synthetic"
+    model = CBCLPR(extractor=extractor, normalization=normalization, distance_threshold=1.0, seed=0)
+    print(f"\nlearn_many time vs learned classes (synthetic 1280-d, normalization {normalization!r}; "
+          "40 frames per location; cluster / train s):")
     marks = sorted({1, 2, 5, 10, 20, 50, max_classes} & set(range(1, max_classes + 1)))
     per_class = []
     for k in range(max_classes):
@@ -115,6 +119,7 @@ def scaling(max_classes: int) -> None:
             print(f"  {k + 1:4d} classes: {total:.3f} s (cluster {model.last_timing_['cluster']:.3f}, train {model.last_timing_['train']:.3f}), centroids {len(model.counts_)}")
     (k1, t1), (k2, t2) = per_class[-2], per_class[-1]
     print(f"  growth {k1}->{k2} classes: x{t2 / max(t1, 1e-9):.2f} time for x{k2 / k1:.2f} classes (linear would be x{k2 / k1:.2f})")
+    print(f"  the model works in {model.zdim_}-d")
     mem = model_bytes(model)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "m.npz"
@@ -134,7 +139,8 @@ def main() -> int:
     print(machine())
     if not args.skip_extract:
         compute_per_location(args.repeats)
-    scaling(args.max_classes)
+    scaling(args.max_classes, "auto")
+    scaling(args.max_classes, "l2")
     return 0
 
 

@@ -7,8 +7,9 @@ vectors of its clip, one label); `predict(X)` says which learned category a clip
 
 How a clip is handled (X: [n_frames, dim] raw extractor features):
 
-1. Normalisation: each frame is centred on a fixed mean of the extractor's features, computed
-   on generic data (scene15_indoor, see `normalize.py`), and L2-normalised.
+1. Normalisation: each frame is centred on a fixed mean of the extractor's features, projected
+   onto their top 64 principal directions (both computed on generic data, scene15_indoor, see
+   `normalize.py`), and L2-normalised.
 2. Agg-Var (paper): the frames update their class's centroids (weighted mean, threshold
    `cluster_threshold`), with online covariances (diagonal or full). These drive the
    pseudo-rehearsal and the centroid budget (k-means merging).
@@ -32,8 +33,9 @@ from the data the robot has, never from labels it has not been told: on the firs
 D = r * (mean distance of the clip's frames to its pooled vector), with r = D/spread measured
 on scene15_indoor (shipped with the extractor's statistics; 2.0 without them); once two
 categories are learned, D = beta * (median distance between the prototypes of different learned
-categories), recomputed after each location (beta = `calibration_beta`, 0.85, the value that
-balanced new- and known-category accuracy on scene15_indoor tours). The frames' Agg-Var
+categories), recomputed after each location (beta = `calibration_beta`; by default the value
+shipped with the extractor's statistics, which balanced new- and known-category accuracy on
+simulated scene15_indoor tours, see bench/perception_stats.py). The frames' Agg-Var
 threshold is the first clip's D unless `cluster_threshold` is given.
 """
 
@@ -77,7 +79,7 @@ class CBCLPR:
         epochs: int = 25,
         batch_size: int = 64,
         self_calibration_factor: float | None = None,
-        calibration_beta: float = 0.85,
+        calibration_beta: float | None = None,
         classifier: str = "prototype",
         seed: int = 0,
     ) -> None:
@@ -114,6 +116,8 @@ class CBCLPR:
             raise PerceptionError(f"classifier must be one of {CLASSIFIERS}, got {self.classifier!r}")
         if self.covariance not in COVARIANCES:
             raise PerceptionError(f"covariance must be one of {COVARIANCES}, got {self.covariance!r}")
+        if self.calibration_beta is not None and not self.calibration_beta > 0:
+            raise PerceptionError(f"calibration_beta must be > 0, got {self.calibration_beta}")
         if self.max_centroids < 1:
             raise PerceptionError(f"max_centroids must be >= 1, got {self.max_centroids}")
         self.transform_ = transform_for(self.extractor, self.normalization)
@@ -130,6 +134,7 @@ class CBCLPR:
         self.coef_ = np.zeros((0, self.zdim_), dtype=np.float32)
         self.intercept_ = np.zeros(0, dtype=np.float32)
         self.D_ = self._initial_threshold()
+        self.beta_ = self._beta()
         self.n_locations_ = 0
         self._rng = np.random.default_rng(self.seed)
 
@@ -140,22 +145,33 @@ class CBCLPR:
             return float(self.distance_threshold)
         return None  # calibrated on the first clip, then from the learned categories
 
+    def _stat(self, name: str) -> float | None:
+        """A calibration figure shipped for the extractor and this normalisation (`name_kind`)."""
+        stats = shipped_stats(self.extractor) if self.transform_.kind != "l2" else None
+        key = f"{name}_{self.transform_.kind}"
+        return float(stats[key]) if stats is not None and key in stats else None
+
     def _spread_ratio(self) -> float:
         """r of the first-clip calibration: given, else shipped for the extractor, else 2.0."""
         if self.self_calibration_factor is not None:
             return float(self.self_calibration_factor)
-        stats = shipped_stats(self.extractor) if self.transform_.kind != "l2" else None
-        if stats is not None and "D_center_l2" in stats and "spread_center_l2" in stats:
-            return float(stats["D_center_l2"] / stats["spread_center_l2"])
-        return 2.0
+        D, spread = self._stat("D"), self._stat("spread")
+        return D / spread if D is not None and spread else 2.0
 
     def _fallback_threshold(self) -> float:
         """D when the first clip cannot calibrate it: the extractor's shipped D, else 1.0 (on
         unit vectors, half the largest possible distance)."""
-        stats = shipped_stats(self.extractor) if self.transform_.kind != "l2" else None
-        if stats is not None and "D_center_l2" in stats:
-            return float(stats["D_center_l2"])
-        return 1.0
+        D = self._stat("D")
+        return D if D is not None else 1.0
+
+    def _beta(self) -> float:
+        """The calibration factor to use: `calibration_beta`, else the extractor's shipped one
+        (chosen on scene15_indoor tours by bench/perception_stats.py), else 0.85. Fixed at the
+        first location as `beta_`, so a model keeps it even if the shipped statistics change."""
+        if self.calibration_beta is not None:
+            return float(self.calibration_beta)
+        beta = self._stat("beta")
+        return beta if beta is not None else 0.85
 
     def _recalibrate(self) -> None:
         """D from the learned categories: beta x median distance between their prototypes.
@@ -172,7 +188,7 @@ class CBCLPR:
         between = between[between > MIN_SPREAD]
         if len(between) == 0:
             return
-        self.D_ = max(float(self.calibration_beta * np.median(between)), 0.25 * self.D0_)
+        self.D_ = max(float(self.beta_ * np.median(between)), 0.25 * self.D0_)
 
     def _check(self, X: Any) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)

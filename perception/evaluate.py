@@ -8,6 +8,13 @@ category) are classified closed-set by the model's classifier (the forgetting ch
 softmax layer's figure is reported too), beside an offline linear classifier trained on all the
 tour's frames at once (the upper bound), same normalised features and training settings.
 
+Threshold-free figures say how separable the features are, whatever D is: for every prediction
+after the first of a tour, the distance to the nearest prototype and whether that prototype's
+class is right are kept (`open_set_diagnostics`): the nearest-location accuracy of revisits (the
+most any D can give to known-category accuracy with this labeller), the AUC of first-visit
+against revisit distances, and the single D that would have balanced new- and known-category
+accuracy had it been chosen with the test's own labels (an oracle: a diagnostic, not a result).
+
 Features of identical frames (same photo, same crop box) are computed once per run and reused:
 the pixels, so the features, are the same. `timing_s.extract` is the median over the clips whose
 frames were all computed afresh (always at least the first one), so it is a real clip's cost.
@@ -137,6 +144,7 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
     times: dict[str, list[float]] = {"extract": [], "predict": [], "cluster": [], "train": [], "total": []}
     bar = progress(cfg.tours * cfg.categories * cfg.visits)
     D_values = []
+    trials: list[tuple[bool, float, bool]] = []  # (revisit, nearest distance, nearest class right)
     try:
         for tour in range(cfg.tours):
             chosen = [names[i] for i in rng.choice(len(names), cfg.categories, replace=False)]
@@ -159,6 +167,9 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
                 t0 = time.perf_counter()
                 pred = model.predict(X)
                 t_pred = time.perf_counter() - t0
+                if model.is_fitted:
+                    nearest = model.classes_[int(np.argmax(model._class_proba(X, "prototype")))]
+                    trials.append((label in seen, model.distance(X), nearest == label))
                 (known_hits if label in seen else new_hits).append(pred == (label if label in seen else UNKNOWN))
                 model.learn_many(X, label)
                 seen.add(label)
@@ -197,8 +208,39 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         "seed": cfg.seed,
         "frames_per_location": int(round(PanSource([]).duration_s * PanSource([]).fps)),
         "distance_threshold_median": float(np.median(D_values)),
+        "open_set_diagnostics": open_set_diagnostics(trials),
         "data_dir": str(cfg.data_dir),
     }
+
+
+def open_set_diagnostics(trials: list[tuple[bool, float, bool]]) -> dict[str, Any]:
+    """Threshold-free figures of (revisit, nearest-prototype distance, nearest class right) trials.
+
+    `nearest_location_accuracy`: revisits whose nearest prototype has the right class (with
+    D = infinity; no threshold can do better with the nearest-prototype labeller).
+    `distance_auc`: P(first-visit distance > revisit distance), ties counted half.
+    `oracle_balanced`: the D (over the observed distances) maximising min(new, known) accuracy,
+    chosen with the labels of these very trials, and the accuracies it gives.
+    """
+    rev = np.array([t[0] for t in trials], dtype=bool)
+    d = np.array([t[1] for t in trials], dtype=np.float64)
+    ok = np.array([t[2] for t in trials], dtype=bool)
+    out: dict[str, Any] = {"trials": len(trials), "nearest_location_accuracy": None, "distance_auc": None,
+                           "oracle_balanced": None}
+    if rev.any():
+        out["nearest_location_accuracy"] = float(ok[rev].mean())
+    if rev.any() and (~rev).any():
+        a, b = d[~rev], d[rev]
+        out["distance_auc"] = float(((a[:, None] > b[None]).sum() + 0.5 * (a[:, None] == b[None]).sum()) / (len(a) * len(b)))
+        best = None
+        for D in np.unique(np.concatenate([d, d + 1e-9])):  # a trial is unknown when d >= D
+            new = float((d[~rev] >= D).mean())
+            known = float(((d[rev] < D) & ok[rev]).mean())
+            if best is None or min(new, known) > min(best[1], best[2]):
+                best = (float(D), new, known)
+        assert best is not None
+        out["oracle_balanced"] = {"D": best[0], "new_category_accuracy": best[1], "known_category_accuracy": best[2]}
+    return out
 
 
 def _heldout(model: CBCLPR, cache: FeatureCache, heldout: list[tuple[str, Path]], classifier: str | None = None) -> list[bool]:

@@ -3,16 +3,19 @@ will see): x -> L2-normalise(((x - mean) @ components.T) * scale), parts optiona
 
 Raw CNN features are all positive and dominated by a few high-variance directions, so raw
 Euclidean distances separate room types poorly. The default for `efficientnet_lite0` is
-"center_l2": subtract the mean feature of scene15_indoor (a dataset disjoint from
+"pca_l2": subtract the mean feature of scene15_indoor (a dataset disjoint from
 places365_rooms; `perception/data/efficientnet_lite0_stats.npz`, made by
-`bench/perception_stats.py`) and L2-normalise, which makes the threshold D scale-free. PCA
-whitening ("whiten", `fit_whitening`) is supported but measured worse (docs/perception.md), so
-no whitening statistics ship. An extractor without statistics gets plain L2 normalisation.
+`bench/perception_stats.py`), project onto its top 64 principal directions (the rest is mostly
+noise for telling rooms apart) and L2-normalise, which makes the threshold D scale-free.
+"center_l2" is the same without the projection. PCA whitening ("whiten", `fit_whitening`) is
+supported but measured worse (docs/perception.md), so no whitening statistics ship. An extractor
+without statistics gets plain L2 normalisation.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -82,10 +85,15 @@ def fit_whitening(F: np.ndarray, n_components: int = 128, shrinkage: float = 0.1
 
 
 def shipped_stats(extractor: str) -> dict[str, np.ndarray] | None:
-    """The statistics file shipped for `extractor`, or None."""
+    """The statistics file shipped for `extractor`, or None (read once per file version)."""
     path = DATA_DIR / f"{extractor}_stats.npz"
     if not path.is_file():
         return None
+    return _read_stats(str(path), path.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=8)
+def _read_stats(path: str, mtime_ns: int) -> dict[str, np.ndarray]:
     with np.load(path, allow_pickle=False) as z:
         return {k: z[k] for k in z.files}
 
@@ -93,9 +101,9 @@ def shipped_stats(extractor: str) -> dict[str, np.ndarray] | None:
 def transform_for(extractor: str, kind: str = "auto") -> FeatureTransform:
     """The normalisation to use for an extractor's features.
 
-    kind: "auto" (whitening if its statistics ship for the extractor, else centring when a
-    mean ships, else "l2"), "whiten",
-    "center_l2" (subtract the shipped mean, L2), "l2".
+    kind: "auto" (the first whose statistics ship for the extractor of: "pca_l2", "whiten",
+    "center_l2"; else "l2"), "pca_l2" (subtract the shipped mean, project onto the shipped
+    principal directions, L2), "whiten", "center_l2" (subtract the shipped mean, L2), "l2".
     """
     if kind == "l2":
         return FeatureTransform(kind="l2")
@@ -108,7 +116,13 @@ def transform_for(extractor: str, kind: str = "auto") -> FeatureTransform:
             f"({DATA_DIR / (extractor + '_stats.npz')}); use 'l2' or make them with bench/perception_stats.py"
         )
     if kind == "auto":
-        kind = "whiten" if "components" in stats else "center_l2"
+        kind = "pca_l2" if "pca_components" in stats else "whiten" if "components" in stats else "center_l2"
+    if kind == "pca_l2":
+        if "pca_components" not in stats:
+            raise PerceptionError(f"no principal directions ship for {extractor!r}; use center_l2 or l2")
+        return FeatureTransform(
+            stats["mean"].astype(np.float64), stats["pca_components"].astype(np.float64), None, "pca_l2"
+        )
     if kind == "whiten":
         if "components" not in stats:
             raise PerceptionError(f"no whitening statistics ship for {extractor!r}; use center_l2 or l2")
@@ -120,4 +134,4 @@ def transform_for(extractor: str, kind: str = "auto") -> FeatureTransform:
         )
     if kind == "center_l2":
         return FeatureTransform(stats["mean"].astype(np.float64), kind="center_l2")
-    raise PerceptionError(f"unknown normalisation {kind!r}; use auto, whiten, center_l2 or l2")
+    raise PerceptionError(f"unknown normalisation {kind!r}; use auto, pca_l2, whiten, center_l2 or l2")

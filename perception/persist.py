@@ -40,6 +40,7 @@ def save_model(model: Any, path: str | os.PathLike[str]) -> None:
         "classes": list(model.classes_),
         "D": model.D_,
         "D0": model.D0_,
+        "beta": model.beta_,
         "dim": model.dim_,
         "n_locations": model.n_locations_,
         "transform_kind": model.transform_.kind,
@@ -101,6 +102,8 @@ def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | N
             raise ModelFormatError(f"{p}: its distance threshold D is {model.D_}, not a positive number; "
                                    "the file is damaged (delete it to learn again)")
         model.D0_ = float(header["D0"])
+        # files from before beta_ was kept name it in their hyper-parameters
+        model.beta_ = float(header.get("beta", model.calibration_beta if model.calibration_beta is not None else 0.85))
         model.n_locations_ = int(header["n_locations"])
         model._rng = np.random.default_rng()
         model._rng.bit_generator.state = header["rng_state"]

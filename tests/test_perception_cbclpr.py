@@ -230,3 +230,41 @@ def test_degenerate_clips_never_collapse_the_threshold(tmp_path) -> None:
     assert all(np.isfinite(v) for v in probs.values())
     model.save(tmp_path / "m.npz")
     assert CBCLPR.load(tmp_path / "m.npz").D_ == model.D_
+
+
+def test_default_normalisation_is_the_shipped_pca(tmp_path) -> None:
+    """efficientnet_lite0 features are centred and projected onto scene15's 64 principal
+    directions; the calibration factor ships with them; a reload keeps both."""
+    from perception import CBCLPR
+    from perception.normalize import shipped_stats
+
+    stats = shipped_stats("efficientnet_lite0")
+    assert stats is not None and stats["pca_components"].shape == (64, 1280)
+    rng = np.random.default_rng(3)
+    base = np.abs(rng.normal(size=1280))
+
+    def clip(shift: np.ndarray) -> np.ndarray:
+        return (base + shift + 0.1 * rng.normal(size=(12, 1280))).astype(np.float32)
+
+    a, b = rng.normal(size=1280), rng.normal(size=1280)
+    model = CBCLPR(seed=0).learn_many(clip(a), "kitchen").learn_many(clip(b), "bathroom")
+    assert model.transform_.kind == "pca_l2" and model.zdim_ == 64
+    assert model.centroids_.shape[1] == 64 and model.coef_.shape == (2, 64)
+    assert model.beta_ == pytest.approx(float(stats["beta_pca_l2"]))
+    assert CBCLPR(seed=0, calibration_beta=0.9).learn_many(clip(a), "x").beta_ == 0.9
+    # the first clip's D: the shipped D / spread ratio times this clip's spread
+    X = clip(a)
+    first = CBCLPR(seed=0).learn_many(X, "kitchen")
+    Z = first._normalise(np.asarray(X, dtype=np.float64))
+    pooled = Z.mean(axis=0) / np.linalg.norm(Z.mean(axis=0))
+    spread = np.linalg.norm(Z - pooled, axis=1).mean()
+    ratio = float(stats["D_pca_l2"] / stats["spread_pca_l2"])
+    assert first.D0_ == pytest.approx(ratio * spread)
+    model.save(tmp_path / "m.npz")
+    back = CBCLPR.load(tmp_path / "m.npz", extractor="efficientnet_lite0")
+    assert back.transform_.kind == "pca_l2" and back.beta_ == model.beta_
+    probe = clip(a)
+    assert back.predict(probe) == model.predict(probe)
+    assert back.predict_proba(probe) == pytest.approx(model.predict_proba(probe))
+    with pytest.raises(PerceptionError, match="calibration_beta"):
+        CBCLPR(calibration_beta=0).learn_many(clip(a), "x")

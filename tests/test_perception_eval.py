@@ -38,6 +38,11 @@ def test_eval_scenes_small(scenes_dir, tmp_path, capsys) -> None:  # type: ignor
     # the first location is always new and nothing is learned yet: predicted unknown
     assert result["new_category_accuracy"] >= 0.5
     assert result["timing_s"]["extract"] > 0 and result["timing_s"]["total"] >= result["timing_s"]["extract"]
+    diag = result["open_set_diagnostics"]
+    assert diag["trials"] == 3  # every prediction after the tour's first
+    assert 0.0 <= diag["nearest_location_accuracy"] <= 1.0
+    # no calibrated D can beat the nearest-location labeller on known categories
+    assert result["known_category_accuracy"] <= diag["nearest_location_accuracy"]
 
 
 def test_eval_scenes_errors(tmp_path, scenes_dir) -> None:  # type: ignore[no-untyped-def]
@@ -45,6 +50,8 @@ def test_eval_scenes_errors(tmp_path, scenes_dir) -> None:  # type: ignore[no-un
         run([str(tmp_path / "nowhere")])
     with pytest.raises(NormbotError, match="categories"):
         run([str(scenes_dir / "places365_rooms"), "--categories", "9"])
+    with pytest.raises(NormbotError, match="--calibration-beta"):
+        run([str(scenes_dir / "places365_rooms"), "--calibration-beta", "0"])
     with pytest.raises(NormbotError, match="--weights"):
         run([str(scenes_dir / "places365_rooms"), "--extractor", "vgg16_places365", "--tours", "1"])
 
@@ -53,5 +60,23 @@ def test_eval_scenes_help(capsys) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(SystemExit):
         run(["--help"])
     text = capsys.readouterr().out
-    for opt in ("--extractor", "--weights", "--tours", "--seed", "--categories", "--visits", "--photos", "--json"):
+    for opt in ("--extractor", "--weights", "--tours", "--seed", "--categories", "--visits", "--photos", "--calibration-beta", "--normalization", "--classifier", "--json"):
         assert opt in text
+
+
+def test_eval_scenes_passes_model_options(monkeypatch, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """--calibration-beta, --normalization and --classifier reach the CBCLPR of every tour."""
+    import perception.evaluate as ev
+
+    seen = {}
+
+    def fake(cfg):  # type: ignore[no-untyped-def]
+        seen.update(cfg.model_params)
+        return {"new_category_accuracy": None}
+
+    monkeypatch.setattr(ev, "evaluate_scenes", fake)
+    rc = run([str(tmp_path), "--calibration-beta", "0.9", "--normalization", "center_l2", "--classifier", "softmax"])
+    assert rc == 0 and seen == {"calibration_beta": 0.9, "normalization": "center_l2", "classifier": "softmax"}
+    seen.clear()
+    run([str(tmp_path)])
+    assert seen == {}  # defaults: the model's own

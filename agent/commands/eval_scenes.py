@@ -36,7 +36,16 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--photos", type=int, default=3, metavar="P", help="photos per location")
     p.add_argument("--device", default="cpu", help="torch device for the extractor (cpu or cuda)")
     p.add_argument("--distance-threshold", type=float, default=None, metavar="D",
-                   help="unknown-scene threshold D (default: calibrated, see docs/perception.md)")
+                   help="unknown-scene threshold D; None: calibrated online, see docs/perception.md")
+    p.add_argument("--calibration-beta", type=float, default=None, metavar="B",
+                   help="operating point of the calibrated D: D = B x median distance between learned "
+                        "categories' prototypes; larger B says 'known' more often; None: the value shipped with the "
+                        "extractor's statistics (docs/perception.md)")
+    p.add_argument("--normalization", default="auto", choices=("auto", "pca_l2", "center_l2", "whiten", "l2"),
+                   help="feature normalisation before CBCL-PR (auto: the extractor's shipped one; "
+                        "see docs/perception.md)")
+    p.add_argument("--classifier", default="prototype", choices=("prototype", "softmax"),
+                   help="what labels a known scene: the nearest prototype, or the paper's softmax layer")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the figures to this JSON file")
     p.set_defaults(func=run_scenes)
 
@@ -51,7 +60,17 @@ def run_scenes(args: argparse.Namespace) -> int:
     if args.json:  # before the run, not after minutes of it
         check_writable(Path(args.json), NormbotError)
 
-    params = {} if args.distance_threshold is None else {"distance_threshold": args.distance_threshold}
+    params: dict[str, float | str] = {}
+    if args.classifier != "prototype":
+        params["classifier"] = args.classifier
+    if args.normalization != "auto":
+        params["normalization"] = args.normalization
+    if args.distance_threshold is not None:
+        params["distance_threshold"] = args.distance_threshold
+    if args.calibration_beta is not None:
+        if not args.calibration_beta > 0:
+            raise NormbotError(f"--calibration-beta must be > 0, got {args.calibration_beta}")
+        params["calibration_beta"] = args.calibration_beta
     cfg = EvalConfig(
         data_dir=args.data_dir, extractor=args.extractor, weights=args.weights, tours=args.tours,
         seed=args.seed, categories=args.categories, visits=args.visits, photos=args.photos,

@@ -1,0 +1,171 @@
+"""How separable are room types with a feature extractor? Threshold-free ceilings of the
+unknown-scene test, on photos of `<category>/*.jpg` (default: places365_rooms).
+
+Simulates the `eval scenes` protocol on cached features: tours of 5 categories x 2 locations,
+a location pooled over P photos (4 pan crops each, or the whole photo), labelled by its nearest
+earlier location. For each prediction after the first of a tour it keeps the distance to the
+nearest earlier location and whether that location's category is right, and prints:
+
+- `nearest`: revisits whose nearest earlier location has the right category: the most that
+  known-category accuracy can reach with a nearest-prototype labeller, whatever D is;
+- `balanced`: max over one global D of min(new-, known-category accuracy), D chosen with the
+  test labels (an oracle: no calibration can beat it with this test);
+- `auc`: P(a first visit's nearest distance > a revisit's).
+
+Rows: feature variants of EfficientNet-Lite0 (pooling of the last layer, earlier stages,
+concatenations) x normalisations: the shipped scene15_indoor statistics (centring, centring +
+PCA-64: legitimate), and the evaluation data's own mean (peeking at the test set: a reference,
+not a method). Features are cached (--cache) so that reruns take seconds.
+
+Run: python bench/perception_ceiling.py [--data DIR] [--cache FILE.npz] [--tours 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from machine import describe  # noqa: E402
+
+from perception.normalize import shipped_stats  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2] / "shared/data/scenes"
+
+
+def l2(Z: np.ndarray) -> np.ndarray:
+    return Z / np.maximum(np.linalg.norm(Z, axis=-1, keepdims=True), 1e-12)
+
+
+def lite0_variants(net: Any, x: Any) -> dict[str, Any]:
+    """Pooled features of one normalised batch through EfficientNet-Lite0, several ways."""
+    import torch.nn.functional as F
+
+    from perception.arch import LITE0_STAGES
+
+    ends = list(np.cumsum([s[0] for s in LITE0_STAGES]) - 1)
+    out = {}
+    x = F.relu6(net._bn0(net._conv_stem(x)))
+    for i, block in enumerate(net._blocks):
+        x = block(x)
+        if i in ends[4:6]:
+            out[f"stage{ends.index(i) + 1}_gap"] = x.mean((2, 3))
+    a = F.relu6(net._bn1(net._conv_head(x)))
+    out["gap"] = a.mean((2, 3))  # what the extractor gives
+    out["gem3"] = (a.clamp(min=1e-6) ** 3).mean((2, 3)) ** (1 / 3)
+    out["max"] = a.amax((2, 3))
+    out["grid2x2"] = F.adaptive_avg_pool2d(a, 2).flatten(1)
+    return out
+
+
+def extract(data: Path, cache: Path | None) -> dict[str, np.ndarray]:
+    """Per photo: 4 pan crops + the whole photo, [n, 5, d] per variant (cached)."""
+    if cache is not None and cache.is_file():
+        with np.load(cache, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    import torch
+
+    from perception.extractors import make_extractor
+    from perception.sources import PanSource, list_images, read_image
+
+    ext = make_extractor("efficientnet_lite0")
+    net = ext._net
+    photos = [(c.name, p) for c in sorted(data.iterdir()) if c.is_dir() for p in list_images(c)]
+    feats: dict[str, list[np.ndarray]] = {}
+    t0 = time.perf_counter()
+    for i, (_, p) in enumerate(photos):
+        frames = [f.image for f in PanSource([p], fps=0.2).frames()] + [read_image(p)]
+        batch = np.stack([ext._prepare(f) for f in frames])
+        x = (torch.from_numpy(batch).permute(0, 3, 1, 2).float() - 127.0) / 128.0
+        with torch.inference_mode():
+            for k, v in lite0_variants(net, x).items():
+                feats.setdefault(k, []).append(v.numpy().astype(np.float16))
+        if i % 100 == 0:
+            print(f"  features: {i}/{len(photos)} photos, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+    out = {k: np.stack(v) for k, v in feats.items()}
+    out["labels"] = np.array([c for c, _ in photos])
+    if cache is not None:
+        np.savez(cache, **out)
+    return out
+
+
+def trials(Z: np.ndarray, labels: np.ndarray, views: slice, photos: int, tours: int, seed: int) -> np.ndarray:
+    """(revisit, nearest distance, nearest right) of every prediction but a tour's first."""
+    rng = np.random.default_rng(seed)
+    cats = sorted(set(labels))
+    by = {c: np.where(labels == c)[0] for c in cats}
+    rows = []
+    for _ in range(tours):
+        locs = []
+        for c in rng.choice(cats, min(5, len(cats)), replace=False):
+            ph = rng.choice(by[c], 2 * photos, replace=False)
+            locs += [(c, ph[:photos]), (c, ph[photos:])]
+        protos: list[np.ndarray] = []
+        names: list[str] = []
+        for i in rng.permutation(len(locs)):
+            c, ph = locs[i]
+            m = l2(Z[ph, views].reshape(-1, Z.shape[-1]).mean(axis=0))
+            if protos:
+                d = np.linalg.norm(np.array(protos) - m, axis=1)
+                j = int(d.argmin())
+                rows.append((c in names, d[j], names[j] == c))
+            protos.append(m)
+            names.append(c)
+    return np.array(rows, dtype=np.float64)
+
+
+def ceiling(R: np.ndarray) -> tuple[float, float, float]:
+    """(nearest, balanced, auc) of trial rows."""
+    rev, d, ok = R[:, 0] == 1, R[:, 1], R[:, 2] == 1
+    best = 0.0
+    for D in np.unique(np.concatenate([d, d + 1e-9])):
+        best = max(best, min(float((d[~rev] >= D).mean()), float(((d[rev] < D) & ok[rev]).mean())))
+    auc = float((d[~rev][:, None] > d[rev][None]).mean())
+    return float(ok[rev].mean()), best, auc
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", default=str(ROOT / "places365_rooms"))
+    ap.add_argument("--cache", default=None, help="features cache (.npz), written if absent")
+    ap.add_argument("--tours", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    print(describe())
+    feats = extract(Path(args.data), Path(args.cache) if args.cache else None)
+    labels = feats.pop("labels")
+    stats = shipped_stats("efficientnet_lite0")
+    assert stats is not None, "run bench/perception_stats.py first"
+    mu15, pca = stats["mean"].astype(np.float64), stats["pca_components"].astype(np.float64)
+    print(f"{args.data}: {len(labels)} photos; {args.tours} tours of 5 categories x 2 locations\n")
+    print(f"{'features':<16} {'normalisation':<26} {'views':<6} {'P':>2}  {'nearest':>7} {'balanced':>8} {'auc':>6}")
+
+    def row(name: str, norm: str, Z: np.ndarray, views: str, photos: int) -> None:
+        sl = slice(0, 4) if views == "crops" else slice(4, 5)
+        n, b, a = ceiling(trials(Z, labels, sl, photos, args.tours, args.seed))
+        print(f"{name:<16} {norm:<26} {views:<6} {photos:>2}  {n:7.3f} {b:8.3f} {a:6.3f}", flush=True)
+
+    G = feats["gap"].astype(np.float64)
+    own = G.reshape(-1, G.shape[-1]).mean(axis=0)
+    for norm, Z in (("scene15 centre (center_l2)", l2(G - mu15)), ("scene15 centre + PCA-64", l2((G - mu15) @ pca.T)),
+                    ("own mean (peeking)", l2(G - own))):
+        for views, photos in (("crops", 3), ("full", 3), ("crops", 5)):
+            row("gap (default)", norm, Z, views, photos)
+    for name, F in feats.items():
+        if name == "gap":
+            continue
+        F = F.astype(np.float64)
+        row(name, "own mean (peeking)", l2(F - F.reshape(-1, F.shape[-1]).mean(axis=0)), "crops", 3)
+    own_c = {k: l2(v.astype(np.float64) - v.astype(np.float64).reshape(-1, v.shape[-1]).mean(axis=0)) for k, v in feats.items()}
+    row("stage6+gap", "own mean (peeking)", l2(np.concatenate([own_c["stage6_gap"], own_c["gap"]], -1)), "crops", 3)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
