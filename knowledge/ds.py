@@ -146,7 +146,7 @@ def _conjunctive(x: Interval, y: Interval) -> tuple[float, float, float]:
     mx, my = x.masses, y.masses
     a = mx.a * my.a + mx.a * my.theta + mx.theta * my.a
     n = mx.not_a * my.not_a + mx.not_a * my.theta + mx.theta * my.not_a
-    return a, n, conflict(x, y)
+    return a, n, mx.a * my.not_a + mx.not_a * my.a  # K, as `conflict` (masses already at hand)
 
 
 def dempster(x: Interval, y: Interval) -> Interval:

@@ -272,8 +272,7 @@ class NormKB:
             self._check_action(action)
         if operator not in OPERATORS:
             check_operator(operator)
-        p, o = deontic.close(self._primary(context, action, "P")[0], self._primary(context, action, "O")[0])
-        return deontic.read(operator, p, o)
+        return deontic.read(operator, *self.primary_intervals(context, action))
 
     def primary_intervals(self, context: str, action: str) -> tuple[Interval, Interval]:
         """(P, O) for one context and action, deontic rules and inheritance applied: one call

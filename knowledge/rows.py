@@ -51,10 +51,6 @@ class Evidence(NamedTuple):
     reliability: float | None = None
     given: Interval | None = None
 
-    @property
-    def informative(self) -> bool:
-        return self.answer is not None or self.given is not None
-
 
 def escape(text: str) -> str:
     """Make `text` safe as a field: %XX / %uXXXX for special characters, a leading space, a lone "-"."""

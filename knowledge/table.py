@@ -11,7 +11,7 @@ from .kb import NormKB
 def table_rows(kb: NormKB, operator: str = "P") -> tuple[list[str], list[list[str]]]:
     """Header and rows of cells `[a,b]` (2 decimals), `-` where no evidence exists."""
     table = kb.table(operator)
-    contexts = [c for c in kb.contexts if c in table]
+    contexts = list(table)  # kb.table keeps kb.contexts' order and only contexts with norms
     rows = [[a] + [format_interval(table[c][a]) if a in table[c] else "-" for c in contexts] for a in kb.actions]
     return ["action"] + contexts, rows
 

@@ -56,7 +56,7 @@ def atomic_write(
     except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        if isinstance(exc, OSError) and not isinstance(exc, NormbotError):
+        if isinstance(exc, OSError):
             raise error(f"{path}: could not save ({exc.strerror or exc}); the old file is unchanged") from exc
         raise
 
