@@ -183,9 +183,7 @@ class Agent:
         if self.model is None:
             raise NormbotError(f"location {visit.id}: no scene model to perceive with")
         t0 = time.perf_counter()
-        report.prediction = self.model.predict(X)
-        report.distance = float(self.model.distance(X))
-        report.belief = {k: float(v) for k, v in self.model.predict_proba(X).items()}
+        report.prediction, report.distance, report.belief = self.model.assess(X)
         if report.prediction == UNKNOWN:
             report.belief = {UNKNOWN: 1.0}
         report.timing_s["predict"] = time.perf_counter() - t0

@@ -16,8 +16,6 @@ Run: python bench/perception_bench.py [--repeats 5] [--max-classes 100]
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import sys
 import tempfile
@@ -29,23 +27,19 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from machine import describe  # noqa: E402
+
 from perception.cbclpr import CBCLPR  # noqa: E402
 from perception.sources import PanSource, list_images  # noqa: E402
 
 
 def machine() -> str:
+    """The machine line every bench prints, plus what torch runs with."""
     import torch
 
-    cpu = platform.processor() or "?"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return f"cpu: {cpu}; cores usable: {cores}; torch {torch.__version__} ({torch.get_num_threads()} threads); python {platform.python_version()}"
+    from perception.extractors import cpu_threads
+
+    return f"{describe()}\ncores usable: {cpu_threads()}; torch {torch.__version__} ({torch.get_num_threads()} threads)"
 
 
 def model_bytes(m: CBCLPR) -> int:

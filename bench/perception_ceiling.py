@@ -12,6 +12,8 @@ nearest earlier location and whether that location's category is right, and prin
   test labels (an oracle: no calibration can beat it with this test);
 - `auc`: P(a first visit's nearest distance > a revisit's).
 
+These are `open_set_diagnostics` of `eval scenes`, computed on the simulated trials.
+
 Rows: feature variants of EfficientNet-Lite0 (pooling of the last layer, earlier stages,
 concatenations) x normalisations: the shipped scene15_indoor statistics (centring, centring +
 PCA-64: legitimate), and the evaluation data's own mean (peeking at the test set: a reference,
@@ -34,13 +36,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from machine import describe  # noqa: E402
 
-from perception.normalize import shipped_stats  # noqa: E402
+from perception.evaluate import open_set_diagnostics  # noqa: E402
+from perception.normalize import l2_normalize, shipped_stats  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2] / "shared/data/scenes"
-
-
-def l2(Z: np.ndarray) -> np.ndarray:
-    return Z / np.maximum(np.linalg.norm(Z, axis=-1, keepdims=True), 1e-12)
 
 
 def lite0_variants(net: Any, x: Any) -> dict[str, Any]:
@@ -82,7 +81,7 @@ def extract(data: Path, cache: Path | None) -> dict[str, np.ndarray]:
     for i, (_, p) in enumerate(photos):
         frames = [f.image for f in PanSource([p], fps=0.2).frames()] + [read_image(p)]
         batch = np.stack([ext._prepare(f) for f in frames])
-        x = (torch.from_numpy(batch).permute(0, 3, 1, 2).float() - 127.0) / 128.0
+        x = (torch.from_numpy(batch).permute(0, 3, 1, 2).float() - ext._mean) / ext._std  # the extractor's own
         with torch.inference_mode():
             for k, v in lite0_variants(net, x).items():
                 feats.setdefault(k, []).append(v.numpy().astype(np.float16))
@@ -95,7 +94,7 @@ def extract(data: Path, cache: Path | None) -> dict[str, np.ndarray]:
     return out
 
 
-def trials(Z: np.ndarray, labels: np.ndarray, views: slice, photos: int, tours: int, seed: int) -> np.ndarray:
+def trials(Z: np.ndarray, labels: np.ndarray, views: slice, photos: int, tours: int, seed: int) -> list[tuple[bool, float, bool]]:
     """(revisit, nearest distance, nearest right) of every prediction but a tour's first."""
     rng = np.random.default_rng(seed)
     cats = sorted(set(labels))
@@ -110,24 +109,14 @@ def trials(Z: np.ndarray, labels: np.ndarray, views: slice, photos: int, tours: 
         names: list[str] = []
         for i in rng.permutation(len(locs)):
             c, ph = locs[i]
-            m = l2(Z[ph, views].reshape(-1, Z.shape[-1]).mean(axis=0))
+            m = l2_normalize(Z[ph, views].reshape(-1, Z.shape[-1]).mean(axis=0))
             if protos:
                 d = np.linalg.norm(np.array(protos) - m, axis=1)
                 j = int(d.argmin())
-                rows.append((c in names, d[j], names[j] == c))
+                rows.append((c in names, float(d[j]), names[j] == c))
             protos.append(m)
             names.append(c)
-    return np.array(rows, dtype=np.float64)
-
-
-def ceiling(R: np.ndarray) -> tuple[float, float, float]:
-    """(nearest, balanced, auc) of trial rows."""
-    rev, d, ok = R[:, 0] == 1, R[:, 1], R[:, 2] == 1
-    best = 0.0
-    for D in np.unique(np.concatenate([d, d + 1e-9])):
-        best = max(best, min(float((d[~rev] >= D).mean()), float(((d[rev] < D) & ok[rev]).mean())))
-    auc = float((d[~rev][:, None] > d[rev][None]).mean())
-    return float(ok[rev].mean()), best, auc
+    return rows
 
 
 def main() -> int:
@@ -148,22 +137,24 @@ def main() -> int:
 
     def row(name: str, norm: str, Z: np.ndarray, views: str, photos: int) -> None:
         sl = slice(0, 4) if views == "crops" else slice(4, 5)
-        n, b, a = ceiling(trials(Z, labels, sl, photos, args.tours, args.seed))
+        diag = open_set_diagnostics(trials(Z, labels, sl, photos, args.tours, args.seed))
+        n, a = diag["nearest_location_accuracy"], diag["distance_auc"]
+        b = min(diag["oracle_balanced"]["new_category_accuracy"], diag["oracle_balanced"]["known_category_accuracy"])
         print(f"{name:<16} {norm:<26} {views:<6} {photos:>2}  {n:7.3f} {b:8.3f} {a:6.3f}", flush=True)
 
     G = feats["gap"].astype(np.float64)
     own = G.reshape(-1, G.shape[-1]).mean(axis=0)
-    for norm, Z in (("scene15 centre (center_l2)", l2(G - mu15)), ("scene15 centre + PCA-64", l2((G - mu15) @ pca.T)),
-                    ("own mean (peeking)", l2(G - own))):
+    for norm, Z in (("scene15 centre (center_l2)", l2_normalize(G - mu15)), ("scene15 centre + PCA-64", l2_normalize((G - mu15) @ pca.T)),
+                    ("own mean (peeking)", l2_normalize(G - own))):
         for views, photos in (("crops", 3), ("full", 3), ("crops", 5)):
             row("gap (default)", norm, Z, views, photos)
     for name, F in feats.items():
         if name == "gap":
             continue
         F = F.astype(np.float64)
-        row(name, "own mean (peeking)", l2(F - F.reshape(-1, F.shape[-1]).mean(axis=0)), "crops", 3)
-    own_c = {k: l2(v.astype(np.float64) - v.astype(np.float64).reshape(-1, v.shape[-1]).mean(axis=0)) for k, v in feats.items()}
-    row("stage6+gap", "own mean (peeking)", l2(np.concatenate([own_c["stage6_gap"], own_c["gap"]], -1)), "crops", 3)
+        row(name, "own mean (peeking)", l2_normalize(F - F.reshape(-1, F.shape[-1]).mean(axis=0)), "crops", 3)
+    own_c = {k: l2_normalize(v.astype(np.float64) - v.astype(np.float64).reshape(-1, v.shape[-1]).mean(axis=0)) for k, v in feats.items()}
+    row("stage6+gap", "own mean (peeking)", l2_normalize(np.concatenate([own_c["stage6_gap"], own_c["gap"]], -1)), "crops", 3)
     return 0
 
 

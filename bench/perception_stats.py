@@ -32,14 +32,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from machine import describe  # noqa: E402
 
 from perception import normalize  # noqa: E402
+from perception.normalize import l2_normalize  # noqa: E402
 from perception.cbclpr import CBCLPR, UNKNOWN  # noqa: E402
 
 PCA_COMPONENTS = 64
 BETAS = np.round(np.arange(0.70, 0.961, 0.02), 2)
-
-
-def l2(Z: np.ndarray) -> np.ndarray:
-    return Z / np.maximum(np.linalg.norm(Z, axis=-1, keepdims=True), 1e-12)
 
 
 def photo_features(data: Path, extractor: str, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
@@ -120,7 +117,7 @@ def main() -> int:
 
         def clip(c: str) -> tuple[np.ndarray, np.ndarray]:
             Z = transform(F[rng.choice(by[c], 3, replace=False)].reshape(-1, dim))
-            return Z, l2(Z.mean(axis=0))
+            return Z, l2_normalize(Z.mean(axis=0))
 
         spread = float(np.mean([np.linalg.norm(Z - m, axis=1).mean() for Z, m in (clip(str(rng.choice(cats))) for _ in range(500))]))
         same, diff = [], []

@@ -42,33 +42,31 @@ class Clusters:
 def agg_var(clusters: Clusters, X: np.ndarray, threshold: float) -> Clusters:
     """Agg-Var over the rows of X in order: update the nearest centroid if it is closer than
     `threshold` (Euclidean), else start a new one. Returns new arrays (the input is not changed)."""
-    cents = [c for c in clusters.centroids.astype(np.float64)]
+    X = np.asarray(X, dtype=np.float64)
+    dim = X.shape[1]
+    cents = clusters.centroids.astype(np.float64).reshape(-1, dim)  # copies: the input stays
     counts = [int(n) for n in clusters.counts]
     m2 = [s for s in clusters.m2.astype(np.float64)]
     full = clusters.full
-    arr = np.array(cents) if cents else np.zeros((0, X.shape[1]))
-    for x in np.asarray(X, dtype=np.float64):
+    for x in X:
         j = -1
         if len(cents):
-            dist = np.sqrt(np.maximum(((arr - x) ** 2).sum(axis=1), 0.0))
+            dist = np.sqrt(((cents - x) ** 2).sum(axis=1))
             j = int(np.argmin(dist))
             if not dist[j] < threshold:
                 j = -1
         if j < 0:
-            cents.append(x.copy())
+            cents = np.vstack([cents, x[None]])
             counts.append(1)
             m2.append(np.zeros((x.size, x.size)) if full else np.zeros(x.size))
-            arr = np.vstack([arr, x[None]])
             continue
         n = counts[j] + 1
         delta = x - cents[j]
         new_c = cents[j] + delta / n
         m2[j] = m2[j] + (np.outer(delta, x - new_c) if full else delta * (x - new_c))
         cents[j], counts[j] = new_c, n
-        arr[j] = new_c
-    dim = X.shape[1]
     return Clusters(
-        np.array(cents).reshape(-1, dim),
+        cents,
         np.array(counts, dtype=np.int64),
         np.array(m2).reshape((-1, dim, dim) if full else (-1, dim)),
     )

@@ -49,7 +49,7 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .aggvar import Clusters, agg_var, budget_quotas, reduce_to
-from .normalize import FeatureTransform, shipped_stats, transform_for
+from .normalize import FeatureTransform, l2_normalize, shipped_stats, transform_for
 from .rehearsal import pseudo_exemplars, softmax, train_softmax
 
 UNKNOWN = "unknown"
@@ -230,9 +230,7 @@ class CBCLPR:
 
     def pooled(self, X: Any) -> np.ndarray:
         """The clip's pooled vector: mean of its normalised frames, L2-normalised."""
-        Z = self._normalise(self._check(X))
-        m = Z.mean(axis=0)
-        return m / max(float(np.linalg.norm(m)), 1e-12)
+        return l2_normalize(self._normalise(self._check(X)).mean(axis=0))
 
     def _normalise(self, X: np.ndarray) -> np.ndarray:
         transform: FeatureTransform = self.transform_ if hasattr(self, "transform_") else transform_for(
@@ -249,8 +247,7 @@ class CBCLPR:
         if not self.is_fitted:
             self._setup(X.shape[1])
         Z = self._normalise(X)
-        pooled = Z.mean(axis=0)
-        pooled /= max(float(np.linalg.norm(pooled)), 1e-12)
+        pooled = l2_normalize(Z.mean(axis=0))
         if self.D_ is None:  # self-calibration from the first clip's spread
             spread = float(np.linalg.norm(Z - pooled, axis=1).mean())
             # a clip of one frame, or of identical frames, has no spread to calibrate from
@@ -323,23 +320,41 @@ class CBCLPR:
         if not self.is_fitted:
             self._check(X)
             return float("inf")
-        m = self.pooled(X)
-        protos = np.vstack([p.centroids for p in self.prototypes_])
-        return float(np.sqrt(((protos - m) ** 2).sum(axis=1)).min())
+        return float(self._class_distances(self.pooled(X)).min())
 
-    def _class_proba(self, X: np.ndarray, classifier: str | None = None) -> np.ndarray:
+    def _class_distances(self, m: np.ndarray) -> np.ndarray:
+        """Distance from a pooled clip m to each class's nearest prototype (order of `classes_`)."""
+        return np.array([np.sqrt(((p.centroids - m) ** 2).sum(axis=1)).min() for p in self.prototypes_])
+
+    def _class_proba(self, X: np.ndarray, classifier: str | None = None, d: np.ndarray | None = None) -> np.ndarray:
         """Closed-set class probabilities of a clip (order of `classes_`).
 
         "softmax": the linear layer's probabilities averaged over the frames. "prototype":
         softmax over -(d_k / D)^2 / 0.05, d_k the pooled clip's distance to class k's nearest
-        prototype, so the label is the nearest prototype's class.
+        prototype (`d`, when the caller has it), so the label is the nearest prototype's class.
         """
         if (classifier or self.classifier) == "softmax":
             Z = self._normalise(X).astype(np.float32)
             return softmax(Z @ self.coef_.T + self.intercept_).mean(axis=0)
-        m = self.pooled(X)
-        d = np.array([np.sqrt(((p.centroids - m) ** 2).sum(axis=1)).min() for p in self.prototypes_])
+        if d is None:
+            d = self._class_distances(self.pooled(X))
         return softmax((-((d / max(self.D_, MIN_SPREAD)) ** 2) / PROTOTYPE_TEMPERATURE)[None])[0]
+
+    def assess(self, X: Any) -> tuple[Hashable, float, dict[Hashable, float]]:
+        """(prediction, distance, probabilities) of a clip from one pass over it: what
+        `predict`, `distance` and `predict_proba` say, for callers that want all three."""
+        X = self._check(X)
+        if not self.is_fitted:
+            return UNKNOWN, float("inf"), {UNKNOWN: 1.0}
+        d = self._class_distances(self.pooled(X))
+        distance = float(d.min())
+        z = float(np.clip((distance - self.D_) / (0.05 * max(self.D_, MIN_SPREAD)), -60, 60))
+        p_unknown = 1.0 / (1.0 + np.exp(-z))
+        q = self._class_proba(X, d=d)
+        probs: dict[Hashable, float] = {lab: float(p) for lab, p in zip(self.classes_, q * (1.0 - p_unknown))}
+        probs[UNKNOWN] = float(p_unknown)
+        prediction = UNKNOWN if distance >= self.D_ else self.classes_[int(np.argmax(q))]
+        return prediction, distance, probs
 
     def predict_proba(self, X: Any) -> dict[Hashable, float]:
         """Probabilities of each learned category and of UNKNOWN for a clip.
@@ -347,23 +362,19 @@ class CBCLPR:
         P(unknown) = sigmoid((distance - D) / (0.05 D)): 0.5 at the threshold. The rest of the
         mass is shared by the classes as `_class_proba` says (see `classifier`).
         """
-        X = self._check(X)
-        if not self.is_fitted:
-            return {UNKNOWN: 1.0}
-        d = self.distance(X)
-        z = float(np.clip((d - self.D_) / (0.05 * max(self.D_, MIN_SPREAD)), -60, 60))
-        p_unknown = 1.0 / (1.0 + np.exp(-z))
-        probs = self._class_proba(X) * (1.0 - p_unknown)
-        out: dict[Hashable, float] = {lab: float(p) for lab, p in zip(self.classes_, probs)}
-        out[UNKNOWN] = float(p_unknown)
-        return out
+        return self.assess(X)[2]
 
     def predict(self, X: Any) -> Hashable:
         """The clip's category, or UNKNOWN when its distance is >= D (always, before learning)."""
-        X = self._check(X)
-        if not self.is_fitted or self.distance(X) >= self.D_:
-            return UNKNOWN
-        return self.classes_[int(np.argmax(self._class_proba(X)))]
+        return self.assess(X)[0]
+
+    def nearest(self, X: Any) -> tuple[Hashable, float]:
+        """The class of the nearest prototype and the distance to it, whatever D says
+        (closed-set; a PerceptionError before anything is learned)."""
+        if not self.is_fitted:
+            raise PerceptionError("nothing learned yet: no prototype to be near")
+        d = self._class_distances(self.pooled(X))
+        return self.classes_[int(np.argmin(d))], float(d.min())
 
     # ---------------------------------------------------------------- persistence
     def save(self, path: str) -> None:

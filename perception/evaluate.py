@@ -168,8 +168,8 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
                 pred = model.predict(X)
                 t_pred = time.perf_counter() - t0
                 if model.is_fitted:
-                    nearest = model.classes_[int(np.argmax(model._class_proba(X, "prototype")))]
-                    trials.append((label in seen, model.distance(X), nearest == label))
+                    nearest, distance = model.nearest(X)
+                    trials.append((label in seen, distance, nearest == label))
                 (known_hits if label in seen else new_hits).append(pred == (label if label in seen else UNKNOWN))
                 model.learn_many(X, label)
                 seen.add(label)
@@ -206,7 +206,7 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         "visits": cfg.visits,
         "photos": cfg.photos,
         "seed": cfg.seed,
-        "frames_per_location": int(round(PanSource([]).duration_s * PanSource([]).fps)),
+        "frames_per_location": PanSource([]).n_frames,
         "distance_threshold_median": float(np.median(D_values)),
         "open_set_diagnostics": open_set_diagnostics(trials),
         "data_dir": str(cfg.data_dir),

@@ -206,7 +206,7 @@ def _efficientnet_lite0(weights: str | None, device: str) -> TorchExtractor:
     path = weights or lite0_weights_path()
     net = EfficientNetLite0()
     _load_into(net, clean_state_dict(_torch_load(path), path), path)
-    return TorchExtractor("efficientnet_lite0", net, 1280, (127.0,) * 3, (128.0,) * 3, device)
+    return TorchExtractor("efficientnet_lite0", net, net.feature_dim, (127.0,) * 3, (128.0,) * 3, device)
 
 
 def _places365(name: str, arch: str, weights: str | None, device: str) -> TorchExtractor:
@@ -234,8 +234,6 @@ EXTRACTORS: dict[str, ExtractorFactory] = {
         "resnet18_places365", "resnet18", weights, device
     ),
 }
-
-DIMENSIONS = {"efficientnet_lite0": 1280, "vgg16_places365": 4096, "resnet18_places365": 512}
 
 
 def make_extractor(name: str = DEFAULT_EXTRACTOR, *, weights: str | None = None, device: str = "cpu") -> TorchExtractor:

@@ -25,6 +25,11 @@ from normbot.errors import PerceptionError
 DATA_DIR = Path(__file__).with_name("data")
 
 
+def l2_normalize(Z: np.ndarray) -> np.ndarray:
+    """Rows of Z (or the vector Z) scaled to unit Euclidean length; all-zero rows stay zero."""
+    return Z / np.maximum(np.linalg.norm(Z, axis=-1, keepdims=True), 1e-12)
+
+
 @dataclass
 class FeatureTransform:
     """x -> L2-normalise(((x - mean) @ components.T) * scale); identity parts where None."""
@@ -53,8 +58,7 @@ class FeatureTransform:
             Z = Z @ self.components.T
         if self.scale is not None:
             Z = Z * self.scale
-        norms = np.linalg.norm(Z, axis=-1, keepdims=True)
-        return Z / np.maximum(norms, 1e-12)
+        return l2_normalize(Z)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The transform's arrays, for saving (absent parts omitted)."""

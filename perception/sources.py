@@ -181,6 +181,11 @@ def head_yaw(u: float) -> float:
     return -1.0 + 2.0 * (u - 0.25) / 0.75
 
 
+def sweep_frames(duration_s: float, fps: float) -> int:
+    """Frames in a sweep of `duration_s` seconds sampled at `fps` (at least one)."""
+    return max(1, int(round(duration_s * fps)))
+
+
 def pan_plan(
     sizes: Sequence[tuple[int, int]], *, duration_s: float, fps: float, aspect: float, seed: int
 ) -> list[PanView]:
@@ -193,7 +198,7 @@ def pan_plan(
     """
     if not sizes:
         raise PerceptionError("pan: needs at least one photo")
-    n_frames = max(1, int(round(duration_s * fps)))
+    n_frames = sweep_frames(duration_s, fps)
     rng = np.random.default_rng(seed)
     views = []
     for i in range(n_frames):
@@ -234,6 +239,11 @@ class PanSource:
         self.size = size
         self.seed = seed
         self.name = f"pan:{len(self.photos)} photos"
+
+    @property
+    def n_frames(self) -> int:
+        """Frames the sweep gives."""
+        return sweep_frames(self.duration_s, self.fps)
 
     def _images(self) -> list[np.ndarray]:
         if not self.photos:

@@ -119,6 +119,11 @@ def test_separable_classes_learned_and_far_clusters_unknown(centres: np.ndarray,
     assert m.predict(far) == UNKNOWN
     assert m.distance(far) >= m.D_ > m.distance(blob(rng, centres[0]))
     assert m.predict_proba(far)[UNKNOWN] > 0.5
+    # closed set: the nearest class is named even for a far clip, with the distance the test uses
+    label, d = m.nearest(far)
+    assert label in m.classes_ and d == pytest.approx(m.distance(far)) and d >= m.D_
+    with pytest.raises(PerceptionError, match="nothing learned"):
+        make_model().nearest(far)
 
 
 @pytest.mark.parametrize("classifier", ["prototype", "softmax"])
