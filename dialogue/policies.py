@@ -34,7 +34,8 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
 from __future__ import annotations
 
 import random
-from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence, runtime_checkable
+from functools import lru_cache
+from typing import TYPE_CHECKING, Any, Protocol, Sequence, runtime_checkable
 
 from normbot.errors import DialogueError
 
@@ -79,12 +80,14 @@ class RandomPolicy:
         return Question(context, self._rng.choice(left), "P")
 
 
-#: An answer's polarity for the primary norm it bears on (knowledge.deontic's table, read back).
-_POLARITY: dict[tuple[str, str, bool], bool] = {
-    ("P", "P", True): True, ("P", "P", False): False, ("P", "F", True): False,
-    ("P", "F", False): True, ("P", "O", True): True,
-    ("O", "O", True): True, ("O", "O", False): False, ("O", "P", False): False, ("O", "F", True): False,
-}
+@lru_cache(maxsize=1)
+def _polarity() -> dict[tuple[str, str, bool], bool]:
+    """(primary family, operator asked, answer) -> the answer's polarity for that family's norm:
+    knowledge.deontic's implications read back (imported here, lazily, like all of knowledge)."""
+    from knowledge.deontic import OPERATORS as KB_OPERATORS, implications
+
+    return {(family, op, answer): polarity
+            for op in KB_OPERATORS for answer in (True, False) for family, polarity in implications(op, answer)}
 
 
 def _informative(kb: "NormKB", context: str, action: str, family: str) -> list[Any]:
@@ -95,7 +98,7 @@ def _counts(records: Sequence[Any], family: str) -> tuple[int, int]:
     """(yes, no) answers for the family's norm, F answers read with their polarity inverted."""
     yes = no = 0
     for ev in records:
-        polarity = _POLARITY.get((family, ev.operator, ev.answer))
+        polarity = _polarity().get((family, ev.operator, ev.answer))
         if polarity is True:
             yes += 1
         elif polarity is False:
@@ -121,7 +124,7 @@ def human_error_rate(kb: "NormKB", prior: tuple[float, float] = (0.5, 10.0)) -> 
         if ev.answer is None:
             continue
         for family in ("P", "O"):
-            polarity = _POLARITY.get((family, ev.operator, ev.answer))
+            polarity = _polarity().get((family, ev.operator, ev.answer))
             if polarity is not None:
                 yes_no = tally.setdefault((ev.context, ev.action, family), [0, 0])
                 yes_no[0 if polarity else 1] += 1
@@ -159,21 +162,13 @@ def conflict(kb: "NormKB", context: str, action: str, family: str) -> float:
     return _conflict_of(_informative(kb, context, action, family), family)
 
 
-Implied = Callable[["NormKB", str, str, str], "bool | None"]
-
-
-def _kb_implied(kb: "NormKB", context: str, action: str, operator: str) -> bool | None:
-    return kb.implied(context, action, operator)
-
-
-def _settled_from(kb: "NormKB", context: str, action: str, family: str, records: Sequence[Any],
-                  implied: Implied = _kb_implied) -> bool:
+def _settled_from(kb: "NormKB", context: str, action: str, family: str, records: Sequence[Any]) -> bool:
     ops = {ev.operator for ev in records}
     if family == "O":  # only a P/F answer can settle O (kb.implied looks at the other operators)
-        return bool(ops & {"P", "F"}) and implied(kb, context, action, "O") is not None
+        return bool(ops & {"P", "F"}) and kb.implied(context, action, "O") is not None
     if not (ops & {"O", "F"} and ops & {"O", "P"}):  # cheap test before the exact one
         return False
-    p, f = implied(kb, context, action, "P"), implied(kb, context, action, "F")
+    p, f = kb.implied(context, action, "P"), kb.implied(context, action, "F")
     return p is not None and f is not None and p != f
 
 
@@ -216,26 +211,6 @@ class UncertaintyPolicy:
         self._eps_cache: tuple[int, int, float, float] = (-1, -1, 0.0, 0.5)
         self.min_score = float(min_score)
         self.seed = seed  # unused: the policy is deterministic; kept so make_policy(seed=...) works
-        self._implied_cache: dict[tuple[Any, ...], bool | None] = {}
-
-    def _implied(self, kb: "NormKB", context: str, action: str, operator: str) -> bool | None:
-        """kb.implied, memoised on the evidence it depends on (a pure function of it and the rule).
-
-        kb.implied replays the pair's evidence into a scratch KB (~0.3 ms); within a tour only
-        the pair just answered changes, so the others come from here.
-        """
-        ids = tuple(ev.id for fam in ("P", "O") for ev in kb.evidence_for(context, action, fam))
-        key = (kb.rule, context, action, operator, ids)
-        try:
-            return self._implied_cache[key]
-        except KeyError:
-            pass
-        except TypeError:  # an unhashable rule object: no memo
-            return kb.implied(context, action, operator)
-        if len(self._implied_cache) > 50_000:
-            self._implied_cache.clear()
-        value = self._implied_cache[key] = kb.implied(context, action, operator)
-        return value
 
     def scores(
         self, kb: "NormKB", context: str, *, asked: Sequence[Question] = (), planned: Sequence[str] = ()
@@ -259,7 +234,7 @@ class UncertaintyPolicy:
                     continue
                 fresh = not kb.has_evidence(context, action, family)
                 records = [] if fresh else _informative(kb, context, action, family)
-                if records and _settled_from(kb, context, action, family, records, self._implied):
+                if records and _settled_from(kb, context, action, family, records):
                     continue
                 interval = kb.interval(context, action, family)
                 u = interval.pl - interval.bel

@@ -117,6 +117,7 @@ class NormKB:
         self._rows: dict[str, Row] = {}
         self._by_pair: dict[tuple[str, str], list[str]] | None = {}  # None: to be rebuilt from _rows
         self._closed: dict[str, tuple[tuple[Interval, Interval], ...]] = {}  # closed_intervals' cache
+        self._implied: dict[tuple[str, str], dict[str, bool | None]] = {}  # implied's, per pair
         for name in actions:
             self.add_action(name, ACTION_DESCRIPTIONS.get(name, ""))
 
@@ -211,6 +212,7 @@ class NormKB:
         self.add_context(ev.context)  # only after the rule succeeded: a failure changes nothing
         self._rows[ev.id] = to_row(ev)
         self._pairs().setdefault((ev.context, ev.action), []).append(ev.id)
+        self._implied.pop((ev.context, ev.action), None)  # it reads this pair's evidence only
         for op, iv in new:
             self._norms[(ev.context, ev.action, op)] = iv
         if new:
@@ -312,12 +314,15 @@ class NormKB:
         """
         self._check_action(action)
         check_operator(operator)
-        own = fold(self.rule, [ev for ev in self._pair_evidence(context, action) if ev.operator != operator])
-        if not own:
-            return None
-        p, o = deontic.close(own.get("P", VACUOUS), own.get("O", VACUOUS))
-        iv = deontic.read(operator, p, o)
-        return (iv.bel > 0.5) if iv.is_categorical else None
+        memo = self._implied.setdefault((context, action), {})
+        if operator not in memo:  # question policies ask this for every candidate, every turn
+            own = fold(self.rule, [ev for ev in self._pair_evidence(context, action) if ev.operator != operator])
+            value = None
+            if own:
+                iv = deontic.read(operator, *deontic.close(own.get("P", VACUOUS), own.get("O", VACUOUS)))
+                value = (iv.bel > 0.5) if iv.is_categorical else None
+            memo[operator] = value
+        return memo[operator]
 
     def norms(self, operator: str | None = None) -> list[Norm]:
         """Every norm with evidence of its own: contexts in first-seen order, then actions."""

@@ -217,3 +217,28 @@ def test_import_is_light():
     code = "import sys, knowledge; print(sorted(m for m in ('networkx', 'numpy', 'torch') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_implied_follows_every_new_answer() -> None:
+    """kb.implied is remembered per (context, action) and forgotten when that pair gets evidence:
+    after every answer it says what a KB freshly built from the same answers says."""
+    answers = [("walk", "P", False), ("listen", "O", True), ("walk", "O", None), ("listen", "F", True),
+               ("listen", "F", True), ("walk", "F", False), ("listen", "F", True), ("walk", "P", True)]
+    kb = NormKB()
+    assert kb.implied("kitchen", "walk", "O") is None
+    assert kb.implied("kitchen", "walk", "O") is None  # from the memo
+    seen = []
+    for action, op, answer in answers:
+        for a in ("walk", "listen"):  # fill the memo before the answer
+            for o in ("P", "O", "F"):
+                kb.implied("kitchen", a, o)
+        kb.add_answer("kitchen", action, op, answer)
+        seen.append((action, op, answer))
+        fresh = NormKB()
+        for a_, o_, ans in seen:
+            fresh.add_answer("kitchen", a_, o_, ans)
+        for a in ("walk", "listen"):
+            for o in ("P", "O", "F"):
+                assert kb.implied("kitchen", a, o) == fresh.implied("kitchen", a, o), (seen, a, o)
+    assert kb.implied("kitchen", "walk", "O") is False  # P answered no: not obligatory
+    assert kb.implied("kitchen", "listen", "P") is not True  # O yes, then forbidden three times
