@@ -102,9 +102,10 @@ def execute(steps: Sequence[Step], decisions: Mapping[str, Decision], robot: Any
     (in a place where the robot must be quiet it is printed and logged, not spoken).
     """
     outcomes = []
-    aloud = speech_choice(decisions) != "beQuiet"
+    speech = speech_choice(decisions)  # the decisions do not change while the steps run
+    aloud = speech != "beQuiet"
     for step in steps:
-        action = speech_choice(decisions) if step.kind == "speak" else step.kind
+        action = speech if step.kind == "speak" else step.kind
         d = decisions[action]
         fallback = step.kind == "speak" and action == "beQuiet"  # no speech permitted: stay quiet
         if not d.permitted and not fallback:

@@ -105,10 +105,10 @@ class Agent:
         self.on_report = on_report  # after a location
         self.on_decided = on_decided  # when its decisions are made, before the behaviour runs
         self.on_perceived = on_perceived  # when perception has spoken, before the dialogue
-        self.done: list[str] = state.done() if state else []
+        # the locations a previous run finished, and the one it stopped in once its label was
+        # confirmed and its clip learned
+        self.done, self._in_progress = state.progress() if state else ([], None)
         self._current: str | None = None
-        # a location a previous run stopped in, once its label was confirmed and its clip learned
-        self._in_progress: dict[str, Any] | None = state.in_progress() if state else None
 
     # -- one location ---------------------------------------------------------------------------
     def visit(self, visit: Visit) -> VisitReport:
@@ -248,8 +248,17 @@ class Agent:
                     continue
                 reports.append(self.visit(visit))
         finally:
-            try:
-                self._save()
-            finally:
-                self.events.emit("stopped", done=len(self.done))
+            self.stop()
         return reports
+
+    def stop(self, close_events: bool = False) -> None:
+        """Save what was learned and log that the session stopped (then close the event log if
+        asked), whatever fails on the way: every front end ends a session through here."""
+        try:
+            self._save()
+        finally:
+            try:
+                self.events.emit("stopped", done=len(self.done))
+            finally:
+                if close_events:
+                    self.events.close()

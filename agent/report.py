@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from typing import Any, TextIO
 
+from dialogue.channels import ask_via
 from knowledge import NormKB
 from knowledge.table import render_text
 
@@ -33,10 +34,7 @@ class EchoChannel:
 
     def ask_about(self, text: str, about: Any) -> str:
         print(f"  robot: {text}", file=self.out)
-        if hasattr(self.inner, "ask_about"):
-            reply = self.inner.ask_about(text, about)
-        else:
-            reply = self.inner.ask(text)
+        reply = ask_via(self.inner, text, about)
         print(f"  human: {reply}", file=self.out)
         return reply
 

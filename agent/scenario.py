@@ -305,7 +305,6 @@ def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = Non
     model, extractor, robot = _perception(sc, state)
     agent = Agent(robot, channel, kb, policy, model=model, extractor=extractor, config=config, state=state,
                   on_report=on_report, notify=notify)
-    agent.default_policy = policy  # type: ignore[attr-defined]
     return agent
 
 
@@ -355,6 +354,7 @@ def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = No
     `on_visit(location)` is called before each location, `on_report(report, agent)` after it.
     """
     agent = build_agent(sc, channel_wrap=channel_wrap, state=state, notify=notify)
+    default_policy = agent.policy  # the scenario's; a location's scripted questions replace it there
     skipped = [loc.visit.id for loc in sc.locations if loc.visit.id in agent.done]
     if on_report is not None:
         agent.on_report = lambda report: on_report(report, agent)
@@ -370,7 +370,7 @@ def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = No
                 on_visit(loc)
             if isinstance(inner, ScriptedChannel):
                 inner.replies.extend(loc.replies)
-            agent.policy = ScriptedPolicy(loc.questions) if loc.questions else agent.default_policy  # type: ignore[attr-defined]
+            agent.policy = ScriptedPolicy(loc.questions) if loc.questions else default_policy
             report = agent.visit(loc.visit)
             reports.append(report)
             if isinstance(inner, ScriptedChannel) and inner.replies:
@@ -378,11 +378,7 @@ def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = No
                 inner.replies.clear()
             failures += check_location(loc, report)
     finally:  # whatever stops the tour, what was learned is saved (with --state)
-        try:
-            agent._save()
-        finally:
-            agent.events.emit("stopped", done=len(agent.done))
-            agent.events.close()
+        agent.stop(close_events=True)
     failures += check_final(sc, agent.kb)
     return ScenarioResult(sc, reports, agent.kb, failures, skipped)
 

@@ -64,22 +64,17 @@ class StateDir:
     events = property(lambda self: self.path / "events.jsonl")
     transcript = property(lambda self: self.path / "transcript.jsonl")
 
-    def done(self) -> list[str]:
-        """Ids of the locations a previous run finished (empty for a new session)."""
+    def progress(self) -> tuple[list[str], dict[str, Any] | None]:
+        """(done, in_progress) from session.json, read once: the ids of the locations a previous
+        run finished, and the one it stopped in after its label was confirmed (None if none);
+        ([], None) for a new session."""
         if not self.session.exists():
-            return []
+            return [], None
         try:
             data = json.loads(self.session.read_text(encoding="utf-8"))
-            return [str(x) for x in data["done"]]
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+            return [str(x) for x in data["done"]], data.get("in_progress")
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
             raise NormbotError(f"{self.session}: unreadable session progress ({exc}); delete it to start over") from exc
-
-    def in_progress(self) -> dict[str, Any] | None:
-        """The location a previous run stopped in, after its label was confirmed, if any."""
-        if not self.session.exists():
-            return None
-        data = json.loads(self.session.read_text(encoding="utf-8"))
-        return data.get("in_progress")
 
     def mark_done(self, done: list[str], in_progress: dict[str, Any] | None = None) -> None:
         """Record the finished locations, and the one under way (its id and confirmed label)."""

@@ -68,3 +68,34 @@ def test_no_robot_to_connect_to_is_a_clear_error(tmp_path):
     r = run("--robot", "pepper", "--qi-url", "tcp://127.0.0.1:9", "--state", tmp_path / "s", stdin="")
     assert r.returncode != 0 and "Traceback" not in r.stderr
     assert "127.0.0.1:9" in r.stderr
+
+
+def test_a_lost_robot_connection_saves_and_exits_3(tmp_path, monkeypatch, capsys):
+    """The robot goes away mid-session: what was done is saved, the event log says the session
+    stopped, and `normbot run` says so and exits 3."""
+    import argparse
+
+    from agent.commands import run as run_cmd
+    from agent.loop import Agent
+    from normbot.errors import RobotConnectionError
+
+    tour = tmp_path / "tour"
+    photos(tour / "a_kitchen", 1)
+    photos(tour / "b_office", 2)
+    state = tmp_path / "session"
+
+    def visit(self, v):  # the first place goes well, then the connection is lost
+        if self.done:
+            raise RobotConnectionError("the robot went away")
+        self.done.append(v.id)
+
+    monkeypatch.setattr(Agent, "visit", visit)
+    parser = argparse.ArgumentParser(prog="normbot")
+    run_cmd.register(parser.add_subparsers())
+    args = parser.parse_args(["run", "--robot", "sim", "--images", str(tour), "--state", str(state), "--clip", "2"])
+    assert args.func(args) == 3
+    err = capsys.readouterr().err
+    assert "the robot went away" in err and f"saved in {state}" in err
+    assert json.loads((state / "session.json").read_text())["done"] == ["01-a_kitchen"]
+    events = [json.loads(line) for line in (state / "events.jsonl").read_text().splitlines()]
+    assert events[-1]["event"] == "stopped" and events[-1]["done"] == 1

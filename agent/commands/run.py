@@ -94,6 +94,7 @@ def _run(args: argparse.Namespace) -> int:
     n = len(agent.done)
     if tours is not None:
         tours = [t for t in tours if t[0] not in agent.done]  # resume: the places done are not revisited
+    lost: RobotConnectionError | None = None
     try:
         while True:
             if tours is not None:
@@ -124,13 +125,15 @@ def _run(args: argparse.Namespace) -> int:
     except (SessionEnded, EOFError, KeyboardInterrupt) as exc:
         print(f"\nnormbot: session ended ({type(exc).__name__}); saving.", file=sys.stderr)
     except RobotConnectionError as exc:
-        agent._save()
-        print(f"normbot: error: {exc}; everything learned so far is saved in {state.path}", file=sys.stderr)
-        return 3
+        lost = exc
     finally:
-        agent._save()
-        agent.events.close()
-        robot.close()
+        try:
+            agent.stop(close_events=True)
+        finally:
+            robot.close()
+    if lost is not None:
+        print(f"normbot: error: {lost}; everything learned so far is saved in {state.path}", file=sys.stderr)
+        return 3
     print_table(kb)
     print(f"\nsaved: {state.kb}, {state.model}, events in {state.events}")
     return 0

@@ -20,6 +20,7 @@ from normbot.errors import RobotError
 from perception.types import Frame
 
 from .pepper import K_BGR, K_RGB, K_YUV, RESOLUTIONS, import_qi
+from .sim import SPEECH_S_PER_CHAR, TURN_SPEED, WALK_SPEED
 
 qi = import_qi()  # the service classes below need qi.bind at definition time
 
@@ -162,7 +163,7 @@ class ALTextToSpeech:
 
     def say(self, text: str) -> None:
         self._rec.add("ALTextToSpeech", "say", text=text, volume=self._volume)
-        time.sleep(self._scale * 0.06 * len(text))
+        time.sleep(self._scale * SPEECH_S_PER_CHAR * len(text))
 
     def setVolume(self, volume: float) -> None:
         if not 0.0 <= float(volume) <= 1.0:
@@ -281,7 +282,7 @@ class ALMotion:
     @qi.bind(qi.Void, (qi.Float, qi.Float, qi.Float))
     def moveTo(self, x: float, y: float, theta: float) -> None:
         self._rec.add("ALMotion", "moveTo", x=x, y=y, theta=theta)
-        time.sleep(self._scale * ((x * x + y * y) ** 0.5 / 0.35 + abs(theta) / 0.8))
+        time.sleep(self._scale * ((x * x + y * y) ** 0.5 / WALK_SPEED + abs(theta) / TURN_SPEED))
 
     def stopMove(self) -> None:
         self._rec.add("ALMotion", "stopMove")
