@@ -98,6 +98,7 @@ class Agent:
         self.robot, self.channel, self.kb, self.policy = robot, channel, kb, policy
         self.notify = notify or (lambda text: print(f"  {text}", file=sys.stderr))
         self.model, self.extractor = model, extractor
+        self._model_saved: int | None = None  # the model's n_locations_ when last written
         self.config = config or AgentConfig()
         self.state = state
         self.events = events or EventLog(state.events if state else None)
@@ -234,8 +235,11 @@ class Agent:
         if self.state is None:
             return
         self.kb.save(self.state.kb)
-        if self.model is not None and self.model.is_fitted:
+        # the model changes only when it learns a location: rewrite it (compressed, the costly
+        # part of a save) only then
+        if self.model is not None and self.model.is_fitted and self.model.n_locations_ != self._model_saved:
             self.model.save(self.state.model)
+            self._model_saved = self.model.n_locations_
         self.state.mark_done(self.done, self._in_progress)
 
     def run(self, visits: Sequence[Visit]) -> list[VisitReport]:
