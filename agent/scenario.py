@@ -26,11 +26,11 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-import yaml
 
 from dialogue import ScriptedChannel, ScriptedPolicy, TruthTable, make_policy
 from knowledge import NormKB
 from normbot.errors import ScenarioError
+from normbot.fileio import read_yaml
 
 from .behaviour import parse_behaviour
 from .loop import Agent, AgentConfig, Visit, VisitReport
@@ -179,16 +179,7 @@ def _check_final(path: Path, expect: Any) -> dict[str, Any]:
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ScenarioError(f"{path}: malformed YAML{where}: {getattr(exc, 'problem', None) or exc}") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario: {exc}") from exc
+    data = read_yaml(path, "scenario", ScenarioError)
     if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION:
         raise _fail(path, "schema_version", f"expected schema_version: {SCHEMA_VERSION} at the top of a mapping")
     settings = dict(_kind(path, "settings", data.get("settings") or {}, dict, "a mapping"))

@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
 from normbot.errors import DialogueError
+from normbot.fileio import read_yaml
 
 from .labels import normalise_label
 from .questions import OPERATORS
@@ -33,7 +33,6 @@ from .questions import OPERATORS
 SCHEMA_VERSION = 1
 _ALLOWED_TOP = {"schema_version", "description", "contexts", "sources"}
 _ALLOWED_CELL = set(OPERATORS) | {"source"}
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class TruthTableError(DialogueError):
@@ -110,17 +109,7 @@ class TruthTable:
     def load(cls, path: str | os.PathLike[str]) -> "TruthTable":
         """Read and validate a truth table YAML file."""
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise TruthTableError(f"{path}: cannot read the truth table: {exc}") from exc
-        try:
-            data = yaml.load(text, Loader=_Loader)  # safe loader only
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            line = f", line {mark.line + 1}" if mark is not None else ""
-            raise TruthTableError(f"{path}{line}: not valid YAML: {getattr(exc, 'problem', exc)}") from exc
-        return cls.from_dict(data, origin=str(path))
+        return cls.from_dict(read_yaml(path, "truth table", TruthTableError), origin=str(path))
 
 
 def _canon(label: Any) -> str:

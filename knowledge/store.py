@@ -32,7 +32,7 @@ from typing import Any, Iterator
 import yaml
 
 from normbot.errors import KnowledgeBaseError, SchemaVersionError
-from normbot.fileio import atomic_write, check_writable, file_lock
+from normbot.fileio import atomic_write, check_writable, file_lock, read_yaml
 
 from .deontic import OPERATORS, PRIMARY
 from .ds import Interval
@@ -43,9 +43,6 @@ SCHEMA_VERSION = 1
 KIND = "normbot-kb"
 PACK_KIND = "normbot-norm-pack"
 NORM_FIELDS = ("context", "action", "operator", "bel", "pl")
-
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
 
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
@@ -96,24 +93,6 @@ def save_kb(kb: NormKB, path: str | Path, *, lock: bool = True) -> None:
 
 
 # -- reading ------------------------------------------------------------------------------------
-def _read_yaml(path: Path, what: str) -> Any:
-    if path.is_dir():
-        raise KnowledgeBaseError(f"{path}: is a directory, not a {what} file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise KnowledgeBaseError(f"{path}: no such {what} file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise KnowledgeBaseError(f"{path}: cannot read {what} file: {exc}") from exc
-    try:
-        return yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise KnowledgeBaseError(f"{path}: malformed YAML{where}: {problem} (is the file truncated?)") from exc
-
-
 class _Checker:
     """Builds clear 'file: entry: field: problem' messages."""
 
@@ -291,7 +270,7 @@ def _row_problem(chk: _Checker, kb: NormKB, i: int, line: str) -> None:
 
 def load_kb(path: str | Path) -> NormKB:
     path = Path(path)
-    return kb_from_dict(_read_yaml(path, "knowledge base"), path)
+    return kb_from_dict(read_yaml(path, "knowledge base", KnowledgeBaseError), path)
 
 
 @contextlib.contextmanager
@@ -327,7 +306,7 @@ def read_pack(path: str | Path) -> list[Evidence]:
     """
     path = Path(path)
     chk = _Checker(path)
-    data = chk.schema(_read_yaml(path, "norm pack"), PACK_KIND)
+    data = chk.schema(read_yaml(path, "norm pack", KnowledgeBaseError), PACK_KIND)
     name = chk.text(data.get("name"), "name")
     source = chk.text(data.get("source", f"pack:{name}"), "source")
     reliability = data.get("reliability")

@@ -1,4 +1,5 @@
-"""Crash-safe file writing (after pip's `adjacent_tmp_file`) and a lock for concurrent writers.
+"""Crash-safe file writing (after pip's `adjacent_tmp_file`), a lock for concurrent writers,
+and the one YAML reader every data file goes through.
 
 `atomic_write` writes a temporary file beside the target, flushes and fsyncs it, then
 `os.replace`s it over the target: a crash leaves either the old file or the new one, never half.
@@ -10,9 +11,32 @@ import contextlib
 import os
 import tempfile
 from pathlib import Path
-from typing import IO, Iterator
+from typing import IO, Any, Iterator
 
 from .errors import NormbotError
+
+
+def read_yaml(path: Path, what: str, error: type[NormbotError] = NormbotError) -> Any:
+    """The YAML document in `path` (safe loader only, the C one when present), or `error` saying
+    what is wrong: no such file, a folder, unreadable, or malformed YAML with its line and column.
+    `what` names the kind of file in the messages ("knowledge base", "scenario", ...)."""
+    import yaml  # here, not at import: the rest of this module needs only the standard library
+
+    if path.is_dir():
+        raise error(f"{path}: is a directory, not a {what} file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{path}: no such {what} file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{path}: cannot read {what} file: {exc}") from exc
+    try:
+        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise error(f"{path}: malformed YAML{where}: {problem} (is the file truncated?)") from exc
 
 
 def check_writable(path: Path, error: type[NormbotError] = NormbotError) -> None:

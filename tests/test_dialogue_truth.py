@@ -117,7 +117,7 @@ def test_validation_errors_name_file_context_action_field(tmp_path: Path, data: 
 
 
 def test_missing_file_is_a_clear_error(tmp_path: Path) -> None:
-    with pytest.raises(TruthTableError, match="cannot read"):
+    with pytest.raises(TruthTableError, match="no such truth table file"):
         TruthTable.load(tmp_path / "nope.yaml")
 
 
