@@ -32,7 +32,7 @@ from typing import Any, Iterator
 import yaml
 
 from normbot.errors import KnowledgeBaseError, SchemaVersionError
-from normbot.fileio import atomic_write, check_writable, file_lock, read_yaml
+from normbot.fileio import atomic_write, file_lock, read_yaml
 
 from .deontic import OPERATORS, PRIMARY
 from .ds import Interval
@@ -85,9 +85,8 @@ def dumps(data: dict[str, Any]) -> str:
 
 def save_kb(kb: NormKB, path: str | Path, *, lock: bool = True) -> None:
     """Save atomically (temp file beside, fsync, os.replace), holding the file's lock."""
-    check_writable(Path(path), KnowledgeBaseError)  # before the lock file is made beside it
     text = dumps(kb_to_dict(kb))
-    with file_lock(path) if lock else contextlib.nullcontext():
+    with file_lock(path, error=KnowledgeBaseError) if lock else contextlib.nullcontext():
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:
             fh.write(text)
 
@@ -277,8 +276,7 @@ def load_kb(path: str | Path) -> NormKB:
 def edit_kb(path: str | Path, *, create: bool = True, rule: str = "paper") -> Iterator[NormKB]:
     """Load (or create), yield and save a KB, holding its lock throughout: safe for concurrent writers."""
     path = Path(path)
-    check_writable(path, KnowledgeBaseError)
-    with file_lock(path):
+    with file_lock(path, error=KnowledgeBaseError):
         if path.exists():
             kb = load_kb(path)
         elif create:

@@ -86,10 +86,14 @@ def atomic_write(
 
 
 @contextlib.contextmanager
-def file_lock(path: str | os.PathLike[str], timeout_s: float = 30.0) -> Iterator[None]:
-    """Hold an exclusive inter-process lock on `path` (a `path.lock` file beside it)."""
+def file_lock(
+    path: str | os.PathLike[str], timeout_s: float = 30.0, error: type[NormbotError] = NormbotError
+) -> Iterator[None]:
+    """Hold an exclusive inter-process lock on `path` (a `path.lock` file beside it). `path` must
+    be writable (`check_writable`, raising `error`): checked before the lock file is made."""
     from filelock import FileLock, Timeout
 
+    check_writable(Path(path), error)
     lock_path = str(path) + ".lock"
     try:  # fail at once, not after the timeout, where no lock file can be made at all
         with open(lock_path, "a"):
