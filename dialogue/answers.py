@@ -19,7 +19,7 @@ from typing import Literal
 from normbot.errors import DialogueError, SessionEnded
 
 from .channels import Channel, ask_via
-from .questions import Topic
+from .questions import ANSWER_OF, Topic
 from .transcript import Transcript
 
 
@@ -33,7 +33,7 @@ class Reply(str, enum.Enum):
     @property
     def answer(self) -> bool | None:
         """True, False, or None for "don't know" (as `NormKB.add_answer` takes it)."""
-        return {Reply.YES: True, Reply.NO: False, Reply.UNKNOWN: None}[self]
+        return ANSWER_OF[self.value]
 
 
 YES_PHRASES = frozenset(

@@ -15,6 +15,8 @@ from normbot.errors import DialogueError
 
 #: Deontic operators, as `knowledge` names them: permitted, obligatory, forbidden.
 OPERATORS: tuple[str, ...] = ("P", "O", "F")
+#: A stored reply ("yes", "no", "unknown": a `Reply`'s value) -> the answer NormKB takes.
+ANSWER_OF: dict[str, bool | None] = {"yes": True, "no": False, "unknown": None}
 
 #: How each of the six Pepper actions reads after "Am I allowed to ...".
 ACTION_PHRASES: dict[str, str] = {

@@ -28,7 +28,7 @@ from typing import IO, TYPE_CHECKING, Any, Callable, Iterable
 
 from normbot.errors import DialogueError
 
-from .questions import Question, SceneTurn, Topic
+from .questions import ANSWER_OF, Question, SceneTurn, Topic
 
 if TYPE_CHECKING:  # pragma: no cover
     from knowledge import NormKB
@@ -164,15 +164,12 @@ def read_transcript(path: str | os.PathLike[str], *, strict: bool = False) -> li
     return turns
 
 
-_ANSWERS = {"yes": True, "no": False, "unknown": None}
-
-
 def norm_answers(turns: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """The human turns that settled a norm question (answer yes/no/unknown), in order."""
     return [
         turn
         for turn in turns
-        if turn.get("speaker") == "human" and "question" in turn and turn.get("answer") in _ANSWERS
+        if turn.get("speaker") == "human" and "question" in turn and turn.get("answer") in ANSWER_OF
     ]
 
 
@@ -195,5 +192,5 @@ def replay(
         for key, arg in (("evidence_id", "evidence_id"), ("evidence_time", "time"), ("reliability", "reliability")):
             if turn.get(key) is not None:
                 kwargs[arg] = turn[key]
-        kb.add_answer(q["context"], q["action"], q["operator"], _ANSWERS[turn["answer"]], **kwargs)
+        kb.add_answer(q["context"], q["action"], q["operator"], ANSWER_OF[turn["answer"]], **kwargs)
     return kb
