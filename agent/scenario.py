@@ -280,7 +280,7 @@ def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = Non
                 on_report: Callable[[VisitReport], None] | None = None,
                 notify: Callable[[str], None] | None = None) -> Agent:
     s = sc.settings
-    kb = NormKB.load(state.kb) if state and state.kb.exists() else NormKB(s.get("rule", "paper"))
+    kb = state.load_kb(s.get("rule", "paper")) if state else NormKB(s.get("rule", "paper"))
     config = sc.config
     policy = make_policy(s.get("policy", "uncertainty"), seed=int(s.get("seed", 0)))
     human = sc.human
@@ -316,11 +316,8 @@ def _perception(sc: Scenario, state: StateDir | None) -> tuple[Any, Any, Any]:
 
         _resolve_photos(sc)
         extractor = make_extractor(name)
-    if state and state.model.exists():
-        model = CBCLPR.load(state.model, extractor=name)
-    else:
-        model = CBCLPR(distance_threshold=p.get("distance_threshold"), seed=int(sc.settings.get("seed", 0)),
-                       extractor=name)
+    params = {"distance_threshold": p.get("distance_threshold"), "seed": int(sc.settings.get("seed", 0))}
+    model = state.load_model(name, **params) if state else CBCLPR(extractor=name, **params)
     if p.get("features"):
         clips = np.load(sc.path.parent / p["features"], allow_pickle=False)
         for loc in sc.locations:

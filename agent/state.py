@@ -13,10 +13,14 @@ import json
 import os
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from normbot.errors import NormbotError
 from normbot.fileio import atomic_write
+
+if TYPE_CHECKING:
+    from knowledge import NormKB
+    from perception import CBCLPR
 
 
 class EventLog:
@@ -63,6 +67,19 @@ class StateDir:
     session = property(lambda self: self.path / "session.json")
     events = property(lambda self: self.path / "events.jsonl")
     transcript = property(lambda self: self.path / "transcript.jsonl")
+
+    def load_kb(self, rule: str = "paper") -> "NormKB":
+        """The session's knowledge base, or a new one under `rule` for a new session."""
+        from knowledge import NormKB
+
+        return NormKB.load(self.kb) if self.kb.exists() else NormKB(rule)
+
+    def load_model(self, extractor: str, **params: Any) -> "CBCLPR":
+        """The session's scene model (refused if made for another extractor), or a new
+        `CBCLPR(extractor=extractor, **params)` for a new session."""
+        from perception import CBCLPR
+
+        return CBCLPR.load(self.model, extractor=extractor) if self.model.exists() else CBCLPR(extractor=extractor, **params)
 
     def progress(self) -> tuple[list[str], dict[str, Any] | None]:
         """(done, in_progress) from session.json, read once: the ids of the locations a previous

@@ -47,9 +47,8 @@ def _run(args: argparse.Namespace) -> int:
     from agent.robots import make_robot
     from agent.state import StateDir
     from dialogue import SessionEnded, TerminalChannel, make_policy
-    from knowledge import NormKB
     from normbot.errors import PerceptionError, RobotConnectionError
-    from perception import CBCLPR, make_extractor
+    from perception import make_extractor
 
     if args.budget < 0 or args.clip <= 0 or args.fps <= 0:
         print("normbot: error: --budget must be >= 0, --clip and --fps > 0", file=sys.stderr)
@@ -60,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"normbot: error: {exc}", file=sys.stderr)
         return 2
     state = StateDir(args.state)
-    kb = NormKB.load(state.kb) if state.kb.exists() else NormKB(args.rule)
+    kb = state.load_kb(args.rule)
     behaviour = _behaviour(args.behaviour)
     tours = None
     if args.robot == "pepper":
@@ -76,8 +75,7 @@ def _run(args: argparse.Namespace) -> int:
             tours = [("01-" + args.video.stem, str(args.video))]
     robot.setup()  # connect first: a robot that is not there fails before the network loads
     extractor = make_extractor(args.extractor, weights=args.weights, device=args.device)
-    model = CBCLPR.load(state.model, extractor=extractor.name) if state.model.exists() \
-        else CBCLPR(extractor=extractor.name, seed=args.seed)
+    model = state.load_model(extractor.name, seed=args.seed)
     if args.robot == "pepper":
         from agent.robots.pepper_channel import PepperChannel
 
