@@ -31,3 +31,15 @@ def test_noise_flips_answers():
     clean = run_tour(TRUTH, "random", seed=1, noise=0.0, visits=2, budget=3)
     noisy = run_tour(TRUTH, "random", seed=1, noise=0.5, visits=2, budget=3)
     assert clean["wrong_answers"] == 0 and noisy["wrong_answers"] > 0
+
+
+def test_cli_refuses_an_unwritable_json_before_the_tours(tmp_path):
+    import subprocess
+    import sys
+
+    truth = SCENARIOS / "truth" / "paper_contexts.yaml"
+    for out, message in ((tmp_path, "is a directory"), (tmp_path / "no" / "x.json", "does not exist")):
+        r = subprocess.run([sys.executable, "-m", "agent.cli", "eval", "questions", "--truth", str(truth),
+                            "--tours", "1", "--json", str(out)], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+        assert r.stdout == ""  # nothing ran

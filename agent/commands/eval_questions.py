@@ -12,14 +12,14 @@ def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from agent.evaluate import eval_questions
+    from normbot.fileio import check_writable
     from dialogue import TruthTable
 
     if args.tours < 1 or args.visits < 1 or args.budget < 0 or not 0.0 <= args.noise <= 1.0:
         print("normbot: error: need --tours >= 1, --visits >= 1, --budget >= 0 and 0 <= --noise <= 1", file=sys.stderr)
         return 2
-    if args.json is not None and args.json.is_dir():
-        print(f"normbot: error: {args.json}: is a directory; give a file for --json", file=sys.stderr)
-        return 2
+    if args.json is not None:  # before the run, not after minutes of it (a NormbotError: exit 2)
+        check_writable(args.json)
     truth = TruthTable.load(args.truth)
     bar = tqdm(total=args.tours, desc=f"{args.policy} tours", disable=not sys.stderr.isatty(), leave=False)
     result = eval_questions(truth, policy=args.policy, tours=args.tours, noise=args.noise, visits=args.visits,
