@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import IO, Any, Iterator
@@ -16,10 +17,59 @@ from typing import IO, Any, Iterator
 from .errors import NormbotError
 
 
+def _strict_loader() -> type:
+    """The safe YAML loader (the C one when present) that also refuses duplicate keys.
+
+    Built once, on first use: importing this module needs only the standard library."""
+    global _LOADER
+    if _LOADER is None:
+        import yaml
+
+        base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+        class StrictLoader(base):  # type: ignore[misc, valid-type]
+            def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+                if isinstance(node, yaml.MappingNode):
+                    seen: dict[Any, Any] = {}
+                    for key_node, _ in node.value:
+                        key = self.construct_object(key_node, deep=True)
+                        try:
+                            first = seen.setdefault(key, key_node)
+                        except TypeError:  # an unhashable key: the base constructor says so
+                            continue
+                        if first is not key_node:
+                            raise yaml.constructor.ConstructorError(
+                                None, None, f"duplicate key {key!r} (first given at line "
+                                f"{first.start_mark.line + 1}); give each key once", key_node.start_mark)
+                return super().construct_mapping(node, deep=deep)
+
+        _LOADER = StrictLoader
+    return _LOADER
+
+
+_LOADER: type | None = None
+
+
+def _refuse_aliases(text: str, loader: type, path: Path, what: str, error: type[NormbotError]) -> None:
+    """Raise `error` at the first YAML anchor or alias: normbot's files never need them, and
+    an alias bomb (anchors nested a few levels deep) would expand to gigabytes."""
+    if "&" not in text and "*" not in text:  # no anchor or alias can be there: skip the scan
+        return
+    import yaml
+
+    for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
+            mark = event.start_mark
+            raise error(f"{path}: YAML anchor or alias ({'*' if isinstance(event, yaml.AliasEvent) else '&'}"
+                        f"{event.anchor}) at line {mark.line + 1}, column {mark.column + 1}: normbot {what} "
+                        "files do not use them; write the values out in full")
+
+
 def read_yaml(path: Path, what: str, error: type[NormbotError] = NormbotError) -> Any:
     """The YAML document in `path` (safe loader only, the C one when present), or `error` saying
-    what is wrong: no such file, a folder, unreadable, or malformed YAML with its line and column.
-    `what` names the kind of file in the messages ("knowledge base", "scenario", ...)."""
+    what is wrong: no such file, a folder, unreadable, malformed YAML with its line and column,
+    a duplicate key, an anchor or alias (refused: an alias bomb would take gigabytes), or
+    nesting too deep. `what` names the kind of file in the messages ("knowledge base", ...)."""
     import yaml  # here, not at import: the rest of this module needs only the standard library
 
     if path.is_dir():
@@ -30,13 +80,18 @@ def read_yaml(path: Path, what: str, error: type[NormbotError] = NormbotError) -
         raise error(f"{path}: no such {what} file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"{path}: cannot read {what} file: {exc}") from exc
+    loader = _strict_loader()
     try:
-        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        _refuse_aliases(text, loader, path, what, error)
+        return yaml.load(text, Loader=loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc)
-        raise error(f"{path}: malformed YAML{where}: {problem} (is the file truncated?)") from exc
+        hint = "" if "duplicate key" in problem else " (is the file truncated?)"
+        raise error(f"{path}: malformed YAML{where}: {problem}{hint}") from exc
+    except RecursionError:
+        raise error(f"{path}: YAML nested too deeply to be a {what} file") from None
 
 
 def check_writable(path: Path, error: type[NormbotError] = NormbotError) -> None:
@@ -50,6 +105,25 @@ def check_writable(path: Path, error: type[NormbotError] = NormbotError) -> None
         raise error(f"{path}: folder {parent} is not writable; choose another path")
     if path.exists() and not os.access(path, os.W_OK):
         raise error(f"{path}: file is not writable; check its permissions")
+
+
+def remove_stale_temps(path: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temporary files that `atomic_write` calls for `path` left behind when killed
+    (`.NAME.XXXXXXXX.tmp` beside it); returns them. Call it only while holding what keeps other
+    writers of `path` away (its file lock or the session lock): theirs would be in use."""
+    target = Path(path)
+    pattern = re.compile(rf"\.{re.escape(target.name)}\.[A-Za-z0-9_]{{8}}\.tmp")
+    removed = []
+    try:
+        names = os.listdir(target.parent if str(target.parent) else ".")
+    except OSError:
+        return removed
+    for name in names:
+        if pattern.fullmatch(name):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(target.parent / name)
+                removed.append(target.parent / name)
+    return removed
 
 
 @contextlib.contextmanager
