@@ -13,12 +13,12 @@ confused exchange does not end a tour; `on_exhausted="end"` raises SessionEnded 
 from __future__ import annotations
 
 import enum
-import re
 from typing import Literal
 
 from normbot.errors import DialogueError, SessionEnded
 
 from .channels import Channel, ask_via
+from .labels import words
 from .questions import ANSWER_OF, Topic
 from .transcript import Transcript
 
@@ -65,14 +65,8 @@ _PHRASES: list[tuple[tuple[str, ...], Reply]] = sorted(
     ),
     key=lambda item: (-len(item[0]), item[0]),
 )
-_STRIP = re.compile(r"[^a-z0-9\s]+")
 
 HINT = "Please answer yes, no, or I don't know."
-
-
-def _words(text: str) -> list[str]:
-    text = text.casefold().replace("\u2019", "'").replace("'", "")
-    return _STRIP.sub(" ", text).split()
 
 
 def _match_prefix(words: list[str]) -> tuple[int, Reply] | None:
@@ -89,14 +83,14 @@ def parse_reply(text: str) -> Reply | None:
     stripped = text.strip()
     if stripped and set(stripped) <= {"?"}:
         return Reply.UNKNOWN
-    words = _words(stripped)
-    if not words:
+    parts = words(stripped)  # letters of any script are letters: "Küche" is not "k" + "che"
+    if not parts:
         return None
-    head = _match_prefix(words)
+    head = _match_prefix(parts)
     if head is None:
         return None
     length, kind = head
-    rest = words[length:]
+    rest = parts[length:]
     start = 0
     while start < len(rest):  # the remainder must not say something else ("yes and no")
         other = _match_prefix(rest[start:])

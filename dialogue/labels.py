@@ -11,12 +11,10 @@ confirmed with the human ("Did you mean bathroom?") rather than silently made a 
 
 from __future__ import annotations
 
-import re
+import unicodedata
 from typing import Iterable
 
 from normbot.errors import DialogueError
-
-_DROP = re.compile(r"[^\w]+")
 #: Leading words dropped from a typed label ("it's a kitchen" -> "kitchen"), as word tuples.
 _LEADING_FILLERS = (("this", "is"), ("that", "is"), ("it", "is"), ("its",), ("a",), ("an",), ("the",))
 
@@ -60,6 +58,18 @@ def singular(word: str) -> str:
     return word[:-1]
 
 
+def words(text: str) -> list[str]:
+    """The words of `text`, case-folded (NFKC): runs of letters, digits and combining marks in
+    any script ("Küche", "Nähzimmer", "रसोई"); an apostrophe is dropped ("it's" -> "its"),
+    everything else separates words."""
+    text = unicodedata.normalize("NFKC", text).casefold().replace("'", "").replace("\u2019", "")
+    if not text.isascii():
+        text = "".join(c if c.isalnum() or unicodedata.category(c)[0] == "M" else " " for c in text)
+    else:
+        text = "".join(c if c.isalnum() else " " for c in text)
+    return text.split()
+
+
 def normalise_label(text: str) -> str:
     """The canonical form of a scene label typed or spoken by a human; see the module docstring.
 
@@ -67,7 +77,7 @@ def normalise_label(text: str) -> str:
     """
     if not isinstance(text, str):
         raise DialogueError(f"a scene label must be text, got {type(text).__name__}")
-    parts = _DROP.sub(" ", text.casefold().replace("'", "").replace("\u2019", "")).replace("_", " ").split()
+    parts = words(text)
     stripped = True
     while stripped and parts:
         stripped = False
