@@ -14,6 +14,8 @@ MultiDiGraph, built on demand, for graph algorithms and `node_link_data` export.
 
 from __future__ import annotations
 
+import contextlib
+import unicodedata
 import uuid
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -40,14 +42,28 @@ ACTION_DESCRIPTIONS: dict[str, str] = {
 RuleSpec = "str | dict[str, Any] | CombinationRule"
 
 
+#: The longest name (context, action, source, location, evidence id) a KB takes.
+MAX_NAME = 200
+
+
 def check_name(kind: str, name: object) -> str:
-    """A context or action name: a non-empty string that can be written as UTF-8."""
+    """A name in the KB: a non-empty string of at most MAX_NAME characters that can be written
+    as UTF-8, without control or invisible formatting characters (line breaks, tabs, bidi
+    controls, zero-width characters), which would make two names look the same."""
     if not isinstance(name, str) or not name.strip():
         raise KnowledgeBaseError(f"{kind} must be a non-empty string, got {name!r}")
     try:
         name.encode("utf-8")
     except UnicodeEncodeError:
         raise KnowledgeBaseError(f"{kind} {name!r} is not valid text (bytes that are not UTF-8?)") from None
+    if len(name) > MAX_NAME:
+        raise KnowledgeBaseError(f"{kind} is {len(name)} characters long; at most {MAX_NAME} are allowed")
+    if not name.isprintable():  # fast path: most names are printable (a space is, a tab is not)
+        bad = next(c for c in name if not c.isprintable() and c != " ")
+        if unicodedata.category(bad) in ("Cc", "Cf", "Zl", "Zp", "Cs", "Co", "Cn"):
+            what = unicodedata.name(bad, "") or "a control character"
+            raise KnowledgeBaseError(f"{kind} {name!r} holds the invisible or control character U+{ord(bad):04X} "
+                                     f"({what}); use letters, digits, '_' and spaces")
     return name
 
 
@@ -118,6 +134,7 @@ class NormKB:
         self._by_pair: dict[tuple[str, str], list[str]] | None = {}  # None: to be rebuilt from _rows
         self._closed: dict[str, tuple[tuple[Interval, Interval], ...]] = {}  # closed_intervals' cache
         self._implied: dict[tuple[str, str], dict[str, bool | None]] = {}  # implied's, per pair
+        self._on_disk: dict[str, tuple[int, ...] | None] = {}  # file -> its state when last read or written (store.py)
         for name in actions:
             self.add_action(name, ACTION_DESCRIPTIONS.get(name, ""))
 
@@ -164,8 +181,7 @@ class NormKB:
 
     def _check_action(self, action: str) -> str:
         if action not in self._actions:
-            raise KnowledgeBaseError(f"unknown action {action!r}; known actions: {', '.join(self._actions)} "
-                                     "(register new ones with add_action)")
+            raise KnowledgeBaseError(f"unknown action {action!r}; known actions: {', '.join(self._actions)}")
         return action
 
     @property
@@ -372,9 +388,13 @@ class NormKB:
         return kb
 
     def merge(self, other: "NormKB") -> "NormKB":
-        """A new KB with both KBs' evidence, each evidence id counted once, in time order.
+        """A new KB with both KBs' evidence, each evidence id counted once.
 
-        The rule and inheritance discount are this KB's; actions, contexts and hierarchy are the union.
+        Each KB's evidence keeps the order it was added in (the order an order-dependent rule,
+        like the paper's, replays), and the two are interleaved by time: so merging a KB with
+        itself changes none of its norms, even where a norm pack (dated 1970) was loaded after
+        the answers. The rule and inheritance discount are this KB's; actions, contexts and
+        hierarchy are the union.
         """
         kb = self._empty_like()
         for name in other.actions:
@@ -385,17 +405,34 @@ class NormKB:
             if kb._parents.get(c, p) != p:
                 raise KnowledgeBaseError(f"cannot merge: {c} is_a {kb._parents[c]} in one KB and is_a {p} in the other")
             kb.set_parent(c, p)
-        merged = {ev.id: ev for ev in self.evidence}
-        for ev in other.evidence:
-            if merged.setdefault(ev.id, ev) != ev:
+        mine, theirs = self.evidence, other.evidence
+        ids = {ev.id: ev for ev in mine}
+        for ev in theirs:
+            if ids.setdefault(ev.id, ev) != ev:
                 raise KnowledgeBaseError(f"cannot merge: evidence id {ev.id!r} differs between the two KBs")
-        for ev in sorted(merged.values(), key=lambda e: e.time):  # stable: ties keep their order
-            kb.add_evidence(ev)
+        i = j = 0
+        while i < len(mine) or j < len(theirs):  # merge two ordered lists by time; ties: this KB's first
+            if j == len(theirs) or (i < len(mine) and mine[i].time <= theirs[j].time):
+                kb.add_evidence(mine[i])  # no change when it came in from `other` already
+                i += 1
+            else:
+                kb.add_evidence(theirs[j])
+                j += 1
         return kb
+
+    def absorb(self, other: "NormKB") -> int:
+        """Take `other`'s evidence into this KB in place, as `merge` does (each id once); returns
+        how many records were new. What a save does when another writer changed the file."""
+        merged = self.merge(other)
+        added = len(merged) - len(self)
+        on_disk = self._on_disk
+        self.__dict__.update(merged.__dict__)
+        self._on_disk = on_disk
+        return added
 
     def load_pack(self, path: "str | Path") -> int:
         """Load a norm pack (YAML file of given norms) into this KB; returns how many were new."""
-        from .store import read_pack
+        from .store import read_pack  # store does not import kb: the imports run one way
 
         added = 0
         for i, ev in enumerate(read_pack(path)):
@@ -418,18 +455,30 @@ class NormKB:
                 f"actions={len(self._actions)}, evidence={len(self._rows)})")
 
     # -- persistence (see store.py) ---------------------------------------------------------------
-    def save(self, path: "str | Path") -> None:
-        """Write the KB to a YAML file atomically, under a lock against concurrent writers."""
+    def save(self, path: "str | Path") -> int:
+        """Write the KB to a YAML file atomically, under a lock against concurrent writers. If the
+        file was changed by another writer since this KB read or wrote it, its evidence is taken
+        in first (returns how many records came in), or the save is refused."""
         from .store import save_kb
 
-        save_kb(self, path)
+        return save_kb(self, path)
 
     @classmethod
     def load(cls, path: "str | Path") -> "NormKB":
         """Read a KB saved by `save`; malformed files raise KnowledgeBaseError naming the problem."""
         from .store import load_kb
 
-        return load_kb(path)
+        return load_kb(path, cls)
+
+    @classmethod
+    @contextlib.contextmanager
+    def edit(cls, path: "str | Path", *, create: bool = True, rule: str = "paper") -> Iterator["NormKB"]:
+        """Load (or create) the KB at `path`, yield it and save it, holding its lock throughout
+        (safe for concurrent writers); a KB that `verify` finds inconsistent is refused."""
+        from .store import edit_kb
+
+        with edit_kb(path, cls, create=create, rule=rule) as kb:
+            yield kb
 
 
 __all__: Sequence[str] = ("ACTION_DESCRIPTIONS", "PEPPER_ACTIONS", "Evidence", "Norm", "NormKB", "fold", "now_iso")

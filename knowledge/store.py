@@ -20,29 +20,42 @@ and saves in about a second, where one YAML scalar per field takes a minute. Loa
 every field; `NormKB.verify` (the `kb validate` command) also recomputes every norm from the
 evidence. Only `yaml.safe_load` / `safe_dump` semantics are used (the C implementations when
 present). Saving is atomic and locked; a failed load or save never touches the file on disk.
+A KB remembers the state of the file it was loaded from (or saved to, or `track`ed); if another
+writer changed that file since, the save first takes in its evidence (`NormKB.absorb`, each id
+once), or is refused when the two cannot be merged: it never overwrites another writer's answers.
+
+This module does not import `kb` (the KB's class comes in as an argument), so the imports run
+one way: kb -> store.
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
+import os
 from pathlib import Path
-from typing import Any, Iterator
+from typing import TYPE_CHECKING, Any, Iterator
 
 import yaml
 
 from normbot.errors import KnowledgeBaseError, SchemaVersionError
-from normbot.fileio import atomic_write, file_lock, read_yaml
+from normbot.fileio import atomic_write, file_lock, read_yaml, remove_stale_temps
 
 from .deontic import OPERATORS, PRIMARY
 from .ds import Interval
-from .kb import NormKB
 from .rows import ANSWERS, FIELDS, NONE, SEP, Evidence, escape, parse_unit, unescape
+
+if TYPE_CHECKING:  # for the annotations only: at run time the class is passed in
+    from .kb import NormKB
 
 SCHEMA_VERSION = 1
 KIND = "normbot-kb"
 PACK_KIND = "normbot-norm-pack"
 NORM_FIELDS = ("context", "action", "operator", "bel", "pl")
+#: Every top-level key of a KB file: all are written, all are required (a file cut short at a line
+#: end lacks the last ones), and no other is accepted.
+KB_KEYS = ("schema_version", "kind", "rule", "inherit_reliability", "actions", "contexts", "is_a", "counts",
+           "norms", "evidence")
 
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
@@ -83,12 +96,51 @@ def dumps(data: dict[str, Any]) -> str:
     return text + _block("norms", data["norms"]) + _block("evidence", data["evidence"])
 
 
-def save_kb(kb: NormKB, path: str | Path, *, lock: bool = True) -> None:
-    """Save atomically (temp file beside, fsync, os.replace), holding the file's lock."""
-    text = dumps(kb_to_dict(kb))
+def _stamp(path: Path) -> tuple[int, ...] | None:
+    """What identifies one version of a file: inode, size, mtime, ctime (None: no file)."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return (st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+
+
+def track(kb: "NormKB", path: str | Path) -> None:
+    """Remember `path` as it is now (or that it is absent): a later `save_kb(kb, path)` takes in
+    whatever another writer puts there meanwhile instead of overwriting it."""
+    kb._on_disk[os.path.abspath(path)] = _stamp(Path(path))
+
+
+def save_kb(kb: "NormKB", path: str | Path, *, lock: bool = True) -> int:
+    """Save atomically (temp file beside, fsync, os.replace), holding the file's lock.
+
+    If `kb` was loaded from (or saved to, or tracked at) `path` and the file changed since,
+    its evidence is merged into `kb` first (each evidence id once); a file that cannot be read
+    or merged is left as it is and the save is refused. Returns how many evidence records came
+    in that way (0 as a rule). Temporary files that a killed save left beside `path` are removed
+    (every writer of a KB holds its lock, so none of them is in use)."""
+    path = Path(path)
+    key = os.path.abspath(path)
+    added = 0
     with file_lock(path, error=KnowledgeBaseError) if lock else contextlib.nullcontext():
+        if key in kb._on_disk and _stamp(path) != kb._on_disk[key] and path.exists():
+            added = _take_in(kb, path)
+        text = dumps(kb_to_dict(kb))
+        remove_stale_temps(path)
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:
             fh.write(text)
+        kb._on_disk[key] = _stamp(path)
+    return added
+
+
+def _take_in(kb: "NormKB", path: Path) -> int:
+    """Merge into `kb` the evidence another writer saved to `path` since `kb` last saw it."""
+    try:
+        return kb.absorb(load_kb(path, type(kb)))
+    except KnowledgeBaseError as exc:
+        raise KnowledgeBaseError(f"{path}: changed on disk since it was loaded, and cannot be merged ({exc}); "
+                                 "not saved, so nothing there was overwritten: stop the other writer, "
+                                 "fix or move that file, then save again") from exc
 
 
 # -- reading ------------------------------------------------------------------------------------
@@ -139,13 +191,22 @@ class _Checker:
         return data
 
 
-def kb_from_dict(data: Any, path: str | Path = "<memory>") -> NormKB:
-    """Rebuild a KB from its plain-data form, validating every field."""
+def kb_from_dict(data: Any, path: str | Path, cls: "type[NormKB]") -> "NormKB":
+    """Rebuild a KB (an instance of `cls`) from its plain-data form, validating every field:
+    every key of KB_KEYS present, no other."""
     chk = _Checker(Path(path))
     data = chk.schema(data, KIND)
+    missing = [k for k in KB_KEYS if k not in data]
+    if missing:
+        raise chk.fail("top level", f"missing {', '.join(missing)}: the file is cut short or was not written by "
+                       "normbot; restore it from a copy")
+    unknown = [str(k) for k in data if k not in KB_KEYS]
+    if unknown:
+        raise chk.fail("top level", f"unknown key(s) {', '.join(unknown)}; a KB file has only "
+                       f"{', '.join(KB_KEYS)}")
     reliability = chk.prob(data.get("inherit_reliability", 0.8), "inherit_reliability")
     try:
-        kb = NormKB(data.get("rule", "paper"), actions=[], inherit_reliability=reliability)
+        kb = cls(data.get("rule", "paper"), actions=[], inherit_reliability=reliability)
     except KnowledgeBaseError as exc:
         raise chk.fail("rule", str(exc)) from exc
     actions = data.get("actions") or {}
@@ -167,8 +228,8 @@ def kb_from_dict(data: Any, path: str | Path = "<memory>") -> NormKB:
         except KnowledgeBaseError as exc:
             raise chk.fail(f"is_a.{child}", str(exc)) from exc
     counts = data.get("counts") or {}
-    if not isinstance(counts, dict):
-        raise chk.fail("counts", "expected a mapping {norms: N, evidence: M}")
+    if not isinstance(counts, dict) or set(counts) != {"norms", "evidence"}:
+        raise chk.fail("counts", f"expected a mapping {{norms: N, evidence: M}}, got {counts!r}")
     for key, read in (("norms", _read_norms), ("evidence", _read_evidence)):
         text = data.get(key) or ""
         if not isinstance(text, str):
@@ -267,20 +328,36 @@ def _row_problem(chk: _Checker, kb: NormKB, i: int, line: str) -> None:
             raise chk.fail(f"{where} field 'reliability'", str(exc)) from None
 
 
-def load_kb(path: str | Path) -> NormKB:
+def load_kb(path: str | Path, cls: "type[NormKB]") -> "NormKB":
+    """The KB in `path` (an instance of `cls`, every field checked), tracked for `save_kb`."""
     path = Path(path)
-    return kb_from_dict(read_yaml(path, "knowledge base", KnowledgeBaseError), path)
+    before = _stamp(path)
+    kb = kb_from_dict(read_yaml(path, "knowledge base", KnowledgeBaseError), path, cls)
+    kb._on_disk[os.path.abspath(path)] = before  # as read (a change meanwhile is merged at save)
+    return kb
+
+
+def check_consistent(kb: "NormKB", path: str | Path) -> None:
+    """Raise KnowledgeBaseError unless every stored norm is what its evidence gives (`verify`)."""
+    problems = kb.verify()
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise KnowledgeBaseError(f"{path}: {problems[0]}{more}; the evidence is the source of truth: "
+                                 "`normbot kb merge KB KB -o OUT` rewrites the norms from it")
 
 
 @contextlib.contextmanager
-def edit_kb(path: str | Path, *, create: bool = True, rule: str = "paper") -> Iterator[NormKB]:
-    """Load (or create), yield and save a KB, holding its lock throughout: safe for concurrent writers."""
+def edit_kb(path: str | Path, cls: "type[NormKB]", *, create: bool = True, rule: str = "paper") -> Iterator["NormKB"]:
+    """Load (or create), yield and save a KB, holding its lock throughout: safe for concurrent
+    writers. A KB that `kb validate` would reject (norms its evidence does not give) is refused,
+    not appended to."""
     path = Path(path)
     with file_lock(path, error=KnowledgeBaseError):
         if path.exists():
-            kb = load_kb(path)
+            kb = load_kb(path, cls)
+            check_consistent(kb, path)
         elif create:
-            kb = NormKB(rule)
+            kb = cls(rule)
         else:
             raise KnowledgeBaseError(f"{path}: no such knowledge base file")
         yield kb

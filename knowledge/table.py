@@ -1,19 +1,60 @@
-"""The norm table as the paper prints it (Table 2): rows actions, columns contexts."""
+"""The norm table as the paper prints it (Table 2): rows actions, columns contexts.
+
+A context that is a kind of another (`is_a`) shows the norms it inherits, as the reasoner uses
+them (discounted), marked `*`; `-` is left for norms neither asked nor inherited.
+"""
 
 from __future__ import annotations
 
 import json
 
-from .ds import format_interval
+from .deontic import check_operator
+from .ds import Interval, format_interval
 from .kb import NormKB
+
+INHERITED = "*"
+
+
+def inherited_table(kb: NormKB, operator: str = "P") -> dict[str, dict[str, tuple[Interval, str]]]:
+    """{context: {action: (interval, ancestor)}} for the norms a context has no evidence of its
+    own for but inherits through `is_a` (the interval as the reasoner reads it, discounted)."""
+    check_operator(operator)
+    own = kb.table(operator)
+    out: dict[str, dict[str, tuple[Interval, str]]] = {}
+    for c in kb.contexts:
+        if kb.parent(c) is None:
+            continue
+        for a in kb.actions:
+            if a in own.get(c, {}):
+                continue
+            norm = kb.norm(c, a, operator)
+            if norm.inherited_from is not None:
+                out.setdefault(c, {})[a] = (norm.interval, norm.inherited_from)
+    return out
 
 
 def table_rows(kb: NormKB, operator: str = "P") -> tuple[list[str], list[list[str]]]:
-    """Header and rows of cells `[a,b]` (2 decimals), `-` where no evidence exists."""
-    table = kb.table(operator)
-    contexts = list(table)  # kb.table keeps kb.contexts' order and only contexts with norms
-    rows = [[a] + [format_interval(table[c][a]) if a in table[c] else "-" for c in contexts] for a in kb.actions]
+    """Header and rows of cells `[a,b]` (2 decimals), `[a,b]*` where inherited through is_a,
+    `-` where no evidence exists."""
+    table, inherited = kb.table(operator), inherited_table(kb, operator)
+    contexts = [c for c in kb.contexts if c in table or c in inherited]
+
+    def cell(c: str, a: str) -> str:
+        if a in table.get(c, {}):
+            return format_interval(table[c][a])
+        if a in inherited.get(c, {}):
+            return format_interval(inherited[c][a][0]) + INHERITED
+        return "-"
+
+    rows = [[a] + [cell(c, a) for c in contexts] for a in kb.actions]
     return ["action"] + contexts, rows
+
+
+def _legend(kb: NormKB, rows: list[list[str]]) -> list[str]:
+    if not any(c.endswith(INHERITED) for r in rows for c in r[1:]):
+        return []
+    return [f"{INHERITED} inherited through is_a (no answers of its own), discounted by "
+            f"inherit_reliability {kb.inherit_reliability:g} per step"]
 
 
 def render_text(kb: NormKB, operator: str = "P") -> str:
@@ -22,16 +63,17 @@ def render_text(kb: NormKB, operator: str = "P") -> str:
         return f"(no {operator} norms learned yet)"
     widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
     line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
-    return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
+    return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows] + _legend(kb, rows))
 
 
 def render_markdown(kb: NormKB, operator: str = "P") -> str:
     header, rows = table_rows(kb, operator)
-    cell = lambda text: text.replace("\\", "\\\\").replace("|", "\\|")  # noqa: E731
+    legend = _legend(kb, rows)
+    cell = lambda text: text.replace("\\", "\\\\").replace("|", "\\|").replace("*", "\\*")  # noqa: E731
     header, rows = [cell(h) for h in header], [[cell(c) for c in r] for r in rows]
     out = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
     out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
+    return "\n".join(out + ["", *(f"\\{line}" for line in legend)] if legend else out)
 
 
 def render_json(kb: NormKB, operator: str = "P") -> str:

@@ -7,7 +7,6 @@ import pytest
 import yaml
 
 from knowledge import KnowledgeBaseError, NormKB, SchemaVersionError
-from knowledge.store import edit_kb
 
 
 def sample_kb():
@@ -166,7 +165,7 @@ def test_concurrent_writers_lose_nothing(tmp_path):
     def writer(i):
         try:
             for j in range(5):
-                with edit_kb(path) as kb:
+                with NormKB.edit(path) as kb:
                     kb.add_answer(f"room{i}", "walk", "P", j % 2 == 0, location=f"room{i}-{j}")
         except Exception as exc:  # reported below
             errors.append(exc)

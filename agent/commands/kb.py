@@ -9,16 +9,32 @@ from pathlib import Path
 _ANSWERS = {"yes": True, "y": True, "no": False, "n": False, "unknown": None, "idk": None}
 
 
-def _answer(args: argparse.Namespace) -> int:
-    from knowledge.store import edit_kb
+def _label(kind: str, text: str) -> str:
+    """A context as the robot's dialogue writes it ("Dining Room" -> "dining_room"); control and
+    invisible characters and overlong names are refused, not silently dropped."""
+    from dialogue.labels import normalise_label
+    from knowledge.kb import check_name
+    from normbot.errors import DialogueError, KnowledgeBaseError
 
-    with edit_kb(args.kb, rule=args.rule) as kb:
-        if args.is_a:
-            kb.add_context(args.context, is_a=args.is_a)
-        ev = kb.add_answer(args.context, args.action, args.operator, _ANSWERS[args.answer],
+    check_name(kind, text)
+    try:
+        return normalise_label(text)
+    except DialogueError:
+        raise KnowledgeBaseError(f"{kind} {text!r} has no letters or digits; give a name like 'kitchen'") from None
+
+
+def _answer(args: argparse.Namespace) -> int:
+    from knowledge import NormKB
+
+    context = _label("the context", args.context)
+    parent = _label("the --is-a context", args.is_a) if args.is_a else None
+    with NormKB.edit(args.kb, rule=args.rule) as kb:  # refused if `kb validate` would reject the KB
+        if parent:
+            kb.add_context(context, is_a=parent)
+        ev = kb.add_answer(context, args.action, args.operator, _ANSWERS[args.answer],
                            location=args.location, source=args.source, reliability=args.reliability)
-        iv = kb.interval(args.context, args.action, args.operator)
-    print(f"{args.operator}({args.action}) in {args.context}: {iv}   [evidence {ev.id} saved to {args.kb}]")
+        iv = kb.interval(context, args.action, args.operator)
+    print(f"{args.operator}({args.action}) in {context}: {iv}   [evidence {ev.id} saved to {args.kb}]")
     return 0
 
 
@@ -36,15 +52,10 @@ def _show(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from knowledge import NormKB
-
-    from normbot.errors import KnowledgeBaseError
+    from knowledge.store import check_consistent
 
     kb = NormKB.load(args.kb)
-    problems = kb.verify()  # every interval recomputed from the evidence
-    if problems:
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise KnowledgeBaseError(f"{args.kb}: {problems[0]}{more}; the evidence is the source of truth: "
-                                 "`normbot kb merge KB KB -o OUT` rewrites the norms from it")
+    check_consistent(kb, args.kb)  # every interval recomputed from the evidence
     stored = sum(1 for c in kb.contexts for a in kb.actions for op in ("P", "O") if kb._own(c, a, op) is not None)
     print(f"{args.kb}: valid: {len(kb.contexts)} contexts, {len(kb.actions)} actions, "
           f"{len(kb)} evidence records, {stored} norms (P and O; F is read from P), all consistent with the evidence")
@@ -62,9 +73,9 @@ def _merge(args: argparse.Namespace) -> int:
 
 
 def _pack(args: argparse.Namespace) -> int:
-    from knowledge.store import edit_kb
+    from knowledge import NormKB
 
-    with edit_kb(args.kb) as kb:
+    with NormKB.edit(args.kb) as kb:
         added = kb.load_pack(args.pack)
     print(f"{args.pack}: {added} new given norms added to {args.kb}")
     return 0
@@ -80,7 +91,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                           description="Record a human's answer to 'is ACTION <operator> in CONTEXT?' and "
                           "update the norm's interval under the KB's rule. The file is locked and saved atomically.")
     p.add_argument("kb", type=Path, metavar="KB", help="knowledge base file (created if absent)")
-    p.add_argument("context", metavar="CONTEXT", help="scene category, e.g. library")
+    p.add_argument("context", metavar="CONTEXT",
+                   help="scene category, e.g. library; written as the robot does ('Dining Room' -> dining_room)")
     p.add_argument("action", metavar="ACTION", help="e.g. talkQuietly (one of the KB's actions)")
     p.add_argument("answer", choices=["yes", "no", "unknown"], metavar="yes|no|unknown",
                    help="the answer; unknown is logged but adds no evidence")
@@ -96,7 +108,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = kb_sub.add_parser("show", help="print the norm table (like the paper's Table 2)",
                           description="Rows are actions, columns contexts in first-seen order; cells are "
-                          "[bel,pl] rounded to 2 decimals, '-' where never asked.")
+                          "[bel,pl] rounded to 2 decimals, marked '*' where a context inherits the norm through "
+                          "is_a (as the reasoner uses it), '-' where never asked.")
     p.add_argument("kb", type=Path, metavar="KB")
     p.add_argument("--operator", choices=["P", "O", "F"], default="P", help="which operator (default P)")
     p.add_argument("--rule", choices=["paper", "dempster"], help="recompute the intervals under another rule")
