@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 from normbot.errors import NormbotError
 
@@ -24,9 +25,21 @@ COMMAND_MODULES = [
 ]
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (what is wrong, where to read more), exit 2."""
+
+    def error(self, message: str) -> "NoReturn":  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+EPILOG = """exit status: 0 done; 1 a scenario's expectation failed; 2 a bad option, file or input (one
+line on stderr says what, where and what to do); 3 the robot's connection was lost (everything
+is saved: run again to resume); 130 interrupted (Ctrl-C; saved first)."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="normbot",
+    parser = Parser(
+        prog="normbot", epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
         description="A norm-aware robot agent: learns scenes online, asks about norms, "
         "keeps them as Dempster-Shafer intervals and filters its actions through them.",
     )
@@ -37,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    # ffmpeg's own console lines (a file that is not a video) would turn one error into several
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -234,7 +234,11 @@ class Agent:
     def _save(self) -> None:
         if self.state is None:
             return
-        self.kb.save(self.state.kb)
+        self.state.hold()  # again, if a stop gave the folder back and the session goes on
+        taken = self.kb.save(self.state.kb)  # another writer's new answers are merged, not overwritten
+        if taken:
+            self.notify(f"{self.state.kb} was changed by another writer meanwhile: took in its {taken} new "
+                        f"evidence record{'s' if taken != 1 else ''} before saving")
         # the model changes only when it learns a location: rewrite it (compressed, the costly
         # part of a save) only then
         if self.model is not None and self.model.is_fitted and self.model.n_locations_ != self._model_saved:
@@ -256,8 +260,9 @@ class Agent:
         return reports
 
     def stop(self, close_events: bool = False) -> None:
-        """Save what was learned and log that the session stopped (then close the event log if
-        asked), whatever fails on the way: every front end ends a session through here."""
+        """Save what was learned, log that the session stopped (then close the event log if
+        asked) and give the state folder's lock back, whatever fails on the way: every front end
+        ends a session through here."""
         try:
             self._save()
         finally:
@@ -266,3 +271,5 @@ class Agent:
             finally:
                 if close_events:
                     self.events.close()
+                if self.state is not None:
+                    self.state.close()

@@ -5,18 +5,30 @@
     STATE_DIR/session.json       which locations are done (a restarted session resumes after them)
     STATE_DIR/events.jsonl       one JSON event per line, flushed as it happens
     STATE_DIR/transcript.jsonl   every dialogue turn (see dialogue.transcript)
+    STATE_DIR/session.lock       who holds the folder: {pid, host, started} (while a session runs)
+
+One session at a time: `StateDir` takes the folder's lock when it opens it and gives it back in
+`close` (the agent's `stop`), so a second `normbot run --state DIR` is refused (exit 2) rather
+than both saving over each other. A lock left by a process that no longer runs on this host is
+stale and taken over. A KB that someone else (`normbot kb answer DIR/kb.yaml`) changed meanwhile
+is merged by evidence id when the session saves (see knowledge.store.save_kb).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import secrets
+import socket
+import sys
+import weakref
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
-from normbot.errors import NormbotError
-from normbot.fileio import atomic_write
+from normbot.errors import NormbotError, StateInUseError
+from normbot.fileio import atomic_write, remove_stale_temps
 
 if TYPE_CHECKING:
     from knowledge import NormKB
@@ -37,10 +49,11 @@ class EventLog:
                 raise NormbotError(f"{self.path}: cannot open the event log: {exc}") from exc
 
     def emit(self, event: str, **fields: Any) -> dict[str, Any]:
-        record = {"time": datetime.now(timezone.utc).isoformat(timespec="milliseconds"), "event": event, **fields}
+        record = {"time": datetime.now(timezone.utc).isoformat(timespec="milliseconds"), "event": event,
+                  **json_safe(fields)}
         self.events.append(record)
         if self._fh is not None:
-            self._fh.write(json.dumps(record, default=str) + "\n")
+            self._fh.write(json.dumps(record, default=str, allow_nan=False) + "\n")
             self._fh.flush()
         return record
 
@@ -50,17 +63,155 @@ class EventLog:
             self._fh = None
 
 
-class StateDir:
-    """The folder a session keeps its files in (created if absent)."""
+def json_safe(value: Any) -> Any:
+    """`value` as strict JSON data: NaN and infinities (an unknown scene's distance) become
+    null, numpy scalars plain numbers, tuples lists."""
+    if type(value).__module__ == "numpy" and getattr(value, "ndim", None) == 0:  # a numpy scalar
+        value = value.item()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+
+def _start_time(pid: int) -> str | None:
+    """When process `pid` started (Linux: /proc/PID/stat field 22), to tell a reused pid apart."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        return stat[stat.rindex(")") + 2:].split()[19]
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _running(pid: int, started: str | None) -> bool:
+    """True when process `pid` runs on this host (and is the one that started at `started`)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: it runs
+        pass
+    except OSError:
+        return False
+    now = _start_time(pid)
+    return started is None or now is None or now == started
+
+
+class StateDir:
+    """The folder a session keeps its files in (created if absent), held by this session.
+
+    Opening it takes the folder's lock (`session.lock`: pid, host, start time); a folder that a
+    running session holds raises StateInUseError. `close()` gives the lock back and removes the
+    folder again if this session created it and wrote nothing there. `lock=False` opens the
+    folder without holding it (to read it)."""
+
+    LOCK = "session.lock"
+
+    def __init__(self, path: str | os.PathLike[str], *, lock: bool = True) -> None:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_dir():
             raise NormbotError(f"{self.path}: is a file; --state needs a folder")
+        self._created = not self.path.exists()
         try:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise NormbotError(f"{self.path}: cannot create the state folder: {exc}") from exc
+        self._token: str | None = None
+        self._finalizer: Any = None
+        if lock:
+            try:
+                self.hold()
+            except BaseException:
+                self._remove_if_empty()
+                raise
+
+    # -- the session lock -------------------------------------------------------------------------
+    @property
+    def lock_file(self) -> Path:
+        return self.path / self.LOCK
+
+    def holder(self) -> dict[str, Any] | None:
+        """Who holds the folder, as its lock file says ({pid, host, started, ...}), or None."""
+        try:
+            data = json.loads(self.lock_file.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError):
+            return {}  # unreadable: a lock file cut short by a crash, stale
+        return data if isinstance(data, dict) else {}
+
+    def hold(self) -> None:
+        """Take the folder's lock (no-op if this object holds it); StateInUseError if a running
+        session holds it. A lock whose process has died on this host is stale: taken over."""
+        if self._token is not None:
+            return
+        from filelock import FileLock, Timeout
+
+        guard = FileLock(str(self.path / ".session.lock.guard"))  # makes check-then-write atomic
+        try:
+            with guard.acquire(timeout=10):
+                held = self.holder()
+                if held and not self._stale(held):
+                    where = "" if held.get("host") == socket.gethostname() else f" on host {held.get('host')}"
+                    raise StateInUseError(
+                        f"{self.path}: in use by another normbot session (pid {held.get('pid')}{where}, since "
+                        f"{held.get('started', '?')}); wait for it to end, or use another --state folder "
+                        f"(if that process is gone, delete {self.lock_file})")
+                if held is not None:
+                    print(f"normbot: {self.path}: took over a stale lock (pid {held.get('pid')} no longer runs)",
+                          file=sys.stderr)
+                token = secrets.token_hex(8)
+                record = {"pid": os.getpid(), "host": socket.gethostname(), "started": _now(),
+                          "process_start": _start_time(os.getpid()), "token": token,
+                          "command": " ".join(sys.argv[:4])}
+                with atomic_write(self.lock_file, error=StateInUseError) as fh:
+                    json.dump(record, fh)
+        except Timeout as exc:
+            raise StateInUseError(f"{self.path}: another process is taking this folder's lock; try again") from exc
+        self._token = token
+        for name in ("kb.yaml", "model.npz", "session.json"):  # left by a save that was killed
+            remove_stale_temps(self.path / name)
+        self._finalizer = weakref.finalize(self, _release, self.lock_file, token)
+
+    @staticmethod
+    def _stale(held: dict[str, Any]) -> bool:
+        if not held.get("pid") or held.get("host") != socket.gethostname():
+            return not held.get("pid")  # another host's lock cannot be checked from here: not stale
+        try:
+            pid = int(held["pid"])
+        except (TypeError, ValueError):
+            return True
+        return not _running(pid, held.get("process_start"))
+
+    def close(self) -> None:
+        """Give the folder's lock back (safe to call twice); remove the folder if this session
+        made it and left nothing in it (a command that failed before it started)."""
+        if self._finalizer is not None:
+            self._finalizer()
+            self._finalizer = None
+        self._token = None
+        self._remove_if_empty()
+
+    def _remove_if_empty(self) -> None:
+        if not self._created:
+            return
+        try:
+            left = {p.name for p in self.path.iterdir()}
+            if left <= {".session.lock.guard"}:
+                for name in left:
+                    (self.path / name).unlink()
+                self.path.rmdir()
+        except OSError:
+            pass  # not empty after all, or gone: leave it
+
+    def __enter__(self) -> "StateDir":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     kb = property(lambda self: self.path / "kb.yaml")
     model = property(lambda self: self.path / "model.npz")
@@ -69,10 +220,23 @@ class StateDir:
     transcript = property(lambda self: self.path / "transcript.jsonl")
 
     def load_kb(self, rule: str = "paper") -> "NormKB":
-        """The session's knowledge base, or a new one under `rule` for a new session."""
-        from knowledge import NormKB
+        """The session's knowledge base, or a new one under `rule` for a new session. Refused
+        when it cannot be read in full, is inconsistent (`normbot kb validate` says why) or lacks
+        one of the robot's six actions: nothing rewrites a KB it could not fully use."""
+        from knowledge import PEPPER_ACTIONS, KnowledgeBaseError, NormKB
+        from knowledge.store import check_consistent, track
 
-        return NormKB.load(self.kb) if self.kb.exists() else NormKB(rule)
+        if not self.kb.exists():
+            kb = NormKB(rule)
+            track(kb, self.kb)  # a KB that another writer creates meanwhile is merged, not overwritten
+            return kb
+        kb = NormKB.load(self.kb)
+        check_consistent(kb, self.kb)
+        missing = [a for a in PEPPER_ACTIONS if a not in kb.actions]
+        if missing:
+            raise KnowledgeBaseError(f"{self.kb}: has no action(s) {', '.join(missing)}, which the robot needs; "
+                                     "give the session a KB with all six (or another --state folder)")
+        return kb
 
     def load_model(self, extractor: str, **params: Any) -> "CBCLPR":
         """The session's scene model (refused if made for another extractor), or a new
@@ -89,11 +253,30 @@ class StateDir:
             return [], None
         try:
             data = json.loads(self.session.read_text(encoding="utf-8"))
-            return [str(x) for x in data["done"]], data.get("in_progress")
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            done, in_progress = data["done"], data.get("in_progress")
+            if not isinstance(done, list) or not all(isinstance(x, str) for x in done):
+                raise ValueError("'done' must be a list of location ids")
+            if in_progress is not None and not (isinstance(in_progress, dict) and all(
+                    isinstance(in_progress.get(k), str) for k in ("id", "label"))):
+                raise ValueError("'in_progress' must be null or {id, label}")
+            return list(done), in_progress
+        except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:
             raise NormbotError(f"{self.session}: unreadable session progress ({exc}); delete it to start over") from exc
 
     def mark_done(self, done: list[str], in_progress: dict[str, Any] | None = None) -> None:
         """Record the finished locations, and the one under way (its id and confirmed label)."""
         with atomic_write(self.session) as fh:
             json.dump({"schema_version": 1, "done": done, "in_progress": in_progress}, fh, indent=1)
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _release(lock_file: Path, token: str) -> None:
+    """Remove `lock_file` if it still holds `token` (it is ours); at close, collection or exit."""
+    try:
+        if json.loads(lock_file.read_text(encoding="utf-8")).get("token") == token:
+            lock_file.unlink()
+    except (OSError, ValueError, AttributeError):
+        pass

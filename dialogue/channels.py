@@ -17,7 +17,7 @@ import shutil
 import subprocess
 from typing import Any, Callable, Iterable, Protocol, runtime_checkable
 
-from normbot.errors import DialogueError, SessionEnded
+from normbot.errors import DialogueError, SessionEnded, SessionInterrupted
 
 from .labels import normalise_label
 from .questions import Question, SceneTurn, Topic, spoken_label
@@ -46,7 +46,7 @@ def ask_via(channel: Channel, text: str, about: Topic | None = None) -> str:
     except EOFError as exc:
         raise SessionEnded("end of input: the session ended") from exc
     except KeyboardInterrupt as exc:
-        raise SessionEnded("interrupted (Ctrl-C): the session ended") from exc
+        raise SessionInterrupted("interrupted (Ctrl-C): the session ended") from exc
     if not isinstance(reply, str):
         raise DialogueError(f"channel {type(channel).__name__}.ask returned {type(reply).__name__}, not text")
     return reply
@@ -60,7 +60,7 @@ def say_via(channel: Channel, text: str, *, transcript: Transcript | None = None
     try:
         channel.say(text)
     except KeyboardInterrupt as exc:
-        raise SessionEnded("interrupted (Ctrl-C): the session ended") from exc
+        raise SessionInterrupted("interrupted (Ctrl-C): the session ended") from exc
 
 
 class TerminalChannel:

@@ -39,6 +39,10 @@ class SessionEnded(DialogueError):
     """The human ended the session (end of input, Ctrl-C, or no valid answer)."""
 
 
+class SessionInterrupted(SessionEnded):
+    """The human pressed Ctrl-C (the CLI saves, then exits 130 as for any interrupted command)."""
+
+
 class RobotError(NormbotError):
     """A robot backend failed."""
 
@@ -49,3 +53,7 @@ class RobotConnectionError(RobotError):
 
 class ScenarioError(NormbotError):
     """A scenario file is malformed, or one of its expectations failed."""
+
+
+class StateInUseError(NormbotError):
+    """A session folder (--state) is held by another running session."""

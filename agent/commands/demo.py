@@ -10,6 +10,7 @@ norm table and a learning curve; `--plot OUT.png` draws the table and the curve.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -24,7 +25,11 @@ def _run(args: argparse.Namespace) -> int:
     from dialogue import TruthTable
     from perception import UNKNOWN
 
+    from normbot.fileio import check_writable
+
     t0 = time.perf_counter()
+    if args.plot:
+        check_writable(args.plot)  # before the tour, not after it
     sc = load_scenario(args.scenario)
     truth = TruthTable.load(sc.path.parent / sc.human["oracle"]) if "oracle" in sc.human else None
     out = sys.stderr if args.json else sys.stdout
@@ -46,11 +51,12 @@ def _run(args: argparse.Namespace) -> int:
             print(f"  scene prediction {tag} ({'new place: should be unknown' if first else 'revisit'}); "
                   f"decision accuracy over all rooms now {acc:.2f}" if acc is not None else "", file=out)
 
-    result = run_scenario(sc, channel_wrap=None if args.json else (lambda ch: EchoChannel(ch, out)),
-                          state=StateDir(args.state) if args.state else None,
-                          on_visit=None if args.json else (lambda loc: print_location_header(loc.visit.id, out)),
-                          on_report=on_report, on_decided=None if args.json else (lambda r: print_decisions(r, out)),
-                          on_perceived=None if args.json else (lambda r: print_perception(r, out)))
+    with StateDir(args.state) if args.state else contextlib.nullcontext() as state:  # held while it runs
+        result = run_scenario(sc, channel_wrap=None if args.json else (lambda ch: EchoChannel(ch, out)), state=state,
+                              on_visit=None if args.json else (lambda loc: print_location_header(loc.visit.id, out)),
+                              on_report=on_report,
+                              on_decided=None if args.json else (lambda r: print_decisions(r, out)),
+                              on_perceived=None if args.json else (lambda r: print_perception(r, out)))
     elapsed = time.perf_counter() - t0
     new = [c["prediction_correct"] for c in curve if c["first_visit"]]
     known = [c["prediction_correct"] for c in curve if not c["first_visit"]]
@@ -72,7 +78,8 @@ def _run(args: argparse.Namespace) -> int:
               file=out)
         print("  " + " ".join(f"{c['decision_accuracy']:.2f}" for c in curve if c["decision_accuracy"] is not None), file=out)
         print(f"\nscene recognition: new places {sum(new)}/{len(new)} said unknown, revisits {sum(known)}/{len(known)} "
-              f"named right; {summary['questions']} questions in {len(curve)} locations; {elapsed:.1f} s", file=out)
+              f"named right; {summary['questions']} questions in {len(curve)} location{'s' * (len(curve) != 1)}; "
+              f"{elapsed:.1f} s", file=out)
         for f in result.failures:
             print(f"  expectation failed: {f}", file=out)
     if args.plot:

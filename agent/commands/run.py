@@ -11,21 +11,17 @@ DEFAULT_BEHAVIOUR = [{"speak": "Hello! I am Pepper."}, {"listen": 3}, {"watch": 
 
 def _behaviour(path: Path | None) -> list:
     from agent.behaviour import parse_behaviour
+    from normbot.errors import ScenarioError
+    from normbot.fileio import read_yaml
 
     if path is None:
         return parse_behaviour(DEFAULT_BEHAVIOUR)
-    import yaml
-
-    from normbot.errors import ScenarioError
-
-    try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        raise ScenarioError(f"{path}: cannot read the behaviour: {exc}") from exc
-    return parse_behaviour(raw, str(path))
+    return parse_behaviour(read_yaml(path, "behaviour", ScenarioError), str(path))
 
 
 def _sim_source(where: str, fps: float):
+    """The frame source for one place (a folder of photos or a video), checked now: its first
+    frame is read, so a file that is not a video fails here, not at the place."""
     from perception.sources import PanSource, VideoSource, list_images
     from normbot.errors import PerceptionError
 
@@ -34,21 +30,29 @@ def _sim_source(where: str, fps: float):
         photos = list_images(path)
         if not photos:
             raise PerceptionError(f"{path}: no images in this folder")
-        return PanSource(photos, fps=fps)
-    if path.is_file():
-        return VideoSource(path, fps=fps)
-    raise PerceptionError(f"{path}: no such folder of photos or video file")
+        source = PanSource(photos, fps=fps)
+    elif path.is_file():
+        source = VideoSource(path, fps=fps)
+    else:
+        raise PerceptionError(f"{path}: no such folder of photos or video file")
+    frames = source.frames()
+    try:
+        next(iter(frames), None)
+    finally:
+        getattr(frames, "close", lambda: None)()
+    return source
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def _run(args: argparse.Namespace) -> int:
-    from agent.loop import Agent, AgentConfig, Visit
     from agent.reasoner import Thresholds
-    from agent.report import print_decisions, print_outcomes, print_perception, print_table
+    from agent.report import print_table
     from agent.robots import make_robot
     from agent.state import StateDir
-    from dialogue import SessionEnded, TerminalChannel, make_policy
-    from normbot.errors import PerceptionError, RobotConnectionError
-    from perception import make_extractor
+    from normbot.errors import PerceptionError
 
     if args.budget < 0 or args.clip <= 0 or args.fps <= 0:
         print("normbot: error: --budget must be >= 0, --clip and --fps > 0", file=sys.stderr)
@@ -58,14 +62,10 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"normbot: error: {exc}", file=sys.stderr)
         return 2
-    state = StateDir(args.state)
-    kb = state.load_kb(args.rule)
+    # everything that can be checked is checked before the state folder is made or the robot moves
     behaviour = _behaviour(args.behaviour)
-    tours = None
-    if args.robot == "pepper":
-        robot = make_robot("pepper", qi_url=args.qi_url)
-    else:
-        robot = make_robot("sim")
+    tours = sources = None
+    if args.robot == "sim":
         if args.images:
             if not args.images.is_dir():
                 raise PerceptionError(f"{args.images}: no such folder")
@@ -73,7 +73,33 @@ def _run(args: argparse.Namespace) -> int:
             tours = [(f"{k + 1:02d}-{f.name}", str(f)) for k, f in enumerate(folders)]
         elif args.video:
             tours = [("01-" + args.video.stem, str(args.video))]
+    if tours is not None:
+        with StateDir(args.state, lock=False) as peek:  # a finished session: no robot, no network
+            done, _ = peek.progress() if peek.session.exists() else ([], None)
+            if all(vid in done for vid, _ in tours) and peek.kb.exists():
+                print(f"normbot: every place of this tour was done in an earlier run with --state {args.state} "
+                      "(delete that folder to start over); the norms learned:")
+                print_table(peek.load_kb(args.rule), sys.stdout)
+                return 0
+        tours = [t for t in tours if t[0] not in done]  # resume: the places done are not revisited
+        sources = {vid: _sim_source(where, args.fps) for vid, where in tours}
+    robot = make_robot("pepper", qi_url=args.qi_url) if args.robot == "pepper" else make_robot("sim")
     robot.setup()  # connect first: a robot that is not there fails before the network loads
+    try:
+        with StateDir(args.state) as state:  # held by this session until it ends
+            return _session(args, robot, state, behaviour, tours, sources, thresholds)
+    finally:
+        robot.close()
+
+
+def _session(args, robot, state, behaviour, tours, sources, thresholds) -> int:
+    from agent.loop import Agent, AgentConfig, Visit
+    from agent.report import print_decisions, print_outcomes, print_perception, print_table
+    from dialogue import SessionEnded, TerminalChannel, make_policy
+    from normbot.errors import PerceptionError, RobotConnectionError, SessionInterrupted
+    from perception import make_extractor
+
+    kb = state.load_kb(args.rule)
     extractor = make_extractor(args.extractor, weights=args.weights, device=args.device)
     model = state.load_model(extractor.name, seed=args.seed)
     if args.robot == "pepper":
@@ -87,12 +113,13 @@ def _run(args: argparse.Namespace) -> int:
     agent = Agent(robot, channel, kb, make_policy(args.policy, seed=args.seed), model=model, extractor=extractor,
                   config=config, state=state, on_report=print_outcomes, on_decided=print_decisions,
                   on_perceived=print_perception)
-    print(f"normbot: session in {state.path} ({len(agent.done)} locations done before); "
-          f"{'Ctrl-C or an empty answer stops' if tours is None else 'Ctrl-C stops'}; everything is saved.")
+    stops = ("Ctrl-C stops" if tours is not None else "Ctrl-C or an empty answer stops" if args.robot == "sim"
+             else "Ctrl-C or q stops")
+    print(f"normbot: session in {state.path} ({_plural(len(agent.done), 'location')} done before); "
+          f"{stops}; everything is saved.")
     n = len(agent.done)
-    if tours is not None:
-        tours = [t for t in tours if t[0] not in agent.done]  # resume: the places done are not revisited
     lost: RobotConnectionError | None = None
+    interrupted = False
     try:
         while True:
             if tours is not None:
@@ -111,7 +138,7 @@ def _run(args: argparse.Namespace) -> int:
                 vid = f"loc-{n + 1}"
             if args.robot == "sim":
                 try:
-                    robot.show(_sim_source(where, args.fps))
+                    robot.show(sources[vid] if sources is not None else _sim_source(where, args.fps))
                 except PerceptionError as exc:
                     if tours is not None:
                         raise
@@ -120,21 +147,25 @@ def _run(args: argparse.Namespace) -> int:
             n += 1
             print(f"\n=== location {vid} {('(' + where + ')') if where else ''} ===")
             agent.visit(Visit(vid, behaviour=behaviour))
-    except (SessionEnded, EOFError, KeyboardInterrupt) as exc:
-        print(f"\nnormbot: session ended ({type(exc).__name__}); saving.", file=sys.stderr)
+    except (SessionInterrupted, KeyboardInterrupt):
+        interrupted = True
+        print("\nnormbot: interrupted (Ctrl-C); saving.", file=sys.stderr)
+    except EOFError:
+        print("\nnormbot: end of input; saving.", file=sys.stderr)
+    except SessionEnded as exc:
+        why = str(exc) if "session ended" in str(exc) else f"{exc}: the session ended"
+        print(f"\nnormbot: {why}; saving.", file=sys.stderr)
     except RobotConnectionError as exc:
         lost = exc
     finally:
-        try:
-            agent.stop(close_events=True)
-        finally:
-            robot.close()
+        agent.stop(close_events=True)
     if lost is not None:
-        print(f"normbot: error: {lost}; everything learned so far is saved in {state.path}", file=sys.stderr)
+        print(f"normbot: error: {str(lost).rstrip('.')}; everything learned so far is saved in {state.path}",
+              file=sys.stderr)
         return 3
-    print_table(kb)
+    print_table(kb, sys.stdout)
     print(f"\nsaved: {state.kb}, {state.model}, events in {state.events}")
-    return 0
+    return 130 if interrupted else 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -143,7 +174,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "the place is, asks you to confirm or name it, learns it, asks up to --budget yes/no norm "
                        "questions, then does its planned behaviour, filtered through the learned norms. The KB, "
                        "the scene model, the events and the transcript are saved in --state after every place; "
-                       "running again with the same --state resumes.")
+                       "running again with the same --state resumes. One session at a time per --state folder. "
+                       "Exit status: 0 done (or ended at the keyboard), 2 a bad option or file, 3 the robot's "
+                       "connection was lost (everything is saved; run again to resume), 130 Ctrl-C (saved too).")
     p.add_argument("--robot", choices=["sim", "pepper"], default="sim", help="sim (photos/video) or pepper (NAOqi)")
     p.add_argument("--qi-url", default="tcp://127.0.0.1:9559", help="Pepper's NAOqi URL (default %(default)s)")
     p.add_argument("--speech", action="store_true", help="pepper: take answers by speech recognition (yes/no)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -17,13 +18,14 @@ def _run(args: argparse.Namespace) -> int:
     quiet = args.json or args.quiet
     out = sys.stderr if args.json else sys.stdout
     wrap = None if quiet else (lambda ch: EchoChannel(ch, out))
-    result = run_scenario(
-        sc, channel_wrap=wrap, state=StateDir(args.state) if args.state else None,
-        on_visit=None if quiet else (lambda loc: print_location_header(loc.visit.id, out)),
-        on_report=None if quiet else (lambda r, _agent: print_outcomes(r, out)),
-        on_decided=None if quiet else (lambda r: print_decisions(r, out)),
-        on_perceived=None if quiet else (lambda r: print_perception(r, out)),
-        notify=(lambda text: None) if quiet else (lambda text: print(f"  {text}", file=out)))
+    with StateDir(args.state) if args.state else contextlib.nullcontext() as state:  # held while it runs
+        result = run_scenario(
+            sc, channel_wrap=wrap, state=state,
+            on_visit=None if quiet else (lambda loc: print_location_header(loc.visit.id, out)),
+            on_report=None if quiet else (lambda r, _agent: print_outcomes(r, out)),
+            on_decided=None if quiet else (lambda r: print_decisions(r, out)),
+            on_perceived=None if quiet else (lambda r: print_perception(r, out)),
+            notify=(lambda text: None) if quiet else (lambda text: print(f"  {text}", file=out)))
     if args.json:
         print(json.dumps(result.to_dict(), default=str))
     else:
@@ -31,10 +33,15 @@ def _run(args: argparse.Namespace) -> int:
             print_table(result.kb, out)
         skipped = f", {len(result.skipped)} done in an earlier run and skipped" if result.skipped else ""
         print(f"\nscenario {sc.name}: {'PASSED' if result.passed else 'FAILED'} "
-              f"({len(result.reports)} locations{skipped}, {len(result.failures)} failed expectations)")
+              f"({_plural(len(result.reports), 'location')}{skipped}, "
+              f"{_plural(len(result.failures), 'failed expectation')})")
         for f in result.failures:
             print(f"  - {f}")
     return 0 if result.passed else 1
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,7 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=lambda a: p.print_help() or 2)
     r = ssub.add_parser("run", help="run one scenario; exit 1 if an expectation fails",
                         description="Run a scenario on the simulated robot, print the dialogue, decisions and the "
-                        "learned norms, then check its expectations (exit 1 on a failed one).")
+                        "learned norms, then check its expectations. The whole file is checked before the tour "
+                        "starts. Exit status: 0 passed, 1 an expectation failed, 2 a bad file or option, "
+                        "130 Ctrl-C.")
     r.add_argument("file", type=Path, metavar="FILE", help="a scenario YAML file, e.g. scenarios/paper_table2.yaml")
     r.add_argument("--json", action="store_true", help="print the result as JSON on stdout, and nothing else")
     r.add_argument("--quiet", action="store_true", help="print only the verdict")

@@ -1,0 +1,162 @@
+"""`normbot` commands as a user meets them when things go wrong (issue 10, items 13 and 14):
+exit codes (2 bad input, 3 lost robot, 130 Ctrl-C), one-line messages without internal names,
+no empty --state folder after a failed start, checks before work, no network for a finished
+session."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agent.cli import main
+from agent.loop import Agent
+from agent.robots.sim import SimRobot
+from knowledge import NormKB
+from normbot.errors import RobotConnectionError, SessionInterrupted
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def normbot(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "agent.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=120, **kw)
+
+
+class FakeExtractor:
+    name = "efficientnet_lite0"
+
+
+@pytest.fixture
+def quick_run(monkeypatch):
+    """`normbot run` with a stand-in for the network and for the robot (no torch, no qi)."""
+    import perception
+
+    import agent.robots as robots
+
+    monkeypatch.setattr(perception, "make_extractor", lambda *a, **k: FakeExtractor())
+    monkeypatch.setattr(robots, "make_robot", lambda name, **k: SimRobot())
+
+    def run(argv, inputs=()):
+        replies = iter(inputs)
+
+        def fake_input(prompt=""):
+            reply = next(replies)
+            if isinstance(reply, BaseException):
+                raise reply
+            return reply
+
+        monkeypatch.setattr("builtins.input", fake_input)
+        return main(["run", *map(str, argv)])
+    return run
+
+
+def test_ctrl_c_in_a_session_saves_and_exits_130(tmp_path, quick_run, capsys, monkeypatch):
+    state = tmp_path / "session"
+
+    def visit(self, v):
+        raise SessionInterrupted("interrupted (Ctrl-C): the session ended")
+
+    assert quick_run(["--robot", "sim", "--state", state], [KeyboardInterrupt()]) == 130  # at the place prompt
+    assert "interrupted (Ctrl-C); saving." in capsys.readouterr().err
+    monkeypatch.setattr(Agent, "visit", visit)  # during a place's dialogue
+    folder = tmp_path / "kitchen"
+    folder.mkdir()
+    pytest.importorskip("cv2").imwrite(str(folder / "a.jpg"), np.zeros((60, 80, 3), np.uint8))
+    assert quick_run(["--robot", "sim", "--state", state], [str(folder)]) == 130
+    captured = capsys.readouterr()
+    assert "interrupted (Ctrl-C); saving." in captured.err
+    assert "SessionEnded" not in captured.err + captured.out and "KeyboardInterrupt" not in captured.err
+    assert (state / "session.json").exists()
+
+
+def test_the_start_line_says_how_to_stop_and_counts_in_words(tmp_path, quick_run, capsys):
+    assert quick_run(["--robot", "pepper", "--state", tmp_path / "p"], ["q"]) == 0
+    out = capsys.readouterr().out
+    assert "(0 locations done before); Ctrl-C or q stops;" in out and "empty answer" not in out
+    (tmp_path / "s").mkdir()
+    (tmp_path / "s" / "session.json").write_text('{"done": ["loc-1"], "in_progress": null}')
+    assert quick_run(["--robot", "sim", "--state", tmp_path / "s"], [""]) == 0
+    assert "(1 location done before); Ctrl-C or an empty answer stops;" in capsys.readouterr().out
+
+
+def test_a_lost_robot_exits_3_with_one_well_punctuated_line(tmp_path, quick_run, capsys, monkeypatch):
+    def visit(self, v):
+        raise RobotConnectionError("lost the connection to Pepper; the session can be resumed once it is back.")
+
+    monkeypatch.setattr(Agent, "visit", visit)
+    assert quick_run(["--robot", "pepper", "--state", tmp_path / "s"], [""]) == 3
+    err = capsys.readouterr().err
+    assert "once it is back; everything learned so far is saved in" in err and ".;" not in err
+    help_text = normbot("run", "--help").stdout
+    assert "3 the robot's connection was lost" in " ".join(help_text.split())
+    assert "130" in normbot("--help").stdout
+
+
+def test_messages_name_no_internals_and_usage_errors_are_one_line(tmp_path):
+    r = normbot("kb", "answer", tmp_path / "kb.yaml", "library", "fly", "yes")
+    assert r.returncode == 2 and "add_action" not in r.stderr and "known actions: talkLoudly" in r.stderr
+    r = normbot("kb", "answer", tmp_path / "kb.yaml")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "the following arguments are required" in r.stderr and "--help" in r.stderr
+    r = normbot("scenario", "run", REPO / "scenarios" / "filter_forbidden.yaml", "--quiet")
+    n = len(__import__("yaml").safe_load((REPO / "scenarios" / "filter_forbidden.yaml").read_text())["locations"])
+    assert f"({n} location{'s' * (n != 1)}, 0 failed expectations)" in r.stdout
+
+
+# -- 14. failed commands leave nothing behind; finished sessions do not load the network ------------
+def test_failed_commands_leave_no_state_folder(tmp_path, capsys):
+    state = tmp_path / "session"
+    assert main(["run", "--robot", "pepper", "--qi-url", "tcp://127.0.0.1:9", "--state", str(state)]) == 2
+    bad = tmp_path / "behaviour.yaml"
+    bad.write_text("- dance: 1\n")
+    assert main(["run", "--robot", "sim", "--behaviour", str(bad), "--state", str(state)]) == 2
+    if importlib.util.find_spec("cv2"):
+        video = tmp_path / "notvideo.mp4"
+        video.write_bytes(b"not a video")
+        assert main(["run", "--robot", "sim", "--video", str(video), "--state", str(state)]) == 2
+        assert "cannot open this video" in capsys.readouterr().err
+    assert not state.exists()
+
+
+def test_demo_checks_its_plot_path_before_the_tour(tmp_path, capsys):
+    assert main(["demo", "--plot", str(tmp_path / "no" / "such" / "demo.png")]) == 2
+    captured = capsys.readouterr()
+    assert "does not exist" in captured.err and captured.out == ""  # nothing of the tour was run
+
+
+def test_a_finished_session_prints_its_tables_without_the_network(tmp_path, monkeypatch, capsys):
+    import perception
+
+    def no_network(*a, **k):
+        raise AssertionError("the network was loaded")
+
+    monkeypatch.setattr(perception, "make_extractor", no_network)
+    (tmp_path / "tour" / "a_kitchen").mkdir(parents=True)
+    state = tmp_path / "session"
+    state.mkdir()
+    (state / "session.json").write_text('{"done": ["01-a_kitchen"], "in_progress": null}')
+    kb = NormKB()
+    kb.add_answer("kitchen", "walk", "P", True)
+    kb.save(state / "kb.yaml")
+    assert main(["run", "--robot", "sim", "--images", str(tmp_path / "tour"), "--state", str(state)]) == 0
+    out = capsys.readouterr().out
+    assert "every place of this tour was done in an earlier run" in out and "kitchen" in out
+
+
+def test_a_session_refuses_a_kb_without_the_robots_actions_and_leaves_it_alone(tmp_path, capsys):
+    """It crashed (KeyError: 'talkLoudly') after rewriting the KB."""
+    state = tmp_path / "session"
+    state.mkdir()
+    kb = NormKB(actions=["walk"])
+    kb.add_answer("kitchen", "walk", "P", True)
+    kb.save(state / "kb.yaml")
+    before = (state / "kb.yaml").read_bytes()
+    assert main(["demo", "--json", "--state", str(state)]) == 2
+    err = capsys.readouterr().err
+    assert "has no action(s) talkLoudly, talkQuietly, beQuiet, listen, watch" in err and "Traceback" not in err
+    assert (state / "kb.yaml").read_bytes() == before
