@@ -25,6 +25,7 @@ from normbot.errors import NormbotError
 
 from .behaviour import Outcome, Step, execute, planned_actions
 from .reasoner import UNKNOWN, Decision, Status, Thresholds, decide
+from .robots.base import LOUD_VOLUME, QUIET_VOLUME
 from .state import EventLog, StateDir
 
 
@@ -110,10 +111,25 @@ class Agent:
         # confirmed and its clip learned
         self.done, self._in_progress = state.progress() if state else ([], None)
         self._current: str | None = None
+        self._report: VisitReport | None = None  # the location under way (its belief sets the voice)
+        if hasattr(channel, "set_voice"):  # a robot's channel: its own words follow the speech norms
+            channel.set_voice(self.speech_volume)
+
+    def speech_volume(self) -> float:
+        """How loud the robot says its own words here (questions, notices): LOUD_VOLUME only
+        where talkLoudly is known to be allowed (or required) in the believed context, else
+        QUIET_VOLUME; quiet too before the place is known."""
+        belief = self._report.belief if self._report is not None else {}
+        if not belief or "talkLoudly" not in self.kb.actions:
+            return QUIET_VOLUME
+        cfg = self.config
+        loud = decide(self.kb, belief, thresholds=cfg.thresholds, default=cfg.default)["talkLoudly"]
+        known = loud.permitted and loud.status in (Status.ALLOWED, Status.REQUIRED)
+        return LOUD_VOLUME if known else QUIET_VOLUME
 
     # -- one location ---------------------------------------------------------------------------
     def visit(self, visit: Visit) -> VisitReport:
-        report = VisitReport(visit.id)
+        report = self._report = VisitReport(visit.id)
         self._current = visit.id
         ev = self.events
         ev.emit("location", id=visit.id)

@@ -4,6 +4,10 @@ Questions are spoken through ALTextToSpeech and also printed for the experimente
 typed at the keyboard (as in the paper), or, with `speech=True`, recognised by
 ALSpeechRecognition over a yes/no vocabulary; when nothing is recognised within `timeout_s`, the
 channel falls back to the keyboard (or returns "" with `keyboard_fallback=False`).
+
+Its words are said at the volume the place's speech norms allow: the agent hands the channel
+its `speech_volume` (`set_voice`), so a question in a library is said quietly even right after
+the robot talked loudly in a kitchen. Without one, `volume` (None: the robot's current volume).
 """
 
 from __future__ import annotations
@@ -44,13 +48,18 @@ class PepperChannel:
         self.input_fn = input_fn
         self.print_fn = print_fn
         self.volume = volume
+        self._voice: Callable[[], float] | None = None
         #: (speaker, text) pairs: "robot" for what was said, "human" for the answers.
         self.transcript: list[tuple[str, str]] = []
 
+    def set_voice(self, volume: Callable[[], float]) -> None:
+        """Say everything from now on at `volume()`, asked anew for each utterance."""
+        self._voice = volume
+
     def say(self, text: str) -> None:
-        """Speak `text` and print it."""
+        """Speak `text` (at the voice's volume, see set_voice) and print it."""
         self.print_fn(f"pepper: {text}")
-        self.robot.say(text, volume=self.volume)
+        self.robot.say(text, volume=self._voice() if self._voice is not None else self.volume)
         self.transcript.append(("robot", text))
 
     def ask(self, text: str) -> str:
