@@ -20,6 +20,7 @@ See docs/scenarios.md for the format. In short::
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,9 +28,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from dialogue import ScriptedChannel, ScriptedPolicy, TruthTable, make_policy
-from knowledge import NormKB
-from normbot.errors import ScenarioError
+from dialogue import ScriptedChannel, ScriptedPolicy, TruthTable, make_policy, parse_reply
+from knowledge import PEPPER_ACTIONS, NormKB
+from normbot.errors import NormbotError, ScenarioError
 from normbot.fileio import read_yaml
 
 from .behaviour import parse_behaviour
@@ -141,6 +142,47 @@ def _config(path: Path, settings: dict[str, Any]) -> AgentConfig:
                        ask_uncertain=bool(settings.get("ask_uncertain", True)))
 
 
+_TOP_KEYS = {"schema_version", "name", "description", "settings", "perception", "human", "locations", "expect"}
+_LOCATION_KEYS = {"id", "label", "features", "belief", "photos", "confirm", "truth", "questions", "replies",
+                  "behaviour", "expect"}
+_HUMAN_KEYS = {"scripted", "oracle", "error_rate", "seed"}
+_PERCEPTION_KEYS = {"features", "extractor", "distance_threshold"}
+_SPEECH = ("talkLoudly", "talkQuietly", "beQuiet")
+
+
+def _keys(path: Path, where: str, data: dict[str, Any], known: set[str]) -> None:
+    extra = [str(k) for k in data if k not in known]
+    if extra:
+        raise _fail(path, where, f"unknown key(s) {', '.join(sorted(extra))}; known: {', '.join(sorted(known))}")
+
+
+def _action(path: Path, where: str, value: Any) -> str:
+    """One of the robot's actions (checked now: a misspelt one would fail mid-dialogue)."""
+    _kind(path, where, value, str, "an action name")
+    if value not in PEPPER_ACTIONS:
+        raise _fail(path, where, f"unknown action {value!r}; use one of {', '.join(PEPPER_ACTIONS)}")
+    return value
+
+
+def _operator(path: Path, where: str, value: Any) -> str:
+    if value not in ("P", "O", "F"):
+        raise _fail(path, where, f"use P, O or F, got {value!r}")
+    return value
+
+
+def _interval(path: Path, where: str, value: Any) -> tuple[float, float]:
+    """[bel, pl]: two finite numbers in [0, 1], bel <= pl (else the file is bad, not the test)."""
+    if not (isinstance(value, list) and len(value) == 2 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
+        raise _fail(path, where, f"expected [bel, pl], got {value!r}")
+    bel, pl = value
+    if not all(math.isfinite(x) and 0.0 <= x <= 1.0 for x in value):
+        raise _fail(path, where, f"bel and pl must be numbers in [0, 1], got {value!r}")
+    if bel > pl:
+        raise _fail(path, where, f"needs bel <= pl, got {value!r}")
+    return float(bel), float(pl)
+
+
 _LIST_EXPECT = ("allowed", "blocked", "required", "uncertain", "permitted", "refused", "executed", "not_executed")
 _TEXT_EXPECT = ("prediction", "label", "speech")
 
@@ -152,28 +194,39 @@ def _check_expect(path: Path, where: str, expect: Any) -> dict[str, Any]:
         raise _fail(path, where, f"unknown expectation(s) {', '.join(sorted(extra))}")
     for key in _LIST_EXPECT:
         if key in expect:
-            _strings(path, f"{where}.{key}", expect[key])
+            for k, action in enumerate(_strings(path, f"{where}.{key}", expect[key])):
+                _action(path, f"{where}.{key}[{k}]", action)
     for key in _TEXT_EXPECT:
         if key in expect:
             _kind(path, f"{where}.{key}", expect[key], str, "a name")
+    if "speech" in expect and expect["speech"] not in _SPEECH:
+        raise _fail(path, f"{where}.speech", f"use one of {', '.join(_SPEECH)}, got {expect['speech']!r}")
     if "questions" in expect:
-        _kind(path, f"{where}.questions", expect["questions"], int, "a number of questions")
+        n = _kind(path, f"{where}.questions", expect["questions"], int, "a number of questions")
+        if n < 0:
+            raise _fail(path, f"{where}.questions", f"expected a number >= 0, got {n}")
     return expect
 
 
 def _check_final(path: Path, expect: Any) -> dict[str, Any]:
     expect = _kind(path, "expect", expect or {}, dict, "a mapping")
+    _keys(path, "expect", expect, {"intervals", "table", "table_operator"})
     for i, item in enumerate(_kind(path, "expect.intervals", expect.get("intervals") or [], list, "a list")):
         where = f"expect.intervals[{i}]"
         _kind(path, where, item, dict, "a mapping {context, action, operator, interval}")
-        for key in ("context", "action"):
-            _kind(path, f"{where}.{key}", item.get(key), str, "a name")
-        iv = item.get("interval")
-        if not (isinstance(iv, list) and len(iv) == 2 and all(isinstance(x, (int, float)) for x in iv)):
-            raise _fail(path, f"{where}.interval", f"expected [bel, pl], got {iv!r}")
+        _keys(path, where, item, {"context", "action", "operator", "interval"})
+        _kind(path, f"{where}.context", item.get("context"), str, "a name")
+        _action(path, f"{where}.action", item.get("action"))
+        _operator(path, f"{where}.operator", item.get("operator", "P"))
+        _interval(path, f"{where}.interval", item.get("interval"))
+    _operator(path, "expect.table_operator", expect.get("table_operator", "P"))
     table = _kind(path, "expect.table", expect.get("table") or {}, dict, "a mapping context -> action -> [bel, pl]")
     for context, row in table.items():
         _kind(path, f"expect.table.{context}", row, dict, "a mapping action -> [bel, pl] or null")
+        for action, cell in row.items():
+            _action(path, f"expect.table.{context}", action)
+            if cell is not None:
+                _interval(path, f"expect.table.{context}.{action}", cell)
     return expect
 
 
@@ -182,15 +235,24 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     data = read_yaml(path, "scenario", ScenarioError)
     if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION:
         raise _fail(path, "schema_version", f"expected schema_version: {SCHEMA_VERSION} at the top of a mapping")
+    _keys(path, "top level", data, _TOP_KEYS)
     settings = dict(_kind(path, "settings", data.get("settings") or {}, dict, "a mapping"))
     config = _config(path, settings)
     human = dict(_kind(path, "human", data.get("human") or {"scripted": True}, dict, "a mapping"))
+    _keys(path, "human", human, _HUMAN_KEYS)
     if "oracle" in human:
         _kind(path, "human.oracle", human["oracle"], str, "a truth-table file")
         rate = human.get("error_rate", 0.0)
-        if not isinstance(rate, (int, float)) or not 0.0 <= rate <= 1.0:
+        if not isinstance(rate, (int, float)) or isinstance(rate, bool) or not 0.0 <= rate <= 1.0:
             raise _fail(path, "human.error_rate", f"expected a number in [0, 1], got {rate!r}")
+        if "seed" in human and (not isinstance(human["seed"], int) or isinstance(human["seed"], bool)):
+            raise _fail(path, "human.seed", f"expected a whole number, got {human['seed']!r}")
+        try:  # a bad truth table fails now, not at the first question
+            TruthTable.load(path.parent / human["oracle"])
+        except NormbotError as exc:
+            raise _fail(path, "human.oracle", str(exc)) from exc
     perception = dict(_kind(path, "perception", data.get("perception") or {}, dict, "a mapping"))
+    _keys(path, "perception", perception, _PERCEPTION_KEYS)
     raw_locations = _kind(path, "locations", data.get("locations") or [], list, "a list of locations")
     locations = [_location(path, i, raw) for i, raw in enumerate(raw_locations)]
     if not locations:
@@ -207,6 +269,7 @@ def _location(path: Path, i: int, raw: Any) -> Location:
     if not isinstance(raw, dict) or "id" not in raw:
         raise _fail(path, where, "each location is a mapping with an id")
     where = f"locations[{i}] ({raw['id']})"
+    _keys(path, where, raw, _LOCATION_KEYS)
     sources = [k for k in ("label", "features", "belief", "photos") if k in raw]
     if len(sources) > 1 and sources != ["label", "features"]:
         raise _fail(path, where, f"give one of label, features, belief, photos; got {sources}")
@@ -214,10 +277,15 @@ def _location(path: Path, i: int, raw: Any) -> Location:
     for j, q in enumerate(_kind(path, f"{where}.questions", raw.get("questions") or [], list, "a list")):
         if not isinstance(q, dict) or not isinstance(q.get("action"), str) or "answer" not in q:
             raise _fail(path, f"{where}.questions[{j}]", "needs action and answer (and an optional operator)")
-        if q.get("operator", "P") not in ("P", "O", "F"):
-            raise _fail(path, f"{where}.questions[{j}].operator", f"use P, O or F, got {q.get('operator')!r}")
+        _keys(path, f"{where}.questions[{j}]", q, {"action", "operator", "answer"})
+        _action(path, f"{where}.questions[{j}].action", q["action"])
+        _operator(path, f"{where}.questions[{j}].operator", q.get("operator", "P"))
         questions.append((q["action"], q.get("operator", "P")))
-        answers.append(_answer_text(q["answer"]))
+        answer = _answer_text(q["answer"])
+        if parse_reply(answer) is None:  # the robot would ask again and run out of scripted replies
+            raise _fail(path, f"{where}.questions[{j}].answer",
+                        f"{q['answer']!r} is not an answer the robot understands; use yes, no or unknown")
+        answers.append(answer)
     replies = [str(r) for r in _kind(path, f"{where}.replies", raw.get("replies") or [], list, "a list")]
     photo_spec = None
     truth = raw.get("truth")
@@ -238,7 +306,8 @@ def _location(path: Path, i: int, raw: Any) -> Location:
         truth = truth or features.split("/")[0]
     belief = raw.get("belief")
     if belief is not None and (not isinstance(belief, dict) or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 for v in belief.values())):
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+            for v in belief.values())):
         raise _fail(path, f"{where}.belief", "expected a mapping context -> probability (>= 0)")
     label = raw.get("label")
     if label is not None:
