@@ -161,3 +161,15 @@ def test_bad_start_options_are_one_line_errors() -> None:
         r = subprocess.run([sys.executable, "-m", "agent.cli", "sim-pepper", *args], capture_output=True, text=True,
                            timeout=60)
         assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_file_that_is_not_a_video_is_refused_at_start(tmp_path) -> None:
+    """It used to start and listen; the error reached only the client, at its first capture."""
+    pytest.importorskip("qi")
+    pytest.importorskip("cv2")
+    bad = tmp_path / "notvideo.mp4"
+    bad.write_bytes(b"this is not a video")
+    r = subprocess.run([sys.executable, "-m", "agent.cli", "sim-pepper", "--video", str(bad), "--listen",
+                        "tcp://127.0.0.1:0"], cwd=ROOT, capture_output=True, text=True, input="", timeout=60)
+    assert r.returncode == 2 and "listening" not in r.stdout
+    assert "cannot open this video" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -16,7 +16,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from normbot.errors import RobotError
+from normbot.errors import PerceptionError, RobotError
 from perception.types import Frame
 
 from .pepper import K_BGR, K_RGB, K_YUV, RESOLUTIONS, import_qi
@@ -85,6 +85,14 @@ class CameraFeed:
             if not video.is_file():
                 raise RobotError(f"{video}: video file not found")
             self.source = VideoSource(video)
+        if self.source is not None:  # read one frame now: a file that is not a video fails at start
+            try:
+                self.next_frame()
+            except PerceptionError as exc:
+                self.close()
+                raise RobotError(f"{exc}; give sim-pepper a readable --video or --images") from exc
+            self.close()  # and start again at the first frame
+            self.index = 0
 
     def next_frame(self) -> np.ndarray:
         """The next RGB frame of the source (it starts again at its end)."""
