@@ -37,7 +37,7 @@ def register(subparsers: Any) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of sim-pepper (shared with `python -m agent.robots.naoqi_sim`)."""
+    """The options of sim-pepper (shared with `python -m agent.commands.sim_pepper`)."""
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--images", metavar="DIR", help="folder of images the camera serves")
     source.add_argument("--video", metavar="FILE", help="video file the camera serves (looped)")
@@ -105,8 +105,8 @@ def _hear_stdin(server: Any) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of `python -m agent.robots.naoqi_sim`: sim-pepper without the rest of normbot."""
-    parser = argparse.ArgumentParser(prog="python -m agent.robots.naoqi_sim",
+    """Entry point of `python -m agent.commands.sim_pepper`: sim-pepper without the rest of normbot."""
+    parser = argparse.ArgumentParser(prog="python -m agent.commands.sim_pepper",
                                      description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     add_arguments(parser)

@@ -6,6 +6,9 @@ ALVideoDevice, ALMotion and ALSpeechRecognition with NAOqi 2.5's method names an
 what was recorded (`getLog()`) and to make the robot hear a word (`hear(word)`). The camera serves
 the images of a folder or the frames of a video (the next one on each getImageRemote, cycled),
 resized to the asked resolution, as NAOqi ALImage tuples; without either, a test pattern.
+
+Its command line is `normbot sim-pepper` (agent/commands/sim_pepper.py, also runnable as
+`python -m agent.commands.sim_pepper`); this module does not import it: commands use robots.
 """
 
 from __future__ import annotations
@@ -150,11 +153,3 @@ class SimPepperServer:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
-
-
-if __name__ == "__main__":  # python -m agent.robots.naoqi_sim [sim-pepper options]
-    import sys
-
-    from agent.commands.sim_pepper import main
-
-    sys.exit(main(sys.argv[1:]))
