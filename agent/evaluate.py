@@ -10,6 +10,10 @@ accuracy after each location and the questions asked until every decision was ri
 Because the paper's `random` policy asks only about permission, it can never learn an
 obligation; the same figures are also given for permission alone (may the robot do it or not:
 the decision's `permitted` against the table's P), where both policies can reach 100%.
+
+The rule (`rule`, default the sessions' `adaptive`) is the new KB's; the final accuracy is
+reported with its spread over the tours (standard deviation, the lowest, the 10th percentile),
+and the curves with their 10th and 90th percentiles (for `--plot`).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from typing import Any, Callable
 
 from dialogue import OracleChannel, TruthTable, ask_norms, make_policy
 from knowledge import NormKB
+from knowledge.rules import DEFAULT_RULE
 
 from .reasoner import Status, decide, truth_status
 
@@ -39,7 +44,7 @@ def score_decisions(kb: NormKB, truth: TruthTable, default: str) -> tuple[float,
 
 
 def run_tour(truth: TruthTable, policy_name: str, *, seed: int, noise: float, visits: int, budget: int,
-             default: str = "cautious", rule: str = "paper") -> dict[str, Any]:
+             default: str = "cautious", rule: str = DEFAULT_RULE) -> dict[str, Any]:
     rng = random.Random(seed)
     order = [c for c in truth.contexts for _ in range(visits)]
     rng.shuffle(order)
@@ -67,22 +72,43 @@ def _summary(values: list[int | None]) -> dict[str, Any]:
             "mean": statistics.fmean(reached) if reached else None}
 
 
+def _quantile(values: list[float], q: float) -> float:
+    """The q-quantile of `values` (linear interpolation between order statistics)."""
+    xs = sorted(values)
+    pos = q * (len(xs) - 1)
+    lo = int(pos)
+    hi = min(lo + 1, len(xs) - 1)
+    return xs[lo] + (xs[hi] - xs[lo]) * (pos - lo)
+
+
+def _spread(values: list[float]) -> dict[str, float]:
+    return {"mean": statistics.fmean(values), "sd": statistics.pstdev(values), "min": min(values),
+            "p10": _quantile(values, 0.1), "median": statistics.median(values), "max": max(values)}
+
+
 def eval_questions(truth: TruthTable, *, policy: str = "uncertainty", tours: int = 50, noise: float = 0.0,
                    visits: int = 4, budget: int = 3, seed: int = 0, default: str = "cautious",
-                   progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+                   rule: str = DEFAULT_RULE, progress: Callable[[int], None] | None = None) -> dict[str, Any]:
     runs = []
     for t in range(tours):
-        runs.append(run_tour(truth, policy, seed=seed + t, noise=noise, visits=visits, budget=budget, default=default))
+        runs.append(run_tour(truth, policy, seed=seed + t, noise=noise, visits=visits, budget=budget, default=default,
+                             rule=rule))
         if progress:
             progress(t + 1)
     n = len(runs[0]["accuracy"])
     mean_curve = lambda key: [statistics.fmean(r[key][i] for r in runs) for i in range(n)]  # noqa: E731
+    band = lambda key, q: [_quantile([r[key][i] for r in runs], q) for i in range(n)]  # noqa: E731
     return {
-        "policy": policy, "tours": tours, "noise": noise, "visits": visits, "budget": budget, "seed": seed,
-        "contexts": truth.contexts, "locations": n,
+        "policy": policy, "rule": rule, "tours": tours, "noise": noise, "visits": visits, "budget": budget,
+        "seed": seed, "contexts": truth.contexts, "locations": n,
         "accuracy_after_location": mean_curve("accuracy"),
+        "accuracy_p10_after_location": band("accuracy", 0.1),
+        "accuracy_p90_after_location": band("accuracy", 0.9),
         "permission_accuracy_after_location": mean_curve("permission_accuracy"),
+        "questions_after_location": mean_curve("questions"),
         "final_accuracy": statistics.fmean(r["accuracy"][-1] for r in runs),
+        "final_accuracy_spread": _spread([r["accuracy"][-1] for r in runs]),
+        "final_accuracy_per_tour": [r["accuracy"][-1] for r in runs],
         "final_permission_accuracy": statistics.fmean(r["permission_accuracy"][-1] for r in runs),
         "questions_to_all_correct": _summary([r["to_all_correct"] for r in runs]),
         "questions_to_all_permissions_correct": _summary([r["to_all_permissions_correct"] for r in runs]),

@@ -1,4 +1,5 @@
-"""Pictures of what was learned: the norm table as a heat map, and the learning curve."""
+"""Pictures of what was learned: the norm table as a heat map, the learning curve, and the
+decision-accuracy curves of `normbot eval questions`."""
 
 from __future__ import annotations
 
@@ -8,6 +9,51 @@ from typing import Any, Sequence
 from knowledge import NormKB
 from knowledge.ds import format_interval
 from normbot.errors import NormbotError
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:  # pragma: no cover - matplotlib is in the plot extra
+        raise NormbotError(f"--plot needs matplotlib ({exc}); pip install 'normbot[plot]'") from exc
+    return plt
+
+
+def plot_questions(results: Sequence[dict[str, Any]], out: str | os.PathLike[str], title: str = "") -> None:
+    """Decision accuracy after each location (mean over tours, 10th-90th percentile band) and
+    permission accuracy (dashed), one colour per result of `agent.evaluate.eval_questions`."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8.5, 5))
+    for k, r in enumerate(results):
+        colour = f"C{k}"
+        xs = range(1, r["locations"] + 1)
+        s = r["final_accuracy_spread"]
+        label = (f"{r['policy']}, rule {r['rule']}: decisions (final {s['mean']:.3f} +- {s['sd']:.3f}, "
+                 f"lowest {s['min']:.3f})")
+        ax.plot(xs, r["accuracy_after_location"], color=colour, marker="o", markersize=3, label=label)
+        ax.fill_between(xs, r["accuracy_p10_after_location"], r["accuracy_p90_after_location"], color=colour,
+                        alpha=0.15, linewidth=0)
+        ax.plot(xs, r["permission_accuracy_after_location"], color=colour, linestyle="--", linewidth=1,
+                label=f"{r['policy']}, rule {r['rule']}: permissions only")
+    first = results[0]
+    ax.set_xlabel(f"location ({len(first['contexts'])} contexts x {first['visits']} visits, "
+                  f"{first['budget']} questions each)")
+    ax.set_ylabel("share of decisions right (all contexts x actions)")
+    ax.set_ylim(0, 1.02)
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.grid(alpha=0.3)
+    ax.set_title(title or f"noise {first['noise']:g}, {first['tours']} tours (band: 10th-90th percentile)")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    try:
+        fig.savefig(out, dpi=110)
+    except OSError as exc:
+        raise NormbotError(f"{out}: cannot write the plot: {exc}") from exc
+    finally:
+        plt.close(fig)
 
 
 def plot_demo(kb: NormKB, curve: Sequence[dict[str, Any]], out: str | os.PathLike[str]) -> None:

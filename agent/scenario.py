@@ -349,7 +349,10 @@ def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = Non
                 on_report: Callable[[VisitReport], None] | None = None,
                 notify: Callable[[str], None] | None = None) -> Agent:
     s = sc.settings
-    kb = state.load_kb(s.get("rule", "paper")) if state else NormKB(s.get("rule", "paper"))
+    from knowledge.rules import DEFAULT_RULE  # a scenario that names no rule gets the sessions' default
+
+    rule = s.get("rule", DEFAULT_RULE)
+    kb = state.load_kb(rule) if state else NormKB(rule)
     config = sc.config
     policy = make_policy(s.get("policy", "uncertainty"), seed=int(s.get("seed", 0)))
     human = sc.human

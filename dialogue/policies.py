@@ -6,33 +6,42 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
 
 - `random` (the paper's): permission questions about actions chosen at random, no repeat at a
   location; seeded (the sequence of picks is reproducible for a seed).
-- `uncertainty` (default): the question whose answer is expected to change the robot's decisions
-  most. Score of a candidate (action a, operator family f), see docs/dialogue.md:
+- `uncertainty` (default): the question with the largest value of information, see
+  docs/dialogue.md. For each candidate (action a, family f: permission P/F or obligation O):
 
-      score = w_f * w_plan(a) * v,   v = (1 + u) / 2                          if never asked
-                                     v = max((u + k) / 2, 2 c P_wrong)         otherwise
-      u = Pl - Bel (ignorance),  k = 2 min(yes, no) / (yes + no) (conflict in the evidence log)
-      P_wrong = the chance that the majority answer is wrong for a human who errs with
-      probability eps (`chance_wrong`), eps estimated from the disagreements in the whole KB
-      (`human_error_rate`); c = confirm_weight (default 1). Under the paper's rule one answer
-      is already categorical ([1,1] or [0,0]): this term is what makes a fallible human's single
-      answers worth confirming, and it fades when the human never contradicts themselves.
-      w_f = 1 (permission); for obligation, obligation_weight (0.5) x 2 x max(0, r (1 - eps) -
-      (1 - r) eps), r = the rate of yes answers to obligation questions so far ((yes + 1) /
-      (asked + 2), `obligation_rate`): an unasked obligation is decided "not required", so
-      asking pays when it is one and the human says so (r (1 - eps)) and costs when it is not
-      and the human wrongly says yes ((1 - r) eps)
-      w_plan(a) = planned_weight (default 2) if a is in `planned`, else 1
+      state posterior   pi(s), s in {blocked, allowed, required}, from a's answers here, each
+                        source's estimated error rate e and the base rates (kb.estimates(),
+                        knowledge/reliability.py: Dawid & Skene's EM, from a documented prior)
+      now               acc0 = pi(the state the reasoner decides from the KB's intervals)
+      after d answers   E_d = sum_s pi(s) sum_{answers x_1..x_d} prod_i P(x_i | s, e)
+                              [the state decided from kb.what_if(a, x_1..x_d) == s]
+      score             w_plan(a) * max_{d = 1..depth} (E_d - acc0) / d
+
+  so the score is the expected number of decisions put right per question, under the estimated
+  error rate: a never-asked norm (the robot decides nothing: acc0 = 0) is worth about 1 - e; a
+  norm whose answers disagree is worth asking again; one answered the same way twice is worth
+  almost nothing; an obligation is worth asking as far as obligations are seen to hold and the
+  human is seen to be right. `depth` (2) looks one answer further than the next: a single
+  wrong answer can only be outvoted by two (the first would make a tie), so a one-step look
+  would never confirm anything. The decided state uses the reasoner's thresholds (`thresholds`,
+  0.5: blocked if Pl(P) < 0.5, required if Bel(O) >= 0.5, allowed if Bel(P) >= 0.5, else
+  uncertain, which is never right); w_plan(a) = planned_weight (2) for a planned action.
+  "I don't know" is no evidence: it changes neither the posterior nor the intervals.
 
   Only candidates with score > min_score (default 0) are asked; ties go to the never-asked norm,
-  then to the action's order in kb.actions, then permission before obligation. A norm whose
-  answer the deontic rules already settle (`kb.implied`) is skipped. The permission family is
-  asked as P, or as F ("is it forbidden ...?") when the robot leans to forbidden (Bel+Pl < 1);
-  P and F are duals, so at most one of them is asked per action and location.
+  then to the action's order in kb.actions, then permission before obligation. When none is
+  worth asking and `spare` (default True), the location's spare questions double-check the norm
+  checked by the fewest answers (an obligation is not asked where a "no" to P already says
+  not O): the value above takes the base rates and error rate as known, and a long tour whose
+  few wrong answers made them look more certain than they are would otherwise stop learning;
+  `spare=False` stops asking instead. The permission
+  family is asked as P, or as F ("is it forbidden ...?") when the robot leans to forbidden
+  (Bel+Pl < 1); P and F are duals, so at most one of them is asked per action and location.
 """
 
 from __future__ import annotations
 
+import itertools
 import random
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any, Protocol, Sequence, runtime_checkable
@@ -106,70 +115,13 @@ def _counts(records: Sequence[Any], family: str) -> tuple[int, int]:
     return yes, no
 
 
-def _conflict_of(records: Sequence[Any], family: str) -> float:
-    yes, no = _counts(records, family)
-    return 0.0 if yes + no == 0 else 2.0 * min(yes, no) / (yes + no)
-
-
-def human_error_rate(kb: "NormKB", prior: tuple[float, float] = (0.5, 10.0)) -> float:
-    """An estimate of how often the human answers wrong, from the disagreements in the KB.
-
-    Over every norm asked more than once, the minority answers count as errors; with a prior of
-    `prior[0]` errors in `prior[1]` answers: eps = (minority + a) / (answers + b). A human who
-    never contradicts themselves drives eps toward 0; one who does, toward their error rate.
-    """
-    a, b = prior
-    tally: dict[tuple[str, str, str], list[int]] = {}
-    for ev in kb.evidence:
-        if ev.answer is None:
-            continue
-        for family in ("P", "O"):
-            polarity = _polarity().get((family, ev.operator, ev.answer))
-            if polarity is not None:
-                yes_no = tally.setdefault((ev.context, ev.action, family), [0, 0])
-                yes_no[0 if polarity else 1] += 1
-    minority = answers = 0
-    for yes, no in tally.values():
-        if yes + no > 1:
-            minority += min(yes, no)
-            answers += yes + no
-    return min((minority + a) / (answers + b), 0.5)
-
-
-def obligation_rate(kb: "NormKB") -> float:
-    """How often an obligation question was answered yes in this KB, (yes + 1) / (asked + 2)."""
-    yes = asked = 0
-    for ev in kb.evidence:
-        if ev.operator == "O" and ev.answer is not None:
-            asked += 1
-            yes += ev.answer
-    return (yes + 1) / (asked + 2)
-
-
-def chance_wrong(yes: int, no: int, eps: float) -> float:
-    """P(the majority answer is wrong) for a human wrong with probability eps, even prior."""
-    if eps <= 0.0:
-        return 0.0 if yes != no else 0.5
-    odds = (eps / (1.0 - eps)) ** abs(yes - no)
-    return odds / (1.0 + odds)
-
-
 def conflict(kb: "NormKB", context: str, action: str, family: str) -> float:
     """k = 2 min(yes, no) / (yes + no) over the answers bearing on the norm; 0 if none.
 
     `family` is "P" (permission; F answers count with their polarity inverted) or "O".
     """
-    return _conflict_of(_informative(kb, context, action, family), family)
-
-
-def _settled_from(kb: "NormKB", context: str, action: str, family: str, records: Sequence[Any]) -> bool:
-    ops = {ev.operator for ev in records}
-    if family == "O":  # only a P/F answer can settle O (kb.implied looks at the other operators)
-        return bool(ops & {"P", "F"}) and kb.implied(context, action, "O") is not None
-    if not (ops & {"O", "F"} and ops & {"O", "P"}):  # cheap test before the exact one
-        return False
-    p, f = kb.implied(context, action, "P"), kb.implied(context, action, "F")
-    return p is not None and f is not None and p != f
+    yes, no = _counts(_informative(kb, context, action, family), family)
+    return 0.0 if yes + no == 0 else 2.0 * min(yes, no) / (yes + no)
 
 
 def settled(kb: "NormKB", context: str, action: str, family: str) -> bool:
@@ -177,13 +129,33 @@ def settled(kb: "NormKB", context: str, action: str, family: str) -> bool:
 
     Obligation: `kb.implied(O)` (e.g. a "no" to P settles O as no). Permission: both forms are
     implied and agree (e.g. O answered yes settles P yes and F no); an answer to P alone settles
-    only F, which is the same question, so it does not count.
+    only F, which is the same question, so it does not count. (Under the paper's rule, where an
+    answer is categorical; the uncertainty policy weighs such questions by their value instead.)
     """
-    return _settled_from(kb, context, action, family, _informative(kb, context, action, family))
+    ops = {ev.operator for ev in _informative(kb, context, action, family)}
+    if family == "O":
+        return bool(ops & {"P", "F"}) and kb.implied(context, action, "O") is not None
+    if not (ops & {"O", "F"} and ops & {"O", "P"}):
+        return False
+    p, f = kb.implied(context, action, "P"), kb.implied(context, action, "F")
+    return p is not None and f is not None and p != f
+
+
+def decided(p: Any, o: Any, thresholds: tuple[float, float, float] = (0.5, 0.5, 0.5)) -> int | None:
+    """The state the reasoner decides from closed (P, O): 0 blocked, 1 allowed, 2 required, None
+    uncertain (agent/reasoner.py's rules 2-5; thresholds = (block_pl, allow_bel, require_bel))."""
+    block_pl, allow_bel, require_bel = thresholds
+    if p[1] < block_pl:
+        return 0
+    if o[0] >= require_bel:
+        return 2
+    if p[0] >= allow_bel:
+        return 1
+    return None
 
 
 class UncertaintyPolicy:
-    """Asks where the answer is expected to change the robot's decisions most (module docstring)."""
+    """Asks the question with the largest value of information (module docstring)."""
 
     name = "uncertainty"
 
@@ -192,30 +164,37 @@ class UncertaintyPolicy:
         *,
         operators: Sequence[str] = OPERATORS,
         planned_weight: float = 2.0,
-        obligation_weight: float = 0.5,
-        confirm_weight: float = 1.0,
+        depth: int = 2,
         min_score: float = 0.0,
+        spare: bool = True,
+        source: str | None = None,
+        thresholds: tuple[float, float, float] = (0.5, 0.5, 0.5),
         seed: int = 0,
     ) -> None:
         bad = [op for op in operators if op not in OPERATORS]
         if bad or not operators:
             raise DialogueError(f"operators must be a non-empty subset of {OPERATORS}, got {tuple(operators)}")
-        if planned_weight <= 0 or obligation_weight < 0:
-            raise DialogueError("planned_weight must be > 0 and obligation_weight >= 0")
+        if planned_weight <= 0:
+            raise DialogueError("planned_weight must be > 0")
+        if not isinstance(depth, int) or not 1 <= depth <= 4:
+            raise DialogueError(f"depth must be a whole number from 1 to 4, got {depth!r}")
+        if len(thresholds) != 3 or not all(0.0 <= t <= 1.0 for t in thresholds):
+            raise DialogueError(f"thresholds must be (block_pl, allow_bel, require_bel) in [0, 1], got {thresholds!r}")
         self.operators = tuple(operators)
         self.planned_weight = float(planned_weight)
-        self.obligation_weight = float(obligation_weight)
-        if confirm_weight < 0:
-            raise DialogueError("confirm_weight must be >= 0")
-        self.confirm_weight = float(confirm_weight)
-        self._eps_cache: tuple[int, int, float, float] = (-1, -1, 0.0, 0.5)
+        self.depth = depth
         self.min_score = float(min_score)
+        self.spare = bool(spare)  # nothing worth asking by value: double-check the least-checked norm
+        self.source = source  # whose error rate to expect; None: whoever answered last
+        self.thresholds = tuple(float(t) for t in thresholds)
         self.seed = seed  # unused: the policy is deterministic; kept so make_policy(seed=...) works
 
     def scores(
         self, kb: "NormKB", context: str, *, asked: Sequence[Question] = (), planned: Sequence[str] = ()
     ) -> list[tuple[float, Question]]:
         """Every candidate still askable here with its score, best first (for tests and audits)."""
+        from knowledge.reliability import answer_likelihood, state_posterior
+
         done = _asked_at(asked, context)
         planned_set = set(planned)
         families = []
@@ -223,45 +202,57 @@ class UncertaintyPolicy:
             families.append("P")
         if "O" in self.operators:
             families.append("O")
+        est = kb.estimates()
+        tally = kb.tally()
+        source = self.source if self.source is not None else est.latest_source
+        error = est.error(source)
         ranked: list[tuple[float, int, int, int, Question]] = []
-        eps, o_rate = self._rates(kb)
-        # an unasked obligation is decided "not required": asking pays when it is one and the
-        # human says so, and costs when it is not and the human wrongly says yes
-        o_weight = self.obligation_weight * 2.0 * max(0.0, o_rate * (1.0 - eps) - (1.0 - o_rate) * eps)
+        spare: list[tuple[int, float, int, int, Question]] = []
         for index, action in enumerate(kb.actions):
-            for f_index, family in enumerate(families):
-                if (action, family) in done:
+            todo = [f for f in families if (action, f) not in done]
+            if not todo:
+                continue
+            post = state_posterior(tally, est, context, action)
+            p, o = kb.primary_intervals(context, action)
+            now = decided(p, o, self.thresholds)
+            acc0 = 0.0 if now is None else post[now]
+            for f_index, family in enumerate(todo):
+                operator = family if family == "O" else self._permission_form(p[0] + p[1])
+                value = self._value(kb, context, action, operator, source, post, acc0, answer_likelihood, error)
+                score = value * (self.planned_weight if action in planned_set else 1.0)
+                question = Question(context, action, operator)
+                if score <= self.min_score:
+                    if self.spare and not (family == "O" and now == 0):  # a "no" to P already says not O
+                        checked = sum(y + n for y, n in tally.votes.get((context, action, family), {}).values())
+                        spare.append((checked, -score, index, families.index(family), question))
                     continue
                 fresh = not kb.has_evidence(context, action, family)
-                records = [] if fresh else _informative(kb, context, action, family)
-                if records and _settled_from(kb, context, action, family, records):
-                    continue
-                interval = kb.interval(context, action, family)
-                u = interval.pl - interval.bel
-                if fresh:
-                    value = (1.0 + u) / 2.0
-                else:
-                    yes, no = _counts(records, family)
-                    k = 0.0 if yes + no == 0 else 2.0 * min(yes, no) / (yes + no)
-                    value = max((u + k) / 2.0, 2.0 * self.confirm_weight * chance_wrong(yes, no, eps))
-                weight = (1.0 if family == "P" else o_weight) * (
-                    self.planned_weight if action in planned_set else 1.0
-                )
-                score = weight * value
-                if score <= self.min_score:
-                    continue
-                operator = family if family == "O" else self._permission_form(interval.bel + interval.pl)
-                ranked.append((score, 0 if fresh else 1, index, f_index, Question(context, action, operator)))
+                ranked.append((score, 0 if fresh else 1, index, families.index(family), question))
         ranked.sort(key=lambda r: (-r[0], r[1], r[2], r[3]))
-        return [(r[0], r[4]) for r in ranked]
+        out = [(r[0], r[4]) for r in ranked]
+        if not out and spare:  # spare questions: the norm checked least, then the one that loses least
+            spare.sort(key=lambda r: (r[0], r[1], r[2], r[3]))
+            out = [(-r[1], r[4]) for r in spare]
+        return out
 
-    def _rates(self, kb: "NormKB") -> tuple[float, float]:
-        """(human_error_rate, obligation_rate) of the KB, recomputed only when it has new evidence."""
-        key = (id(kb), len(kb))
-        if self._eps_cache[:2] != key:
-            eps = human_error_rate(kb) if self.confirm_weight else 0.0
-            self._eps_cache = (*key, eps, obligation_rate(kb))
-        return self._eps_cache[2], self._eps_cache[3]
+    def _value(self, kb: "NormKB", context: str, action: str, operator: str, source: str | None,
+               post: tuple[float, float, float], acc0: float, likelihood: Any, error: float) -> float:
+        """max over d of (expected accuracy after d more answers to this question - now) / d."""
+        lik = {True: likelihood(operator, True, error), False: likelihood(operator, False, error)}
+        best = float("-inf")
+        for d in range(1, self.depth + 1):
+            expected = 0.0
+            for answers in itertools.product((True, False), repeat=d):
+                p, o = kb.what_if(context, action, [(operator, x) for x in answers], source=source)
+                state = decided(p, o, self.thresholds)
+                if state is None:
+                    continue
+                chance = post[state]
+                for x in answers:
+                    chance *= lik[x][state]
+                expected += chance
+            best = max(best, (expected - acc0) / d)
+        return best
 
     def _permission_form(self, bel_plus_pl: float) -> str:
         if "P" not in self.operators:

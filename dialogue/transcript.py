@@ -174,9 +174,11 @@ def norm_answers(turns: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def replay(
-    transcript: str | os.PathLike[str] | Iterable[dict[str, Any]], kb: "NormKB | None" = None
+    transcript: str | os.PathLike[str] | Iterable[dict[str, Any]], kb: "NormKB | None" = None, *,
+    rule: Any = "paper",
 ) -> "NormKB":
-    """Add every norm answer of `transcript` (a path or turns) to `kb` (a new NormKB if None).
+    """Add every norm answer of `transcript` (a path or turns) to `kb` (a new NormKB under `rule`
+    if None: pass the session's rule, e.g. "adaptive" for a `normbot run` session).
 
     Answers keep their location, source, reliability, evidence id and time: replaying into a
     fresh KB with the same combination rule reproduces the session's intervals, and replaying
@@ -185,7 +187,7 @@ def replay(
     from knowledge import NormKB
 
     turns = read_transcript(transcript) if isinstance(transcript, (str, os.PathLike)) else list(transcript)
-    kb = NormKB() if kb is None else kb
+    kb = NormKB(rule) if kb is None else kb
     for turn in norm_answers(turns):
         q = turn["question"]
         kwargs: dict[str, Any] = {"location": turn.get("location"), "source": turn.get("source", "human")}

@@ -30,6 +30,8 @@ from .ds import VACUOUS, Interval
 from .rows import SEP, Evidence, Row, from_row, to_row, unescape
 from .rules import CombinationRule, make_rule
 
+from . import reliability as rel  # the adaptive rule's estimates (it imports nothing of kb)
+
 PEPPER_ACTIONS: tuple[str, ...] = ("talkLoudly", "talkQuietly", "beQuiet", "listen", "watch", "walk")
 ACTION_DESCRIPTIONS: dict[str, str] = {
     "talkLoudly": "speak at a higher volume",
@@ -129,7 +131,10 @@ class NormKB:
         self._actions: dict[str, str] = {}
         self._contexts: dict[str, None] = {}
         self._parents: dict[str, str] = {}
-        self._norms: dict[tuple[str, str, str], Interval] = {}
+        self._norm_store: dict[tuple[str, str, str], Interval] = {}  # read it through _norms
+        self._stale = False  # a refitting rule's intervals wait to be recomputed (see _norms)
+        self._tally: rel.Tally | None = None  # the answers as counts (reliability.py), built on first use
+        self._estimates: rel.Estimates | None = None  # the sources' reliabilities, until new evidence
         self._rows: dict[str, Row] = {}
         self._by_pair: dict[tuple[str, str], list[str]] | None = {}  # None: to be rebuilt from _rows
         self._closed: dict[str, tuple[tuple[Interval, Interval], ...]] = {}  # closed_intervals' cache
@@ -224,16 +229,73 @@ class NormKB:
                 raise KnowledgeBaseError(f"evidence id {ev.id!r} already holds a different record; ids must be unique")
             return False
         self._check_evidence(ev)
-        new = updates(self.rule, ev, lambda op: self._norms.get((ev.context, ev.action, op)))
+        new = updates(self.rule, ev, lambda op: self._norm_store.get((ev.context, ev.action, op)))
         self.add_context(ev.context)  # only after the rule succeeded: a failure changes nothing
         self._rows[ev.id] = to_row(ev)
         self._pairs().setdefault((ev.context, ev.action), []).append(ev.id)
         self._implied.pop((ev.context, ev.action), None)  # it reads this pair's evidence only
         for op, iv in new:
-            self._norms[(ev.context, ev.action, op)] = iv
+            self._norm_store[(ev.context, ev.action, op)] = iv
+        if self._tally is not None:
+            self._tally.add(ev)
+        self._estimates = None
         if new:
             self._closed.clear()  # inheritance: a context's change reaches its descendants
+            self._stale = self._stale or getattr(self.rule, "refits", False)
         return True
+
+    @property
+    def _norms(self) -> dict[tuple[str, str, str], Interval]:
+        """The primary intervals, (context, action, P or O) -> Interval. Under a rule that refits
+        (`adaptive`: a source's reliability comes from all its answers, so one answer can move
+        every norm) they are recomputed here, once, the first time they are read after evidence
+        came in; adding evidence in bulk (a merge, a replay) therefore costs one refit."""
+        if self._stale:
+            self._stale = False
+            self._norm_store.update(self.rule.refit(self.tally(), self.estimates()))  # type: ignore[attr-defined]
+        return self._norm_store
+
+    def tally(self) -> rel.Tally:
+        """The answers as counts per norm, source and pair (reliability.Tally), kept up to date."""
+        if self._tally is None:
+            self._tally = rel.Tally.of(self.evidence)
+        return self._tally
+
+    def estimates(self) -> rel.Estimates:
+        """Every source's estimated error rate and reliability, and the base rates, from the
+        answers (reliability.py): under the rule's prior, or the documented default prior for a
+        rule that does not estimate (`paper`, `dempster`: reported, not used)."""
+        if self._estimates is None:
+            fit = getattr(self.rule, "estimate", None)
+            self._estimates = fit(self.tally()) if fit is not None else rel.estimate(self.tally())
+        return self._estimates
+
+    def sources(self) -> dict[str, rel.SourceEstimate]:
+        """{source: its estimate} for every source that answered (`kb show` prints them)."""
+        return self.estimates().sources
+
+    def what_if(self, context: str, action: str, answers: Sequence[tuple[str, bool]], *,
+                source: str | None = None) -> tuple[Interval, Interval]:
+        """The closed (P, O) of `action` in `context` if `answers` [(operator, yes/no), ...] came
+        in too, from `source`, the sources' reliabilities held as they are: what a question
+        policy weighs before it asks. Nothing in the KB changes."""
+        refits = getattr(self.rule, "refits", False)
+        est = self.estimates() if refits else None
+        own: dict[str, Interval | None] = {op: self._norms.get((context, action, op)) for op in PRIMARY}
+        extra: dict[str, dict[rel.SourceKey, list[int]]] = {}
+        for operator, answer in answers:
+            for op, polarity in deontic.implications(operator, answer):
+                if refits:
+                    counts = extra.setdefault(op, {}).setdefault((source or "", None), [0, 0])
+                    counts[0 if polarity else 1] += 1
+                else:
+                    own[op] = self.rule.update(own[op], polarity, None)
+        if refits:
+            for op, votes in extra.items():
+                own[op] = rel.norm_interval((context, action, op), self.tally(), est, extra=votes,
+                                            base_rate=getattr(self.rule, "base_rate", True))
+        p, o = (own[op] if own[op] is not None else self._primary(context, action, op)[0] for op in PRIMARY)
+        return deontic.close(p, o)
 
     def _check_evidence(self, ev: Evidence) -> None:
         for name in ("id", "context", "source", "time"):
@@ -359,8 +421,13 @@ class NormKB:
     def verify(self) -> list[str]:
         """Recompute every norm from the evidence; the disagreements (empty when consistent)."""
         problems = []
+        refit = None
+        if getattr(self.rule, "refits", False):  # its norms come from all the evidence at once
+            tally = rel.Tally.of(self.evidence)
+            refit = self.rule.refit(tally, self.rule.estimate(tally))  # type: ignore[attr-defined]
         for (c, a), ids in self._pairs().items():
-            fresh = fold(self.rule, (from_row(self._rows[i]) for i in ids))
+            fresh = (fold(self.rule, (from_row(self._rows[i]) for i in ids)) if refit is None
+                     else {op: refit[(c, a, op)] for op in PRIMARY if (c, a, op) in refit})
             for op in PRIMARY:
                 stored, want = self._norms.get((c, a, op)), fresh.get(op)
                 if (stored is None) != (want is None) or (stored and want and not stored.isclose(want)):

@@ -8,6 +8,12 @@ A `CombinationRule` is a plug-in. Two are built in (see RULES):
   yes, no -> [0.5,1]; yes, yes -> [1,1]; no, yes, yes -> [0.25,0.75]. Order matters.
 * ``dempster``: every answer is a simple support function whose weight is the source's
   reliability r, combined by Dempster's rule; the result does not depend on the order.
+* ``adaptive`` (the default of the robot's sessions, see reliability.py): Dempster's rule over
+  answers each discounted by its source's reliability, the reliability estimated from the
+  answers themselves (their contradictions, directly and through the deontic rules) from a
+  documented prior, with the base rates as one more source. Its intervals depend on all the
+  evidence, so the KB recomputes them (`refit`) when evidence arrives; `update` is used only
+  where one norm is folded alone (`kb.implied`), with the prior's reliability.
 
 A source's reliability r < 1 discounts the first answer under ``paper`` too, and scales the
 weight of the later ones.
@@ -19,6 +25,7 @@ from typing import Any, Callable, Protocol, runtime_checkable
 
 from normbot.errors import KnowledgeBaseError
 
+from . import reliability as rel
 from .ds import Interval, dempster, yager
 
 
@@ -83,7 +90,51 @@ class DempsterRule:
         return {"name": self.name, "reliability": self.reliability}
 
 
-RULES: dict[str, Callable[..., CombinationRule]] = {"paper": PaperRule, "dempster": DempsterRule}
+class AdaptiveRule:
+    """Dempster's rule over answers discounted by each source's estimated reliability (reliability.py).
+
+    error_prior, prior_strength: the documented prior of every source (wrong 1 time in 10,
+    worth 10 answers); base_rate: combine the estimated base rates with each answered norm.
+    """
+
+    name = "adaptive"
+    refits = True  # its intervals depend on all the evidence: the KB recomputes them with `refit`
+
+    def __init__(self, error_prior: float = 0.1, prior_strength: float = 10.0, base_rate: bool = True) -> None:
+        if not isinstance(base_rate, bool):
+            raise ValueError(f"base_rate must be true or false, got {base_rate!r}")
+        try:
+            self.prior = rel.Prior(error=float(error_prior), strength=float(prior_strength))
+        except KnowledgeBaseError as exc:
+            raise ValueError(str(exc)) from None
+        self.base_rate = base_rate
+
+    def update(self, current: Interval | None, answer: bool, reliability: float | None) -> Interval:
+        r = self.prior.reliability if reliability is None else reliability
+        support = Interval.simple_support(answer, r)
+        return support if current is None else rel.combine(current, support)
+
+    def combine(self, current: Interval | None, given: Interval) -> Interval:
+        return given if current is None else rel.combine(current, given)
+
+    def estimate(self, tally: "rel.Tally") -> "rel.Estimates":
+        """Every source's reliability and the base rates, from the answers (EM, reliability.py)."""
+        return rel.estimate(tally, self.prior)
+
+    def refit(self, tally: "rel.Tally", estimates: "rel.Estimates") -> dict[tuple[str, str, str], Interval]:
+        """Every primary norm's interval under these estimates."""
+        return rel.intervals(tally, estimates, base_rate=self.base_rate)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "error_prior": self.prior.error, "prior_strength": self.prior.strength,
+                "base_rate": self.base_rate}
+
+
+RULES: dict[str, Callable[..., CombinationRule]] = {"paper": PaperRule, "dempster": DempsterRule,
+                                                    "adaptive": AdaptiveRule}
+#: The rule of a robot session's new KB (`normbot run`, `demo`, scenarios, `eval questions`);
+#: `normbot kb answer` on a new file, and `NormKB()`, keep the paper's.
+DEFAULT_RULE = "adaptive"
 
 
 def make_rule(spec: "str | dict[str, Any] | CombinationRule") -> CombinationRule:
@@ -101,6 +152,6 @@ def make_rule(spec: "str | dict[str, Any] | CombinationRule") -> CombinationRule
             return RULES[name](**params)
         except (TypeError, ValueError) as exc:
             raise KnowledgeBaseError(f"bad parameters for rule {name!r}: {exc}") from exc
-    if isinstance(spec, (PaperRule, DempsterRule)) or isinstance(spec, CombinationRule):
+    if isinstance(spec, (PaperRule, DempsterRule, AdaptiveRule)) or isinstance(spec, CombinationRule):
         return spec  # the cheap check first: a runtime Protocol check costs about 0.1 ms
     raise KnowledgeBaseError(f"not a combination rule: {spec!r}")

@@ -4,7 +4,8 @@
 schema_version: 1
 name: filter_contested
 description: Contested norms [0,0.5] and [0.5,1].
-settings: {budget: 3, default: cautious, ask_uncertain: false}
+# rule: paper: the intervals expected below are the paper rule's (the default rule is adaptive)
+settings: {budget: 3, rule: paper, default: cautious, ask_uncertain: false}
 human: {scripted: true}
 locations:
 - id: library-1

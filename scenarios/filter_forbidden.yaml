@@ -3,7 +3,8 @@
 schema_version: 1
 name: filter_forbidden
 description: F(talkLoudly) in the library blocks a planned loud announcement.
-settings: {budget: 3, default: cautious, ask_uncertain: false}
+# rule: paper: the intervals expected below are the paper rule's (the default rule is adaptive)
+settings: {budget: 3, rule: paper, default: cautious, ask_uncertain: false}
 human: {scripted: true}
 locations:
 - id: library-1

@@ -7,7 +7,8 @@
 schema_version: 1
 name: filter_uncertain_scene
 description: Action decisions under a mixture of two contexts.
-settings: {budget: 3, default: cautious, ask_uncertain: false}
+# rule: paper: the intervals expected below are the paper rule's (the default rule is adaptive)
+settings: {budget: 3, rule: paper, default: cautious, ask_uncertain: false}
 human: {scripted: true}
 locations:
 - id: kitchen-1

@@ -9,7 +9,8 @@
 schema_version: 1
 name: photo_tour
 description: Three room types, two visits each, over real Places365 photos with EfficientNet-Lite0 features.
-settings: {budget: 3, default: cautious, policy: uncertainty, seed: 0, clip_s: 20, fps: 2}
+# rule: paper: the intervals expected below are the paper rule's (the default rule is adaptive)
+settings: {budget: 3, rule: paper, default: cautious, policy: uncertainty, seed: 0, clip_s: 20, fps: 2}
 perception: {extractor: efficientnet_lite0}
 human: {oracle: truth/places365_rooms.yaml, error_rate: 0.0, seed: 0}
 locations:

@@ -112,50 +112,53 @@ def test_uncertainty_prefers_never_asked_norms() -> None:
 
 def test_uncertainty_prefers_conflicted_norms_over_certain_ones() -> None:
     kb = answered(*all_permissions_certain(but=("talkQuietly",)),
-                  ("talkQuietly", "P", False), ("talkQuietly", "P", True))  # [0, 0.5]
+                  ("talkQuietly", "P", False), ("talkQuietly", "P", True), rule="adaptive")
     policy = UncertaintyPolicy(operators=("P", "F"))
-    q = policy.next_question(kb, C, asked=[])
-    assert (q.action, q.operator) == ("talkQuietly", "F")  # leans to forbidden: asked as F
-    ranked = [qq.action for _, qq in policy.scores(kb, C)]
-    assert ranked[0] == "talkQuietly"  # the others are certain: only worth a confirmation
-    no_confirm = UncertaintyPolicy(operators=("P", "F"), confirm_weight=0.0)
-    assert [qq.action for _, qq in no_confirm.scores(kb, C)] == ["talkQuietly"]
+    ranked = policy.scores(kb, C)
+    assert ranked[0][1].action == "talkQuietly"
+    single = dict((q.action, score) for score, q in ranked)
+    assert all(0 < single[a] < ranked[0][0] / 5 for a in PEPPER_ACTIONS if a != "talkQuietly")
 
 
-def test_single_answers_are_confirmed_once_nothing_is_unknown() -> None:
-    from dialogue.policies import chance_wrong, human_error_rate
+def test_a_contested_norm_is_asked_again_and_a_settled_one_is_not() -> None:
+    kb = answered(("walk", "P", True), ("walk", "P", False),  # contested: the decision hangs on it
+                  ("listen", "P", True), ("listen", "P", True), ("listen", "P", True), rule="adaptive")
+    scores = dict((q.action, s) for s, q in UncertaintyPolicy(operators=("P", "F")).scores(kb, C))
+    assert scores["walk"] > 0.1 and "listen" not in scores  # three agreeing answers: nothing to gain
+    alone = answered(("walk", "P", True), ("walk", "P", False), rule="adaptive")  # no base rate to lean on
+    p, _ = alone.primary_intervals(C, "walk")
+    assert p.bel < 0.5 <= p.pl  # undecided: one more answer decides it, worth as much as a fresh question
+    fresh = dict((q.action, s) for s, q in UncertaintyPolicy(operators=("P", "F")).scores(alone, C))
+    assert fresh["walk"] == pytest.approx(fresh["talkLoudly"], rel=0.05)
 
-    kb = answered(*all_permissions_certain())
-    kb.add_answer(C, "walk", "P", True)  # walk has two answers, the others one each
-    policy = UncertaintyPolicy(operators=("P", "F"))
-    scores = dict((q.action, s) for s, q in policy.scores(kb, C))
-    assert scores["walk"] < scores["talkLoudly"] == scores["listen"]
-    eps = human_error_rate(kb)  # no disagreement yet: the prior, 0.5 errors in 10 + 2 answers
-    assert eps == pytest.approx(0.5 / 12)
-    assert scores["listen"] == pytest.approx(2 * chance_wrong(1, 0, eps))
 
+def test_a_surprising_answer_is_confirmed_the_more_the_human_errs() -> None:
+    def kb_of(contradicts: bool) -> NormKB:  # walk: one "no" where the human permits everything else
+        kb = answered(*all_permissions_certain(but=("walk",)), ("walk", "P", False), rule="adaptive")
+        for k, action in enumerate(PEPPER_ACTIONS):  # the same human elsewhere, twice per norm
+            kb.add_answer("elsewhere", action, "P", True)
+            kb.add_answer("elsewhere", action, "P", not (contradicts and k < 3))
+        return kb
 
-def test_error_rate_estimate_and_chance_wrong() -> None:
-    from dialogue.policies import chance_wrong, human_error_rate
-
-    kb = answered(("walk", "P", True), ("walk", "P", False), ("walk", "P", True),
-                  ("listen", "P", True), ("listen", "P", True))
-    assert human_error_rate(kb) == pytest.approx((1 + 0.5) / (5 + 10))
-    assert chance_wrong(1, 1, 0.1) == 0.5 and chance_wrong(3, 0, 0.0) == 0.0
-    assert chance_wrong(1, 0, 0.1) == pytest.approx(0.1)
-    assert chance_wrong(2, 0, 0.1) == pytest.approx(0.01 / (0.01 + 0.81))
+    careful, careless = kb_of(False), kb_of(True)
+    assert careless.sources()["human"].error > 2 * careful.sources()["human"].error
+    score = lambda kb: dict((q.action, s) for s, q in UncertaintyPolicy(operators=("P", "F")).scores(kb, C))["walk"]  # noqa: E731
+    assert score(careless) > 2 * score(careful) > 0.1
+    others = [s for s, q in UncertaintyPolicy(operators=("P", "F")).scores(careful, C) if q.action != "walk"]
+    assert max(others) < score(careful) / 10  # the expected answers are hardly worth confirming
 
 
 def test_obligations_are_not_asked_of_a_noisy_human_when_they_are_rare() -> None:
-    kb = answered(*all_permissions_certain())
+    kb = answered(*all_permissions_certain(), rule="adaptive")
     for action in PEPPER_ACTIONS:  # every obligation asked so far was a no; the human contradicts often
-        kb.add_answer("elsewhere", action, "O", False)
+        for place in ("hall", "yard", "shed"):
+            kb.add_answer(place, action, "O", False)
         kb.add_answer("elsewhere", action, "P", True)
         kb.add_answer("elsewhere", action, "P", False)
-    offered = [q.operator for _, q in UncertaintyPolicy().scores(kb, C)]
-    assert "O" not in offered
-    quiet = answered(*all_permissions_certain())  # a consistent human: obligations are asked
-    assert "O" in [q.operator for _, q in UncertaintyPolicy().scores(quiet, C)]
+    offered = [q.operator for _, q in UncertaintyPolicy(spare=False).scores(kb, C)]
+    assert "O" not in offered  # no obligation is worth asking (a spare question may still be one)
+    quiet = answered(*all_permissions_certain(), rule="adaptive")  # a consistent human: obligations are asked
+    assert UncertaintyPolicy().next_question(quiet, C, asked=[]).operator == "O"
 
 
 def test_conflict_in_the_evidence_log_counts_under_dempster() -> None:
@@ -164,9 +167,9 @@ def test_conflict_in_the_evidence_log_counts_under_dempster() -> None:
     assert conflict(kb, C, "listen", "P") == 1.0 and conflict(kb, C, "watch", "P") == 0.0
     policy = UncertaintyPolicy(operators=("P", "F"))
     ranked = [q.action for _, q in policy.scores(kb, C)]
-    assert ranked.index("listen") < ranked.index("watch")
+    assert "listen" in ranked and "watch" not in ranked  # the tie is worth asking, the agreement is not
     fresh = [a for a in PEPPER_ACTIONS if a not in ("watch", "listen")]
-    assert ranked[: len(fresh)] == fresh  # never-asked first
+    assert ranked == [*fresh, "listen"]  # the tie is worth a fresh question; never-asked first
 
 
 def test_conflict_reads_f_answers_as_permission() -> None:
@@ -177,9 +180,11 @@ def test_conflict_reads_f_answers_as_permission() -> None:
 def test_implied_answers_are_skipped() -> None:
     kb = answered(("walk", "O", True), ("talkLoudly", "P", False))
     assert settled(kb, C, "walk", "P") and settled(kb, C, "talkLoudly", "O")
-    asked = {(q.action, q.operator) for _, q in UncertaintyPolicy(confirm_weight=0.0).scores(kb, C)}
+    asked = {(q.action, q.operator) for _, q in UncertaintyPolicy().scores(kb, C)}
     assert not asked & {("walk", "P"), ("walk", "F"), ("talkLoudly", "O")}
-    assert ("walk", "O") not in asked  # answered: [1,1], nothing to learn
+    scores = {(q.action, q.operator): score for score, q in UncertaintyPolicy().scores(kb, C)}
+    fresh = min(v for (a, op), v in scores.items() if op == "P")
+    assert scores.get(("walk", "O"), 0.0) < fresh / 5  # answered [1,1]: at most a confirmation
     assert ("talkLoudly", "P") not in asked and ("talkLoudly", "F") not in asked
 
 
@@ -207,21 +212,36 @@ def test_obligation_questions_come_after_fresh_permissions() -> None:
 def test_planned_actions_are_weighted() -> None:
     policy = UncertaintyPolicy()
     assert policy.next_question(NormKB(), C, asked=[], planned=["walk"]) == Question(C, "walk", "P")
-    # a planned, conflicted norm outranks an unplanned never-asked one (weight 2 * 0.75 > 1)
-    kb = answered(("walk", "P", True), ("walk", "P", False))  # [0.5, 1]
+    # a planned, contested norm outranks an unplanned never-asked one
+    kb = answered(("walk", "P", True), ("walk", "P", False), rule="adaptive")
     assert policy.next_question(kb, C, asked=[], planned=["walk"]).action == "walk"
-    assert policy.next_question(kb, C, asked=[]).action == "talkLoudly"
+    unplanned = dict((q.action, s) for s, q in policy.scores(kb, C))
+    planned = dict((q.action, s) for s, q in policy.scores(kb, C, planned=["walk"]))
+    assert planned["walk"] == pytest.approx(2 * unplanned["walk"])
 
 
 def test_nothing_worth_asking_returns_none() -> None:
     kb = answered(*[(a, "P", False) for a in PEPPER_ACTIONS])  # all forbidden: O settled too
-    policy = UncertaintyPolicy(confirm_weight=0.0)
+    policy = UncertaintyPolicy(spare=False)  # under the paper's rule an answer is categorical: nothing to gain
     assert policy.next_question(kb, C, asked=[]) is None
     assert ask_norms(ScriptedChannel([]), kb, C, policy) == []
-    # with the default confirmation bonus, a norm known from one answer may be asked once more,
-    # but never one the deontic rules settle (O here)
-    q = UncertaintyPolicy().next_question(kb, C, asked=[])
-    assert q is not None and q.operator in ("P", "F")
+    # spare questions (the default) double-check, but never what the deontic rules settle (O
+    # here: a "no" to P says not O)
+    spare = [q for _, q in UncertaintyPolicy().scores(kb, C)]
+    assert spare and {q.operator for q in spare} <= {"P", "F"}
+    # under the adaptive rule a norm known from one answer is worth confirming by its value
+    kb = answered(*[(a, "P", False) for a in PEPPER_ACTIONS], rule="adaptive")
+    offered = UncertaintyPolicy(spare=False).scores(kb, C)
+    assert offered and {q.operator for _, q in offered} <= {"P", "F"} and all(s > 0 for s, _ in offered)
+
+
+def test_spare_questions_double_check_the_least_checked_norm() -> None:
+    kb = answered(*[(a, "P", False) for a in PEPPER_ACTIONS], ("walk", "F", True), ("watch", "F", True))
+    policy = UncertaintyPolicy()
+    assert all(s <= 0 for s, _ in policy.scores(kb, C))  # nothing is worth asking by its value
+    first = plan(policy, kb, C, budget=4)
+    assert [q.action for q in first] == ["talkLoudly", "talkQuietly", "beQuiet", "listen"]  # one answer each
+    assert {q.action for q in plan(policy, kb, C, budget=6)} == set(PEPPER_ACTIONS)  # walk, watch last
 
 
 def test_uncertainty_is_deterministic() -> None:

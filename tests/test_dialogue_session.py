@@ -90,12 +90,12 @@ def test_leaving_mid_session_keeps_earlier_answers(tmp_path: Path, exc: BaseExce
 
 
 def test_each_answer_informs_the_next_question() -> None:
-    policy = make_policy("uncertainty", planned_weight=3.0)
-    # "yes" to P(walk): O(walk) is open and planned (0.5 * 3 > 1), so it comes next
-    out = ask_norms(ScriptedChannel(["yes", "no"]), NormKB(), C, policy, budget=2, planned=("walk",))
+    policy = make_policy("uncertainty", planned_weight=6.0)
+    # "yes" to P(walk): O(walk) is open and planned (worth about 0.15 x 6 > a fresh norm's 0.7)
+    out = ask_norms(ScriptedChannel(["yes", "no"]), NormKB("adaptive"), C, policy, budget=2, planned=("walk",))
     assert [q for q, _ in out] == [Question(C, "walk", "P"), Question(C, "walk", "O")]
     # "no" to P(walk) settles O(walk) as no, so it is not asked
-    out = ask_norms(ScriptedChannel(["no", "no"]), NormKB(), C, policy, budget=2, planned=("walk",))
+    out = ask_norms(ScriptedChannel(["no", "no"]), NormKB("adaptive"), C, policy, budget=2, planned=("walk",))
     assert [q for q, _ in out] == [Question(C, "walk", "P"), Question(C, "talkLoudly", "P")]
 
 

@@ -43,3 +43,41 @@ def test_cli_refuses_an_unwritable_json_before_the_tours(tmp_path):
                             "--tours", "1", "--json", str(out)], capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
         assert r.stdout == ""  # nothing ran
+
+
+def test_random_with_the_paper_rule_is_the_papers_baseline_as_before():
+    """`--policy random --rule paper` gives exactly the figures it gave before the adaptive rule."""
+    r = eval_questions(TRUTH, policy="random", rule="paper", tours=5, noise=0.1, visits=4, seed=3)
+    assert r["final_accuracy"] == 0.76 and r["accuracy_after_location"][-3:] == [0.7533333333333333] * 2 + [0.76]
+
+
+def test_the_adaptive_rule_learns_from_a_fallible_human():
+    kw = dict(policy="uncertainty", tours=10, visits=4, noise=0.1, seed=0)
+    adaptive, paper = eval_questions(TRUTH, rule="adaptive", **kw), eval_questions(TRUTH, rule="paper", **kw)
+    assert adaptive["rule"] == "adaptive" and adaptive["final_accuracy"] > paper["final_accuracy"] + 0.02
+    spread = adaptive["final_accuracy_spread"]
+    assert spread["min"] <= spread["p10"] <= spread["median"] <= spread["max"] and spread["sd"] > 0
+    assert spread["mean"] == adaptive["final_accuracy"] and len(adaptive["final_accuracy_per_tour"]) == 10
+    assert all(lo <= m <= hi for lo, m, hi in zip(adaptive["accuracy_p10_after_location"],
+                                                  adaptive["accuracy_after_location"],
+                                                  adaptive["accuracy_p90_after_location"]))
+
+
+def test_cli_rule_plot_json_and_spread(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    truth = SCENARIOS / "truth" / "paper_contexts.yaml"
+    png, out = tmp_path / "curves.png", tmp_path / "out.json"
+    r = subprocess.run([sys.executable, "-m", "agent.cli", "eval", "questions", "--truth", str(truth), "--tours", "3",
+                        "--visits", "2", "--noise", "0.1", "--rule", "dempster", "--plot", str(png), "--json", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "rule dempster" in r.stdout and "sd " in r.stdout and "lowest" in r.stdout and f"wrote {png}" in r.stdout
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    data = json.loads(out.read_text())
+    assert data["rule"] == "dempster" and set(data["final_accuracy_spread"]) >= {"mean", "sd", "min", "p10"}
+    bad = subprocess.run([sys.executable, "-m", "agent.cli", "eval", "questions", "--truth", str(truth), "--tours", "1",
+                          "--plot", str(tmp_path / "no" / "x.png")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "does not exist" in bad.stderr and bad.stdout == ""  # checked before the tours

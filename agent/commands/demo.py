@@ -31,6 +31,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot:
         check_writable(args.plot)  # before the tour, not after it
     sc = load_scenario(args.scenario)
+    sc.settings.setdefault("rule", args.rule)  # the demo's scenario names none: --rule (default adaptive)
     truth = TruthTable.load(sc.path.parent / sc.human["oracle"]) if "oracle" in sc.human else None
     out = sys.stderr if args.json else sys.stdout
     curve: list[dict] = []
@@ -98,5 +99,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="draw the learned norms and the learning curve")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout (and nothing else)")
     p.add_argument("--state", type=Path, metavar="DIR", help="keep the session's files in DIR (resumable)")
+    p.add_argument("--rule", choices=["adaptive", "paper", "dempster"], default="adaptive",
+                   help="answer-update rule of the new KB (default adaptive; paper: the paper's rule)")
     p.add_argument("--scenario", type=Path, default=SCENARIOS / "demo.yaml", help=argparse.SUPPRESS)
     p.set_defaults(func=_run)

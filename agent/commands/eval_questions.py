@@ -18,22 +18,25 @@ def _run(args: argparse.Namespace) -> int:
     if args.tours < 1 or args.visits < 1 or args.budget < 0 or not 0.0 <= args.noise <= 1.0:
         print("normbot: error: need --tours >= 1, --visits >= 1, --budget >= 0 and 0 <= --noise <= 1", file=sys.stderr)
         return 2
-    if args.json is not None:  # before the run, not after minutes of it (a NormbotError: exit 2)
-        check_writable(args.json)
+    for out in (args.json, args.plot):  # before the run, not after minutes of it (a NormbotError: exit 2)
+        if out is not None:
+            check_writable(out)
     truth = TruthTable.load(args.truth)
     bar = tqdm(total=args.tours, desc=f"{args.policy} tours", disable=not sys.stderr.isatty(), leave=False)
     result = eval_questions(truth, policy=args.policy, tours=args.tours, noise=args.noise, visits=args.visits,
-                            budget=args.budget, seed=args.seed, default=args.default, progress=lambda k: bar.update(1))
+                            budget=args.budget, seed=args.seed, default=args.default, rule=args.rule,
+                            progress=lambda k: bar.update(1))
     bar.close()
     q, qp = result["questions_to_all_correct"], result["questions_to_all_permissions_correct"]
     fmt = lambda s: (f"median {s['median']:g}, mean {s['mean']:.1f} questions (reached in {s['reached']:.0%} of tours)"  # noqa: E731
                      if s["median"] is not None else "never reached")
-    print(f"policy {args.policy}, noise {args.noise:g}, {args.tours} tours of {result['locations']} locations "
-          f"({len(truth.contexts)} contexts x {args.visits} visits, budget {args.budget})")
+    print(f"policy {args.policy}, rule {args.rule}, noise {args.noise:g}, {args.tours} tours of {result['locations']} "
+          f"locations ({len(truth.contexts)} contexts x {args.visits} visits, budget {args.budget})")
     curve = " ".join(f"{x:.2f}" for x in result["accuracy_after_location"])
     print(f"decision accuracy after each location: {curve}")
-    print(f"final decision accuracy: {result['final_accuracy']:.3f}; permission accuracy: "
-          f"{result['final_permission_accuracy']:.3f}")
+    s = result["final_accuracy_spread"]
+    print(f"final decision accuracy: {s['mean']:.3f} (sd {s['sd']:.3f} over tours, lowest {s['min']:.3f}, "
+          f"10th percentile {s['p10']:.3f}); permission accuracy: {result['final_permission_accuracy']:.3f}")
     print(f"to all-correct decisions: {fmt(q)}")
     print(f"to all-correct permissions: {fmt(qp)}")
     if args.json:
@@ -42,10 +45,18 @@ def _run(args: argparse.Namespace) -> int:
         with atomic_write(args.json) as fh:
             fh.write(json.dumps(result, indent=1))
         print(f"wrote {args.json}")
+    if args.plot:
+        from agent.plots import plot_questions
+
+        plot_questions([result], args.plot, title=f"{truth.origin}: noise {args.noise:g}, {args.tours} tours "
+                       "(band: 10th-90th percentile of the tours)")
+        print(f"wrote {args.plot}")
     return 0
 
 
 def register_eval(eval_sub: argparse._SubParsersAction) -> None:
+    from knowledge.rules import DEFAULT_RULE, RULES
+
     p = eval_sub.add_parser(
         "questions", help="questions a policy needs until the robot decides right (oracle human)",
         description="Random tours of a truth table's contexts with a simulated human who answers from the "
@@ -54,6 +65,8 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--truth", type=Path, required=True, metavar="FILE",
                    help="a truth table, e.g. scenarios/truth/paper_contexts.yaml")
     p.add_argument("--policy", choices=["random", "uncertainty"], default="uncertainty")
+    p.add_argument("--rule", choices=list(RULES), default=DEFAULT_RULE,
+                   help="the answer-update rule of each tour's new KB (default %(default)s; paper: the paper's)")
     p.add_argument("--tours", type=int, default=50, help="number of random tours (default 50)")
     p.add_argument("--noise", type=float, default=0.0, help="the human's error rate (default 0)")
     p.add_argument("--visits", type=int, default=4, help="visits per context in a tour (default 4)")
@@ -61,4 +74,5 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--default", choices=["cautious", "permissive"], default="cautious")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, metavar="OUT", help="write all figures to OUT as JSON")
+    p.add_argument("--plot", type=Path, metavar="OUT.png", help="draw the decision-accuracy curves to OUT.png")
     p.set_defaults(func=_run)

@@ -45,8 +45,17 @@ def _show(args: argparse.Namespace) -> int:
     kb = NormKB.load(args.kb)
     if args.rule:
         kb = kb.with_rule(args.rule)
+    if args.sources:
+        from knowledge.sources import render_sources
+
+        print(render_sources(kb, "json" if args.json else "markdown" if args.markdown else "text"))
+        return 0
     render = render_json if args.json else render_markdown if args.markdown else render_text
     print(render(kb, args.operator))
+    if not args.json and kb.sources():
+        from knowledge.sources import render_sources
+
+        print("\n" + render_sources(kb, "markdown" if args.markdown else "text"))
     return 0
 
 
@@ -102,7 +111,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--source", default="human", help="who answered (default: human)")
     p.add_argument("--reliability", type=float, help="the source's reliability in [0, 1]")
     p.add_argument("--is-a", dest="is_a", metavar="PARENT", help="declare CONTEXT a kind of PARENT")
-    p.add_argument("--rule", default="paper", choices=["paper", "dempster"],
+    p.add_argument("--rule", default="paper", choices=["paper", "dempster", "adaptive"],
                    help="rule for a new KB (default: paper); an existing KB keeps its own")
     p.set_defaults(func=_answer)
 
@@ -112,7 +121,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                           "is_a (as the reasoner uses it), '-' where never asked.")
     p.add_argument("kb", type=Path, metavar="KB")
     p.add_argument("--operator", choices=["P", "O", "F"], default="P", help="which operator (default P)")
-    p.add_argument("--rule", choices=["paper", "dempster"], help="recompute the intervals under another rule")
+    p.add_argument("--rule", choices=["paper", "dempster", "adaptive"], help="recompute the intervals under another rule")
+    p.add_argument("--sources", action="store_true",
+                   help="print each source's estimated reliability instead of the table (with --json: as JSON)")
     fmt = p.add_mutually_exclusive_group()
     fmt.add_argument("--markdown", action="store_true", help="a Markdown table")
     fmt.add_argument("--json", action="store_true",

@@ -190,7 +190,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--budget", type=int, default=3, help="questions per place (default 3)")
     p.add_argument("--default", choices=["cautious", "permissive"], default="cautious",
                    help="what to do with an action whose norm is unknown (default cautious: don't)")
-    p.add_argument("--rule", choices=["paper", "dempster"], default="paper", help="answer-update rule of a new KB")
+    p.add_argument("--rule", choices=["paper", "dempster", "adaptive"], default="adaptive",
+                   help="answer-update rule of a new KB (default adaptive: each answer discounted by its source's "
+                   "estimated reliability; paper: the paper's rule); a resumed KB keeps its own")
     p.add_argument("--block-pl", type=float, default=0.5, metavar="X", help="block an action when Pl(P) < X (0.5)")
     p.add_argument("--allow-bel", type=float, default=0.5, metavar="X", help="allow it when Bel(P) >= X (0.5)")
     p.add_argument("--require-bel", type=float, default=0.5, metavar="X", help="require it when Bel(O) >= X (0.5)")

@@ -15,6 +15,7 @@ def _run(args: argparse.Namespace) -> int:
     from agent.state import StateDir
 
     sc = load_scenario(args.file)
+    sc.settings.setdefault("rule", args.rule)  # a scenario's own settings.rule wins
     quiet = args.json or args.quiet
     out = sys.stderr if args.json else sys.stdout
     wrap = None if quiet else (lambda ch: EchoChannel(ch, out))
@@ -58,6 +59,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("file", type=Path, metavar="FILE", help="a scenario YAML file, e.g. scenarios/paper_table2.yaml")
     r.add_argument("--json", action="store_true", help="print the result as JSON on stdout, and nothing else")
     r.add_argument("--quiet", action="store_true", help="print only the verdict")
+    r.add_argument("--rule", choices=["adaptive", "paper", "dempster"], default="adaptive",
+                   help="answer-update rule of the new KB when the scenario names none in its settings "
+                   "(default adaptive; paper: the paper's rule)")
     r.add_argument("--state", type=Path, metavar="DIR",
                    help="keep the KB, model, events and transcript in DIR (resumes a stopped run)")
     r.set_defaults(func=_run)

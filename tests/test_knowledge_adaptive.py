@@ -1,0 +1,380 @@
+"""The adaptive rule (issue 9): Dempster's rule over answers discounted by each source's reliability,
+estimated from the answers themselves. Property tests (hypothesis) for any answer sequence, and the
+behaviour a user relies on: sources weighed by how often they are right, replay, merge, don't-know."""
+
+from __future__ import annotations
+
+import math
+import random
+import tempfile
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
+
+from knowledge import OPERATORS, PEPPER_ACTIONS, Interval, NormKB, make_rule
+from knowledge.reliability import Prior, Tally, estimate, fuse
+from knowledge.rules import DEFAULT_RULE, AdaptiveRule
+
+CONTEXTS = ("library", "kitchen", "office")
+SOURCES = ("ann", "bob", "oracle")
+SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+answer_st = st.tuples(st.sampled_from(CONTEXTS), st.sampled_from(PEPPER_ACTIONS), st.sampled_from(OPERATORS),
+                      st.sampled_from([True, False, None]), st.sampled_from(SOURCES))
+answers_st = st.lists(answer_st, max_size=40)
+
+
+def build(answers, rule="adaptive", ids=None) -> NormKB:
+    kb = NormKB(rule)
+    for i, (c, a, op, ans, src) in enumerate(answers):
+        kb.add_answer(c, a, op, ans, source=src, evidence_id=None if ids is None else ids[i],
+                      time=f"2026-01-01T00:00:{i:02d}+00:00" if i < 60 else None)
+    return kb
+
+
+def snapshot(kb: NormKB) -> dict:
+    return {(c, a, op): kb.interval(c, a, op) for c in kb.contexts for a in kb.actions for op in OPERATORS}
+
+
+def same(x: dict, y: dict, tol: float = 1e-9) -> bool:
+    return x.keys() == y.keys() and all(x[k].isclose(y[k], tol) for k in x)
+
+
+# -- properties for any answer sequence --------------------------------------------------------------
+
+@SETTINGS
+@given(answers_st)
+def test_bounds_and_duality_for_any_answer_sequence(answers):
+    kb = build(answers)
+    for c in kb.contexts:
+        for a in kb.actions:
+            p, o, f = (kb.interval(c, a, op) for op in OPERATORS)
+            for iv in (p, o, f):
+                assert 0.0 <= iv.bel <= iv.pl <= 1.0
+            assert f.isclose(p.negation(), 1e-12)  # F is the dual of P
+            assert p.bel >= o.bel - 1e-12 and o.pl <= p.pl + 1e-12  # O implies P
+    for s in kb.sources().values():
+        assert 0.0 < s.error <= 0.5 and s.reliability == pytest.approx(max(0.0, 1 - 2 * s.error))
+
+
+@SETTINGS
+@given(answers_st, st.sampled_from(CONTEXTS), st.sampled_from(PEPPER_ACTIONS), st.booleans(),
+       st.integers(1, 4), st.sampled_from(SOURCES))
+def test_agreement_narrows_the_interval(answers, context, action, value, k, source):
+    """More answers that agree with everything said about a norm never widen it, nor move it away."""
+    kb = build([x for x in answers if (x[0], x[1]) != (context, action)])
+    widths, bels = [], []
+    for _ in range(k + 1):
+        kb.add_answer(context, action, "P", value, source=source)
+        p = kb.interval(context, action, "P")
+        widths.append(p.ignorance)
+        bels.append(p.bel if value else 1 - p.pl)
+    assert all(b <= a + 1e-9 for a, b in zip(widths, widths[1:]))
+    assert all(b >= a - 1e-9 for a, b in zip(bels, bels[1:]))
+
+
+@SETTINGS
+@given(st.lists(st.booleans(), min_size=1, max_size=15), answers_st)
+def test_a_reliable_majority_wins(votes, elsewhere):
+    """One source's answers on a norm: the side with more answers gets more mass (exactly, with the
+    base rate off); with the base rate on, the majority wins once its weight exceeds the base rate's."""
+    others = [x for x in elsewhere if x[0] != "hall"]
+    for base_rate in (False, True):
+        kb = build(others, rule={"name": "adaptive", "base_rate": base_rate})
+        for v in votes:
+            kb.add_answer("hall", "walk", "P", v, source="ann")
+        m = kb.interval("hall", "walk", "P").masses
+        yes, no = sum(votes), len(votes) - sum(votes)
+        if not base_rate:
+            if yes > no:
+                assert m.a > m.not_a
+            elif yes < no:
+                assert m.a < m.not_a
+            else:
+                assert m.a == pytest.approx(m.not_a)
+        else:
+            est = kb.estimates()
+            answer_w = -math.log(1 - est.reliability("ann")) if est.reliability("ann") < 1 else math.inf
+            base = est.base_support("P", leave_out=("hall", "walk"))
+            base_w = -math.log(1 - base.bel - (1 - base.pl)) if base.ignorance > 0 else math.inf
+            if (yes - no) * answer_w > base_w + 1e-9:
+                assert m.a > m.not_a
+            if (no - yes) * answer_w > base_w + 1e-9:
+                assert m.a < m.not_a
+
+
+@SETTINGS
+@given(answers_st, st.randoms(use_true_random=False))
+def test_replaying_the_evidence_gives_the_same_intervals(answers, rnd):
+    kb = build(answers)
+    assert kb.verify() == []
+    evidence = kb.evidence
+    rnd.shuffle(evidence)
+    fresh = NormKB("adaptive")
+    for ev in evidence:  # in any order: the estimate and the fusion do not depend on it
+        fresh.add_evidence(ev)
+    assert same(snapshot(fresh), snapshot(kb))
+    assert same(snapshot(kb.with_rule("adaptive")), snapshot(kb))
+    with tempfile.TemporaryDirectory() as d:
+        kb.save(Path(d) / "kb.yaml")
+        back = NormKB.load(Path(d) / "kb.yaml")
+        assert snapshot(back) == snapshot(kb) and back.verify() == []
+
+
+@SETTINGS
+@given(answers_st, answers_st, st.integers(0, 40))
+def test_merge_counts_an_answer_once(mine, theirs, shared):
+    ids = [f"m{i}" for i in range(len(mine))]
+    a = build(mine, ids=ids)
+    b = build(mine[:shared] + theirs, ids=ids[:shared] + [f"t{i}" for i in range(len(theirs))])
+    merged = a.merge(b)
+    assert len(merged) == len(mine) + len(theirs)
+    union = NormKB("adaptive")
+    for ev in a.evidence + b.evidence[min(shared, len(mine)):]:
+        union.add_evidence(ev)
+    assert same(snapshot(merged), snapshot(union))
+    assert same(snapshot(a.merge(a)), snapshot(a))  # merging a KB with itself changes nothing
+
+
+@SETTINGS
+@given(answers_st, st.lists(st.tuples(st.sampled_from(CONTEXTS), st.sampled_from(PEPPER_ACTIONS),
+                                      st.sampled_from(OPERATORS), st.sampled_from(SOURCES)), max_size=8))
+def test_dont_know_is_no_evidence(answers, unknowns):
+    kb = build(answers)
+    before, errors = snapshot(kb), {s: e.error for s, e in kb.sources().items()}
+    for c, a, op, src in unknowns:
+        kb.add_answer(c, a, op, None, source=src)
+    after = snapshot(kb)
+    assert all(after[k] == before[k] for k in before)
+    assert all(kb.interval(*k) == Interval(0, 1) for k in after.keys() - before.keys())
+    assert {s: e.error for s, e in kb.sources().items() if s in errors} == errors
+
+
+class AdaptiveKBMachine(RuleBasedStateMachine):
+    """Random answers from three sources, saves and reloads; the invariants hold after every step."""
+
+    def __init__(self):
+        super().__init__()
+        self.kb = NormKB("adaptive")
+        self.dir = Path(tempfile.mkdtemp())
+
+    @rule(x=answer_st)
+    def add_answer(self, x):
+        c, a, op, ans, src = x
+        self.kb.add_answer(c, a, op, ans, source=src)
+
+    @rule()
+    def save_and_reload(self):
+        path = self.dir / "kb.yaml"
+        self.kb.save(path)
+        back = NormKB.load(path)
+        assert snapshot(back) == snapshot(self.kb)
+        back.save(self.dir / "again.yaml")
+        assert (self.dir / "again.yaml").read_bytes() == path.read_bytes()
+        self.kb = back
+
+    @invariant()
+    def consistent_with_the_evidence(self):
+        assert self.kb.verify() == []
+        for c in self.kb.contexts:
+            for a in self.kb.actions:
+                p, o = self.kb.primary_intervals(c, a)
+                assert 0.0 <= o.bel <= o.pl <= 1.0 and p.bel >= o.bel - 1e-12 and o.pl <= p.pl + 1e-12
+
+
+TestAdaptiveKB = AdaptiveKBMachine.TestCase
+TestAdaptiveKB.settings = settings(max_examples=25, stateful_step_count=20, deadline=None)
+
+
+# -- behaviour ---------------------------------------------------------------------------------------
+
+def test_the_rule_is_registered_saved_and_the_default_of_sessions():
+    assert DEFAULT_RULE == "adaptive"
+    rule = make_rule({"name": "adaptive", "error_prior": 0.2, "prior_strength": 4, "base_rate": False})
+    assert isinstance(rule, AdaptiveRule) and rule.prior == Prior(error=0.2, strength=4.0)
+    assert make_rule(rule.to_dict()).to_dict() == rule.to_dict()
+    assert NormKB().rule.name == "paper"  # a KB made in code keeps the paper's rule unless told
+    for bad in ({"name": "adaptive", "error_prior": 0.6}, {"name": "adaptive", "prior_strength": 0},
+                {"name": "adaptive", "base_rate": "yes"}):
+        with pytest.raises(Exception, match="rule 'adaptive'"):
+            make_rule(bad)
+
+
+def test_first_answer_is_the_prior_reliability_and_agreement_narrows_it():
+    kb = NormKB("adaptive")
+    kb.add_answer("library", "walk", "P", True)
+    first = kb.interval("library", "walk")
+    assert 0.75 < first.bel < 0.85 and first.pl == 1.0  # r = 1 - 2 x 0.1 from the prior
+    kb.add_answer("library", "walk", "P", True)
+    assert kb.interval("library", "walk").bel > first.bel
+    kb.add_answer("library", "walk", "P", False)  # a contradiction: the human's error estimate rises
+    assert kb.sources()["human"].error > 0.1
+
+
+def test_two_sources_of_different_reliability_are_weighed_accordingly():
+    """ann is right every time she can be checked, bob contradicts himself: on a norm where they
+    disagree, ann's one answer outweighs bob's two."""
+    kb = NormKB("adaptive")
+    for i, action in enumerate(PEPPER_ACTIONS):
+        for _ in range(3):
+            kb.add_answer("kitchen", action, "P", True, source="ann")
+        kb.add_answer("office", action, "P", True, source="bob")
+        kb.add_answer("office", action, "P", i % 2 == 0, source="bob")
+    ann, bob = kb.sources()["ann"], kb.sources()["bob"]
+    assert ann.reliability > 0.9 and bob.reliability < 0.7 and bob.contradicted > 2
+    kb.add_answer("library", "walk", "P", True, source="ann")
+    kb.add_answer("library", "walk", "P", False, source="bob")
+    kb.add_answer("library", "walk", "P", False, source="bob")
+    assert kb.interval("library", "walk", "P").bel >= 0.5  # allowed: ann is believed
+    swapped = NormKB("dempster")  # the fixed-reliability rule counts heads instead
+    for ev in kb.evidence:
+        swapped.add_evidence(ev)
+    assert swapped.interval("library", "walk", "P").pl < 0.5
+
+
+def test_contradictions_through_the_deontic_rules_count():
+    """An O "yes" says P; a P "no" on the same action contradicts it, though no question repeated."""
+    kb = NormKB("adaptive")
+    for action in PEPPER_ACTIONS:
+        kb.add_answer("library", action, "O", True)
+        kb.add_answer("library", action, "P", False)
+    assert kb.sources()["human"].error > 0.3
+
+
+def test_a_rare_obligation_needs_confirming_before_it_is_believed():
+    kb = NormKB("adaptive")
+    for k, c in enumerate(("hall", "yard", "shed", "attic")):
+        for i, a in enumerate(PEPPER_ACTIONS):
+            kb.add_answer(c, a, "P", True)
+            kb.add_answer(c, a, "P", not (i == k))  # asked twice: wrong 1 time in 12
+            kb.add_answer(c, a, "O", False)  # 24 obligations asked, none holds
+    assert 0.05 < kb.sources()["human"].error < 0.15
+    kb.add_answer("library", "beQuiet", "O", True)
+    assert kb.interval("library", "beQuiet", "O").bel < 0.5  # one yes against a base rate of ~1/25
+    kb.add_answer("library", "beQuiet", "O", True)
+    kb.add_answer("library", "beQuiet", "O", True)
+    assert kb.interval("library", "beQuiet", "O").bel >= 0.5
+
+
+def test_answers_with_their_own_reliability_keep_it():
+    kb = NormKB("adaptive")
+    kb.add_answer("library", "walk", "P", True, source="sign", reliability=0.99)
+    assert kb.interval("library", "walk").bel == pytest.approx(0.99)
+    assert kb.sources()["sign"].fixed == 1
+    kb.add_answer("library", "walk", "P", False, source="sign", reliability=1.0)
+    kb.add_answer("library", "walk", "P", True, source="sign", reliability=1.0)
+    iv = kb.interval("library", "walk")  # two certain answers that contradict: no error, no certainty left
+    assert iv.bel < 0.9 and iv.pl > 0.1 and kb.verify() == []
+
+
+def test_a_norm_pack_under_the_adaptive_rule(tmp_path):
+    pack = tmp_path / "pack.yaml"
+    pack.write_text("schema_version: 1\nkind: normbot-norm-pack\nname: quiet\nnorms:\n"
+                    "- {context: library, action: talkLoudly, operator: F, value: true}\n")
+    kb = NormKB("adaptive")
+    assert kb.load_pack(pack) == 1
+    assert kb.interval("library", "talkLoudly", "P") == Interval(0, 0)  # the pack alone: as given
+    kb.add_answer("library", "talkLoudly", "P", True)  # a human against a certain pack: the pack stands
+    assert kb.interval("library", "talkLoudly", "P").pl < 0.5 and kb.verify() == []
+
+
+def test_fuse_is_the_closed_form_of_dempsters_rule():
+    from knowledge.ds import dempster
+
+    est = estimate(Tally(), Prior())
+    rnd = random.Random(4)
+    for _ in range(50):
+        y, n = rnd.randrange(6), rnd.randrange(6)
+        if y + n == 0:
+            continue
+        seq = [True] * y + [False] * n
+        rnd.shuffle(seq)
+        iv = Interval.simple_support(seq[0], 0.8)
+        for v in seq[1:]:
+            iv = dempster(iv, Interval.simple_support(v, 0.8))
+        assert fuse({("x", None): (y, n)}, est).isclose(iv, 1e-9)
+
+
+def test_what_if_changes_nothing_and_matches_adding_the_answer():
+    kb = build([("library", "walk", "P", True, "ann"), ("library", "walk", "O", False, "ann"),
+                ("kitchen", "walk", "P", False, "ann")])
+    before = snapshot(kb)
+    p, o = kb.what_if("library", "walk", [("F", True)], source="ann")
+    assert snapshot(kb) == before
+    kb.add_answer("library", "walk", "F", True, source="ann")
+    # adding it also re-estimates ann: close, not equal
+    assert abs(p.bel - kb.interval("library", "walk", "P").bel) < 0.2 and p.pl < 1.0 and o.pl <= p.pl
+
+
+def test_kb_show_reports_each_sources_reliability(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    kb = tmp_path / "kb.yaml"
+    run = lambda *a: subprocess.run([sys.executable, "-m", "agent.cli", *map(str, a)],  # noqa: E731
+                                    capture_output=True, text=True)
+    assert "[1,1]" in run("kb", "answer", kb, "library", "walk", "yes", "--source", "ann").stdout  # paper: the default
+    run("kb", "answer", kb, "library", "walk", "no", "--source", "bob")
+    shown = run("kb", "show", kb)
+    assert shown.returncode == 0 and "ann" in shown.stdout and "reliability" in shown.stdout
+    assert "not used by this rule" in shown.stdout
+    data = json.loads(run("kb", "show", kb, "--sources", "--json").stdout)
+    assert set(data["sources"]) == {"ann", "bob"} and data["uses_reliability"] is False
+    assert 0 < data["sources"]["ann"]["reliability"] < 1
+    assert json.loads(run("kb", "show", kb, "--json").stdout) == {"library": {"walk": [0.5, 1.0]}}  # as before
+    other = tmp_path / "adaptive.yaml"
+    run("kb", "answer", other, "library", "walk", "yes", "--rule", "adaptive")
+    data = json.loads(run("kb", "show", other, "--sources", "--json").stdout)
+    assert data["rule"]["name"] == "adaptive" and data["uses_reliability"] is True
+    md = run("kb", "show", other, "--markdown").stdout
+    assert "| source | answers |" in md
+
+
+def test_the_sessions_default_to_the_adaptive_rule_and_kb_answer_to_the_papers():
+    from agent.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["run"]).rule == "adaptive"
+    assert parser.parse_args(["eval", "questions", "--truth", "x.yaml"]).rule == "adaptive"
+    assert parser.parse_args(["kb", "answer", "kb.yaml", "library", "walk", "yes"]).rule == "paper"
+    assert parser.parse_args(["run", "--rule", "paper"]).rule == "paper"
+
+
+def test_a_demo_session_is_adaptive_and_its_transcript_replays_to_the_same_norms(tmp_path):
+    import subprocess
+    import sys
+
+    from dialogue import replay
+
+    state = tmp_path / "state"
+    r = subprocess.run([sys.executable, "-m", "agent.cli", "demo", "--json", "--state", str(state)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    kb = NormKB.load(state / "kb.yaml")
+    assert kb.rule.name == "adaptive" and kb.verify() == []
+    again = replay(state / "transcript.jsonl", rule="adaptive")
+    assert same(snapshot(again), snapshot(kb))
+    assert len(replay(state / "transcript.jsonl", kb)) == len(kb)  # replaying into it adds nothing
+
+
+def test_rule_options_of_demo_and_scenario_run(tmp_path):
+    import subprocess
+    import sys
+
+    from agent.scenario import SCENARIOS
+
+    run = lambda *a: subprocess.run([sys.executable, "-m", "agent.cli", *map(str, a)],  # noqa: E731
+                                    capture_output=True, text=True, timeout=300)
+    r = run("demo", "--json", "--rule", "paper", "--state", tmp_path / "demo")
+    assert r.returncode == 0, r.stderr
+    assert NormKB.load(tmp_path / "demo" / "kb.yaml").rule.name == "paper"
+    # a scenario that names its rule keeps it: Table 2 is the paper's, whatever --rule says
+    r = run("scenario", "run", SCENARIOS / "paper_table2.yaml", "--quiet", "--rule", "adaptive",
+            "--state", tmp_path / "t2")
+    assert r.returncode == 0 and "PASSED" in r.stdout
+    assert NormKB.load(tmp_path / "t2" / "kb.yaml").rule.name == "paper"
+    r = run("scenario", "run", SCENARIOS / "filter_speech.yaml", "--quiet", "--state", tmp_path / "fs")
+    assert r.returncode == 0 and NormKB.load(tmp_path / "fs" / "kb.yaml").rule.name == "adaptive"
