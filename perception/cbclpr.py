@@ -49,14 +49,27 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .aggvar import Clusters, agg_var, budget_quotas, reduce_to
+from .extractors import DEFAULT_SPACE
 from .normalize import FeatureTransform, l2_normalize, shipped_stats, transform_for
-from .rehearsal import pseudo_exemplars, softmax, train_softmax
+from .rehearsal import init_linear, pseudo_exemplars, softmax, train_softmax
 
 UNKNOWN = "unknown"
 MIN_SPREAD = 1e-3  # below this a spread or a distance between unit vectors counts as none
 COVARIANCES = ("diagonal", "full")
 CLASSIFIERS = ("prototype", "softmax")
+LAYER_INITS = ("warm", "fresh")
+CALIBRATIONS = ("geometric", "median")
 PROTOTYPE_TEMPERATURE = 0.05  # of (d / D)^2 in the prototype classifier's softmax
+
+
+def split_half_distance(Z: np.ndarray) -> float | None:
+    """Distance between the pooled first and second halves (in time) of a clip's normalised
+    frames Z: how much the clip's own pooled vector moves with the views it happened to get, a
+    label-free noise scale for the unknown test (None for a clip of one frame)."""
+    n = len(Z) // 2
+    if n < 1:
+        return None
+    return float(np.linalg.norm(l2_normalize(Z[:n].mean(axis=0)) - l2_normalize(Z[n:].mean(axis=0))))
 
 
 class CBCLPR:
@@ -65,7 +78,7 @@ class CBCLPR:
     def __init__(
         self,
         *,
-        extractor: str = "efficientnet_lite0",
+        extractor: str = DEFAULT_SPACE,
         distance_threshold: float | None = None,
         cluster_threshold: float | None = None,
         covariance: str = "diagonal",
@@ -73,14 +86,16 @@ class CBCLPR:
         max_centroids: int = 2000,
         rehearsal_cap: int | None = 400,
         replay_budget: int | None = 2000,
-        lr: float = 0.01,
+        lr: float = 0.1,  # not the authors' 0.01 (raw features, norm ~15): bench/perception_incremental.py
         momentum: float = 0.9,
         weight_decay: float = 5e-4,
         epochs: int = 25,
         batch_size: int = 64,
         self_calibration_factor: float | None = None,
         calibration_beta: float | None = None,
+        calibration: str = "geometric",
         classifier: str = "prototype",
+        layer_init: str = "fresh",  # a new layer per location, as the authors' code; or "warm"
         seed: int = 0,
     ) -> None:
         self.extractor = extractor
@@ -98,7 +113,9 @@ class CBCLPR:
         self.batch_size = batch_size
         self.self_calibration_factor = self_calibration_factor
         self.calibration_beta = calibration_beta
+        self.calibration = calibration
         self.classifier = classifier
+        self.layer_init = layer_init
         self.seed = seed
 
     # ---------------------------------------------------------------- set-up and checks
@@ -114,6 +131,10 @@ class CBCLPR:
     def _setup(self, dim: int) -> None:
         if self.classifier not in CLASSIFIERS:
             raise PerceptionError(f"classifier must be one of {CLASSIFIERS}, got {self.classifier!r}")
+        if self.calibration not in CALIBRATIONS:
+            raise PerceptionError(f"calibration must be one of {CALIBRATIONS}, got {self.calibration!r}")
+        if self.layer_init not in LAYER_INITS:
+            raise PerceptionError(f"layer_init must be one of {LAYER_INITS}, got {self.layer_init!r}")
         if self.covariance not in COVARIANCES:
             raise PerceptionError(f"covariance must be one of {COVARIANCES}, got {self.covariance!r}")
         if self.calibration_beta is not None and not self.calibration_beta > 0:
@@ -135,6 +156,8 @@ class CBCLPR:
         self.intercept_ = np.zeros(0, dtype=np.float32)
         self.D_ = self._initial_threshold()
         self.beta_ = self._beta()
+        self.between_ = None  # median distance between prototypes of different categories
+        self.half_sq_sum_, self.half_count_ = 0.0, 0  # split-half distances of the learned clips
         self.n_locations_ = 0
         self._rng = np.random.default_rng(self.seed)
 
@@ -165,16 +188,50 @@ class CBCLPR:
         return D if D is not None else 1.0
 
     def _beta(self) -> float:
-        """The calibration factor to use: `calibration_beta`, else the extractor's shipped one
-        (chosen on scene15_indoor tours by bench/perception_stats.py), else 0.85. Fixed at the
-        first location as `beta_`, so a model keeps it even if the shipped statistics change."""
+        """The calibration factor to use: `calibration_beta`, else the one shipped for the
+        feature space and the calibration rule (chosen on scene15_indoor tours by
+        bench/perception_stats.py), else 0.85. Fixed at the first location as `beta_`, so a
+        model keeps it even if the shipped statistics change."""
         if self.calibration_beta is not None:
             return float(self.calibration_beta)
-        beta = self._stat("beta")
+        beta = self._stat(f"beta_{self.calibration}")
+        if beta is None and self.calibration == "median":
+            beta = self._stat("beta")  # statistics files from before the geometric rule
         return beta if beta is not None else 0.85
 
+    @property
+    def half_rms_(self) -> float | None:
+        """Root mean square of the learned clips' split-half distances (None before any)."""
+        return float(np.sqrt(self.half_sq_sum_ / self.half_count_)) if getattr(self, "half_count_", 0) else None
+
+    def _calibrated(self, half: float | None) -> float:
+        """D for a clip of split-half distance `half` (None: the learned clips' typical one),
+        once two categories are learned: beta x median between-category distance (`median`),
+        or beta x sqrt(median between-category distance x noise scale) (`geometric`), the
+        noise scale being the RMS of the clip's and the learned clips' split-half distances."""
+        assert self.between_ is not None
+        if self.calibration == "median":
+            return float(self.beta_ * self.between_)
+        typical = self.half_rms_
+        if typical is None or typical <= MIN_SPREAD:
+            return float(self.beta_ * self.between_)  # no noise scale seen: the median rule
+        scale = typical if half is None else float(np.sqrt((half**2 + typical**2) / 2.0))
+        return float(self.beta_ * np.sqrt(self.between_ * max(scale, MIN_SPREAD)))
+
+    def threshold(self, X: Any) -> float:
+        """The unknown-scene threshold for this clip: D (`D_`) itself when given or before two
+        categories are learned, else the calibrated D at this clip's own split-half distance
+        (the geometric rule; docs/perception.md)."""
+        return self._threshold(self._normalise(self._check(X)))
+
+    def _threshold(self, Z: np.ndarray) -> float:
+        if self.distance_threshold is not None or getattr(self, "between_", None) is None:
+            return float(self.D_)
+        return max(self._calibrated(split_half_distance(Z)), 0.25 * self.D0_)
+
     def _recalibrate(self) -> None:
-        """D from the learned categories: beta x median distance between their prototypes.
+        """D from the learned categories (`_calibrated` at the learned clips' typical noise
+        scale), from the median distance between prototypes of different categories.
 
         Distances of zero (the same view named twice differently) say nothing and are left out;
         D never falls below a quarter of the first clip's calibration, so it cannot collapse.
@@ -188,7 +245,8 @@ class CBCLPR:
         between = between[between > MIN_SPREAD]
         if len(between) == 0:
             return
-        self.D_ = max(float(self.beta_ * np.median(between)), 0.25 * self.D0_)
+        self.between_ = float(np.median(between))
+        self.D_ = max(self._calibrated(None), 0.25 * self.D0_)
 
     def _check(self, X: Any) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
@@ -266,6 +324,10 @@ class CBCLPR:
             self.coef_ = np.vstack([self.coef_, np.zeros((1, self.zdim_), np.float32)])
             self.intercept_ = np.append(self.intercept_, np.float32(0.0))
         k = self.classes_.index(label)
+        half = split_half_distance(Z)
+        if half is not None:
+            self.half_sq_sum_ += half**2
+            self.half_count_ += 1
         t0 = time.perf_counter()
         threshold = self.cluster_threshold if self.cluster_threshold is not None else self.D0_
         self.clusters_[k] = agg_var(self.clusters_[k], Z, threshold)
@@ -273,6 +335,8 @@ class CBCLPR:
         self._enforce_budget()
         self._recalibrate()
         t1 = time.perf_counter()
+        if self.layer_init == "fresh":  # the authors' code builds a new layer at every increment
+            self.coef_, self.intercept_ = init_linear(len(self.classes_), self.zdim_, self._rng)
         self.coef_, self.intercept_ = train_softmax(
             np.vstack([old_X, Z]),
             np.concatenate([old_y, np.full(len(Z), k, dtype=np.int64)]),
@@ -346,14 +410,16 @@ class CBCLPR:
         X = self._check(X)
         if not self.is_fitted:
             return UNKNOWN, float("inf"), {UNKNOWN: 1.0}
-        d = self._class_distances(self.pooled(X))
+        Z = self._normalise(X)
+        d = self._class_distances(l2_normalize(Z.mean(axis=0)))
         distance = float(d.min())
-        z = float(np.clip((distance - self.D_) / (0.05 * max(self.D_, MIN_SPREAD)), -60, 60))
+        D = self._threshold(Z)
+        z = float(np.clip((distance - D) / (0.05 * max(D, MIN_SPREAD)), -60, 60))
         p_unknown = 1.0 / (1.0 + np.exp(-z))
         q = self._class_proba(X, d=d)
         probs: dict[Hashable, float] = {lab: float(p) for lab, p in zip(self.classes_, q * (1.0 - p_unknown))}
         probs[UNKNOWN] = float(p_unknown)
-        prediction = UNKNOWN if distance >= self.D_ else self.classes_[int(np.argmax(q))]
+        prediction = UNKNOWN if distance >= D else self.classes_[int(np.argmax(q))]
         return prediction, distance, probs
 
     def predict_proba(self, X: Any) -> dict[Hashable, float]:
@@ -412,6 +478,8 @@ _PARAMS = (
     "batch_size",
     "self_calibration_factor",
     "calibration_beta",
+    "calibration",
     "classifier",
+    "layer_init",
     "seed",
 )

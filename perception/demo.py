@@ -13,7 +13,8 @@ DEMO_CLIPS = Path(__file__).resolve().parents[1] / "scenarios" / "data" / "demo_
 
 
 def load_demo_clips(path: str | Path = DEMO_CLIPS) -> tuple[dict[str, np.ndarray], dict]:
-    """The clips {"<category>/<k>": float32 [n_frames, 1280]} and their metadata (the .json)."""
+    """The clips {"<category>/<k>": float32 [n_frames, dimension]} and their metadata (the .json,
+    whose `extractor` names the feature space they were made in)."""
     p = Path(path)
     meta_path = p.with_suffix(".json")
     if not p.is_file() or not meta_path.is_file():

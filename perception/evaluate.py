@@ -34,6 +34,7 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .cbclpr import CBCLPR, UNKNOWN
+from .extractors import DEFAULT_EXTRACTOR, DEFAULT_FEATURES  # light: torch is imported when one is built
 from .rehearsal import softmax, train_softmax
 from .sources import PanSource, list_images, read_image
 
@@ -45,7 +46,8 @@ class EvalConfig:
     """What `evaluate_scenes` runs; the defaults are the paper's (10 locations of 5 categories)."""
 
     data_dir: str
-    extractor: str = "efficientnet_lite0"
+    extractor: str = DEFAULT_EXTRACTOR
+    features: str = DEFAULT_FEATURES
     weights: str | None = None
     tours: int = 20
     seed: int = 0
@@ -132,7 +134,7 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
     if extractor is None:
         from .extractors import make_extractor
 
-        extractor = make_extractor(cfg.extractor, weights=cfg.weights, device=cfg.device)
+        extractor = make_extractor(cfg.extractor, features=cfg.features, weights=cfg.weights, device=cfg.device)
     cache = FeatureCache(extractor)
     rng = np.random.default_rng(cfg.seed)
     names = sorted(cats)

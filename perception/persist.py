@@ -41,6 +41,9 @@ def save_model(model: Any, path: str | os.PathLike[str]) -> None:
         "D": model.D_,
         "D0": model.D0_,
         "beta": model.beta_,
+        "between": model.between_,
+        "half_sq_sum": model.half_sq_sum_,
+        "half_count": model.half_count_,
         "dim": model.dim_,
         "n_locations": model.n_locations_,
         "transform_kind": model.transform_.kind,
@@ -88,7 +91,10 @@ def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | N
             "use that extractor or learn a new model"
         )
     try:
-        model = cls(**header["params"])
+        params = dict(header["params"])
+        params.setdefault("calibration", "median")  # files from before the geometric rule
+        params.setdefault("layer_init", "warm")  # and from before a fresh layer per location
+        model = cls(**params)
         model.transform_ = FeatureTransform.from_arrays(arrays, header["transform_kind"])
         model.dim_ = int(header["dim"])
         model.zdim_ = model.transform_.out_dim or model.dim_
@@ -105,6 +111,10 @@ def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | N
         # files from before beta_ was kept name it in their hyper-parameters
         model.beta_ = float(header.get("beta", model.calibration_beta if model.calibration_beta is not None else 0.85))
         model.n_locations_ = int(header["n_locations"])
+        # older files: no between-category median kept, so D_ (already calibrated) is used as is
+        model.between_ = None if header.get("between") is None else float(header["between"])
+        model.half_sq_sum_ = float(header.get("half_sq_sum", 0.0))
+        model.half_count_ = int(header.get("half_count", 0))
         model._rng = np.random.default_rng()
         model._rng.bit_generator.state = header["rng_state"]
     except (KeyError, TypeError, ValueError) as exc:

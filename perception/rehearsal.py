@@ -62,6 +62,15 @@ def softmax(logits: np.ndarray) -> np.ndarray:
     return e / e.sum(axis=1, keepdims=True)
 
 
+def init_linear(k: int, d: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A new linear layer (W [k, d], b [k]) initialised as torch's `nn.Linear`: weights and
+    biases uniform in +-1/sqrt(d) (kaiming-uniform with a = sqrt(5))."""
+    bound = 1.0 / np.sqrt(d)
+    W = rng.uniform(-bound, bound, (k, d)).astype(np.float32)
+    b = rng.uniform(-bound, bound, k).astype(np.float32)
+    return W, b
+
+
 def train_softmax(
     X: np.ndarray,
     y: np.ndarray,

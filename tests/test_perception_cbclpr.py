@@ -161,7 +161,14 @@ def test_self_calibrated_threshold_scales_with_features(centres: np.ndarray) -> 
     a.learn_many(blob(rng, centres[0]), "x")
     assert a.D_ > 0 and np.isfinite(a.D_)
     a.learn_many(blob(rng, centres[1]), "y")  # two categories: D from their prototypes
-    assert a.D_ == pytest.approx(0.85 * np.linalg.norm(a.prototypes_[0].centroids[0] - a.prototypes_[1].centroids[0]))
+    between = np.linalg.norm(a.prototypes_[0].centroids[0] - a.prototypes_[1].centroids[0])
+    # geometric rule (default; beta 0.85 without shipped statistics), never below D0 / 4
+    assert a.D_ == pytest.approx(max(0.85 * np.sqrt(between * a.half_rms_), 0.25 * a.D0_))
+    rng = np.random.default_rng(6)
+    m = make_model(distance_threshold=None, self_calibration_factor=2.0, calibration="median")
+    m.learn_many(blob(rng, centres[0]), "x")
+    m.learn_many(blob(rng, centres[1]), "y")
+    assert m.D_ == pytest.approx(0.85 * np.linalg.norm(m.prototypes_[0].centroids[0] - m.prototypes_[1].centroids[0]))
 
 
 def test_save_load_identical(tmp_path, centres: np.ndarray) -> None:
@@ -225,12 +232,13 @@ def test_degenerate_clips_never_collapse_the_threshold(tmp_path) -> None:
 
     rng = np.random.default_rng(5)
     view = rng.normal(size=(1, 1280)).astype(np.float32)
-    model = CBCLPR()
+    model = CBCLPR(extractor="efficientnet_lite0")
     model.learn_many(view, "kitchen")  # one frame: no spread to calibrate from
     assert model.D_ > 0.1
     model.learn_many(view, "bathroom")  # the very same features, another name
     assert model.D_ > 0.1
     other = rng.normal(size=(8, 1280)).astype(np.float32)
+    assert model.threshold(other) > 0.1  # a clip's own threshold too
     probs = model.predict_proba(other)
     assert all(np.isfinite(v) for v in probs.values())
     model.save(tmp_path / "m.npz")
@@ -239,7 +247,8 @@ def test_degenerate_clips_never_collapse_the_threshold(tmp_path) -> None:
 
 def test_default_normalisation_is_the_shipped_pca(tmp_path) -> None:
     """efficientnet_lite0 features are centred and projected onto scene15's 64 principal
-    directions; the calibration factor ships with them; a reload keeps both."""
+    directions; the calibration factor of the default (geometric) rule ships with them; a
+    reload keeps both."""
     from perception import CBCLPR
     from perception.normalize import shipped_stats
 
@@ -252,24 +261,84 @@ def test_default_normalisation_is_the_shipped_pca(tmp_path) -> None:
         return (base + shift + 0.1 * rng.normal(size=(12, 1280))).astype(np.float32)
 
     a, b = rng.normal(size=1280), rng.normal(size=1280)
-    model = CBCLPR(seed=0).learn_many(clip(a), "kitchen").learn_many(clip(b), "bathroom")
+    lite0 = "efficientnet_lite0"
+    model = CBCLPR(extractor=lite0, seed=0).learn_many(clip(a), "kitchen").learn_many(clip(b), "bathroom")
     assert model.transform_.kind == "pca_l2" and model.zdim_ == 64
     assert model.centroids_.shape[1] == 64 and model.coef_.shape == (2, 64)
-    assert model.beta_ == pytest.approx(float(stats["beta_pca_l2"]))
-    assert CBCLPR(seed=0, calibration_beta=0.9).learn_many(clip(a), "x").beta_ == 0.9
+    assert model.calibration == "geometric"
+    assert model.beta_ == pytest.approx(float(stats["beta_geometric_pca_l2"]))
+    median = CBCLPR(extractor=lite0, calibration="median", seed=0).learn_many(clip(a), "x")
+    assert median.beta_ == pytest.approx(float(stats["beta_median_pca_l2"]))
+    assert CBCLPR(extractor=lite0, seed=0, calibration_beta=0.9).learn_many(clip(a), "x").beta_ == 0.9
     # the first clip's D: the shipped D / spread ratio times this clip's spread
     X = clip(a)
-    first = CBCLPR(seed=0).learn_many(X, "kitchen")
+    first = CBCLPR(extractor=lite0, seed=0).learn_many(X, "kitchen")
     Z = first._normalise(np.asarray(X, dtype=np.float64))
     pooled = Z.mean(axis=0) / np.linalg.norm(Z.mean(axis=0))
     spread = np.linalg.norm(Z - pooled, axis=1).mean()
     ratio = float(stats["D_pca_l2"] / stats["spread_pca_l2"])
     assert first.D0_ == pytest.approx(ratio * spread)
     model.save(tmp_path / "m.npz")
-    back = CBCLPR.load(tmp_path / "m.npz", extractor="efficientnet_lite0")
+    back = CBCLPR.load(tmp_path / "m.npz", extractor=lite0)
     assert back.transform_.kind == "pca_l2" and back.beta_ == model.beta_
     probe = clip(a)
     assert back.predict(probe) == model.predict(probe)
     assert back.predict_proba(probe) == pytest.approx(model.predict_proba(probe))
     with pytest.raises(PerceptionError, match="calibration_beta"):
-        CBCLPR(calibration_beta=0).learn_many(clip(a), "x")
+        CBCLPR(extractor=lite0, calibration_beta=0).learn_many(clip(a), "x")
+    with pytest.raises(PerceptionError, match="calibration must be"):
+        CBCLPR(extractor=lite0, calibration="oracle").learn_many(clip(a), "x")
+
+
+def test_geometric_threshold_follows_the_clip_noise() -> None:
+    """Once two categories are learned, D = beta x sqrt(median between-category distance x
+    RMS(clip's split-half distance, learned clips' RMS)): hand-computed on a small model, and a
+    noisier clip (its halves far apart) gets a larger D than a clean one."""
+    from perception.cbclpr import split_half_distance
+    from perception.normalize import l2_normalize
+
+    rng = np.random.default_rng(4)
+    model = CBCLPR(extractor="plain", calibration_beta=0.9, seed=0)
+    centres = {c: l2_normalize(rng.normal(size=DIM)) * 3 for c in ("a", "b", "c")}
+    for c, m in centres.items():
+        model.learn_many(m + 0.3 * rng.normal(size=(20, DIM)), c)
+    P = np.vstack([p.centroids for p in model.prototypes_])
+    d = np.linalg.norm(P[:, None] - P[None], axis=-1)
+    median = float(np.median(d[~np.eye(3, dtype=bool)]))
+    assert model.between_ == pytest.approx(median)
+    assert model.D_ == pytest.approx(max(0.9 * np.sqrt(median * model.half_rms_), 0.25 * model.D0_))
+    clean = centres["a"] + 0.05 * rng.normal(size=(20, DIM))
+    noisy = np.vstack([centres["a"] + 2.0 * rng.normal(size=(10, DIM)), centres["b"] + 2.0 * rng.normal(size=(10, DIM))])
+    Zc = model._normalise(clean)
+    h = split_half_distance(Zc)
+    expected = 0.9 * np.sqrt(median * np.sqrt((h**2 + model.half_rms_**2) / 2))
+    assert model.threshold(clean) == pytest.approx(max(expected, 0.25 * model.D0_))
+    assert model.threshold(noisy) > model.threshold(clean)
+    assert split_half_distance(Zc[:1]) is None  # one frame: no halves
+    # the median rule ignores the clip: D is beta x median
+    med = CBCLPR(extractor="plain", calibration="median", calibration_beta=0.9, seed=0)
+    for c, m in centres.items():
+        med.learn_many(m + 0.3 * rng.normal(size=(20, DIM)), c)
+    assert med.threshold(noisy) == med.threshold(clean) == pytest.approx(max(0.9 * med.between_, 0.25 * med.D0_))
+
+
+def test_models_saved_before_the_geometric_rule_keep_their_threshold(tmp_path) -> None:
+    """A file without `calibration` (made by the median rule) reloads as the median rule, its
+    D used as saved."""
+    import json
+
+    rng = np.random.default_rng(6)
+    model = CBCLPR(extractor="plain", calibration="median", seed=0)
+    for c in ("a", "b"):
+        model.learn_many(rng.normal(3 if c == "a" else -3, 1, (12, DIM)), c)
+    model.save(tmp_path / "m.npz")
+    with np.load(tmp_path / "m.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["__header__"].tobytes())
+    del header["params"]["calibration"], header["between"], header["half_sq_sum"], header["half_count"]
+    arrays["__header__"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "old.npz", **arrays)
+    old = CBCLPR.load(tmp_path / "old.npz")
+    probe = rng.normal(3, 1, (12, DIM))
+    assert old.calibration == "median" and old.threshold(probe) == model.D_
+    assert old.predict(probe) == model.predict(probe)
