@@ -20,6 +20,7 @@ See docs/scenarios.md for the format. In short::
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -371,6 +372,21 @@ def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = Non
     return agent
 
 
+def _clips_extractor(sc: Scenario) -> str:
+    """The feature space of the scenario's clips file (its .json's `extractor`), else the default."""
+    from perception.extractors import DEFAULT_SPACE
+
+    features = sc.perception.get("features")
+    meta = sc.path.parent / Path(str(features)).with_suffix(".json") if features else None
+    if meta is None or not meta.is_file():
+        return DEFAULT_SPACE
+    try:
+        return str(json.loads(meta.read_text(encoding="utf-8"))["extractor"])
+    except (OSError, ValueError, KeyError) as exc:
+        raise ScenarioError(f"{meta}: cannot tell which extractor made {features} ({exc}); "
+                            "name it under perception: {extractor: ...}") from exc
+
+
 def _perception(sc: Scenario, state: StateDir | None) -> tuple[Any, Any, Any]:
     from .robots.sim import SimRobot
 
@@ -380,7 +396,7 @@ def _perception(sc: Scenario, state: StateDir | None) -> tuple[Any, Any, Any]:
     from perception import CBCLPR
 
     p = sc.perception
-    name = p.get("extractor", "efficientnet_lite0")  # for features: the extractor that made them
+    name = p.get("extractor") or _clips_extractor(sc)  # for features: the extractor that made them
     extractor = None
     if sc.needs_photos:
         from perception import make_extractor

@@ -3,8 +3,9 @@
 The demo must not read ../shared at run time, so the features are committed (the photos are
 not). For each of the 6 places365_rooms categories, 3 locations; each location is a PanSource
 clip (20 s, 2 frames/s, 320x240) over 3 distinct photos of the category (no photo is used twice),
-embedded with efficientnet_lite0, stored float16 as "<category>/<k>" -> [n_frames, 1280].
-If the file would pass 2 MB, frames are thinned (every other one) until it fits.
+embedded with the default extractor (`perception.extractors.DEFAULT_SPACE`, or --extractor),
+stored float16 as "<category>/<k>" -> [n_frames, dimension]. If the file would pass 2.5 MB,
+frames are thinned (every other one) until it fits.
 
 Run: python bench/make_demo_clips.py [--data ../shared/data/scenes/places365_rooms] [--seed 0]
 """
@@ -24,10 +25,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from normbot.fileio import atomic_write  # noqa: E402
-from perception.extractors import make_extractor  # noqa: E402
+from perception.extractors import DEFAULT_SPACE, make_extractor  # noqa: E402
 from perception.sources import PanSource, list_images  # noqa: E402
 
-MAX_BYTES = 2_000_000
+MAX_BYTES = 2_500_000
 
 
 def main() -> int:
@@ -37,10 +38,11 @@ def main() -> int:
     ap.add_argument("--locations", type=int, default=3)
     ap.add_argument("--photos", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--extractor", default=DEFAULT_SPACE, help="feature space (network[_features])")
     args = ap.parse_args()
     data = Path(args.data)
     rng = np.random.default_rng(args.seed)
-    ext = make_extractor("efficientnet_lite0")
+    ext = make_extractor(args.extractor)
     clips: dict[str, np.ndarray] = {}
     meta_clips: dict[str, list[str]] = {}
     cats = sorted(p.name for p in data.iterdir() if p.is_dir())

@@ -6,15 +6,16 @@ import numpy as np
 
 from perception import CBCLPR, UNKNOWN, load_demo_clips
 from perception.demo import DEMO_CLIPS
+from perception.extractors import DEFAULT_SPACE
 
 
 def test_demo_clips_shape_and_metadata() -> None:
     clips, meta = load_demo_clips()
-    assert DEMO_CLIPS.stat().st_size < 2_000_000
-    assert meta["extractor"] == "efficientnet_lite0" and len(meta["categories"]) == 6
+    assert DEMO_CLIPS.stat().st_size < 2_500_000
+    assert meta["extractor"] == DEFAULT_SPACE and len(meta["categories"]) == 6  # made with the default
     assert set(clips) == {f"{c}/{k}" for c in meta["categories"] for k in range(3)}
     n = meta["sampling"]["frames_per_clip"]
-    assert all(v.shape == (n, 1280) and np.all(np.isfinite(v)) for v in clips.values())
+    assert all(v.shape == (n, meta["dimension"]) and np.all(np.isfinite(v)) for v in clips.values())
     photos = [(key.split("/")[0], p) for key, names in meta["clips"].items() for p in names]
     assert len(photos) == len(set(photos)) == 54  # no photo used at two locations
 

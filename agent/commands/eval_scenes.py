@@ -25,8 +25,12 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("data_dir", metavar="DATA_DIR", help="folder of <category>/*.jpg photos")
-    p.add_argument("--extractor", default="efficientnet_lite0",
-                   help="feature extractor: efficientnet_lite0, vgg16_places365 or resnet18_places365")
+    p.add_argument("--extractor", default="efficientnet_lite2",
+                   help="feature extractor: efficientnet_lite0, efficientnet_lite1, efficientnet_lite2, "
+                        "vgg16_places365 or resnet18_places365")
+    p.add_argument("--features", default="both", choices=("pooled", "posterior", "both"),
+                   help="what a frame becomes: the network's pooled vector, the square root of its classifier "
+                        "head's class posteriors, or both concatenated")
     p.add_argument("--weights", default=None, metavar="FILE",
                    help="weights file (needed for the *_places365 extractors; nothing is downloaded)")
     p.add_argument("--tours", type=int, default=20, metavar="N", help="number of tours")
@@ -44,6 +48,9 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--normalization", default="auto", choices=("auto", "pca_l2", "center_l2", "whiten", "l2"),
                    help="feature normalisation before CBCL-PR (auto: the extractor's shipped one; "
                         "see docs/perception.md)")
+    p.add_argument("--calibration", default="geometric", choices=("geometric", "median"),
+                   help="how D is calibrated once two categories are learned: beta x sqrt(median between-category "
+                        "distance x the clips' split-half distance), or beta x the median alone (docs/perception.md)")
     p.add_argument("--classifier", default="prototype", choices=("prototype", "softmax"),
                    help="what labels a known scene: the nearest prototype, or the paper's softmax layer")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the figures to this JSON file")
@@ -63,6 +70,8 @@ def run_scenes(args: argparse.Namespace) -> int:
     params: dict[str, float | str] = {}
     if args.classifier != "prototype":
         params["classifier"] = args.classifier
+    if args.calibration != "geometric":
+        params["calibration"] = args.calibration
     if args.normalization != "auto":
         params["normalization"] = args.normalization
     if args.distance_threshold is not None:
@@ -72,7 +81,7 @@ def run_scenes(args: argparse.Namespace) -> int:
             raise NormbotError(f"--calibration-beta must be > 0, got {args.calibration_beta}")
         params["calibration_beta"] = args.calibration_beta
     cfg = EvalConfig(
-        data_dir=args.data_dir, extractor=args.extractor, weights=args.weights, tours=args.tours,
+        data_dir=args.data_dir, extractor=args.extractor, features=args.features, weights=args.weights, tours=args.tours,
         seed=args.seed, categories=args.categories, visits=args.visits, photos=args.photos,
         device=args.device, model_params=params,
     )

@@ -100,7 +100,7 @@ def _session(args, robot, state, behaviour, tours, sources, thresholds) -> int:
     from perception import make_extractor
 
     kb = state.load_kb(args.rule)
-    extractor = make_extractor(args.extractor, weights=args.weights, device=args.device)
+    extractor = make_extractor(args.extractor, features=args.features, weights=args.weights, device=args.device)
     model = state.load_model(extractor.name, seed=args.seed)
     if args.robot == "pepper":
         from agent.robots.pepper_channel import PepperChannel
@@ -196,7 +196,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--block-pl", type=float, default=0.5, metavar="X", help="block an action when Pl(P) < X (0.5)")
     p.add_argument("--allow-bel", type=float, default=0.5, metavar="X", help="allow it when Bel(P) >= X (0.5)")
     p.add_argument("--require-bel", type=float, default=0.5, metavar="X", help="require it when Bel(O) >= X (0.5)")
-    p.add_argument("--extractor", default="efficientnet_lite0", help="feature extractor (default %(default)s)")
+    p.add_argument("--extractor", default="efficientnet_lite2",
+                   help="feature extractor: efficientnet_lite0/1/2, vgg16_places365, resnet18_places365 (default %(default)s)")
+    p.add_argument("--features", default="both", choices=("pooled", "posterior", "both"),
+                   help="what a frame becomes: the pooled vector, the sqrt of the classifier head's class "
+                        "posteriors, or both (default %(default)s; docs/perception.md)")
     p.add_argument("--weights", metavar="FILE", help="weights file for the places365 extractors")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument("--clip", type=float, default=20.0, help="seconds of head sweep per place (default 20)")
