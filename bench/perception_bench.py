@@ -49,7 +49,7 @@ def model_bytes(m: CBCLPR) -> int:
     return int(sum(a.nbytes for a in arrays))
 
 
-def compute_per_location(repeats: int) -> None:
+def compute_per_location(repeats: int, extractor: str) -> None:
     from perception.extractors import make_extractor
 
     data = ROOT.parent / "shared/data/scenes/places365_rooms"
@@ -66,10 +66,10 @@ def compute_per_location(repeats: int) -> None:
             return [rng.integers(0, 255, (256, 256, 3), dtype=np.uint8) for _ in range(3)]
         where = "random photos (places365_rooms not found)"
     t = time.perf_counter()
-    ext = make_extractor("efficientnet_lite0")
-    print(f"extractor built in {time.perf_counter() - t:.2f} s; clips over 3 photos of {where}")
+    ext = make_extractor(extractor)
+    print(f"{ext.name} built in {time.perf_counter() - t:.2f} s; clips over 3 photos of {where}")
     ext.embed([np.zeros((240, 320, 3), np.uint8)] * 8)  # warm-up (TorchScript's first runs)
-    model = CBCLPR(seed=0)
+    model = CBCLPR(extractor=ext.name, seed=0)
     for k in range(4):
         model.learn_many(ext.embed([f.image for f in PanSource(photos(k)).frames()]), f"cat{k}")
     rows = {"capture": [], "extract": [], "predict": [], "cluster": [], "train": [], "total": []}
@@ -124,15 +124,21 @@ def scaling(max_classes: int, normalization: str) -> None:
           f"{len(model.counts_) / n:.1f} centroids per class, diagonal covariances); saved file {size / n / 1024:.1f} KiB per class")
 
 
+from perception.extractors import DEFAULT_SPACE  # noqa: E402  (light: no torch until one is built)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--max-classes", type=int, default=100)
     ap.add_argument("--skip-extract", action="store_true", help="only the synthetic scaling and memory parts")
+    ap.add_argument("--extractors", nargs="*", default=[DEFAULT_SPACE, "efficientnet_lite0"],
+                    help="feature spaces whose per-location compute is measured")
     args = ap.parse_args()
     print(machine())
     if not args.skip_extract:
-        compute_per_location(args.repeats)
+        for name in args.extractors:
+            compute_per_location(args.repeats, name)
     scaling(args.max_classes, "auto")
     scaling(args.max_classes, "l2")
     return 0

@@ -60,7 +60,7 @@ def test_eval_scenes_help(capsys) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(SystemExit):
         run(["--help"])
     text = capsys.readouterr().out
-    for opt in ("--extractor", "--weights", "--tours", "--seed", "--categories", "--visits", "--photos", "--calibration-beta", "--normalization", "--classifier", "--json"):
+    for opt in ("--extractor", "--weights", "--tours", "--seed", "--categories", "--visits", "--photos", "--calibration-beta", "--normalization", "--classifier", "--json", "--features", "--calibration"):
         assert opt in text
 
 
@@ -80,3 +80,28 @@ def test_eval_scenes_passes_model_options(monkeypatch, tmp_path, capsys) -> None
     seen.clear()
     run([str(tmp_path)])
     assert seen == {}  # defaults: the model's own
+    configs = []
+    monkeypatch.setattr(ev, "evaluate_scenes", lambda cfg: configs.append(cfg) or {})
+    run([str(tmp_path), "--extractor", "efficientnet_lite0", "--features", "posterior", "--calibration", "median"])
+    assert (configs[0].extractor, configs[0].features) == ("efficientnet_lite0", "posterior")
+    assert configs[0].model_params == {"calibration": "median"}
+
+
+def test_cli_defaults_are_the_perception_defaults() -> None:
+    """The CLI's literal defaults (kept literal so that `normbot --help` imports no numpy) are
+    the package's: the default extractor, features and calibration."""
+    import argparse
+
+    from agent.commands.eval_scenes import register_eval
+    from agent.commands.run import register as register_run
+    from perception.cbclpr import CBCLPR
+    from perception.extractors import DEFAULT_EXTRACTOR, DEFAULT_FEATURES
+
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers()
+    register_eval(sub)
+    register_run(sub)
+    for argv in (["scenes", "DIR"], ["run"]):
+        args = parser.parse_args(argv)
+        assert (args.extractor, args.features) == (DEFAULT_EXTRACTOR, DEFAULT_FEATURES)
+    assert parser.parse_args(["scenes", "DIR"]).calibration == CBCLPR().calibration
