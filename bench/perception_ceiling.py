@@ -14,12 +14,17 @@ nearest earlier location and whether that location's category is right, and prin
 
 These are `open_set_diagnostics` of `eval scenes`, computed on the simulated trials.
 
-Rows: feature variants of EfficientNet-Lite0 (pooling of the last layer, earlier stages,
-concatenations) x normalisations: the shipped scene15_indoor statistics (centring, centring +
-PCA-64: legitimate), and the evaluation data's own mean (peeking at the test set: a reference,
-not a method). Features are cached (--cache) so that reruns take seconds.
+Part 1 (`--models`, default all three Lite models): for each EfficientNet-Lite model and each
+kind of extractor output (pooled, posterior = sqrt of the head's softmax, both), normalised
+with the shipped scene15_indoor statistics of that feature space (centre + PCA, legitimate),
+at P = 3 and 5 photos, with the 4 pan crops of each photo; and, for the models named by
+--flips (Lite0), the same with the crops mirrored as well (test-time flips, twice the
+extraction). Part 2 (`--variants`, Lite0 only, slow to
+extract): other poolings of the last layer and earlier stages, normalised on the evaluation
+data's own mean (peeking at the test set: a reference, not a method). Features are cached
+(--cache-dir) so that reruns take seconds.
 
-Run: python bench/perception_ceiling.py [--data DIR] [--cache FILE.npz] [--tours 100]
+Run: python bench/perception_ceiling.py [--data DIR] [--cache-dir DIR] [--tours 100] [--models ...] [--variants]
 """
 
 from __future__ import annotations
@@ -36,8 +41,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from machine import describe  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from scene_features import CROPS, FLIPPED_CROPS, photo_features  # noqa: E402
+
 from perception.evaluate import open_set_diagnostics  # noqa: E402
-from perception.normalize import l2_normalize, shipped_stats  # noqa: E402
+from perception.extractors import FEATURES, feature_space  # noqa: E402
+from perception.normalize import l2_normalize, shipped_stats, transform_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2] / "shared/data/scenes"
 
@@ -64,7 +74,7 @@ def lite0_variants(net: Any, x: Any) -> dict[str, Any]:
 
 
 def extract(data: Path, cache: Path | None) -> dict[str, np.ndarray]:
-    """Per photo: 4 pan crops + the whole photo, [n, 5, d] per variant (cached)."""
+    """Lite0 variants per photo: 4 pan crops + the whole photo, [n, 5, d] per variant (cached)."""
     if cache is not None and cache.is_file():
         with np.load(cache, allow_pickle=False) as z:
             return {k: z[k] for k in z.files}
@@ -94,7 +104,7 @@ def extract(data: Path, cache: Path | None) -> dict[str, np.ndarray]:
     return out
 
 
-def trials(Z: np.ndarray, labels: np.ndarray, views: slice, photos: int, tours: int, seed: int) -> list[tuple[bool, float, bool]]:
+def trials(Z: np.ndarray, labels: np.ndarray, views: Any, photos: int, tours: int, seed: int) -> list[tuple[bool, float, bool]]:
     """(revisit, nearest distance, nearest right) of every prediction but a tour's first."""
     rng = np.random.default_rng(seed)
     cats = sorted(set(labels))
@@ -109,7 +119,7 @@ def trials(Z: np.ndarray, labels: np.ndarray, views: slice, photos: int, tours: 
         names: list[str] = []
         for i in rng.permutation(len(locs)):
             c, ph = locs[i]
-            m = l2_normalize(Z[ph, views].reshape(-1, Z.shape[-1]).mean(axis=0))
+            m = l2_normalize(Z[ph][:, views].reshape(-1, Z.shape[-1]).mean(axis=0))
             if protos:
                 d = np.linalg.norm(np.array(protos) - m, axis=1)
                 j = int(d.argmin())
@@ -122,39 +132,55 @@ def trials(Z: np.ndarray, labels: np.ndarray, views: slice, photos: int, tours: 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(ROOT / "places365_rooms"))
-    ap.add_argument("--cache", default=None, help="features cache (.npz), written if absent")
+    ap.add_argument("--cache-dir", default=None, help="folder for the features caches (.npz), written if absent")
     ap.add_argument("--tours", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--models", nargs="*", default=["efficientnet_lite0", "efficientnet_lite1", "efficientnet_lite2"])
+    ap.add_argument("--flips", nargs="*", default=["efficientnet_lite0"], metavar="MODEL",
+                    help="models whose crops are also measured mirrored (test-time flips; twice the extraction)")
+    ap.add_argument("--variants", action="store_true", help="also part 2: Lite0 poolings and stages (peeking)")
     args = ap.parse_args()
     print(describe())
-    feats = extract(Path(args.data), Path(args.cache) if args.cache else None)
-    labels = feats.pop("labels")
-    stats = shipped_stats("efficientnet_lite0")
-    assert stats is not None, "run bench/perception_stats.py first"
-    mu15, pca = stats["mean"].astype(np.float64), stats["pca_components"].astype(np.float64)
-    print(f"{args.data}: {len(labels)} photos; {args.tours} tours of 5 categories x 2 locations\n")
-    print(f"{'features':<16} {'normalisation':<26} {'views':<6} {'P':>2}  {'nearest':>7} {'balanced':>8} {'auc':>6}")
+    cache_dir = Path(args.cache_dir) if args.cache_dir else None
+    data = Path(args.data)
+    print(f"{args.data}; {args.tours} tours of 5 categories x 2 locations\n")
+    print(f"{'features':<30} {'normalisation':<26} {'views':<12} {'P':>2}  {'nearest':>7} {'balanced':>8} {'auc':>6}")
 
-    def row(name: str, norm: str, Z: np.ndarray, views: str, photos: int) -> None:
-        sl = slice(0, 4) if views == "crops" else slice(4, 5)
-        diag = open_set_diagnostics(trials(Z, labels, sl, photos, args.tours, args.seed))
+    def row(name: str, norm: str, Z: np.ndarray, labels: np.ndarray, views: Any, vname: str, photos: int) -> None:
+        diag = open_set_diagnostics(trials(Z, labels, views, photos, args.tours, args.seed))
         n, a = diag["nearest_location_accuracy"], diag["distance_auc"]
         b = min(diag["oracle_balanced"]["new_category_accuracy"], diag["oracle_balanced"]["known_category_accuracy"])
-        print(f"{name:<16} {norm:<26} {views:<6} {photos:>2}  {n:7.3f} {b:8.3f} {a:6.3f}", flush=True)
+        print(f"{name:<30} {norm:<26} {vname:<12} {photos:>2}  {n:7.3f} {b:8.3f} {a:6.3f}", flush=True)
 
-    G = feats["gap"].astype(np.float64)
-    own = G.reshape(-1, G.shape[-1]).mean(axis=0)
-    for norm, Z in (("scene15 centre (center_l2)", l2_normalize(G - mu15)), ("scene15 centre + PCA-64", l2_normalize((G - mu15) @ pca.T)),
-                    ("own mean (peeking)", l2_normalize(G - own))):
-        for views, photos in (("crops", 3), ("full", 3), ("crops", 5)):
-            row("gap (default)", norm, Z, views, photos)
+    for network in args.models:
+        flips = network in args.flips
+        PF = photo_features(data, network, cache_dir, mirrored=flips)
+        for features in FEATURES:
+            space = feature_space(network, features)
+            stats = shipped_stats(space)
+            if stats is None:
+                print(f"{space:<30} (no shipped statistics: run bench/perception_stats.py --extractor {network})")
+                continue
+            transform = transform_for(space, "pca_l2")
+            Z = transform(PF.features(features).reshape(-1, PF.features(features).shape[-1])).reshape(
+                len(PF.labels), PF.pooled.shape[1], -1)
+            k = transform.out_dim
+            for photos in (3, 5):
+                row(space, f"scene15 centre + PCA-{k}", Z, PF.labels, CROPS, "crops", photos)
+                if flips:
+                    row(space, f"scene15 centre + PCA-{k}", Z, PF.labels, np.r_[CROPS, FLIPPED_CROPS],
+                        "crops+flips", photos)
+    if not args.variants:
+        return 0
+    feats = extract(data, cache_dir / f"{data.name}_lite0_variants.npz" if cache_dir else None)
+    labels = feats.pop("labels")
     for name, F in feats.items():
-        if name == "gap":
-            continue
         F = F.astype(np.float64)
-        row(name, "own mean (peeking)", l2_normalize(F - F.reshape(-1, F.shape[-1]).mean(axis=0)), "crops", 3)
+        row(name, "own mean (peeking)", l2_normalize(F - F.reshape(-1, F.shape[-1]).mean(axis=0)), labels,
+            slice(0, 4), "crops", 3)
     own_c = {k: l2_normalize(v.astype(np.float64) - v.astype(np.float64).reshape(-1, v.shape[-1]).mean(axis=0)) for k, v in feats.items()}
-    row("stage6+gap", "own mean (peeking)", l2_normalize(np.concatenate([own_c["stage6_gap"], own_c["gap"]], -1)), "crops", 3)
+    row("stage6+gap", "own mean (peeking)", l2_normalize(np.concatenate([own_c["stage6_gap"], own_c["gap"]], -1)),
+        labels, slice(0, 4), "crops", 3)
     return 0
 
 

@@ -102,11 +102,14 @@ def seen_test(task: Task, t: int) -> tuple[np.ndarray, np.ndarray]:
     return X, y
 
 
+FEATURE_SPACE = "efficientnet_lite0"  # of the cached features CBCLPR is fed (main() sets it from --extractor)
+
+
 def run_cbclpr(task: Task, seed: int, record: list[ReplaySource] | None = None, location_frames: int | None = None,
                **params: Any) -> tuple[Curve, CBCLPR]:
     """The real CBCLPR, one `learn_many` per class (or per `location_frames` frames of it, as the
     robot learns a room type location by location); `record` gets its clusters before each class."""
-    model = CBCLPR(seed=seed, **params)
+    model = CBCLPR(seed=seed, **{"extractor": FEATURE_SPACE, **params})
     curve = Curve()
     for t, (X, name) in enumerate(zip(task.train, task.order)):
         if record is not None:
@@ -252,6 +255,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"torch {torch.__version__} (1 thread), numpy {np.__version__}")
     from scene_features import photo_features
 
+    global FEATURE_SPACE
+    FEATURE_SPACE = args.extractor  # pooled features: the network's name is the feature space
     F = photo_features(args.data, args.extractor, args.cache)
     print(f"{args.data.name}: {len(F.labels)} photos, {args.extractor} pooled features; "
           f"{args.train} train (x4 pan crops) / {args.test} test photos per class; seeds {args.seeds}; "
