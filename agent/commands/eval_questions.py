@@ -48,7 +48,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot:
         from agent.plots import plot_questions
 
-        plot_questions([result], args.plot, title=f"{truth.origin}: noise {args.noise:g}, {args.tours} tours "
+        plot_questions([result], args.plot, title=f"{Path(truth.origin).stem}: noise {args.noise:g}, {args.tours} tours "
                        "(band: 10th-90th percentile of the tours)")
         print(f"wrote {args.plot}")
     return 0

@@ -1,0 +1,131 @@
+"""Learning norms from fallible answers (issue 9): what `normbot eval questions` measures, on every
+truth table, for the default rule and policy against the alternatives.
+
+    python bench/fallible.py [--tours 30] [--seeds 0] [--visits 4 8 16] [--noise 0.1 0]
+                             [--runs adaptive/uncertainty dempster/uncertainty paper/uncertainty paper/random
+                                     '{"name": "adaptive", "base_rate": false}/uncertainty']
+
+Prints one Markdown row per truth table, noise, visits and rule/policy: the final decision
+accuracy (mean over the tours, sd, lowest tour), the median questions to all-correct decisions
+(and the share of tours reaching it), and the machine. Targets (issue 9), defaults, --tours 30:
+at noise 0.1, final accuracy >= 0.87 at 4 visits per context, >= 0.95 at 8, >= 0.985 at 16; at
+noise 0, all-correct in every tour with no more questions than before (paper_contexts median 51).
+
+    python bench/fallible.py --two-sources 0.05 0.3 [--visits 4 8]
+
+Two people take turns (one location each), wrong 5% and 30% of the time: the adaptive rule
+against the fixed-reliability dempster rule, and each person's estimated error rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import describe  # noqa: E402
+
+from agent.evaluate import eval_questions  # noqa: E402
+from agent.scenario import SCENARIOS  # noqa: E402
+from dialogue import TruthTable  # noqa: E402
+
+TABLES = sorted(p.stem for p in (SCENARIOS / "truth").glob("*.yaml"))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--tours", type=int, default=30)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="first seed of each set of tours")
+    ap.add_argument("--truth", nargs="+", default=TABLES)
+    ap.add_argument("--visits", type=int, nargs="+", default=[4, 8, 16])
+    ap.add_argument("--noise", type=float, nargs="+", default=[0.1, 0.0])
+    ap.add_argument("--runs", nargs="+", default=["adaptive/uncertainty"], metavar="RULE/POLICY")
+    args = ap.parse_args()
+    print(describe())
+    print("| truth | noise | visits | rule / policy | seed | final accuracy: mean (sd, lowest) | "
+          "questions to all-correct: median (tours reaching) | s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for name in args.truth:
+        truth = TruthTable.load(SCENARIOS / "truth" / f"{name}.yaml")
+        for noise in args.noise:
+            for visits in args.visits:
+                for run in args.runs:
+                    rule, policy = run.rsplit("/", 1)
+                    spec = json.loads(rule) if rule.startswith("{") else rule  # e.g. {"name": "adaptive", "base_rate": false}
+                    for seed in args.seeds:
+                        t0 = time.perf_counter()
+                        r = eval_questions(truth, policy=policy, rule=spec, tours=args.tours, noise=noise,
+                                           visits=visits, seed=seed)
+                        s, q = r["final_accuracy_spread"], r["questions_to_all_correct"]
+                        reach = "never" if q["median"] is None else f"{q['median']:g} ({q['reached']:.0%})"
+                        print(f"| {name} | {noise:g} | {visits} | {rule} / {policy} | {seed} | {s['mean']:.3f} "
+                              f"({s['sd']:.3f}, {s['min']:.3f}) | {reach} | {time.perf_counter() - t0:.0f} |",
+                              flush=True)
+
+
+def two_sources(truth: TruthTable, rule: object, *, errors: tuple[float, float], tours: int, visits: int,
+                seed: int) -> list[tuple[float, list[float]]]:
+    """Tours where two people take turns (one location each): per tour, the final decision
+    accuracy and each person's estimated error rate."""
+    import random
+
+    from agent.evaluate import score_decisions
+    from dialogue import OracleChannel, ask_norms, make_policy
+    from knowledge import NormKB
+
+    out = []
+    for t in range(tours):
+        rng = random.Random(seed + t)
+        order = [c for c in truth.contexts for _ in range(visits)]
+        rng.shuffle(order)
+        kb, policy = NormKB(rule), make_policy("uncertainty")
+        people = [(f"person{i}", OracleChannel(truth, error_rate=e, seed=seed + t + 7919 * (i + 1)))
+                  for i, e in enumerate(errors)]
+        for k, context in enumerate(order):
+            name, human = people[k % 2]
+            human.set_scene(context)
+            kb.add_context(context)
+            policy.source = name  # the one who answers here
+            ask_norms(human, kb, context, policy, budget=3, location=f"{context}-{k}", source=name)
+        est = kb.estimates()
+        out.append((score_decisions(kb, truth, "cautious")[0], [est.error(name) for name, _ in people]))
+    return out
+
+
+def main_two_sources(args: argparse.Namespace) -> None:
+    import statistics
+
+    print(describe())
+    print(f"two people take turns, wrong {args.two_sources[0]:g} and {args.two_sources[1]:g} of the time; "
+          f"{args.tours} tours, seed {args.seeds[0]}")
+    print("| truth | visits | rule | final accuracy: mean (sd) | estimated error rates (mean over tours) |")
+    print("| --- | --- | --- | --- | --- |")
+    for name in args.truth:
+        truth = TruthTable.load(SCENARIOS / "truth" / f"{name}.yaml")
+        for visits in args.visits:
+            for run in args.runs:
+                rule = run.rsplit("/", 1)[0]
+                spec = json.loads(rule) if rule.startswith("{") else rule
+                runs = two_sources(truth, spec, errors=tuple(args.two_sources), tours=args.tours, visits=visits,
+                                   seed=args.seeds[0])
+                accs = [a for a, _ in runs]
+                errs = " / ".join(f"{statistics.fmean(e[i] for _, e in runs):.3f}" for i in range(2))
+                print(f"| {name} | {visits} | {rule} | {statistics.fmean(accs):.3f} ({statistics.pstdev(accs):.3f}) | "
+                      f"{errs} |", flush=True)
+
+
+if __name__ == "__main__":
+    if "--two-sources" in sys.argv:
+        ap = argparse.ArgumentParser()
+        ap.add_argument("--two-sources", type=float, nargs=2, required=True, metavar=("E1", "E2"))
+        ap.add_argument("--tours", type=int, default=30)
+        ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+        ap.add_argument("--truth", nargs="+", default=TABLES)
+        ap.add_argument("--visits", type=int, nargs="+", default=[4, 8])
+        ap.add_argument("--runs", nargs="+", default=["adaptive/uncertainty", "dempster/uncertainty"])
+        main_two_sources(ap.parse_args())
+    else:
+        main()
