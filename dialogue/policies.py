@@ -192,7 +192,8 @@ class UncertaintyPolicy:
     def scores(
         self, kb: "NormKB", context: str, *, asked: Sequence[Question] = (), planned: Sequence[str] = ()
     ) -> list[tuple[float, Question]]:
-        """Every candidate still askable here with its score, best first (for tests and audits)."""
+        """The candidates worth asking here with their scores, best first; when none is (and
+        `spare`), the spare questions instead, least-checked first, with their (<= 0) values."""
         from knowledge.reliability import answer_likelihood, state_posterior
 
         done = _asked_at(asked, context)
