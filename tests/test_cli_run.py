@@ -21,8 +21,14 @@ def photos(folder: Path, seed: int) -> Path:
     return folder
 
 
+# These synthetic photos (noise with a coloured band) are told apart by Lite0's pooled features;
+# to the ImageNet head every noise image looks alike, so the default (Lite2, pooled + posterior)
+# would take the second place for the first. The session logic under test is the same.
+EXTRACTOR = ("--extractor", "efficientnet_lite0", "--features", "pooled")
+
+
 def run(*args, stdin: str):
-    return subprocess.run([sys.executable, "-m", "agent.cli", "run", *map(str, args)], input=stdin,
+    return subprocess.run([sys.executable, "-m", "agent.cli", "run", *EXTRACTOR, *map(str, args)], input=stdin,
                           capture_output=True, text=True, timeout=300)
 
 
