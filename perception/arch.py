@@ -141,11 +141,6 @@ class EfficientNetLite(nn.Module):
         return self.head(self.pooled(x))
 
 
-def EfficientNetLite0(num_classes: int = 1000) -> EfficientNetLite:  # noqa: N802 - kept for callers
-    """EfficientNet-Lite0 (224 px)."""
-    return EfficientNetLite(0, num_classes)
-
-
 VGG16_CFG = [64, 64, "M", 128, 128, "M", 256, 256, 256, "M", 512, 512, 512, "M", 512, 512, 512, "M"]
 
 
