@@ -47,6 +47,11 @@ def plot_questions(results: Sequence[dict[str, Any]], out: str | os.PathLike[str
     ax.grid(alpha=0.3)
     ax.set_title(title or f"noise {first['noise']:g}, {first['tours']} tours (band: 10th-90th percentile)")
     ax.legend(loc="lower right", fontsize=8)
+    _save(plt, fig, out)
+
+
+def _save(plt: Any, fig: Any, out: str | os.PathLike[str]) -> None:
+    """Write a figure as PNG and close it; an unwritable path is a NormbotError."""
     fig.tight_layout()
     try:
         fig.savefig(out, dpi=110)
@@ -96,10 +101,4 @@ def plot_demo(kb: NormKB, curve: Sequence[dict[str, Any]], out: str | os.PathLik
     bx.set_title("learning curve")
     bx.legend(loc="lower right", fontsize=8)
     bx.grid(alpha=0.3)
-    fig.tight_layout()
-    try:
-        fig.savefig(out, dpi=110)
-    except OSError as exc:
-        raise NormbotError(f"{out}: cannot write the plot: {exc}") from exc
-    finally:
-        plt.close(fig)
+    _save(plt, fig, out)
