@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q --upgrade pip
 	# torch==2.13.0 is the CPU wheel on this disk; asking for it first keeps pip off CUDA builds.
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e '.[vision,pepper,plot,dev]'
+	$(BIN)/pip install -q -e '.[vision,pepper,plot,web,dev]'
 	touch $(STAMP)
 
 setup: $(STAMP)

@@ -7,7 +7,8 @@ only the words, also has `ask_about(text, about) -> reply`, where `about` is the
 the channel has it and `ask` otherwise, and turns end of input and Ctrl-C into SessionEnded.
 
 Built in (registry CHANNELS): terminal, scripted (replies from a list), oracle (answers from a
-ground-truth TruthTable, wrong with a given probability), speech (espeak-ng, text printed too).
+ground-truth TruthTable, wrong with a given probability), speech (espeak-ng, text printed too),
+web (a page on a phone or Pepper's tablet, beside the keyboard: dialogue.web).
 """
 
 from __future__ import annotations
@@ -235,12 +236,19 @@ class SpeechChannel:
         return self.input_fn("> ")
 
 
-#: Built-in channels by name (for a CLI --channel option).
-CHANNELS: dict[str, type] = {
+def _web_channel(*args: Any, **kwargs: Any) -> Channel:
+    from .web import WebChannel  # its server (Starlette, uvicorn) is imported only when it starts
+
+    return WebChannel(*args, **kwargs)
+
+
+#: Built-in channels by name (for a CLI --channel option): a class, or a factory that imports it.
+CHANNELS: dict[str, Callable[..., Channel]] = {
     "terminal": TerminalChannel,
     "scripted": ScriptedChannel,
     "oracle": OracleChannel,
     "speech": SpeechChannel,
+    "web": _web_channel,
 }
 
 

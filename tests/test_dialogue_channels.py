@@ -35,7 +35,7 @@ def truth() -> TruthTable:
 
 
 def test_registry() -> None:
-    assert set(CHANNELS) == {"terminal", "scripted", "oracle", "speech"}
+    assert set(CHANNELS) == {"terminal", "scripted", "oracle", "speech", "web"}
     assert isinstance(make_channel("scripted", ["yes"]), Channel)
     with pytest.raises(DialogueError, match="unknown channel"):
         make_channel("telepathy")

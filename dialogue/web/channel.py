@@ -1,0 +1,295 @@
+"""`WebChannel`: the dialogue on a web page (Pepper's tablet, a phone, a laptop), beside the keyboard.
+
+Each question is said through the inner channel as before (printed by the terminal channel,
+spoken by Pepper's), put on the page with Yes / No / Don't know buttons or, for a place's name,
+a text field with the known names as suggestions, and answered by whichever comes first: a tap
+on any open page, or a line typed at the keyboard (when standard input is a terminal). The
+answer is returned as typed, so the dialogue parses it exactly as a terminal reply; the page
+then shows who answered. The page also shows the robot's latest camera frame, the place's six
+decisions, the norm table and the learning curve (`show_*`, called by the agent).
+
+Safe by default: it serves 127.0.0.1 only; on any other address (`host`) every request must
+carry a random token made for this session (`url` has it), else 403. Connected in `start()`
+(or `with`), not in `__init__`; `close()` ends the pages' streams and stops the server.
+"""
+
+from __future__ import annotations
+
+import secrets
+import sys
+import threading
+from typing import TYPE_CHECKING, Any, Callable, Sequence, TextIO
+
+from normbot.errors import DialogueError
+
+from ..questions import Question, Topic
+from .board import STALE, AnswerBoard, OpenQuestion
+from .server import WebServer, address_towards, is_loopback, is_wildcard, local_addresses
+from .summary import question_kind, table_view, topic_view
+from .view import LiveView
+
+if TYPE_CHECKING:  # pragma: no cover
+    from knowledge import NormKB
+
+
+class Keyboard:
+    """Lines typed on `stream` (a terminal) answer the open question, or a `read_line` prompt.
+
+    One thread reads the stream for the whole session, so nothing else may read it meanwhile:
+    prompts between questions go through `read_line`. End of input ends the session (as at
+    the terminal channel)."""
+
+    def __init__(self, board: AnswerBoard, stream: TextIO, write: Callable[[str], None]) -> None:
+        self.board, self.stream, self.write = board, stream, write
+        self._lock = threading.Lock()
+        self._request: list[str | None] | None = None  # a read_line waiting: [line] when it came
+        self._request_done = threading.Event()
+        self._eof = False
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._read, name="normbot-keyboard", daemon=True)
+            self._thread.start()
+
+    def _read(self) -> None:
+        for line in iter(self.stream.readline, ""):
+            text = line.strip()
+            with self._lock:
+                request = self._request
+                if request is not None:
+                    request.append(text)
+                    self._request_done.set()
+                    continue
+            if not text:
+                continue
+            try:
+                result = self.board.submit_current(text, "keyboard")
+            except DialogueError as exc:
+                self.write(f"(not used: {exc})\n")
+                continue
+            if result.status == STALE and (result.question is None or result.question.by is None):
+                self.write("(no question is open: that line was not used)\n")
+            elif not result.accepted and result.question is not None:
+                self.write(f"(already answered {_where(result.question)}: {result.question.reply})\n")
+        with self._lock:
+            self._eof = True
+            self._request_done.set()
+        self.board.end_input(EOFError("end of input at the keyboard"))
+
+    def read_line(self, prompt: str) -> str:
+        """Print `prompt`, return the next line typed (EOFError at end of input)."""
+        with self._lock:
+            if self._eof:
+                raise EOFError("end of input at the keyboard")
+            self._request = []
+            self._request_done.clear()
+        self.write(prompt)
+        try:
+            while not self._request_done.wait(0.2):  # wakes, so Ctrl-C reaches the main thread
+                pass
+        finally:
+            with self._lock:
+                got, self._request = self._request, None
+        if not got:
+            raise EOFError("end of input at the keyboard")
+        return str(got[0])
+
+
+class Printed:
+    """The default inner channel: says the robot's words by printing them, as the terminal does."""
+
+    def __init__(self, write: Callable[[str], None]) -> None:
+        self.write = write
+
+    def say(self, text: str) -> None:
+        self.write(f"robot: {text}\n")
+
+
+def _where(question: OpenQuestion) -> str:
+    return {"page": "on the page", "keyboard": "at the keyboard"}.get(question.by or "", f"by {question.by}")
+
+
+class WebChannel:
+    """A Channel whose questions are answered on a web page or at the keyboard (module docstring).
+
+    inner: the channel that says the words (default: printed, as the terminal channel does);
+    host, port: where to serve (port 0: a free one); require_token: None = on every address but
+    the loopback; kb: the knowledge base whose norm table the page shows (or `watch_kb` later);
+    keyboard: also take typed answers (default: when `stdin` is a terminal).
+    """
+
+    name = "web"
+
+    def __init__(self, inner: Any = None, *, host: str = "127.0.0.1", port: int = 8080,
+                 require_token: bool | None = None, kb: "NormKB | None" = None, keyboard: bool | None = None,
+                 stdin: TextIO | None = None, write: Callable[[str], None] | None = None,
+                 title: str = "normbot") -> None:
+        self.stdin = stdin if stdin is not None else sys.stdin
+        self.write = write or _stdout_write
+        self.inner = inner if inner is not None else Printed(self.write)
+        self.host, self.title = host, title
+        self.loopback = is_loopback(host)
+        needs = (not self.loopback) if require_token is None else require_token
+        self.token: str | None = secrets.token_urlsafe(16) if needs else None
+        self.board = AnswerBoard()
+        self.view = LiveView()
+        self.kb = kb
+        self._keyboard_wanted = keyboard
+        self.keyboard: Keyboard | None = None
+        self._server: WebServer | None = None
+        self._port = port
+        self._labels: list[str] = []  # the known place names, as of the open question
+        self.board.listeners.append(self._show_question)
+
+    # -- connection ---------------------------------------------------------------------------
+    def start(self) -> str:
+        """Serve the page; returns its `url`. DialogueError when the address cannot be served."""
+        if self._server is None:
+            from .app import build_app
+
+            server = WebServer(build_app(self.view, self.board, token=self.token, loopback=self.loopback),
+                               self.host, self._port)
+            server.start()
+            self._server = server
+            self.view.set("session", {"title": self.title, "state": "running", "token": self.token is not None})
+            wanted = self._keyboard_wanted
+            if wanted is None:
+                wanted = bool(getattr(self.stdin, "isatty", lambda: False)())
+            if wanted:
+                self.keyboard = Keyboard(self.board, self.stdin, self.write)
+                self.keyboard.start()
+        return self.url
+
+    @property
+    def port(self) -> int:
+        if self._server is None:
+            raise DialogueError("the web channel is not started: call start() first")
+        return self._server.port
+
+    def url_for(self, address: str) -> str:
+        """The page's address on `address` (with the token when one is needed)."""
+        host = f"[{address}]" if ":" in address and not address.startswith("[") else address
+        return f"http://{host}:{self.port}/" + (f"?token={self.token}" if self.token else "")
+
+    @property
+    def url(self) -> str:
+        """The address to open: on this machine for the loopback, else the first address served."""
+        return self.urls[0]
+
+    @property
+    def urls(self) -> list[str]:
+        """Every address the page can be opened at (0.0.0.0: each of this machine's addresses)."""
+        if is_wildcard(self.host):
+            return [self.url_for(a) for a in (local_addresses() or ["127.0.0.1"])]
+        return [self.url_for(self.host)]
+
+    def url_towards(self, peer: str) -> str | None:
+        """The address another device on `peer`'s network (Pepper's tablet) opens, or None when
+        the page is served only where that device cannot reach it (the loopback, another address)."""
+        if self.loopback:
+            return self.url_for(self.host) if is_loopback(peer) else None
+        if is_wildcard(self.host):
+            mine = "127.0.0.1" if is_loopback(peer) else address_towards(peer)
+            return None if mine is None else self.url_for(mine)
+        return self.url_for(self.host)
+
+    def close(self, reason: str = "the session ended") -> None:
+        """Refuse further answers, tell every page the session ended, stop serving. Safe twice."""
+        self.board.close(reason)
+        if self._server is not None:
+            self.view.set("session", {**(self.view.get("session") or {}), "state": "ended", "reason": reason})
+            self.view.close()
+            self._server.stop()
+            self._server = None
+
+    def __enter__(self) -> "WebChannel":
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- the Channel protocol -----------------------------------------------------------------
+    def say(self, text: str) -> None:
+        """Say `text` through the inner channel, and show it."""
+        self.view.log("robot", text)
+        self.view.set("status", {"text": text})
+        self.inner.say(text)
+
+    def ask(self, text: str) -> str:
+        return self.ask_about(text, None)
+
+    def ask_about(self, text: str, about: Topic | None) -> str:
+        """Say the question, put it on the page, return the first answer from the page or the keyboard."""
+        if self._server is None:
+            self.start()
+        self.refresh_table()
+        self._labels = list(self.kb.contexts) if self.kb is not None else []
+        self.view.set("status", {"text": None})  # the question says what the robot wants now
+        place = self.view.get("location")
+        if isinstance(about, Question) and place and place.get("label") != about.context:
+            self.view.set("location", {**place, "label": about.context})  # the place's name is settled
+        self.view.log("robot", text)
+        self.inner.say(text)
+        question = self.board.open(text, question_kind(about), topic_view(about))
+        if self.keyboard is not None:
+            self.write("> ")
+        answered = self.board.wait(question.id)
+        reply = answered.reply or ""
+        if answered.by != "keyboard":
+            self.write(f"(answered {_where(answered)}: {reply})\n")
+        self.view.log("human", reply, by=answered.by)
+        return reply
+
+    def set_voice(self, volume: Callable[[], float]) -> None:
+        """Hand the agent's speech volume to the inner channel (Pepper's) when it takes one."""
+        if hasattr(self.inner, "set_voice"):
+            self.inner.set_voice(volume)
+
+    def read_line(self, prompt: str) -> str:
+        """A line typed at the keyboard (the agent's prompts between places): through the
+        keyboard's reader when it runs, else input()."""
+        if self.keyboard is not None:
+            return self.keyboard.read_line(prompt)
+        return input(prompt)
+
+    # -- what the page shows besides the question ---------------------------------------------
+    def watch_kb(self, kb: "NormKB") -> None:
+        """Show `kb`'s norm table (refreshed at every question and `refresh_table`)."""
+        self.kb = kb
+        self.refresh_table()
+
+    def refresh_table(self) -> None:
+        if self.kb is not None:
+            self.view.set("table", table_view(self.kb))
+
+    def show_frame(self, image: Any) -> None:
+        """The robot's latest camera frame (H x W x 3 RGB uint8)."""
+        self.view.set_frame(image)
+
+    def show_status(self, text: str) -> None:
+        """What the robot is doing ("looking around", ...)."""
+        self.view.set("status", {"text": text})
+
+    def show_location(self, location: dict[str, Any]) -> None:
+        """The place: {"id", "prediction", "distance", "label", "new"} (what is known so far)."""
+        self.view.set("location", location)
+
+    def show_decisions(self, decisions: dict[str, Any]) -> None:
+        """{"location", "context", "items": [{"action", "status", "permitted", "reason", "P", "O"}]}."""
+        self.view.set("decisions", decisions)
+        self.refresh_table()
+
+    def show_curve(self, points: Sequence[dict[str, Any]]) -> None:
+        """The learning curve: one point per place (see agent.webview)."""
+        self.view.set("curve", {"points": list(points)})
+
+    def _show_question(self, question: OpenQuestion) -> None:
+        # called on the server's thread too (an answer came): the labels were read when asked
+        self.view.set("question", {**question.as_dict(), "labels": self._labels})
+
+
+def _stdout_write(text: str) -> None:
+    sys.stdout.write(text)
+    sys.stdout.flush()

@@ -1,0 +1,140 @@
+"""The web channel's server: uvicorn serving the Starlette app on a thread of its own.
+
+The socket is bound here, before uvicorn starts, so that a port in use or an address that is
+not this machine's is a DialogueError saying what to do, not a log line from another thread;
+port 0 picks a free port (`port` then tells which). The agent keeps the main thread (Ctrl-C
+reaches it as always); uvicorn installs no signal handlers off the main thread.
+"""
+
+from __future__ import annotations
+
+import errno
+import ipaddress
+import socket
+import threading
+import time
+from typing import Any
+
+from normbot.errors import DialogueError
+
+
+def is_loopback(host: str) -> bool:
+    """True for 127.0.0.0/8, ::1 and localhost: addresses only this machine can reach."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def is_wildcard(host: str) -> bool:
+    """True for 0.0.0.0 and :: (every address of this machine)."""
+    return host.strip("[]") in ("0.0.0.0", "::", "")
+
+
+def bind(host: str, port: int) -> socket.socket:
+    """A listening TCP socket on (host, port); DialogueError with what to do when it cannot be had."""
+    if not 0 <= port <= 65535:
+        raise DialogueError(f"--web-port {port}: a port is a number from 1 to 65535 (0 picks a free one)")
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(host.strip("[]") or None, port, type=socket.SOCK_STREAM,
+                                                             flags=socket.AI_PASSIVE)[0]
+    except socket.gaierror as exc:
+        raise DialogueError(f"--web-host {host}: not a known host name or address ({exc.strerror}); "
+                            "give an IP address of this machine, 127.0.0.1 (this machine only) or 0.0.0.0 (all)") from exc
+    sock = socket.socket(family, kind, proto)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind(address)
+        sock.listen(64)
+    except OSError as exc:
+        sock.close()
+        where = f"{host}:{port}"
+        if exc.errno == errno.EADDRINUSE:
+            raise DialogueError(f"cannot serve the web page on {where}: the port is in use (another normbot "
+                                "session or web server?); pass --web-port with a free port, or --web-port 0 "
+                                "to pick one") from exc
+        if exc.errno == errno.EADDRNOTAVAIL:
+            raise DialogueError(f"cannot serve the web page on {where}: {host} is not an address of this machine; "
+                                "pass --web-host with one of its addresses, or 0.0.0.0 for all") from exc
+        if exc.errno == errno.EACCES:
+            raise DialogueError(f"cannot serve the web page on {where}: ports below 1024 need root; "
+                                "pass --web-port 8080 (or another above 1023)") from exc
+        raise DialogueError(f"cannot serve the web page on {where}: {exc.strerror or exc}") from exc
+    return sock
+
+
+def local_addresses() -> list[str]:
+    """This machine's IPv4 addresses other than the loopback, as its host name resolves them
+    (for the addresses printed when serving on 0.0.0.0); no packet is sent."""
+    try:
+        found = {info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)}
+    except socket.gaierror:
+        return []
+    return sorted(a for a in found if not is_loopback(a))
+
+
+def address_towards(peer: str) -> str | None:
+    """The address of this machine on the network that reaches `peer` (the robot), or None.
+
+    A UDP socket is "connected" to it: the kernel picks the route and the source address;
+    nothing is sent."""
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            probe.connect((peer, 9))
+            return probe.getsockname()[0]
+    except OSError:
+        return None
+
+
+class WebServer:
+    """uvicorn serving `app` on (host, port) in a daemon thread: `start()`, `stop()`."""
+
+    def __init__(self, app: Any, host: str = "127.0.0.1", port: int = 8080) -> None:
+        self.app, self.host, self.requested_port = app, host, port
+        self._sock: socket.socket | None = None
+        self._server: Any = None
+        self._thread: threading.Thread | None = None
+
+    @property
+    def port(self) -> int:
+        """The port served (the one picked, when 0 was asked)."""
+        if self._sock is None:
+            raise DialogueError("the web server is not started")
+        return int(self._sock.getsockname()[1])
+
+    def start(self, timeout_s: float = 10.0) -> None:
+        """Bind, then serve until `stop()`; returns once the server accepts connections."""
+        if self._server is not None:
+            return
+        try:
+            import uvicorn
+        except ImportError as exc:
+            raise DialogueError("the web channel needs Starlette and uvicorn: pip install 'normbot[web]'") from exc
+        self._sock = bind(self.host, self.requested_port)
+        config = uvicorn.Config(self.app, log_level="warning", access_log=False, lifespan="off", ws="none",
+                                http="h11", loop="asyncio", timeout_graceful_shutdown=1)
+        self._server = uvicorn.Server(config)
+        self._thread = threading.Thread(target=self._server.run, kwargs={"sockets": [self._sock]},
+                                        name="normbot-web", daemon=True)
+        self._thread.start()
+        deadline = time.monotonic() + timeout_s
+        while not self._server.started:
+            if not self._thread.is_alive() or time.monotonic() > deadline:
+                self.stop()
+                raise DialogueError(f"the web server on {self.host}:{self.requested_port} did not start "
+                                    f"within {timeout_s:g} s")
+            time.sleep(0.01)
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Stop serving (open event streams are cut after a second). Safe to call twice."""
+        server, thread, sock = self._server, self._thread, self._sock
+        self._server = self._thread = None
+        if server is not None:
+            server.should_exit = True
+        if thread is not None:
+            thread.join(timeout_s)
+        if sock is not None:
+            sock.close()
+        self._sock = None

@@ -1,0 +1,55 @@
+"""Plain data for the page: the norm table (the cells of `normbot kb show`), and what a question is about."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from ..questions import Question, SceneTurn, Topic, action_phrase
+
+if TYPE_CHECKING:  # pragma: no cover
+    from knowledge import NormKB
+
+#: The operators the page shows, with their names.
+TABLE_OPERATORS = (("P", "permitted"), ("O", "obligatory"), ("F", "forbidden"))
+
+
+def table_view(kb: "NormKB") -> dict[str, Any]:
+    """{"operators": {op: {"name", "contexts", "rows": [{"action", "cells": [{"text", "bel", "pl",
+    "inherited"}]}]}}}: per operator the same header and cells as `normbot kb show --operator OP`
+    (knowledge.table.table_rows), with each cell's numbers for its colour ("-": none, never asked)."""
+    from knowledge.table import INHERITED, table_rows
+
+    out: dict[str, Any] = {}
+    for op, name in TABLE_OPERATORS:
+        header, rows = table_rows(kb, op)
+        contexts = header[1:]
+        grid = []
+        for row in rows:
+            action, cells = row[0], []
+            for context, text in zip(contexts, row[1:]):
+                if text == "-":
+                    cells.append({"text": text, "bel": None, "pl": None, "inherited": False})
+                    continue
+                bel, pl = kb.interval(context, action, op)
+                cells.append({"text": text, "bel": round(float(bel), 4), "pl": round(float(pl), 4),
+                              "inherited": text.endswith(INHERITED)})
+            grid.append({"action": action, "cells": cells})
+        out[op] = {"name": name, "contexts": contexts, "rows": grid}
+    return {"operators": out}
+
+
+def topic_view(about: Topic | None) -> dict[str, Any] | None:
+    """What a question is about, for the page: a norm, or a step of the scene turn."""
+    if isinstance(about, Question):
+        return {"type": "norm", "context": about.context, "action": about.action, "operator": about.operator,
+                "phrase": action_phrase(about.action)}
+    if isinstance(about, SceneTurn):
+        return {"type": "scene", "step": about.step, "label": about.label}
+    return None
+
+
+def question_kind(about: Topic | None) -> str:
+    """ "name" for a place's name (typed), "yesno" for a norm or scene question, "text" otherwise."""
+    if isinstance(about, SceneTurn) and about.step == "name":
+        return "name"
+    return "yesno" if about is not None else "text"

@@ -1,0 +1,105 @@
+"""Helpers for the web channel's tests: a photo tour, and `normbot run --channel web` as a process."""
+
+from __future__ import annotations
+
+import os
+import queue
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Lite0's pooled features tell these synthetic photos apart (see test_cli_run.py).
+EXTRACTOR = ("--extractor", "efficientnet_lite0", "--features", "pooled")
+
+
+def photos(folder: Path, seed: int) -> Path:
+    """Three noise photos with a coloured band: one place of a tour."""
+    import cv2
+
+    folder.mkdir(parents=True)
+    rng = np.random.default_rng(seed)
+    for i in range(3):
+        image = (rng.random((120, 160, 3)) * 255).astype(np.uint8)
+        image[:, : 40 + 20 * i] = (60 * seed % 255, 120, 200 - 50 * seed % 200)
+        assert cv2.imwrite(str(folder / f"{i}.jpg"), image)
+    return folder
+
+
+def tour(root: Path) -> Path:
+    """A two-place tour: a_kitchen, b_office."""
+    photos(root / "a_kitchen", 1)
+    photos(root / "b_office", 2)
+    return root
+
+
+def wait_for(check: Callable[[], Any], timeout_s: float = 30.0, what: str = "a condition") -> Any:
+    """Poll `check` until it returns something true; AssertionError after `timeout_s`."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = check()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+class WebRun:
+    """`normbot run ... --channel web --web-port 0` in a process; `url` is the page it prints."""
+
+    def __init__(self, *args: str, stdin: str | None = None, timeout_s: float = 120.0) -> None:
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "agent.cli", "run", *EXTRACTOR, *args, "--channel", "web", "--web-port", "0"],
+            cwd=ROOT, env=env, stdin=subprocess.PIPE if stdin is not None else subprocess.DEVNULL,
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if stdin is not None:
+            assert self.proc.stdin is not None
+            self.proc.stdin.write(stdin)
+            self.proc.stdin.flush()
+        self.lines: queue.Queue[str] = queue.Queue()
+        self.output: list[str] = []
+        threading.Thread(target=self._pump, daemon=True).start()
+        line = self.expect("answer on the web page:", timeout_s)
+        self.url = re.search(r"(http://\S+)", line).group(1)  # type: ignore[union-attr]
+        self.base = self.url.split("?")[0].rstrip("/")
+
+    def _pump(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.lines.put(line.rstrip("\n"))
+
+    def expect(self, text: str, timeout_s: float = 60.0) -> str:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                line = self.lines.get(timeout=0.1)
+            except queue.Empty:
+                if self.proc.poll() is not None and self.lines.empty():
+                    break
+                continue
+            self.output.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"{text!r} not printed by normbot run; it printed:\n" + "\n".join(self.output))
+
+    def interrupt(self, timeout_s: float = 60.0) -> int:
+        """Ctrl-C, as at a terminal; the exit status (130: interrupted, saved first)."""
+        self.proc.send_signal(signal.SIGINT)
+        code = self.proc.wait(timeout=timeout_s)
+        time.sleep(0.1)
+        while not self.lines.empty():
+            self.output.append(self.lines.get())
+        return code
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
