@@ -1,4 +1,5 @@
-"""`normbot run`: an interactive session, the human answering at the keyboard (as in the paper)."""
+"""`normbot run`: an interactive session, the human answering at the keyboard (as in the paper) or,
+with `--channel web`, on a web page beside it (a phone, a laptop, Pepper's tablet)."""
 
 from __future__ import annotations
 
@@ -54,6 +55,10 @@ def _run(args: argparse.Namespace) -> int:
     from agent.state import StateDir
     from normbot.errors import PerceptionError
 
+    if args.channel == "web" and args.speech:
+        print("normbot: error: --speech and --channel web do not go together yet: answer on the page "
+              "(or at the keyboard), or drop --channel web to answer by voice", file=sys.stderr)
+        return 2
     if args.budget < 0 or args.clip <= 0 or args.fps <= 0:
         print("normbot: error: --budget must be >= 0, --clip and --fps > 0", file=sys.stderr)
         return 2
@@ -83,16 +88,25 @@ def _run(args: argparse.Namespace) -> int:
                 return 0
         tours = [t for t in tours if t[0] not in done]  # resume: the places done are not revisited
         sources = {vid: _sim_source(where, args.fps) for vid, where in tours}
-    robot = make_robot("pepper", qi_url=args.qi_url) if args.robot == "pepper" else make_robot("sim")
-    robot.setup()  # connect first: a robot that is not there fails before the network loads
+    web = None
+    if args.channel == "web":  # served now: a port in use fails before the robot moves
+        from agent.webview import start_web_channel
+
+        web = start_web_channel(args.web_host, args.web_port)
     try:
-        with StateDir(args.state) as state:  # held by this session until it ends
-            return _session(args, robot, state, behaviour, tours, sources, thresholds)
+        robot = make_robot("pepper", qi_url=args.qi_url) if args.robot == "pepper" else make_robot("sim")
+        robot.setup()  # connect first: a robot that is not there fails before the network loads
+        try:
+            with StateDir(args.state) as state:  # held by this session until it ends
+                return _session(args, robot, state, behaviour, tours, sources, thresholds, web)
+        finally:
+            robot.close()
     finally:
-        robot.close()
+        if web is not None:
+            web.close()
 
 
-def _session(args, robot, state, behaviour, tours, sources, thresholds) -> int:
+def _session(args, robot, state, behaviour, tours, sources, thresholds, web=None) -> int:
     from agent.loop import Agent, AgentConfig, Visit
     from agent.report import print_decisions, print_outcomes, print_perception, print_table
     from dialogue import SessionEnded, TerminalChannel, make_policy
@@ -108,11 +122,20 @@ def _session(args, robot, state, behaviour, tours, sources, thresholds) -> int:
         channel = PepperChannel(robot, speech=args.speech)
     else:
         channel = TerminalChannel()
+    hooks = {"on_report": print_outcomes, "on_decided": print_decisions, "on_perceived": print_perception}
+    seen_by, read_line, tablet = robot, input, None
+    if web is not None:  # the page answers too, and shows what the robot sees, decides and learns
+        from agent.webview import FrameTap, WebView, show_on_tablet
+
+        web.inner, channel, read_line = channel, web, web.read_line
+        hooks = WebView(web, kb).hooks(**hooks)
+        seen_by = FrameTap(robot, web.show_frame, web.show_status)
+        if args.robot == "pepper":
+            tablet = show_on_tablet(robot, web, args.qi_url)
     config = AgentConfig(budget=args.budget, default=args.default, clip_s=args.clip, fps=args.fps,
                          thresholds=thresholds)
-    agent = Agent(robot, channel, kb, make_policy(args.policy, seed=args.seed), model=model, extractor=extractor,
-                  config=config, state=state, on_report=print_outcomes, on_decided=print_decisions,
-                  on_perceived=print_perception)
+    agent = Agent(seen_by, channel, kb, make_policy(args.policy, seed=args.seed), model=model, extractor=extractor,
+                  config=config, state=state, **hooks)
     stops = ("Ctrl-C stops" if tours is not None else "Ctrl-C or an empty answer stops" if args.robot == "sim"
              else "Ctrl-C or q stops")
     print(f"normbot: session in {state.path} ({_plural(len(agent.done), 'location')} done before); "
@@ -128,10 +151,10 @@ def _session(args, robot, state, behaviour, tours, sources, thresholds) -> int:
                 vid, where = tours.pop(0)
             else:
                 if args.robot == "sim":
-                    where = input("\nA folder of photos or a video for the next place (empty to stop): ").strip()
+                    where = read_line("\nA folder of photos or a video for the next place (empty to stop): ").strip()
                     if not where:
                         break
-                elif input("\nTake me to the next place and press Enter (q to stop): ").strip().lower() == "q":
+                elif read_line("\nTake me to the next place and press Enter (q to stop): ").strip().lower() == "q":
                     break
                 else:
                     where = ""
@@ -158,7 +181,13 @@ def _session(args, robot, state, behaviour, tours, sources, thresholds) -> int:
     except RobotConnectionError as exc:
         lost = exc
     finally:
-        agent.stop(close_events=True)
+        try:
+            agent.stop(close_events=True)
+        finally:
+            if tablet is not None and lost is None:
+                from agent.webview import hide_from_tablet
+
+                hide_from_tablet(robot)
     if lost is not None:
         print(f"normbot: error: {str(lost).rstrip('.')}; everything learned so far is saved in {state.path}",
               file=sys.stderr)
@@ -169,10 +198,11 @@ def _session(args, robot, state, behaviour, tours, sources, thresholds) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="an interactive session: you answer at the keyboard, as in the paper",
+    p = sub.add_parser("run", help="an interactive session: you answer at the keyboard (as in the paper) or on a web page",
                        description="At each place the robot looks around (a 20 s head sweep), says what it thinks "
                        "the place is, asks you to confirm or name it, learns it, asks up to --budget yes/no norm "
-                       "questions, then does its planned behaviour, filtered through the learned norms. The KB, "
+                       "questions, then does its planned behaviour, filtered through the learned norms. With --channel web "
+                       "you answer on a page too (a phone, a laptop or Pepper's tablet, which it opens there). The KB, "
                        "the scene model, the events and the transcript are saved in --state after every place; "
                        "running again with the same --state resumes. One session at a time per --state folder. "
                        "Exit status: 0 done (or ended at the keyboard), 2 a bad option or file, 3 the robot's "
@@ -180,6 +210,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", choices=["sim", "pepper"], default="sim", help="sim (photos/video) or pepper (NAOqi)")
     p.add_argument("--qi-url", default="tcp://127.0.0.1:9559", help="Pepper's NAOqi URL (default %(default)s)")
     p.add_argument("--speech", action="store_true", help="pepper: take answers by speech recognition (yes/no)")
+    p.add_argument("--channel", choices=["terminal", "web"], default="terminal",
+                   help="where you answer: terminal (the keyboard) or web (a page on a phone, a laptop or "
+                   "Pepper's tablet, beside the keyboard: the first answer counts; the page also shows the camera, "
+                   "the decisions, the norm table and the learning curve). Default %(default)s; docs/web.md")
+    p.add_argument("--web-host", default="127.0.0.1", metavar="ADDR",
+                   help="web: the address to serve the page on (default %(default)s: this machine only; 0.0.0.0 "
+                   "or this machine's address on the robot's network for a phone or Pepper's tablet; any address "
+                   "but the loopback needs the session's token, printed in the page's address)")
+    p.add_argument("--web-port", type=int, default=8080, metavar="PORT",
+                   help="web: the port (default %(default)s; 0 picks a free one)")
     p.add_argument("--images", type=Path, metavar="DIR",
                    help="sim: a folder whose sub-folders are the places to visit, in order (else you are asked)")
     p.add_argument("--video", type=Path, metavar="FILE", help="sim: one video file as the only place")

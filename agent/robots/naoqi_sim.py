@@ -1,8 +1,9 @@
 """A simulated Pepper that serves NAOqi services over a real libqi session.
 
 `SimPepperServer` runs `qi.Session().listenStandalone(url)` and registers ALMemory, ALTextToSpeech,
-ALVideoDevice, ALMotion and ALSpeechRecognition with NAOqi 2.5's method names and argument shapes
-(enough of each for `PepperRobot`), plus `NormbotSim`, which tests and the console use to read
+ALVideoDevice, ALMotion, ALSpeechRecognition and ALTabletService with NAOqi 2.5's method names and
+argument shapes (enough of each for `PepperRobot`; the tablet records the pages it is asked to
+show), plus `NormbotSim`, which tests and the console use to read
 what was recorded (`getLog()`) and to make the robot hear a word (`hear(word)`). The camera serves
 the images of a folder or the frames of a video (the next one on each getImageRemote, cycled),
 resized to the asked resolution, as NAOqi ALImage tuples; without either, a test pattern.
@@ -23,6 +24,7 @@ from normbot.errors import RobotConnectionError, RobotError
 
 from .naoqi_services import (ALMemory, ALMotion, ALSpeechRecognition, ALTextToSpeech,
                              ALVideoDevice, NormbotSim, CameraFeed, CallRecorder, qi)
+from .naoqi_tablet import ALTabletService
 
 __all__ = ["SimPepperServer"]
 
@@ -35,7 +37,7 @@ class SimPepperServer:
     """
 
     SERVICES = ("ALMemory", "ALTextToSpeech", "ALVideoDevice", "ALMotion", "ALSpeechRecognition",
-                "NormbotSim")
+                "ALTabletService", "NormbotSim")
 
     def __init__(self, images: str | Path | None = None, video: str | Path | None = None,
                  listen_url: str = "tcp://127.0.0.1:9559", *, time_scale: float = 1.0,
@@ -80,7 +82,7 @@ class SimPepperServer:
         self._asr = ALSpeechRecognition(self._recorder, memory)
         services = (memory, ALTextToSpeech(self._recorder, self.time_scale, self.volume),
                     ALVideoDevice(self._recorder, self._camera),
-                    ALMotion(self._recorder, self.time_scale), self._asr,
+                    ALMotion(self._recorder, self.time_scale), self._asr, ALTabletService(self._recorder),
                     NormbotSim(self._recorder, self._asr))
         for name, obj in zip(self.SERVICES, services):
             session.registerService(name, obj)

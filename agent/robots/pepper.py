@@ -115,6 +115,8 @@ class PepperRobot:
         self._services: dict[str, Any] = {}
         self._initial_volume: float | None = None
         self._lock = threading.Lock()
+        #: Called with each camera frame as it comes (the web page's live camera), if set.
+        self.on_frame: Callable[[Frame], None] | None = None
 
     # -- connection and the one wrapper ----------------------------------------------------
 
@@ -235,6 +237,8 @@ class PepperRobot:
                     continue
                 frames.append(Frame(image=decode_alimage(image), t=time.monotonic() - start,
                                     origin=f"pepper:{self.qi_url}:camera{TOP_CAMERA}"))
+                if self.on_frame is not None:  # a live view follows the sweep
+                    self.on_frame(frames[-1])
             if motion is not None:
                 self._wait(motion, "ALMotion.angleInterpolation (head sweep)", duration_s + 10.0)
         finally:
@@ -288,6 +292,19 @@ class PepperRobot:
             self._services = {}
             session.close()
             self._record("close")
+
+    # -- the tablet ----------------------------------------------------------------------
+
+    def show_webview(self, url: str) -> bool:
+        """Open `url` on Pepper's chest tablet (ALTabletService.showWebview); False when refused."""
+        shown = bool(self.call("ALTabletService", "showWebview", str(url)))
+        self._record("tablet", method="showWebview", url=url, shown=shown)
+        return shown
+
+    def hide_webview(self) -> None:
+        """Close the page on the tablet (ALTabletService.hideWebview)."""
+        self.call("ALTabletService", "hideWebview")
+        self._record("tablet", method="hideWebview")
 
     # -- speech recognition ---------------------------------------------------------------
 

@@ -1,0 +1,172 @@
+"""The agent's side of the web channel: what the page shows besides the question, and the tablet.
+
+`WebView` turns the loop's reports into the page's parts (the place, its six decisions with
+reasons, the learning curve) and chains onto the hooks a front end already prints with;
+`FrameTap` wraps a robot so that every camera frame it captures reaches the page;
+`show_on_tablet` / `hide_from_tablet` open the page on Pepper's chest tablet
+(ALTabletService.showWebview) at the address the tablet can reach. The page itself lives in
+`dialogue.web`; this module only hands it plain data.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable, Sequence
+from urllib.parse import urlparse
+
+from knowledge import NormKB
+from normbot.errors import RobotConnectionError, RobotError
+
+from .loop import VisitReport
+from .reasoner import UNKNOWN, Status, decide
+
+Hook = Callable[[VisitReport], None]
+
+
+def settled_share(kb: NormKB) -> float:
+    """The share of (context, action) decisions, over every context the KB knows, that are
+    settled: allowed, required or blocked, not uncertain (0.0 before any context is known)."""
+    contexts = list(kb.contexts)
+    if not contexts or not kb.actions:
+        return 0.0
+    settled = sum(d.status is not Status.UNCERTAIN for c in contexts for d in decide(kb, {c: 1.0}).values())
+    return settled / (len(contexts) * len(kb.actions))
+
+
+def curve_point(report: VisitReport, kb: NormKB) -> dict[str, Any]:
+    """One point of the learning curve, after a place: how much is settled now, and whether the
+    scene guess was right (a new place should have been "unknown"; None when nothing was guessed)."""
+    right: bool | None = None
+    if report.prediction is not None and report.label is not None:
+        right = report.prediction == (UNKNOWN if report.new_category else report.label)
+    return {"location": report.id, "label": report.label, "new": report.new_category,
+            "prediction": report.prediction, "prediction_right": right, "settled": round(settled_share(kb), 4),
+            "questions": len(report.questions)}
+
+
+def location_view(report: VisitReport) -> dict[str, Any]:
+    """The place as the page's header shows it."""
+    distance = report.distance if report.distance is not None and report.distance != float("inf") else None
+    return {"id": report.id, "prediction": report.prediction, "distance": distance, "label": report.label,
+            "new": report.new_category}
+
+
+class WebView:
+    """Feeds a `dialogue.web.WebChannel` from the agent's hooks (see `hooks`)."""
+
+    def __init__(self, channel: Any, kb: NormKB) -> None:
+        self.channel, self.kb = channel, kb
+        self.curve: list[dict[str, Any]] = []
+        channel.watch_kb(kb)
+
+    def perceived(self, report: VisitReport) -> None:
+        self.channel.show_location(location_view(report))
+
+    def decided(self, report: VisitReport) -> None:
+        self.channel.show_location(location_view(report))
+        items = [{"action": a, **d.to_dict()} for a, d in report.decisions.items()]
+        self.channel.show_decisions({"location": report.id, "context": report.label, "items": items})
+
+    def reported(self, report: VisitReport) -> None:
+        self.curve.append(curve_point(report, self.kb))
+        self.channel.show_curve(self.curve)
+        self.channel.show_status(f"done at {report.id}")
+
+    def hooks(self, on_report: Hook | None = None, on_decided: Hook | None = None,
+              on_perceived: Hook | None = None) -> dict[str, Hook]:
+        """The Agent's on_report / on_decided / on_perceived: the given ones, then the page's."""
+        def chain(first: Hook | None, then: Hook) -> Hook:
+            def both(report: VisitReport) -> None:
+                if first is not None:
+                    first(report)
+                then(report)
+            return both
+
+        return {"on_report": chain(on_report, self.reported), "on_decided": chain(on_decided, self.decided),
+                "on_perceived": chain(on_perceived, self.perceived)}
+
+
+class FrameTap:
+    """A robot whose camera frames also go to `show(image)` (the page's live camera).
+
+    Every other attribute is the robot's own. A robot with an `on_frame` hook (Pepper) shows each
+    frame as it comes during the head sweep; any other shows the last frame of each capture."""
+
+    def __init__(self, robot: Any, show: Callable[[Any], None], status: Callable[[str], None] | None = None) -> None:
+        self._robot, self._show, self._status = robot, show, status
+        if hasattr(robot, "on_frame"):
+            robot.on_frame = lambda frame: show(frame.image)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._robot, name)
+
+    def capture(self, duration_s: float, fps: float, sweep: bool = True) -> list:
+        if self._status is not None:
+            self._status(f"looking around ({duration_s:g} s{' head sweep' if sweep else ''})")
+        return self._shown(self._robot.capture(duration_s, fps, sweep=sweep))
+
+    def watch(self, duration_s: float, *args: Any, **kwargs: Any) -> list:
+        return self._shown(self._robot.watch(duration_s, *args, **kwargs))
+
+    def _shown(self, frames: Sequence[Any]) -> list:
+        if frames and not hasattr(self._robot, "on_frame"):
+            self._show(frames[-1].image)
+        return list(frames)
+
+
+def _warn(text: str) -> None:
+    print(f"normbot: {text}", file=sys.stderr)
+
+
+def show_on_tablet(robot: Any, channel: Any, qi_url: str, warn: Callable[[str], None] = _warn) -> str | None:
+    """Open the page on Pepper's tablet; returns the address shown, or None (and says why).
+
+    The tablet is another device on the robot's network: the page must be served where it can
+    reach it (`--web-host` on that network, or 0.0.0.0), not on this machine's loopback."""
+    if not hasattr(robot, "show_webview"):
+        return None
+    robot_host = urlparse(qi_url).hostname or "127.0.0.1"
+    url = channel.url_towards(robot_host)
+    if url is None:
+        warn(f"the page is served on {channel.host}, which Pepper's tablet at {robot_host} cannot reach; "
+             "pass --web-host with this machine's address on the robot's network (or 0.0.0.0) to show it there")
+        return None
+    try:
+        if not robot.show_webview(url):
+            warn(f"Pepper's tablet refused to show {url}; open it on a phone or a laptop instead")
+            return None
+    except RobotConnectionError:
+        raise
+    except RobotError as exc:  # a robot without ALTabletService (NAO, a tablet-less Pepper)
+        warn(f"could not show the page on Pepper's tablet ({exc}); open {url} on a phone or a laptop instead")
+        return None
+    return url
+
+
+def hide_from_tablet(robot: Any, warn: Callable[[str], None] = _warn) -> None:
+    """Close the page on the tablet (at the end of a session). A robot whose connection is gone
+    is let be: the session has said so already."""
+    try:
+        robot.hide_webview()
+    except RobotConnectionError:
+        pass
+    except RobotError as exc:
+        warn(f"could not close the page on Pepper's tablet: {exc}")
+
+
+def start_web_channel(host: str, port: int, kb: NormKB | None = None, out: Callable[[str], None] = print) -> Any:
+    """Serve the answer page on (host, port) now (a port in use fails here, before the robot
+    moves) and say where to open it; the caller sets its `inner` channel and closes it."""
+    from dialogue.web import WebChannel
+
+    channel = WebChannel(host=host, port=port, kb=kb)
+    channel.start()
+    channel.show_status("getting ready (loading the scene model)")
+    urls = channel.urls
+    out(f"normbot: answer on the web page: {urls[0]}" + "".join(f"\n         or: {u}" for u in urls[1:]))
+    if channel.token is not None:
+        out("         (served beyond this machine: the token in the address is this session's key; a request "
+            "without it is refused)")
+    else:
+        out("         (this machine only; --web-host 0.0.0.0 serves phones and Pepper's tablet, with a token)")
+    return channel

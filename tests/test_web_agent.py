@@ -1,0 +1,148 @@
+"""The agent's side of the web channel: camera frames to the page, the learning curve, and
+Pepper's tablet (ALTabletService on the simulated Pepper, over a real qi connection)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+
+from agent.loop import VisitReport
+from agent.webview import FrameTap, WebView, curve_point, hide_from_tablet, settled_share, show_on_tablet
+from knowledge import NormKB
+from normbot.errors import RobotError
+from perception.types import Frame
+
+
+class Page:
+    """Stands in for a WebChannel: records what the agent shows."""
+
+    def __init__(self, url: str | None = "http://10.0.0.5:8080/?token=t") -> None:
+        self.frames: list[np.ndarray] = []
+        self.shown: list[tuple[str, Any]] = []
+        self.host, self._url = "0.0.0.0", url
+        self.asked_towards: list[str] = []
+
+    def show_frame(self, image: np.ndarray) -> None:
+        self.frames.append(image)
+
+    def url_towards(self, peer: str) -> str | None:
+        self.asked_towards.append(peer)
+        return self._url
+
+    def __getattr__(self, name: str) -> Any:  # watch_kb, show_location, show_decisions, ...
+        return lambda *args: self.shown.append((name, args[0] if args else None))
+
+
+class Source:
+    name = "colours"
+
+    def frames(self) -> Any:
+        for k in range(3):
+            yield Frame(image=np.full((4, 6, 3), 80 * k, np.uint8), t=float(k), origin="test")
+
+
+def test_the_page_sees_the_last_frame_of_each_capture() -> None:
+    from agent.robots.sim import SimRobot
+
+    page, statuses = Page(), []
+    robot = FrameTap(SimRobot(Source()), page.show_frame, statuses.append)
+    frames = robot.capture(1.5, 2.0)
+    assert len(frames) == 3 and len(page.frames) == 1 and page.frames[0] is frames[-1].image
+    assert statuses == ["looking around (1.5 s head sweep)"]
+    robot.watch(1.0)
+    assert len(page.frames) == 2
+    robot.say("hello")  # everything else is the robot's own
+    assert robot.actions_log[-1]["action"] == "say"
+
+
+def test_a_robot_with_a_frame_hook_streams_every_frame() -> None:
+    class Camera:
+        on_frame = None
+
+        def capture(self, duration_s: float, fps: float, sweep: bool = True) -> list[Frame]:
+            frames = [Frame(image=np.zeros((2, 2, 3), np.uint8), t=0.0, origin="x") for _ in range(4)]
+            for f in frames:
+                self.on_frame(f)  # type: ignore[misc]
+            return frames
+
+    page = Page()
+    FrameTap(Camera(), page.show_frame).capture(2.0, 2.0)
+    assert len(page.frames) == 4
+
+
+def test_the_learning_curve_after_each_place() -> None:
+    kb = NormKB(rule="paper")
+    assert settled_share(kb) == 0.0
+    kb.add_context("kitchen")
+    for action in ("talkLoudly", "walk", "watch"):
+        kb.add_answer("kitchen", action, "P", action != "watch", location="l1")
+    first = VisitReport("l1", prediction="unknown", label="kitchen", new_category=True)
+    point = curve_point(first, kb)
+    assert point["prediction_right"] is True and point["settled"] == pytest.approx(3 / 6)
+    again = VisitReport("l2", prediction="office", label="kitchen")
+    assert curve_point(again, kb)["prediction_right"] is False
+    resumed = VisitReport("l3", label="kitchen")  # nothing was guessed
+    assert curve_point(resumed, kb)["prediction_right"] is None
+    page, printed = Page(), []
+    view = WebView(page, kb)
+    hooks = view.hooks(on_report=printed.append)
+    hooks["on_report"](first)
+    assert printed == [first] and view.curve[0]["location"] == "l1"
+    assert ("show_curve", view.curve) in page.shown
+
+
+def test_the_page_goes_to_the_tablet_where_the_tablet_can_reach_it() -> None:
+    class Robot:
+        def __init__(self, fail: bool = False) -> None:
+            self.fail, self.shown = fail, []
+
+        def show_webview(self, url: str) -> bool:
+            if self.fail:
+                raise RobotError("ALTabletService: no such service")
+            self.shown.append(url)
+            return True
+
+    warnings: list[str] = []
+    robot = Robot()
+    assert show_on_tablet(robot, Page(), "tcp://10.0.0.9:9559", warnings.append) == "http://10.0.0.5:8080/?token=t"
+    assert robot.shown == ["http://10.0.0.5:8080/?token=t"] and not warnings
+    unreachable = Page(url=None)
+    assert show_on_tablet(Robot(), unreachable, "tcp://10.0.0.9:9559", warnings.append) is None
+    assert unreachable.asked_towards == ["10.0.0.9"] and "--web-host" in warnings[-1]
+    assert show_on_tablet(Robot(fail=True), Page(), "tcp://10.0.0.9:9559", warnings.append) is None
+    assert "open http://10.0.0.5:8080/?token=t on a phone" in warnings[-1]
+    assert show_on_tablet(object(), Page(), "tcp://10.0.0.9:9559", warnings.append) is None  # no tablet
+
+
+def test_a_loopback_page_is_not_offered_to_a_remote_tablet() -> None:
+    pytest.importorskip("starlette")
+    from dialogue import ScriptedChannel
+    from dialogue.web import WebChannel
+
+    with WebChannel(ScriptedChannel(), port=0, keyboard=False) as web:
+        assert web.url_towards("127.0.0.1") == web.url  # sim-pepper on this machine: its tablet is here too
+        assert web.url_towards("10.0.0.9") is None  # no probe is made for it
+
+
+def test_sim_pepper_records_what_its_tablet_shows(tmp_path: Any) -> None:
+    pytest.importorskip("qi")
+    from agent.robots.naoqi_sim import SimPepperServer
+    from agent.robots.pepper import PepperRobot
+
+    with SimPepperServer(listen_url="tcp://127.0.0.1:0", time_scale=0.0) as server:
+        robot = PepperRobot(server.url, connect_timeout_s=5.0)
+        robot.setup()
+        try:
+            assert robot.show_webview("http://127.0.0.1:8080/?token=abc") is True
+            assert robot.call("ALTabletService", "getCurrentUrl") == "http://127.0.0.1:8080/?token=abc"
+            hide_from_tablet(robot)
+            assert robot.call("ALTabletService", "getCurrentUrl") == ""
+            log = json.loads(robot.call("NormbotSim", "getLog"))
+        finally:
+            robot.close()
+    tablet = [(e["method"], e["args"]) for e in log if e["service"] == "ALTabletService"]
+    assert tablet == [("showWebview", {"url": "http://127.0.0.1:8080/?token=abc"}), ("hideWebview", {})]
+    assert [e["method"] for e in robot.actions_log if e["action"] == "tablet"] == ["showWebview", "hideWebview"]
