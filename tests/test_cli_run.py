@@ -3,28 +3,12 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
-import numpy as np
 import pytest
 
-cv2 = pytest.importorskip("cv2")
+pytest.importorskip("cv2")
 
-
-def photos(folder: Path, seed: int) -> Path:
-    folder.mkdir(parents=True)
-    rng = np.random.default_rng(seed)
-    for i in range(3):
-        image = (rng.random((120, 160, 3)) * 255).astype(np.uint8)
-        image[:, : 40 + 20 * i] = (60 * seed % 255, 120, 200 - 50 * seed % 200)
-        assert cv2.imwrite(str(folder / f"{i}.jpg"), image)
-    return folder
-
-
-# These synthetic photos (noise with a coloured band) are told apart by Lite0's pooled features;
-# to the ImageNet head every noise image looks alike, so the default (Lite2, pooled + posterior)
-# would take the second place for the first. The session logic under test is the same.
-EXTRACTOR = ("--extractor", "efficientnet_lite0", "--features", "pooled")
+from run_helpers import EXTRACTOR, photos  # noqa: E402
 
 
 def run(*args, stdin: str):

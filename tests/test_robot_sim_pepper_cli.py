@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import os
-import queue
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Iterator
@@ -16,8 +14,7 @@ import numpy as np
 import pytest
 
 from agent.cli import main
-
-ROOT = Path(__file__).resolve().parents[1]
+from run_helpers import ROOT, Lines
 
 
 def test_help_explains_how_to_connect(capsys: pytest.CaptureFixture[str]) -> None:
@@ -46,30 +43,12 @@ class SimPepperProcess:
              "--time-scale", "0", *args],
             cwd=ROOT, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True)
-        self.lines: queue.Queue[str] = queue.Queue()
-        self.seen: list[str] = []
-        threading.Thread(target=self._pump, daemon=True).start()
+        self.lines = Lines(self.proc, "sim-pepper")
         line = self.expect("sim-pepper listening on", timeout_s=20.0)
         self.url = line.split()[-1]
 
-    def _pump(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.put(line.rstrip("\n"))
-
     def expect(self, text: str, timeout_s: float = 5.0) -> str:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            try:
-                line = self.lines.get(timeout=0.1)
-            except queue.Empty:
-                if self.proc.poll() is not None and self.lines.empty():
-                    break
-                continue
-            self.seen.append(line)
-            if text in line:
-                return line
-        raise AssertionError(f"{text!r} not printed by sim-pepper; it printed: {self.seen}")
+        return self.lines.expect(text, timeout_s)
 
     def type(self, line: str) -> None:
         assert self.proc.stdin is not None

@@ -15,7 +15,7 @@ from typing import Any, Iterator
 
 import pytest
 
-from web_helpers import ROOT, WebRun, tour, wait_for
+from run_helpers import ROOT, WebRun, tour, wait_for
 
 pytest.importorskip("cv2")
 ARTEFACTS = ROOT / "build" / "test-artefacts"

@@ -22,7 +22,7 @@ from dialogue.policies import ScriptedPolicy  # noqa: E402
 from dialogue.web import WebChannel  # noqa: E402
 from knowledge import NormKB  # noqa: E402
 from normbot.errors import DialogueError, SessionEnded  # noqa: E402
-from web_helpers import wait_for  # noqa: E402
+from run_helpers import wait_for  # noqa: E402
 
 WALK = Question("kitchen", "walk", "P")
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-from web_helpers import EXTRACTOR, ROOT, WebRun, photos, tour, wait_for
+from run_helpers import EXTRACTOR, ROOT, WebRun, photos, tour, wait_for
 
 pytest.importorskip("starlette")
 httpx = pytest.importorskip("httpx")

@@ -1,4 +1,5 @@
-"""Helpers for the web channel's tests: a photo tour, and `normbot run --channel web` as a process."""
+"""Helpers for tests that run normbot as a process: photo tours, a line reader for a process's
+output, and `normbot run --channel web` (`WebRun`)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,9 @@ from typing import Any, Callable
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Lite0's pooled features tell these synthetic photos apart (see test_cli_run.py).
+# These synthetic photos (noise with a coloured band) are told apart by Lite0's pooled features;
+# to the ImageNet head of the default (Lite2, pooled + posterior) every noise image looks alike,
+# so it would take the second place for the first. The session logic under test is the same.
 EXTRACTOR = ("--extractor", "efficientnet_lite0", "--features", "pooled")
 
 
@@ -51,6 +54,43 @@ def wait_for(check: Callable[[], Any], timeout_s: float = 30.0, what: str = "a c
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
 
+class Lines:
+    """A process's output, read line by line on a thread; `expect` waits for a line."""
+
+    def __init__(self, proc: subprocess.Popen, name: str) -> None:
+        self.proc, self.name = proc, name
+        self.queue: queue.Queue[str] = queue.Queue()
+        self.seen: list[str] = []
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.queue.put(line.rstrip("\n"))
+
+    def expect(self, text: str, timeout_s: float = 5.0) -> str:
+        """The first line not read yet that holds `text`; AssertionError after `timeout_s`."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                line = self.queue.get(timeout=0.1)
+            except queue.Empty:
+                if self.proc.poll() is not None and self.queue.empty():
+                    break
+                continue
+            self.seen.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"{text!r} not printed by {self.name}; it printed:\n" + "\n".join(self.seen))
+
+    def drain(self) -> list[str]:
+        """Every line read so far (after the process ended: all it printed)."""
+        time.sleep(0.1)
+        while not self.queue.empty():
+            self.seen.append(self.queue.get())
+        return self.seen
+
+
 class WebRun:
     """`normbot run ... --channel web --web-port 0` in a process; `url` is the page it prints."""
 
@@ -64,39 +104,23 @@ class WebRun:
             assert self.proc.stdin is not None
             self.proc.stdin.write(stdin)
             self.proc.stdin.flush()
-        self.lines: queue.Queue[str] = queue.Queue()
-        self.output: list[str] = []
-        threading.Thread(target=self._pump, daemon=True).start()
+        self.lines = Lines(self.proc, "normbot run")
         line = self.expect("answer on the web page:", timeout_s)
         self.url = re.search(r"(http://\S+)", line).group(1)  # type: ignore[union-attr]
         self.base = self.url.split("?")[0].rstrip("/")
 
-    def _pump(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.put(line.rstrip("\n"))
+    @property
+    def output(self) -> list[str]:
+        return self.lines.seen
 
     def expect(self, text: str, timeout_s: float = 60.0) -> str:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            try:
-                line = self.lines.get(timeout=0.1)
-            except queue.Empty:
-                if self.proc.poll() is not None and self.lines.empty():
-                    break
-                continue
-            self.output.append(line)
-            if text in line:
-                return line
-        raise AssertionError(f"{text!r} not printed by normbot run; it printed:\n" + "\n".join(self.output))
+        return self.lines.expect(text, timeout_s)
 
     def interrupt(self, timeout_s: float = 60.0) -> int:
         """Ctrl-C, as at a terminal; the exit status (130: interrupted, saved first)."""
         self.proc.send_signal(signal.SIGINT)
         code = self.proc.wait(timeout=timeout_s)
-        time.sleep(0.1)
-        while not self.lines.empty():
-            self.output.append(self.lines.get())
+        self.lines.drain()
         return code
 
     def stop(self) -> None:
