@@ -1,5 +1,6 @@
 """The web channel in a real browser: headless Chromium (Debian's `chromium` and `chromium-driver`,
-driven by Selenium; nothing is downloaded) answers `normbot run --channel web` by clicking and typing.
+driven by Selenium; nothing is downloaded) answers `normbot run --channel web` by clicking and
+typing, through a reload and a second page that sees the first page's answer.
 
 Skips without a browser; under CI=true it must run (.ci/run installs both packages). Screenshots
 go to build/test-artefacts/; with NORMBOT_DOCS_SCREENSHOTS=1 also to docs/images/ (committed).
@@ -102,7 +103,20 @@ def test_a_whole_place_answered_in_the_browser(browser: Any, tmp_path: Path) -> 
                  "the page's hint for the typed name")
         browser.find_element("css selector", "#nameform button.send").click()
         question(browser, "So this is a kitchen, right?")
+        browser.refresh()  # a reload mid-question: the same question, still open
+        question(browser, "So this is a kitchen, right?")
+        first = browser.current_window_handle
+        browser.switch_to.new_window("tab")  # a second page
+        browser.get(run.url)
+        question(browser, "So this is a kitchen, right?")
+        second = browser.current_window_handle
+        browser.switch_to.window(first)
         click(browser, "Yes")
+        browser.switch_to.window(second)  # the other page says it was answered elsewhere
+        wait_for(lambda: "Answered on another page" in browser.find_element("id", "answered").text, 10,
+                 "the second page to show the answer")
+        browser.close()
+        browser.switch_to.window(first)
         replies = ["Yes", "No", "Don't know"]
         asked = []
         for reply in replies:  # the three norm questions of the place
