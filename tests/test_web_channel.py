@@ -327,3 +327,102 @@ def test_the_page_ships_with_the_package() -> None:
     assert files == ["app.js", "index.html", "style.css"]
     assert all(any(fnmatch.fnmatch(f, g) for g in globs) for f in files)
     assert all("==" in r for r in meta["project"]["optional-dependencies"]["web"])
+
+
+def test_a_stream_that_never_starts_leaves_no_page_behind(web: WebChannel) -> None:
+    """HEAD /api/events (a link checker, a proxy) opens no stream: nothing stays subscribed."""
+    for _ in range(3):
+        assert httpx.head(base(web) + "/api/events").status_code == 200
+    page = Events(web)
+    wait_for(lambda: web.view.watchers == 1, 5, "the one real page")
+    page.close()
+    wait_for(lambda: web.view.watchers == 0, 5, "no page")
+
+
+def test_a_page_that_stops_reading_holds_one_entry_per_part() -> None:
+    """A phone whose screen locked keeps its stream open but reads nothing: what waits for it
+    is the set of parts changed, not every change, and the parts changed before the end still
+    come before the end."""
+    import asyncio
+
+    from dialogue.web.view import LiveView
+
+    async def scenario() -> tuple[int, list[str] | None, list[str] | None]:
+        view = LiveView()
+        page = view.subscribe(asyncio.get_running_loop())
+        for k in range(1000):
+            view.set("status", {"text": f"step {k}"})
+            view.log("robot", f"line {k}")
+        view.set("session", {"state": "ended"})
+        view.close()
+        await asyncio.sleep(0)  # the notes land on the loop
+        pending = len(page._pending)
+        return pending, await page.changed(), await page.changed()
+
+    pending, first, last = asyncio.run(scenario())
+    assert pending == 3 and first == ["status", "log", "session"] and last is None
+
+
+def test_the_newest_question_stays_on_the_page_whichever_thread_publishes_last(web: WebChannel) -> None:
+    """The answer's thread may publish the answered question after the agent opened the next one:
+    the page keeps the open one."""
+    q1 = web.board.open("Am I allowed to walk around here?")
+    assert web.board.submit(q1.id, "yes", "page").accepted
+    q2 = web.board.open("Do I have to stay quiet here?")
+    web._show_question(q1)  # the late publication of q1's answer
+    shown = httpx.get(base(web) + "/api/state").json()["question"]
+    assert shown["id"] == q2.id and shown["open"]
+
+
+def test_any_loopback_host_name_is_let_in_and_the_page_may_not_be_framed(web: WebChannel) -> None:
+    for host in (f"localhost:{web.port}", f"127.0.0.2:{web.port}", f"LOCALHOST:{web.port}"):
+        assert httpx.get(base(web) + "/api/state", headers={"host": host}).status_code == 200, host
+    page = httpx.get(base(web) + "/")
+    assert page.headers["x-frame-options"] == "DENY"
+    assert "frame-ancestors 'none'" in page.headers["content-security-policy"]
+    assert page.headers["referrer-policy"] == "no-referrer"  # the token is not handed on
+
+
+def test_an_oversized_answer_is_refused_unread(web: WebChannel) -> None:
+    from dialogue.web.app import MAX_BODY
+
+    asking = Asking(web.ask_about, "Am I allowed to walk around here?", WALK)
+    q = open_question(web)
+    big = httpx.post(base(web) + "/api/answer", json={"id": q["id"], "reply": "yes", "pad": "x" * MAX_BODY})
+    assert big.status_code == 413
+    assert web.board.current is not None and web.board.current.by is None  # still open
+    assert post(web, q["id"], "no").status_code == 200
+    assert asking.join() == "no"
+
+
+def test_a_websocket_is_refused_before_the_app() -> None:
+    import asyncio
+
+    from dialogue.web.app import Guard
+
+    reached: list[dict[str, Any]] = []
+    sent: list[dict[str, Any]] = []
+
+    async def app(scope: Any, receive: Any, send: Any) -> None:
+        reached.append(scope)
+
+    async def send(message: dict[str, Any]) -> None:
+        sent.append(message)
+
+    async def receive() -> dict[str, Any]:
+        return {"type": "websocket.connect"}
+
+    scope = {"type": "websocket", "path": "/api/events", "headers": [], "query_string": b""}
+    asyncio.run(Guard(app, token="t", loopback=False)(scope, receive, send))
+    assert not reached and sent == [{"type": "websocket.close", "code": 1008}]
+
+
+def test_served_on_every_address_the_printed_one_is_on_the_default_route(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Debian resolves the host name to 127.0.1.1: the address a phone opens comes from the route."""
+    from dialogue.web import server
+
+    monkeypatch.setattr(server, "address_towards", lambda peer: "192.168.1.5")
+    monkeypatch.setattr(server.socket, "getaddrinfo", lambda *a, **k: [(2, 1, 6, "", ("127.0.1.1", 0))])
+    assert server.local_addresses() == ["192.168.1.5"]
+    monkeypatch.setattr(server, "address_towards", lambda peer: None)  # no network at all
+    assert server.local_addresses() == []

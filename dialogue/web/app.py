@@ -8,12 +8,15 @@
     GET  /api/frame      the latest camera frame (JPEG, or PNG without OpenCV)
     GET  /api/label      ?text=...: the place name as the robot would file it, and a known one it is
                          close to ("bath room" -> bathroom), the terminal's near-duplicate check
-    POST /api/answer     {"id", "reply", "client"}: an answer to the open question (JSON only)
+    POST /api/answer     {"id", "reply", "client"}: an answer to the open question (JSON only, MAX_BODY bytes at most)
 
 `Guard`, a plain ASGI middleware, runs before every route: on a loopback address the Host
 header must name the loopback (a DNS-rebinding page cannot reach the app); with a token every
 request must carry it (query `token`, header `X-Normbot-Token`, or the cookie the page sets),
-else 403; a POST must be JSON from the page's own origin (no cross-site form can answer).
+else 403; a POST must be JSON from the page's own origin (no cross-site form can answer); a
+WebSocket is refused (the app has none). The answer route reads at most MAX_BODY bytes. The page
+may not be framed by another site (no click-jacking of the Yes button) and sends no Referer (the
+token stays here).
 Built by `build_app` from its state, no globals (after encode/starlette's own examples).
 """
 
@@ -30,10 +33,21 @@ from normbot.errors import DialogueError
 
 from ..labels import find_near_duplicate, normalise_label
 from .board import ACCEPTED, AnswerBoard, check_reply
+from .server import is_loopback
 from .view import LiveView
 
-LOOPBACK_HOSTS = frozenset({"127.0.0.1", "localhost", "::1", "[::1]"})
 TOKEN_HEADER = "x-normbot-token"
+#: The largest answer body taken (an answer is a few dozen bytes; MAX_REPLY characters at most).
+MAX_BODY = 4096
+#: Sent with the page: no other site may frame it, it loads nothing from elsewhere, no Referer.
+PAGE_HEADERS = {
+    "Cache-Control": "no-store",
+    "Content-Security-Policy": ("default-src 'self'; img-src 'self' data:; frame-ancestors 'none'; "
+                                "base-uri 'none'; form-action 'none'"),
+    "X-Frame-Options": "DENY",
+    "Referrer-Policy": "no-referrer",
+    "X-Content-Type-Options": "nosniff",
+}
 
 ASGIApp = Callable[[dict, Callable[[], Awaitable[dict]], Callable[[dict], Awaitable[None]]], Awaitable[None]]
 
@@ -53,12 +67,15 @@ class Guard:
         self.app, self.token, self.loopback = app, token, loopback
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        if scope["type"] == "websocket":  # none is served: refused before any check could be missed
+            await send({"type": "websocket.close", "code": 1008})
+            return
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        headers = {k.decode("latin-1"): v.decode("latin-1") for k, v in scope["headers"]}
-        host = headers.get("host", "")
-        if self.loopback and _hostname(host) not in LOOPBACK_HOSTS:
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
+        host = headers.get("host", "").lower()
+        if self.loopback and not is_loopback(_hostname(host)):
             await _plain(send, 400, f"400 Bad Request: host {host!r} is not this machine's loopback address\n")
             return
         if self.token is not None and not self._carries_token(scope, headers):
@@ -69,7 +86,7 @@ class Guard:
                 await _plain(send, 415, "415 Unsupported Media Type: send JSON\n")
                 return
             origin = headers.get("origin")
-            if origin is not None and origin.split("://", 1)[-1] != host:
+            if origin is not None and origin.lower().split("://", 1)[-1] != host:
                 await _plain(send, 403, f"403 Forbidden: a page from {origin} may not answer here\n")
                 return
         await self.app(scope, receive, send)
@@ -121,7 +138,7 @@ def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, l
     no_store = {"Cache-Control": "no-store"}
 
     async def page(request: Request) -> Response:
-        response = HTMLResponse(static.joinpath("index.html").read_text(encoding="utf-8"), headers=no_store)
+        response = HTMLResponse(static.joinpath("index.html").read_text(encoding="utf-8"), headers=PAGE_HEADERS)
         given = request.query_params.get("token")
         if token is not None and given and secrets.compare_digest(given.encode(), token.encode()):
             response.set_cookie(cookie_name(request.scope["server"][1]), token, httponly=True, samesite="strict")
@@ -131,9 +148,10 @@ def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, l
         return JSONResponse(view.snapshot(), headers=no_store)
 
     async def events(request: Request) -> Response:
-        subscriber = view.subscribe(asyncio.get_running_loop())  # before the snapshot: nothing is missed
-
         async def stream() -> Any:
+            # subscribed here, not in the handler: a stream that never starts (HEAD, a client gone
+            # at once) leaves nothing behind; and before the snapshot, so nothing is missed
+            subscriber = view.subscribe(asyncio.get_running_loop())
             try:
                 for part, data in view.snapshot().items():
                     yield {"data": json.dumps({"part": part, "data": data})}
@@ -168,8 +186,14 @@ def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, l
                              "error": None})
 
     async def answer(request: Request) -> Response:
+        raw = b""
+        async for chunk in request.stream():  # read up to MAX_BODY, whatever Content-Length says
+            raw += chunk
+            if len(raw) > MAX_BODY:
+                return JSONResponse({"status": "invalid", "error": f"the body is over {MAX_BODY} bytes"},
+                                    status_code=413)
         try:
-            body = await request.json()
+            body = json.loads(raw)
         except ValueError:
             return JSONResponse({"status": "invalid", "error": "the body is not JSON"}, status_code=400)
         if not isinstance(body, dict) or not isinstance(body.get("id"), str):

@@ -48,6 +48,7 @@ class Keyboard:
         self._thread: threading.Thread | None = None
 
     def start(self) -> None:
+        """Start reading the stream on a daemon thread (it may block in readline at exit)."""
         if self._thread is None:
             self._thread = threading.Thread(target=self._read, name="normbot-keyboard", daemon=True)
             self._thread.start()
@@ -140,6 +141,7 @@ class WebChannel:
         self._server: WebServer | None = None
         self._port = port
         self._labels: list[str] = []  # the known place names, as of the open question
+        self._showing = threading.Lock()  # one question published at a time (see _show_question)
         self.board.listeners.append(self._show_question)
 
     # -- connection ---------------------------------------------------------------------------
@@ -163,6 +165,7 @@ class WebChannel:
 
     @property
     def port(self) -> int:
+        """The port served (the one picked when 0 was asked)."""
         if self._server is None:
             raise DialogueError("the web channel is not started: call start() first")
         return self._server.port
@@ -218,6 +221,7 @@ class WebChannel:
         self.inner.say(text)
 
     def ask(self, text: str) -> str:
+        """Ask `text`, about nothing in particular (a free reply)."""
         return self.ask_about(text, None)
 
     def ask_about(self, text: str, about: Topic | None) -> str:
@@ -261,6 +265,7 @@ class WebChannel:
         self.refresh_table()
 
     def refresh_table(self) -> None:
+        """Show the KB's norm table as it is now."""
         if self.kb is not None:
             self.view.set("table", table_view(self.kb))
 
@@ -286,8 +291,17 @@ class WebChannel:
         self.view.set("curve", {"points": list(points)})
 
     def _show_question(self, question: OpenQuestion) -> None:
-        # called on the server's thread too (an answer came): the labels were read when asked
-        self.view.set("question", {**question.as_dict(), "labels": self._labels})
+        """Publish `question` on the page, unless a newer one is on the board already.
+
+        Called after each change, outside the board's lock, from whichever thread made it: the
+        agent's (a new question) or the server's or the keyboard's (an answer). The agent may open
+        the next question before the answer's thread publishes the answer; without this check
+        the answered question would cover the open one and the page would wait for nothing."""
+        with self._showing:
+            current = self.board.current
+            if current is not None and current.id != question.id:
+                return  # stale: the newer question is (or is about to be) shown by its own call
+            self.view.set("question", {**question.as_dict(), "labels": self._labels})
 
 
 def _stdout_write(text: str) -> None:

@@ -65,14 +65,25 @@ def bind(host: str, port: int) -> socket.socket:
     return sock
 
 
+#: Any address off this machine's networks: the route to it is the default route (nothing is sent).
+DEFAULT_ROUTE_PROBE = "192.0.2.1"
+
+
 def local_addresses() -> list[str]:
-    """This machine's IPv4 addresses other than the loopback, as its host name resolves them
-    (for the addresses printed when serving on 0.0.0.0); no packet is sent."""
+    """This machine's IPv4 addresses other than the loopback (for the addresses printed when
+    serving on 0.0.0.0): the one on the default route first, then those its host name resolves
+    to. Both are needed: Debian maps the host name to 127.0.1.1, so the name alone often gives
+    none a phone could open. No packet is sent."""
+    found: list[str] = []
+    routed = address_towards(DEFAULT_ROUTE_PROBE)
+    if routed is not None:
+        found.append(routed)
     try:
-        found = {info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)}
-    except socket.gaierror:
-        return []
-    return sorted(a for a in found if not is_loopback(a))
+        named = {info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)}
+    except (socket.gaierror, UnicodeError):
+        named = set()
+    found += sorted(named - set(found))
+    return [a for a in found if not is_loopback(a) and not is_wildcard(a)]
 
 
 def address_towards(peer: str) -> str | None:

@@ -29,32 +29,43 @@ FRAME_WIDTH = 480
 
 
 class Subscriber:
-    """One page's event stream: part names queued from any thread, read on the server's loop."""
+    """One page's event stream: part names noted from any thread, read on the server's loop.
+
+    What is pending is a set of part names, not a queue of every change: a page that stops
+    reading (a phone whose screen locked) holds at most one entry per part, however long the
+    session runs."""
 
     def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
         self.loop = loop
-        self.queue: asyncio.Queue[str | None] = asyncio.Queue()
+        self._pending: dict[str, None] = {}  # changed parts, in the order they first changed
+        self._closed = False
+        self._wake = asyncio.Event()
 
     def notify(self, part: str | None) -> None:
-        """Queue `part` (None: the view closed) from any thread."""
+        """Note that `part` changed (None: the view closed), from any thread."""
         try:
-            self.loop.call_soon_threadsafe(self.queue.put_nowait, part)
+            self.loop.call_soon_threadsafe(self._note, part)
         except RuntimeError:  # the server's loop is gone: nobody to tell
             pass
 
+    def _note(self, part: str | None) -> None:  # on the loop
+        if part is None:
+            self._closed = True
+        else:
+            self._pending[part] = None
+        self._wake.set()
+
     async def changed(self) -> list[str] | None:
-        """The parts changed since the last call, in order and each once; None when closed."""
-        first = await self.queue.get()
-        names: list[str] = []
-        part: str | None = first
-        while True:
-            if part is None:
-                return None
-            if part not in names:
-                names.append(part)
-            if self.queue.empty():
-                return names
-            part = self.queue.get_nowait()
+        """The parts changed since the last call, in order and each once; None once closed
+        (after the parts that changed before it closed)."""
+        while not self._pending and not self._closed:
+            self._wake.clear()
+            await self._wake.wait()
+        if not self._pending:
+            return None
+        names = list(self._pending)
+        self._pending.clear()
+        return names
 
 
 class LiveView:
@@ -82,6 +93,7 @@ class LiveView:
             s.notify(part)
 
     def get(self, part: str) -> Any:
+        """The current value of `part`."""
         with self._lock:
             return self._parts[part]
 
@@ -91,10 +103,13 @@ class LiveView:
             return dict(self._parts)
 
     def log(self, who: str, text: str, **fields: Any) -> None:
-        """Append a dialogue line ({who, text, ...}), keeping the last LOG_LINES."""
+        """Append a dialogue line ({who, text, ...}), keeping the last LOG_LINES (atomic: two
+        threads logging at once lose neither line)."""
         with self._lock:
-            lines = [*self._parts["log"], {"who": who, "text": text, **fields}][-LOG_LINES:]
-        self.set("log", lines)
+            lines = self._parts["log"] = [*self._parts["log"], {"who": who, "text": text, **fields}][-LOG_LINES:]
+            subscribers = list(self._subscribers)
+        for s in subscribers:
+            s.notify("log")
 
     # -- the camera frame ----------------------------------------------------------------
     def set_frame(self, image: "np.ndarray") -> None:
@@ -125,6 +140,7 @@ class LiveView:
 
     # -- pages ---------------------------------------------------------------------------
     def subscribe(self, loop: asyncio.AbstractEventLoop) -> Subscriber:
+        """A new page's stream, woken on `loop` by every change (at once closed, after `close`)."""
         subscriber = Subscriber(loop)
         with self._lock:
             self._subscribers.add(subscriber)
@@ -134,6 +150,7 @@ class LiveView:
         return subscriber
 
     def unsubscribe(self, subscriber: Subscriber) -> None:
+        """Forget a page's stream (it ended or its page went)."""
         with self._lock:
             self._subscribers.discard(subscriber)
 
