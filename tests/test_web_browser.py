@@ -18,7 +18,6 @@ import pytest
 
 from run_helpers import ROOT, WebRun, tour, wait_for
 
-pytest.importorskip("cv2")
 ARTEFACTS = ROOT / "build" / "test-artefacts"
 DOCS_IMAGES = ROOT / "docs" / "images"
 CHROMIUM = ("chromium", "chromium-browser")
@@ -33,6 +32,10 @@ def _missing(why: str) -> None:
 
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
+    try:
+        import cv2  # noqa: F401  (the tour's photos are written with it)
+    except ImportError:
+        _missing("OpenCV is not installed (pip install -e '.[vision]')")
     try:
         from selenium import webdriver
         from selenium.webdriver.chrome.service import Service
