@@ -60,14 +60,17 @@ class WebView:
         channel.watch_kb(kb)
 
     def perceived(self, report: VisitReport) -> None:
+        """The place as perceived (before its label is confirmed)."""
         self.channel.show_location(location_view(report))
 
     def decided(self, report: VisitReport) -> None:
+        """The place's six decisions with their reasons (the norm table refreshes with them)."""
         self.channel.show_location(location_view(report))
         items = [{"action": a, **d.to_dict()} for a, d in report.decisions.items()]
         self.channel.show_decisions({"location": report.id, "context": report.label, "items": items})
 
     def reported(self, report: VisitReport) -> None:
+        """The place is done: one more point of the learning curve."""
         self.curve.append(curve_point(report, self.kb))
         self.channel.show_curve(self.curve)
         self.channel.show_status(f"done at {report.id}")
@@ -101,11 +104,13 @@ class FrameTap:
         return getattr(self._robot, name)
 
     def capture(self, duration_s: float, fps: float, sweep: bool = True) -> list:
+        """The robot's capture; the page says the robot is looking and shows what it saw."""
         if self._status is not None:
             self._status(f"looking around ({duration_s:g} s{' head sweep' if sweep else ''})")
         return self._shown(self._robot.capture(duration_s, fps, sweep=sweep))
 
     def watch(self, duration_s: float, *args: Any, **kwargs: Any) -> list:
+        """The robot's watch (a capture without the sweep), shown on the page as capture is."""
         return self._shown(self._robot.watch(duration_s, *args, **kwargs))
 
     def _shown(self, frames: Sequence[Any]) -> list:
