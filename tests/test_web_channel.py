@@ -273,6 +273,7 @@ def test_the_place_name_check_and_the_camera_frame(web: WebChannel) -> None:
     frame = httpx.get(base(web) + "/api/frame")
     assert frame.status_code == 200 and frame.headers["content-type"] in ("image/jpeg", "image/png")
     assert frame.headers["x-frame-version"] == "1"
+    assert frame.headers["cache-control"] == "no-store"  # the next session's frame 1 is another picture
 
 
 def test_a_port_in_use_is_a_clear_error() -> None:

@@ -172,8 +172,9 @@ def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, l
         if latest is None:
             return Response(status_code=404, headers=no_store)
         version, data, media = latest
-        return Response(data, media_type=media, headers={"Cache-Control": "private, max-age=3600",
-                                                         "X-Frame-Version": str(version)})
+        # not cached: versions count from 1 again in the next session on the same port, and the
+        # page asks only when the version changes anyway
+        return Response(data, media_type=media, headers={**no_store, "X-Frame-Version": str(version)})
 
     async def label(request: Request) -> Response:
         text = request.query_params.get("text", "")
