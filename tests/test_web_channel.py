@@ -427,3 +427,25 @@ def test_served_on_every_address_the_printed_one_is_on_the_default_route(monkeyp
     assert server.local_addresses() == ["192.168.1.5"]
     monkeypatch.setattr(server, "address_towards", lambda peer: None)  # no network at all
     assert server.local_addresses() == []
+
+
+def test_the_question_is_on_the_page_while_the_robot_still_says_it() -> None:
+    """Pepper takes seconds to say a question: the tablet shows it from the start, and a tap
+    meanwhile is the answer."""
+    class Slow:
+        def __init__(self) -> None:
+            self.speaking, self.done = threading.Event(), threading.Event()
+
+        def say(self, text: str) -> None:
+            self.speaking.set()
+            assert self.done.wait(10)
+
+    voice = Slow()
+    with WebChannel(voice, port=0, keyboard=False, write=lambda text: None) as web:
+        asking = Asking(web.ask_about, "Am I allowed to walk around here?", WALK)
+        assert voice.speaking.wait(10)
+        q = open_question(web)  # still speaking
+        assert q["text"] == "Am I allowed to walk around here?"
+        assert post(web, q["id"], "yes").status_code == 200
+        voice.done.set()
+        assert asking.join() == "yes"

@@ -225,7 +225,10 @@ class WebChannel:
         return self.ask_about(text, None)
 
     def ask_about(self, text: str, about: Topic | None) -> str:
-        """Say the question, put it on the page, return the first answer from the page or the keyboard."""
+        """Put the question on the page and say it, return the first answer from the page or the keyboard.
+
+        On the page first: Pepper takes seconds to say a question, and the tablet should not show
+        the last one meanwhile (a tap while it speaks counts)."""
         if self._server is None:
             self.start()
         self.refresh_table()
@@ -235,8 +238,8 @@ class WebChannel:
         if isinstance(about, Question) and place and place.get("label") != about.context:
             self.view.set("location", {**place, "label": about.context})  # the place's name is settled
         self.view.log("robot", text)
-        self.inner.say(text)
         question = self.board.open(text, question_kind(about), topic_view(about))
+        self.inner.say(text)
         if self.keyboard is not None:
             self.write("> ")
         answered = self.board.wait(question.id)
