@@ -120,3 +120,10 @@ def test_speech_and_the_web_channel_are_refused_together(tmp_path: Path) -> None
                           timeout=60)
     assert done.returncode == 2 and "--speech and --channel web" in done.stderr
     assert time.monotonic() - started < 30 and not (tmp_path / "s").exists()
+
+
+def test_web_options_without_the_web_channel_are_refused(tmp_path: Path) -> None:
+    """--web-host alone would serve nothing: a forgotten --channel web is said, not ignored."""
+    done = subprocess.run([sys.executable, "-m", "agent.cli", "run", "--robot", "sim", "--web-host", "0.0.0.0",
+                           "--state", str(tmp_path / "s")], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert done.returncode == 2 and "add --channel web" in done.stderr and not (tmp_path / "s").exists()

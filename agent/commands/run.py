@@ -7,6 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
+#: Where --channel web serves the page unless told otherwise: this machine only.
+WEB_HOST, WEB_PORT = "127.0.0.1", 8080
 DEFAULT_BEHAVIOUR = [{"speak": "Hello! I am Pepper."}, {"listen": 3}, {"watch": 2}, {"walk": [0.5, 0.0, 0.0]}]
 
 
@@ -58,6 +60,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.channel == "web" and args.speech:
         print("normbot: error: --speech and --channel web do not go together yet: answer on the page "
               "(or at the keyboard), or drop --channel web to answer by voice", file=sys.stderr)
+        return 2
+    if args.channel != "web" and (args.web_host != WEB_HOST or args.web_port != WEB_PORT):
+        print("normbot: error: --web-host and --web-port are for the web page: add --channel web", file=sys.stderr)
         return 2
     if args.budget < 0 or args.clip <= 0 or args.fps <= 0:
         print("normbot: error: --budget must be >= 0, --clip and --fps > 0", file=sys.stderr)
@@ -214,11 +219,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="where you answer: terminal (the keyboard) or web (a page on a phone, a laptop or "
                    "Pepper's tablet, beside the keyboard: the first answer counts; the page also shows the camera, "
                    "the decisions, the norm table and the learning curve). Default %(default)s; docs/web.md")
-    p.add_argument("--web-host", default="127.0.0.1", metavar="ADDR",
+    p.add_argument("--web-host", default=WEB_HOST, metavar="ADDR",
                    help="web: the address to serve the page on (default %(default)s: this machine only; 0.0.0.0 "
                    "or this machine's address on the robot's network for a phone or Pepper's tablet; any address "
                    "but the loopback needs the session's token, printed in the page's address)")
-    p.add_argument("--web-port", type=int, default=8080, metavar="PORT",
+    p.add_argument("--web-port", type=int, default=WEB_PORT, metavar="PORT",
                    help="web: the port (default %(default)s; 0 picks a free one)")
     p.add_argument("--images", type=Path, metavar="DIR",
                    help="sim: a folder whose sub-folders are the places to visit, in order (else you are asked)")
