@@ -146,3 +146,54 @@ def test_sim_pepper_records_what_its_tablet_shows(tmp_path: Any) -> None:
     tablet = [(e["method"], e["args"]) for e in log if e["service"] == "ALTabletService"]
     assert tablet == [("showWebview", {"url": "http://127.0.0.1:8080/?token=abc"}), ("hideWebview", {})]
     assert [e["method"] for e in robot.actions_log if e["action"] == "tablet"] == ["showWebview", "hideWebview"]
+
+
+def test_on_pepper_a_spoken_answer_races_the_page_and_the_keyboard() -> None:
+    """`normbot run --robot pepper --speech --channel web`: Pepper listens after each yes/no
+    question while the page is open; whichever is first counts, and an answer on the page stops
+    the listening at once (the robot does not hear its next question as an answer)."""
+    import threading
+    import time
+
+    pytest.importorskip("qi")
+    pytest.importorskip("starlette")
+    httpx = pytest.importorskip("httpx")
+    from agent.robots.naoqi_sim import SimPepperServer
+    from agent.robots.pepper import PepperRobot
+    from agent.robots.pepper_channel import PepperChannel
+    from dialogue import Question
+    from dialogue.web import WebChannel
+
+    walk, watch = Question("kitchen", "walk", "P"), Question("kitchen", "watch", "P")
+    written: list[str] = []
+    with SimPepperServer(listen_url="tcp://127.0.0.1:0", time_scale=0.0) as server:
+        robot = PepperRobot(server.url, connect_timeout_s=5.0)
+        robot.setup()
+        try:
+            pepper = PepperChannel(robot, speech=True, timeout_s=5.0, print_fn=lambda text: None)
+            with WebChannel(pepper, port=0, keyboard=False, listen=pepper.listen, write=written.append) as web:
+                state = f"http://127.0.0.1:{web.port}/api/state"
+                server.hear("no")  # kept until the robot listens
+                assert web.ask_about(walk.text, walk) == "no"
+                assert httpx.get(state).json()["question"]["answered"]["by"] == "speech"
+                assert "(answered aloud: no)\n" in written
+                replies: list[str] = []
+                asking = threading.Thread(target=lambda: replies.append(web.ask_about(watch.text, watch)))
+                asking.start()
+                q = None
+                deadline = time.monotonic() + 10
+                while q is None and time.monotonic() < deadline:
+                    shown = httpx.get(state).json()["question"]
+                    q = shown if shown["open"] and shown["text"] == watch.text else None
+                assert q is not None
+                time.sleep(0.3)  # listening now
+                tapped = time.monotonic()
+                assert httpx.post(f"http://127.0.0.1:{web.port}/api/answer",
+                                  json={"id": q["id"], "reply": "yes"}).status_code == 200
+                asking.join(10)
+                assert replies == ["yes"] and time.monotonic() - tapped < 2.0  # not the 5 s timeout
+            asr = [e["method"] for e in server.log if e["service"] == "ALSpeechRecognition"
+                   and e["method"] in ("subscribe", "unsubscribe")]
+            assert asr == ["subscribe", "unsubscribe"] * 2  # never left listening
+        finally:
+            robot.close()

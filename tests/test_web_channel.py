@@ -449,3 +449,30 @@ def test_the_question_is_on_the_page_while_the_robot_still_says_it() -> None:
         assert post(web, q["id"], "yes").status_code == 200
         voice.done.set()
         assert asking.join() == "yes"
+
+
+def test_a_listener_answers_yes_no_questions_only_and_a_lost_robot_ends_the_wait() -> None:
+    from dialogue.questions import SceneTurn
+    from normbot.errors import RobotConnectionError
+
+    calls: list[bool] = []
+
+    def listen(stop: threading.Event) -> str | None:
+        calls.append(stop.is_set())
+        return "yes"
+
+    with WebChannel(ScriptedChannel(), port=0, keyboard=False, listen=listen, write=lambda text: None) as web:
+        assert web.ask_about("Am I allowed to walk around here?", WALK) == "yes"
+        first = web.board.current
+        assert first is not None and first.by == "speech"
+        asking = Asking(web.ask_about, "What is this place called?", SceneTurn("name"))
+        q = open_question(web, not_id=first.id)
+        assert post(web, q["id"], "kitchen").status_code == 200
+        assert asking.join() == "kitchen" and calls == [False]  # a name is never listened for
+
+    def lost(stop: threading.Event) -> str | None:
+        raise RobotConnectionError("lost the connection to Pepper while listening")
+
+    with WebChannel(ScriptedChannel(), port=0, keyboard=False, listen=lost, write=lambda text: None) as web:
+        with pytest.raises(RobotConnectionError):
+            web.ask_about("Am I allowed to walk around here?", WALK)

@@ -7,7 +7,6 @@ import json
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -113,13 +112,20 @@ def test_a_port_in_use_fails_before_the_robot_moves(tmp_path: Path) -> None:
     assert not (tmp_path / "s").exists()  # nothing was started
 
 
-def test_speech_and_the_web_channel_are_refused_together(tmp_path: Path) -> None:
-    started = time.monotonic()
-    done = subprocess.run([sys.executable, "-m", "agent.cli", "run", "--robot", "pepper", "--speech", "--channel",
-                           "web", "--state", str(tmp_path / "s")], capture_output=True, text=True, cwd=ROOT,
-                          timeout=60)
-    assert done.returncode == 2 and "--speech and --channel web" in done.stderr
-    assert time.monotonic() - started < 30 and not (tmp_path / "s").exists()
+def test_speech_and_the_web_channel_go_together(tmp_path: Path) -> None:
+    """--speech with --channel web is taken (a spoken answer races the page: test_web_agent);
+    with no robot there it fails as any Pepper session does (exit 2, what to do), not refused."""
+    done = subprocess.run([sys.executable, "-m", "agent.cli", "run", *EXTRACTOR, "--robot", "pepper", "--speech",
+                           "--channel", "web", "--web-port", "0", "--qi-url", f"tcp://127.0.0.1:{_free_port()}",
+                           "--state", str(tmp_path / "s")], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == 2 and "cannot connect to Pepper" in done.stderr, done.stderr
+    assert "answer on the web page" in done.stdout and "Traceback" not in done.stderr
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
 
 
 def test_web_options_without_the_web_channel_are_refused(tmp_path: Path) -> None:

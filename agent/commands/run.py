@@ -57,10 +57,6 @@ def _run(args: argparse.Namespace) -> int:
     from agent.state import StateDir
     from normbot.errors import PerceptionError
 
-    if args.channel == "web" and args.speech:
-        print("normbot: error: --speech and --channel web do not go together yet: answer on the page "
-              "(or at the keyboard), or drop --channel web to answer by voice", file=sys.stderr)
-        return 2
     if args.channel != "web" and (args.web_host != WEB_HOST or args.web_port != WEB_PORT):
         print("normbot: error: --web-host and --web-port are for the web page: add --channel web", file=sys.stderr)
         return 2
@@ -133,6 +129,8 @@ def _session(args, robot, state, behaviour, tours, sources, thresholds, web=None
         from agent.webview import FrameTap, WebView, show_on_tablet
 
         web.inner, channel, read_line = channel, web, web.read_line
+        if args.speech and args.robot == "pepper":  # a spoken yes or no races the page and the keyboard
+            web.listen = web.inner.listen
         hooks = WebView(web, kb).hooks(**hooks)
         seen_by = FrameTap(robot, web.show_frame, web.show_status)
         if args.robot == "pepper":

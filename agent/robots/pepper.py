@@ -309,11 +309,12 @@ class PepperRobot:
     # -- speech recognition ---------------------------------------------------------------
 
     def recognize(self, vocabulary: Sequence[str], timeout_s: float,
-                  min_confidence: float | None = None) -> str | None:
+                  min_confidence: float | None = None, stop: threading.Event | None = None) -> str | None:
         """The first word of `vocabulary` ALSpeechRecognition hears within `timeout_s`, or None.
 
         setVocabulary (while paused), ALMemory "WordRecognized" subscriber, subscribe, wait,
-        then always unsubscribe and disconnect.
+        then always unsubscribe and disconnect. Setting `stop` (from another thread: the
+        question was answered on the web page) ends the wait within 50 ms, with None.
         """
         threshold = self.min_confidence if min_confidence is None else float(min_confidence)
         words = [str(w) for w in vocabulary]
@@ -336,7 +337,7 @@ class PepperRobot:
         try:
             deadline = time.monotonic() + float(timeout_s)
             while not done.wait(0.05):
-                if time.monotonic() >= deadline:
+                if time.monotonic() >= deadline or (stop is not None and stop.is_set()):
                     break
                 if not self.connected:
                     raise RobotConnectionError(f"lost the connection to Pepper at {self.qi_url} "
@@ -346,7 +347,7 @@ class PepperRobot:
                 self.call("ALSpeechRecognition", "unsubscribe", "normbot")
                 self._guard("WordRecognized.signal.disconnect", subscriber.signal.disconnect,
                             link)
-        return heard[0] if heard else None
+        return heard[0] if heard and not (stop is not None and stop.is_set()) else None
 
 
 def best_word(value: Any, min_confidence: float) -> str | None:

@@ -12,6 +12,7 @@ the robot talked loudly in a kitchen. Without one, `volume` (None: the robot's c
 
 from __future__ import annotations
 
+import threading
 from typing import Callable, Sequence
 
 from .pepper import PepperRobot
@@ -61,6 +62,18 @@ class PepperChannel:
         self.print_fn(f"pepper: {text}")
         self.robot.say(text, volume=self._voice() if self._voice is not None else self.volume)
         self.transcript.append(("robot", text))
+
+    def listen(self, stop: threading.Event | None = None) -> str | None:
+        """A yes/no answer heard within `timeout_s`, or None (nothing heard, or `stop` set).
+
+        The web channel calls it on a thread of its own, beside the page and the keyboard, and
+        sets `stop` when one of them answered first."""
+        heard = self.robot.recognize(self.vocabulary, self.timeout_s, self.min_confidence, stop=stop)
+        if heard is not None:
+            self.transcript.append(("human", heard))
+        elif stop is None or not stop.is_set():
+            self.print_fn(f"(heard nothing in {self.timeout_s:g} s; answer on the page or type it)")
+        return heard
 
     def ask(self, text: str) -> str:
         """Speak the question, then return the human's answer (speech or keyboard)."""

@@ -3,7 +3,8 @@
 Each question is said through the inner channel as before (printed by the terminal channel,
 spoken by Pepper's), put on the page with Yes / No / Don't know buttons or, for a place's name,
 a text field with the known names as suggestions, and answered by whichever comes first: a tap
-on any open page, or a line typed at the keyboard (when standard input is a terminal). The
+on any open page, a line typed at the keyboard (when standard input is a terminal), or a yes or
+no heard (`listen`: Pepper's speech recognition, stopped as soon as another answer came). The
 answer is returned as typed, so the dialogue parses it exactly as a terminal reply; the page
 then shows who answered. The page also shows the robot's latest camera frame, the place's six
 decisions, the norm table and the learning curve (`show_*`, called by the agent).
@@ -20,7 +21,7 @@ import sys
 import threading
 from typing import TYPE_CHECKING, Any, Callable, Sequence, TextIO
 
-from normbot.errors import DialogueError
+from normbot.errors import DialogueError, NormbotError, RobotConnectionError
 
 from ..questions import Question, Topic
 from .board import STALE, AnswerBoard, OpenQuestion
@@ -108,7 +109,8 @@ class Printed:
 
 
 def _where(question: OpenQuestion) -> str:
-    return {"page": "on the page", "keyboard": "at the keyboard"}.get(question.by or "", f"by {question.by}")
+    return {"page": "on the page", "keyboard": "at the keyboard", "speech": "aloud"}.get(question.by or "",
+                                                                                      f"by {question.by}")
 
 
 class WebChannel:
@@ -117,7 +119,10 @@ class WebChannel:
     inner: the channel that says the words (default: printed, as the terminal channel does);
     host, port: where to serve (port 0: a free one); require_token: None = on every address but
     the loopback; kb: the knowledge base whose norm table the page shows (or `watch_kb` later);
-    keyboard: also take typed answers (default: when `stdin` is a terminal).
+    keyboard: also take typed answers (default: when `stdin` is a terminal); listen: also take
+    spoken yes/no answers: `listen(stop)` returns a word heard, or None when nothing was heard or
+    `stop` was set (Pepper's speech recognition, `PepperChannel.listen`), called on a thread of
+    its own after each yes/no question is said; a name is never listened for.
     """
 
     name = "web"
@@ -125,11 +130,11 @@ class WebChannel:
     def __init__(self, inner: Any = None, *, host: str = "127.0.0.1", port: int = 8080,
                  require_token: bool | None = None, kb: "NormKB | None" = None, keyboard: bool | None = None,
                  stdin: TextIO | None = None, write: Callable[[str], None] | None = None,
-                 title: str = "normbot") -> None:
+                 title: str = "normbot", listen: Callable[[threading.Event], str | None] | None = None) -> None:
         self.stdin = stdin if stdin is not None else sys.stdin
         self.write = write or _stdout_write
         self.inner = inner if inner is not None else Printed(self.write)
-        self.host, self.title = host, title
+        self.host, self.title, self.listen = host, title, listen
         self.loopback = is_loopback(host)
         needs = (not self.loopback) if require_token is None else require_token
         self.token: str | None = secrets.token_urlsafe(16) if needs else None
@@ -242,12 +247,36 @@ class WebChannel:
         self.inner.say(text)
         if self.keyboard is not None:
             self.write("> ")
-        answered = self.board.wait(question.id)
+        stop = threading.Event()
+        ear = None
+        if self.listen is not None and question.kind != "name":
+            ear = threading.Thread(target=self._hear, args=(question.id, stop), name="normbot-listen", daemon=True)
+            ear.start()
+        try:
+            answered = self.board.wait(question.id)
+        finally:  # answered (by anyone), Ctrl-C or the end: the robot stops listening before it goes on
+            stop.set()
+            if ear is not None:
+                ear.join(10.0)
         reply = answered.reply or ""
         if answered.by != "keyboard":
             self.write(f"(answered {_where(answered)}: {reply})\n")
         self.view.log("human", reply, by=answered.by)
         return reply
+
+    def _hear(self, question_id: str, stop: threading.Event) -> None:
+        """The listening thread: a word heard answers `question_id` unless someone was first. A
+        lost robot ends the session (the agent's wait raises it); any other failure is said, and
+        the question stays open for the page and the keyboard."""
+        assert self.listen is not None
+        try:
+            word = self.listen(stop)
+            if word:
+                self.board.submit(question_id, word, "speech")
+        except RobotConnectionError as exc:
+            self.board.end_input(exc)
+        except (NormbotError, RuntimeError, OSError) as exc:
+            self.write(f"(speech recognition failed: {exc}; answer on the page or type it)\n")
 
     def set_voice(self, volume: Callable[[], float]) -> None:
         """Hand the agent's speech volume to the inner channel (Pepper's) when it takes one."""

@@ -46,6 +46,7 @@
   function who(answered) {
     if (answered.by === "page") { return answered.client === client ? "You answered" : "Answered on another page"; }
     if (answered.by === "keyboard") { return "Answered at the keyboard"; }
+    if (answered.by === "speech") { return "Answered aloud"; }
     return "Answered by " + answered.by;
   }
   function drawQuestion() {
