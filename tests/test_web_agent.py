@@ -194,6 +194,6 @@ def test_on_pepper_a_spoken_answer_races_the_page_and_the_keyboard() -> None:
                 assert replies == ["yes"] and time.monotonic() - tapped < 2.0  # not the 5 s timeout
             asr = [e["method"] for e in server.log if e["service"] == "ALSpeechRecognition"
                    and e["method"] in ("subscribe", "unsubscribe")]
-            assert asr == ["subscribe", "unsubscribe"] * 2  # never left listening
+            assert asr[:2] == ["subscribe", "unsubscribe"] and asr in (asr[:2], asr[:2] * 2)  # never left listening
         finally:
             robot.close()

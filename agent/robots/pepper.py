@@ -316,6 +316,8 @@ class PepperRobot:
         then always unsubscribe and disconnect. Setting `stop` (from another thread: the
         question was answered on the web page) ends the wait within 50 ms, with None.
         """
+        if stop is not None and stop.is_set():  # answered before the robot began to listen
+            return None
         threshold = self.min_confidence if min_confidence is None else float(min_confidence)
         words = [str(w) for w in vocabulary]
         heard: list[str] = []
