@@ -30,13 +30,16 @@ How a clip is handled (X: [n_frames, dim] raw extractor features):
 
 D: a number given as `distance_threshold` is used as is. `None` (the default) calibrates it
 from the data the robot has, never from labels it has not been told: on the first clip,
-D = r * (mean distance of the clip's frames to its pooled vector), with r = D/spread measured
-on scene15_indoor (shipped with the extractor's statistics; 2.0 without them); once two
-categories are learned, D = beta * (median distance between the prototypes of different learned
-categories), recomputed after each location (beta = `calibration_beta`; by default the value
-shipped with the extractor's statistics, which balanced new- and known-category accuracy on
-simulated scene15_indoor tours, see bench/perception_stats.py). The frames' Agg-Var
-threshold is the first clip's D unless `cluster_threshold` is given.
+D0 = r * (mean distance of the clip's frames to its pooled vector), with r = D/spread measured
+on scene15_indoor (shipped with the extractor's statistics; 2.0 without them); with the
+geometric rule (the default) the next clips, while one category is learned, are tested against
+r_h * RMS(their split-half distance, the learned clips'), r_h = D/half shipped likewise; once
+two categories are learned, D = beta * sqrt(B * that RMS) (geometric) or beta * B (median), B
+the median distance between the prototypes of different learned categories, recomputed after
+each location (beta = `calibration_beta`; by default the value shipped with the extractor's
+statistics, which balanced new- and known-category accuracy on simulated scene15_indoor tours,
+see bench/perception_stats.py). The frames' Agg-Var threshold is D0 unless `cluster_threshold`
+is given.
 """
 
 from __future__ import annotations
@@ -156,6 +159,7 @@ class CBCLPR:
         self.intercept_ = np.zeros(0, dtype=np.float32)
         self.D_ = self._initial_threshold()
         self.beta_ = self._beta()
+        self.half_ratio_ = self._half_ratio()  # fixed here like beta_, so a saved model keeps it
         self.between_ = None  # median distance between prototypes of different categories
         self.half_sq_sum_, self.half_count_ = 0.0, 0  # split-half distances of the learned clips
         self.n_locations_ = 0
@@ -225,9 +229,33 @@ class CBCLPR:
         return self._threshold(self._normalise(self._check(X)))
 
     def _threshold(self, Z: np.ndarray) -> float:
-        if self.distance_threshold is not None or getattr(self, "between_", None) is None:
+        if self.distance_threshold is not None:
             return float(self.D_)
+        if getattr(self, "between_", None) is None:  # one category learned: no between-category scale yet
+            first = self._one_category_threshold(split_half_distance(Z))
+            return float(self.D_) if first is None else max(first, 0.25 * self.D0_)
         return max(self._calibrated(split_half_distance(Z)), 0.25 * self.D0_)
+
+    def _half_ratio(self) -> float | None:
+        """r_h of the one-category rule: D/half shipped for the feature space (the equal-error D
+        of 3-photo clips of scene15_indoor over their median split-half distance), or None."""
+        D, half = self._stat("D"), self._stat("half")
+        return D / half if D is not None and half else None
+
+    def _one_category_threshold(self, half: float | None) -> float | None:
+        """D for a clip of split-half distance `half` while one category is learned (geometric
+        rule): r_h x sqrt((h_clip^2 + h_learned^2) / 2). None (D_ is used) for the median rule,
+        without a shipped r_h, or without a noise scale.
+
+        Why: the first clip's spread (its frames' distance to its pooled vector) grows with the
+        photos a location shows while the D that suits the next clip shrinks, so D = r x spread
+        said "known" far too readily at 5 photos; the split-half distance shrinks with them."""
+        ratio = getattr(self, "half_ratio_", None)
+        typical = self.half_rms_
+        if self.calibration != "geometric" or ratio is None or typical is None or typical <= MIN_SPREAD:
+            return None
+        scale = typical if half is None else float(np.sqrt((half**2 + typical**2) / 2.0))
+        return float(ratio * max(scale, MIN_SPREAD))
 
     def _recalibrate(self) -> None:
         """D from the learned categories (`_calibrated` at the learned clips' typical noise

@@ -42,6 +42,7 @@ def save_model(model: Any, path: str | os.PathLike[str]) -> None:
         "D0": model.D0_,
         "beta": model.beta_,
         "between": model.between_,
+        "half_ratio": getattr(model, "half_ratio_", None),
         "half_sq_sum": model.half_sq_sum_,
         "half_count": model.half_count_,
         "dim": model.dim_,
@@ -113,6 +114,8 @@ def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | N
         model.n_locations_ = int(header["n_locations"])
         # older files: no between-category median kept, so D_ (already calibrated) is used as is
         model.between_ = None if header.get("between") is None else float(header["between"])
+        # older files: no one-category rule, so D_ is used until two categories are learned
+        model.half_ratio_ = None if header.get("half_ratio") is None else float(header["half_ratio"])
         model.half_sq_sum_ = float(header.get("half_sq_sum", 0.0))
         model.half_count_ = int(header.get("half_count", 0))
         model._rng = np.random.default_rng()

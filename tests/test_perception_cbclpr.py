@@ -342,3 +342,45 @@ def test_models_saved_before_the_geometric_rule_keep_their_threshold(tmp_path) -
     probe = rng.normal(3, 1, (12, DIM))
     assert old.calibration == "median" and old.threshold(probe) == model.D_
     assert old.predict(probe) == model.predict(probe)
+
+
+def test_one_category_threshold_follows_the_split_half_distance(tmp_path) -> None:
+    """While one category is learned, the geometric rule's D is r_h x RMS(clip's split-half
+    distance, learned clips' RMS), r_h = D / half shipped for the feature space (not the first
+    clip's spread, which grows with the photos a location shows); the median rule keeps D_; a
+    reload keeps r_h, and a file from before the rule uses D_ as saved."""
+    import json
+
+    from perception.cbclpr import split_half_distance
+    from perception.extractors import DEFAULT_SPACE
+    from perception.normalize import shipped_stats
+
+    stats = shipped_stats(DEFAULT_SPACE)
+    assert stats is not None and "half_pca_l2" in stats
+    rng = np.random.default_rng(8)
+    dim = stats["mean"].shape[0]
+    base = np.abs(rng.normal(size=dim))
+
+    def clip(noise: float) -> np.ndarray:
+        return (base + noise * rng.normal(size=(24, dim))).astype(np.float32)
+
+    model = CBCLPR(extractor=DEFAULT_SPACE, seed=0).learn_many(clip(0.3), "kitchen")
+    ratio = float(stats["D_pca_l2"] / stats["half_pca_l2"])
+    assert model.half_ratio_ == pytest.approx(ratio)
+    clean, noisy = clip(0.1), clip(1.0)
+    h = split_half_distance(model._normalise(clean.astype(np.float64)))
+    expected = ratio * np.sqrt((h**2 + model.half_rms_**2) / 2)
+    assert model.threshold(clean) == pytest.approx(max(expected, 0.25 * model.D0_))
+    assert model.threshold(noisy) > model.threshold(clean)
+    median = CBCLPR(extractor=DEFAULT_SPACE, calibration="median", seed=0).learn_many(clip(0.3), "kitchen")
+    assert median.threshold(clean) == median.threshold(noisy) == median.D_
+    model.save(tmp_path / "m.npz")
+    back = CBCLPR.load(tmp_path / "m.npz")
+    assert back.half_ratio_ == model.half_ratio_ and back.threshold(clean) == model.threshold(clean)
+    with np.load(tmp_path / "m.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["__header__"].tobytes())
+    del header["half_ratio"]
+    arrays["__header__"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "old.npz", **arrays)
+    assert CBCLPR.load(tmp_path / "old.npz").threshold(clean) == model.D_
