@@ -99,3 +99,20 @@ def test_places365_posterior_needs_the_head(tmp_path) -> None:  # type: ignore[n
     assert make_extractor("resnet18_places365", weights=str(headless)).dimension == 512  # pooled: fine
     with pytest.raises(PerceptionError, match="lacks"):
         make_extractor("resnet18_places365", weights=str(headless), features="posterior")
+
+
+@pytest.mark.parametrize("network", ["efficientnet_lite0", "efficientnet_lite1", "efficientnet_lite2"])
+def test_every_lite_feature_space_ships_its_statistics(network: str) -> None:
+    """Each Lite model's three feature spaces ship scene15 statistics with everything the
+    default calibration reads: centre, principal directions, D and split-half (r_h), betas."""
+    from perception.extractors import FEATURES, feature_space
+    from perception.normalize import shipped_stats
+
+    for features in FEATURES:
+        stats = shipped_stats(feature_space(network, features))
+        assert stats is not None, feature_space(network, features)
+        k = 128 if features == "both" else 64
+        assert stats["pca_components"].shape == (k, stats["mean"].shape[0])
+        for key in ("D_pca_l2", "spread_pca_l2", "half_pca_l2", "beta_geometric_pca_l2", "beta_median_pca_l2"):
+            assert 0.3 < float(stats[key]) < 2.0, key
+        assert 1.0 < float(stats["D_pca_l2"] / stats["half_pca_l2"]) < 1.5  # r_h
