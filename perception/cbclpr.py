@@ -214,13 +214,19 @@ class CBCLPR:
         or beta x sqrt(median between-category distance x noise scale) (`geometric`), the
         noise scale being the RMS of the clip's and the learned clips' split-half distances."""
         assert self.between_ is not None
-        if self.calibration == "median":
+        scale = self._noise_scale(half)
+        if self.calibration == "median" or scale is None:  # no noise scale seen: the median rule
             return float(self.beta_ * self.between_)
+        return float(self.beta_ * np.sqrt(self.between_ * scale))
+
+    def _noise_scale(self, half: float | None) -> float | None:
+        """RMS of a clip's split-half distance `half` and the learned clips' RMS (the latter
+        alone when `half` is None); None before any learned clip had a noise scale."""
         typical = self.half_rms_
         if typical is None or typical <= MIN_SPREAD:
-            return float(self.beta_ * self.between_)  # no noise scale seen: the median rule
+            return None
         scale = typical if half is None else float(np.sqrt((half**2 + typical**2) / 2.0))
-        return float(self.beta_ * np.sqrt(self.between_ * max(scale, MIN_SPREAD)))
+        return max(scale, MIN_SPREAD)
 
     def threshold(self, X: Any) -> float:
         """The unknown-scene threshold for this clip: D (`D_`) itself when given or before two
@@ -250,12 +256,10 @@ class CBCLPR:
         Why: the first clip's spread (its frames' distance to its pooled vector) grows with the
         photos a location shows while the D that suits the next clip shrinks, so D = r x spread
         said "known" far too readily at 5 photos; the split-half distance shrinks with them."""
-        ratio = getattr(self, "half_ratio_", None)
-        typical = self.half_rms_
-        if self.calibration != "geometric" or ratio is None or typical is None or typical <= MIN_SPREAD:
+        scale = self._noise_scale(half)
+        if self.calibration != "geometric" or self.half_ratio_ is None or scale is None:
             return None
-        scale = typical if half is None else float(np.sqrt((half**2 + typical**2) / 2.0))
-        return float(ratio * max(scale, MIN_SPREAD))
+        return float(self.half_ratio_ * scale)
 
     def _recalibrate(self) -> None:
         """D from the learned categories (`_calibrated` at the learned clips' typical noise

@@ -42,7 +42,7 @@ def save_model(model: Any, path: str | os.PathLike[str]) -> None:
         "D0": model.D0_,
         "beta": model.beta_,
         "between": model.between_,
-        "half_ratio": getattr(model, "half_ratio_", None),
+        "half_ratio": model.half_ratio_,
         "half_sq_sum": model.half_sq_sum_,
         "half_count": model.half_count_,
         "dim": model.dim_,
