@@ -52,30 +52,19 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .aggvar import Clusters, agg_var, budget_quotas, reduce_to
+from .calibration import CALIBRATIONS, MIN_SPREAD, ThresholdCalibration, split_half_distance
 from .extractors import DEFAULT_SPACE
-from .normalize import FeatureTransform, l2_normalize, shipped_stats, transform_for
+from .normalize import FeatureTransform, l2_normalize, transform_for
 from .rehearsal import init_linear, pseudo_exemplars, softmax, train_softmax
 
 UNKNOWN = "unknown"
-MIN_SPREAD = 1e-3  # below this a spread or a distance between unit vectors counts as none
 COVARIANCES = ("diagonal", "full")
 CLASSIFIERS = ("prototype", "softmax")
 LAYER_INITS = ("warm", "fresh")
-CALIBRATIONS = ("geometric", "median")
 PROTOTYPE_TEMPERATURE = 0.05  # of (d / D)^2 in the prototype classifier's softmax
 
 
-def split_half_distance(Z: np.ndarray) -> float | None:
-    """Distance between the pooled first and second halves (in time) of a clip's normalised
-    frames Z: how much the clip's own pooled vector moves with the views it happened to get, a
-    label-free noise scale for the unknown test (None for a clip of one frame)."""
-    n = len(Z) // 2
-    if n < 1:
-        return None
-    return float(np.linalg.norm(l2_normalize(Z[:n].mean(axis=0)) - l2_normalize(Z[n:].mean(axis=0))))
-
-
-class CBCLPR:
+class CBCLPR(ThresholdCalibration):
     """Centroid-based concept learning with pseudo-rehearsal, for one clip per location."""
 
     def __init__(
@@ -165,120 +154,11 @@ class CBCLPR:
         self.n_locations_ = 0
         self._rng = np.random.default_rng(self.seed)
 
-    def _initial_threshold(self) -> float | None:
-        if self.distance_threshold is not None:
-            if not (self.distance_threshold > 0 and np.isfinite(self.distance_threshold)):
-                raise PerceptionError(f"distance_threshold must be > 0, got {self.distance_threshold}")
-            return float(self.distance_threshold)
-        return None  # calibrated on the first clip, then from the learned categories
-
-    def _stat(self, name: str) -> float | None:
-        """A calibration figure shipped for the extractor and this normalisation (`name_kind`)."""
-        stats = shipped_stats(self.extractor) if self.transform_.kind != "l2" else None
-        key = f"{name}_{self.transform_.kind}"
-        return float(stats[key]) if stats is not None and key in stats else None
-
-    def _spread_ratio(self) -> float:
-        """r of the first-clip calibration: given, else shipped for the extractor, else 2.0."""
-        if self.self_calibration_factor is not None:
-            return float(self.self_calibration_factor)
-        D, spread = self._stat("D"), self._stat("spread")
-        return D / spread if D is not None and spread else 2.0
-
-    def _fallback_threshold(self) -> float:
-        """D when the first clip cannot calibrate it: the extractor's shipped D, else 1.0 (on
-        unit vectors, half the largest possible distance)."""
-        D = self._stat("D")
-        return D if D is not None else 1.0
-
-    def _beta(self) -> float:
-        """The calibration factor to use: `calibration_beta`, else the one shipped for the
-        feature space and the calibration rule (chosen on scene15_indoor tours by
-        bench/perception_stats.py), else 0.85. Fixed at the first location as `beta_`, so a
-        model keeps it even if the shipped statistics change."""
-        if self.calibration_beta is not None:
-            return float(self.calibration_beta)
-        beta = self._stat(f"beta_{self.calibration}")
-        if beta is None and self.calibration == "median":
-            beta = self._stat("beta")  # statistics files from before the geometric rule
-        return beta if beta is not None else 0.85
-
-    @property
-    def half_rms_(self) -> float | None:
-        """Root mean square of the learned clips' split-half distances (None before any)."""
-        return float(np.sqrt(self.half_sq_sum_ / self.half_count_)) if getattr(self, "half_count_", 0) else None
-
-    def _calibrated(self, half: float | None) -> float:
-        """D for a clip of split-half distance `half` (None: the learned clips' typical one),
-        once two categories are learned: beta x median between-category distance (`median`),
-        or beta x sqrt(median between-category distance x noise scale) (`geometric`), the
-        noise scale being the RMS of the clip's and the learned clips' split-half distances."""
-        assert self.between_ is not None
-        scale = self._noise_scale(half)
-        if self.calibration == "median" or scale is None:  # no noise scale seen: the median rule
-            return float(self.beta_ * self.between_)
-        return float(self.beta_ * np.sqrt(self.between_ * scale))
-
-    def _noise_scale(self, half: float | None) -> float | None:
-        """RMS of a clip's split-half distance `half` and the learned clips' RMS (the latter
-        alone when `half` is None); None before any learned clip had a noise scale."""
-        typical = self.half_rms_
-        if typical is None or typical <= MIN_SPREAD:
-            return None
-        scale = typical if half is None else float(np.sqrt((half**2 + typical**2) / 2.0))
-        return max(scale, MIN_SPREAD)
-
     def threshold(self, X: Any) -> float:
         """The unknown-scene threshold for this clip: D (`D_`) itself when given or before two
         categories are learned, else the calibrated D at this clip's own split-half distance
         (the geometric rule; docs/perception.md)."""
         return self._threshold(self._normalise(self._check(X)))
-
-    def _threshold(self, Z: np.ndarray) -> float:
-        if self.distance_threshold is not None:
-            return float(self.D_)
-        if getattr(self, "between_", None) is None:  # one category learned: no between-category scale yet
-            first = self._one_category_threshold(split_half_distance(Z))
-            return float(self.D_) if first is None else max(first, 0.25 * self.D0_)
-        return max(self._calibrated(split_half_distance(Z)), 0.25 * self.D0_)
-
-    def _half_ratio(self) -> float | None:
-        """r_h of the one-category rule: D/half shipped for the feature space (the equal-error D
-        of 3-photo clips of scene15_indoor over their median split-half distance), or None."""
-        D, half = self._stat("D"), self._stat("half")
-        return D / half if D is not None and half else None
-
-    def _one_category_threshold(self, half: float | None) -> float | None:
-        """D for a clip of split-half distance `half` while one category is learned (geometric
-        rule): r_h x sqrt((h_clip^2 + h_learned^2) / 2). None (D_ is used) for the median rule,
-        without a shipped r_h, or without a noise scale.
-
-        Why: the first clip's spread (its frames' distance to its pooled vector) grows with the
-        photos a location shows while the D that suits the next clip shrinks, so D = r x spread
-        said "known" far too readily at 5 photos; the split-half distance shrinks with them."""
-        scale = self._noise_scale(half)
-        if self.calibration != "geometric" or self.half_ratio_ is None or scale is None:
-            return None
-        return float(self.half_ratio_ * scale)
-
-    def _recalibrate(self) -> None:
-        """D from the learned categories (`_calibrated` at the learned clips' typical noise
-        scale), from the median distance between prototypes of different categories.
-
-        Distances of zero (the same view named twice differently) say nothing and are left out;
-        D never falls below a quarter of the first clip's calibration, so it cannot collapse.
-        """
-        if self.distance_threshold is not None or len(self.classes_) < 2:
-            return
-        P = np.vstack([p.centroids for p in self.prototypes_])
-        owner = np.concatenate([np.full(len(p.counts), k) for k, p in enumerate(self.prototypes_)])
-        dist = np.sqrt(np.maximum(((P[:, None, :] - P[None]) ** 2).sum(-1), 0.0))
-        between = dist[owner[:, None] != owner[None, :]]
-        between = between[between > MIN_SPREAD]
-        if len(between) == 0:
-            return
-        self.between_ = float(np.median(between))
-        self.D_ = max(self._calibrated(None), 0.25 * self.D0_)
 
     def _check(self, X: Any) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
