@@ -189,8 +189,9 @@ def make_stats(F: np.ndarray, y: np.ndarray, name: str, features: str, block: in
     rng = np.random.default_rng(seed)
     cats = sorted(set(ys))
     by = {c: np.where(ys == c)[0] for c in cats}
+    stats["pca_components"] = search_components.astype(np.float32)  # what the tours below read
+    order = pan_order(3)
     for kind in ("center_l2", "pca_l2"):
-        stats["pca_components"] = search_components.astype(np.float32)
         transform = normalize.FeatureTransform(mean, search_components if kind == "pca_l2" else None, None, kind)
 
         def clip(c: str) -> tuple[np.ndarray, np.ndarray]:
@@ -206,7 +207,6 @@ def make_stats(F: np.ndarray, y: np.ndarray, name: str, features: str, block: in
         same_a, diff_a = np.array(same), np.array(diff)
         grid = np.linspace(0.0, 2.0, 2001)
         D = float(grid[int(np.argmin([abs((same_a >= g).mean() - (diff_a < g).mean()) for g in grid]))])
-        order = pan_order(3)
         half = float(np.median([split_half_distance(transform(pan_clip(Fs, rng.choice(by[str(rng.choice(cats))], 3, replace=False), order)))
                                 for _ in range(500)]))
         stats[f"spread_{kind}"], stats[f"D_{kind}"], stats[f"half_{kind}"] = np.float64(spread), np.float64(D), np.float64(half)
