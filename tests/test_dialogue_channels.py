@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import shutil
 from pathlib import Path
 
@@ -154,8 +155,11 @@ def test_speech_channel_without_espeak_is_a_clear_error(monkeypatch: pytest.Monk
         SpeechChannel()
 
 
-@pytest.mark.skipif(shutil.which("espeak-ng") is None, reason="espeak-ng is not installed")
 def test_speech_channel_speaks_to_a_wav_and_prints(tmp_path: Path) -> None:
+    if shutil.which("espeak-ng") is None:  # skips locally; under CI=true it must run
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("CI=true but espeak-ng is not installed: .ci/run installs it with apt-get")
+        pytest.skip("espeak-ng is not installed")
     printed: list[str] = []
     wav = tmp_path / "speech.wav"
     ch = SpeechChannel(wav_path=str(wav), input_fn=lambda prompt: "yes", print_fn=printed.append)
