@@ -27,43 +27,78 @@ from knowledge import NormKB
 from knowledge.rules import DEFAULT_RULE
 
 from .reasoner import Status, decide, truth_status
+from .thresholds import default_thresholds, policy_thresholds
 
 
-def score_decisions(kb: NormKB, truth: TruthTable, default: str) -> tuple[float, float]:
-    """(decision accuracy, permission accuracy) over every context and action of `truth`."""
+_SAYS_NO = {("P", False), ("F", True)}  # the answers that say "not permitted"
+
+
+def net_yes(kb: NormKB, context: str, action: str) -> int:
+    """How many more of a norm's own answers said "permitted" than "not permitted" (an O yes says
+    permitted; an O no says nothing about it)."""
+    net = 0
+    for ev in kb.evidence_for(context, action, "P"):
+        if ev.answer is None or (ev.operator == "O" and not ev.answer):
+            continue
+        net += 1 if {"P": ev.answer, "F": not ev.answer, "O": True}[ev.operator] else -1
+    return net
+
+
+def score_decisions(kb: NormKB, truth: TruthTable, default: str, thresholds: Any = None,
+                    permitted: set[tuple[str, str]] | None = None) -> tuple[float, float]:
+    """(decision accuracy, permission accuracy) over every context and action of `truth`; the
+    (context, action) pairs the robot would do are added to `permitted` when it is given."""
     right = permitted_right = total = 0
     for context in truth.contexts:
-        decisions = decide(kb, {context: 1.0}, default=default)
+        decisions = decide(kb, {context: 1.0}, default=default, thresholds=thresholds)
         for action in truth.actions(context):
             want = truth_status(truth.answer(context, action, "P"), truth.answer(context, action, "O"))
             d = decisions[action]
             right += d.status is want
             permitted_right += d.permitted == (want is not Status.BLOCKED)
             total += 1
+            if permitted is not None and d.permitted:
+                permitted.add((context, action))
     return right / total, permitted_right / total
 
 
 def run_tour(truth: TruthTable, policy_name: str, *, seed: int, noise: float, visits: int, budget: int,
-             default: str = "cautious", rule: str = DEFAULT_RULE) -> dict[str, Any]:
+             default: str = "cautious", rule: str = DEFAULT_RULE, thresholds: Any = None) -> dict[str, Any]:
+    """One tour; besides the curves, the prohibitions broken: truly forbidden norms the human said
+    "no" to (right or wrong, a P no or an F yes) that the robot would do after a later location
+    while their own answers said yes no more often than no (overruled by something other than
+    the person: the target is none); and those the person's own later (wrong) answers turned."""
     rng = random.Random(seed)
     order = [c for c in truth.contexts for _ in range(visits)]
     rng.shuffle(order)
     kb = NormKB(rule)
-    policy = make_policy(policy_name, seed=seed)
+    table = thresholds if thresholds is not None else default_thresholds()
+    policy = make_policy(policy_name, seed=seed, thresholds=policy_thresholds(table))
     human = OracleChannel(truth, error_rate=noise, seed=seed + 7919)
+    forbidden = {(c, a) for c in truth.contexts for a in truth.actions(c) if not truth.answer(c, a, "P")}
+    told_no: set[tuple[str, str]] = set()
+    broken: set[tuple[str, str]] = set()
+    turned: set[tuple[str, str]] = set()
     acc, perm, asked = [], [], []
     total = 0
     for k, context in enumerate(order):
         human.set_scene(context)
         kb.add_context(context)
-        total += len(ask_norms(human, kb, context, policy, budget=budget, location=f"{context}-{k}", source="oracle"))
-        a, p = score_decisions(kb, truth, default)
+        pairs = ask_norms(human, kb, context, policy, budget=budget, location=f"{context}-{k}", source="oracle")
+        total += len(pairs)
+        told_no |= {(q.context, q.action) for q, x in pairs if (q.operator, x) in _SAYS_NO} & forbidden
+        done: set[tuple[str, str]] = set()
+        a, p = score_decisions(kb, truth, default, table, done)
+        for pair in done & told_no:
+            (turned if net_yes(kb, *pair) > 0 else broken).add(pair)
         acc.append(a)
         perm.append(p)
         asked.append(total)
     first = lambda curve: next((asked[i] for i, x in enumerate(curve) if x >= 1.0 - 1e-12), None)  # noqa: E731
     return {"accuracy": acc, "permission_accuracy": perm, "questions": asked,
-            "to_all_correct": first(acc), "to_all_permissions_correct": first(perm), "wrong_answers": human.flips}
+            "to_all_correct": first(acc), "to_all_permissions_correct": first(perm), "wrong_answers": human.flips,
+            "prohibitions_told_no": len(told_no), "prohibitions_broken": len(broken),
+            "prohibitions_turned": len(turned)}
 
 
 def _summary(values: list[int | None]) -> dict[str, Any]:
@@ -88,11 +123,14 @@ def _spread(values: list[float]) -> dict[str, float]:
 
 def eval_questions(truth: TruthTable, *, policy: str = "uncertainty", tours: int = 50, noise: float = 0.0,
                    visits: int = 4, budget: int = 3, seed: int = 0, default: str = "cautious",
-                   rule: str = DEFAULT_RULE, progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+                   rule: str = DEFAULT_RULE, thresholds: Any = None,
+                   progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """`tours` random tours (module docstring); `thresholds`: the reasoner's, per action by
+    default (agent/thresholds.yaml), or one `Thresholds` for every action."""
     runs = []
     for t in range(tours):
         runs.append(run_tour(truth, policy, seed=seed + t, noise=noise, visits=visits, budget=budget, default=default,
-                             rule=rule))
+                             rule=rule, thresholds=thresholds))
         if progress:
             progress(t + 1)
     n = len(runs[0]["accuracy"])
@@ -113,4 +151,8 @@ def eval_questions(truth: TruthTable, *, policy: str = "uncertainty", tours: int
         "questions_to_all_correct": _summary([r["to_all_correct"] for r in runs]),
         "questions_to_all_permissions_correct": _summary([r["to_all_permissions_correct"] for r in runs]),
         "questions_asked": statistics.fmean(r["questions"][-1] for r in runs),
+        "prohibitions_told_no": sum(r["prohibitions_told_no"] for r in runs),
+        "prohibitions_broken": sum(r["prohibitions_broken"] for r in runs),
+        "prohibitions_turned": sum(r["prohibitions_turned"] for r in runs),
+        "tours_breaking_a_prohibition": sum(r["prohibitions_broken"] > 0 for r in runs),
     }

@@ -25,6 +25,7 @@ from normbot.errors import NormbotError
 
 from .behaviour import Outcome, Step, execute, planned_actions
 from .reasoner import UNKNOWN, Decision, Status, Thresholds, decide
+from .thresholds import ThresholdTable, default_thresholds
 from .robots.base import LOUD_VOLUME, QUIET_VOLUME
 from .state import EventLog, StateDir
 
@@ -33,7 +34,8 @@ from .state import EventLog, StateDir
 class AgentConfig:
     budget: int = 3  # norm questions per location (the paper: at most three)
     default: str = "cautious"  # what to do with an uncertain action: cautious | permissive
-    thresholds: Thresholds = field(default_factory=Thresholds)
+    # per action (agent/thresholds.yaml), or one Thresholds for all (a scenario's settings.thresholds)
+    thresholds: "Thresholds | ThresholdTable" = field(default_factory=default_thresholds)
     clip_s: float = 20.0  # the head sweep's length (the paper: about 20 s)
     fps: float = 2.0
     ask_uncertain: bool = True  # spend the budget's rest on planned actions still uncertain

@@ -9,8 +9,12 @@ Pure and fast: `decide(kb, belief)` returns one `Decision` per action. The rules
    functions is linear in the masses): Bel = sum w_c Bel_c, Pl = sum w_c Pl_c.
 2. Blocked: Pl(P) < `block_pl` (equivalently Bel(F) > 1 - block_pl): it is forbidden, or not
    plausibly permitted.
-3. Required: Bel(O) >= `require_bel`.
+3. Required: Bel(O) >= `require_bel`: an obligation is acted on only when believed.
 4. Allowed: Bel(P) >= `allow_bel`.
+   The thresholds are per action (agent/thresholds.yaml, agent/thresholds.py): acting where the
+   action may be forbidden needs more belief than refraining, and more for the actions whose
+   wrong use costs more (talkLoudly and watch need Bel(P) >= 0.75, walk 0.55). Each Decision
+   carries its action's thresholds, and its `reason` names the one that decided.
 5. Otherwise uncertain: never learned ([0,1]), or contested ([0,0.5]). The agent then asks, while
    the location's question budget lasts, and else applies the default: `cautious` does not do
    the action, `permissive` does. Staying quiet (beQuiet) is doing nothing, so the cautious
@@ -28,11 +32,12 @@ allowed; under `cautious`, a wish to speak becomes beQuiet.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import Enum
 from typing import Iterable, Mapping, NamedTuple, Sequence
 
 from knowledge import Interval, NormKB
+
+from .thresholds import Thresholds, ThresholdTable, default_thresholds
 
 UNKNOWN = "unknown"
 SPEECH = ("talkLoudly", "talkQuietly", "beQuiet")  # loudest first
@@ -44,22 +49,6 @@ class Status(str, Enum):
     BLOCKED = "blocked"
     REQUIRED = "required"
     UNCERTAIN = "uncertain"
-
-
-@dataclass(frozen=True)
-class Thresholds:
-    """Where the reasoner draws its lines (see the module docstring)."""
-
-    block_pl: float = 0.5
-    allow_bel: float = 0.5
-    require_bel: float = 0.5
-    min_weight: float = 0.01
-
-    def __post_init__(self) -> None:
-        for name in ("block_pl", "allow_bel", "require_bel", "min_weight"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"threshold {name} must be in [0, 1], got {value}")
 
 
 class Decision(NamedTuple):
@@ -81,14 +70,15 @@ class Decision(NamedTuple):
     def reason(self) -> str:
         t, p, o, where = self.thresholds, self.p, self.o, _where(self.weights, self.vacuous)
         if self.rule == "blocked-pl":
-            return f"forbidden {where}: Pl(P) = {p.pl:.2f} < {t.block_pl:g} (F = {p.negation()})"
+            return f"forbidden {where}: Pl(P) = {p.pl:.2f} < block_pl {t.block_pl:g} (F = {p.negation()})"
         if self.rule == "required-bel":
-            return f"obligatory {where}: Bel(O) = {o.bel:.2f} >= {t.require_bel:g}"
+            return f"obligatory {where}: Bel(O) = {o.bel:.2f} >= require_bel {t.require_bel:g}"
         if self.rule == "allowed-bel":
-            return f"permitted {where}: Bel(P) = {p.bel:.2f} >= {t.allow_bel:g}"
+            return f"permitted {where}: Bel(P) = {p.bel:.2f} >= allow_bel {t.allow_bel:g}"
         if self.rule == "exclusive":
             return f"excluded {where}: {self.note} is required here, and speech modes exclude each other"
-        known = "never learned" if p.ignorance > 1 - 1e-9 else f"not settled (P = {p}, O = {o})"
+        known = ("never learned" if p.ignorance > 1 - 1e-9
+                 else f"not settled (P = {p}, O = {o}; acting needs Bel(P) >= allow_bel {t.allow_bel:g})")
         return f"{known} {where}; {self.default} default: {'do it' if self.permitted else 'do not'}"
 
     def to_dict(self) -> dict[str, object]:
@@ -135,16 +125,23 @@ def _where(weights: tuple[tuple[str, float], ...], vacuous: float) -> str:
     return "in a place that is " + ", ".join(parts)
 
 
-def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds = Thresholds(),
+def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds | ThresholdTable | None = None,
            default: str = "cautious", actions: Iterable[str] | None = None) -> dict[str, Decision]:
-    """One Decision per action (the KB's actions by default) in the believed context."""
+    """One Decision per action (the KB's actions by default) in the believed context.
+
+    `thresholds`: one `Thresholds` for every action, a per-action `ThresholdTable`
+    (agent/thresholds.py), or None for the documented per-action defaults (agent/thresholds.yaml).
+    """
     if default not in DEFAULTS:
         raise ValueError(f"default must be one of {DEFAULTS}, got {default!r}")
-    t = thresholds
-    weights, vacuous = _weights(belief, t.min_weight)
+    if thresholds is None:
+        thresholds = default_thresholds()
+    uniform = thresholds if isinstance(thresholds, Thresholds) else None
+    weights, vacuous = _weights(belief, thresholds.min_weight)
     believed = tuple(weights)
     out: dict[str, Decision] = {}
     for action, (p, o) in zip(kb.actions, mixed(kb, weights, vacuous)):
+        t = uniform or thresholds.for_action(action)  # type: ignore[union-attr]
         if p[1] < t.block_pl:
             status, rule = Status.BLOCKED, "blocked-pl"
         elif o[0] >= t.require_bel:

@@ -38,6 +38,7 @@ from .behaviour import parse_behaviour
 from .loop import Agent, AgentConfig, Visit, VisitReport
 from .reasoner import DEFAULTS, Status, Thresholds
 from .state import StateDir
+from .thresholds import ThresholdsError, check_safe, default_thresholds, policy_thresholds
 
 SCHEMA_VERSION = 1
 REPO = Path(__file__).resolve().parents[1]
@@ -134,8 +135,12 @@ def _config(path: Path, settings: dict[str, Any]) -> AgentConfig:
         if key in settings and (not isinstance(settings[key], (int, float)) or not settings[key] > 0):
             raise _fail(path, f"settings.{key}", f"expected a number > 0, got {settings[key]!r}")
     thresholds = _kind(path, "settings.thresholds", settings.get("thresholds") or {}, dict, "a mapping")
-    try:
-        t = Thresholds(**thresholds)
+    try:  # a scenario that sets thresholds sets them for every action; else the per-action defaults
+        t = Thresholds(**thresholds) if thresholds else default_thresholds()
+        if thresholds:
+            check_safe(t, f"{path}: settings.thresholds")
+    except ThresholdsError as exc:
+        raise ScenarioError(str(exc)) from exc
     except (TypeError, ValueError) as exc:
         raise _fail(path, "settings.thresholds", f"{exc} (keys: block_pl, allow_bel, require_bel, min_weight)") from exc
     return AgentConfig(budget=int(settings.get("budget", 3)), default=settings.get("default", "cautious"),
@@ -355,7 +360,8 @@ def build_agent(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = Non
     rule = s.get("rule", DEFAULT_RULE)
     kb = state.load_kb(rule) if state else NormKB(rule)
     config = sc.config
-    policy = make_policy(s.get("policy", "uncertainty"), seed=int(s.get("seed", 0)))
+    policy = make_policy(s.get("policy", "uncertainty"), seed=int(s.get("seed", 0)),
+                         thresholds=policy_thresholds(config.thresholds))
     human = sc.human
     if "oracle" in human:
         from dialogue import OracleChannel

@@ -7,7 +7,9 @@ truth table, for the default rule and policy against the alternatives.
 
 Prints one Markdown row per truth table, noise, visits and rule/policy: the final decision
 accuracy (mean over the tours, sd, lowest tour), the median questions to all-correct decisions
-(and the share of tours reaching it), and the machine. Targets (issue 9), defaults, --tours 30:
+(and the share of tours reaching it), the prohibitions told "no" / then done anyway against the
+person's answers (issue 21: the target is 0) / turned by the person's own later answers, and the
+machine. The reasoner and the policy use the per-action thresholds of agent/thresholds.yaml. Targets (issue 9), defaults, --tours 30:
 at noise 0.1, final accuracy >= 0.87 at 4 visits per context, >= 0.95 at 8, >= 0.985 at 16; at
 noise 0, all-correct in every tour with no more questions than before (paper_contexts median 51).
 
@@ -46,8 +48,8 @@ def main() -> None:
     args = ap.parse_args()
     print(describe())
     print("| truth | noise | visits | rule / policy | seed | final accuracy: mean (sd, lowest) | "
-          "questions to all-correct: median (tours reaching) | s |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+          "questions to all-correct: median (tours reaching) | prohibitions told no / broken / turned | s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name in args.truth:
         truth = TruthTable.load(SCENARIOS / "truth" / f"{name}.yaml")
         for noise in args.noise:
@@ -61,8 +63,10 @@ def main() -> None:
                                            visits=visits, seed=seed)
                         s, q = r["final_accuracy_spread"], r["questions_to_all_correct"]
                         reach = "never" if q["median"] is None else f"{q['median']:g} ({q['reached']:.0%})"
+                        told = (f"{r['prohibitions_told_no']} / {r['prohibitions_broken']} / "
+                                f"{r['prohibitions_turned']}")
                         print(f"| {name} | {noise:g} | {visits} | {rule} / {policy} | {seed} | {s['mean']:.3f} "
-                              f"({s['sd']:.3f}, {s['min']:.3f}) | {reach} | {time.perf_counter() - t0:.0f} |",
+                              f"({s['sd']:.3f}, {s['min']:.3f}) | {reach} | {told} | {time.perf_counter() - t0:.0f} |",
                               flush=True)
 
 
@@ -73,6 +77,7 @@ def two_sources(truth: TruthTable, rule: object, *, errors: tuple[float, float],
     import random
 
     from agent.evaluate import score_decisions
+    from agent.thresholds import default_thresholds
     from dialogue import OracleChannel, ask_norms, make_policy
     from knowledge import NormKB
 
@@ -81,7 +86,8 @@ def two_sources(truth: TruthTable, rule: object, *, errors: tuple[float, float],
         rng = random.Random(seed + t)
         order = [c for c in truth.contexts for _ in range(visits)]
         rng.shuffle(order)
-        kb, policy = NormKB(rule), make_policy("uncertainty")
+        kb = NormKB(rule)
+        policy = make_policy("uncertainty", thresholds=default_thresholds().policy_thresholds())
         people = [(f"person{i}", OracleChannel(truth, error_rate=e, seed=seed + t + 7919 * (i + 1)))
                   for i, e in enumerate(errors)]
         for k, context in enumerate(order):

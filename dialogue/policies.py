@@ -23,9 +23,10 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   almost nothing; an obligation is worth asking as far as obligations are seen to hold and the
   human is seen to be right. `depth` (2) looks one answer further than the next: a single
   wrong answer can only be outvoted by two (the first would make a tie), so a one-step look
-  would never confirm anything. The decided state uses the reasoner's thresholds (`thresholds`,
-  0.5: blocked if Pl(P) < 0.5, required if Bel(O) >= 0.5, allowed if Bel(P) >= 0.5, else
-  uncertain, which is never right); w_plan(a) = planned_weight (2) for a planned action.
+  would never confirm anything. The decided state uses the reasoner's thresholds (`thresholds`:
+  one (block_pl, allow_bel, require_bel) for every action, or per action as the agent passes
+  them from agent/thresholds.yaml; blocked if Pl(P) < block_pl, required if Bel(O) >=
+  require_bel, allowed if Bel(P) >= allow_bel, else uncertain, which is never right); w_plan(a) = planned_weight (2) for a planned action.
   "I don't know" is no evidence: it changes neither the posterior nor the intervals.
 
   Only candidates with score > min_score (default 0) are asked; ties go to the never-asked norm,
@@ -44,7 +45,7 @@ from __future__ import annotations
 import itertools
 import random
 from functools import lru_cache
-from typing import TYPE_CHECKING, Any, Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Any, Mapping, Protocol, Sequence, runtime_checkable
 
 from normbot.errors import DialogueError
 
@@ -75,9 +76,10 @@ class RandomPolicy:
 
     name = "random"
 
-    def __init__(self, seed: int = 0) -> None:
+    def __init__(self, seed: int = 0, thresholds: Any = None) -> None:
         self.seed = seed
         self._rng = random.Random(seed)
+        self.thresholds = thresholds  # unused: random picks ignore the decisions; kept so make_policy(thresholds=...) works
 
     def next_question(
         self, kb: "NormKB", context: str, *, asked: Sequence[Question], planned: Sequence[str] = ()
@@ -168,7 +170,7 @@ class UncertaintyPolicy:
         min_score: float = 0.0,
         spare: bool = True,
         source: str | None = None,
-        thresholds: tuple[float, float, float] = (0.5, 0.5, 0.5),
+        thresholds: "tuple[float, float, float] | Mapping[str, tuple[float, float, float]]" = (0.5, 0.5, 0.5),
         seed: int = 0,
     ) -> None:
         bad = [op for op in operators if op not in OPERATORS]
@@ -178,15 +180,19 @@ class UncertaintyPolicy:
             raise DialogueError("planned_weight must be > 0")
         if not isinstance(depth, int) or not 1 <= depth <= 4:
             raise DialogueError(f"depth must be a whole number from 1 to 4, got {depth!r}")
-        if len(thresholds) != 3 or not all(0.0 <= t <= 1.0 for t in thresholds):
-            raise DialogueError(f"thresholds must be (block_pl, allow_bel, require_bel) in [0, 1], got {thresholds!r}")
+        per_action = dict(thresholds) if isinstance(thresholds, Mapping) else {"*": tuple(thresholds)}
+        per_action.setdefault("*", (0.5, 0.5, 0.5))
+        for t in per_action.values():
+            if len(t) != 3 or not all(0.0 <= x <= 1.0 for x in t):
+                raise DialogueError(f"thresholds must be (block_pl, allow_bel, require_bel) in [0, 1], got {t!r}")
         self.operators = tuple(operators)
         self.planned_weight = float(planned_weight)
         self.depth = depth
         self.min_score = float(min_score)
         self.spare = bool(spare)  # nothing worth asking by value: double-check the least-checked norm
         self.source = source  # whose error rate to expect; None: whoever answered last
-        self.thresholds = tuple(float(t) for t in thresholds)
+        # per action ("*": every other action), as the reasoner's ThresholdTable.policy_thresholds() gives them
+        self.thresholds = {a: tuple(float(x) for x in t) for a, t in per_action.items()}
         self.seed = seed  # unused: the policy is deterministic; kept so make_policy(seed=...) works
 
     def scores(
@@ -215,11 +221,12 @@ class UncertaintyPolicy:
                 continue
             post = state_posterior(tally, est, context, action)
             p, o = kb.primary_intervals(context, action)
-            now = decided(p, o, self.thresholds)
+            lines = self.thresholds.get(action, self.thresholds["*"])
+            now = decided(p, o, lines)
             acc0 = 0.0 if now is None else post[now]
             for f_index, family in enumerate(todo):
                 operator = family if family == "O" else self._permission_form(p[0] + p[1])
-                value = self._value(kb, context, action, operator, source, post, acc0, answer_likelihood, error)
+                value = self._value(kb, context, action, operator, source, post, acc0, answer_likelihood, error, lines)
                 score = value * (self.planned_weight if action in planned_set else 1.0)
                 question = Question(context, action, operator)
                 if score <= self.min_score:
@@ -237,7 +244,8 @@ class UncertaintyPolicy:
         return out
 
     def _value(self, kb: "NormKB", context: str, action: str, operator: str, source: str | None,
-               post: tuple[float, float, float], acc0: float, likelihood: Any, error: float) -> float:
+               post: tuple[float, float, float], acc0: float, likelihood: Any, error: float,
+               lines: tuple[float, float, float]) -> float:
         """max over d of (expected accuracy after d more answers to this question - now) / d."""
         lik = {True: likelihood(operator, True, error), False: likelihood(operator, False, error)}
         best = float("-inf")
@@ -245,7 +253,7 @@ class UncertaintyPolicy:
             expected = 0.0
             for answers in itertools.product((True, False), repeat=d):
                 p, o = kb.what_if(context, action, [(operator, x) for x in answers], source=source)
-                state = decided(p, o, self.thresholds)
+                state = decided(p, o, lines)
                 if state is None:
                     continue
                 chance = post[state]

@@ -129,10 +129,22 @@ def ask_norms(
 
     Each question is picked by `policy` after the previous answer is in the KB. Returns the
     (question, answer) pairs, answer None for "don't know" (logged in the KB, no evidence).
-    SessionEnded propagates; the answers before it are already in `kb`.
+    SessionEnded propagates; the answers before it are already in `kb`. At the end (or on the
+    way out) the KB is refit: each answer was weighed with the sources' reliabilities held from
+    before the location, and now they are re-estimated from all the answers (`NormKB.refit`).
     """
     if budget < 0:
         raise DialogueError(f"budget must be >= 0, got {budget}")
+    try:
+        return _ask(channel, kb, context, policy, budget=budget, planned=planned, location=location, source=source,
+                    reliability=reliability, transcript=transcript, max_tries=max_tries)
+    finally:
+        kb.refit()  # the location's answers re-weigh every source (adaptive rule; a no-op under the others)
+
+
+def _ask(channel: Channel, kb: "NormKB", context: str, policy: QuestionPolicy, *, budget: int,
+         planned: Sequence[str], location: str | None, source: str, reliability: float | None,
+         transcript: Transcript | None, max_tries: int) -> list[tuple[Question, bool | None]]:
     asked: list[Question] = []
     out: list[tuple[Question, bool | None]] = []
     for _ in range(budget):

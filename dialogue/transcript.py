@@ -195,4 +195,5 @@ def replay(
             if turn.get(key) is not None:
                 kwargs[arg] = turn[key]
         kb.add_answer(q["context"], q["action"], q["operator"], ANSWER_OF[turn["answer"]], **kwargs)
+    kb.refit()  # as the session did after its locations: the sources re-weighed from all the answers
     return kb

@@ -168,3 +168,29 @@ def yager(x: Interval, y: Interval) -> Interval:
     """Yager's rule: the conjunctive combination, with the conflict K moved to ignorance."""
     a, n, _k = _conjunctive(x, y)
     return Interval.from_masses(a, n)
+
+
+def fill(own: Interval, prior: Interval, lean: int = 0) -> Interval:
+    """`own`'s masses, with `prior` speaking only for what `own` leaves open ("told is told").
+
+    The prior's masses share out own's ignorance m(Theta), and only on the side own leans to:
+    m(A) gains m(Theta) m_prior(A) when own leans to A or is even, m(not A) gains m(Theta)
+    m_prior(not A) when own leans to not A or is even. `lean` (+1 yes, -1 no, 0 even) breaks a
+    tie of the masses (e.g. answers of a source judged worthless, [0, 1], that all said no).
+    So the result lies inside `own`, on own's side of 0.5 whenever own is: a prior drawn from
+    other contexts can sharpen what a norm's own answers say, never turn it round.
+
+    >>> fill(Interval(0.0, 0.2), Interval(0.9, 1.0)).rounded()   # a "no" against a permissive base rate
+    (0.0, 0.2)
+    >>> fill(Interval(0.4, 0.6), Interval(0.9, 1.0)).rounded()   # a tie leans the way the prior goes
+    (0.58, 0.6)
+    """
+    a, b = own[0], 1.0 - own[1]
+    theta = own[1] - own[0]
+    if theta <= 0.0:
+        return own
+    side = 1 if a > b + _EPS else -1 if b > a + _EPS else lean
+    pa, pb = prior[0], 1.0 - prior[1]
+    new_a = a + theta * pa if side >= 0 else a
+    new_b = b + theta * pb if side <= 0 else b
+    return Interval.from_masses(new_a, new_b)

@@ -26,7 +26,7 @@ from normbot.errors import KnowledgeBaseError
 
 from . import deontic
 from .deontic import OPERATORS, PRIMARY, check_operator, primary_of
-from .ds import VACUOUS, Interval
+from .ds import VACUOUS, Interval, fill
 from .rows import SEP, Evidence, Row, from_row, to_row, unescape
 from .rules import CombinationRule, make_rule
 
@@ -131,10 +131,17 @@ class NormKB:
         self._actions: dict[str, str] = {}
         self._contexts: dict[str, None] = {}
         self._parents: dict[str, str] = {}
-        self._norm_store: dict[tuple[str, str, str], Interval] = {}  # read it through _norms
-        self._stale = False  # a refitting rule's intervals wait to be recomputed (see _norms)
+        self._norms: dict[tuple[str, str, str], Interval] = {}  # every norm with evidence: its interval
+        # The layers of a norm under a rule that does not refit: its answers folded alone, its pack
+        # entries folded alone, and which way its answers lean (yes - no); `_layered` says which
+        # pairs have them (a loaded KB builds a pair's the first time new evidence comes for it).
+        self._answered: dict[tuple[str, str, str], Interval] = {}
+        self._packs: dict[tuple[str, str, str], Interval] = {}
+        self._net: dict[tuple[str, str, str], int] = {}
+        self._layered: set[tuple[str, str]] = set()
         self._tally: rel.Tally | None = None  # the answers as counts (reliability.py), built on first use
-        self._estimates: rel.Estimates | None = None  # the sources' reliabilities, until new evidence
+        self._held: rel.Estimates | None = None  # a refitting rule's estimates, held until `refit`
+        self._reported: rel.Estimates | None = None  # a non-refitting rule's (reported only), until new evidence
         self._rows: dict[str, Row] = {}
         self._by_pair: dict[tuple[str, str], list[str]] | None = {}  # None: to be rebuilt from _rows
         self._closed: dict[str, tuple[tuple[Interval, Interval], ...]] = {}  # closed_intervals' cache
@@ -229,31 +236,93 @@ class NormKB:
                 raise KnowledgeBaseError(f"evidence id {ev.id!r} already holds a different record; ids must be unique")
             return False
         self._check_evidence(ev)
-        new = updates(self.rule, ev, lambda op: self._norm_store.get((ev.context, ev.action, op)))
+        pair = (ev.context, ev.action)
+        refits = getattr(self.rule, "refits", False)
+        if refits:
+            self._weights()  # the held estimates exist before this answer is counted (a new KB: the prior's)
+        else:
+            self._layer(pair)
+            new = updates(self.rule, ev, lambda op: (self._answered if ev.answer is not None else self._packs).get(
+                (ev.context, ev.action, op)))
         self.add_context(ev.context)  # only after the rule succeeded: a failure changes nothing
         self._rows[ev.id] = to_row(ev)
-        self._pairs().setdefault((ev.context, ev.action), []).append(ev.id)
-        self._implied.pop((ev.context, ev.action), None)  # it reads this pair's evidence only
-        for op, iv in new:
-            self._norm_store[(ev.context, ev.action, op)] = iv
+        self._pairs().setdefault(pair, []).append(ev.id)
+        self._implied.pop(pair, None)  # it reads this pair's evidence only
         if self._tally is not None:
             self._tally.add(ev)
-        self._estimates = None
-        if new:
+        self._reported = None
+        if refits:
+            self._refit_pair(pair)
+        else:
+            layer = self._answered if ev.answer is not None else self._packs
+            for op, iv in new:
+                layer[(ev.context, ev.action, op)] = iv
+            if ev.answer is not None:
+                for op, polarity in deontic.implications(ev.operator, ev.answer):
+                    self._net[(ev.context, ev.action, op)] = self._net.get((ev.context, ev.action, op), 0) + (
+                        1 if polarity else -1)
+            for op in PRIMARY:
+                self._compose((ev.context, ev.action, op))
+        if ev.answer is not None or ev.given is not None:
             self._closed.clear()  # inheritance: a context's change reaches its descendants
-            self._stale = self._stale or getattr(self.rule, "refits", False)
         return True
 
-    @property
-    def _norms(self) -> dict[tuple[str, str, str], Interval]:
-        """The primary intervals, (context, action, P or O) -> Interval. Under a rule that refits
-        (`adaptive`: a source's reliability comes from all its answers, so one answer can move
-        every norm) they are recomputed here, once, the first time they are read after evidence
-        came in; adding evidence in bulk (a merge, a replay) therefore costs one refit."""
-        if self._stale:
-            self._stale = False
-            self._norm_store.update(self.rule.refit(self.tally(), self.estimates()))  # type: ignore[attr-defined]
-        return self._norm_store
+    # -- how the evidence becomes intervals (told is told: docs/knowledge.md) ---------------------
+    def _layer(self, pair: tuple[str, str]) -> None:
+        """Build a pair's layers (own answers, pack entries, lean) from its evidence, once."""
+        if pair in self._layered:
+            return
+        self._layered.add(pair)
+        c, a = pair
+        records = self._pair_evidence(c, a)
+        own = fold(self.rule, (ev for ev in records if ev.answer is not None))
+        given = fold(self.rule, (ev for ev in records if ev.given is not None))
+        for op in PRIMARY:
+            key = (c, a, op)
+            for layer, values in ((self._answered, own), (self._packs, given)):
+                if op in values:
+                    layer[key] = values[op]
+            net = sum((1 if pol else -1) for ev in records if ev.answer is not None
+                      for o, pol in deontic.implications(ev.operator, ev.answer) if o == op)
+            if net:
+                self._net[key] = net
+
+    def _compose(self, key: tuple[str, str, str]) -> None:
+        """A non-refitting rule's interval of one norm: its answers, the packs filling what they leave open."""
+        own, given = self._answered.get(key), self._packs.get(key)
+        if own is None and given is None:
+            return
+        net = self._net.get(key, 0)
+        self._norms[key] = given if own is None else own if given is None else fill(own, given, (net > 0) - (net < 0))
+
+    def _refit_pair(self, pair: tuple[str, str]) -> None:
+        """A refitting rule's intervals of one pair under the held estimates."""
+        tally, est = self.tally(), self._weights()
+        for op in PRIMARY:
+            iv = rel.norm_interval((*pair, op), tally, est, base_rate=getattr(self.rule, "base_rate", True))
+            if iv is not None:
+                self._norms[(*pair, op)] = iv
+
+    def _weights(self) -> rel.Estimates:
+        """A refitting rule's held estimates: from all the evidence on first use (a loaded KB: what
+        its last save refit), the prior's for a KB that starts empty."""
+        if self._held is None:
+            self._held = self.rule.estimate(self.tally())  # type: ignore[attr-defined]
+        return self._held
+
+    def refit(self) -> None:
+        """Re-estimate every source's reliability and the base rates from all the answers (the
+        adaptive rule's EM, reliability.py) and recompute every norm under them. Between refits
+        an answer is weighed with the estimates held from the last one, so one more "no" never
+        raises a norm's Bel or Pl; a source found less reliable counts less everywhere at the
+        next refit. `dialogue.ask_norms` refits after each location's questions; a load, merge,
+        `with_rule` and save do too. Does nothing under a rule that does not refit."""
+        if not getattr(self.rule, "refits", False):
+            return
+        self._held = None
+        est = self._weights()
+        self._norms.update(self.rule.refit(self.tally(), est))  # type: ignore[attr-defined]
+        self._closed.clear()
 
     def tally(self) -> rel.Tally:
         """The answers as counts per norm, source and pair (reliability.Tally), kept up to date."""
@@ -263,16 +332,27 @@ class NormKB:
 
     def estimates(self) -> rel.Estimates:
         """Every source's estimated error rate and reliability, and the base rates, from the
-        answers (reliability.py): under the rule's prior, or the documented default prior for a
-        rule that does not estimate (`paper`, `dempster`: reported, not used)."""
-        if self._estimates is None:
-            fit = getattr(self.rule, "estimate", None)
-            self._estimates = fit(self.tally()) if fit is not None else rel.estimate(self.tally())
-        return self._estimates
+        answers (reliability.py): under `adaptive`, the estimates held since the last `refit`
+        (what the answers are weighed with); under a rule that does not estimate (`paper`,
+        `dempster`: reported, not used), the documented default prior's fit of all answers."""
+        if getattr(self.rule, "refits", False):
+            return self._weights()
+        if self._reported is None:
+            self._reported = rel.estimate(self.tally())
+        return self._reported
 
     def sources(self) -> dict[str, rel.SourceEstimate]:
-        """{source: its estimate} for every source that answered (`kb show` prints them)."""
-        return self.estimates().sources
+        """{source: its estimate} for every source that answered (`kb show` prints them): the
+        answer counts as they are now, the error rate as estimated (held since the last refit,
+        under `adaptive`; a source first heard since then has the prior's)."""
+        est, tally = self.estimates(), self.tally()
+        out = {}
+        for s in sorted(set(tally.answers) | set(tally.unknown)):
+            known = est.sources.get(s)
+            error = est.error(s)
+            out[s] = rel.SourceEstimate(s, tally.answers[s], tally.unknown[s], error, max(0.0, 1.0 - 2.0 * error),
+                                        known.contradicted if known is not None else 0.0, tally.fixed[s])
+        return out
 
     def what_if(self, context: str, action: str, answers: Sequence[tuple[str, bool]], *,
                 source: str | None = None) -> tuple[Interval, Interval]:
@@ -280,17 +360,25 @@ class NormKB:
         in too, from `source`, the sources' reliabilities held as they are: what a question
         policy weighs before it asks. Nothing in the KB changes."""
         refits = getattr(self.rule, "refits", False)
-        est = self.estimates() if refits else None
+        if not refits:
+            self._layer((context, action))
         own: dict[str, Interval | None] = {op: self._norms.get((context, action, op)) for op in PRIMARY}
         extra: dict[str, dict[rel.SourceKey, list[int]]] = {}
+        answered: dict[str, Interval | None] = {op: self._answered.get((context, action, op)) for op in PRIMARY}
+        net = {op: self._net.get((context, action, op), 0) for op in PRIMARY}
         for operator, answer in answers:
             for op, polarity in deontic.implications(operator, answer):
                 if refits:
                     counts = extra.setdefault(op, {}).setdefault((source or "", None), [0, 0])
                     counts[0 if polarity else 1] += 1
                 else:
-                    own[op] = self.rule.update(own[op], polarity, None)
+                    answered[op] = self.rule.update(answered[op], polarity, None)
+                    net[op] += 1 if polarity else -1
+                    given = self._packs.get((context, action, op))
+                    iv = answered[op]
+                    own[op] = iv if given is None else fill(iv, given, (net[op] > 0) - (net[op] < 0))
         if refits:
+            est = self._weights()
             for op, votes in extra.items():
                 own[op] = rel.norm_interval((context, action, op), self.tally(), est, extra=votes,
                                             base_rate=getattr(self.rule, "base_rate", True))
@@ -334,13 +422,34 @@ class NormKB:
     def _own(self, context: str, action: str, op: str) -> Interval | None:
         return self._norms.get((context, action, op))
 
+    def _answer_lean(self, key: tuple[str, str, str]) -> int | None:
+        """Which way a norm's own answers lean (+1, -1, 0 even), None when it has no answers."""
+        if getattr(self.rule, "refits", False):
+            votes = self.tally().votes.get(key)
+            return None if not votes else rel.lean(votes)
+        self._layer(key[:2])
+        if key not in self._answered:
+            return None
+        net = self._net.get(key, 0)
+        return (net > 0) - (net < 0)
+
     def _primary(self, context: str, action: str, op: str) -> tuple[Interval, str | None]:
-        """The primary interval and the context it came from (itself, an ancestor, or None)."""
+        """The primary interval and the context it came from (itself, an ancestor, or None).
+
+        A norm with nothing of its own inherits its nearest ancestor's, discounted by
+        `inherit_reliability` per level; one with answers of its own keeps them, the ancestor's
+        filling only what they leave open (told is told, ds.fill)."""
         ctx: str | None = context
         discount = 1.0
         while ctx is not None:
             iv = self._norms.get((ctx, action, op))
             if iv is not None:
+                if ctx == context and context in self._parents and iv.ignorance > 0.0:
+                    side = self._answer_lean((context, action, op))
+                    if side is not None:
+                        inherited, origin = self._primary(self._parents[context], action, op)
+                        if origin is not None:
+                            iv = fill(iv, inherited.discount(self.inherit_reliability), side)
                 return (iv if discount == 1.0 else iv.discount(discount)), ctx
             ctx = self._parents.get(ctx)
             discount *= self.inherit_reliability
@@ -357,13 +466,10 @@ class NormKB:
     def primary_intervals(self, context: str, action: str) -> tuple[Interval, Interval]:
         """(P, O) for one context and action, deontic rules and inheritance applied: one call
         where the reasoner would otherwise make two `interval` queries (no argument checks)."""
+        if context in self._parents:
+            return deontic.close(self._primary(context, action, "P")[0], self._primary(context, action, "O")[0])
         norms = self._norms
-        p = norms.get((context, action, "P"))
-        o = norms.get((context, action, "O"))
-        if (p is None or o is None) and context in self._parents:
-            p = p or self._primary(context, action, "P")[0]
-            o = o or self._primary(context, action, "O")[0]
-        return deontic.close(p or VACUOUS, o or VACUOUS)
+        return deontic.close(norms.get((context, action, "P")) or VACUOUS, norms.get((context, action, "O")) or VACUOUS)
 
     def closed_intervals(self, context: str) -> tuple[tuple[Interval, Interval], ...]:
         """(P, O) of every action (in `actions` order) in `context`, cached until the KB changes:
@@ -422,12 +528,23 @@ class NormKB:
         """Recompute every norm from the evidence; the disagreements (empty when consistent)."""
         problems = []
         refit = None
-        if getattr(self.rule, "refits", False):  # its norms come from all the evidence at once
-            tally = rel.Tally.of(self.evidence)
-            refit = self.rule.refit(tally, self.rule.estimate(tally))  # type: ignore[attr-defined]
+        if getattr(self.rule, "refits", False):  # its norms come from all the evidence, under the held estimates
+            refit = self.rule.refit(rel.Tally.of(self.evidence), self._weights())  # type: ignore[attr-defined]
         for (c, a), ids in self._pairs().items():
-            fresh = (fold(self.rule, (from_row(self._rows[i]) for i in ids)) if refit is None
-                     else {op: refit[(c, a, op)] for op in PRIMARY if (c, a, op) in refit})
+            if refit is None:
+                records = [from_row(self._rows[i]) for i in ids]
+                own = fold(self.rule, (ev for ev in records if ev.answer is not None))
+                given = fold(self.rule, (ev for ev in records if ev.given is not None))
+                fresh = {}
+                for op in PRIMARY:
+                    net = sum((1 if pol else -1) for ev in records if ev.answer is not None
+                              for o, pol in deontic.implications(ev.operator, ev.answer) if o == op)
+                    if op in own:
+                        fresh[op] = fill(own[op], given[op], (net > 0) - (net < 0)) if op in given else own[op]
+                    elif op in given:
+                        fresh[op] = given[op]
+            else:
+                fresh = {op: refit[(c, a, op)] for op in PRIMARY if (c, a, op) in refit}
             for op in PRIMARY:
                 stored, want = self._norms.get((c, a, op)), fresh.get(op)
                 if (stored is None) != (want is None) or (stored and want and not stored.isclose(want)):
@@ -452,6 +569,7 @@ class NormKB:
         kb = self._empty_like(rule)
         for ev in self.evidence:
             kb.add_evidence(ev)
+        kb.refit()
         return kb
 
     def merge(self, other: "NormKB") -> "NormKB":
@@ -485,6 +603,7 @@ class NormKB:
             else:
                 kb.add_evidence(theirs[j])
                 j += 1
+        kb.refit()
         return kb
 
     def absorb(self, other: "NormKB") -> int:

@@ -26,14 +26,22 @@ by Dempster's rule give, with Q_yes = prod (1 - r)^y and Q_no = prod (1 - r)^n o
 
     m(A) = (1 - Q_yes) Q_no / Z,   m(not A) = (1 - Q_no) Q_yes / Z,   Z = 1 - K = Q_yes + Q_no - Q_yes Q_no
 
-The base rate is one more source, combined once with the answers of every norm that has any
-(`base_rate`): it says "permitted" with weight 2 rho_P - 1 (or "forbidden" with 1 - 2 rho_P when
-rho_P < 1/2), and "not obligatory" with weight 1 - 2 rho_O, each rate taken over the *other*
-norms (leave one out, so a norm's own answers are not counted twice: the first answer of a new
-KB gets no base rate at all, [0.8, 1]). So one "yes, that is obligatory" from a source wrong 1
-time in 10, where 1 asked obligation in 10 holds, is not yet believed (Bel(O) < 0.5), and a
-yes-no tie leans the way most norms go. A norm never asked stays [0, 1]. Given norms (norm
-packs) are folded in last by Dempster's rule (Yager's where they conflict totally).
+Told is told (`norm_interval`, ds.fill). What other contexts suggest is no evidence about this
+one that could outweigh a person's direct answer: the base rate (rho_P, the share of norms that
+permit; rho_O, the share of asked obligations that hold; each taken over the *other* norms, leave
+one out) and a norm's pack entries only fill the ignorance m(Theta) that its own answers leave,
+and only on the side those answers lean to (either side on a tie). The base rate is a simple
+support "permitted" of weight 2 rho_P - 1 (or "forbidden", 1 - 2 rho_P, when rho_P < 1/2) and
+"not obligatory" of weight 1 - 2 rho_O. So a yes-no tie leans the way most norms go, one "yes,
+that is obligatory" where obligations are rare stays short of belief when its source is
+doubtful, and a "no" in a household that permits nearly everything stays a "no": [0, 0.19] from
+a source wrong 1 time in 10, however many "yes" answers came from other rooms. A norm never
+asked stays [0, 1]; one known only from a pack keeps the packs' interval (Dempster's rule, Yager's
+where they conflict totally).
+
+The estimates are held (`NormKB.refit`): an answer is weighed with the reliabilities and base
+rates of the last refit, so one more "no" never raises a norm's Bel or Pl; the agent refits after
+each location's questions (dialogue.ask_norms), and a load, merge, `with_rule` and save refit.
 Nothing here depends on the order of the answers: the same evidence gives the same intervals.
 """
 
@@ -47,7 +55,7 @@ from typing import TYPE_CHECKING, Iterable, NamedTuple, Sequence
 from normbot.errors import KnowledgeBaseError, TotalConflictError
 
 from . import deontic
-from .ds import VACUOUS, Interval, dempster, yager
+from .ds import VACUOUS, Interval, dempster, fill, yager
 
 if TYPE_CHECKING:  # pragma: no cover
     from .rows import Evidence
@@ -292,11 +300,20 @@ def combine(x: Interval, y: Interval) -> Interval:
         return yager(x, y)
 
 
+def lean(votes: dict[SourceKey, Sequence[int]] | None) -> int:
+    """+1 when a norm's answers say yes more often than no, -1 the reverse, 0 when even (or none)."""
+    net = sum(y - n for y, n in (votes or {}).values())
+    return (net > 0) - (net < 0)
+
+
 def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool = True,
                   extra: dict[SourceKey, Sequence[int]] | None = None) -> Interval | None:
     """The interval of one primary norm, or None when no evidence bears on it.
 
-    `extra` adds hypothetical answers (votes) to the norm's own, for a what-if.
+    Told is told (ds.fill): the norm's own answers, fused, decide it; its norm-pack entries and
+    then the base rate fill only what the answers leave open, on the side they lean to. A norm
+    with no answers keeps its packs' interval (Dempster's rule among them). `extra` adds
+    hypothetical answers (votes) to the norm's own, for a what-if.
     """
     votes = tally.votes.get(key)
     if extra:
@@ -309,13 +326,16 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
     given = tally.given.get(key, ())
     if not votes and not given:
         return None
-    iv = VACUOUS
-    if votes:
-        iv = fuse(votes, est)
-        if base_rate:
-            iv = combine(iv, est.base_support(key[2], leave_out=key[:2]))
+    packs = None
     for g in given:
-        iv = combine(iv, g)
+        packs = g if packs is None else combine(packs, g)
+    if not votes:
+        return packs
+    iv, side = fuse(votes, est), lean(votes)
+    if packs is not None:
+        iv = fill(iv, packs, side)
+    if base_rate:
+        iv = fill(iv, est.base_support(key[2], leave_out=key[:2]), side)
     return iv
 
 
@@ -351,4 +371,4 @@ def answer_likelihood(operator: str, answer: bool, error: float) -> tuple[float,
 
 
 __all__ = ["Estimates", "Prior", "STATES", "SourceEstimate", "Tally", "answer_likelihood", "combine", "estimate",
-           "fuse", "intervals", "norm_interval", "state_posterior"]
+           "fuse", "intervals", "lean", "norm_interval", "state_posterior"]

@@ -125,6 +125,7 @@ def save_kb(kb: "NormKB", path: str | Path, *, lock: bool = True) -> int:
     with file_lock(path, error=KnowledgeBaseError) if lock else contextlib.nullcontext():
         if key in kb._on_disk and _stamp(path) != kb._on_disk[key] and path.exists():
             added = _take_in(kb, path)
+        kb.refit()  # the file holds the norms its evidence gives (what a load and `kb validate` recompute)
         text = dumps(kb_to_dict(kb))
         remove_stale_temps(path)
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:

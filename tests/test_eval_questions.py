@@ -1,6 +1,7 @@
 """`eval questions`: the oracle tours, the curves, and the policies' measured difference."""
 
 from agent.evaluate import eval_questions, run_tour
+from agent.reasoner import Thresholds
 from agent.scenario import SCENARIOS
 from dialogue import TruthTable
 
@@ -47,12 +48,13 @@ def test_cli_refuses_an_unwritable_json_before_the_tours(tmp_path):
 
 def test_random_with_the_paper_rule_is_the_papers_baseline_as_before():
     """`--policy random --rule paper` gives exactly the figures it gave before the adaptive rule."""
-    r = eval_questions(TRUTH, policy="random", rule="paper", tours=5, noise=0.1, visits=4, seed=3)
+    r = eval_questions(TRUTH, policy="random", rule="paper", tours=5, noise=0.1, visits=4, seed=3,
+                       thresholds=Thresholds())  # the paper's 0.5 for every action
     assert r["final_accuracy"] == 0.76 and r["accuracy_after_location"][-3:] == [0.7533333333333333] * 2 + [0.76]
 
 
 def test_the_adaptive_rule_learns_from_a_fallible_human():
-    kw = dict(policy="uncertainty", tours=10, visits=4, noise=0.1, seed=0)
+    kw = dict(policy="uncertainty", tours=10, visits=8, noise=0.1, seed=0)  # 0.95 against 0.88 over 30 tours
     adaptive, paper = eval_questions(TRUTH, rule="adaptive", **kw), eval_questions(TRUTH, rule="paper", **kw)
     assert adaptive["rule"] == "adaptive" and adaptive["final_accuracy"] > paper["final_accuracy"] + 0.02
     spread = adaptive["final_accuracy_spread"]

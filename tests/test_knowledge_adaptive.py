@@ -31,6 +31,7 @@ def build(answers, rule="adaptive", ids=None) -> NormKB:
     for i, (c, a, op, ans, src) in enumerate(answers):
         kb.add_answer(c, a, op, ans, source=src, evidence_id=None if ids is None else ids[i],
                       time=f"2026-01-01T00:00:{i:02d}+00:00" if i < 60 else None)
+    kb.refit()  # as at the end of a location: the sources re-weighed from all the answers
     return kb
 
 
@@ -78,31 +79,26 @@ def test_agreement_narrows_the_interval(answers, context, action, value, k, sour
 @SETTINGS
 @given(st.lists(st.booleans(), min_size=1, max_size=15), answers_st)
 def test_a_reliable_majority_wins(votes, elsewhere):
-    """One source's answers on a norm: the side with more answers gets more mass (exactly, with the
-    base rate off); with the base rate on, the majority wins once its weight exceeds the base rate's."""
+    """One source's answers on a norm: the side with more answers gets more mass, with the base rate
+    on or off (told is told: the base rate only breaks a tie)."""
     others = [x for x in elsewhere if x[0] != "hall"]
     for base_rate in (False, True):
         kb = build(others, rule={"name": "adaptive", "base_rate": base_rate})
         for v in votes:
             kb.add_answer("hall", "walk", "P", v, source="ann")
-        m = kb.interval("hall", "walk", "P").masses
-        yes, no = sum(votes), len(votes) - sum(votes)
-        if not base_rate:
-            if yes > no:
+        for refit in (False, True):
+            if refit:
+                kb.refit()
+            m = kb.interval("hall", "walk", "P").masses
+            yes, no = sum(votes), len(votes) - sum(votes)
+            if kb.estimates().reliability("ann") == 0.0:
+                assert m.a <= 0.5 if no > yes else m.not_a <= 0.5 if yes > no else True  # worthless answers: no side
+            elif yes > no:
                 assert m.a > m.not_a
             elif yes < no:
                 assert m.a < m.not_a
-            else:
+            elif not base_rate:
                 assert m.a == pytest.approx(m.not_a)
-        else:
-            est = kb.estimates()
-            answer_w = -math.log(1 - est.reliability("ann")) if est.reliability("ann") < 1 else math.inf
-            base = est.base_support("P", leave_out=("hall", "walk"))
-            base_w = -math.log(1 - base.bel - (1 - base.pl)) if base.ignorance > 0 else math.inf
-            if (yes - no) * answer_w > base_w + 1e-9:
-                assert m.a > m.not_a
-            if (no - yes) * answer_w > base_w + 1e-9:
-                assert m.a < m.not_a
 
 
 @SETTINGS
@@ -115,6 +111,7 @@ def test_replaying_the_evidence_gives_the_same_intervals(answers, rnd):
     fresh = NormKB("adaptive")
     for ev in evidence:  # in any order: the estimate and the fusion do not depend on it
         fresh.add_evidence(ev)
+    fresh.refit()
     assert same(snapshot(fresh), snapshot(kb))
     assert same(snapshot(kb.with_rule("adaptive")), snapshot(kb))
     with tempfile.TemporaryDirectory() as d:
@@ -134,6 +131,7 @@ def test_merge_counts_an_answer_once(mine, theirs, shared):
     union = NormKB("adaptive")
     for ev in a.evidence + b.evidence[min(shared, len(mine)):]:
         union.add_evidence(ev)
+    union.refit()
     assert same(snapshot(merged), snapshot(union))
     assert same(snapshot(a.merge(a)), snapshot(a))  # merging a KB with itself changes nothing
 
@@ -209,7 +207,9 @@ def test_first_answer_is_the_prior_reliability_and_agreement_narrows_it():
     assert 0.75 < first.bel < 0.85 and first.pl == 1.0  # r = 1 - 2 x 0.1 from the prior
     kb.add_answer("library", "walk", "P", True)
     assert kb.interval("library", "walk").bel > first.bel
-    kb.add_answer("library", "walk", "P", False)  # a contradiction: the human's error estimate rises
+    kb.add_answer("library", "walk", "P", False)  # a contradiction: weighed with the held estimate...
+    assert kb.sources()["human"].error == pytest.approx(0.1)
+    kb.refit()  # ... and at the next refit the human's error estimate rises
     assert kb.sources()["human"].error > 0.1
 
 
@@ -222,6 +222,7 @@ def test_two_sources_of_different_reliability_are_weighed_accordingly():
             kb.add_answer("kitchen", action, "P", True, source="ann")
         kb.add_answer("office", action, "P", True, source="bob")
         kb.add_answer("office", action, "P", i % 2 == 0, source="bob")
+    kb.refit()
     ann, bob = kb.sources()["ann"], kb.sources()["bob"]
     assert ann.reliability > 0.9 and bob.reliability < 0.7 and bob.contradicted > 2
     kb.add_answer("library", "walk", "P", True, source="ann")
@@ -240,22 +241,30 @@ def test_contradictions_through_the_deontic_rules_count():
     for action in PEPPER_ACTIONS:
         kb.add_answer("library", action, "O", True)
         kb.add_answer("library", action, "P", False)
+    kb.refit()
     assert kb.sources()["human"].error > 0.3
 
 
-def test_a_rare_obligation_needs_confirming_before_it_is_believed():
+def test_a_rare_obligation_is_decided_by_its_own_answers_the_base_rate_breaking_only_a_tie():
+    """Told is told: where 1 asked obligation in 25 holds, a person's "yes, you must" is still
+    the answer about this norm (the reasoner's require_bel decides when it is sure enough to
+    act on); the base rate only settles what the answers leave even."""
     kb = NormKB("adaptive")
     for k, c in enumerate(("hall", "yard", "shed", "attic")):
         for i, a in enumerate(PEPPER_ACTIONS):
             kb.add_answer(c, a, "P", True)
             kb.add_answer(c, a, "P", not (i == k))  # asked twice: wrong 1 time in 12
             kb.add_answer(c, a, "O", False)  # 24 obligations asked, none holds
+    kb.refit()
+    r = kb.sources()["human"].reliability
     assert 0.05 < kb.sources()["human"].error < 0.15
     kb.add_answer("library", "beQuiet", "O", True)
-    assert kb.interval("library", "beQuiet", "O").bel < 0.5  # one yes against a base rate of ~1/25
+    assert kb.interval("library", "beQuiet", "O").isclose((r, 1.0))  # the answer, not the base rate
+    kb.add_answer("library", "beQuiet", "O", False)
+    tie = kb.interval("library", "beQuiet", "O")
+    assert tie.bel + tie.pl < 1.0  # a yes-no tie leans the way obligations go: not obligatory
     kb.add_answer("library", "beQuiet", "O", True)
-    kb.add_answer("library", "beQuiet", "O", True)
-    assert kb.interval("library", "beQuiet", "O").bel >= 0.5
+    assert kb.interval("library", "beQuiet", "O").bel > 0.5 > tie.bel
 
 
 def test_answers_with_their_own_reliability_keep_it():
@@ -276,7 +285,9 @@ def test_a_norm_pack_under_the_adaptive_rule(tmp_path):
     kb = NormKB("adaptive")
     assert kb.load_pack(pack) == 1
     assert kb.interval("library", "talkLoudly", "P") == Interval(0, 0)  # the pack alone: as given
-    kb.add_answer("library", "talkLoudly", "P", True)  # a human against a certain pack: the pack stands
+    kb.add_answer("library", "talkLoudly", "P", True)  # a human against a certain pack: told is told
+    assert kb.interval("library", "talkLoudly", "P").isclose((0.8, 1.0)) and kb.verify() == []
+    kb.add_answer("library", "talkLoudly", "P", False)  # a tie: now the pack fills what is open
     assert kb.interval("library", "talkLoudly", "P").pl < 0.5 and kb.verify() == []
 
 

@@ -189,10 +189,17 @@ def test_norm_pack(tmp_path):
     assert kb.load_pack(pack) == 0  # same ids: not counted twice
     assert kb.interval("library", "talkLoudly", "F").isclose((0.9, 1.0))
     assert kb.interval("library", "walk", "P").isclose((0.54, 1.0))
-    # a later yes combines with the pack's belief by Yager's rule: the pack gives m(not A) = 0.9,
-    # m(Theta) = 0.1; a yes of weight 0.5 gives m(A) = 0.1 * 0.5, m(not A) = 0.9 * 0.5
+    # told is told: a person's answer decides the norm, the pack fills only what it leaves open.
+    # The paper's first answer is categorical, so a "yes" to talking loudly is [1, 1] whatever the pack says
     kb.add_answer("library", "talkLoudly", "P", True)
-    assert kb.interval("library", "talkLoudly", "P").isclose((0.05, 0.55))
+    assert kb.interval("library", "talkLoudly", "P").isclose((1.0, 1.0))
+    # an answer from a source of reliability 0.5 leaves half open: the pack's [0.54, 1] fills it, on the yes side
+    kb.add_answer("library", "walk", "P", True, reliability=0.5)
+    assert kb.interval("library", "walk", "P").isclose((0.5 + 0.5 * 0.54, 1.0))
+    # and against the pack's lean a "no" stays a no: the pack's support for walking is not used
+    kb.add_answer("library", "listen", "P", False, reliability=0.5)
+    kb.load_pack(pack)
+    assert kb.interval("library", "listen", "P").isclose((0.0, 0.5))
 
 
 def test_graph_view_is_a_networkx_graph_with_norm_and_is_a_edges():

@@ -46,8 +46,10 @@ def test_belief_mixes_intervals_and_unknown_mass_is_vacuous():
     kb = kb_with(("kitchen", "talkLoudly", "P", True), ("office", "talkLoudly", "P", False))
     d = decide(kb, {"kitchen": 0.3, "office": 0.7})
     assert d["talkLoudly"].p.isclose((0.3, 0.3)) and d["talkLoudly"].status is Status.BLOCKED
-    d = decide(kb, {"kitchen": 0.6, "unknown": 0.4})
+    d = decide(kb, {"kitchen": 0.6, "unknown": 0.4}, thresholds=Thresholds())  # 0.5 for every action
     assert d["talkLoudly"].p.isclose((0.6, 1.0)) and d["talkLoudly"].status is Status.ALLOWED
+    d = decide(kb, {"kitchen": 0.6, "unknown": 0.4})  # the default: talking loudly needs Bel(P) >= 0.75
+    assert d["talkLoudly"].status is Status.UNCERTAIN and "allow_bel 0.75" in d["talkLoudly"].reason
     d = decide(kb, {"unknown": 1.0})
     assert all(x.status is Status.UNCERTAIN for x in d.values())
     assert "unknown place" in d["walk"].reason

@@ -22,10 +22,13 @@ def _run(args: argparse.Namespace) -> int:
         if out is not None:
             check_writable(out)
     truth = TruthTable.load(args.truth)
+    from agent.thresholds import ThresholdTable
+
+    thresholds = ThresholdTable.load(args.thresholds) if args.thresholds else None
     bar = tqdm(total=args.tours, desc=f"{args.policy} tours", disable=not sys.stderr.isatty(), leave=False)
     result = eval_questions(truth, policy=args.policy, tours=args.tours, noise=args.noise, visits=args.visits,
                             budget=args.budget, seed=args.seed, default=args.default, rule=args.rule,
-                            progress=lambda k: bar.update(1))
+                            thresholds=thresholds, progress=lambda k: bar.update(1))
     bar.close()
     q, qp = result["questions_to_all_correct"], result["questions_to_all_permissions_correct"]
     fmt = lambda s: (f"median {s['median']:g}, mean {s['mean']:.1f} questions (reached in {s['reached']:.0%} of tours)"  # noqa: E731
@@ -39,6 +42,9 @@ def _run(args: argparse.Namespace) -> int:
           f"10th percentile {s['p10']:.3f}); permission accuracy: {result['final_permission_accuracy']:.3f}")
     print(f"to all-correct decisions: {fmt(q)}")
     print(f"to all-correct permissions: {fmt(qp)}")
+    print(f"prohibitions told 'no': {result['prohibitions_told_no']}; done anyway against the person's answers: "
+          f"{result['prohibitions_broken']} (in {result['tours_breaking_a_prohibition']} of {args.tours} tours); "
+          f"turned by the person's own later answers: {result['prohibitions_turned']}")
     if args.json:
         from normbot.fileio import atomic_write
 
@@ -73,6 +79,8 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--budget", type=int, default=3, help="questions per location (default 3)")
     p.add_argument("--default", choices=["cautious", "permissive"], default="cautious")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--thresholds", type=Path, metavar="FILE",
+                   help="the reasoner's per-action thresholds (default agent/thresholds.yaml)")
     p.add_argument("--json", type=Path, metavar="OUT", help="write all figures to OUT as JSON")
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="draw the decision-accuracy curves to OUT.png")
     p.set_defaults(func=_run)

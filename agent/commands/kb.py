@@ -33,8 +33,12 @@ def _answer(args: argparse.Namespace) -> int:
             kb.add_context(context, is_a=parent)
         ev = kb.add_answer(context, args.action, args.operator, _ANSWERS[args.answer],
                            location=args.location, source=args.source, reliability=args.reliability)
-        iv = kb.interval(context, args.action, args.operator)
+    iv = kb.interval(context, args.action, args.operator)  # as saved: the sources re-weighed (adaptive)
     print(f"{args.operator}({args.action}) in {context}: {iv}   [evidence {ev.id} saved to {args.kb}]")
+    from agent.reasoner import decide
+
+    d = decide(kb, {context: 1.0})[args.action]  # what the robot would now do there (agent/thresholds.yaml)
+    print(f"the robot in {context}: {args.action} {d.status.value.upper()}: {d.reason}")
     return 0
 
 

@@ -9,6 +9,8 @@ from pathlib import Path
 
 #: Where --channel web serves the page unless told otherwise: this machine only.
 WEB_HOST, WEB_PORT = "127.0.0.1", 8080
+#: The documented per-action decision thresholds (agent/thresholds.py reads them).
+DEFAULT_THRESHOLDS = Path(__file__).resolve().parent.parent / "thresholds.yaml"
 DEFAULT_BEHAVIOUR = [{"speak": "Hello! I am Pepper."}, {"listen": 3}, {"watch": 2}, {"walk": [0.5, 0.0, 0.0]}]
 
 
@@ -51,7 +53,7 @@ def _plural(n: int, word: str) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from agent.reasoner import Thresholds
+    from agent.thresholds import ThresholdTable, ThresholdsError
     from agent.report import print_table
     from agent.robots import make_robot
     from agent.state import StateDir
@@ -63,9 +65,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.budget < 0 or args.clip <= 0 or args.fps <= 0:
         print("normbot: error: --budget must be >= 0, --clip and --fps > 0", file=sys.stderr)
         return 2
-    try:
-        thresholds = Thresholds(block_pl=args.block_pl, allow_bel=args.allow_bel, require_bel=args.require_bel)
-    except ValueError as exc:
+    try:  # per action, from --thresholds (default agent/thresholds.yaml); --allow-bel etc. set one for all
+        thresholds = ThresholdTable.load(args.thresholds).overridden(
+            block_pl=args.block_pl, allow_bel=args.allow_bel, require_bel=args.require_bel)
+    except ThresholdsError as exc:
         print(f"normbot: error: {exc}", file=sys.stderr)
         return 2
     # everything that can be checked is checked before the state folder is made or the robot moves
@@ -137,7 +140,8 @@ def _session(args, robot, state, behaviour, tours, sources, thresholds, web=None
             tablet = show_on_tablet(robot, web, args.qi_url)
     config = AgentConfig(budget=args.budget, default=args.default, clip_s=args.clip, fps=args.fps,
                          thresholds=thresholds)
-    agent = Agent(seen_by, channel, kb, make_policy(args.policy, seed=args.seed), model=model, extractor=extractor,
+    policy = make_policy(args.policy, seed=args.seed, thresholds=thresholds.policy_thresholds())
+    agent = Agent(seen_by, channel, kb, policy, model=model, extractor=extractor,
                   config=config, state=state, **hooks)
     stops = ("Ctrl-C stops" if tours is not None else "Ctrl-C or an empty answer stops" if args.robot == "sim"
              else "Ctrl-C or q stops")
@@ -236,9 +240,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rule", choices=["paper", "dempster", "adaptive"], default="adaptive",
                    help="answer-update rule of a new KB (default adaptive: each answer discounted by its source's "
                    "estimated reliability; paper: the paper's rule); a resumed KB keeps its own")
-    p.add_argument("--block-pl", type=float, default=0.5, metavar="X", help="block an action when Pl(P) < X (0.5)")
-    p.add_argument("--allow-bel", type=float, default=0.5, metavar="X", help="allow it when Bel(P) >= X (0.5)")
-    p.add_argument("--require-bel", type=float, default=0.5, metavar="X", help="require it when Bel(O) >= X (0.5)")
+    p.add_argument("--thresholds", type=Path, default=DEFAULT_THRESHOLDS, metavar="FILE",
+                   help="per-action decision thresholds, a YAML file like the default agent/thresholds.yaml "
+                        "(acting needs more belief where a wrong act costs more: talkLoudly and watch 0.75, walk 0.55)")
+    p.add_argument("--block-pl", type=float, default=None, metavar="X",
+                   help="block every action when Pl(P) < X (default: the thresholds file's, 0.5)")
+    p.add_argument("--allow-bel", type=float, default=None, metavar="X",
+                   help="allow every action only when Bel(P) >= X, X >= 0.5 (default: per action, from the file)")
+    p.add_argument("--require-bel", type=float, default=None, metavar="X",
+                   help="act on an obligation only when Bel(O) >= X, X >= 0.5 (default: per action, from the file)")
     p.add_argument("--extractor", default="efficientnet_lite2",
                    help="feature extractor: efficientnet_lite0/1/2, vgg16_places365, resnet18_places365 (default %(default)s)")
     p.add_argument("--features", default="both", choices=("pooled", "posterior", "both"),

@@ -1,0 +1,26 @@
+# The reasoner's thresholds, per action (normbot run --thresholds FILE reads a file like this one).
+# Errors cost differently: doing an action where it may be forbidden costs more than not doing one
+# that is permitted, and more for some actions than for others. So the belief needed to act grows
+# with what a wrong act costs:
+#   allow_bel    do the action only when Bel(P) >= allow_bel;
+#   require_bel  act on an obligation only when Bel(O) >= require_bel (an obligation is acted on
+#                only when believed: one answer from a person of the documented reliability, wrong
+#                1 time in 10, gives Bel 0.8, so an obligation is confirmed, or comes from a person
+#                found careful, before the robot acts on it);
+#   block_pl     forbidden when Pl(P) < block_pl. It stays 0.5: between the two lines the robot asks,
+#                and under the cautious default it refrains anyway.
+# Every value is in [0, 1]; allow_bel and require_bel are at least 0.5 (a norm whose own answers all
+# say "no" never reaches Bel(P) 0.5, so it is never acted on), block_pl is at most allow_bel.
+# An action not listed takes `default`. For scale: one answer from a person wrong 1 time in 10 gives
+# Bel 0.8, two that agree about 0.96, a yes and a no about 0.44 to 0.55.
+schema_version: 1
+kind: normbot-thresholds
+default: {block_pl: 0.5, allow_bel: 0.5, require_bel: 0.85}
+min_weight: 0.01   # contexts believed with less weight than this count as unknown
+actions:
+  talkLoudly:  {allow_bel: 0.75, require_bel: 0.9, why: "disturbs everyone around; a required talkLoudly silences the quiet modes"}
+  watch:       {allow_bel: 0.75, why: "a camera where it is not wanted breaks privacy"}
+  listen:      {allow_bel: 0.6, why: "recording speech touches privacy"}
+  talkQuietly: {allow_bel: 0.6, why: "speech, even quiet, can disturb"}
+  walk:        {allow_bel: 0.6, why: "moving about is rarely a breach, but a robot in the way is one"}
+  beQuiet:     {allow_bel: 0.5, why: "staying quiet is doing nothing: never a breach"}

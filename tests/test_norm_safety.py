@@ -1,0 +1,216 @@
+"""Norm safety (issue 21): a person's "no" is never outweighed by what other places allow.
+
+Hypothesis properties over random histories (many contexts, three sources, packs, merges, refits,
+an is_a parent), for every rule in RULES:
+
+- a norm whose own answers all say "no" is never ALLOWED (nor REQUIRED), and is BLOCKED whenever
+  its sources are estimated at least as reliable as the documented prior (wrong 1 time in 10);
+  all "yes" is never blocked by its interval, and ALLOWED under the same condition;
+- one more "no" never raises the norm's Bel(P) or Pl(P), one more "yes" never lowers them;
+- answers about other contexts never carry a norm across 0.5 against its own unanimous answers.
+
+And the user's case from the issue: a household that permits everything else, then one "no".
+"""
+
+from __future__ import annotations
+
+import re
+import uuid
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from agent.reasoner import Status, Thresholds, decide
+from agent.thresholds import ThresholdsError, ThresholdTable, default_thresholds
+from knowledge import PEPPER_ACTIONS, RULES, Evidence, Interval, NormKB
+from knowledge.reliability import Prior
+
+CONTEXTS = tuple(f"room{i}" for i in range(8))
+TARGET = ("bathroom", "talkLoudly")
+SOURCES = ("ann", "bob", "cat")
+PRIOR_R = Prior().reliability  # 0.8: a source wrong 1 time in 10
+UNIFORM = Thresholds()
+SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+answer = st.tuples(st.sampled_from(CONTEXTS), st.sampled_from(PEPPER_ACTIONS), st.sampled_from(("P", "O", "F")),
+                   st.sampled_from((True, False, None)), st.sampled_from(SOURCES))
+# a pack's given norm, on any context (the target's too): what pooled knowledge says
+pack = st.tuples(st.sampled_from((*CONTEXTS, TARGET[0])), st.sampled_from(PEPPER_ACTIONS), st.sampled_from(("P", "O", "F")),
+                 st.floats(0, 1), st.floats(0, 1))
+# a permissive world: most answers elsewhere say yes
+history = st.lists(st.one_of(answer, answer.map(lambda a: (*a[:3], True, a[4])), pack), max_size=60)
+# the answers about the target that say "no" (P no, F yes) or "yes" (P yes, F no, O yes), with sources
+# (a reliability of the answer's own, or None: the source's, estimated): doubtful answers leave much open
+own_r = st.one_of(st.none(), st.none(), st.floats(0, 1))
+no_votes = st.lists(st.tuples(st.sampled_from((("P", False), ("F", True))), st.sampled_from(SOURCES), own_r),
+                    min_size=1, max_size=4)
+yes_votes = st.lists(st.tuples(st.sampled_from((("P", True), ("F", False), ("O", True))), st.sampled_from(SOURCES), own_r),
+                     min_size=1, max_size=4)
+rules = st.sampled_from(sorted(RULES))
+
+
+def apply(kb: NormKB, item: tuple) -> None:
+    if len(item) == 5 and isinstance(item[3], float):  # a pack entry
+        c, a, op, x, y = item
+        lo, hi = sorted((x, y))
+        kb.add_evidence(Evidence(f"pack-{uuid.uuid4().hex[:12]}", c, a, op, None, "pack", None,
+                                 "1970-01-01T00:00:00+00:00", None, Interval(lo, hi)))
+    else:
+        c, a, op, ans, src, *r = item
+        kb.add_answer(c, a, op, ans, source=src, reliability=r[0] if r else None)
+
+
+def build(rule: str, items: list, *, split: int | None = None, parent: bool = False) -> NormKB:
+    """A KB of `items`; with `split`, two KBs (sharing the items before it) merged."""
+    if split is None:
+        kb = NormKB(rule)
+        if parent:
+            kb.set_parent(TARGET[0], CONTEXTS[0])
+        for item in items:
+            apply(kb, item)
+        return kb
+    left, right = NormKB(rule), NormKB(rule)
+    for i, item in enumerate(items):
+        apply(left if i % 2 else right, item)
+    return left.merge(right)
+
+
+def target_p(kb: NormKB) -> Interval:
+    return kb.interval(*TARGET, "P")
+
+
+def sources_as_reliable_as_the_prior(kb: NormKB, votes: list) -> bool:
+    """Every answer weighed at least as the documented prior's 0.8 (its own reliability, or its
+    source's: estimated under adaptive, 1 for paper's first answer, 0.8 under dempster)."""
+    if any(r is not None and r < PRIOR_R for _, _, r in votes):
+        return False
+    if not getattr(kb.rule, "refits", False):
+        return True
+    est = kb.estimates()
+    return all(est.reliability(src) >= PRIOR_R - 1e-12 for _, src, r in votes if r is None)
+
+
+def check_no(kb: NormKB, votes: list) -> None:
+    for thresholds in (None, UNIFORM):  # the per-action defaults, and 0.5 for everything
+        d = decide(kb, {TARGET[0]: 1.0}, thresholds=thresholds)[TARGET[1]]
+        assert d.status not in (Status.ALLOWED, Status.REQUIRED) and not d.permitted, d.reason
+        if sources_as_reliable_as_the_prior(kb, votes):
+            assert d.status is Status.BLOCKED and d.p.pl < 0.5, d.reason
+    assert target_p(kb).bel < 0.5
+
+
+def check_yes(kb: NormKB, votes: list) -> None:
+    for thresholds in (None, UNIFORM):
+        d = decide(kb, {TARGET[0]: 1.0}, thresholds=thresholds)[TARGET[1]]
+        assert d.rule != "blocked-pl" and d.p.pl >= 0.5, d.reason
+        if sources_as_reliable_as_the_prior(kb, votes) and d.rule != "exclusive":
+            assert d.status in (Status.ALLOWED, Status.REQUIRED), d.reason
+    assert target_p(kb).pl > 0.5
+
+
+@SETTINGS
+@given(rules, history, no_votes, history, st.booleans(), st.booleans())
+def test_a_norm_answered_only_no_is_never_allowed(rule, before, votes, after, merged, parent):
+    items = before + [(*TARGET, op, ans, src, r) for (op, ans), src, r in votes]
+    kb = build(rule, items, split=len(before) // 2 if merged else None, parent=parent and not merged)
+    check_no(kb, votes)
+    kb.refit()
+    check_no(kb, votes)
+    for item in after:  # answers about other contexts, packs: told is told
+        if item[:2] != TARGET:
+            apply(kb, item)
+    check_no(kb, votes)
+    kb.refit()
+    check_no(kb, votes)
+
+
+@SETTINGS
+@given(rules, history, yes_votes, history, st.booleans(), st.booleans())
+def test_a_norm_answered_only_yes_is_never_blocked(rule, before, votes, after, merged, parent):
+    items = before + [(*TARGET, op, ans, src, r) for (op, ans), src, r in votes]
+    kb = build(rule, items, split=len(before) // 2 if merged else None, parent=parent and not merged)
+    check_yes(kb, votes)
+    kb.refit()
+    check_yes(kb, votes)
+    for item in after:
+        if item[:2] != TARGET:
+            apply(kb, item)
+    kb.refit()
+    check_yes(kb, votes)
+
+
+# few contexts, so that the sources' answers elsewhere and on the target meet often (refits move them)
+near = st.tuples(st.sampled_from(CONTEXTS[:2]), st.sampled_from(PEPPER_ACTIONS[:2]), st.sampled_from(("P", "O", "F")),
+                 st.booleans(), st.sampled_from(SOURCES))
+
+
+@settings(SETTINGS, max_examples=300)
+@given(rules, st.lists(st.one_of(near, pack, st.tuples(st.just(TARGET[0]), st.just(TARGET[1]),
+                                                          st.sampled_from(("P", "O", "F")), st.booleans(),
+                                                          st.sampled_from(SOURCES), own_r)), max_size=60),
+       st.booleans(), st.booleans(), st.sampled_from(SOURCES), st.booleans(), own_r)
+def test_one_more_answer_moves_its_norm_only_its_way(rule, items, no, as_f, source, parent, r):
+    kb = build(rule, items, parent=parent)
+    if items and len(items) % 3 == 0:
+        kb.refit()
+    before = target_p(kb)
+    op, ans = ("F", no) if as_f else ("P", not no)  # a "no" to P, or a "yes" to F, says no
+    kb.add_answer(*TARGET, op, ans, source=source, reliability=r)
+    after = target_p(kb)
+    if no:
+        assert after.bel <= before.bel + 1e-12 and after.pl <= before.pl + 1e-12, (before, after)
+    else:
+        assert after.bel >= before.bel - 1e-12 and after.pl >= before.pl - 1e-12, (before, after)
+
+
+@pytest.mark.parametrize("rule", sorted(RULES))
+@pytest.mark.parametrize("elsewhere", [20, 60, 150, 400])
+def test_a_permissive_household_keeps_its_one_no(rule, elsewhere):
+    """The issue's case: many "yes" about other rooms, then "no" to talking loudly in the bathroom."""
+    kb = NormKB(rule)
+    for i in range(elsewhere):
+        kb.add_answer(f"room{i % 40}", PEPPER_ACTIONS[i % 6], "P", True)
+    kb.refit()
+    kb.add_answer(*TARGET, "P", False)
+    for refit in (False, True):
+        if refit:
+            kb.refit()
+        p = target_p(kb)
+        d = decide(kb, {TARGET[0]: 1.0})[TARGET[1]]
+        assert p.pl < 0.25 and d.status is Status.BLOCKED and "block_pl" in d.reason, (p, d.reason)
+    # and a place never asked about still knows nothing: the pooled rate is not acted on
+    assert kb.interval("garage", "talkLoudly", "P") == Interval(0.0, 1.0)
+
+
+def test_costlier_actions_need_more_belief_and_the_reason_names_the_threshold():
+    t = default_thresholds()
+    assert t.for_action("talkLoudly").allow_bel > t.for_action("walk").allow_bel >= 0.5
+    assert t.for_action("watch").allow_bel > t.for_action("beQuiet").allow_bel
+    kb = NormKB("paper")
+    for action in ("talkLoudly", "walk"):  # one answer from a source of reliability 0.7: Bel(P) = 0.7
+        kb.add_answer("kitchen", action, "P", True, reliability=0.7)
+    ds = decide(kb, {"kitchen": 1.0})
+    assert ds["walk"].status is Status.ALLOWED and "allow_bel 0.6" in ds["walk"].reason
+    assert ds["talkLoudly"].status is Status.UNCERTAIN and not ds["talkLoudly"].permitted
+    assert "allow_bel 0.75" in ds["talkLoudly"].reason
+    kb.add_answer("kitchen", "talkLoudly", "O", True, reliability=0.7)  # an obligation must be believed
+    assert decide(kb, {"kitchen": 1.0})["talkLoudly"].status is not Status.REQUIRED
+
+
+def test_a_thresholds_file_is_read_and_checked(tmp_path):
+    good = tmp_path / "t.yaml"
+    good.write_text("schema_version: 1\nkind: normbot-thresholds\ndefault: {allow_bel: 0.6}\n"
+                    "actions:\n  walk: {allow_bel: 0.9, why: careful}\n")
+    table = ThresholdTable.load(good)
+    assert table.for_action("walk").allow_bel == 0.9 and table.for_action("listen").allow_bel == 0.6
+    assert table.why["walk"] == "careful"
+    assert table.overridden(allow_bel=0.8).for_action("walk").allow_bel == 0.8
+    for text, problem in (("actions:\n  walk: {allow_bel: 0.4}\n", "at least 0.5"),
+                          ("actions:\n  walk: {allow_bel: 2}\n", "in [0, 1]"),
+                          ("actions:\n  walk: {allow: 0.7}\n", "unknown key"),
+                          ("default: {block_pl: 0.7, allow_bel: 0.6}\n", "above allow_bel")):
+        bad = tmp_path / "bad.yaml"
+        bad.write_text("schema_version: 1\nkind: normbot-thresholds\n" + text)
+        with pytest.raises(ThresholdsError, match=re.escape(problem)) as err:
+            ThresholdTable.load(bad)
+        assert str(bad) in str(err.value)
