@@ -1,6 +1,7 @@
 """A session's files: the KB, the scene model, the event log, the transcript and the progress.
 
-    STATE_DIR/kb.yaml            the norm knowledge base (saved after every location)
+    STATE_DIR/kb.yaml            the norm knowledge base (a snapshot, saved after every location)
+    STATE_DIR/kb.yaml.journal    every answer since that snapshot, fsynced before the robot goes on
     STATE_DIR/model.npz          the CBCL-PR scene model, arrays + a JSON header (after every location)
     STATE_DIR/session.json       which locations are done (a restarted session resumes after them)
     STATE_DIR/events.jsonl       one JSON event per line, flushed as it happens
@@ -222,13 +223,17 @@ class StateDir:
     def load_kb(self, rule: str = "paper") -> "NormKB":
         """The session's knowledge base, or a new one under `rule` for a new session. Refused
         when it cannot be read in full, is inconsistent (`normbot kb validate` says why) or lacks
-        one of the robot's six actions: nothing rewrites a KB it could not fully use."""
+        one of the robot's six actions: nothing rewrites a KB it could not fully use. It writes
+        ahead: every answer is in `kb.yaml.journal`, fsynced, before the robot goes on (the
+        answers of a session killed before its first save come back from there alone)."""
         from knowledge import PEPPER_ACTIONS, KnowledgeBaseError, NormKB
-        from knowledge.store import check_consistent, track
+        from knowledge.store import check_consistent, replay_journal, track
 
         if not self.kb.exists():
             kb = NormKB(rule)
             track(kb, self.kb)  # a KB that another writer creates meanwhile is merged, not overwritten
+            replay_journal(kb, self.kb)
+            kb.write_ahead(self.kb)
             return kb
         kb = NormKB.load(self.kb)
         check_consistent(kb, self.kb)
@@ -236,6 +241,7 @@ class StateDir:
         if missing:
             raise KnowledgeBaseError(f"{self.kb}: has no action(s) {', '.join(missing)}, which the robot needs; "
                                      "give the session a KB with all six (or another --state folder)")
+        kb.write_ahead(self.kb)
         return kb
 
     def load_model(self, extractor: str, **params: Any) -> "CBCLPR":

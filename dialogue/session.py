@@ -8,7 +8,7 @@ and the caller only has to save it.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Protocol, Sequence, runtime_checkable
 
 from normbot.errors import DialogueError, SessionEnded
 
@@ -111,6 +111,14 @@ def _confirmed(transcript: Transcript | None, label: str) -> None:
         transcript.annotate_last(label=label, confirmed=True)
 
 
+@runtime_checkable
+class RecordsAnswers(Protocol):
+    """A channel that tells its human when an answer is on disk (the web page's 200 waits for it)."""
+
+    def recorded(self) -> None:
+        """The last answer taken is recorded."""
+
+
 def ask_norms(
     channel: Channel,
     kb: "NormKB",
@@ -147,6 +155,7 @@ def _ask(channel: Channel, kb: "NormKB", context: str, policy: QuestionPolicy, *
          transcript: Transcript | None, max_tries: int) -> list[tuple[Question, bool | None]]:
     asked: list[Question] = []
     out: list[tuple[Question, bool | None]] = []
+    recorded = channel.recorded if isinstance(channel, RecordsAnswers) else None
     for _ in range(budget):
         question = policy.next_question(kb, context, asked=asked, planned=planned)
         if question is None:
@@ -163,5 +172,7 @@ def _ask(channel: Channel, kb: "NormKB", context: str, policy: QuestionPolicy, *
         if transcript is not None:
             transcript.annotate_last(source=source, evidence_id=getattr(evidence, "id", None),
                                      evidence_time=getattr(evidence, "time", None), reliability=reliability)
+        if recorded is not None:  # in the KB (and its journal, when it writes ahead): the page may be told
+            recorded()
         out.append((question, reply.answer))
     return out

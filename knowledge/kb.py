@@ -147,6 +147,7 @@ class NormKB:
         self._closed: dict[str, tuple[tuple[Interval, Interval], ...]] = {}  # closed_intervals' cache
         self._implied: dict[tuple[str, str], dict[str, bool | None]] = {}  # implied's, per pair
         self._on_disk: dict[str, tuple[int, ...] | None] = {}  # file -> its state when last read or written (store.py)
+        self._journal: Any = None  # journal.Journal: every new record made durable before add_evidence returns
         for name in actions:
             self.add_action(name, ACTION_DESCRIPTIONS.get(name, ""))
 
@@ -244,6 +245,8 @@ class NormKB:
             self._layer(pair)
             new = updates(self.rule, ev, lambda op: (self._answered if ev.answer is not None else self._packs).get(
                 (ev.context, ev.action, op)))
+        if self._journal is not None:  # on disk before anything changes: a failed write takes nothing
+            self._journal.append(ev)
         self.add_context(ev.context)  # only after the rule succeeded: a failure changes nothing
         self._rows[ev.id] = to_row(ev)
         self._pairs().setdefault(pair, []).append(ev.id)
@@ -611,9 +614,9 @@ class NormKB:
         how many records were new. What a save does when another writer changed the file."""
         merged = self.merge(other)
         added = len(merged) - len(self)
-        on_disk = self._on_disk
+        on_disk, journal = self._on_disk, self._journal
         self.__dict__.update(merged.__dict__)
-        self._on_disk = on_disk
+        self._on_disk, self._journal = on_disk, journal
         return added
 
     def load_pack(self, path: "str | Path") -> int:
@@ -648,6 +651,15 @@ class NormKB:
         from .store import save_kb
 
         return save_kb(self, path)
+
+    def write_ahead(self, path: "str | Path") -> None:
+        """From now on, append every new evidence record to the journal of the KB file `path`
+        (journal.py), flushed and fsynced, before `add_evidence` (and so `add_answer`) returns: an
+        answer the robot has taken survives a crash, SIGKILL or power cut. `save(path)` compacts
+        the journal into the snapshot; `load(path)` replays it."""
+        from .journal import Journal
+
+        self._journal = Journal(path)
 
     @classmethod
     def load(cls, path: "str | Path") -> "NormKB":

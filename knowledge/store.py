@@ -41,6 +41,8 @@ import yaml
 from normbot.errors import KnowledgeBaseError, SchemaVersionError
 from normbot.fileio import atomic_write, file_lock, read_yaml, remove_stale_temps
 
+from . import journal
+
 from .deontic import OPERATORS, PRIMARY
 from .ds import Interval
 from .rows import ANSWERS, FIELDS, NONE, SEP, Evidence, escape, parse_unit, unescape
@@ -130,6 +132,7 @@ def save_kb(kb: "NormKB", path: str | Path, *, lock: bool = True) -> int:
         remove_stale_temps(path)
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:
             fh.write(text)
+        journal.reset(path)  # compacted: the snapshot holds the journal's records now
         kb._on_disk[key] = _stamp(path)
     return added
 
@@ -335,7 +338,22 @@ def load_kb(path: str | Path, cls: "type[NormKB]") -> "NormKB":
     before = _stamp(path)
     kb = kb_from_dict(read_yaml(path, "knowledge base", KnowledgeBaseError), path, cls)
     kb._on_disk[os.path.abspath(path)] = before  # as read (a change meanwhile is merged at save)
+    replay_journal(kb, path)
     return kb
+
+
+def replay_journal(kb: "NormKB", path: str | Path) -> int:
+    """Add the records of `path`'s journal (journal.py) that `kb` lacks; returns how many. A KB
+    whose snapshot was never written (a first session killed early) is its journal alone."""
+    added = 0
+    for i, ev in enumerate(journal.read(path)):
+        try:
+            added += kb.add_evidence(ev)
+        except KnowledgeBaseError as exc:
+            raise KnowledgeBaseError(f"{journal.journal_path(path)}: line {i + 1}: {exc}") from exc
+    if added:
+        kb.refit()
+    return added
 
 
 def check_consistent(kb: "NormKB", path: str | Path) -> None:

@@ -188,10 +188,15 @@ def test_on_pepper_a_spoken_answer_races_the_page_and_the_keyboard() -> None:
                 assert q is not None
                 time.sleep(0.3)  # listening now
                 tapped = time.monotonic()
-                assert httpx.post(f"http://127.0.0.1:{web.port}/api/answer",
-                                  json={"id": q["id"], "reply": "yes"}).status_code == 200
+                sent: list[int] = []
+                tap = threading.Thread(target=lambda: sent.append(httpx.post(
+                    f"http://127.0.0.1:{web.port}/api/answer", json={"id": q["id"], "reply": "yes"}).status_code))
+                tap.start()
                 asking.join(10)
                 assert replies == ["yes"] and time.monotonic() - tapped < 2.0  # not the 5 s timeout
+                web.recorded()  # as the dialogue does once the answer is in the KB: the page gets its 200
+                tap.join(10)
+                assert sent == [200]
             asr = [e["method"] for e in server.log if e["service"] == "ALSpeechRecognition"
                    and e["method"] in ("subscribe", "unsubscribe")]
             assert asr[:2] == ["subscribe", "unsubscribe"] and asr in (asr[:2], asr[:2] * 2)  # never left listening

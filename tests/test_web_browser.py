@@ -167,7 +167,17 @@ def test_a_whole_place_answered_in_the_browser(browser: Any, tmp_path: Path) -> 
     kb = NormKB.load(state / "kb.yaml")
     header, rows = table_rows(kb, "P")  # what `normbot kb show` prints
     column = header.index("kitchen")
-    assert page_cells == {row[0]: row[column] for row in rows}
+    shown = {row[0]: row[column] for row in rows}
+    assert page_cells.keys() == shown.keys()
+    # the page showed the kitchen while the office was being asked, weighed with the estimates of
+    # the kitchen's refit; the save at Ctrl-C re-weighs the human with the office's answers too
+    # (NormKB.refit), which moves a cell by a hundredth or so, never from known to unknown
+    for action, cell in page_cells.items():
+        assert (cell == "-") == (shown[action] == "-"), (action, cell, shown[action])
+        if cell != "-":
+            page_iv = [float(x) for x in cell.strip("[]*").split(",")]
+            kb_iv = [float(x) for x in shown[action].strip("[]*").split(",")]
+            assert all(abs(a - b) <= 0.05 for a, b in zip(page_iv, kb_iv)), (action, cell, shown[action])
     assert sum(cell != "-" for cell in page_cells.values()) >= 2  # the yes and the no (don't know adds none)
     answers = [(e.action, e.answer) for e in kb.evidence if e.context == "kitchen"]
     assert [a for _, a in answers] == [True, False, None]  # yes, no, don't know (logged, no evidence)

@@ -49,6 +49,12 @@ class Asking:
             self.result = fn(*args, **kwargs)
         except BaseException as exc:  # handed to the test
             self.error = exc
+            return
+        # the dialogue records the answer (ask_norms: in the KB's journal), then the page gets its 200
+        for channel in (getattr(fn, "__self__", None), *args):
+            if isinstance(channel, WebChannel):
+                channel.recorded()
+                break
 
     def join(self) -> Any:
         self.thread.join(10)
@@ -446,9 +452,9 @@ def test_the_question_is_on_the_page_while_the_robot_still_says_it() -> None:
         assert voice.speaking.wait(10)
         q = open_question(web)  # still speaking
         assert q["text"] == "Am I allowed to walk around here?"
-        assert post(web, q["id"], "yes").status_code == 200
+        tap = Asking(post, web, q["id"], "yes")  # taken now; its 200 comes once the robot has it recorded
         voice.done.set()
-        assert asking.join() == "yes"
+        assert asking.join() == "yes" and tap.join().status_code == 200
 
 
 def test_a_listener_answers_yes_no_questions_only_and_a_lost_robot_ends_the_wait() -> None:

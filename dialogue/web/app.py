@@ -8,7 +8,9 @@
     GET  /api/frame      the latest camera frame (JPEG, or PNG without OpenCV)
     GET  /api/label      ?text=...: the place name as the robot would file it, and a known one it is
                          close to ("bath room" -> bathroom), the terminal's near-duplicate check
-    POST /api/answer     {"id", "reply", "client"}: an answer to the open question (JSON only, MAX_BODY bytes at most)
+    POST /api/answer     {"id", "reply", "client"}: an answer to the open question (JSON only, MAX_BODY bytes at most);
+                         200 once the robot has it on disk (or has moved on), 202 when it has taken it
+                         but not yet recorded it within SETTLE_S seconds, 409 when it was not the one taken
 
 `Guard`, a plain ASGI middleware, runs before every route: on a loopback address the Host
 header must name the loopback (a DNS-rebinding page cannot reach the app); with a token every
@@ -24,6 +26,8 @@ from __future__ import annotations
 
 import asyncio
 import http.cookies
+
+import anyio
 import json
 import secrets
 from typing import Any, Awaitable, Callable
@@ -37,6 +41,8 @@ from .server import is_loopback
 from .view import LiveView
 
 TOKEN_HEADER = "x-normbot-token"
+#: How long an answer's response waits for the robot to record it (a norm answer: milliseconds).
+SETTLE_S = 10.0
 #: The largest answer body taken (an answer is a few dozen bytes; MAX_REPLY characters at most).
 MAX_BODY = 4096
 #: Sent with the page: no other site may frame it, it loads nothing from elsewhere, no Referer.
@@ -121,7 +127,8 @@ async def _plain(send: Any, status: int, text: str) -> None:
     await send({"type": "http.response.body", "body": body})
 
 
-def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, loopback: bool = True) -> ASGIApp:
+def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, loopback: bool = True,
+              settle_s: float = SETTLE_S) -> ASGIApp:
     """The page's ASGI app over `view` and `board`; `token` (None: none needed) and `loopback`
     (the Host check) as `Guard` describes."""
     from importlib.resources import files
@@ -207,8 +214,13 @@ def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, l
         except DialogueError as exc:
             return JSONResponse({"status": "invalid", "error": str(exc)}, status_code=422)
         question = None if result.question is None else result.question.as_dict()
-        return JSONResponse({"status": result.status, "question": question},
-                            status_code=200 if result.status == ACCEPTED else 409)
+        if result.status != ACCEPTED:
+            return JSONResponse({"status": result.status, "question": question}, status_code=409)
+        # durable before acknowledged: the 200 waits until the robot has the answer on disk (it
+        # records a norm answer in the KB's journal, fsynced) or has moved on to its next question
+        recorded = await anyio.to_thread.run_sync(board.wait_settled, body["id"], settle_s)
+        return JSONResponse({"status": result.status, "question": question, "recorded": recorded},
+                            status_code=200 if recorded else 202)
 
     routes = [
         Route("/", page), Route("/api/state", state), Route("/api/events", events), Route("/api/frame", frame),

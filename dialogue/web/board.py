@@ -42,6 +42,7 @@ class OpenQuestion:
     opened: float = field(default_factory=time.time)
     reply: str | None = None
     by: str | None = None  # "page", "keyboard", "speech", ...
+    settled: bool = False  # the robot has taken the answer: recorded it on disk, or moved on
     client: str | None = None  # which page answered (the page's own random id)
 
     def as_dict(self) -> dict[str, Any]:
@@ -103,8 +104,11 @@ class AnswerBoard:
         with self._cond:
             if self._closed is not None:
                 raise DialogueError(f"the answer board is closed: {self._closed}")
+            if self._current is not None:  # the robot moved on: it took the last answer
+                self._current.settled = True
             self._count += 1
             question = self._current = OpenQuestion(f"{self.session}.{self._count}", text, kind, about)
+            self._cond.notify_all()
         self._changed(question)
         return question
 
@@ -165,6 +169,32 @@ class AnswerBoard:
         with self._cond:
             self._closed = reason
             self._cond.notify_all()
+
+    def settle(self, question_id: str) -> None:
+        """The robot has recorded the answer to `question_id` on disk: its sender may be told so."""
+        with self._cond:
+            if self._current is not None and self._current.id == question_id:
+                self._current.settled = True
+                self._cond.notify_all()
+
+    def wait_settled(self, question_id: str, timeout_s: float) -> bool:
+        """Block until the answer to `question_id` is taken (settled, or the robot has opened its
+        next question); False after `timeout_s`, or when the session closed first (the answer
+        may not be on disk then: the page is not told it is)."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while True:
+                question = self._current
+                if question is None:
+                    return False
+                if question.id != question_id or question.settled:  # opening the next one settled it
+                    return True
+                if self._closed is not None:
+                    return False
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
 
     def _changed(self, question: OpenQuestion) -> None:
         for listener in list(self.listeners):

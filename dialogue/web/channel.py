@@ -264,6 +264,12 @@ class WebChannel:
         self.view.log("human", reply, by=answered.by)
         return reply
 
+    def recorded(self) -> None:
+        """The dialogue has the last answer on disk: the page that sent it gets its 200 now."""
+        question = self.board.current
+        if question is not None:
+            self.board.settle(question.id)
+
     def _hear(self, question_id: str, stop: threading.Event) -> None:
         """The listening thread: a word heard answers `question_id` unless someone was first. A
         lost robot ends the session (the agent's wait raises it); any other failure is said, and

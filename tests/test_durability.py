@@ -1,0 +1,221 @@
+"""Durable before acknowledged (issue 16, item 1): an answer the robot has taken survives SIGKILL.
+
+The journal on its own (append, replay, a torn last record, compaction), then `normbot run` at
+the keyboard killed at random instants after the human answered: every answer the robot had
+taken (it went on to its next question) is in the KB when it is loaded again, nothing it was not
+told is there, and the resumed session does not ask an answered question again.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+import warnings
+
+import pytest
+
+from knowledge import Evidence, KnowledgeBaseError, NormKB
+from knowledge.journal import journal_path, read
+
+from run_helpers import EXTRACTOR, ROOT, Lines, photos
+
+
+def test_an_answer_is_in_the_journal_before_add_answer_returns_and_a_load_replays_it(tmp_path):
+    path = tmp_path / "kb.yaml"
+    kb = NormKB("adaptive")
+    kb.add_answer("kitchen", "walk", "P", True, evidence_id="e1")
+    kb.save(path)
+    kb.write_ahead(path)
+    kb.add_answer("kitchen", "talkLoudly", "P", False, evidence_id="e2")
+    assert [ev.id for ev in read(path)] == ["e2"]  # on disk now, while the snapshot holds only e1
+    back = NormKB.load(path)  # as after a crash: snapshot + journal
+    assert {ev.id for ev in back.evidence} == {"e1", "e2"} and back.verify() == []
+    assert back.interval("kitchen", "talkLoudly", "P").pl < 0.5
+    kb.save(path)  # compaction: the snapshot holds both, the journal is gone
+    assert not journal_path(path).exists() and len(NormKB.load(path)) == 2
+
+
+def test_a_torn_last_record_is_dropped_with_a_warning_and_a_damaged_one_is_an_error(tmp_path):
+    path = tmp_path / "kb.yaml"
+    kb = NormKB()
+    kb.save(path)
+    kb.write_ahead(path)
+    kb.add_answer("kitchen", "walk", "P", True, evidence_id="e1")
+    with open(journal_path(path), "ab") as fh:
+        fh.write(b"e2|kitchen|wa")  # a crash in the middle of writing the second record
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        back = NormKB.load(path)
+    assert [ev.id for ev in back.evidence] == ["e1"]
+    assert any("cut short" in str(w.message) for w in caught)
+    journal_path(path).write_bytes(b"e1|kitchen|walk|P|yes|human|-|2026|-\nnot a record\n")
+    with pytest.raises(KnowledgeBaseError, match="line 2"):
+        NormKB.load(path)
+
+
+def test_a_record_that_cannot_be_written_is_not_taken(tmp_path):
+    path = tmp_path / "kb.yaml"
+    kb = NormKB()
+    kb.save(path)
+    kb.write_ahead(path)
+    journal_path(path).mkdir()  # the journal cannot be opened for writing
+    with pytest.raises(KnowledgeBaseError, match="not taken"):
+        kb.add_answer("kitchen", "walk", "P", True)
+    assert len(kb) == 0 and kb.interval("kitchen", "walk", "P").ignorance == 1.0
+
+
+def test_a_session_killed_before_its_first_snapshot_keeps_its_answers(tmp_path):
+    from agent.state import StateDir
+
+    with StateDir(tmp_path / "s") as state:
+        kb = state.load_kb("adaptive")
+        kb.add_answer("kitchen", "walk", "P", False, evidence_id="only")
+    assert not (tmp_path / "s" / "kb.yaml").exists()  # never saved: the journal alone holds it
+    with StateDir(tmp_path / "s") as state:
+        assert [ev.id for ev in state.load_kb("adaptive").evidence] == ["only"]
+
+
+QUESTION_STARTS = ("robot: Am I", "robot: Do I", "robot: Is it", "robot: May I", "robot: Must I", "robot: Should I")
+
+
+def _session(state, tour, seed: int, kill_after: int | None, answers: dict):
+    """Drive `normbot run` at its keyboard; with `kill_after`, SIGKILL it a random instant after
+    the answer to that norm question. Returns the answers the robot had taken (it asked its next
+    norm question, or went on to decide, after each) and the norm questions it asked."""
+    rng = random.Random(seed)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "agent.cli", "run", *EXTRACTOR, "--robot", "sim", "--images",
+                             str(tour), "--state", str(state), "--clip", "2", "--policy", "random"],
+                            cwd=ROOT, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines = Lines(proc, "normbot run")
+    taken: list[str] = []
+    asked: list[str] = []
+    pending = None
+    try:
+        while True:
+            line = lines.expect("", timeout_s=120)
+            while line.startswith("> "):  # the keyboard prompt, printed without a line end
+                line = line[2:]
+            if line.startswith(QUESTION_STARTS) or "decisions:" in line:
+                if pending is not None:
+                    taken.append(pending)  # it went on: the previous answer was taken
+                    pending = None
+                if "decisions:" in line:
+                    continue
+                asked.append(line)
+                answer = answers.setdefault(line, rng.choice(["yes", "no"]))
+                proc.stdin.write(answer + "\n")
+                proc.stdin.flush()
+                pending = line
+                if kill_after is not None and len(asked) > kill_after:
+                    time.sleep(rng.uniform(0.0, 0.05))  # a random instant: before, during or after the write
+                    proc.send_signal(signal.SIGKILL)
+                    proc.wait(timeout=30)
+                    return taken, asked
+            elif "What is it called?" in line:
+                proc.stdin.write("kitchen\n" if not any("02-" in seen for seen in lines.seen) else "office\n")
+                proc.stdin.flush()
+            elif "right?" in line:
+                proc.stdin.write("yes\n")
+                proc.stdin.flush()
+            elif "session ended" in line or "learned norms" in line:
+                proc.stdin.close()
+                proc.wait(timeout=60)
+                return taken, asked
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
+@pytest.mark.parametrize("trial", range(4))
+def test_sigkill_at_a_random_instant_loses_no_answer_the_robot_took(tmp_path, trial):
+    pytest.importorskip("cv2")
+    tour = tmp_path / "tour"
+    photos(tour / "a_kitchen", 1)
+    photos(tour / "b_office", 2)
+    state = tmp_path / "s"
+    answers: dict[str, str] = {}
+    # after the 2nd, 3rd (the last of the first place), 5th or 6th answer: mid-place, and at its end
+    taken, asked = _session(state, tour, seed=trial, kill_after=(1, 2, 4, 5)[trial], answers=answers)
+    assert taken, "the robot took no answer before the kill"
+    kb = NormKB.load(state / "kb.yaml")
+    said = {(ev.action, ev.operator, ev.answer) for ev in kb.evidence if ev.answer is not None}
+    assert len(kb.evidence) >= len(taken)  # every answer taken is there (at most the one being written more)
+    assert len(kb.evidence) <= len(asked)  # and nothing it was not told
+    assert kb.verify() == []
+    # resume: the answered questions of the first place are not asked again
+    _, again = _session(state, tour, seed=100 + trial, kill_after=None, answers=answers)
+    first_place = asked
+    kb2 = NormKB.load(state / "kb.yaml")
+    recorded_at_first = [ev for ev in kb2.evidence if ev.location == "01-a_kitchen"]
+    assert len(recorded_at_first) == 3  # the budget, neither more (asked twice) nor less
+    assert said <= {(ev.action, ev.operator, ev.answer) for ev in kb2.evidence}
+    assert len(again) + len(first_place) >= 3
+
+
+@pytest.mark.parametrize("trial", range(3))
+def test_sigkill_after_the_page_got_its_200_loses_no_answer(tmp_path, trial):
+    """With the web channel, every norm answer the page got a 200 for is in the KB after a
+    SIGKILL at a random instant, even one sent as the robot was killed."""
+    pytest.importorskip("cv2")
+    httpx = pytest.importorskip("httpx")
+    from run_helpers import WebRun, tour, wait_for
+
+    rng = random.Random(trial)
+    state = tmp_path / "s"
+    run = WebRun("--robot", "sim", "--images", str(tour(tmp_path / "tour")), "--state", str(state),
+                 "--clip", "2", "--policy", "random")
+    acknowledged: list[tuple[str, str, bool]] = []
+    norm_answers = 0
+    seen: set[str] = set()
+    kill_at = (2, 3, 4)[trial]  # the answer sent as it is killed: mid-place, the place's last, the next place's first
+    try:
+        while True:
+            def open_one():
+                q = httpx.get(run.base + "/api/state").json()["question"]
+                return q if q and q["open"] and q["id"] not in seen else None
+            q = wait_for(open_one, 60, "a question on the page")
+            seen.add(q["id"])
+            about = q.get("about") or {}
+            if about.get("type") == "scene":
+                reply = "kitchen" if about.get("step") == "name" else "yes"
+            else:
+                reply = rng.choice(["yes", "no"])
+            if about.get("type") == "norm" and norm_answers + 1 >= kill_at:
+                # the last answer: sent, and the robot killed at a random instant while it is taken
+                sent: list[httpx.Response] = []
+
+                def send(qid=q["id"], reply=reply):
+                    try:
+                        sent.append(httpx.post(run.base + "/api/answer", json={"id": qid, "reply": reply}, timeout=30))
+                    except httpx.HTTPError:
+                        pass  # killed before it answered: the page was told nothing
+                post = threading.Thread(target=send)
+                post.start()
+                time.sleep(rng.uniform(0.0, 0.05))
+                run.proc.send_signal(signal.SIGKILL)
+                run.proc.wait(timeout=30)
+                post.join(30)
+                if sent and sent[0].status_code == 200:
+                    acknowledged.append((about["action"], about["operator"], reply == "yes"))
+                break
+            r = httpx.post(run.base + "/api/answer", json={"id": q["id"], "reply": reply}, timeout=30)
+            assert r.status_code == 200 and r.json()["recorded"] is True, r.text
+            if about.get("type") == "norm":
+                norm_answers += 1
+                acknowledged.append((about["action"], about["operator"], reply == "yes"))
+    finally:
+        run.stop()
+    assert acknowledged
+    kb = NormKB.load(state / "kb.yaml")
+    recorded = [(ev.action, ev.operator, ev.answer) for ev in kb.evidence if ev.answer is not None]
+    for item in acknowledged:  # every answer the page was told is taken is in the KB
+        assert item in recorded, (item, recorded)
+    assert len(recorded) <= norm_answers + 1 and kb.verify() == []
