@@ -14,9 +14,11 @@ at noise 0.1, final accuracy >= 0.87 at 4 visits per context, >= 0.95 at 8, >= 0
 noise 0, all-correct in every tour with no more questions than before (paper_contexts median 51).
 
     python bench/fallible.py --two-sources 0.05 0.3 [--visits 4 8]
+    python bench/fallible.py --two-sources 0 1 --tours 100 --runs adaptive/uncertainty   # a liar
 
-Two people take turns (one location each), wrong 5% and 30% of the time: the adaptive rule
-against the fixed-reliability dempster rule, and each person's estimated error rate.
+Two people take turns (one location each), wrong 5% and 30% of the time (or never and always:
+a liar): the adaptive rule against the fixed-reliability dempster rule, each person's estimated
+error rate, and in how many tours the second ends up trusted over the first.
 """
 
 from __future__ import annotations
@@ -107,8 +109,9 @@ def main_two_sources(args: argparse.Namespace) -> None:
     print(describe())
     print(f"two people take turns, wrong {args.two_sources[0]:g} and {args.two_sources[1]:g} of the time; "
           f"{args.tours} tours, seed {args.seeds[0]}")
-    print("| truth | visits | rule | final accuracy: mean (sd) | estimated error rates (mean over tours) |")
-    print("| --- | --- | --- | --- | --- |")
+    print("| truth | visits | rule | final accuracy: mean (sd) | estimated error rates (mean over tours) | "
+          "tours where the second is trusted over the first | lowest tour accuracy |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for name in args.truth:
         truth = TruthTable.load(SCENARIOS / "truth" / f"{name}.yaml")
         for visits in args.visits:
@@ -119,8 +122,9 @@ def main_two_sources(args: argparse.Namespace) -> None:
                                    seed=args.seeds[0])
                 accs = [a for a, _ in runs]
                 errs = " / ".join(f"{statistics.fmean(e[i] for _, e in runs):.3f}" for i in range(2))
+                flipped = sum(e[1] < e[0] for _, e in runs)
                 print(f"| {name} | {visits} | {rule} | {statistics.fmean(accs):.3f} ({statistics.pstdev(accs):.3f}) | "
-                      f"{errs} |", flush=True)
+                      f"{errs} | {flipped} of {len(runs)} | {min(accs):.3f} |", flush=True)
 
 
 if __name__ == "__main__":

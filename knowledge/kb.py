@@ -354,7 +354,8 @@ class NormKB:
             known = est.sources.get(s)
             error = est.error(s)
             out[s] = rel.SourceEstimate(s, tally.answers[s], tally.unknown[s], error, max(0.0, 1.0 - 2.0 * error),
-                                        known.contradicted if known is not None else 0.0, tally.fixed[s])
+                                        known.contradicted if known is not None else 0.0, tally.fixed[s],
+                                        known is not None and known.estimated)
         return out
 
     def what_if(self, context: str, action: str, answers: Sequence[tuple[str, bool]], *,

@@ -1,16 +1,22 @@
 """How reliable is each source? Estimated from the answers themselves (Dawid & Skene), and the
 discounted-Dempster intervals that the estimate gives (the `adaptive` rule, see rules.py).
 
-The model. Each primary norm (context, action, P or O) is true or false. A source s (a person,
-the oracle, ...) answers wrongly with probability e_s, the same for yes and no. The answers are
-the evidence of the deontic rules (deontic.implications): an O "yes" also says P, a P "no" also
-says not O. Two more unknowns: the share of norms that permit (rho_P) and the share of asked
-obligations that hold (rho_O). They are estimated together by expectation-maximisation:
+The model. Each (context, action) pair is in one of three states: blocked (not P), allowed (P,
+not O) or required (P and O). A source s (a person, the oracle, ...) answers wrongly with
+probability e_s, the same for yes and no; an answer is right or wrong about what it claims (a P
+or F answer about permission, an O answer about obligation). Two more unknowns: the share of
+norms that permit (rho_P) and the share of asked obligations that hold (rho_O). They are
+estimated together by expectation-maximisation (`estimate`):
 
-    E: the chance p_j that norm j holds, log-odds  logit(rho) + sum_answers +-log((1 - e_s) / e_s)
-    M: e_s = (a + wrong_s) / (b + n_s)   with wrong_s the expected number of s's wrong answers,
-       each judged on its own claim (a P or F answer on P, an O answer on O), n_s its answers;
-       rho_P, rho_O = means of p_j (with a Beta prior), rho_O over the obligations asked.
+    E: pi_j(state) of pair j  ~  prior(state) * prod_answers (1 - e_s if the answer holds in the
+       state else e_s), prior = (1 - rho_P, rho_P (1 - rho_O), rho_P rho_O)
+    M: e_s = (a + wrong_s) / (b + n_s)   with wrong_s the expected number of s's wrong answers
+       under pi, n_s its answers; rho_P = mean P(permitted), rho_O = mean P(required) over the
+       pairs where an obligation was asked (each with its Beta prior).
+
+(An earlier version ran the E-step per norm over the answers' deontic implications, which counts
+a wrong O "yes" as evidence for P too; a careful person, wrong 5% of the time, was then estimated
+at 9% in `tests/test_knowledge_estimator.py`'s world.)
 
 The documented prior (`Prior`): a source is wrong 1 time in 10, worth 10 answers (a = 1, b = 10);
 rho_P ~ Beta(1, 1); rho_O ~ Beta(1, 3) (obligations are rarer than permissions). A single answer
@@ -104,10 +110,14 @@ class SourceEstimate(NamedTuple):
     reliability: float  # r = max(0, 1 - 2 error): the weight its answers get
     contradicted: float  # expected number of its answers that are wrong, under the estimate
     fixed: int  # answers recorded with a reliability of their own (not estimated)
+    # False for a source with no yes/no answer of its own to judge (only "I don't know", only
+    # answers with their own reliability, or first heard since the last refit): its error is the prior's
+    estimated: bool = True
 
-    def to_dict(self) -> dict[str, float | int]:
+    def to_dict(self) -> dict[str, float | int | bool]:
         return {"answers": self.answers, "unknown": self.unknown, "error": self.error,
-                "reliability": self.reliability, "contradicted": self.contradicted, "fixed": self.fixed}
+                "reliability": self.reliability, "contradicted": self.contradicted, "fixed": self.fixed,
+                "estimated": self.estimated}
 
 
 @dataclass(frozen=True)
@@ -230,50 +240,113 @@ def _fixed_error(reliability: float) -> float:
     return (1.0 - reliability) / 2.0
 
 
-def estimate(tally: Tally, prior: Prior = Prior(), *, max_iterations: int = 200, tol: float = 1e-10) -> Estimates:
-    """Every source's error rate and the base rates, by EM from the prior (module docstring).
+def _em(rows: list, asked_o: list[bool], sources: list[str], tally: Tally, prior: Prior, start: dict[str, float],
+        max_iterations: int, tol: float) -> tuple[dict[str, float], float, float, list[tuple[float, float, float]], float, int]:
+    """EM from the error rates `start`: (error, rho_P, rho_O, pi per pair, log posterior, iterations).
 
-    Deterministic: it always starts from the prior and visits sources in sorted order, so the
-    same answers give the same estimates however they were added.
-    """
+    The log posterior is the answers' log likelihood (each pair's states summed out) plus the
+    priors as the pseudo-counts the M-step adds (a wrong and b - a right answers per source; the
+    Beta pseudo-counts of rho_P and rho_O), so fixed points reached from different starts compare."""
     a, b = prior.error * prior.strength, prior.strength
-    sources = sorted(tally.claims)
-    error = {s: prior.error for s in sources}
+    error = dict(start)
     rp = prior.permitted[0] / sum(prior.permitted)
     ro = prior.obligatory[0] / sum(prior.obligatory)
-    keys = sorted(tally.votes)
-    p_keys = [k for k in keys if k[2] == "P"]
-    o_keys = sorted(tally.obligations_asked)
-    fixed_w = {k: _weight(_fixed_error(k[1])) for votes in tally.votes.values() for k in votes if k[1] is not None}
-    post: dict[NormKey, float] = {}
+    n_asked_o = sum(asked_o)
+    post: list[tuple[float, float, float]] = []
+    loglik = 0.0
     iterations = 0
     for iterations in range(1, max_iterations + 1):
-        w = {s: _weight(e) for s, e in error.items()}
-        lp, lo = math.log(rp / (1 - rp)), math.log(ro / (1 - ro))
-        for k in keys:
-            x = lp if k[2] == "P" else lo
-            for sk, (y, n) in tally.votes[k].items():
-                x += (w[sk[0]] if sk[1] is None else fixed_w[sk]) * (y - n)
-            post[k] = _sigmoid(x)
-        new_error = {}
-        for s in sources:
-            wrong = total = 0.0
-            for (k, claim), count in tally.claims[s].items():
-                wrong += count * ((1.0 - post[k]) if claim else post[k])
-                total += count
-            new_error[s] = min(max((a + wrong) / (b + total), _MIN_ERROR), 0.5)
-        new_rp = (prior.permitted[0] + sum(post[k] for k in p_keys)) / (sum(prior.permitted) + len(p_keys))
-        new_ro = (prior.obligatory[0] + sum(post[k] for k in o_keys)) / (sum(prior.obligatory) + len(o_keys))
+        logs = {s: (math.log(1.0 - e), math.log(e)) for s, e in error.items()}
+        lp = (math.log(1.0 - rp), math.log(rp) + math.log(1.0 - ro), math.log(rp) + math.log(ro))
+        post = []
+        loglik = 0.0
+        wrong = dict.fromkeys(sources, 0.0)
+        for row in rows:
+            x = list(lp)
+            for holds, answer, src, fixed, n in row:
+                right, bad = logs[src] if src is not None else (math.log(1.0 - fixed), math.log(max(fixed, 1e-12)))
+                for k in range(3):
+                    x[k] += n * (right if holds[k] == answer else bad)
+            top = max(x)
+            w = [math.exp(v - top) for v in x]
+            z = w[0] + w[1] + w[2]
+            loglik += top + math.log(z)
+            pi = (w[0] / z, w[1] / z, w[2] / z)
+            post.append(pi)
+            for holds, answer, src, _fixed, n in row:
+                if src is not None:
+                    wrong[src] += n * sum(pi[k] for k in range(3) if holds[k] != answer)
+        new_error = {s: min(max((a + wrong[s]) / (b + tally.answers[s] - tally.fixed[s]), _MIN_ERROR), 0.5)
+                     for s in sources}
+        new_rp = (prior.permitted[0] + sum(pi[1] + pi[2] for pi in post)) / (sum(prior.permitted) + len(post))
+        new_ro = (prior.obligatory[0] + sum(pi[2] for pi, asked in zip(post, asked_o) if asked)) / (
+            sum(prior.obligatory) + n_asked_o)
         delta = max([abs(new_rp - rp), abs(new_ro - ro)] + [abs(new_error[s] - error[s]) for s in sources])
-        error, rp, ro = new_error, new_rp, new_ro
+        error, rp, ro = new_error, min(max(new_rp, 1e-9), 1 - 1e-9), min(max(new_ro, 1e-9), 1 - 1e-9)
         if delta < tol:
             break
+    logprior = sum(a * math.log(e) + (b - a) * math.log(1.0 - min(e, 1 - 1e-12)) for e in error.values())
+    logprior += (prior.permitted[0] * math.log(rp) + prior.permitted[1] * math.log(1 - rp)
+                 + prior.obligatory[0] * math.log(ro) + prior.obligatory[1] * math.log(1 - ro))
+    return error, rp, ro, post, loglik + logprior, iterations
+
+
+#: The error rate a restart gives one source: "this one is barely better than chance".
+_RESTART_ERROR = 0.45
+#: Restarts are tried while there are at most this many sources (each one costs an EM), and
+#: only when the first fit judges some source wrong more often than this (nearly ignored).
+_MAX_RESTARTS = 6
+_DOUBTED = 0.3
+
+
+def estimate(tally: Tally, prior: Prior = Prior(), *, max_iterations: int = 200, tol: float = 1e-7) -> Estimates:
+    """Every source's error rate and the base rates, by EM from the prior (module docstring).
+
+    The E-step is over each (context, action) pair's three states, blocked, allowed and required
+    (`_TRUE_IN`), so an answer is judged on what it claims and nothing else: a wrong "yes, that is
+    obligatory" about a forbidden action says nothing about its permission, though its vote counts
+    for P in the intervals (an O that holds implies P).
+
+    Two people who always disagree fit the answers equally well whichever of them is believed;
+    EM from the prior can end in the wrong one (a liar trusted, the honest person ignored). So
+    when the first fit nearly ignores someone (error above `_DOUBTED`), it also starts once from
+    each other source judged nearly worthless (error 0.45), with two to `_MAX_RESTARTS` sources,
+    and keeps the fixed point of the highest posterior (likelihood times the documented prior);
+    the deontic rules, which a liar's answers break (an O "yes" with a P "no"), then decide. Deterministic: the same answers give the same estimates however added.
+    """
+    sources = sorted(tally.claims)
+    pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
+    rows = [[(_TRUE_IN[op], answer, src if own is None else None, _fixed_error(own) if own is not None else 0.0, n)
+             for (op, answer, src, own), n in sorted(tally.pairs[pair].items(), key=repr)] for pair in pairs]
+    asked_o = [(c, a_, "O") in tally.obligations_asked for c, a_ in pairs]
+    best = _em(rows, asked_o, sources, tally, prior, {s: prior.error for s in sources}, max_iterations, tol)
+    doubted = [s for s in sources if best[0][s] > _DOUBTED]
+    if doubted and 2 <= len(sources) <= _MAX_RESTARTS:  # someone is being ignored: was it the right one?
+        for other in sources:
+            if other in doubted:
+                continue
+            start = {s: (_RESTART_ERROR if s == other else prior.error) for s in sources}
+            fit = _em(rows, asked_o, sources, tally, prior, start, max_iterations, tol)
+            if fit[4] > best[4] + 1e-9:
+                best = fit
+    error, rp, ro, post, _logpost, iterations = best
+    posterior: dict[NormKey, float] = {}
+    for (c, a_), pi, asked in zip(pairs, post, asked_o):
+        posterior[(c, a_, "P")] = pi[1] + pi[2]
+        if asked:
+            posterior[(c, a_, "O")] = pi[2]
+    expected_wrong = dict.fromkeys(sources, 0.0)
+    for row, pi in zip(rows, post):
+        for holds, answer, src, _fixed, n in row:
+            if src is not None:
+                expected_wrong[src] += n * sum(pi[k] for k in range(3) if holds[k] != answer)
     out = {}
     for s in sorted(set(tally.answers) | set(tally.unknown)):
         e = error.get(s, prior.error)
-        wrong = sum(count * ((1.0 - post[k]) if claim else post[k]) for (k, claim), count in tally.claims.get(s, {}).items())
-        out[s] = SourceEstimate(s, tally.answers[s], tally.unknown[s], e, max(0.0, 1.0 - 2.0 * e), wrong, tally.fixed[s])
-    return Estimates(out, rp, ro, prior, iterations, tally.latest_source, dict(post), frozenset(o_keys), len(p_keys))
+        out[s] = SourceEstimate(s, tally.answers[s], tally.unknown[s], e, max(0.0, 1.0 - 2.0 * e),
+                                expected_wrong.get(s, 0.0), tally.fixed[s], s in tally.claims)
+    o_keys = frozenset(k for k in posterior if k[2] == "O")
+    return Estimates(out, rp, ro, prior, iterations, tally.latest_source, posterior, o_keys, len(pairs))
 
 
 def fuse(votes: dict[SourceKey, Sequence[int]], est: Estimates) -> Interval:

@@ -23,7 +23,8 @@ def _used(kb: NormKB) -> str:
 def source_rows(kb: NormKB) -> list[list[str]]:
     rows = []
     for s in kb.sources().values():
-        rows.append([s.source, str(s.answers), str(s.unknown), f"{s.error:.3f}", f"{s.reliability:.3f}",
+        error = f"{s.error:.3f}" if s.estimated else f"not estimated (prior {s.error:g})"
+        rows.append([s.source, str(s.answers), str(s.unknown), error, f"{s.reliability:.3f}",
                      f"{s.contradicted:.1f}", str(s.fixed)])
     return rows
 
@@ -33,7 +34,7 @@ def render_sources(kb: NormKB, fmt: str = "text") -> str:
     est = kb.estimates()
     if fmt == "json":
         return json.dumps({"rule": kb.rule.to_dict(), "uses_reliability": bool(getattr(kb.rule, "refits", False)),
-                           **est.to_dict()})
+                           **est.to_dict(), "sources": {s: e.to_dict() for s, e in kb.sources().items()}})
     rows = source_rows(kb)
     foot = (f"base rates: permitted {est.permitted_rate:.2f}, obligation asked holds {est.obligation_rate:.2f}; "
             f"prior: wrong {est.prior.error:g}, worth {est.prior.strength:g} answers; {_used(kb)}")

@@ -238,7 +238,10 @@ def test_nothing_worth_asking_returns_none() -> None:
     # under the adaptive rule a norm known from one answer is worth confirming by its value
     kb = answered(*[(a, "P", False) for a in PEPPER_ACTIONS], rule="adaptive")
     offered = UncertaintyPolicy(spare=False).scores(kb, C)
-    assert offered and {q.operator for _, q in offered} <= {"P", "F"} and all(s > 0 for s, _ in offered)
+    assert offered and offered[0][1].operator in {"P", "F"} and all(s > 0 for s, _ in offered)
+    # an O "yes" would also say P (a tie with the "no"), so asking O is worth something, but next to
+    # nothing: under 1% of a decision put right per question
+    assert all(s < 0.01 for s, q in offered if q.operator == "O")
 
 
 def test_spare_questions_double_check_the_least_checked_norm() -> None:
