@@ -63,8 +63,9 @@ class Journal:
         with file_lock(self.kb_path, error=KnowledgeBaseError):
             new = not self.path.exists()
             try:
-                fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+                fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
                 try:
+                    _cut_torn_tail(fd)
                     os.write(fd, line)
                     os.fsync(fd)
                 finally:
@@ -78,6 +79,21 @@ class Journal:
     def reset(self) -> None:
         """Empty the journal (its records are in a snapshot now). The caller holds the KB's lock."""
         reset(self.kb_path)
+
+
+def _cut_torn_tail(fd: int) -> None:
+    """Cut a last line without its newline (a record torn by a crash: never acknowledged, and
+    dropped by `read`) so the next record starts on a line of its own. Under the KB's lock."""
+    size = os.fstat(fd).st_size
+    if not size:
+        return
+    start = max(0, size - 65536)  # a record is a few hundred bytes at most
+    os.lseek(fd, start, os.SEEK_SET)
+    tail = os.read(fd, size - start)
+    if tail.endswith(b"\n"):
+        return
+    cut = tail.rfind(b"\n")
+    os.ftruncate(fd, start + cut + 1 if cut >= 0 else start)
 
 
 def reset(kb_path: str | os.PathLike[str]) -> None:

@@ -229,8 +229,9 @@ class NormKB:
         self.add_evidence(ev)
         return ev
 
-    def add_evidence(self, ev: Evidence) -> bool:
-        """Add one evidence record; False (and no change) if this very record is already here."""
+    def add_evidence(self, ev: Evidence, *, journal: bool = True) -> bool:
+        """Add one evidence record; False (and no change) if this very record is already here.
+        `journal=False`: a record read back from disk (the journal's replay) is not written again."""
         old = self._rows.get(ev.id)
         if old is not None:
             if from_row(old) != ev:
@@ -245,7 +246,7 @@ class NormKB:
             self._layer(pair)
             new = updates(self.rule, ev, lambda op: (self._answered if ev.answer is not None else self._packs).get(
                 (ev.context, ev.action, op)))
-        if self._journal is not None:  # on disk before anything changes: a failed write takes nothing
+        if journal and self._journal is not None:  # on disk before anything changes: a failed write takes nothing
             self._journal.append(ev)
         self.add_context(ev.context)  # only after the rule succeeded: a failure changes nothing
         self._rows[ev.id] = to_row(ev)
@@ -386,8 +387,22 @@ class NormKB:
             for op, votes in extra.items():
                 own[op] = rel.norm_interval((context, action, op), self.tally(), est, extra=votes,
                                             base_rate=getattr(self.rule, "base_rate", True))
-        p, o = (own[op] if own[op] is not None else self._primary(context, action, op)[0] for op in PRIMARY)
-        return deontic.close(p, o)
+                net[op] = sum(y - n for y, n in self.tally().votes.get((context, action, op), {}).values()) + sum(
+                    y - n for y, n in votes.values())
+        touched = {op for operator, answer in answers for op, _ in deontic.implications(operator, answer)}
+        out = []
+        for op in PRIMARY:
+            if op not in touched:  # as queried now (inheritance and all)
+                out.append(self._primary(context, action, op)[0])
+                continue
+            iv = own[op]
+            assert iv is not None  # an answer bears on it
+            if context in self._parents and iv.ignorance > 0.0:  # as _primary: the parent fills what is open
+                inherited, origin = self._primary(self._parents[context], action, op)
+                if origin is not None:
+                    iv = fill(iv, inherited.discount(self.inherit_reliability), (net[op] > 0) - (net[op] < 0))
+            out.append(iv)
+        return deontic.close(out[0], out[1])
 
     def _check_evidence(self, ev: Evidence) -> None:
         for name in ("id", "context", "source", "time"):

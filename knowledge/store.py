@@ -127,6 +127,9 @@ def save_kb(kb: "NormKB", path: str | Path, *, lock: bool = True) -> int:
     with file_lock(path, error=KnowledgeBaseError) if lock else contextlib.nullcontext():
         if key in kb._on_disk and _stamp(path) != kb._on_disk[key] and path.exists():
             added = _take_in(kb, path)
+        # the journal is on-disk state too: answers another process appended since this KB was
+        # read (a session writing ahead) go into the snapshot before the journal is removed
+        added += replay_journal(kb, path)
         kb.refit()  # the file holds the norms its evidence gives (what a load and `kb validate` recompute)
         text = dumps(kb_to_dict(kb))
         remove_stale_temps(path)
@@ -348,7 +351,7 @@ def replay_journal(kb: "NormKB", path: str | Path) -> int:
     added = 0
     for i, ev in enumerate(journal.read(path)):
         try:
-            added += kb.add_evidence(ev)
+            added += kb.add_evidence(ev, journal=False)
         except KnowledgeBaseError as exc:
             raise KnowledgeBaseError(f"{journal.journal_path(path)}: line {i + 1}: {exc}") from exc
     if added:

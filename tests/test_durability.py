@@ -219,3 +219,32 @@ def test_sigkill_after_the_page_got_its_200_loses_no_answer(tmp_path, trial):
     for item in acknowledged:  # every answer the page was told is taken is in the KB
         assert item in recorded, (item, recorded)
     assert len(recorded) <= norm_answers + 1 and kb.verify() == []
+
+
+def test_a_save_takes_in_what_another_process_journaled_before_it_removes_the_journal(tmp_path):
+    path = tmp_path / "kb.yaml"
+    NormKB("adaptive").save(path)
+    session = NormKB.load(path)
+    session.write_ahead(path)
+    other = NormKB.load(path)  # e.g. `normbot kb merge ... -o kb.yaml` beside a live session
+    session.add_answer("kitchen", "talkLoudly", "P", False, evidence_id="taken")  # fsynced, acknowledged
+    other.add_answer("kitchen", "walk", "P", True, evidence_id="mine")
+    assert other.save(path) == 1  # the session's journaled answer came in
+    assert {ev.id for ev in NormKB.load(path).evidence} == {"taken", "mine"}
+
+
+def test_the_next_record_after_a_torn_one_starts_on_its_own_line(tmp_path):
+    path = tmp_path / "kb.yaml"
+    kb = NormKB()
+    kb.save(path)
+    kb.write_ahead(path)
+    kb.add_answer("kitchen", "walk", "P", True, evidence_id="e1")
+    with open(journal_path(path), "ab") as fh:
+        fh.write(b"e2|kitch")  # a crash mid-write
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        again = NormKB.load(path)
+    again.write_ahead(path)
+    again.add_answer("kitchen", "watch", "P", False, evidence_id="e3")  # the session goes on
+    assert [ev.id for ev in read(path)] == ["e1", "e3"]  # loads cleanly: no warning, no error
+    assert {ev.id for ev in NormKB.load(path).evidence} == {"e1", "e3"}

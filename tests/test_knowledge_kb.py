@@ -249,3 +249,19 @@ def test_implied_follows_every_new_answer() -> None:
                 assert kb.implied("kitchen", a, o) == fresh.implied("kitchen", a, o), (seen, a, o)
     assert kb.implied("kitchen", "walk", "O") is False  # P answered no: not obligatory
     assert kb.implied("kitchen", "listen", "P") is not True  # O yes, then forbidden three times
+
+
+@pytest.mark.parametrize("rule", ["paper", "dempster", "adaptive"])
+def test_what_if_in_a_child_context_is_what_adding_the_answer_gives(rule):
+    """The question policy compares what_if with the decision now: both see the is_a parent's fill."""
+    kb = NormKB(rule)
+    for _ in range(3):
+        kb.add_answer("kitchen", "walk", "P", True)
+    kb.add_context("kitchen2", is_a="kitchen")
+    kb.add_answer("kitchen2", "walk", "P", True)
+    kb.add_answer("kitchen2", "walk", "P", False)
+    kb.refit()
+    assert kb.what_if("kitchen2", "walk", []) == kb.primary_intervals("kitchen2", "walk")
+    p, o = kb.what_if("kitchen2", "walk", [("P", False)], source="human")
+    kb.add_answer("kitchen2", "walk", "P", False)
+    assert p.isclose(kb.primary_intervals("kitchen2", "walk")[0])
