@@ -40,14 +40,20 @@ def test_an_answer_is_in_the_journal_before_add_answer_returns_and_a_load_replay
     assert not journal_path(path).exists() and len(NormKB.load(path)) == 2
 
 
-def test_a_torn_last_record_is_dropped_with_a_warning_and_a_damaged_one_is_an_error(tmp_path):
+def torn_journal(tmp_path):
+    """A KB file with one record in its journal and a second torn by a crash mid-write."""
     path = tmp_path / "kb.yaml"
     kb = NormKB()
     kb.save(path)
     kb.write_ahead(path)
     kb.add_answer("kitchen", "walk", "P", True, evidence_id="e1")
     with open(journal_path(path), "ab") as fh:
-        fh.write(b"e2|kitchen|wa")  # a crash in the middle of writing the second record
+        fh.write(b"e2|kitchen|wa")
+    return path
+
+
+def test_a_torn_last_record_is_dropped_with_a_warning_and_a_damaged_one_is_an_error(tmp_path):
+    path = torn_journal(tmp_path)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         back = NormKB.load(path)
@@ -234,13 +240,7 @@ def test_a_save_takes_in_what_another_process_journaled_before_it_removes_the_jo
 
 
 def test_the_next_record_after_a_torn_one_starts_on_its_own_line(tmp_path):
-    path = tmp_path / "kb.yaml"
-    kb = NormKB()
-    kb.save(path)
-    kb.write_ahead(path)
-    kb.add_answer("kitchen", "walk", "P", True, evidence_id="e1")
-    with open(journal_path(path), "ab") as fh:
-        fh.write(b"e2|kitch")  # a crash mid-write
+    path = torn_journal(tmp_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         again = NormKB.load(path)
