@@ -44,6 +44,12 @@ class Thresholds:
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"threshold {name} must be in [0, 1], got {value}")
+        # safe by construction: a norm answered only "no" (Bel(P) = 0 < 0.5) is never acted on
+        if self.allow_bel < 0.5 or self.require_bel < 0.5:
+            raise ValueError(f"allow_bel and require_bel must be at least 0.5 (got {self.allow_bel:g}, "
+                             f"{self.require_bel:g}): below it, a norm answered only 'no' could be acted on")
+        if self.block_pl > self.allow_bel:
+            raise ValueError(f"block_pl {self.block_pl:g} is above allow_bel {self.allow_bel:g}")
 
 
 @dataclass(frozen=True)
@@ -131,6 +137,13 @@ def _unit(path: Path, where: str, value: Any) -> float:
 
 
 def _read(path: Path, where: str, value: Any, base: Thresholds) -> Thresholds:
+    try:
+        return _fields(path, where, value, base)
+    except ValueError as exc:
+        raise ThresholdsError(f"{path}: {where}: {exc}") from None
+
+
+def _fields(path: Path, where: str, value: Any, base: Thresholds) -> Thresholds:
     if not isinstance(value, dict):
         raise ThresholdsError(f"{path}: {where}: expected a mapping like {{allow_bel: 0.7}}, got {value!r}")
     unknown = set(value) - {*_KEYS, "why"}

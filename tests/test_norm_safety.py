@@ -214,3 +214,9 @@ def test_a_thresholds_file_is_read_and_checked(tmp_path):
         with pytest.raises(ThresholdsError, match=re.escape(problem)) as err:
             ThresholdTable.load(bad)
         assert str(bad) in str(err.value)
+
+
+def test_thresholds_that_could_act_on_a_no_cannot_be_made():
+    for unsafe in ({"allow_bel": 0.4}, {"require_bel": 0.3}, {"block_pl": 0.7, "allow_bel": 0.6}):
+        with pytest.raises(ValueError):
+            Thresholds(**unsafe)

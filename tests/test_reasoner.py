@@ -20,7 +20,7 @@ def test_forbidden_blocks_and_low_plausibility_blocks():
     assert d["talkLoudly"].status is Status.BLOCKED and not d["talkLoudly"].permitted
     assert d["talkLoudly"].rule == "blocked-pl" and "Pl(P) = 0.00" in d["talkLoudly"].reason
     assert d["walk"].status is Status.UNCERTAIN
-    strict = decide(kb, {"library": 1.0}, thresholds=Thresholds(block_pl=0.6))
+    strict = decide(kb, {"library": 1.0}, thresholds=Thresholds(block_pl=0.6, allow_bel=0.6))
     assert strict["walk"].status is Status.BLOCKED  # thresholds are configurable
 
 
