@@ -38,7 +38,7 @@ from .behaviour import parse_behaviour
 from .loop import Agent, AgentConfig, Visit, VisitReport
 from .reasoner import DEFAULTS, Status, Thresholds
 from .state import StateDir
-from .thresholds import ThresholdsError, check_safe, default_thresholds, policy_thresholds
+from .thresholds import default_thresholds, policy_thresholds
 
 SCHEMA_VERSION = 1
 REPO = Path(__file__).resolve().parents[1]
@@ -137,10 +137,6 @@ def _config(path: Path, settings: dict[str, Any]) -> AgentConfig:
     thresholds = _kind(path, "settings.thresholds", settings.get("thresholds") or {}, dict, "a mapping")
     try:  # a scenario that sets thresholds sets them for every action; else the per-action defaults
         t = Thresholds(**thresholds) if thresholds else default_thresholds()
-        if thresholds:
-            check_safe(t, f"{path}: settings.thresholds")
-    except ThresholdsError as exc:
-        raise ScenarioError(str(exc)) from exc
     except (TypeError, ValueError) as exc:
         raise _fail(path, "settings.thresholds", f"{exc} (keys: block_pl, allow_bel, require_bel, min_weight)") from exc
     return AgentConfig(budget=int(settings.get("budget", 3)), default=settings.get("default", "cautious"),

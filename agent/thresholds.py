@@ -6,9 +6,9 @@ A `ThresholdTable` gives each action its own `Thresholds` (block_pl, allow_bel, 
 (`for_action`); the question policy gets them as plain tuples (`policy_thresholds`), so it values a
 question by the decision the reasoner will really make.
 
-The checks keep the safety properties of docs/knowledge.md true under any file: allow_bel and
-require_bel at least 0.5 (a norm whose own answers all say "no" never reaches Bel(P) = 0.5, so it
-is never acted on), block_pl at most allow_bel.
+`Thresholds` itself keeps the safety properties of docs/knowledge.md true, whatever a file says:
+allow_bel and require_bel at least 0.5 (a norm whose own answers all say "no" never reaches
+Bel(P) = 0.5, so it is never acted on), block_pl at most allow_bel.
 """
 
 from __future__ import annotations
@@ -60,10 +60,6 @@ class ThresholdTable:
     actions: Mapping[str, Thresholds] = field(default_factory=dict)
     why: Mapping[str, str] = field(default_factory=dict)  # the reason each action's values were chosen
     origin: str = "built-in"  # where they came from, for messages
-
-    def __post_init__(self) -> None:
-        for name, t in [("default", self.default), *self.actions.items()]:
-            check_safe(t, f"{self.origin}: {name}")
 
     @property
     def min_weight(self) -> float:
@@ -118,14 +114,6 @@ class ThresholdTable:
         return cls(base, table, why, str(path))
 
 
-def check_safe(t: Thresholds, where: str) -> None:
-    if t.allow_bel < 0.5 or t.require_bel < 0.5:
-        raise ThresholdsError(f"{where}: allow_bel and require_bel must be at least 0.5 (got {t.allow_bel:g}, "
-                              f"{t.require_bel:g}): below it, a norm answered only 'no' could be acted on")
-    if t.block_pl > t.allow_bel:
-        raise ThresholdsError(f"{where}: block_pl {t.block_pl:g} is above allow_bel {t.allow_bel:g}")
-
-
 def _as_dict(t: Thresholds) -> dict[str, float]:
     return {"block_pl": t.block_pl, "allow_bel": t.allow_bel, "require_bel": t.require_bel, "min_weight": t.min_weight}
 
@@ -173,4 +161,4 @@ def default_thresholds() -> ThresholdTable:
     return _DEFAULT
 
 
-__all__ = ["DEFAULT_FILE", "ThresholdTable", "Thresholds", "ThresholdsError", "check_safe", "default_thresholds", "policy_thresholds"]
+__all__ = ["DEFAULT_FILE", "ThresholdTable", "Thresholds", "ThresholdsError", "default_thresholds", "policy_thresholds"]

@@ -242,7 +242,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "estimated reliability; paper: the paper's rule); a resumed KB keeps its own")
     p.add_argument("--thresholds", type=Path, default=DEFAULT_THRESHOLDS, metavar="FILE",
                    help="per-action decision thresholds, a YAML file like the default agent/thresholds.yaml "
-                        "(acting needs more belief where a wrong act costs more: talkLoudly and watch 0.75, walk 0.55)")
+                        "(acting needs more belief where a wrong act costs more: talkLoudly and watch 0.75, walk 0.6)")
     p.add_argument("--block-pl", type=float, default=None, metavar="X",
                    help="block every action when Pl(P) < X (default: the thresholds file's, 0.5)")
     p.add_argument("--allow-bel", type=float, default=None, metavar="X",
