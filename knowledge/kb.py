@@ -104,6 +104,27 @@ def updates(rule: CombinationRule, ev: Evidence, own: Any) -> list[tuple[str, In
     return []
 
 
+def _sign(net: int) -> int:
+    return (net > 0) - (net < 0)
+
+
+def layers(rule: CombinationRule, records: Sequence[Evidence]) -> tuple[dict[str, Interval], dict[str, Interval], dict[str, int]]:
+    """One pair's layers under a rule that does not refit: its answers folded alone, its pack
+    entries folded alone, and per primary norm how many more answers said yes than no."""
+    answers = [ev for ev in records if ev.answer is not None]
+    net = {op: sum((1 if pol else -1) for ev in answers for o, pol in deontic.implications(ev.operator, ev.answer)
+                   if o == op) for op in PRIMARY}
+    return fold(rule, answers), fold(rule, (ev for ev in records if ev.given is not None)), net
+
+
+def told(own: Interval | None, given: Interval | None, net: int) -> Interval | None:
+    """A norm's answers with its pack entries filling what they leave open (told is told); the
+    packs alone where it has no answers; None where it has neither."""
+    if own is None:
+        return given
+    return own if given is None else fill(own, given, _sign(net))
+
+
 def _bears_on(ev: Evidence, primary: str) -> bool:
     if ev.answer is not None:
         return any(op == primary for op, _ in deontic.implications(ev.operator, ev.answer))
@@ -277,27 +298,20 @@ class NormKB:
         if pair in self._layered:
             return
         self._layered.add(pair)
-        c, a = pair
-        records = self._pair_evidence(c, a)
-        own = fold(self.rule, (ev for ev in records if ev.answer is not None))
-        given = fold(self.rule, (ev for ev in records if ev.given is not None))
+        own, given, net = layers(self.rule, self._pair_evidence(*pair))
         for op in PRIMARY:
-            key = (c, a, op)
+            key = (*pair, op)
             for layer, values in ((self._answered, own), (self._packs, given)):
                 if op in values:
                     layer[key] = values[op]
-            net = sum((1 if pol else -1) for ev in records if ev.answer is not None
-                      for o, pol in deontic.implications(ev.operator, ev.answer) if o == op)
-            if net:
-                self._net[key] = net
+            if net[op]:
+                self._net[key] = net[op]
 
     def _compose(self, key: tuple[str, str, str]) -> None:
         """A non-refitting rule's interval of one norm: its answers, the packs filling what they leave open."""
-        own, given = self._answered.get(key), self._packs.get(key)
-        if own is None and given is None:
-            return
-        net = self._net.get(key, 0)
-        self._norms[key] = given if own is None else own if given is None else fill(own, given, (net > 0) - (net < 0))
+        iv = told(self._answered.get(key), self._packs.get(key), self._net.get(key, 0))
+        if iv is not None:
+            self._norms[key] = iv
 
     def _refit_pair(self, pair: tuple[str, str]) -> None:
         """A refitting rule's intervals of one pair under the held estimates."""
@@ -379,9 +393,7 @@ class NormKB:
                 else:
                     answered[op] = self.rule.update(answered[op], polarity, None)
                     net[op] += 1 if polarity else -1
-                    given = self._packs.get((context, action, op))
-                    iv = answered[op]
-                    own[op] = iv if given is None else fill(iv, given, (net[op] > 0) - (net[op] < 0))
+                    own[op] = told(answered[op], self._packs.get((context, action, op)), net[op])
         if refits:
             est = self._weights()
             for op, votes in extra.items():
@@ -400,7 +412,7 @@ class NormKB:
             if context in self._parents and iv.ignorance > 0.0:  # as _primary: the parent fills what is open
                 inherited, origin = self._primary(self._parents[context], action, op)
                 if origin is not None:
-                    iv = fill(iv, inherited.discount(self.inherit_reliability), (net[op] > 0) - (net[op] < 0))
+                    iv = fill(iv, inherited.discount(self.inherit_reliability), _sign(net[op]))
             out.append(iv)
         return deontic.close(out[0], out[1])
 
@@ -449,8 +461,7 @@ class NormKB:
         self._layer(key[:2])
         if key not in self._answered:
             return None
-        net = self._net.get(key, 0)
-        return (net > 0) - (net < 0)
+        return _sign(self._net.get(key, 0))
 
     def _primary(self, context: str, action: str, op: str) -> tuple[Interval, str | None]:
         """The primary interval and the context it came from (itself, an ancestor, or None).
@@ -551,17 +562,8 @@ class NormKB:
             refit = self.rule.refit(rel.Tally.of(self.evidence), self._weights())  # type: ignore[attr-defined]
         for (c, a), ids in self._pairs().items():
             if refit is None:
-                records = [from_row(self._rows[i]) for i in ids]
-                own = fold(self.rule, (ev for ev in records if ev.answer is not None))
-                given = fold(self.rule, (ev for ev in records if ev.given is not None))
-                fresh = {}
-                for op in PRIMARY:
-                    net = sum((1 if pol else -1) for ev in records if ev.answer is not None
-                              for o, pol in deontic.implications(ev.operator, ev.answer) if o == op)
-                    if op in own:
-                        fresh[op] = fill(own[op], given[op], (net > 0) - (net < 0)) if op in given else own[op]
-                    elif op in given:
-                        fresh[op] = given[op]
+                own, given, net = layers(self.rule, [from_row(self._rows[i]) for i in ids])
+                fresh = {op: iv for op in PRIMARY if (iv := told(own.get(op), given.get(op), net[op])) is not None}
             else:
                 fresh = {op: refit[(c, a, op)] for op in PRIMARY if (c, a, op) in refit}
             for op in PRIMARY:
