@@ -241,8 +241,10 @@ def _fixed_error(reliability: float) -> float:
 
 
 def _em(rows: list, asked_o: list[bool], sources: list[str], tally: Tally, prior: Prior, start: dict[str, float],
-        max_iterations: int, tol: float) -> tuple[dict[str, float], float, float, list[tuple[float, float, float]], float, int]:
-    """EM from the error rates `start`: (error, rho_P, rho_O, pi per pair, log posterior, iterations).
+        max_iterations: int, tol: float) -> tuple[dict[str, float], float, float, list[tuple[float, float, float]], float,
+                                                  int, dict[str, float]]:
+    """EM from the error rates `start`: (error, rho_P, rho_O, pi per pair, log posterior,
+    iterations, each source's expected number of wrong answers under the last pi).
 
     The log posterior is the answers' log likelihood (each pair's states summed out) plus the
     priors as the pseudo-counts the M-step adds (a wrong and b - a right answers per source; the
@@ -253,6 +255,7 @@ def _em(rows: list, asked_o: list[bool], sources: list[str], tally: Tally, prior
     ro = prior.obligatory[0] / sum(prior.obligatory)
     n_asked_o = sum(asked_o)
     post: list[tuple[float, float, float]] = []
+    wrong: dict[str, float] = dict.fromkeys(sources, 0.0)
     loglik = 0.0
     iterations = 0
     for iterations in range(1, max_iterations + 1):
@@ -288,7 +291,7 @@ def _em(rows: list, asked_o: list[bool], sources: list[str], tally: Tally, prior
     logprior = sum(a * math.log(e) + (b - a) * math.log(1.0 - min(e, 1 - 1e-12)) for e in error.values())
     logprior += (prior.permitted[0] * math.log(rp) + prior.permitted[1] * math.log(1 - rp)
                  + prior.obligatory[0] * math.log(ro) + prior.obligatory[1] * math.log(1 - ro))
-    return error, rp, ro, post, loglik + logprior, iterations
+    return error, rp, ro, post, loglik + logprior, iterations, wrong
 
 
 #: The error rate a restart gives one source: "this one is barely better than chance".
@@ -329,17 +332,12 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, max_iterations: int = 200,
             fit = _em(rows, asked_o, sources, tally, prior, start, max_iterations, tol)
             if fit[4] > best[4] + 1e-9:
                 best = fit
-    error, rp, ro, post, _logpost, iterations = best
+    error, rp, ro, post, _logpost, iterations, expected_wrong = best
     posterior: dict[NormKey, float] = {}
     for (c, a_), pi, asked in zip(pairs, post, asked_o):
         posterior[(c, a_, "P")] = pi[1] + pi[2]
         if asked:
             posterior[(c, a_, "O")] = pi[2]
-    expected_wrong = dict.fromkeys(sources, 0.0)
-    for row, pi in zip(rows, post):
-        for holds, answer, src, _fixed, n in row:
-            if src is not None:
-                expected_wrong[src] += n * sum(pi[k] for k in range(3) if holds[k] != answer)
     out = {}
     for s in sorted(set(tally.answers) | set(tally.unknown)):
         e = error.get(s, prior.error)
