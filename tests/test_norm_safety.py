@@ -220,3 +220,20 @@ def test_thresholds_that_could_act_on_a_no_cannot_be_made():
     for unsafe in ({"allow_bel": 0.4}, {"require_bel": 0.3}, {"block_pl": 0.7, "allow_bel": 0.6}):
         with pytest.raises(ValueError):
             Thresholds(**unsafe)
+
+
+@pytest.mark.parametrize("rule", sorted(RULES))
+def test_a_doubtful_no_against_a_certain_pack_is_still_not_acted_on(rule, tmp_path):
+    """One "no" from a source of reliability 0.3 leaves 0.7 open; a pack saying "permitted" for
+    certain may not fill that open part towards acting (it fills only the side the answer leans to)."""
+    pack = tmp_path / "pack.yaml"
+    pack.write_text("schema_version: 1\nkind: normbot-norm-pack\nname: loud\nnorms:\n"
+                    f"- {{context: {TARGET[0]}, action: {TARGET[1]}, operator: P, value: true}}\n")
+    kb = NormKB(rule)
+    kb.load_pack(pack)
+    kb.add_answer(*TARGET, "P", False, reliability=0.3)
+    kb.refit()
+    assert target_p(kb).bel == 0.0
+    for thresholds in (None, UNIFORM):
+        d = decide(kb, {TARGET[0]: 1.0}, thresholds=thresholds)[TARGET[1]]
+        assert d.status not in (Status.ALLOWED, Status.REQUIRED) and not d.permitted, d.reason
