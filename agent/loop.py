@@ -154,14 +154,18 @@ class Agent:
                 ev.emit("learned", id=visit.id, label=label, frames=len(X))
             del X  # the frames are not kept
             if label is not None:
-                self._in_progress = {"id": visit.id, "label": label}
+                # where the KB's evidence ends: a resume reads this location's answers from there on
+                file, offset = self.kb.mark()
+                self._in_progress = {"id": visit.id, "label": label, "log": [file, offset]}
                 self._save()
         planned = planned_actions(visit.behaviour)
         earlier: list[Question] = []
         if label is not None:
             self.kb.add_context(label)
             if resumed:
-                earlier = [Question(e.context, e.action, e.operator) for e in self.kb.evidence
+                mark = resumed.get("log")
+                records = self.kb.since((mark[0], mark[1])) if isinstance(mark, list) and len(mark) == 2 else self.kb.evidence
+                earlier = [Question(e.context, e.action, e.operator) for e in records
                            if e.location == visit.id and e.context == label]
             report.questions = ask_norms(self.channel, self.kb, label, _After(self.policy, earlier),
                                          budget=max(0, self.config.budget - len(earlier)), planned=planned,

@@ -1,7 +1,7 @@
 """A session's files: the KB, the scene model, the event log, the transcript and the progress.
 
     STATE_DIR/kb.yaml            the norm knowledge base (a snapshot, saved after every location)
-    STATE_DIR/kb.yaml.journal    every answer since that snapshot, fsynced before the robot goes on
+    STATE_DIR/kb.yaml.<id>.log   every answer (its evidence log), each fsynced before the robot goes on
     STATE_DIR/model.npz          the CBCL-PR scene model, arrays + a JSON header (after every location)
     STATE_DIR/session.json       which locations are done (a restarted session resumes after them)
     STATE_DIR/events.jsonl       one JSON event per line, flushed as it happens
@@ -224,15 +224,14 @@ class StateDir:
         """The session's knowledge base, or a new one under `rule` for a new session. Refused
         when it cannot be read in full, is inconsistent (`normbot kb validate` says why) or lacks
         one of the robot's six actions: nothing rewrites a KB it could not fully use. It writes
-        ahead: every answer is in `kb.yaml.journal`, fsynced, before the robot goes on (the
-        answers of a session killed before its first save come back from there alone)."""
+        ahead: every answer is in the KB's evidence log (`kb.yaml.<id>.log`), fsynced, before
+        the robot goes on; a new session's KB is saved at once, so the log has a snapshot to go with."""
         from knowledge import PEPPER_ACTIONS, KnowledgeBaseError, NormKB
-        from knowledge.store import check_consistent, replay_journal, track
+        from knowledge.store import check_consistent, track
 
         if not self.kb.exists():
             kb = NormKB(rule)
             track(kb, self.kb)  # a KB that another writer creates meanwhile is merged, not overwritten
-            replay_journal(kb, self.kb)
             kb.write_ahead(self.kb)
             return kb
         kb = NormKB.load(self.kb)
@@ -264,13 +263,18 @@ class StateDir:
                 raise ValueError("'done' must be a list of location ids")
             if in_progress is not None and not (isinstance(in_progress, dict) and all(
                     isinstance(in_progress.get(k), str) for k in ("id", "label"))):
-                raise ValueError("'in_progress' must be null or {id, label}")
+                raise ValueError("'in_progress' must be null or {id, label, log}")
+            log = in_progress.get("log") if in_progress else None
+            if log is not None and not (isinstance(log, list) and len(log) == 2 and isinstance(log[1], int)
+                                        and (log[0] is None or isinstance(log[0], str))):
+                raise ValueError("'in_progress.log' must be [log file name, byte offset]")
             return list(done), in_progress
         except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:
             raise NormbotError(f"{self.session}: unreadable session progress ({exc}); delete it to start over") from exc
 
     def mark_done(self, done: list[str], in_progress: dict[str, Any] | None = None) -> None:
-        """Record the finished locations, and the one under way (its id and confirmed label)."""
+        """Record the finished locations, and the one under way (its id, confirmed label, and where
+        the KB's evidence log stood then)."""
         with atomic_write(self.session) as fh:
             json.dump({"schema_version": 1, "done": done, "in_progress": in_progress}, fh, indent=1)
 

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import itertools
 import random
-from functools import lru_cache
 from typing import TYPE_CHECKING, Any, Mapping, Protocol, Sequence, runtime_checkable
 
 from normbot.errors import DialogueError
@@ -91,38 +90,13 @@ class RandomPolicy:
         return Question(context, self._rng.choice(left), "P")
 
 
-@lru_cache(maxsize=1)
-def _polarity() -> dict[tuple[str, str, bool], bool]:
-    """(primary family, operator asked, answer) -> the answer's polarity for that family's norm:
-    knowledge.deontic's implications read back (imported here, lazily, like all of knowledge)."""
-    from knowledge.deontic import OPERATORS as KB_OPERATORS, implications
-
-    return {(family, op, answer): polarity
-            for op in KB_OPERATORS for answer in (True, False) for family, polarity in implications(op, answer)}
-
-
-def _informative(kb: "NormKB", context: str, action: str, family: str) -> list[Any]:
-    return [ev for ev in kb.evidence_for(context, action, family) if ev.answer is not None]
-
-
-def _counts(records: Sequence[Any], family: str) -> tuple[int, int]:
-    """(yes, no) answers for the family's norm, F answers read with their polarity inverted."""
-    yes = no = 0
-    for ev in records:
-        polarity = _polarity().get((family, ev.operator, ev.answer))
-        if polarity is True:
-            yes += 1
-        elif polarity is False:
-            no += 1
-    return yes, no
-
-
 def conflict(kb: "NormKB", context: str, action: str, family: str) -> float:
     """k = 2 min(yes, no) / (yes + no) over the answers bearing on the norm; 0 if none.
 
-    `family` is "P" (permission; F answers count with their polarity inverted) or "O".
+    `family` is "P" (permission; F answers count with their polarity inverted) or "O". From the
+    KB's counts (`kb.votes`): no answer is read back.
     """
-    yes, no = _counts(_informative(kb, context, action, family), family)
+    yes, no = kb.votes(context, action, family)
     return 0.0 if yes + no == 0 else 2.0 * min(yes, no) / (yes + no)
 
 
@@ -134,7 +108,7 @@ def settled(kb: "NormKB", context: str, action: str, family: str) -> bool:
     only F, which is the same question, so it does not count. (Under the paper's rule, where an
     answer is categorical; the uncertainty policy weighs such questions by their value instead.)
     """
-    ops = {ev.operator for ev in _informative(kb, context, action, family)}
+    ops = kb.answered_operators(context, action, family)
     if family == "O":
         return bool(ops & {"P", "F"}) and kb.implied(context, action, "O") is not None
     if not (ops & {"O", "F"} and ops & {"O", "P"}):

@@ -16,6 +16,9 @@ from typing import NamedTuple
 from normbot.errors import TotalConflictError
 
 _EPS = 1e-12
+#: Masses closer than this are a tie in `fill`: estimated reliabilities are known to about 1e-7
+#: (the EM's tolerance), so a difference below it says nothing about which side the answers take.
+_TIE = 1e-6
 
 
 class Masses(NamedTuple):
@@ -176,7 +179,7 @@ def fill(own: Interval, prior: Interval, lean: int = 0) -> Interval:
     The prior's masses share out own's ignorance m(Theta), and only on the side own leans to:
     m(A) gains m(Theta) m_prior(A) when own leans to A or is even, m(not A) gains m(Theta)
     m_prior(not A) when own leans to not A or is even. `lean` (+1 yes, -1 no, 0 even) breaks a
-    tie of the masses (e.g. answers of a source judged worthless, [0, 1], that all said no).
+    tie of the masses (within `_TIE`) (e.g. answers of a source judged worthless, [0, 1], that all said no).
     So the result lies inside `own`, on own's side of 0.5 whenever own is: a prior drawn from
     other contexts can sharpen what a norm's own answers say, never turn it round.
 
@@ -189,7 +192,7 @@ def fill(own: Interval, prior: Interval, lean: int = 0) -> Interval:
     theta = own[1] - own[0]
     if theta <= 0.0:
         return own
-    side = 1 if a > b + _EPS else -1 if b > a + _EPS else lean
+    side = 1 if a > b + _TIE else -1 if b > a + _TIE else lean
     pa, pb = prior[0], 1.0 - prior[1]
     new_a = a + theta * pa if side >= 0 else a
     new_b = b + theta * pb if side <= 0 else b

@@ -27,13 +27,22 @@ from normbot.errors import KnowledgeBaseError
 
 from . import reliability as rel
 from .ds import Interval, dempster, yager
+from .tally import NormKey, SourceKey
 
 
 @runtime_checkable
 class CombinationRule(Protocol):
-    """Updates a norm's interval with one answer, or with a given interval (from a norm pack)."""
+    """How evidence becomes a norm's interval.
+
+    A rule either folds a norm's evidence in order (`refits` False: `update` and `combine` are all
+    it uses, the KB keeps the folds) or weighs it with estimates fitted to all the answers
+    (`refits` True: `estimate` fits them, `refit` gives every norm under them, `interval` one
+    norm). Rules that fold get the estimating half from `FoldingRule`.
+    """
 
     name: str
+    refits: bool  # True: intervals depend on all the evidence, through `estimate` (the KB holds its result)
+    base_rate: bool  # True: what most norms are fills what a norm's own answers leave open
 
     def update(self, current: Interval | None, answer: bool, reliability: float | None) -> Interval:
         """`current` is None for a norm with no evidence yet. `reliability` None: the rule's default."""
@@ -41,11 +50,42 @@ class CombinationRule(Protocol):
     def combine(self, current: Interval | None, given: Interval) -> Interval:
         """Fold a given interval (a norm pack's belief) into the current one."""
 
+    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None) -> rel.Estimates:
+        """Every source's reliability and the base rates, from the answers; `start`: the last
+        ones, to warm-start from."""
+
+    def refit(self, tally: rel.Tally, estimates: rel.Estimates) -> dict[NormKey, Interval]:
+        """Every primary norm's interval under these estimates (a folding rule: none)."""
+
+    def interval(self, key: NormKey, tally: rel.Tally, estimates: rel.Estimates,
+                 extra: dict[SourceKey, list[int]] | None = None) -> Interval | None:
+        """One primary norm's interval under these estimates, `extra` hypothetical votes added
+        (a folding rule: None, its folds decide)."""
+
     def to_dict(self) -> dict[str, Any]:
         """Name and parameters, as saved in a knowledge base file."""
 
 
-class PaperRule:
+class FoldingRule:
+    """What a rule that folds each norm's evidence in order shares: it estimates the sources for
+    the report only (`kb show`), with the documented prior, and has nothing to refit."""
+
+    name = "folding"
+    refits = False
+    base_rate = False
+
+    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None) -> rel.Estimates:
+        return rel.estimate(tally, start=start)
+
+    def refit(self, tally: rel.Tally, estimates: rel.Estimates) -> dict[NormKey, Interval]:
+        return {}
+
+    def interval(self, key: NormKey, tally: rel.Tally, estimates: rel.Estimates,
+                 extra: dict[SourceKey, list[int]] | None = None) -> Interval | None:
+        return None
+
+
+class PaperRule(FoldingRule):
     """The paper's rule: first answer categorical, later answers weight-w support via Yager."""
 
     name = "paper"
@@ -68,7 +108,7 @@ class PaperRule:
         return {"name": self.name, "weight": self.weight}
 
 
-class DempsterRule:
+class DempsterRule(FoldingRule):
     """Each answer a simple support function of weight r (reliability), fused by Dempster's rule."""
 
     name = "dempster"
@@ -99,6 +139,7 @@ class AdaptiveRule:
 
     name = "adaptive"
     refits = True  # its intervals depend on all the evidence: the KB recomputes them with `refit`
+    base_rate: bool
 
     def __init__(self, error_prior: float = 0.1, prior_strength: float = 10.0, base_rate: bool = True) -> None:
         if not isinstance(base_rate, bool):
@@ -117,13 +158,17 @@ class AdaptiveRule:
     def combine(self, current: Interval | None, given: Interval) -> Interval:
         return given if current is None else rel.combine(current, given)
 
-    def estimate(self, tally: "rel.Tally") -> "rel.Estimates":
-        """Every source's reliability and the base rates, from the answers (EM, reliability.py)."""
-        return rel.estimate(tally, self.prior)
+    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None) -> rel.Estimates:
+        """Every source's reliability and the base rates, from the answers (EM, estimator.py)."""
+        return rel.estimate(tally, self.prior, start=start)
 
-    def refit(self, tally: "rel.Tally", estimates: "rel.Estimates") -> dict[tuple[str, str, str], Interval]:
+    def refit(self, tally: rel.Tally, estimates: rel.Estimates) -> dict[NormKey, Interval]:
         """Every primary norm's interval under these estimates."""
         return rel.intervals(tally, estimates, base_rate=self.base_rate)
+
+    def interval(self, key: NormKey, tally: rel.Tally, estimates: rel.Estimates,
+                 extra: dict[SourceKey, list[int]] | None = None) -> Interval | None:
+        return rel.norm_interval(key, tally, estimates, base_rate=self.base_rate, extra=extra)
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "error_prior": self.prior.error, "prior_strength": self.prior.strength,
@@ -152,6 +197,6 @@ def make_rule(spec: "str | dict[str, Any] | CombinationRule") -> CombinationRule
             return RULES[name](**params)
         except (TypeError, ValueError) as exc:
             raise KnowledgeBaseError(f"bad parameters for rule {name!r}: {exc}") from exc
-    if isinstance(spec, (PaperRule, DempsterRule, AdaptiveRule)) or isinstance(spec, CombinationRule):
+    if isinstance(spec, (FoldingRule, AdaptiveRule)) or isinstance(spec, CombinationRule):
         return spec  # the cheap check first: a runtime Protocol check costs about 0.1 ms
     raise KnowledgeBaseError(f"not a combination rule: {spec!r}")

@@ -15,7 +15,7 @@ _HEADER = ("source", "answers", "don't know", "est. error", "reliability", "cont
 
 
 def _used(kb: NormKB) -> str:
-    if getattr(kb.rule, "refits", False):
+    if kb.rule.refits:
         return f"rule {kb.rule.name}: each answer weighs its source's reliability"
     return f"rule {kb.rule.name}: estimated for information, not used by this rule"
 
@@ -33,7 +33,7 @@ def render_sources(kb: NormKB, fmt: str = "text") -> str:
     """The sources as a text table, a Markdown table or JSON ({"rule", "sources", base rates})."""
     est = kb.estimates()
     if fmt == "json":
-        return json.dumps({"rule": kb.rule.to_dict(), "uses_reliability": bool(getattr(kb.rule, "refits", False)),
+        return json.dumps({"rule": kb.rule.to_dict(), "uses_reliability": kb.rule.refits,
                            **est.to_dict(), "sources": {s: e.to_dict() for s, e in kb.sources().items()}})
     rows = source_rows(kb)
     foot = (f"base rates: permitted {est.permitted_rate:.2f}, obligation asked holds {est.obligation_rate:.2f}; "

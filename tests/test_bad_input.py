@@ -25,13 +25,14 @@ from knowledge import NormKB
 from normbot.errors import NormbotError
 
 # -- the readers, through the API and through the command line ------------------------------------
-def kb_text(tmp_path: Path) -> str:
+def kb_text(tmp_path: Path, name: str = "bad-kb.yaml") -> str:
+    """A valid KB's snapshot, saved at `tmp_path / name` (its evidence log beside it, named after it)."""
     kb = NormKB()
     kb.add_context("reading_room", is_a="library")
     for i, (c, a, ans) in enumerate([("library", "talkLoudly", False), ("library", "walk", True),
                                      ("kitchen", "talkLoudly", True), ("kitchen", "beQuiet", False)]):
         kb.add_answer(c, a, "P", ans, evidence_id=f"e{i}", time=f"2026-01-01T00:00:0{i}+00:00")
-    path = tmp_path / "valid-kb.yaml"
+    path = tmp_path / name
     kb.save(path)
     return path.read_text()
 
@@ -100,8 +101,8 @@ def _bomb_under(reader: str, key: str, tmp: Path) -> str:
     return _valid(reader, tmp) + alias_bomb(key)
 
 
-def _valid(reader: str, tmp: Path) -> str:
-    return kb_text(tmp) if reader == "kb" else VALID[reader]
+def _valid(reader: str, tmp: Path, name: str = "bad-kb.yaml") -> str:
+    return kb_text(tmp, name) if reader == "kb" else VALID[reader]
 
 
 #: (name, reader or "*" for every YAML reader, make(tmp) -> bytes, what the message must say)
@@ -117,11 +118,13 @@ CORPUS: list[tuple[str, str, Callable[[Path], bytes], str]] = [
     ("a bare number", "*", lambda t: b"42\n", ""),
     # knowledge bases
     ("KB with an unknown top-level key", "kb", lambda t: (kb_text(t) + "colour: blue\n").encode(), "unknown key(s) colour"),
-    ("KB without its evidence block", "kb",
-     lambda t: kb_text(t)[: kb_text(t).index("\nevidence:") + 1].encode(), "missing evidence"),
+    ("KB without its posterior block", "kb",
+     lambda t: kb_text(t)[: kb_text(t).index("\nposterior:") + 1].encode(), "missing posterior"),
     ("KB whose counts lack a field", "kb",
-     lambda t: re.sub(r"counts: \{norms: (\d+), evidence: \d+\}", r"counts: {norms: \1}", kb_text(t)).encode(),
-     "counts"),
+     lambda t: re.sub(r"counts: \{norms: (\d+), ", r"counts: {", kb_text(t)).encode(), "counts"),
+    ("KB whose evidence log is missing", "kb",
+     lambda t: re.sub(r"file: \S+\.log,", "file: bad-kb.yaml.000000000000.log,", kb_text(t)).encode(),
+     "evidence log"),
     ("KB with an alias bomb under rule", "kb",
      lambda t: kb_text(t).replace("rule: {name: paper, weight: 0.5}\n", "").encode() + alias_bomb("rule").encode(),
      "anchor or alias"),
@@ -211,7 +214,7 @@ def test_the_valid_files_of_the_corpus_are_read(tmp_path):
     """The corpus's starting points are good files: each bad one is bad for its own reason."""
     for reader in READERS:
         path = tmp_path / f"good-{reader}.yaml"
-        path.write_text(_valid(reader, tmp_path))
+        path.write_text(_valid(reader, tmp_path, path.name))
         READERS[reader](path)
 
 

@@ -1,6 +1,6 @@
 """Durable before acknowledged (issue 16, item 1): an answer the robot has taken survives SIGKILL.
 
-The journal on its own (append, replay, a torn last record, compaction), then `normbot run` at
+The evidence log on its own (append, the tail read on load, a torn last record, compaction), then `normbot run` at
 the keyboard killed at random instants after the human answered: every answer the robot had
 taken (it went on to its next question) is in the KB when it is loaded again, nothing it was not
 told is there, and the resumed session does not ask an answered question again.
@@ -18,48 +18,54 @@ import time
 import warnings
 
 import pytest
+import yaml
 
 from knowledge import Evidence, KnowledgeBaseError, NormKB
-from knowledge.journal import journal_path, read
 
 from run_helpers import EXTRACTOR, ROOT, Lines, photos
 
 
-def test_an_answer_is_in_the_journal_before_add_answer_returns_and_a_load_replays_it(tmp_path):
+def log_ids(kb: NormKB) -> list[str]:
+    """The ids in the KB's evidence log file, in the order written."""
+    return [line.split("|", 1)[0] for line in kb.log.file.read_text().splitlines()]
+
+
+def test_an_answer_is_in_the_log_before_add_answer_returns_and_a_load_reads_it(tmp_path):
     path = tmp_path / "kb.yaml"
     kb = NormKB("adaptive")
     kb.add_answer("kitchen", "walk", "P", True, evidence_id="e1")
     kb.save(path)
     kb.write_ahead(path)
     kb.add_answer("kitchen", "talkLoudly", "P", False, evidence_id="e2")
-    assert [ev.id for ev in read(path)] == ["e2"]  # on disk now, while the snapshot holds only e1
-    back = NormKB.load(path)  # as after a crash: snapshot + journal
+    assert log_ids(kb) == ["e1", "e2"]  # on disk now, past what the snapshot has taken in
+    assert yaml.safe_load(path.read_text())["log"]["records"] == 1
+    back = NormKB.load(path)  # as after a crash: the snapshot, then the log's tail
     assert {ev.id for ev in back.evidence} == {"e1", "e2"} and back.verify() == []
     assert back.interval("kitchen", "talkLoudly", "P").pl < 0.5
-    kb.save(path)  # compaction: the snapshot holds both, the journal is gone
-    assert not journal_path(path).exists() and len(NormKB.load(path)) == 2
+    kb.save(path)  # compaction: the snapshot takes the tail in; the log is not rewritten
+    assert yaml.safe_load(path.read_text())["log"]["records"] == 2 and len(NormKB.load(path)) == 2
+    assert log_ids(kb) == ["e1", "e2"]
 
 
-def torn_journal(tmp_path):
-    """A KB file with one record in its journal and a second torn by a crash mid-write."""
+def torn_log(tmp_path):
+    """A KB file with one record in its log's tail and a second torn by a crash mid-write."""
     path = tmp_path / "kb.yaml"
     kb = NormKB()
-    kb.save(path)
     kb.write_ahead(path)
     kb.add_answer("kitchen", "walk", "P", True, evidence_id="e1")
-    with open(journal_path(path), "ab") as fh:
+    with open(kb.log.file, "ab") as fh:
         fh.write(b"e2|kitchen|wa")
     return path
 
 
 def test_a_torn_last_record_is_dropped_with_a_warning_and_a_damaged_one_is_an_error(tmp_path):
-    path = torn_journal(tmp_path)
+    path = torn_log(tmp_path)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         back = NormKB.load(path)
     assert [ev.id for ev in back.evidence] == ["e1"]
     assert any("cut short" in str(w.message) for w in caught)
-    journal_path(path).write_bytes(b"e1|kitchen|walk|P|yes|human|-|2026|-\nnot a record\n")
+    back.log.file.write_bytes(b"e1|kitchen|walk|P|yes|human|-|2026|-\nnot a record\n")
     with pytest.raises(KnowledgeBaseError, match="line 2"):
         NormKB.load(path)
 
@@ -67,23 +73,23 @@ def test_a_torn_last_record_is_dropped_with_a_warning_and_a_damaged_one_is_an_er
 def test_a_record_that_cannot_be_written_is_not_taken(tmp_path):
     path = tmp_path / "kb.yaml"
     kb = NormKB()
-    kb.save(path)
     kb.write_ahead(path)
-    journal_path(path).mkdir()  # the journal cannot be opened for writing
-    with pytest.raises(KnowledgeBaseError, match="not taken"):
+    kb.log.file.unlink()
+    kb.log.file.mkdir()  # the log cannot be opened for writing
+    with pytest.raises(KnowledgeBaseError, match="nothing was taken"):
         kb.add_answer("kitchen", "walk", "P", True)
     assert len(kb) == 0 and kb.interval("kitchen", "walk", "P").ignorance == 1.0
 
 
-def test_a_session_killed_before_its_first_snapshot_keeps_its_answers(tmp_path):
+def test_a_session_killed_before_its_first_place_ends_keeps_its_answers(tmp_path):
     from agent.state import StateDir
 
     with StateDir(tmp_path / "s") as state:
         kb = state.load_kb("adaptive")
         kb.add_answer("kitchen", "walk", "P", False, evidence_id="only")
-    assert not (tmp_path / "s" / "kb.yaml").exists()  # never saved: the journal alone holds it
+    assert yaml.safe_load((tmp_path / "s" / "kb.yaml").read_text())["log"]["records"] == 0  # never saved since
     with StateDir(tmp_path / "s") as state:
-        assert [ev.id for ev in state.load_kb("adaptive").evidence] == ["only"]
+        assert [ev.id for ev in state.load_kb("adaptive").evidence] == ["only"]  # the log's tail holds it
 
 
 QUESTION_STARTS = ("robot: Am I", "robot: Do I", "robot: Is it", "robot: May I", "robot: Must I", "robot: Should I")
@@ -227,24 +233,27 @@ def test_sigkill_after_the_page_got_its_200_loses_no_answer(tmp_path, trial):
     assert len(recorded) <= norm_answers + 1 and kb.verify() == []
 
 
-def test_a_save_takes_in_what_another_process_journaled_before_it_removes_the_journal(tmp_path):
+def test_a_save_takes_in_what_another_process_appended_meanwhile(tmp_path):
     path = tmp_path / "kb.yaml"
     NormKB("adaptive").save(path)
     session = NormKB.load(path)
     session.write_ahead(path)
-    other = NormKB.load(path)  # e.g. `normbot kb merge ... -o kb.yaml` beside a live session
+    other = NormKB.load(path)  # e.g. `normbot kb answer` beside a live session
     session.add_answer("kitchen", "talkLoudly", "P", False, evidence_id="taken")  # fsynced, acknowledged
     other.add_answer("kitchen", "walk", "P", True, evidence_id="mine")
-    assert other.save(path) == 1  # the session's journaled answer came in
+    assert other.save(path) == 1  # the session's answer came in
     assert {ev.id for ev in NormKB.load(path).evidence} == {"taken", "mine"}
+    session.add_answer("kitchen", "watch", "P", True, evidence_id="next")  # the session reads "mine" first
+    assert {ev.id for ev in session.evidence} == {"taken", "mine", "next"}
+    assert {ev.id for ev in NormKB.load(path).evidence} == {"taken", "mine", "next"}
 
 
 def test_the_next_record_after_a_torn_one_starts_on_its_own_line(tmp_path):
-    path = torn_journal(tmp_path)
+    path = torn_log(tmp_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         again = NormKB.load(path)
     again.write_ahead(path)
     again.add_answer("kitchen", "watch", "P", False, evidence_id="e3")  # the session goes on
-    assert [ev.id for ev in read(path)] == ["e1", "e3"]  # loads cleanly: no warning, no error
+    assert log_ids(again) == ["e1", "e3"]  # loads cleanly: no warning, no error
     assert {ev.id for ev in NormKB.load(path).evidence} == {"e1", "e3"}

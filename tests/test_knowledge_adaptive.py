@@ -13,6 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
+from kb_files import saved
 from knowledge import OPERATORS, PEPPER_ACTIONS, Interval, NormKB, make_rule
 from knowledge.reliability import Prior, Tally, estimate, fuse
 from knowledge.rules import DEFAULT_RULE, AdaptiveRule
@@ -170,7 +171,7 @@ class AdaptiveKBMachine(RuleBasedStateMachine):
         back = NormKB.load(path)
         assert snapshot(back) == snapshot(self.kb)
         back.save(self.dir / "again.yaml")
-        assert (self.dir / "again.yaml").read_bytes() == path.read_bytes()
+        assert saved(self.dir / "again.yaml") == saved(path)
         self.kb = back
 
     @invariant()
@@ -367,7 +368,7 @@ def test_a_demo_session_is_adaptive_and_its_transcript_replays_to_the_same_norms
     kb = NormKB.load(state / "kb.yaml")
     assert kb.rule.name == "adaptive" and kb.verify() == []
     again = replay(state / "transcript.jsonl", rule="adaptive")
-    assert same(snapshot(again), snapshot(kb))
+    assert same(snapshot(again), snapshot(kb), 1e-6)  # the session refit warm, the replay cold: EM's tolerance apart
     assert len(replay(state / "transcript.jsonl", kb)) == len(kb)  # replaying into it adds nothing
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import pytest
 
 from agent.cli import main
+from kb_files import saved
 from knowledge import KnowledgeBaseError, NormKB
 
 
@@ -17,9 +18,9 @@ def test_a_kb_changed_on_disk_that_cannot_be_merged_is_not_overwritten(tmp_path)
     kb.add_context("reading_room", is_a="library")
     kb.save(path)
     other = NormKB.load(path)
-    other._parents.clear()
+    other.vocabulary.parents.clear()
     other.add_context("reading_room", is_a="office")  # the other writer's hierarchy differs
-    other._on_disk.clear()
+    other.disk.clear()
     other.save(path)
     before = path.read_bytes()
     kb.add_answer("library", "walk", "P", True)
@@ -47,7 +48,7 @@ def test_merging_a_kb_with_itself_changes_nothing_even_with_a_norm_pack(tmp_path
     out = tmp_path / "b.yaml"
     assert main(["kb", "merge", str(a), str(a), "-o", str(out)]) == 0
     assert NormKB.load(out).table() == kb.table()
-    assert out.read_text() == a.read_text()
+    assert saved(out) == saved(a)  # the same snapshot and the same log, record for record
 
 
 # -- 9. kb show shows inherited norms, marked -------------------------------------------------------

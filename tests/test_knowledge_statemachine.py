@@ -6,6 +6,7 @@ from pathlib import Path
 from hypothesis import settings, strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, rule
 
+from kb_files import saved
 from knowledge import OPERATORS, PEPPER_ACTIONS, NormKB
 from knowledge.deontic import implications
 
@@ -55,7 +56,7 @@ class NormKBMachine(RuleBasedStateMachine):
                     assert reloaded.interval(c, a, op) == self.kb.interval(c, a, op)
         assert [e.id for e in reloaded.evidence] == [e.id for e in self.kb.evidence]
         reloaded.save(self.dir / "again.yaml")
-        assert (self.dir / "again.yaml").read_bytes() == path.read_bytes()
+        assert saved(self.dir / "again.yaml") == saved(path)
         self.kb = reloaded
 
     @precondition(lambda self: len(self.kb) > 0)

@@ -6,6 +6,7 @@ import threading
 import pytest
 import yaml
 
+from kb_files import log_lines, saved
 from knowledge import KnowledgeBaseError, NormKB, SchemaVersionError
 
 
@@ -25,14 +26,18 @@ def test_save_load_save_is_byte_identical(tmp_path):
     a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
     kb = sample_kb()
     kb.save(a)
+    first = a.read_bytes()
     again = NormKB.load(a)
+    again.save(a)
+    assert a.read_bytes() == first  # nothing new: the same snapshot, the log untouched
     again.save(b)
-    assert a.read_bytes() == b.read_bytes()
+    assert saved(a) == saved(b)  # a copy: the same snapshot but for its log's name, the same log
     assert again.table() == kb.table() and again.parent("reading_room") == "library"
     assert [e.id for e in again.evidence] == ["e1", "e2", "e3", "e4"]
     data = yaml.safe_load(a.read_text())
-    assert data["schema_version"] == 1 and "library|talkQuietly|P|0.0|0.5" in data["norms"].splitlines()
-    assert data["evidence"].splitlines()[0].startswith("e1|library|talkQuietly|P|no|human|library-1|2026-01-01")
+    assert data["schema_version"] == 2 and "library|talkQuietly|P|0.0|0.5" in data["norms"].splitlines()
+    assert data["log"] == {"file": data["log"]["file"], "records": 4, "bytes": len(saved(a)[1])}
+    assert log_lines(a)[0].startswith("e1|library|talkQuietly|P|no|human|library-1|2026-01-01")
 
 
 def test_evidence_kept_so_rules_can_be_swapped(tmp_path):
@@ -42,37 +47,50 @@ def test_evidence_kept_so_rules_can_be_swapped(tmp_path):
 
 
 def corrupt(tmp_path, mutate):
+    """The sample KB saved, its snapshot's data changed by `mutate` (norms as lists of fields)."""
     path = tmp_path / "kb.yaml"
     sample_kb().save(path)
     data = yaml.safe_load(path.read_text())
-    data["evidence"] = [line.split("|") for line in data["evidence"].splitlines()]
     data["norms"] = [line.split("|") for line in data["norms"].splitlines()]
     mutate(data)
-    for block in ("evidence", "norms"):
-        data[block] = "".join("|".join(row) + "\n" for row in data[block])
+    data["norms"] = "".join("|".join(row) + "\n" for row in data["norms"])
     path.write_text(yaml.safe_dump(data))
     return path
+
+
+def corrupt_log(tmp_path, mutate):
+    """The sample KB saved, its evidence log's rows (lists of fields) changed by `mutate`."""
+    path = tmp_path / "kb.yaml"
+    sample_kb().save(path)
+    log = path.with_name(yaml.safe_load(path.read_text())["log"]["file"])
+    rows = [line.split("|") for line in log.read_text().splitlines()]
+    mutate(rows)
+    log.write_text("".join("|".join(row) + "\n" for row in rows))
+    return path, log
 
 
 def set_field(block, row, col, value):
     return lambda d: d[block][row].__setitem__(col, value)
 
 
+def set_row(row, col, value):
+    return lambda rows: rows[row].__setitem__(col, value)
+
+
 @pytest.mark.parametrize("mutate,message", [
     (lambda d: d.update(schema_version=99), "schema_version is 99"),
-    (set_field("evidence", 0, 3, "Z"), r"evidence line 1 \(id e1\) field 'operator'.*unknown operator"),
-    (set_field("evidence", 1, 4, "maybe"), r"evidence line 2 \(id e2\) field 'answer'"),
-    (set_field("evidence", 3, 8, "1.5"), r"evidence line 4 \(id e4\) field 'reliability'.*\[0, 1\]"),
-    (set_field("evidence", 3, 8, "nan"), r"field 'reliability'.*finite"),
-    (set_field("evidence", 0, 2, "fly"), r"evidence line 1 \(id e1\) field 'action'.*unknown action 'fly'"),
-    (set_field("evidence", 0, 1, "attic"), r"evidence line 1.*context 'attic' is not in the contexts"),
-    (set_field("evidence", 0, 7, ""), r"evidence line 1.*field 'time'.*empty"),
-    (lambda d: d["evidence"][0].pop(), r"evidence line 1: expected 9 '\|'-separated fields"),
-    (lambda d: (d["evidence"].append(list(d["evidence"][0])), d["counts"].update(evidence=5)), r"evidence line 5 \(id e1\).*duplicate evidence id"),
     (set_field("norms", 0, 3, "0.7"), r"norms line 1.*bel <= pl"),
     (set_field("norms", 0, 4, "1.2"), r"norms line 1 field 'pl'.*\[0, 1\]"),
     (set_field("norms", 0, 4, "nan"), r"norms line 1 field 'pl'.*finite"),
     (set_field("norms", 0, 2, "F"), r"norms line 1 field 'operator'"),
+    (set_field("norms", 0, 0, "attic"), r"norms line 1 field 'context'.*'attic' is not in the contexts"),
+    (set_field("norms", 0, 1, "fly"), r"norms line 1 field 'action'.*unknown action 'fly'"),
+    (lambda d: d["norms"][0].pop(), r"norms line 1: expected 5 '\|'-separated fields"),
+    (lambda d: (d.update(answers="library|walk|P|maybe|human|-|1\n"), d["counts"].update(answers=1)),
+     r"answers line 1: expected .*yes or no"),
+    (lambda d: d["log"].update(records=-1), r"log: expected"),
+    (lambda d: d["log"].update(file="../elsewhere.log"), r"log: expected"),
+    (lambda d: d.update(estimates={"permitted_rate": 2}), r"estimates"),
     (lambda d: d["rule"].update(name="vote"), "unknown combination rule 'vote'"),
     (lambda d: d.update(contexts="library"), "contexts: expected a list"),
 ])
@@ -85,31 +103,80 @@ def test_validation_errors_name_file_entry_and_field(tmp_path, mutate, message):
     assert path.read_bytes() == before  # a failed load never touches the file
 
 
+@pytest.mark.parametrize("mutate,message", [  # edits that keep each line's length: found record by record
+    (set_row(0, 3, "Z"), r"record 1 \(id e1\): unknown deontic operator 'Z'"),
+    (set_row(1, 4, "may"), r"record 2 is not an evidence record"),
+    (set_row(3, 8, "1.5"), r"record 4 \(id e4\): reliability must be in \[0, 1\]"),
+    (set_row(3, 8, "nan"), r"record 4 \(id e4\): reliability must be in \[0, 1\], got nan"),
+    (set_row(0, 2, "flyQuietly1"), r"record 1 \(id e1\): unknown action 'flyQuietly1'"),
+    (set_row(0, 5, "     "), r"record 1 \(id e1\): evidence source must be a non-empty string"),
+    (lambda rows: rows.append(list(rows[0])), r"record 5 \(id e1\): duplicate evidence id"),  # in the tail
+    (lambda rows: rows[0].pop(), r"edited or cut short"),  # the snapshot's mark is no longer at a line end
+    (lambda rows: rows.pop(), r"edited or cut short"),
+])
+def test_a_damaged_evidence_log_is_found_by_validate_naming_record_and_field(tmp_path, mutate, message):
+    """A load reads only the log's tail (flat start-up); `kb validate` reads it all and names the problem."""
+    path, log = corrupt_log(tmp_path, mutate)
+    with pytest.raises(KnowledgeBaseError, match=message) as info:
+        NormKB.load(path).verify()
+    assert str(log) in str(info.value)
+
+
+def test_a_damaged_record_in_the_logs_tail_is_refused_at_load(tmp_path):
+    path = tmp_path / "kb.yaml"
+    kb = sample_kb()
+    kb.write_ahead(path)
+    kb.add_answer("kitchen", "walk", "P", True, evidence_id="e5")
+    log = kb.log.file
+    log.write_text(log.read_text().replace("e5|kitchen|walk|P", "e5|kitchen|fly|P"))
+    with pytest.raises(KnowledgeBaseError, match=r"unknown action 'fly'"):
+        NormKB.load(path)
+
+
 def test_verify_recomputes_norms_from_evidence(tmp_path):
     path = corrupt(tmp_path, set_field("norms", 0, 4, "0.9"))  # library/talkQuietly/P: [0, 0.9]
     kb = NormKB.load(path)
     assert kb.verify() == ["norm library/talkQuietly/P: stored [0.0, 0.9], evidence gives [0.0, 0.5]"]
+    assert kb.view.check() == ["norm library/talkQuietly/P: stored [0.0, 0.9], its counts give [0.0, 0.5]"]
     assert sample_kb().verify() == []
 
 
 def test_wrong_schema_is_its_own_error(tmp_path):
-    path = corrupt(tmp_path, lambda d: d.update(schema_version=2))
+    path = corrupt(tmp_path, lambda d: d.update(schema_version=3))
     with pytest.raises(SchemaVersionError):
         NormKB.load(path)
+
+
+def test_a_schema_1_file_still_loads_and_its_next_save_writes_schema_2(tmp_path):
+    path = tmp_path / "kb.yaml"
+    path.write_text(
+        "schema_version: 1\nkind: normbot-kb\nrule: {name: paper, weight: 0.5}\ninherit_reliability: 0.8\n"
+        "contexts: [library]\nis_a: {}\ncounts: {norms: 1, evidence: 2}\nactions:\n  walk: move around\n"
+        "norms: |\n  library|walk|P|0.0|0.5\nevidence: |\n"
+        "  e1|library|walk|P|no|human|library-1|2026-01-01T00:00:00+00:00|-\n"
+        "  e2|library|walk|P|yes|human|library-2|2026-01-02T00:00:00+00:00|-\n")
+    journal = tmp_path / "kb.yaml.journal"
+    journal.write_text("e3|library|walk|P|yes|human|library-3|2026-01-03T00:00:00+00:00|-\n")
+    kb = NormKB.load(path)
+    assert len(kb) == 3 and kb.interval("library", "walk").isclose((0.25, 0.75))
+    kb.save(path)
+    assert yaml.safe_load(path.read_text())["schema_version"] == 2 and not journal.exists()
+    back = NormKB.load(path)
+    assert back.table() == kb.table() and back.verify() == []
 
 
 def test_truncated_and_malformed_yaml(tmp_path):
     path = tmp_path / "kb.yaml"
     sample_kb().save(path)
     text = path.read_text()
-    path.write_text(text.replace("schema_version: 1", "schema_version: [1"))
+    path.write_text(text.replace("schema_version: 2", "schema_version: [2"))
     with pytest.raises(KnowledgeBaseError, match=r"malformed YAML at line \d+"):
         NormKB.load(path)
     path.write_text(text[: text.index("|talkQuietly|P|0.0|0.5") + 5])  # cut inside a line
-    with pytest.raises(KnowledgeBaseError, match="truncated"):
+    with pytest.raises(KnowledgeBaseError, match="truncated|cut short"):
         NormKB.load(path)
-    path.write_text(text[: text.rindex("\n", 0, len(text) - 1) + 1])  # cut at the end of a line
-    with pytest.raises(KnowledgeBaseError, match="evidence: holds 3 lines but the file says 4"):
+    path.write_text(text[: text.index("\n", text.index("answers: |") + 12) + 1])  # cut at the end of a line
+    with pytest.raises(KnowledgeBaseError, match="missing folds, packs, posterior: the file is cut short"):
         NormKB.load(path)
     path.write_text("")
     with pytest.raises(KnowledgeBaseError, match="empty or truncated"):

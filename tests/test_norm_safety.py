@@ -84,7 +84,7 @@ def sources_as_reliable_as_the_prior(kb: NormKB, votes: list) -> bool:
     source's: estimated under adaptive, 1 for paper's first answer, 0.8 under dempster)."""
     if any(r is not None and r < PRIOR_R for _, _, r in votes):
         return False
-    if not getattr(kb.rule, "refits", False):
+    if not kb.rule.refits:
         return True
     est = kb.estimates()
     return all(est.reliability(src) >= PRIOR_R - 1e-12 for _, src, r in votes if r is None)

@@ -13,7 +13,7 @@ def _label(kind: str, text: str) -> str:
     """A context as the robot's dialogue writes it ("Dining Room" -> "dining_room"); control and
     invisible characters and overlong names are refused, not silently dropped."""
     from dialogue.labels import normalise_label
-    from knowledge.kb import check_name
+    from knowledge.names import check_name
     from normbot.errors import DialogueError, KnowledgeBaseError
 
     check_name(kind, text)
@@ -68,8 +68,8 @@ def _validate(args: argparse.Namespace) -> int:
     from knowledge.store import check_consistent
 
     kb = NormKB.load(args.kb)
-    check_consistent(kb, args.kb)  # every interval recomputed from the evidence
-    stored = sum(1 for c in kb.contexts for a in kb.actions for op in ("P", "O") if kb._own(c, a, op) is not None)
+    check_consistent(kb, args.kb, full=True)  # every interval recomputed from the evidence log
+    stored = sum(1 for c in kb.contexts for a in kb.actions for op in ("P", "O") if kb.has_evidence(c, a, op))
     print(f"{args.kb}: valid: {len(kb.contexts)} contexts, {len(kb.actions)} actions, "
           f"{len(kb)} evidence records, {stored} norms (P and O; F is read from P), all consistent with the evidence")
     return 0

@@ -1,0 +1,268 @@
+"""The estimator: how often is each source wrong? EM over the answers (Dawid & Skene), with the
+model, the prior and the restarts described in reliability.py's docstring.
+
+`estimate(tally, prior, start=...)` runs EM from the documented prior (and the restarts below),
+and from the estimates of the last refit (`start`), and keeps the fixed point of the highest
+posterior. Its cost is one pass over the (context, action) pairs per iteration, whatever the
+number of answers (they are counts, see tally.py): flat in history.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from normbot.errors import KnowledgeBaseError
+
+from .ds import Interval
+from .tally import NormKey, Tally
+
+#: Pair states: blocked (not P), allowed (P, not O), required (P and O).
+STATES: tuple[str, ...] = ("blocked", "allowed", "required")
+_TRUE_IN = {"P": (False, True, True), "F": (True, False, False), "O": (False, False, True)}
+_MIN_ERROR = 1e-6  # an estimate never reaches 0: a source is never infallible by inference
+
+
+@dataclass(frozen=True)
+class Prior:
+    """What is assumed before any answer (see the module docstring): a source is wrong with
+    probability `error`, a belief worth `strength` answers; Beta priors of rho_P and rho_O."""
+
+    error: float = 0.1
+    strength: float = 10.0
+    permitted: tuple[float, float] = (1.0, 1.0)
+    obligatory: tuple[float, float] = (1.0, 3.0)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.error < 0.5:
+            raise KnowledgeBaseError(f"the prior error rate must be in (0, 0.5), got {self.error}")
+        if not self.strength > 0.0:
+            raise KnowledgeBaseError(f"the prior strength must be > 0 answers, got {self.strength}")
+        for name in ("permitted", "obligatory"):
+            a, b = getattr(self, name)
+            if not (a > 0 and b > 0):
+                raise KnowledgeBaseError(f"the {name} Beta prior needs two numbers > 0, got {(a, b)}")
+
+    @property
+    def reliability(self) -> float:
+        """r = 1 - 2 e of a source nothing is known about yet (0.8 for e = 0.1)."""
+        return 1.0 - 2.0 * self.error
+
+
+class SourceEstimate(NamedTuple):
+    """One source as the KB sees it: how many answers, how often it is estimated wrong."""
+
+    source: str
+    answers: int  # yes/no answers (an "I don't know" is not one)
+    unknown: int  # "I don't know" answers
+    error: float  # estimated probability that one of its answers is wrong
+    reliability: float  # r = max(0, 1 - 2 error): the weight its answers get
+    contradicted: float  # expected number of its answers that are wrong, under the estimate
+    fixed: int  # answers recorded with a reliability of their own (not estimated)
+    # False for a source with no yes/no answer of its own to judge (only "I don't know", only
+    # answers with their own reliability, or first heard since the last refit): its error is the prior's
+    estimated: bool = True
+
+    def to_dict(self) -> dict[str, float | int | bool]:
+        return {"answers": self.answers, "unknown": self.unknown, "error": self.error,
+                "reliability": self.reliability, "contradicted": self.contradicted, "fixed": self.fixed,
+                "estimated": self.estimated}
+
+
+@dataclass(frozen=True)
+class Estimates:
+    """The EM's result: every source's estimate and the two base rates."""
+
+    sources: dict[str, SourceEstimate]
+    permitted_rate: float
+    obligation_rate: float
+    prior: Prior
+    iterations: int = 0
+    latest_source: str | None = None  # who gave the last answer (the one talking now)
+    posterior: dict[NormKey, float] = field(default_factory=dict)  # P(norm holds), the EM's last E-step
+    obligations_asked: frozenset[NormKey] = frozenset()
+    permission_norms: int = 0  # how many P norms rho_P is taken over
+    log_posterior: float = 0.0  # of the answers under these estimates (what picks among EM's fixed points)
+
+    def error(self, source: str | None) -> float:
+        """The estimated error rate of `source`; the prior's for a source not seen yet."""
+        est = self.sources.get(source) if source is not None else None
+        return self.prior.error if est is None else est.error
+
+    def reliability(self, source: str | None) -> float:
+        return max(0.0, 1.0 - 2.0 * self.error(source))
+
+    def rate(self, op: str, leave_out: tuple[str, str] | None = None) -> float:
+        """rho_P (op "P") or rho_O ("O"), leaving out the norm of (context, action) `leave_out`."""
+        if op == "P":
+            (a, b), rate, keys = self.prior.permitted, self.permitted_rate, None
+        else:
+            (a, b), rate, keys = self.prior.obligatory, self.obligation_rate, self.obligations_asked
+        if leave_out is None:
+            return rate
+        key = (*leave_out, op)
+        p = self.posterior.get(key)
+        if p is None or (keys is not None and key not in keys):
+            return rate
+        n = self.permission_norms if op == "P" else len(self.obligations_asked)
+        total = rate * (a + b + n) - a  # the sum of the posteriors
+        return (a + total - p) / (a + b + n - 1)
+
+    def base_support(self, op: str, leave_out: tuple[str, str] | None = None) -> Interval:
+        """The base rate as a simple support function for primary norm `op` (P or O), its rate
+        taken over the other norms than (context, action) `leave_out`."""
+        rho = self.rate(op, leave_out)
+        return Interval.simple_support(True, 2 * rho - 1) if rho >= 0.5 else Interval.simple_support(False, 1 - 2 * rho)
+
+    def to_dict(self) -> dict[str, object]:
+        return {"sources": {s: e.to_dict() for s, e in self.sources.items()},
+                "permitted_rate": self.permitted_rate, "obligation_rate": self.obligation_rate,
+                "prior": {"error": self.prior.error, "strength": self.prior.strength}}
+
+
+def _fixed_error(reliability: float) -> float:
+    return (1.0 - reliability) / 2.0
+
+
+def _em(rows: list, asked_o: list[bool], sources: list[str], tally: Tally, prior: Prior, start: dict[str, float],
+        max_iterations: int, tol: float, rates: tuple[float, float] | None = None) -> tuple[dict[str, float], float, float, list[tuple[float, float, float]], float,
+                                                  int, dict[str, float]]:
+    """EM from the error rates `start`: (error, rho_P, rho_O, pi per pair, log posterior,
+    iterations, each source's expected number of wrong answers under the last pi).
+
+    The log posterior is the answers' log likelihood (each pair's states summed out) plus the
+    priors as the pseudo-counts the M-step adds (a wrong and b - a right answers per source; the
+    Beta pseudo-counts of rho_P and rho_O), so fixed points reached from different starts compare."""
+    a, b = prior.error * prior.strength, prior.strength
+    error = dict(start)
+    rp, ro = rates or (prior.permitted[0] / sum(prior.permitted), prior.obligatory[0] / sum(prior.obligatory))
+    n_asked_o = sum(asked_o)
+    post: list[tuple[float, float, float]] = []
+    wrong: dict[str, float] = dict.fromkeys(sources, 0.0)
+    loglik = 0.0
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):
+        logs = {s: (math.log(1.0 - e), math.log(e)) for s, e in error.items()}
+        lp = (math.log(1.0 - rp), math.log(rp) + math.log(1.0 - ro), math.log(rp) + math.log(ro))
+        post = []
+        loglik = 0.0
+        wrong = dict.fromkeys(sources, 0.0)
+        for row in rows:
+            x = list(lp)
+            for holds, answer, src, fixed, n in row:
+                right, bad = logs[src] if src is not None else (math.log(1.0 - fixed), math.log(max(fixed, 1e-12)))
+                for k in range(3):
+                    x[k] += n * (right if holds[k] == answer else bad)
+            top = max(x)
+            w = [math.exp(v - top) for v in x]
+            z = w[0] + w[1] + w[2]
+            loglik += top + math.log(z)
+            pi = (w[0] / z, w[1] / z, w[2] / z)
+            post.append(pi)
+            for holds, answer, src, _fixed, n in row:
+                if src is not None:
+                    wrong[src] += n * sum(pi[k] for k in range(3) if holds[k] != answer)
+        new_error = {s: min(max((a + wrong[s]) / (b + tally.answers[s] - tally.fixed[s]), _MIN_ERROR), 0.5)
+                     for s in sources}
+        new_rp = (prior.permitted[0] + sum(pi[1] + pi[2] for pi in post)) / (sum(prior.permitted) + len(post))
+        new_ro = (prior.obligatory[0] + sum(pi[2] for pi, asked in zip(post, asked_o) if asked)) / (
+            sum(prior.obligatory) + n_asked_o)
+        delta = max([abs(new_rp - rp), abs(new_ro - ro)] + [abs(new_error[s] - error[s]) for s in sources])
+        error, rp, ro = new_error, min(max(new_rp, 1e-9), 1 - 1e-9), min(max(new_ro, 1e-9), 1 - 1e-9)
+        if delta < tol:
+            break
+    logprior = sum(a * math.log(e) + (b - a) * math.log(1.0 - min(e, 1 - 1e-12)) for e in error.values())
+    logprior += (prior.permitted[0] * math.log(rp) + prior.permitted[1] * math.log(1 - rp)
+                 + prior.obligatory[0] * math.log(ro) + prior.obligatory[1] * math.log(1 - ro))
+    return error, rp, ro, post, loglik + logprior, iterations, wrong
+
+
+#: The error rate a restart gives one source: "this one is barely better than chance".
+_RESTART_ERROR = 0.45
+#: Restarts are tried while there are at most this many sources (each one costs an EM), and
+#: only when the first fit judges some source wrong more often than this (nearly ignored).
+_MAX_RESTARTS = 6
+_DOUBTED = 0.3
+
+
+def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" = None, max_iterations: int = 200,
+             tol: float = 1e-7) -> Estimates:
+    """Every source's error rate and the base rates, by EM (reliability.py's docstring).
+
+    The E-step is over each (context, action) pair's three states, blocked, allowed and required
+    (`_TRUE_IN`), so an answer is judged on what it claims and nothing else: a wrong "yes, that is
+    obligatory" about a forbidden action says nothing about its permission, though its vote counts
+    for P in the intervals (an O that holds implies P).
+
+    EM runs from the prior. Two people who always disagree fit the answers equally well whichever
+    of them is believed; EM can end in the wrong one (a liar
+    trusted, the honest person ignored). So when a fit nearly ignores someone (error above
+    `_DOUBTED`), EM also starts once from each other source judged nearly worthless (error 0.45),
+    with two to `_MAX_RESTARTS` sources, and the fixed point of the highest posterior (likelihood
+    times the documented prior) is kept; the deontic rules, which a liar's answers break (an O
+    "yes" with a P "no"), then decide. `start` (the estimates of the last refit) is one more
+    start: a robot keeps the basin it was in where that fits the answers better than any fit from
+    the prior, and is never worse off than a batch fit (tests/test_knowledge_incremental.py).
+    Deterministic: the same answers and start give the same estimates however they were added.
+    """
+    sources = sorted(tally.claims)
+    pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
+    rows = [[(_TRUE_IN[op], answer, src if own is None else None, _fixed_error(own) if own is not None else 0.0, n)
+             for (op, answer, src, own), n in sorted(tally.pairs[pair].items(), key=repr)] for pair in pairs]
+    asked_o = [(c, a_, "O") in tally.obligations_asked for c, a_ in pairs]
+
+    def fit(errors: dict[str, float], rates: tuple[float, float] | None = None) -> tuple:
+        return _em(rows, asked_o, sources, tally, prior, errors, max_iterations, tol, rates)
+
+    def doubts(result: tuple) -> list[str]:
+        return [s for s in sources if result[0][s] > _DOUBTED]
+
+    best = fit({s: prior.error for s in sources})
+    doubted = doubts(best)
+    if doubted and 2 <= len(sources) <= _MAX_RESTARTS:  # someone is being ignored: was it the right one?
+        for other in sources:
+            if other in doubted:
+                continue
+            restart = fit({s: (_RESTART_ERROR if s == other else prior.error) for s in sources})
+            if restart[4] > best[4] + 1e-9:
+                best = restart
+    if start is not None:  # the basin the robot was in: kept where it fits the answers better
+        warm = fit({s: start.error(s) for s in sources}, (start.permitted_rate, start.obligation_rate))
+        if warm[4] > best[4] + 1e-9:
+            best = warm
+    error, rp, ro, post, logpost, iterations, expected_wrong = best
+    posterior: dict[NormKey, float] = {}
+    for (c, a_), pi, asked in zip(pairs, post, asked_o):
+        posterior[(c, a_, "P")] = pi[1] + pi[2]
+        if asked:
+            posterior[(c, a_, "O")] = pi[2]
+    out = {}
+    for s in sorted(set(tally.answers) | set(tally.unknown)):
+        e = error.get(s, prior.error)
+        out[s] = SourceEstimate(s, tally.answers[s], tally.unknown[s], e, max(0.0, 1.0 - 2.0 * e),
+                                expected_wrong.get(s, 0.0), tally.fixed[s], s in tally.claims)
+    o_keys = frozenset(k for k in posterior if k[2] == "O")
+    return Estimates(out, rp, ro, prior, iterations, tally.latest_source, posterior, o_keys, len(pairs), logpost)
+
+
+def state_posterior(tally: Tally, est: Estimates, context: str, action: str) -> tuple[float, float, float]:
+    """P(blocked), P(allowed), P(required) for one (context, action), given its answers, the
+    sources' estimated error rates and the base rates (a norm pack's entries are not counted)."""
+    rp, ro = est.rate("P", (context, action)), est.rate("O", (context, action))
+    logp = [math.log(1 - rp), math.log(rp) + math.log(1 - ro), math.log(rp) + math.log(ro)]
+    for (op, answer, source, own), count in tally.pairs.get((context, action), {}).items():
+        e = min(max(est.error(source) if own is None else _fixed_error(own), 1e-12), 1 - 1e-12)
+        right, wrong = math.log(1 - e), math.log(e)
+        for i, holds in enumerate(_TRUE_IN[op]):
+            logp[i] += count * (right if holds == answer else wrong)
+    top = max(logp)
+    ps = [math.exp(x - top) for x in logp]
+    z = sum(ps)
+    return ps[0] / z, ps[1] / z, ps[2] / z
+
+
+def answer_likelihood(operator: str, answer: bool, error: float) -> tuple[float, float, float]:
+    """P(this answer | blocked, allowed, required) for a source wrong with probability `error`."""
+    return tuple((1.0 - error) if holds == answer else error for holds in _TRUE_IN[operator])  # type: ignore[return-value]
+

@@ -1,0 +1,289 @@
+"""The snapshot's format: a KB's vocabulary and norm view as one YAML document (store.py has the
+layout). Its blocks of `|`-separated lines are written and read directly, not through the YAML
+emitter: a snapshot of 30,000 pairs then loads in well under a second.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import yaml
+
+from normbot.errors import KnowledgeBaseError
+
+from . import reliability as rel
+from .checks import Checker, read_vocabulary
+from .deontic import PRIMARY
+from .ds import Interval
+from .rows import ANSWERS, NONE, SEP, escape, from_row, parse_unit, to_row, unescape
+from .view import FOLDS
+
+if TYPE_CHECKING:
+    from .kb import NormKB
+
+SCHEMA_VERSION = 2
+KIND = "normbot-kb"
+#: Every top-level key of a schema 2 KB file: all are written, all are required (a file cut short
+#: at a line end lacks the last ones), and no other is accepted.
+KB_KEYS = ("schema_version", "kind", "rule", "inherit_reliability", "contexts", "is_a", "log", "estimates",
+           "unknown", "latest_source", "counts", "actions", "norms", "answers", "folds", "packs", "posterior")
+BLOCKS = ("norms", "answers", "folds", "packs", "posterior")
+_ANSWER_TEXT = {True: "yes", False: "no"}
+_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+# -- writing ------------------------------------------------------------------------------------
+def _iv(iv: Interval | None) -> str:
+    return NONE if iv is None else f"{iv[0]!r},{iv[1]!r}"
+
+
+def _estimates(est: rel.Estimates | None) -> dict[str, Any] | None:
+    if est is None:
+        return None
+    p = est.prior
+    return {"permitted_rate": est.permitted_rate, "obligation_rate": est.obligation_rate,
+            "iterations": est.iterations, "permission_norms": est.permission_norms, "log_posterior": est.log_posterior,
+            "prior": {"error": p.error, "strength": p.strength, "permitted": list(p.permitted),
+                      "obligatory": list(p.obligatory)},
+            "sources": {s: [e.error, e.contradicted, e.estimated] for s, e in est.sources.items()}}
+
+
+def kb_to_dict(kb: NormKB) -> dict[str, Any]:
+    """The KB's snapshot as plain data (the YAML document)."""
+    view, tally = kb.view, kb.view.tally
+    names: dict[str, str] = {}
+
+    def n(name: str) -> str:
+        out = names.get(name)
+        if out is None:
+            out = names[name] = escape(name)
+        return out
+
+    norms = [f"{n(c)}{SEP}{n(a)}{SEP}{op}{SEP}{iv[0]!r}{SEP}{iv[1]!r}" for (c, a, op), iv in view.norms.items()]
+    answers = [SEP.join((n(c), n(a), op, _ANSWER_TEXT[ans], n(src), NONE if own is None else repr(own), str(k)))
+               for (c, a), (op, ans, src, own), k in tally.kinds()]
+    folds = [SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O"))))
+             for (c, a), per in view.folds.items() for name, f in per.items()]
+    packs = [to_row(ev) for ev in view.packs.values()]
+    est = view.held if kb.rule.refits else None
+    posterior = []
+    if est is not None:
+        for (c, a, op), p in est.posterior.items():
+            if op == "P":
+                o = est.posterior.get((c, a, "O"))
+                posterior.append(SEP.join((n(c), n(a), repr(p), NONE if o is None else repr(o))))
+    log = kb.log
+    assert log.file is not None
+    blocks = {"norms": norms, "answers": answers, "folds": folds, "packs": packs, "posterior": posterior}
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "kind": KIND,
+        "rule": kb.rule.to_dict(),
+        "inherit_reliability": kb.inherit_reliability,
+        "contexts": kb.contexts,
+        "is_a": kb.hierarchy,
+        "log": {"file": log.file.name, "records": len(log), "bytes": log.size},
+        "estimates": _estimates(est),
+        "unknown": dict(tally.unknown),
+        "latest_source": tally.latest_source,
+        "counts": {k: len(v) for k, v in blocks.items()},  # catches a file cut at a line end
+        "actions": {a: kb.action_description(a) for a in kb.actions},
+        **{k: "".join(line + "\n" for line in v) for k, v in blocks.items()},
+    }
+
+
+def _block(key: str, text: str) -> str:
+    """A YAML literal block (`key: |`). Its lines are escaped (rows.escape): printable, no leading
+    space, no line breaks, so writing it directly is exact and far faster than the emitter."""
+    if not text:
+        return f"{key}: ''\n"
+    return f"{key}: |\n  " + text[:-1].replace("\n", "\n  ") + "\n"
+
+
+def dumps(data: dict[str, Any]) -> str:
+    """Deterministic YAML: key order as built; short lists and maps in flow style."""
+    head = {k: v for k, v in data.items() if k not in ("actions", *BLOCKS)}
+    text = yaml.dump(head, Dumper=_Dumper, sort_keys=False, default_flow_style=None, allow_unicode=True, width=100)
+    text += yaml.dump({"actions": data["actions"]}, Dumper=_Dumper, sort_keys=False, allow_unicode=True)
+    return text + "".join(_block(k, data[k]) for k in BLOCKS)
+
+
+def kb_from_dict(data: Any, path: str | Path, cls: "type[NormKB]") -> "NormKB":
+    """Rebuild a KB (an instance of `cls`) from its snapshot, validating every field: every key
+    of KB_KEYS present, no other. Its log is bound, not read."""
+    path = Path(path)
+    chk = Checker(path)
+    data = chk.schema(data, KIND, (SCHEMA_VERSION,))
+    missing = [k for k in KB_KEYS if k not in data]
+    if missing:
+        raise chk.fail("top level", f"missing {', '.join(missing)}: the file is cut short or was not written by "
+                       "normbot; restore it from a copy")
+    unknown = [str(k) for k in data if k not in KB_KEYS]
+    if unknown:
+        raise chk.fail("top level", f"unknown key(s) {', '.join(unknown)}; a KB file has only {', '.join(KB_KEYS)}")
+    kb = read_vocabulary(chk, data, cls)
+    counts = data["counts"]
+    if not isinstance(counts, dict) or set(counts) != set(BLOCKS):
+        raise chk.fail("counts", f"expected a mapping of {', '.join(BLOCKS)} to line counts, got {counts!r}")
+    blocks = {}
+    for key in BLOCKS:
+        text = data[key] or ""
+        if not isinstance(text, str):
+            raise chk.fail(key, f"expected a block of '{SEP}'-separated lines, got {type(text).__name__}")
+        lines = text.splitlines()
+        if counts[key] != len(lines):
+            raise chk.fail(key, f"holds {len(lines)} lines but the file says {counts[key]}: the file was "
+                           "truncated or edited; restore it from a copy")
+        blocks[key] = lines
+    restore_view(chk, kb, data, blocks)
+    log = data["log"]
+    if not (isinstance(log, dict) and set(log) == {"file", "records", "bytes"} and isinstance(log["file"], str)
+            and all(isinstance(log[k], int) and not isinstance(log[k], bool) and log[k] >= 0 for k in ("records", "bytes"))
+            and "/" not in log["file"] and log["file"].startswith(path.name + ".")):
+        raise chk.fail("log", f"expected {{file: {path.name}.<id>.log, records: N, bytes: B}}, got {log!r}")
+    file = path.with_name(log["file"])
+    if not file.exists():
+        raise chk.fail("log", f"its evidence log {file} is missing; restore it from a copy (the snapshot alone "
+                       "cannot be checked or merged)")
+    if not _at_line_end(file, log["bytes"]):
+        raise chk.fail("log", f"its evidence log {file} does not end a line where the snapshot's mark is "
+                       f"({log['bytes']} bytes): the log was edited or cut short; restore it from a copy")
+    kb.log.bind(file, path, log["bytes"], log["records"])
+    return kb
+
+
+def _at_line_end(file: Path, offset: int) -> bool:
+    """Whether `file` has a line end just before byte `offset` (or `offset` is 0): a cheap check
+    at load that the log is the one the snapshot took in, not shortened or edited."""
+    if offset == 0:
+        return True
+    with open(file, "rb") as fh:
+        fh.seek(offset - 1)
+        return fh.read(1) == b"\n"
+
+
+
+
+def _name(chk: Checker, text: str, known: Any, where: str, what: str) -> str:
+    name = unescape(text) if "%" in text else text
+    if name not in known:
+        raise chk.fail(where, f"{what} {name!r} is not in the {what}s list" if what == "context" else f"unknown {what} {name!r}")
+    return name
+
+
+def _unit(chk: Checker, text: str, where: str) -> float:
+    try:
+        return parse_unit(text)
+    except ValueError as exc:
+        raise chk.fail(where, str(exc)) from None
+
+
+def _interval(chk: Checker, text: str, where: str) -> Interval | None:
+    if text == NONE:
+        return None
+    try:
+        bel, pl = text.split(",")
+        return Interval(parse_unit(bel), parse_unit(pl))
+    except ValueError as exc:
+        raise chk.fail(where, f"expected 'bel,pl' with 0 <= bel <= pl <= 1 or '-', got {text!r} ({exc})") from None
+
+
+def _fields(chk: Checker, line: str, n: int, where: str, layout: str) -> list[str]:
+    fields = line.split(SEP)
+    if len(fields) != n:
+        raise chk.fail(where, f"expected {n} '{SEP}'-separated fields {layout}, got {len(fields)}: {line!r} "
+                       "(truncated file?)")
+    return fields
+
+
+def restore_view(chk: Checker, kb: "NormKB", data: dict[str, Any], blocks: dict[str, list[str]]) -> None:
+    """Fill `kb.view` from the snapshot's blocks, every field checked."""
+    view, tally = kb.view, kb.view.tally
+    contexts, actions = set(kb.contexts), set(kb.actions)
+    for i, line in enumerate(blocks["norms"]):
+        where = f"norms line {i + 1}"
+        c, a, op, bel, pl = _fields(chk, line, 5, where, "context|action|operator|bel|pl")
+        c, a = _name(chk, c, contexts, f"{where} field 'context'", "context"), _name(chk, a, actions, f"{where} field 'action'", "action")
+        if op not in PRIMARY:
+            raise chk.fail(f"{where} field 'operator'", f"expected P or O (F is read from P), got {op!r}")
+        b, p = _unit(chk, bel, f"{where} field 'bel'"), _unit(chk, pl, f"{where} field 'pl'")
+        if b > p:
+            raise chk.fail(where, f"interval needs bel <= pl, got [{b}, {p}]")
+        view.norms[(c, a, op)] = Interval(b, p)
+    for i, line in enumerate(blocks["answers"]):
+        where = f"answers line {i + 1}"
+        c, a, op, ans, src, own, k = _fields(chk, line, 7, where, "context|action|operator|answer|source|reliability|count")
+        c, a = _name(chk, c, contexts, f"{where} field 'context'", "context"), _name(chk, a, actions, f"{where} field 'action'", "action")
+        if op not in ("P", "O", "F") or ans not in ("yes", "no") or not k.isdigit() or int(k) < 1 or not src:
+            raise chk.fail(where, f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {line!r}")
+        r = None if own == NONE else _unit(chk, own, f"{where} field 'reliability'")
+        tally.count((c, a), (op, ANSWERS[ans], unescape(src), r), int(k))
+    for i, line in enumerate(blocks["folds"]):
+        where = f"folds line {i + 1}"
+        c, a, name, p_iv, o_iv = _fields(chk, line, 5, where, "context|action|fold|P|O")
+        c, a = _name(chk, c, contexts, f"{where} field 'context'", "context"), _name(chk, a, actions, f"{where} field 'action'", "action")
+        if name not in FOLDS:
+            raise chk.fail(f"{where} field 'fold'", f"expected one of {', '.join(FOLDS)}, got {name!r}")
+        fold = {op: iv for op, iv in (("P", _interval(chk, p_iv, where)), ("O", _interval(chk, o_iv, where))) if iv}
+        if fold:
+            view.folds.setdefault((c, a), {})[name] = fold
+    for i, line in enumerate(blocks["packs"]):
+        where = f"packs line {i + 1}"
+        try:
+            ev = from_row(line)
+        except ValueError as exc:
+            raise chk.fail(where, f"not an evidence row ({exc})") from None
+        if ev.given is None or ev.context not in contexts or ev.action not in actions:
+            raise chk.fail(where, f"expected a pack entry about a known context and action, got {line!r}")
+        tally.add(ev)
+        view.packs[ev.id] = ev
+    unknown = data["unknown"] or {}
+    if not isinstance(unknown, dict) or not all(isinstance(v, int) and v >= 0 for v in unknown.values()):
+        raise chk.fail("unknown", f"expected a mapping source -> count, got {unknown!r}")
+    for src, k in unknown.items():
+        tally.unknown[str(src)] += k
+    latest = data["latest_source"]
+    if latest is not None and not isinstance(latest, str):
+        raise chk.fail("latest_source", f"expected a source name or null, got {latest!r}")
+    tally.latest_source = latest
+    view.held = _read_estimates(chk, data["estimates"], kb, blocks["posterior"], contexts, actions)
+    view.fitted = view.held is not None  # a save refits, so they fit the counts it stored (a log's tail then unfits them)
+
+
+def _read_estimates(chk: Checker, est: Any, kb: "NormKB", lines: list[str], contexts: set[str],
+                    actions: set[str]) -> rel.Estimates | None:
+    if est is None:
+        if lines:
+            raise chk.fail("posterior", "holds lines but the file has no estimates")
+        return None
+    try:
+        p = est["prior"]
+        prior = rel.Prior(float(p["error"]), float(p["strength"]), tuple(p["permitted"]), tuple(p["obligatory"]))
+        rates = [chk.prob(est[k], f"estimates.{k}") for k in ("permitted_rate", "obligation_rate")]
+        iterations, n_p, logpost = int(est["iterations"]), int(est["permission_norms"]), float(est["log_posterior"])
+        raw = dict(est["sources"])
+    except (KeyError, TypeError, ValueError, KnowledgeBaseError) as exc:
+        raise chk.fail("estimates", f"expected rates, iterations, permission_norms, prior and sources ({exc})") from None
+    tally = kb.view.tally
+    sources = {}
+    for s, value in raw.items():
+        if not (isinstance(value, list) and len(value) == 3 and isinstance(value[2], bool)):
+            raise chk.fail(f"estimates.sources.{s}", f"expected [error, contradicted, estimated], got {value!r}")
+        e = chk.prob(value[0], f"estimates.sources.{s} error")
+        sources[s] = rel.SourceEstimate(s, tally.answers[s], tally.unknown[s], e, max(0.0, 1.0 - 2.0 * e),
+                                        float(value[1]), tally.fixed[s], value[2])
+    posterior: dict[tuple[str, str, str], float] = {}
+    for i, line in enumerate(lines):
+        where = f"posterior line {i + 1}"
+        c, a, pp, po = _fields(chk, line, 4, where, "context|action|P|O")
+        c, a = _name(chk, c, contexts, f"{where} field 'context'", "context"), _name(chk, a, actions, f"{where} field 'action'", "action")
+        posterior[(c, a, "P")] = _unit(chk, pp, f"{where} field 'P'")
+        if po != NONE:
+            posterior[(c, a, "O")] = _unit(chk, po, f"{where} field 'O'")
+    o_keys = frozenset(k for k in posterior if k[2] == "O")
+    return rel.Estimates(sources, rates[0], rates[1], prior, iterations, tally.latest_source, posterior, o_keys, n_p,
+                         logpost)
+
+
+__all__ = ["BLOCKS", "KB_KEYS", "KIND", "SCHEMA_VERSION", "dumps", "kb_from_dict", "kb_to_dict", "restore_view"]

@@ -1,0 +1,93 @@
+"""The answers as counts: the sufficient statistics of the estimator and the intervals.
+
+A `Tally` holds, per (context, action) pair, how many answers of each kind (operator, yes or no,
+source, own reliability) came in, per source its "I don't know"s, and the norm-pack entries per
+norm. Its size is bounded by the pairs, sources and packs, not by the number of answers: the
+snapshot stores it (store.py), so a KB of a million answers loads without reading them.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Iterable, Iterator
+
+from . import deontic
+from .ds import Interval
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .rows import Evidence
+
+NormKey = tuple[str, str, str]  # (context, action, primary operator P or O)
+SourceKey = tuple[str, "float | None"]  # (source, the answer's own reliability or None: estimated)
+PairKey = tuple[str, str]
+Kind = tuple[str, bool, str, "float | None"]  # (operator, answer, source, own reliability)
+
+
+@dataclass
+class Tally:
+    """The answers as counts (what the EM and the intervals need), kept up to date answer by answer.
+
+    votes: norm -> (source, own reliability) -> [yes, no], the deontic implications applied;
+    claims: source -> (norm, polarity) -> count, each estimated answer on the norm it is about;
+    pairs: (context, action) -> (operator, answer, source, own reliability) -> count.
+    """
+
+    votes: dict[NormKey, dict[SourceKey, list[int]]] = field(default_factory=dict)
+    claims: dict[str, Counter] = field(default_factory=dict)
+    pairs: dict[tuple[str, str], Counter] = field(default_factory=dict)
+    given: dict[NormKey, list[Interval]] = field(default_factory=dict)
+    obligations_asked: set[NormKey] = field(default_factory=set)
+    answers: Counter = field(default_factory=Counter)
+    unknown: Counter = field(default_factory=Counter)
+    fixed: Counter = field(default_factory=Counter)
+    latest_source: str | None = None
+
+    @classmethod
+    def of(cls, evidence: Iterable["Evidence"]) -> "Tally":
+        tally = cls()
+        for ev in evidence:
+            tally.add(ev)
+        return tally
+
+    def add(self, ev: "Evidence") -> None:
+        c, a = ev.context, ev.action
+        if ev.given is not None:
+            given = ev.given if ev.reliability is None else ev.given.discount(ev.reliability)
+            for op, iv in deontic.given_implications(ev.operator, given):
+                self.given.setdefault((c, a, op), []).append(iv)
+            return
+        self.latest_source = ev.source
+        if ev.answer is None:
+            self.unknown[ev.source] += 1
+            return
+        self.count((c, a), (ev.operator, ev.answer, ev.source, ev.reliability))
+
+    def count(self, pair: PairKey, kind: Kind, n: int = 1) -> None:
+        """Count `n` yes/no answers of one kind (operator, answer, source, own reliability) on a pair."""
+        c, a = pair
+        operator, answer, source, own = kind
+        key: SourceKey = (source, own)
+        for op, polarity in deontic.implications(operator, answer):
+            counts = self.votes.setdefault((c, a, op), {}).setdefault(key, [0, 0])
+            counts[0 if polarity else 1] += n
+        self.pairs.setdefault(pair, Counter())[kind] += n
+        self.answers[source] += n
+        if operator == "O":
+            self.obligations_asked.add((c, a, "O"))
+        if own is not None:
+            self.fixed[source] += n
+            return
+        primary = deontic.primary_of(operator)
+        claim = answer if operator != "F" else not answer
+        self.claims.setdefault(source, Counter())[((c, a, primary), claim)] += n
+
+    def net(self, key: NormKey) -> int:
+        """How many more answers said yes than no about one primary norm (deontic rules applied)."""
+        return sum(y - n for y, n in self.votes.get(key, {}).values())
+
+    def kinds(self) -> Iterator[tuple[PairKey, Kind, int]]:
+        """Every pair's counts: what the snapshot stores to rebuild the tally (`count`)."""
+        for pair, counts in self.pairs.items():
+            for kind, n in counts.items():
+                yield pair, kind, n

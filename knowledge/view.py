@@ -1,0 +1,267 @@
+"""The norm view: what the evidence says about each norm, kept up to date record by record.
+
+From the evidence log (evidence.py) the view keeps only what the intervals need, each part
+bounded by the number of (context, action) pairs, sources and pack entries, never by the
+number of answers:
+
+- the tally (tally.py): the answers as counts;
+- per pair, its folds: the evidence folded in order by the rule's `update`/`combine`, once for
+  its answers, once for its pack entries (a rule that folds: its intervals, with told is told),
+  and once without each operator's own records (what `implied` reads);
+- a refitting rule's held estimates (the last `refit`), which every new answer is weighed with;
+- every primary norm's interval.
+
+So one more answer touches one pair, and the snapshot (store.py) stores the view as it is: a
+load reads no history. `rebuild` recomputes it all from the records (merge, `with_rule`,
+`verify`).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Iterable, Sequence
+
+from . import deontic
+from . import reliability as rel
+from .deontic import OPERATORS, PRIMARY
+from .ds import VACUOUS, Interval, fill
+from .rows import Evidence
+from .rules import CombinationRule
+from .tally import NormKey, PairKey, Tally
+
+#: A pair's folds: its answers, its pack entries, and all its evidence but each operator's own.
+FOLDS: tuple[str, ...] = ("answers", "packs", "-P", "-O", "-F")
+Fold = dict[str, Interval]  # primary operator -> interval
+
+
+def updates(rule: CombinationRule, ev: Evidence, own: Callable[[str], Interval | None]) -> list[tuple[str, Interval]]:
+    """The new primary intervals one evidence record gives; `own(op)` reads the current ones."""
+    if ev.answer is not None:
+        return [(op, rule.update(own(op), pol, ev.reliability)) for op, pol in deontic.implications(ev.operator, ev.answer)]
+    if ev.given is not None:
+        given = ev.given if ev.reliability is None else ev.given.discount(ev.reliability)
+        return [(op, rule.combine(own(op), iv)) for op, iv in deontic.given_implications(ev.operator, given)]
+    return []
+
+
+def fold(rule: CombinationRule, evidence: Iterable[Evidence]) -> Fold:
+    """The primary intervals {P, O} (those with evidence) that `evidence`, in order, gives."""
+    out: Fold = {}
+    for ev in evidence:
+        for op, iv in updates(rule, ev, out.get):
+            out[op] = iv
+    return out
+
+
+def told(own: Interval | None, given: Interval | None, net: int) -> Interval | None:
+    """A norm's answers with its pack entries filling what they leave open (told is told); the
+    packs alone where it has no answers; None where it has neither."""
+    if own is None:
+        return given
+    return own if given is None else fill(own, given, (net > 0) - (net < 0))
+
+
+def _folds_of(ev: Evidence, refits: bool) -> tuple[str, ...]:
+    """The folds one record enters: its own kind's (a rule that folds) and every other operator's."""
+    kind = () if refits else ("answers",) if ev.answer is not None else ("packs",) if ev.given is not None else ()
+    return kind + tuple(f"-{op}" for op in OPERATORS if op != ev.operator)
+
+
+class NormView:
+    """Every norm's interval under one rule, from the evidence's sufficient statistics."""
+
+    def __init__(self, rule: CombinationRule) -> None:
+        self.rule = rule
+        self.tally = Tally()
+        self.norms: dict[NormKey, Interval] = {}  # every primary norm with evidence
+        self.folds: dict[PairKey, dict[str, Fold]] = {}
+        self.held: rel.Estimates | None = None  # a refitting rule's estimates, held until `refit`
+        self.fitted = False  # whether `held` was fitted to the tally as it is (no record since)
+        self._reported: rel.Estimates | None = None  # a folding rule's (for the report), until new evidence
+        self._implied: dict[PairKey, dict[str, bool | None]] = {}
+        self.packs: dict[str, Evidence] = {}  # the pack entries by id (few, and stable: a pack loaded twice adds nothing)
+
+    # -- evidence ---------------------------------------------------------------------------------
+    def prepare(self, ev: Evidence) -> Callable[[], None]:
+        """What one (checked, new) record changes, computed now (the rule may refuse it, and then
+        nothing changed), applied by calling the result: the KB logs the record in between."""
+        pair = (ev.context, ev.action)
+        if self.rule.refits:
+            self.weights()  # the held estimates exist before this answer is counted (a new KB: the prior's)
+        folds = self.folds.get(pair, {})
+        new = {name: updates(self.rule, ev, folds.get(name, {}).get) for name in _folds_of(ev, self.rule.refits)}
+
+        def apply() -> None:
+            for name, changes in new.items():
+                if changes:
+                    self.folds.setdefault(pair, {}).setdefault(name, {}).update(changes)
+            self.tally.add(ev)
+            if ev.given is not None:
+                self.packs[ev.id] = ev
+            self.fitted = False
+            self._reported = None
+            self._implied.pop(pair, None)
+            self._update(pair)
+        return apply
+
+    def add(self, ev: Evidence) -> None:
+        """Count one (checked, new) record and update its pair's norms."""
+        self.prepare(ev)()
+
+    def _update(self, pair: PairKey) -> None:
+        for op in PRIMARY:
+            key = (*pair, op)
+            iv = self._interval(key)
+            if iv is not None:
+                self.norms[key] = iv
+
+    def _interval(self, key: NormKey, extra: dict[rel.SourceKey, list[int]] | None = None,
+                  answers: Interval | None = None) -> Interval | None:
+        """One norm from its statistics: under the held estimates (a refitting rule), or its
+        answers' fold with its packs' filling what they leave open (told is told)."""
+        if self.rule.refits:
+            return self.rule.interval(key, self.tally, self.weights(), extra)
+        folds = self.folds.get(key[:2], {})
+        own = answers if answers is not None else folds.get("answers", {}).get(key[2])
+        net = self.tally.net(key) + sum(y - n for y, n in (extra or {}).values())
+        return told(own, folds.get("packs", {}).get(key[2]), net)
+
+    # -- reading ----------------------------------------------------------------------------------
+    def lean(self, key: NormKey) -> int | None:
+        """Which way a norm's own answers lean (+1, -1, 0 even), None when it has no answers."""
+        votes = self.tally.votes.get(key)
+        return None if not votes else rel.lean(votes)
+
+    def implied(self, context: str, action: str, operator: str) -> bool | None:
+        """True/False when the records about the *other* operators settle this norm (categorically)."""
+        memo = self._implied.setdefault((context, action), {})
+        if operator not in memo:
+            own = self.folds.get((context, action), {}).get(f"-{operator}")
+            value = None
+            if own:
+                iv = deontic.read(operator, *deontic.close(own.get("P", VACUOUS), own.get("O", VACUOUS)))
+                value = (iv.bel > 0.5) if iv.is_categorical else None
+            memo[operator] = value
+        return memo[operator]
+
+    def what_if(self, context: str, action: str, answers: Sequence[tuple[str, bool]],
+                source: str | None) -> dict[str, tuple[Interval, int]]:
+        """Per primary norm the answers touch: its interval and lean if `answers` came in too,
+        from `source`, the estimates held as they are. Nothing changes."""
+        extra: dict[str, dict[rel.SourceKey, list[int]]] = {}
+        folded: Fold = dict(self.folds.get((context, action), {}).get("answers", {}))
+        for operator, answer in answers:
+            for op, polarity in deontic.implications(operator, answer):
+                counts = extra.setdefault(op, {}).setdefault((source or "", None), [0, 0])
+                counts[0 if polarity else 1] += 1
+                if not self.rule.refits:
+                    folded[op] = self.rule.update(folded.get(op), polarity, None)
+        out = {}
+        for op, votes in extra.items():
+            key = (context, action, op)
+            iv = self._interval(key, votes, folded.get(op))
+            assert iv is not None  # an answer bears on it
+            out[op] = (iv, self.tally.net(key) + sum(y - n for y, n in votes.values()))
+        return out
+
+    # -- estimates --------------------------------------------------------------------------------
+    def weights(self) -> rel.Estimates:
+        """A refitting rule's held estimates: those of the last refit (stored in the snapshot),
+        a fit of all the evidence the first time (a KB that starts empty: the prior's)."""
+        if self.held is None:
+            self.held = self.rule.estimate(self.tally)
+            self.fitted = True
+        return self.held
+
+    def refit(self) -> bool:
+        """Re-estimate the sources and base rates, warm from the held estimates, and recompute
+        every norm under them; False (nothing done) under a rule that does not refit."""
+        if not self.rule.refits:
+            return False
+        if not (self.fitted and self.held is not None):  # a fit of these very counts is what it would give
+            self.held = self.rule.estimate(self.tally, start=self.held)
+            self.fitted = True
+        self.norms.update(self.rule.refit(self.tally, self.held))
+        return True
+
+    def estimates(self) -> rel.Estimates:
+        """The held estimates (a refitting rule), or the documented prior's fit of all answers
+        (a folding rule: reported, not used), kept until new evidence comes."""
+        if self.rule.refits:
+            return self.weights()
+        if self._reported is None:
+            self._reported = self.rule.estimate(self.tally)
+        return self._reported
+
+    def sources(self) -> dict[str, rel.SourceEstimate]:
+        """{source: its estimate}: the answer counts as they are now, the error as estimated (a
+        source first heard since the last refit: the prior's, marked not estimated)."""
+        est, tally = self.estimates(), self.tally
+        out = {}
+        for s in sorted(set(tally.answers) | set(tally.unknown)):
+            known = est.sources.get(s)
+            error = est.error(s)
+            out[s] = rel.SourceEstimate(s, tally.answers[s], tally.unknown[s], error, max(0.0, 1.0 - 2.0 * error),
+                                        known.contradicted if known is not None else 0.0, tally.fixed[s],
+                                        known is not None and known.estimated)
+        return out
+
+    # -- from scratch -------------------------------------------------------------------------------
+    def rebuild(self, records: Iterable[Evidence], held: rel.Estimates | None = None) -> None:
+        """Recompute everything from the records, in order; a refitting rule fits its estimates
+        from the prior, or weighs the answers with `held` (what `verify` checks against)."""
+        self.tally, self.norms, self.folds, self.held = Tally(), {}, {}, None
+        self._reported, self._implied, self.packs = None, {}, {}
+        refits = self.rule.refits
+        for ev in records:
+            pair = (ev.context, ev.action)
+            folds = self.folds.setdefault(pair, {})
+            for name in _folds_of(ev, refits):
+                changes = updates(self.rule, ev, folds.get(name, {}).get)
+                if changes:
+                    folds.setdefault(name, {}).update(changes)
+            self.tally.add(ev)
+            if ev.given is not None:
+                self.packs[ev.id] = ev
+        self.folds = {p: f for p, f in self.folds.items() if f}
+        if refits:
+            self.held = held if held is not None else self.rule.estimate(self.tally)
+            self.fitted = held is None
+            self.norms = self.rule.refit(self.tally, self.held)
+        else:
+            for pair in {k[:2] for k in self.tally.votes} | {k[:2] for k in self.tally.given}:
+                self._update(pair)
+
+    def check(self) -> list[str]:
+        """Where a stored norm is not what the view's own counts and folds give (a snapshot edited
+        by hand, or damaged): one pass over the pairs, no history read."""
+        problems = []
+        for key, stored in self.norms.items():
+            want = self._interval(key)
+            if want is None or not stored.isclose(want, 1e-6):
+                c, a, op = key
+                problems.append(f"norm {c}/{a}/{op}: stored {list(stored)}, its counts give {list(want) if want else 'none'}")
+        return problems
+
+    def differences(self, other: "NormView") -> list[str]:
+        """Where this view's norms, counts and folds differ from `other`'s (a rebuild): `verify`."""
+        problems = []
+        for key in sorted(set(self.norms) | set(other.norms)):
+            a, b = self.norms.get(key), other.norms.get(key)
+            if (a is None) != (b is None) or (a and b and not a.isclose(b, 1e-6)):
+                c, act, op = key
+                problems.append(f"norm {c}/{act}/{op}: stored {list(a) if a else 'none'}, "
+                                f"evidence gives {list(b) if b else 'none'}")
+        if dict(self.tally.pairs) != dict(other.tally.pairs) or self.tally.unknown != other.tally.unknown:
+            problems.append("the answer counts differ from what the evidence log holds")
+        if self.tally.given != other.tally.given:
+            problems.append("the norm-pack entries differ from what the evidence log holds")
+        for pair in sorted(set(self.folds) | set(other.folds)):
+            mine, theirs = self.folds.get(pair, {}), other.folds.get(pair, {})
+            for name in FOLDS:
+                x, y = mine.get(name, {}), theirs.get(name, {})
+                if set(x) != set(y) or any(not x[op].isclose(y[op], 1e-6) for op in x):
+                    problems.append(f"pair {pair[0]}/{pair[1]}: fold {name} differs from what the evidence gives")
+        return problems
+
+
+__all__ = ["FOLDS", "NormView", "fold", "told", "updates"]

@@ -1,0 +1,63 @@
+"""The KB's vocabulary: the actions the robot can do, the contexts it knows, and their `is_a`
+hierarchy (a context inherits its parent's norms where it has none of its own)."""
+
+from __future__ import annotations
+
+from normbot.errors import KnowledgeBaseError
+
+from .names import check_name
+
+
+class Vocabulary:
+    """Actions (name -> description, in order), contexts (in first-seen order), `is_a` edges."""
+
+    def __init__(self) -> None:
+        self.actions: dict[str, str] = {}
+        self.contexts: dict[str, None] = {}
+        self.parents: dict[str, str] = {}  # child -> parent
+
+    def add_action(self, name: str, description: str = "") -> None:
+        check_name("an action name", name)
+        self.actions[name] = description or self.actions.get(name, "")
+
+    def add_context(self, name: str) -> None:
+        if name not in self.contexts:
+            check_name("a context name", name)
+            self.contexts[name] = None
+
+    def set_parent(self, context: str, parent: str) -> None:
+        """`context` is_a `parent`; a cycle is refused."""
+        self.add_context(context)
+        self.add_context(parent)
+        node: str | None = parent
+        while node is not None:
+            if node == context:
+                raise KnowledgeBaseError(f"{context} is_a {parent} would make a cycle in the hierarchy")
+            node = self.parents.get(node)
+        self.parents[context] = parent
+
+    def check_action(self, action: str) -> str:
+        if action not in self.actions:
+            raise KnowledgeBaseError(f"unknown action {action!r}; known actions: {', '.join(self.actions)}")
+        return action
+
+    def take(self, other: "Vocabulary") -> None:
+        """Add `other`'s actions, contexts and edges; refused, changing nothing, where the two
+        hierarchies disagree."""
+        for c, p in other.parents.items():
+            if self.parents.get(c, p) != p:
+                raise KnowledgeBaseError(f"cannot merge: {c} is_a {self.parents[c]} in one KB and is_a {p} in the other")
+        for name, desc in other.actions.items():
+            self.add_action(name, desc)
+        for c in other.contexts:
+            self.add_context(c)
+        for c, p in other.parents.items():
+            self.set_parent(c, p)
+
+    def copy(self) -> "Vocabulary":
+        out = Vocabulary()
+        out.actions, out.contexts, out.parents = dict(self.actions), dict(self.contexts), dict(self.parents)
+        return out
+
+
+__all__ = ["Vocabulary"]

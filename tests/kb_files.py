@@ -1,0 +1,21 @@
+"""A saved KB as the files it is: for tests that compare two saves."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import yaml
+
+
+def saved(path: Path) -> tuple[str, bytes]:
+    """(the snapshot's text with its log's name left out, the evidence log's bytes): two saves of
+    the same KB to different paths give the same pair."""
+    text = path.read_text()
+    log = path.with_name(yaml.safe_load(text)["log"]["file"])
+    return re.sub(r"file: \S+\.log,", "file: LOG,", text), log.read_bytes()
+
+
+def log_lines(path: Path) -> list[str]:
+    """The evidence log's lines of the KB saved at `path`."""
+    return saved(path)[1].decode().splitlines()

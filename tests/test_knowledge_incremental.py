@@ -1,0 +1,144 @@
+"""The adaptive rule refits incrementally (issue 16, item 2): on counts kept answer by answer,
+never rescanning the history, from the prior and from the held estimates. Its intervals must
+match a full batch fit of the same evidence within 1e-3 (or hold a better fixed point of the EM),
+however the evidence came in: place by place with a refit after each, through merges, with norm
+packs, across save and load.
+And a load must not read the evidence log's history at all.
+"""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from knowledge import NormKB
+from knowledge.evidence import EvidenceLog
+from knowledge.reliability import estimate, intervals
+
+CONTEXTS = ("kitchen", "office", "library", "bedroom")
+ACTIONS = ("talkLoudly", "walk", "watch")
+
+
+def close(kb: NormKB, tol: float = 1e-3) -> None:
+    """The KB's norms are those of a batch fit of all its evidence from the prior, within `tol`;
+    or the KB holds a fixed point of the EM that fits the answers better than the batch fit's
+    (the basin it was in, which a fit from the prior missed), and never a worse one."""
+    tally = kb.tally()
+    ref, held = estimate(tally, kb.rule.prior), kb.estimates()
+    assert held.log_posterior >= ref.log_posterior - 1e-6
+    if held.log_posterior > ref.log_posterior + 1e-6:
+        return
+    want = intervals(tally, ref, base_rate=kb.rule.base_rate)
+    assert set(kb.view.norms) == set(want)
+    for key, iv in want.items():
+        got = kb.view.norms[key]
+        assert abs(got.bel - iv.bel) <= tol and abs(got.pl - iv.pl) <= tol, (key, got, iv)
+
+
+def world(seed: int) -> dict:
+    rng = random.Random(seed)
+    return {(c, a): rng.random() < 0.6 for c in CONTEXTS for a in ACTIONS}
+
+
+@st.composite
+def histories(draw):
+    """Places visited by people of unequal care (error 0.02 to 0.3), in chunks (one refit per place)."""
+    seed = draw(st.integers(0, 10_000))
+    errors = draw(st.lists(st.sampled_from([0.02, 0.1, 0.2, 0.3]), min_size=1, max_size=3))
+    places = draw(st.integers(1, 25))
+    return seed, errors, places
+
+
+def visit(kb: NormKB, rng: random.Random, truth: dict, errors: list[float], place: int) -> None:
+    context = rng.choice(CONTEXTS)
+    who = rng.randrange(len(errors))
+    for action in rng.sample(ACTIONS, rng.randint(1, len(ACTIONS))):
+        op = rng.choice("PPF")
+        holds = truth[(context, action)] if op == "P" else not truth[(context, action)]
+        answer = holds if rng.random() >= errors[who] else not holds
+        kb.add_answer(context, action, op, answer, source=f"person{who}", location=f"{context}-{place}")
+    kb.refit()  # what ask_norms does after each place
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(histories())
+def test_refitting_place_by_place_matches_a_batch_fit(history):
+    seed, errors, places = history
+    rng, truth = random.Random(seed), world(seed)
+    kb = NormKB("adaptive")
+    for place in range(places):
+        visit(kb, rng, truth, errors, place)
+        close(kb)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(histories(), histories(), st.booleans())
+def test_merges_packs_and_a_reload_match_a_batch_fit_too(tmp_path, one, two, with_pack):
+    truth = world(one[0])
+    kbs = []
+    for seed, errors, places in (one, two):
+        rng = random.Random(seed)
+        kb = NormKB("adaptive")
+        if with_pack:
+            pack = tmp_path / "pack.yaml"
+            pack.write_text("schema_version: 1\nkind: normbot-norm-pack\nname: house\nnorms:\n"
+                            "- {context: kitchen, action: walk, operator: P, interval: [0.6, 1.0]}\n"
+                            "- {context: library, action: talkLoudly, operator: F, value: true}\n")
+            kb.load_pack(pack)
+        for place in range(places):
+            visit(kb, rng, truth, errors, place)
+        kbs.append(kb)
+    merged = kbs[0].merge(kbs[1])
+    close(merged)
+    path = tmp_path / "kb.yaml"
+    merged.save(path)
+    back = NormKB.load(path)
+    close(back)
+    rng = random.Random(one[0] + 1)
+    back.write_ahead(path)
+    visit(back, rng, truth, one[1], 99)  # the session goes on, after the reload
+    close(back)
+
+
+def test_a_load_and_a_place_read_nothing_of_the_logs_history(tmp_path, monkeypatch):
+    """Start-up and the per-place work (answers, refit, decisions, save) never read the records
+    before the snapshot's mark: the cost a robot pays does not grow with what it was told."""
+    from agent.reasoner import decide
+    from dialogue import ScriptedChannel, UncertaintyPolicy, ask_norms
+
+    path = tmp_path / "kb.yaml"
+    kb = NormKB("adaptive")
+    rng, truth = random.Random(3), world(3)
+    for place in range(40):
+        visit(kb, rng, truth, [0.05, 0.2], place)
+    kb.save(path)
+
+    def no_history(self):
+        if self._base:
+            raise AssertionError("read the evidence log's history")
+
+    monkeypatch.setattr(EvidenceLog, "_read_all", no_history)
+    back = NormKB.load(path)
+    back.write_ahead(path)
+    channel = ScriptedChannel(["yes", "no", "yes", "no"])
+    asked = ask_norms(channel, back, "kitchen", UncertaintyPolicy(), budget=3, location="kitchen-new")
+    assert len(asked) == 3 and len(back) == len(kb) + 3
+    decide(back, {"kitchen": 1.0})
+    back.save(path)
+    again = NormKB.load(path)
+    assert len(again) == len(kb) + 3 and again.view.norms == back.view.norms
+    monkeypatch.undo()
+    assert again.verify() == []
+
+
+@pytest.mark.parametrize("sources", [1, 3])
+def test_a_warm_refit_of_unchanged_counts_changes_nothing(sources):
+    kb = NormKB("adaptive")
+    rng, truth = random.Random(sources), world(sources)
+    for place in range(20):
+        visit(kb, rng, truth, [0.1] * sources, place)
+    before = dict(kb.view.norms), kb.estimates()
+    kb.refit()
+    assert dict(kb.view.norms) == before[0] and kb.estimates() is before[1]
