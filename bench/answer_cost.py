@@ -5,13 +5,15 @@
 For each size: a KB of N answers from 3 sources (wrong 5%, 10%, 20% of the time) over
 `--contexts` contexts is built, refit and saved; then it reports
 
-- load: `NormKB.load` of the file (snapshot + journal) and the first answer after it (which
-  needs the held estimates: a refit's EM over every answer when the file holds none);
-- one answer: `add_answer` (made durable in the journal: one fsync), then reading the norm it
+- load: `NormKB.load` of the snapshot (and its evidence log's tail), and the first answer after
+  it (the held estimates come from the snapshot: no EM at start-up);
+- one answer: `add_answer` (appended to the evidence log and fsynced), then reading the norm it
   changed, median and 90th percentile over `--repeat` answers;
-- refit: `kb.refit()`, which a session runs once per place (the EM over every answer);
-- save: the snapshot written atomically (a session's end of place);
-- `kb validate`: load and recompute every norm.
+- refit: `kb.refit()`, which a session runs once per place (EM over the pairs' counts, from the
+  prior and from the held estimates);
+- save: the new records' log already on disk, the snapshot written atomically (a place's end);
+- `kb show`: load and render the norm table and the sources, as the command prints them;
+- `kb validate`: load, read the whole evidence log and recompute every norm from it.
 
 Prints one Markdown row per size and the machine.
 """
@@ -30,6 +32,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import describe  # noqa: E402
 
 from knowledge import PEPPER_ACTIONS, NormKB  # noqa: E402
+from knowledge.sources import render_sources  # noqa: E402
+from knowledge.store import check_consistent, files  # noqa: E402
+from knowledge.table import render_text  # noqa: E402
 
 PEOPLE = {"ann": 0.05, "bob": 0.10, "cat": 0.20}
 
@@ -56,9 +61,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=50)
     args = ap.parse_args()
     print(describe())
-    print("| answers | build s | load s | first answer after load s | one answer ms: median (p90) | refit s | "
-          "save s | kb validate s |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| answers | build s | load s | first answer after load ms | one answer ms: median (p90) | refit s | "
+          "save s | kb show s | kb validate s | snapshot MB | log MB |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for n in args.answers:
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "kb.yaml"
@@ -89,13 +94,20 @@ def main() -> None:
             kb.save(path)
             save = time.perf_counter() - t0
             t0 = time.perf_counter()
+            shown = NormKB.load(path)
+            text = render_text(shown, "P") + render_sources(shown)
+            show = time.perf_counter() - t0
+            t0 = time.perf_counter()
             again = NormKB.load(path)
-            assert again.verify() == []
+            check_consistent(again, path, full=True)
             validate = time.perf_counter() - t0
+            sizes = [p.stat().st_size / 1e6 for p in files(path)]
             times.sort()
             p90 = times[int(0.9 * (len(times) - 1))]
-            print(f"| {n:,} | {built:.1f} | {load:.2f} | {first:.2f} | {statistics.median(times) * 1e3:.1f} "
-                  f"({p90 * 1e3:.1f}) | {refit:.2f} | {save:.2f} | {validate:.2f} |", flush=True)
+            print(f"| {n:,} | {built:.1f} | {load:.2f} | {first * 1e3:.1f} | {statistics.median(times) * 1e3:.1f} "
+                  f"({p90 * 1e3:.1f}) | {refit:.2f} | {save:.2f} | {show:.2f} | {validate:.2f} | {sizes[0]:.1f} | "
+                  f"{sum(sizes[1:]):.1f} |", flush=True)
+            assert text
 
 
 if __name__ == "__main__":

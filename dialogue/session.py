@@ -172,7 +172,7 @@ def _ask(channel: Channel, kb: "NormKB", context: str, policy: QuestionPolicy, *
         if transcript is not None:
             transcript.annotate_last(source=source, evidence_id=getattr(evidence, "id", None),
                                      evidence_time=getattr(evidence, "time", None), reliability=reliability)
-        if recorded is not None:  # in the KB (and its journal, when it writes ahead): the page may be told
+        if recorded is not None:  # in the KB (and its evidence log, fsynced, when it writes ahead): the page may be told
             recorded()
         out.append((question, reply.answer))
     return out

@@ -58,16 +58,9 @@ class Transcript:
         self.clock = clock
         self.turns: list[dict[str, Any]] = []
         self._fh: IO[str] | None = None
-        self._offset = 0  # turns already in the file from an earlier session (annotations index the file)
-        if self.path is not None:
+        if self.path is not None:  # appended to, never read: a resumed session's start-up reads no history
             if self.path.is_dir():
                 raise DialogueError(f"{self.path}: is a directory; give a transcript file path")
-            if self.path.exists():
-                try:
-                    with open(self.path, encoding="utf-8") as fh:
-                        self._offset = sum(1 for line in fh if line.strip() and "annotates" not in json.loads(line))
-                except (OSError, UnicodeDecodeError, ValueError) as exc:
-                    raise DialogueError(f"{self.path}: cannot read the existing transcript: {exc}") from exc
             try:
                 self._fh = open(self.path, "a", encoding="utf-8")
             except OSError as exc:
@@ -97,14 +90,15 @@ class Transcript:
         return self.record("human", text, **kw)
 
     def annotate_last(self, **fields: Any) -> None:
-        """Add fields to the last turn: it is written again as a separate `{"annotates": n}` line.
+        """Add fields to the last turn: written as a separate `{"annotates": "last"}` line, which
+        applies to the turn written just before it (older transcripts gave the turn's index).
 
         Used to attach the knowledge base's evidence id to the reply that produced it.
         """
         if not self.turns:
             raise DialogueError("annotate_last on an empty transcript")
         self.turns[-1].update(fields)
-        self._write({"annotates": self._offset + len(self.turns) - 1, **fields})
+        self._write({"annotates": "last", **fields})
 
     def _write(self, obj: dict[str, Any]) -> None:
         if self._fh is None:
@@ -153,7 +147,9 @@ def read_transcript(path: str | os.PathLike[str], *, strict: bool = False) -> li
             raise DialogueError(f"{path}:{number}: a turn must be a JSON object, got {type(obj).__name__}")
         if "annotates" in obj:
             index = obj.pop("annotates")
-            if not isinstance(index, int) or not 0 <= index < len(turns):
+            if index == "last" and turns:
+                index = len(turns) - 1
+            if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(turns):
                 raise DialogueError(f"{path}:{number}: annotates turn {index!r}, which does not exist")
             turns[index].update(obj)
             continue

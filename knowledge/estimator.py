@@ -125,57 +125,89 @@ def _fixed_error(reliability: float) -> float:
     return (1.0 - reliability) / 2.0
 
 
-def _em(rows: list, asked_o: list[bool], sources: list[str], tally: Tally, prior: Prior, start: dict[str, float],
-        max_iterations: int, tol: float, rates: tuple[float, float] | None = None) -> tuple[dict[str, float], float, float, list[tuple[float, float, float]], float,
-                                                  int, dict[str, float]]:
-    """EM from the error rates `start`: (error, rho_P, rho_O, pi per pair, log posterior,
-    iterations, each source's expected number of wrong answers under the last pi).
+class _Problem:
+    """The answers as arrays, built once per `estimate`: one entry per (pair, kind of answer)."""
+
+    def __init__(self, tally: Tally, sources: list[str], pairs: list[tuple[str, str]]) -> None:
+        import numpy as np  # imported here: `import knowledge` stays light
+
+        index = {s: i for i, s in enumerate(sources)}
+        pair_of, src, fixed, n, match = [], [], [], [], []
+        for p, pair in enumerate(pairs):
+            for (op, answer, source, own), count in sorted(tally.pairs[pair].items(), key=_kind_order):
+                pair_of.append(p)
+                src.append(index[source] if own is None else -1)
+                fixed.append(_fixed_error(own) if own is not None else 0.5)
+                n.append(count)
+                match.append([holds == answer for holds in _TRUE_IN[op]])
+        self.np = np
+        self.pairs = len(pairs)
+        self.pair_of = np.array(pair_of, dtype=np.int64)
+        self.src = np.array(src, dtype=np.int64)
+        self.n = np.array(n, dtype=float)
+        self.match = np.array(match, dtype=bool).reshape(-1, 3)
+        e = np.clip(np.array(fixed, dtype=float), 1e-12, 1 - 1e-12)
+        self.fixed_logs = np.log(1 - e), np.log(e)
+        self.estimated = self.src >= 0
+        self.asked_o = np.array([(c, a, "O") in tally.obligations_asked for c, a in pairs], dtype=bool)
+        self.answers = np.array([tally.answers[s] - tally.fixed[s] for s in sources], dtype=float)
+
+
+def _kind_order(item: tuple) -> tuple:
+    (op, answer, source, own), _ = item
+    return (op, answer, source, -1.0 if own is None else own)
+
+
+def _em(problem: _Problem, sources: list[str], prior: Prior, start: dict[str, float], max_iterations: int,
+        tol: float, rates: tuple[float, float] | None = None) -> tuple:
+    """EM from the error rates `start`: (error, rho_P, rho_O, pi per pair (an array), log
+    posterior, iterations, each source's expected number of wrong answers under the last pi).
 
     The log posterior is the answers' log likelihood (each pair's states summed out) plus the
     priors as the pseudo-counts the M-step adds (a wrong and b - a right answers per source; the
-    Beta pseudo-counts of rho_P and rho_O), so fixed points reached from different starts compare."""
+    Beta pseudo-counts of rho_P and rho_O), so fixed points reached from different starts compare.
+    One iteration is a few array operations over the entries: no Python loop over the pairs."""
+    np = problem.np
     a, b = prior.error * prior.strength, prior.strength
-    error = dict(start)
+    error = np.array([start[s] for s in sources], dtype=float)
     rp, ro = rates or (prior.permitted[0] / sum(prior.permitted), prior.obligatory[0] / sum(prior.obligatory))
-    n_asked_o = sum(asked_o)
-    post: list[tuple[float, float, float]] = []
-    wrong: dict[str, float] = dict.fromkeys(sources, 0.0)
+    est, src, n, match = problem.estimated, problem.src, problem.n, problem.match
+    right_fixed, bad_fixed = problem.fixed_logs
+    n_pairs, n_o = problem.pairs, int(problem.asked_o.sum())
+    pi = np.zeros((n_pairs, 3))
+    wrong = np.zeros(len(sources))
     loglik = 0.0
     iterations = 0
     for iterations in range(1, max_iterations + 1):
-        logs = {s: (math.log(1.0 - e), math.log(e)) for s, e in error.items()}
+        e = np.clip(error, 1e-12, 1 - 1e-12)
+        src_i = np.where(est, src, 0)
+        right = np.where(est, np.log(1 - e)[src_i] if len(sources) else 0.0, right_fixed)
+        bad = np.where(est, np.log(e)[src_i] if len(sources) else 0.0, bad_fixed)
+        contrib = n[:, None] * np.where(match, right[:, None], bad[:, None])
+        x = np.empty((n_pairs, 3))
         lp = (math.log(1.0 - rp), math.log(rp) + math.log(1.0 - ro), math.log(rp) + math.log(ro))
-        post = []
-        loglik = 0.0
-        wrong = dict.fromkeys(sources, 0.0)
-        for row in rows:
-            x = list(lp)
-            for holds, answer, src, fixed, n in row:
-                right, bad = logs[src] if src is not None else (math.log(1.0 - fixed), math.log(max(fixed, 1e-12)))
-                for k in range(3):
-                    x[k] += n * (right if holds[k] == answer else bad)
-            top = max(x)
-            w = [math.exp(v - top) for v in x]
-            z = w[0] + w[1] + w[2]
-            loglik += top + math.log(z)
-            pi = (w[0] / z, w[1] / z, w[2] / z)
-            post.append(pi)
-            for holds, answer, src, _fixed, n in row:
-                if src is not None:
-                    wrong[src] += n * sum(pi[k] for k in range(3) if holds[k] != answer)
-        new_error = {s: min(max((a + wrong[s]) / (b + tally.answers[s] - tally.fixed[s]), _MIN_ERROR), 0.5)
-                     for s in sources}
-        new_rp = (prior.permitted[0] + sum(pi[1] + pi[2] for pi in post)) / (sum(prior.permitted) + len(post))
-        new_ro = (prior.obligatory[0] + sum(pi[2] for pi, asked in zip(post, asked_o) if asked)) / (
-            sum(prior.obligatory) + n_asked_o)
-        delta = max([abs(new_rp - rp), abs(new_ro - ro)] + [abs(new_error[s] - error[s]) for s in sources])
+        for k in range(3):
+            x[:, k] = lp[k] + np.bincount(problem.pair_of, weights=contrib[:, k], minlength=n_pairs)
+        top = x.max(axis=1)
+        w = np.exp(x - top[:, None])
+        z = w.sum(axis=1)
+        loglik = float((top + np.log(z)).sum())
+        pi = w / z[:, None]
+        miss = (pi[problem.pair_of] * ~match).sum(axis=1) * n
+        wrong = np.bincount(src[est], weights=miss[est], minlength=len(sources)) if len(sources) else wrong
+        new_error = np.clip((a + wrong) / (b + problem.answers), _MIN_ERROR, 0.5)
+        new_rp = (prior.permitted[0] + float((pi[:, 1] + pi[:, 2]).sum())) / (sum(prior.permitted) + n_pairs)
+        new_ro = (prior.obligatory[0] + float(pi[problem.asked_o, 2].sum())) / (sum(prior.obligatory) + n_o)
+        delta = max(abs(new_rp - rp), abs(new_ro - ro), float(np.abs(new_error - error).max()) if len(sources) else 0.0)
         error, rp, ro = new_error, min(max(new_rp, 1e-9), 1 - 1e-9), min(max(new_ro, 1e-9), 1 - 1e-9)
         if delta < tol:
             break
-    logprior = sum(a * math.log(e) + (b - a) * math.log(1.0 - min(e, 1 - 1e-12)) for e in error.values())
+    e = np.minimum(error, 1 - 1e-12)
+    logprior = float((a * np.log(e) + (b - a) * np.log(1.0 - e)).sum())
     logprior += (prior.permitted[0] * math.log(rp) + prior.permitted[1] * math.log(1 - rp)
                  + prior.obligatory[0] * math.log(ro) + prior.obligatory[1] * math.log(1 - ro))
-    return error, rp, ro, post, loglik + logprior, iterations, wrong
+    return ({s: float(v) for s, v in zip(sources, error)}, rp, ro, pi, loglik + logprior, iterations,
+            {s: float(v) for s, v in zip(sources, wrong)})
 
 
 #: The error rate a restart gives one source: "this one is barely better than chance".
@@ -208,12 +240,11 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     """
     sources = sorted(tally.claims)
     pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
-    rows = [[(_TRUE_IN[op], answer, src if own is None else None, _fixed_error(own) if own is not None else 0.0, n)
-             for (op, answer, src, own), n in sorted(tally.pairs[pair].items(), key=repr)] for pair in pairs]
-    asked_o = [(c, a_, "O") in tally.obligations_asked for c, a_ in pairs]
+    problem = _Problem(tally, sources, pairs)
+    asked_o = problem.asked_o.tolist()
 
     def fit(errors: dict[str, float], rates: tuple[float, float] | None = None) -> tuple:
-        return _em(rows, asked_o, sources, tally, prior, errors, max_iterations, tol, rates)
+        return _em(problem, sources, prior, errors, max_iterations, tol, rates)
 
     def doubts(result: tuple) -> list[str]:
         return [s for s in sources if result[0][s] > _DOUBTED]
@@ -233,7 +264,7 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
             best = warm
     error, rp, ro, post, logpost, iterations, expected_wrong = best
     posterior: dict[NormKey, float] = {}
-    for (c, a_), pi, asked in zip(pairs, post, asked_o):
+    for (c, a_), pi, asked in zip(pairs, post.tolist(), asked_o):
         posterior[(c, a_, "P")] = pi[1] + pi[2]
         if asked:
             posterior[(c, a_, "O")] = pi[2]

@@ -133,6 +133,11 @@ class EvidenceLog:
                                          f"({exc}); restore the log from a copy") from None
         return out
 
+    def rows(self) -> list[Row]:
+        """Every record as its row of text (rows.py), in order (reads the file's older part once)."""
+        self._read_all()
+        return list(self._rows.values())
+
     def for_pair(self, context: str, action: str) -> list[Evidence]:
         """The records about one (context, action), in order (reads the file's older part once)."""
         self._read_all()

@@ -4,11 +4,15 @@ methods of the same names call these.)"""
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from normbot.errors import KnowledgeBaseError
 
+from .deontic import OPERATORS
+from .names import MAX_NAME, check_record
+from .rows import ANSWERS, NONE, from_row
 from .packs import read_pack
 
 if TYPE_CHECKING:
@@ -73,8 +77,10 @@ def load_pack(kb: NormKB, path: "str | Path") -> int:
 
 
 def verify(kb: NormKB) -> list[str]:
-    """Recompute the view from the evidence log (a refitting rule: under the held estimates);
-    the disagreements (empty when consistent)."""
+    """Recompute the view from the evidence log, every record checked again (a refitting rule:
+    under the held estimates); the disagreements (empty when consistent)."""
+    if kb.rule.refits:
+        return _verify_counts(kb)
     fresh = empty_like(kb)
     for i, ev in enumerate(kb.log.records()):  # every record checked again, as when it was added
         try:
@@ -82,10 +88,73 @@ def verify(kb: NormKB) -> list[str]:
                 raise KnowledgeBaseError("duplicate evidence id")
         except KnowledgeBaseError as exc:
             raise KnowledgeBaseError(f"{kb.log.file or 'evidence'}: record {i + 1} (id {ev.id}): {exc}") from exc
-    if kb.rule.refits and kb.view.held is not None:  # its norms under the estimates held here
-        fresh.view.held = kb.view.held
-        fresh.view.norms = kb.rule.refit(fresh.view.tally, kb.view.held)
     return kb.view.differences(fresh.view)
+
+
+def _verify_counts(kb: NormKB) -> list[str]:
+    """`verify` under a refitting rule, in one pass over the log: its norms are a function of
+    the counts and the held estimates, so every record is checked and counted, the counts are
+    compared with the snapshot's, and the norms with what those counts give (`view.check`):
+    `kb validate` on 300,000 answers in a few seconds. Rows of plain printable text (nearly all)
+    are checked field by field on the text; any other row goes through the full checks."""
+    actions, tally = kb.vocabulary.actions, kb.view.tally
+    kinds: Counter = Counter()
+    unknown: Counter = Counter()
+    packs: list = []
+    seen: set[str] = set()
+    latest = None
+    for i, row in enumerate(kb.log.rows()):
+        fields = row.split("|")
+        if len(fields) == 9 and "%" not in row and row.isprintable():
+            eid, c, a, op, answer, source, location, time, own = fields
+            plain = (0 < len(eid) <= MAX_NAME and 0 < len(c) <= MAX_NAME and 0 < len(source) <= MAX_NAME
+                     and 0 < len(time) <= MAX_NAME and len(location) <= MAX_NAME and location != "" and a in actions
+                     and op in OPERATORS and answer in ANSWERS and own == NONE
+                     and not (eid.isspace() or c.isspace() or source.isspace() or time.isspace()))
+        else:
+            plain = False
+        if plain:
+            if eid in seen:
+                raise KnowledgeBaseError(f"{kb.log.file}: record {i + 1} (id {eid}): duplicate evidence id")
+            seen.add(eid)
+            latest = source
+            if ANSWERS[answer] is None:
+                unknown[source] += 1
+            else:
+                kinds[(c, a, op, ANSWERS[answer], source, None)] += 1
+            continue
+        try:
+            ev = from_row(row)
+        except ValueError as exc:
+            raise KnowledgeBaseError(f"{kb.log.file}: record {i + 1} is not an evidence record: expected 9 "
+                                     "'|'-separated fields id|context|action|operator|answer|source|location|time|"
+                                     f"reliability ({exc}); restore the log from a copy") from None
+        try:
+            if ev.id in seen:
+                raise KnowledgeBaseError("duplicate evidence id")
+            seen.add(ev.id)
+            check_record(ev)
+            kb.vocabulary.check_action(ev.action)
+        except KnowledgeBaseError as exc:
+            raise KnowledgeBaseError(f"{kb.log.file or 'evidence'}: record {i + 1} (id {ev.id}): {exc}") from exc
+        if ev.given is not None:
+            packs.append(ev)
+            continue
+        latest = ev.source
+        if ev.answer is None:
+            unknown[ev.source] += 1
+        else:
+            kinds[(ev.context, ev.action, ev.operator, ev.answer, ev.source, ev.reliability)] += 1
+    stored = Counter({(c, a, op, answer, source, own): n for (c, a), (op, answer, source, own), n in tally.kinds()})
+    problems = []
+    if stored != kinds:
+        diff = next(iter((stored - kinds) + (kinds - stored)))
+        problems.append(f"the answer counts differ from what the evidence log holds (e.g. {'|'.join(map(str, diff))})")
+    if Counter(tally.unknown) + Counter() != unknown or tally.latest_source != latest:
+        problems.append("the don't-know counts or the latest source differ from what the evidence log holds")
+    if list(kb.view.packs.values()) != packs:
+        problems.append("the norm-pack entries differ from what the evidence log holds")
+    return problems + kb.view.check()
 
 
 def to_graph(kb: NormKB) -> Any:

@@ -236,8 +236,7 @@ def restore_view(chk: Checker, kb: "NormKB", data: dict[str, Any], blocks: dict[
             raise chk.fail(where, f"not an evidence row ({exc})") from None
         if ev.given is None or ev.context not in contexts or ev.action not in actions:
             raise chk.fail(where, f"expected a pack entry about a known context and action, got {line!r}")
-        tally.add(ev)
-        view.packs[ev.id] = ev
+        view.add_pack(ev)
     unknown = data["unknown"] or {}
     if not isinstance(unknown, dict) or not all(isinstance(v, int) and v >= 0 for v in unknown.values()):
         raise chk.fail("unknown", f"expected a mapping source -> count, got {unknown!r}")

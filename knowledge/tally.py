@@ -68,10 +68,19 @@ class Tally:
         c, a = pair
         operator, answer, source, own = kind
         key: SourceKey = (source, own)
+        votes = self.votes
         for op, polarity in deontic.implications(operator, answer):
-            counts = self.votes.setdefault((c, a, op), {}).setdefault(key, [0, 0])
+            per = votes.get((c, a, op))
+            if per is None:
+                per = votes[(c, a, op)] = {}
+            counts = per.get(key)
+            if counts is None:
+                counts = per[key] = [0, 0]
             counts[0 if polarity else 1] += n
-        self.pairs.setdefault(pair, Counter())[kind] += n
+        kinds = self.pairs.get(pair)
+        if kinds is None:
+            kinds = self.pairs[pair] = Counter()
+        kinds[kind] += n
         self.answers[source] += n
         if operator == "O":
             self.obligations_asked.add((c, a, "O"))
@@ -80,7 +89,10 @@ class Tally:
             return
         primary = deontic.primary_of(operator)
         claim = answer if operator != "F" else not answer
-        self.claims.setdefault(source, Counter())[((c, a, primary), claim)] += n
+        claims = self.claims.get(source)
+        if claims is None:
+            claims = self.claims[source] = Counter()
+        claims[((c, a, primary), claim)] += n
 
     def net(self, key: NormKey) -> int:
         """How many more answers said yes than no about one primary norm (deontic rules applied)."""

@@ -5,9 +5,10 @@ bounded by the number of (context, action) pairs, sources and pack entries, neve
 number of answers:
 
 - the tally (tally.py): the answers as counts;
-- per pair, its folds: the evidence folded in order by the rule's `update`/`combine`, once for
-  its answers, once for its pack entries (a rule that folds: its intervals, with told is told),
-  and once without each operator's own records (what `implied` reads);
+- under a rule that folds (`paper`, `dempster`), per pair its folds: the evidence folded in
+  order by the rule's `update`/`combine`, once for its answers, once for its pack entries (its
+  intervals, with told is told), and once without each operator's own records (`implied`); a
+  refitting rule needs none, its intervals and `implied` come from the counts;
 - a refitting rule's held estimates (the last `refit`), which every new answer is weighed with;
 - every primary norm's interval.
 
@@ -61,8 +62,11 @@ def told(own: Interval | None, given: Interval | None, net: int) -> Interval | N
 
 
 def _folds_of(ev: Evidence, refits: bool) -> tuple[str, ...]:
-    """The folds one record enters: its own kind's (a rule that folds) and every other operator's."""
-    kind = () if refits else ("answers",) if ev.answer is not None else ("packs",) if ev.given is not None else ()
+    """The folds one record enters under a rule that folds: its own kind's and every other
+    operator's (a refitting rule keeps none: its intervals and `implied` come from the counts)."""
+    if refits:
+        return ()
+    kind = ("answers",) if ev.answer is not None else ("packs",) if ev.given is not None else ()
     return kind + tuple(f"-{op}" for op in OPERATORS if op != ev.operator)
 
 
@@ -79,6 +83,7 @@ class NormView:
         self._reported: rel.Estimates | None = None  # a folding rule's (for the report), until new evidence
         self._implied: dict[PairKey, dict[str, bool | None]] = {}
         self.packs: dict[str, Evidence] = {}  # the pack entries by id (few, and stable: a pack loaded twice adds nothing)
+        self._pack_pairs: dict[PairKey, list[Evidence]] = {}
 
     # -- evidence ---------------------------------------------------------------------------------
     def prepare(self, ev: Evidence) -> Callable[[], None]:
@@ -96,12 +101,21 @@ class NormView:
                     self.folds.setdefault(pair, {}).setdefault(name, {}).update(changes)
             self.tally.add(ev)
             if ev.given is not None:
-                self.packs[ev.id] = ev
+                self._pack(ev)
             self.fitted = False
             self._reported = None
             self._implied.pop(pair, None)
             self._update(pair)
         return apply
+
+    def _pack(self, ev: Evidence) -> None:
+        self.packs[ev.id] = ev
+        self._pack_pairs.setdefault((ev.context, ev.action), []).append(ev)
+
+    def add_pack(self, ev: Evidence) -> None:
+        """A pack entry read back from a snapshot (its counts are the tally's to add)."""
+        self.tally.add(ev)
+        self._pack(ev)
 
     def add(self, ev: Evidence) -> None:
         """Count one (checked, new) record and update its pair's norms."""
@@ -134,6 +148,8 @@ class NormView:
     def implied(self, context: str, action: str, operator: str) -> bool | None:
         """True/False when the records about the *other* operators settle this norm (categorically)."""
         memo = self._implied.setdefault((context, action), {})
+        if operator not in memo and self.rule.refits:
+            memo[operator] = self._certain(context, action, operator)
         if operator not in memo:
             own = self.folds.get((context, action), {}).get(f"-{operator}")
             value = None
@@ -142,6 +158,28 @@ class NormView:
                 value = (iv.bel > 0.5) if iv.is_categorical else None
             memo[operator] = value
         return memo[operator]
+
+    def _certain(self, context: str, action: str, operator: str) -> bool | None:
+        """`implied` under a refitting rule (Dempster's rule over discounted evidence): only
+        certain evidence (an answer recorded with reliability 1, a pack's true/false) can settle
+        a norm, and it does where all of it about the other operators agrees."""
+        values: dict[str, set[bool]] = {}
+        for (op, answer, _, own), _ in self.tally.pairs.get((context, action), {}).items():
+            if op != operator and own == 1.0:
+                for prim, polarity in deontic.implications(op, answer):
+                    values.setdefault(prim, set()).add(polarity)
+        for ev in self._pack_pairs.get((context, action), ()):
+            given = ev.given if ev.reliability is None else ev.given.discount(ev.reliability)  # type: ignore[union-attr]
+            if ev.operator != operator:
+                for prim, iv in deontic.given_implications(ev.operator, given):
+                    if iv.is_categorical:
+                        values.setdefault(prim, set()).add(iv.bel > 0.5)
+        known = {prim: Interval(1.0, 1.0) if v == {True} else Interval(0.0, 0.0)
+                 for prim, v in values.items() if len(v) == 1}
+        if not known:
+            return None
+        iv = deontic.read(operator, *deontic.close(known.get("P", VACUOUS), known.get("O", VACUOUS)))
+        return (iv.bel > 0.5) if iv.is_categorical else None
 
     def what_if(self, context: str, action: str, answers: Sequence[tuple[str, bool]],
                 source: str | None) -> dict[str, tuple[Interval, int]]:
@@ -210,7 +248,7 @@ class NormView:
         """Recompute everything from the records, in order; a refitting rule fits its estimates
         from the prior, or weighs the answers with `held` (what `verify` checks against)."""
         self.tally, self.norms, self.folds, self.held = Tally(), {}, {}, None
-        self._reported, self._implied, self.packs = None, {}, {}
+        self._reported, self._implied, self.packs, self._pack_pairs = None, {}, {}, {}
         refits = self.rule.refits
         for ev in records:
             pair = (ev.context, ev.action)
@@ -221,7 +259,7 @@ class NormView:
                     folds.setdefault(name, {}).update(changes)
             self.tally.add(ev)
             if ev.given is not None:
-                self.packs[ev.id] = ev
+                self._pack(ev)
         self.folds = {p: f for p, f in self.folds.items() if f}
         if refits:
             self.held = held if held is not None else self.rule.estimate(self.tally)

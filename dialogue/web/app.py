@@ -217,7 +217,7 @@ def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, l
         if result.status != ACCEPTED:
             return JSONResponse({"status": result.status, "question": question}, status_code=409)
         # durable before acknowledged: the 200 waits until the robot has the answer on disk (it
-        # records a norm answer in the KB's journal, fsynced) or has moved on to its next question
+        # records a norm answer in the KB's evidence log, fsynced) or has moved on to its next question
         recorded = await anyio.to_thread.run_sync(board.wait_settled, body["id"], settle_s)
         return JSONResponse({"status": result.status, "question": question, "recorded": recorded},
                             status_code=200 if recorded else 202)
