@@ -22,6 +22,8 @@ frames were all computed afresh (always at least the first one), so it is a real
 
 from __future__ import annotations
 
+import hashlib
+import os
 import statistics
 import sys
 import time
@@ -56,6 +58,7 @@ class EvalConfig:
     photos: int = 3
     device: str = "cpu"
     model_params: dict[str, Any] = field(default_factory=dict)
+    cache_dir: str | None = None  # frames' features kept on disk for the next run (FeatureCache)
 
 
 def load_categories(data_dir: str | Path) -> dict[str, list[Path]]:
@@ -71,29 +74,78 @@ def load_categories(data_dir: str | Path) -> dict[str, list[Path]]:
 
 
 class FeatureCache:
-    """Extractor features per frame origin (photo path + crop box), computed once per run."""
+    """Extractor features per frame origin (photo path + crop box), computed once per run, and
+    with `cache_dir` once for good: each photo's features are kept in `cache_dir/<space>-<fingerprint>/
+    <hash of the photo's bytes>.npz`. The fingerprint is the extractor's output on a fixed test
+    image, so other weights, another torch or another extractor never read a stale entry; the
+    photo's bytes, not its name, are the key."""
 
-    def __init__(self, extractor: Any) -> None:
+    def __init__(self, extractor: Any, cache_dir: str | Path | None = None) -> None:
         self.extractor = extractor
         self._feats: dict[str, np.ndarray] = {}
+        self._dir: Path | None = None
+        self._loaded: set[str] = set()
+        if cache_dir is not None:
+            probe = np.linspace(0, 255, 64 * 64 * 3, dtype=np.float64).reshape(64, 64, 3).astype(np.uint8)
+            mark = hashlib.sha1(np.round(np.asarray(extractor.embed([probe]), dtype=np.float64), 4).tobytes())
+            self._dir = Path(cache_dir) / f"{extractor.name}-{mark.hexdigest()[:12]}"
+            try:
+                self._dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise PerceptionError(f"{cache_dir}: cannot make the feature cache there ({exc.strerror})") from exc
+
+    def _file(self, photo: str) -> Path:
+        assert self._dir is not None
+        digest = hashlib.sha1(Path(photo).read_bytes()).hexdigest()[:24]
+        return self._dir / f"{digest}.npz"
+
+    def _load(self, photo: str) -> None:
+        """Take in what the disk holds for one photo (once per run)."""
+        if self._dir is None or photo in self._loaded:
+            return
+        self._loaded.add(photo)
+        file = self._file(photo)
+        if file.exists():
+            try:
+                with np.load(file, allow_pickle=False) as data:
+                    for crop in data.files:
+                        self._feats.setdefault(f"{photo}#{crop}", data[crop])
+            except (OSError, ValueError):  # a damaged entry is recomputed and rewritten
+                pass
+
+    def _store(self, photo: str) -> None:
+        if self._dir is None:
+            return
+        prefix = photo + "#"
+        crops = {k[len(prefix):]: v for k, v in self._feats.items() if k.startswith(prefix)}
+        file = self._file(photo)
+        tmp = file.with_name(f".{file.stem}.{os.getpid()}.tmp.npz")
+        np.savez(tmp, **crops)
+        os.replace(tmp, file)
 
     def clip(self, source: PanSource) -> tuple[np.ndarray, float | None]:
         """Features [n, dim] of a clip, and the seconds its extraction took if nothing was cached
         (None otherwise)."""
         frames = list(source.frames())
+        for photo in {f.origin.split("#", 1)[0] for f in frames}:
+            self._load(photo)
         missing = [f for f in frames if f.origin not in self._feats]
         t0 = time.perf_counter()
         if missing:
             for f, v in zip(missing, self.extractor.embed([f.image for f in missing])):
                 self._feats[f.origin] = v
+            for photo in {f.origin.split("#", 1)[0] for f in missing}:
+                self._store(photo)
         elapsed = time.perf_counter() - t0
         return np.stack([self._feats[f.origin] for f in frames]), (elapsed if len(missing) == len(frames) else None)
 
     def photo(self, path: Path) -> np.ndarray:
         """Features [1, dim] of a whole photo."""
         key = f"{path}#full"
+        self._load(str(path))
         if key not in self._feats:
             self._feats[key] = self.extractor.embed([read_image(path)])[0]
+            self._store(str(path))
         return self._feats[key][None]
 
 
@@ -135,7 +187,7 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         from .extractors import make_extractor
 
         extractor = make_extractor(cfg.extractor, features=cfg.features, weights=cfg.weights, device=cfg.device)
-    cache = FeatureCache(extractor)
+    cache = FeatureCache(extractor, cfg.cache_dir)
     rng = np.random.default_rng(cfg.seed)
     names = sorted(cats)
     new_hits: list[bool] = []

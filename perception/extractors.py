@@ -182,7 +182,7 @@ def _compile(network: Any, device: str, features: str, size: int) -> Callable[[A
         with warnings.catch_warnings(), torch.inference_mode():
             warnings.simplefilter("ignore")  # TracerWarnings about the fixed input's padding
             example = torch.zeros(2, 3, size, size, device=device)
-            traced = torch.jit.freeze(torch.jit.trace(module, example))
+            traced = torch.jit.freeze(torch.jit.trace(module, example, check_trace=False))  # no second run to compare
         return traced  # type: ignore[no-any-return]
     except Exception:  # pragma: no cover - TorchScript is optional speed
         return module

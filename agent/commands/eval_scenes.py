@@ -54,6 +54,9 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--classifier", default="prototype", choices=("prototype", "softmax"),
                    help="what labels a known scene: the nearest prototype, or the paper's softmax layer")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the figures to this JSON file")
+    p.add_argument("--cache-dir", default=None, metavar="DIR",
+                   help="keep every photo's frame features in DIR (keyed by the photo's bytes and the "
+                        "extractor's fingerprint): a later run extracts nothing it has seen")
     p.set_defaults(func=run_scenes)
 
 
@@ -83,7 +86,7 @@ def run_scenes(args: argparse.Namespace) -> int:
     cfg = EvalConfig(
         data_dir=args.data_dir, extractor=args.extractor, features=args.features, weights=args.weights, tours=args.tours,
         seed=args.seed, categories=args.categories, visits=args.visits, photos=args.photos,
-        device=args.device, model_params=params,
+        device=args.device, model_params=params, cache_dir=args.cache_dir,
     )
     result = evaluate_scenes(cfg)
     text = json.dumps(result, indent=2, allow_nan=False)
