@@ -265,9 +265,9 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     error, rp, ro, post, logpost, iterations, expected_wrong = best
     posterior: dict[NormKey, float] = {}
     for (c, a_), pi, asked in zip(pairs, post.tolist(), asked_o):
-        posterior[(c, a_, "P")] = pi[1] + pi[2]
+        posterior[(c, a_, "P")] = min(1.0, pi[1] + pi[2])  # a sum of floats may pass 1 by an ulp
         if asked:
-            posterior[(c, a_, "O")] = pi[2]
+            posterior[(c, a_, "O")] = min(1.0, pi[2])
     out = {}
     for s in sorted(set(tally.answers) | set(tally.unknown)):
         e = error.get(s, prior.error)

@@ -142,3 +142,20 @@ def test_a_warm_refit_of_unchanged_counts_changes_nothing(sources):
     before = dict(kb.view.norms), kb.estimates()
     kb.refit()
     assert dict(kb.view.norms) == before[0] and kb.estimates() is before[1]
+
+
+def test_a_kb_whose_norms_are_all_but_certain_saves_and_loads(tmp_path):
+    """The posteriors of near-certain norms are sums of floats that may pass 1 by an ulp; the
+    snapshot holds them in [0, 1], so the next start-up reads it (found by bench/lifelong.py)."""
+    kb = NormKB("adaptive")
+    for c in range(60):
+        for a in ACTIONS:
+            for k in range(25):
+                kb.add_answer(f"ctx{c}", a, "P", True, source=("ann", "bob")[k % 2])
+            for k in range(c % 5 + (c // 5) % 4):  # obligations in doubt: P(allowed) and P(required) both sizeable
+                kb.add_answer(f"ctx{c}", a, "O", k < c % 5, source=("ann", "bob", "cat")[k % 3])
+    kb.refit()
+    assert all(0.0 <= p <= 1.0 for p in kb.estimates().posterior.values())
+    kb.save(tmp_path / "kb.yaml")
+    back = NormKB.load(tmp_path / "kb.yaml")
+    assert back.view.norms == kb.view.norms and back.verify() == []
