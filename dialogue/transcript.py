@@ -56,7 +56,7 @@ class Transcript:
         self.path = None if path is None else Path(path)
         self.fsync = fsync
         self.clock = clock
-        self.turns: list[dict[str, Any]] = []
+        self.turns: list[dict[str, Any]] = []  # every turn (in memory only) or the last (with a file)
         self._fh: IO[str] | None = None
         if self.path is not None:  # appended to, never read: a resumed session's start-up reads no history
             if self.path.is_dir():
@@ -77,6 +77,8 @@ class Transcript:
         elif isinstance(about, SceneTurn):
             turn["scene"] = {"step": about.step, "label": about.label}
         turn.update(fields)
+        if self.path is not None:  # the file holds them all: memory keeps the last, whatever the session's length
+            self.turns.clear()
         self.turns.append(turn)
         self._write(turn)
         return turn

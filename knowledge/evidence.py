@@ -167,15 +167,21 @@ class EvidenceLog:
     # -- adding ---------------------------------------------------------------------------------------
     def add(self, ev: Evidence, *, logged: bool = False) -> None:
         """Take in a record whose id is new here (the caller checked, with `get`). A durable log
-        appends it to the file first (inside `writing`); `logged`: it was read from the file."""
+        appends it to the file first (inside `writing`); `logged`: it was read from the file.
+        A log whose every record is on file keeps none in memory: its memory stays flat however
+        long the session (what is on file is read back when asked for)."""
         row = to_row(ev)
         if not logged:
             if self.durable and self._file is not None:
                 self._append([row])
             else:
                 self._unlogged.append(ev.id)
-        self._rows[ev.id] = row
         self._count += 1
+        if self._file is not None and not self._unlogged:
+            self._rows, self._by_pair = {}, None
+            self._base, self._base_count = self._size, self._count
+            return
+        self._rows[ev.id] = row
         if self._by_pair is not None:
             self._by_pair.setdefault((ev.context, ev.action), []).append(ev.id)
 
@@ -228,6 +234,8 @@ class EvidenceLog:
         if self._unlogged and self._file is not None:
             self._append([self._rows[i] for i in self._unlogged], "could not save")
             self._unlogged = []
+            self._rows, self._by_pair = {}, None  # all on file now: read back when asked for
+            self._base, self._base_count = self._size, self._count
 
     def _append(self, rows: list[Row], failed: str = "cannot record the answer") -> None:
         assert self._file is not None
@@ -305,10 +313,15 @@ class EvidenceLog:
             lines = data.decode("utf-8").split("\n")[:-1]  # the mark is at a line's end
         except UnicodeDecodeError as exc:
             raise KnowledgeBaseError(f"{self._file}: is not an evidence log ({exc}); restore it from a copy") from exc
-        rows = {unescape(line.split(SEP, 1)[0]): line for line in lines}
-        if len(lines) != self._base_count or len(rows) != len(lines):
+        if len(lines) != self._base_count:
             raise KnowledgeBaseError(f"{self._file}: its first {self._base} bytes hold {len(lines)} records, but "
                                      f"its snapshot says {self._base_count}; restore the KB from a copy")
+        rows: dict[str, Row] = {}
+        for i, line in enumerate(lines):
+            eid = unescape(line.split(SEP, 1)[0])
+            if rows.setdefault(eid, line) is not line:
+                raise KnowledgeBaseError(f"{self._file}: record {i + 1} (id {eid}): duplicate evidence id (the log "
+                                         "was edited?); restore it from a copy")
         twice = next((eid for eid in self._rows if eid in rows), None)
         if twice is not None:
             raise KnowledgeBaseError(f"{self._file}: record {len(rows) + list(self._rows).index(twice) + 1} (id {twice}): "
