@@ -218,12 +218,8 @@ class EvidenceLog:
             with open(self._file, "rb") as fh:
                 fh.seek(self._size)
                 data = fh.read()
-        except FileNotFoundError:
-            raise KnowledgeBaseError(f"{self._file}: the KB's evidence log is gone (another writer replaced the "
-                                     "KB?); nothing was taken: load the KB again") from None
         except OSError as exc:
-            raise KnowledgeBaseError(f"{self._file}: cannot read the KB's evidence log ({exc.strerror}); nothing was "
-                                     "taken: fix the file or its permissions") from exc
+            raise self._unusable(exc, "cannot read the KB's evidence log") from exc
         records, used = _parse(self._file, data, self._lines + 1)
         self._size += used
         self._lines += len(records)
@@ -237,17 +233,21 @@ class EvidenceLog:
             self._rows, self._by_pair = {}, None  # all on file now: read back when asked for
             self._base, self._base_count = self._size, self._count
 
+    def _unusable(self, exc: OSError, failed: str) -> KnowledgeBaseError:
+        """The error of a log file that cannot be opened: gone (another writer replaced the KB), or not usable."""
+        if isinstance(exc, FileNotFoundError):
+            return KnowledgeBaseError(f"{self._file}: the KB's evidence log is gone (another writer replaced the "
+                                      "KB?); nothing was taken: load the KB again")
+        return KnowledgeBaseError(f"{self._file}: {failed} ({exc.strerror or exc}); nothing was taken, the old file "
+                                  "is unchanged: fix the file, its folder's permissions or free some space")
+
     def _append(self, rows: list[Row], failed: str = "cannot record the answer") -> None:
         assert self._file is not None
         data = "".join(r + "\n" for r in rows).encode("utf-8")
         try:
             fd = os.open(self._file, os.O_RDWR | os.O_APPEND)
-        except FileNotFoundError:
-            raise KnowledgeBaseError(f"{self._file}: the KB's evidence log is gone (another writer replaced the KB?); "
-                                     "the answer was not taken: load the KB again") from None
         except OSError as exc:
-            raise KnowledgeBaseError(f"{self._file}: {failed} ({exc.strerror or exc}); nothing was taken, the old "
-                                     "file is unchanged: fix the folder's permissions") from exc
+            raise self._unusable(exc, failed) from exc
         try:
             end = os.fstat(fd).st_size
             if end > self._size:  # what is past the part taken in can only be a torn last line (see read_new)

@@ -6,7 +6,7 @@ emitter: a snapshot of 30,000 pairs then loads in well under a second.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Iterator
 
 import yaml
 
@@ -172,6 +172,23 @@ def _name(chk: Checker, text: str, known: Any, where: str, what: str) -> str:
     return name
 
 
+def _pair(chk: Checker, c: str, a: str, contexts: Any, actions: Any, where: str) -> tuple[str, str]:
+    """A line's context and action, each known to the KB (unescaped)."""
+    return (_name(chk, c, contexts, f"{where} field 'context'", "context"),
+            _name(chk, a, actions, f"{where} field 'action'", "action"))
+
+
+def _rows(chk: Checker, blocks: dict[str, list[str]], block: str, layout: str, contexts: Any,
+          actions: Any) -> Iterator[list[str]]:
+    """Each line of a block as [where, context, action, the other fields], its field count, context
+    and action checked."""
+    n = layout.count(SEP) + 1
+    for i, line in enumerate(blocks[block]):
+        where = f"{block} line {i + 1}"
+        c, a, *rest = _fields(chk, line, n, where, layout)
+        yield [where, *_pair(chk, c, a, contexts, actions, where), *rest]
+
+
 def _unit(chk: Checker, text: str, where: str) -> float:
     try:
         return parse_unit(text)
@@ -201,28 +218,22 @@ def restore_view(chk: Checker, kb: "NormKB", data: dict[str, Any], blocks: dict[
     """Fill `kb.view` from the snapshot's blocks, every field checked."""
     view, tally = kb.view, kb.view.tally
     contexts, actions = set(kb.contexts), set(kb.actions)
-    for i, line in enumerate(blocks["norms"]):
-        where = f"norms line {i + 1}"
-        c, a, op, bel, pl = _fields(chk, line, 5, where, "context|action|operator|bel|pl")
-        c, a = _name(chk, c, contexts, f"{where} field 'context'", "context"), _name(chk, a, actions, f"{where} field 'action'", "action")
+    for where, c, a, op, bel, pl in _rows(chk, blocks, "norms", "context|action|operator|bel|pl", contexts, actions):
         if op not in PRIMARY:
             raise chk.fail(f"{where} field 'operator'", f"expected P or O (F is read from P), got {op!r}")
         b, p = _unit(chk, bel, f"{where} field 'bel'"), _unit(chk, pl, f"{where} field 'pl'")
         if b > p:
             raise chk.fail(where, f"interval needs bel <= pl, got [{b}, {p}]")
         view.norms[(c, a, op)] = Interval(b, p)
-    for i, line in enumerate(blocks["answers"]):
-        where = f"answers line {i + 1}"
-        c, a, op, ans, src, own, k = _fields(chk, line, 7, where, "context|action|operator|answer|source|reliability|count")
-        c, a = _name(chk, c, contexts, f"{where} field 'context'", "context"), _name(chk, a, actions, f"{where} field 'action'", "action")
+    for where, c, a, op, ans, src, own, k in _rows(chk, blocks, "answers",
+                                                   "context|action|operator|answer|source|reliability|count",
+                                                   contexts, actions):
         if op not in ("P", "O", "F") or ans not in ("yes", "no") or not k.isdigit() or int(k) < 1 or not src:
-            raise chk.fail(where, f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {line!r}")
+            got = SEP.join((c, a, op, ans, src, own, k))
+            raise chk.fail(where, f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {got!r}")
         r = None if own == NONE else _unit(chk, own, f"{where} field 'reliability'")
         tally.count((c, a), (op, ANSWERS[ans], unescape(src), r), int(k))
-    for i, line in enumerate(blocks["folds"]):
-        where = f"folds line {i + 1}"
-        c, a, name, p_iv, o_iv = _fields(chk, line, 5, where, "context|action|fold|P|O")
-        c, a = _name(chk, c, contexts, f"{where} field 'context'", "context"), _name(chk, a, actions, f"{where} field 'action'", "action")
+    for where, c, a, name, p_iv, o_iv in _rows(chk, blocks, "folds", "context|action|fold|P|O", contexts, actions):
         if name not in FOLDS:
             raise chk.fail(f"{where} field 'fold'", f"expected one of {', '.join(FOLDS)}, got {name!r}")
         fold = {op: iv for op, iv in (("P", _interval(chk, p_iv, where)), ("O", _interval(chk, o_iv, where))) if iv}
@@ -273,10 +284,7 @@ def _read_estimates(chk: Checker, est: Any, kb: "NormKB", lines: list[str], cont
         sources[s] = rel.SourceEstimate(s, tally.answers[s], tally.unknown[s], e, max(0.0, 1.0 - 2.0 * e),
                                         float(value[1]), tally.fixed[s], value[2])
     posterior: dict[tuple[str, str, str], float] = {}
-    for i, line in enumerate(lines):
-        where = f"posterior line {i + 1}"
-        c, a, pp, po = _fields(chk, line, 4, where, "context|action|P|O")
-        c, a = _name(chk, c, contexts, f"{where} field 'context'", "context"), _name(chk, a, actions, f"{where} field 'action'", "action")
+    for where, c, a, pp, po in _rows(chk, {"posterior": lines}, "posterior", "context|action|P|O", contexts, actions):
         posterior[(c, a, "P")] = _unit(chk, pp, f"{where} field 'P'")
         if po != NONE:
             posterior[(c, a, "O")] = _unit(chk, po, f"{where} field 'O'")
