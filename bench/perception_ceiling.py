@@ -83,8 +83,8 @@ def extract(data: Path, cache: Path | None) -> dict[str, np.ndarray]:
     from perception.extractors import make_extractor
     from perception.sources import PanSource, list_images, read_image
 
-    ext = make_extractor("efficientnet_lite0")
-    net = ext._net
+    ext = make_extractor("efficientnet_lite0", cache=False)  # the network's parts are needed
+    net = ext.net
     photos = [(c.name, p) for c in sorted(data.iterdir()) if c.is_dir() for p in list_images(c)]
     feats: dict[str, list[np.ndarray]] = {}
     t0 = time.perf_counter()

@@ -72,7 +72,7 @@ def photo_features(data: Path, network: str, cache_dir: Path | None, mirrored: b
             print(f"  {network} on {data.name}: {i}/{len(photos)} photos, {time.perf_counter() - t0:.0f} s",
                   file=sys.stderr, flush=True)
     F = np.stack(feats)
-    dim = ext._net.feature_dim
+    dim = ext.pooled_dimension
     out = PhotoFeatures(F[..., :dim], F[..., dim:], np.array([c for c, _ in photos]), np.array([str(p) for _, p in photos]))
     if cache is not None:
         cache_dir.mkdir(parents=True, exist_ok=True)  # type: ignore[union-attr]

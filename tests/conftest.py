@@ -18,3 +18,12 @@ def scenes_dir() -> Path:
             pytest.fail(f"CI=true but the scene photos are missing: {SCENES} (copy shared/ beside the clone)")
         pytest.skip(f"real scene photos not found at {SCENES}")
     return SCENES
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_networks_cache(tmp_path_factory):
+    """Compiled feature networks (perception/compiled.py) go to a folder of the test run, not the
+    user's ~/.cache; subprocesses inherit it."""
+    if "NORMBOT_CACHE_DIR" not in os.environ:
+        os.environ["NORMBOT_CACHE_DIR"] = str(tmp_path_factory.mktemp("normbot-cache"))
+    yield

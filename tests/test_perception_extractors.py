@@ -41,11 +41,9 @@ def test_default_on_real_photo(lite0, scenes_dir) -> None:  # type: ignore[no-un
 
 def test_default_recognises_imagenet_content(lite0, scenes_dir) -> None:  # type: ignore[no-untyped-def]
     """The weights and preprocessing are right: bathroom photos look like bathroom objects."""
-    import torch as t
-
     photos = sorted((scenes_dir / "places365_rooms" / "bathroom").glob("*.jpg"))[:8]
-    F = t.from_numpy(lite0.embed([read_image(p) for p in photos]))
-    top = lite0._net._fc(F).argmax(1).tolist()
+    posterior = make_extractor("efficientnet_lite0", features="posterior")  # sqrt of ImageNet's softmax
+    top = posterior.embed([read_image(p) for p in photos]).argmax(1).tolist()
     # medicine chest, bathtub, shower curtain, toilet seat, washbasin, toilet tissue, soap dispenser, tub
     bathroom_classes = {648, 435, 794, 861, 896, 999, 804, 876}
     assert sum(c in bathroom_classes for c in top) >= 4, top

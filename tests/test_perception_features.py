@@ -55,7 +55,7 @@ def test_outputs_pooled_posterior_both(scenes_dir) -> None:  # type: ignore[no-u
     photo = sorted((scenes_dir / "places365_rooms" / "kitchen").glob("*.jpg"))[0]
     frames = [read_image(photo), read_image(photo)[:120, :160]]
     pooled = make_extractor("efficientnet_lite0").embed(frames)
-    posterior_ext = make_extractor("efficientnet_lite0", features="posterior")
+    posterior_ext = make_extractor("efficientnet_lite0", features="posterior", cache=False)  # its head is needed below
     posterior = posterior_ext.embed(frames)
     both_ext = make_extractor("efficientnet_lite0_both")  # a feature-space name, as a saved model records
     both = both_ext.embed(frames)
@@ -69,7 +69,7 @@ def test_outputs_pooled_posterior_both(scenes_dir) -> None:  # type: ignore[no-u
     np.testing.assert_allclose(both[:, 1280:], posterior, rtol=1e-3, atol=1e-4)
     # posterior = sqrt(softmax(head(pooled))): the ImageNet head the network already has
     with torch.inference_mode():
-        ref = torch.softmax(posterior_ext._net.head(torch.from_numpy(pooled)), dim=1).sqrt().numpy()
+        ref = torch.softmax(posterior_ext.net.head(torch.from_numpy(pooled)), dim=1).sqrt().numpy()
     np.testing.assert_allclose(posterior, ref, atol=1e-4)
 
 

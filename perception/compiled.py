@@ -1,0 +1,92 @@
+"""Compiled feature networks kept on disk: a start-up loads the TorchScript module an earlier run
+traced and froze (20 ms) instead of building the network, reading its weights and tracing it
+(about 1.3 s for EfficientNet-Lite2 on 2 cores).
+
+Where: `$NORMBOT_CACHE_DIR`, else `$XDG_CACHE_HOME/normbot`, else `~/.cache/normbot`, in a
+`compiled/` folder; `NORMBOT_CACHE_DIR=off` turns the cache off. An entry's key is the weights
+file (its absolute path, size and modification time), the network, the features, the device and
+torch's version: other weights, or another torch, make a new entry. Each entry is `<key>.pt`
+(torch.jit.save) and `<key>.json` (what the extractor needs besides: its name, dimension, input
+size, mean and std), written to temporary files and renamed; a damaged entry is built again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+META_KEYS = {"name", "network", "features", "dimension", "pooled_dimension", "input_size", "mean", "std"}
+
+
+def cache_dir() -> Path | None:
+    """The folder compiled networks are kept in, or None when the cache is off."""
+    env = os.environ.get("NORMBOT_CACHE_DIR")
+    if env is not None:
+        return None if env.strip().lower() in ("", "off", "0", "none") else Path(env) / "compiled"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "normbot" / "compiled"
+
+
+def key(weights: str | os.PathLike[str], network: str, features: str, device: str) -> str | None:
+    """The cache key of one extractor, or None (no cache, or no weights file to key it by)."""
+    import torch
+
+    if cache_dir() is None:
+        return None
+    try:
+        st = os.stat(weights)
+    except OSError:
+        return None
+    parts = [os.path.abspath(weights), str(st.st_size), str(st.st_mtime_ns), network, features, device, torch.__version__]
+    return hashlib.sha1("\n".join(parts).encode("utf-8")).hexdigest()[:24]
+
+
+def load(entry: str | None, device: str) -> tuple[Any, dict[str, Any]] | None:
+    """(the compiled module, its metadata) from the cache, or None (not there, or damaged)."""
+    folder = cache_dir()
+    if entry is None or folder is None:
+        return None
+    module, meta = folder / f"{entry}.pt", folder / f"{entry}.json"
+    if not (module.is_file() and meta.is_file()):
+        return None
+    import torch
+
+    try:
+        info = json.loads(meta.read_text(encoding="utf-8"))
+        if not isinstance(info, dict) or set(info) != META_KEYS:
+            return None
+        forward = torch.jit.load(str(module), map_location=device)
+    except (OSError, ValueError, RuntimeError):
+        return None  # built again, and stored over it
+    return forward.eval(), info
+
+
+def store(entry: str | None, forward: Any, meta: dict[str, Any]) -> None:
+    """Keep a traced module for the next start-up (an eager one, where tracing failed, is not kept).
+    A cache that cannot be written is skipped: it is a speed-up, never a requirement."""
+    folder = cache_dir()
+    if entry is None or folder is None:
+        return
+    import torch
+
+    if not isinstance(forward, torch.jit.ScriptModule):
+        return
+    tmp_pt = folder / f".{entry}.{os.getpid()}.pt"
+    tmp_json = folder / f".{entry}.{os.getpid()}.json"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        torch.jit.save(forward, str(tmp_pt))
+        tmp_json.write_text(json.dumps(meta), encoding="utf-8")
+        os.replace(tmp_pt, folder / f"{entry}.pt")
+        os.replace(tmp_json, folder / f"{entry}.json")
+    except (OSError, RuntimeError):
+        for tmp in (tmp_pt, tmp_json):
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+
+
+__all__ = ["cache_dir", "key", "load", "store"]
