@@ -24,9 +24,10 @@ import secrets
 import socket
 import sys
 import weakref
+from collections import deque
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any, MutableSequence
 
 from normbot.errors import NormbotError, StateInUseError
 from normbot.fileio import atomic_write, remove_stale_temps
@@ -37,11 +38,15 @@ if TYPE_CHECKING:
 
 
 class EventLog:
-    """Appends JSON events to a file, one per line, flushed at once (nothing lost on a crash)."""
+    """Appends JSON events to a file, one per line, flushed at once (nothing lost on a crash).
+    `events` holds them all for a log without a file, and the last `RECENT` of one with a file
+    (the file has them all): a session's memory does not grow with its length."""
+
+    RECENT = 1000
 
     def __init__(self, path: str | os.PathLike[str] | None) -> None:
         self.path = None if path is None else Path(path)
-        self.events: list[dict[str, Any]] = []
+        self.events: MutableSequence[dict[str, Any]] = [] if self.path is None else deque(maxlen=self.RECENT)
         self._fh: IO[str] | None = None
         if self.path is not None:
             try:

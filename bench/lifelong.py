@@ -99,29 +99,40 @@ class Session:
         self.startup_s = time.perf_counter() - t0
         self.policy = make_policy("uncertainty", seed=0, thresholds=policy_thresholds(default_thresholds()))
 
-    def location(self, world: World, i: int, learn: bool) -> None:
+    def location(self, world: World, i: int, learn: bool) -> dict[str, float]:
+        """One place, start to end; the seconds each part took."""
+        from agent.reasoner import decide
+
+        t = {"perceive": time.perf_counter()}
         k, context, clip = world.place()
         self.events.emit("location", id=f"{i:06d}")
         if self.model.is_fitted:
             self.model.predict_proba(clip)
         if learn:
             self.model.learn_many(clip, context)
+        t["ask"] = time.perf_counter()
         who = list(PEOPLE)[i % 3]
         human = world.people[who]
         human.set_scene(context)
         self.kb.add_context(context)
         ask_norms(human, self.kb, context, self.policy, budget=3, location=f"{context}-{i:06d}", source=who,
                   transcript=self.transcript)
-        from agent.reasoner import decide
-
+        t["decide"] = time.perf_counter()
         decide(self.kb, {context: 1.0})
         self.events.emit("decided", id=f"{i:06d}")
         self.done.append(f"{i:06d}-{context}")
+        t["end"] = time.perf_counter()
+        return {"perceive": t["ask"] - t["perceive"], "ask": t["decide"] - t["ask"], "decide": t["end"] - t["decide"]}
 
-    def save(self) -> None:
+    def save(self) -> dict[str, float]:
+        """Save the KB, the model and the progress, as the loop does after a place; the seconds each took."""
+        t0 = time.perf_counter()
         self.kb.save(self.state.kb)
+        t1 = time.perf_counter()
         self.model.save(self.state.model)
+        t2 = time.perf_counter()
         self.state.mark_done(self.done)
+        return {"save kb": t1 - t0, "save model": t2 - t1, "save progress": time.perf_counter() - t2}
 
     def close(self) -> None:
         self.save()
@@ -180,11 +191,14 @@ def main() -> None:
             return ev
 
         kb.add_answer = timed  # type: ignore[method-assign]
+        parts: dict[str, list[float]] = {}
         for _ in range(args.window):
             t0 = time.perf_counter()
-            session.location(world, i, learn=True)
-            session.save()
+            took = session.location(world, i, learn=True)
+            took.update(session.save())
             per_location.append(time.perf_counter() - t0)
+            for name, seconds in took.items():
+                parts.setdefault(name, []).append(seconds)
             i += 1
         kb.add_answer = plain  # type: ignore[method-assign]
         accuracy, _ = score_decisions(kb, world.truth, "cautious", default_thresholds())
@@ -197,6 +211,8 @@ def main() -> None:
         row = {"locations": i, "answers": len(kb), "startup_s": startup,
                "per_location_ms": statistics.median(per_location) * 1e3,
                "per_answer_ms": statistics.median(per_answer) * 1e3, "rss_mb": rss_mb(),
+               "parts_ms": {name: round(statistics.median(v) * 1e3, 1) for name, v in parts.items()},
+               "centroids": len(session.model.centroid_classes_) if session.model.is_fitted else 0,
                "sizes_mb": {k: v / 1e6 for k, v in sizes.items()}, "accuracy": accuracy,
                "estimated_error": {s: round(e.error, 3) for s, e in kb.sources().items()}}
         rows.append(row)
@@ -213,6 +229,10 @@ def main() -> None:
               f"{r['per_answer_ms']:.2f} | {r['rss_mb']:.0f} | {s['kb.yaml']:.2f} | {s['evidence log']:.1f} | "
               f"{s['model.npz']:.2f} | {s['events.jsonl']:.1f} | {s['transcript.jsonl']:.1f} | {s['session.json']:.2f} | "
               f"{r['accuracy']:.3f} | {errors} |")
+    print("\nper location, median ms of each part (perceive: predict + learn; ask: 3 questions and the refit):")
+    for r in rows:
+        print(f"  {r['locations']:>7,} locations ({r['centroids']} centroids): "
+              + ", ".join(f"{k} {v:.1f}" for k, v in r["parts_ms"].items()))
     print(f"\n(wall time {time.perf_counter() - t_run:.0f} s)")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
@@ -241,6 +261,7 @@ def plot(rows: list[dict], path: Path) -> None:
         ax.set_xlabel("locations visited")
         ax.legend(fontsize=7)
     axes[0].set_yscale("log")
+    axes[1].set_ylim(bottom=0)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     print(f"plot: {path}")

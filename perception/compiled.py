@@ -8,6 +8,9 @@ file (its absolute path, size and modification time), the network, the features,
 torch's version: other weights, or another torch, make a new entry. Each entry is `<key>.pt`
 (torch.jit.save) and `<key>.json` (what the extractor needs besides: its name, dimension, input
 size, mean and std), written to temporary files and renamed; a damaged entry is built again.
+torch 2.13 marks `torch.jit.save`/`load` deprecated in favour of `torch.export`; the extractor
+is TorchScript-traced already (extractors._compile), so the cache keeps that form (moving both to
+torch.export is left for when TorchScript goes).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import contextlib
 import hashlib
 import json
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -59,7 +63,9 @@ def load(entry: str | None, device: str) -> tuple[Any, dict[str, Any]] | None:
         info = json.loads(meta.read_text(encoding="utf-8"))
         if not isinstance(info, dict) or set(info) != META_KEYS:
             return None
-        forward = torch.jit.load(str(module), map_location=device)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # TorchScript's; see the module docstring
+            forward = torch.jit.load(str(module), map_location=device)
     except (OSError, ValueError, RuntimeError):
         return None  # built again, and stored over it
     return forward.eval(), info
@@ -79,7 +85,9 @@ def store(entry: str | None, forward: Any, meta: dict[str, Any]) -> None:
     tmp_json = folder / f".{entry}.{os.getpid()}.json"
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        torch.jit.save(forward, str(tmp_pt))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            torch.jit.save(forward, str(tmp_pt))
         tmp_json.write_text(json.dumps(meta), encoding="utf-8")
         os.replace(tmp_pt, folder / f"{entry}.pt")
         os.replace(tmp_json, folder / f"{entry}.json")
