@@ -16,9 +16,10 @@ from typing import NamedTuple
 from normbot.errors import TotalConflictError
 
 _EPS = 1e-12
-#: Masses closer than this are a tie in `fill`: estimated reliabilities are known to about 1e-7
-#: (the EM's tolerance), so a difference below it says nothing about which side the answers take.
-_TIE = 1e-6
+#: Masses closer than this are (nearly) a tie in `fill`: estimated reliabilities are known to about
+#: 1e-7 (the EM's tolerance), so a difference this small says next to nothing about which side the
+#: answers take; within it `fill` moves smoothly from one side to the other (`_shares`).
+_TIE = 1e-3
 
 
 class Masses(NamedTuple):
@@ -192,8 +193,21 @@ def fill(own: Interval, prior: Interval, lean: int = 0) -> Interval:
     theta = own[1] - own[0]
     if theta <= 0.0:
         return own
-    side = 1 if a > b + _TIE else -1 if b > a + _TIE else lean
+    share_a, share_b = _shares((a - b) / _TIE, lean)
     pa, pb = prior[0], 1.0 - prior[1]
-    new_a = a + theta * pa if side >= 0 else a
-    new_b = b + theta * pb if side <= 0 else b
-    return Interval.from_masses(new_a, new_b)
+    return Interval.from_masses(a + theta * pa * share_a, b + theta * pb * share_b)
+
+
+def _shares(w: float, lean: int) -> tuple[float, float]:
+    """How much of the prior's A and not-A masses `fill` lets in, for masses apart by w ties:
+    only A's beyond +1, only not-A's beyond -1, at a tie what `lean` says (both when it is 0),
+    and in between the straight line, so a difference smaller than a tie moves the result by as
+    little (fits of the same answers a hair apart give intervals a hair apart)."""
+    at_a, at_b = (1.0, 1.0) if lean == 0 else (1.0, 0.0) if lean > 0 else (0.0, 1.0)
+    if w >= 1.0:
+        return 1.0, 0.0
+    if w <= -1.0:
+        return 0.0, 1.0
+    if w >= 0.0:
+        return at_a + (1.0 - at_a) * w, at_b * (1.0 - w)
+    return at_a * (1.0 + w), at_b + (1.0 - at_b) * -w

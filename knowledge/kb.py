@@ -31,12 +31,13 @@ from normbot.errors import KnowledgeBaseError
 
 from . import deontic
 from . import reliability as rel
-from .deontic import OPERATORS, PRIMARY, check_operator, primary_of
-from .ds import VACUOUS, Interval, fill
+from .deontic import OPERATORS, check_operator, primary_of
+from .ds import VACUOUS, Interval
 from .evidence import EvidenceLog, Mark
 from .names import ACTION_DESCRIPTIONS, MAX_NAME, PEPPER_ACTIONS, check_name, check_record, now_iso
 from .rows import Evidence
 from .rules import CombinationRule, make_rule
+from . import hierarchy
 from .view import NormView, fold
 from .vocabulary import Vocabulary
 
@@ -240,43 +241,11 @@ class NormKB:
         """The closed (P, O) of `action` in `context` if `answers` [(operator, yes/no), ...] came
         in too, from `source`, the reliabilities held as they are: what a question policy weighs
         before it asks. Nothing in the KB changes."""
-        changed = self.view.what_if(context, action, answers, source)
-        out = []
-        for op in PRIMARY:
-            if op not in changed:  # as queried now (inheritance and all)
-                out.append(self._primary(context, action, op)[0])
-                continue
-            iv, net = changed[op]
-            out.append(self._with_parent(context, action, op, iv, (net > 0) - (net < 0)))
-        return deontic.close(out[0], out[1])
+        return hierarchy.what_if(self, context, action, answers, source)
 
-    # -- queries --------------------------------------------------------------------------------
-    def _with_parent(self, context: str, action: str, op: str, iv: Interval, side: int | None) -> Interval:
-        """A norm with answers of its own, the parent's (discounted) filling what they leave open."""
-        if context in self.vocabulary.parents and iv.ignorance > 0.0 and side is not None:
-            inherited, origin = self._primary(self.vocabulary.parents[context], action, op)
-            if origin is not None:
-                return fill(iv, inherited.discount(self.inherit_reliability), side)
-        return iv
-
+    # -- queries (inheritance: hierarchy.py) --------------------------------------------------------
     def _primary(self, context: str, action: str, op: str) -> tuple[Interval, str | None]:
-        """The primary interval and the context it came from (itself, an ancestor, or None).
-
-        A norm with nothing of its own inherits its nearest ancestor's, discounted by
-        `inherit_reliability` per level; one with answers of its own keeps them, the ancestor's
-        filling only what they leave open (told is told, ds.fill)."""
-        ctx: str | None = context
-        discount = 1.0
-        norms = self.view.norms
-        while ctx is not None:
-            iv = norms.get((ctx, action, op))
-            if iv is not None:
-                if ctx == context:
-                    iv = self._with_parent(context, action, op, iv, self.view.lean((context, action, op)))
-                return (iv if discount == 1.0 else iv.discount(discount)), ctx
-            ctx = self.vocabulary.parents.get(ctx)
-            discount *= self.inherit_reliability
-        return VACUOUS, None
+        return hierarchy.primary(self, context, action, op)
 
     def interval(self, context: str, action: str, operator: str = "P") -> Interval:
         """The norm's interval [Bel, Pl]; vacuous [0, 1] if nothing is known (nor inherited)."""

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from agent.reasoner import Status, Thresholds, decide
 from agent.thresholds import ThresholdsError, ThresholdTable, default_thresholds
-from knowledge import PEPPER_ACTIONS, RULES, Evidence, Interval, NormKB
+from knowledge import PEPPER_ACTIONS, RULES, Evidence, Interval, NormKB, TotalConflictError
 from knowledge.reliability import Prior
 
 CONTEXTS = tuple(f"room{i}" for i in range(8))
@@ -53,8 +53,11 @@ def apply(kb: NormKB, item: tuple) -> None:
     if len(item) == 5 and isinstance(item[3], float):  # a pack entry
         c, a, op, x, y = item
         lo, hi = sorted((x, y))
-        kb.add_evidence(Evidence(f"pack-{uuid.uuid4().hex[:12]}", c, a, op, None, "pack", None,
-                                 "1970-01-01T00:00:00+00:00", None, Interval(lo, hi)))
+        try:
+            kb.add_evidence(Evidence(f"pack-{uuid.uuid4().hex[:12]}", c, a, op, None, "pack", None,
+                                     "1970-01-01T00:00:00+00:00", None, Interval(lo, hi)))
+        except TotalConflictError:  # certain packs that contradict: `dempster` refuses the second, unchanged
+            assert kb.rule.name == "dempster"
     else:
         c, a, op, ans, src, *r = item
         kb.add_answer(c, a, op, ans, source=src, reliability=r[0] if r else None)
