@@ -4,8 +4,10 @@ with `--channel web`, on a web page beside it (a phone, a laptop, Pepper's table
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
+from typing import Any
 
 #: Where --channel web serves the page unless told otherwise: this machine only.
 WEB_HOST, WEB_PORT = "127.0.0.1", 8080
@@ -88,10 +90,13 @@ def _run(args: argparse.Namespace) -> int:
             if all(vid in done for vid, _ in tours) and peek.kb.exists():
                 print(f"normbot: every place of this tour was done in an earlier run with --state {args.state} "
                       "(delete that folder to start over); the norms learned:")
-                print_table(peek.load_kb(args.rule), sys.stdout)
+                from knowledge import NormKB
+
+                print_table(NormKB.load(peek.kb), sys.stdout)  # read only: a peek writes nothing
                 return 0
         tours = [t for t in tours if t[0] not in done]  # resume: the places done are not revisited
         sources = {vid: _sim_source(where, args.fps) for vid, where in tours}
+    extractor = _Loading(args)  # checked now; loaded on a thread once the session's files are read
     web = None
     if args.channel == "web":  # served now: a port in use fails before the robot moves
         from agent.webview import start_web_channel
@@ -102,7 +107,7 @@ def _run(args: argparse.Namespace) -> int:
         robot.setup()  # connect first: a robot that is not there fails before the network loads
         try:
             with StateDir(args.state) as state:  # held by this session until it ends
-                return _session(args, robot, state, behaviour, tours, sources, thresholds, web)
+                return _session(args, robot, state, behaviour, tours, sources, thresholds, extractor, web)
         finally:
             robot.close()
     finally:
@@ -110,15 +115,50 @@ def _run(args: argparse.Namespace) -> int:
             web.close()
 
 
-def _session(args, robot, state, behaviour, tours, sources, thresholds, web=None) -> int:
+class _Loading:
+    """The feature extractor, built on a thread (torch's import and the network's load take a
+    second or two) from when the session's KB is read (`start`) while the scene model is read,
+    the channel set up and the first place's frames taken: `embed` waits for it. Its name, which
+    the scene model is checked against, is known at once, and an extractor that cannot be built
+    fails here, before the robot moves, where that can be told without building it."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        from perception.extractors import EXTRACTORS, feature_space, make_extractor, split_feature_space
+
+        network, named = split_feature_space(args.extractor)
+        if network not in EXTRACTORS:
+            make_extractor(args.extractor)  # raises the PerceptionError that names the choices
+        self.name = feature_space(network, args.features if named == "pooled" else named)
+        if args.weights and not os.path.isfile(args.weights):
+            make_extractor(args.extractor, features=args.features, weights=args.weights)  # its error, now
+        self._args, self._future = args, None
+
+    def start(self) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        from perception.extractors import make_extractor
+
+        a = self._args
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="normbot-extractor")
+        self._future = pool.submit(make_extractor, a.extractor, features=a.features, weights=a.weights, device=a.device)
+        pool.shutdown(wait=False)
+
+    def result(self) -> Any:
+        if self._future is None:
+            self.start()
+        return self._future.result()  # type: ignore[union-attr]
+
+    def embed(self, frames: Any) -> Any:
+        return self.result().embed(frames)
+
+
+def _session(args, robot, state, behaviour, tours, sources, thresholds, extractor, web=None) -> int:
     from agent.loop import Agent, AgentConfig, Visit
     from agent.report import print_decisions, print_outcomes, print_perception, print_table
     from dialogue import SessionEnded, TerminalChannel, make_policy
     from normbot.errors import PerceptionError, RobotConnectionError, SessionInterrupted
-    from perception import make_extractor
-
     kb = state.load_kb(args.rule)
-    extractor = make_extractor(args.extractor, features=args.features, weights=args.weights, device=args.device)
+    extractor.start()
     model = state.load_model(extractor.name, seed=args.seed)
     if args.robot == "pepper":
         from agent.robots.pepper_channel import PepperChannel
