@@ -112,6 +112,10 @@ class Agent:
         # the locations a previous run finished, and the one it stopped in once its label was
         # confirmed and its clip learned
         self.done, self._in_progress = state.progress() if state else ([], None)
+        self.places = state.places_done if state else 0  # every place finished with this state folder
+        # the ids of the tour under way: session.json keeps only those (None: every id), so it
+        # does not grow with the places of earlier tours, nor with a live session's (set())
+        self.tour: set[str] | None = None
         self._current: str | None = None
         self._report: VisitReport | None = None  # the location under way (its belief sets the voice)
         if hasattr(channel, "set_voice"):  # a robot's channel: its own words follow the speech norms
@@ -178,6 +182,7 @@ class Agent:
         for o in report.outcomes:
             ev.emit("executed" if o.executed else "blocked", id=visit.id, **o.to_dict())
         self.done.append(visit.id)
+        self.places += 1
         self._in_progress = None
         self._save()
         if self.on_report:
@@ -266,7 +271,9 @@ class Agent:
         if self.model is not None and self.model.is_fitted and self.model.n_locations_ != self._model_saved:
             self.model.save(self.state.model)
             self._model_saved = self.model.n_locations_
-        self.state.mark_done(self.done, self._in_progress)
+        if self.tour is not None:
+            self.done = [d for d in self.done if d in self.tour]
+        self.state.mark_done(self.done, self._in_progress, places=self.places)
 
     def run(self, visits: Sequence[Visit]) -> list[VisitReport]:
         """Visit each location not already done; save whatever was learned however it stops."""

@@ -3,7 +3,7 @@
     STATE_DIR/kb.yaml            the norm knowledge base (a snapshot, saved after every location)
     STATE_DIR/kb.yaml.<id>.log   every answer (its evidence log), each fsynced before the robot goes on
     STATE_DIR/model.npz          the CBCL-PR scene model, arrays + a JSON header (after every location)
-    STATE_DIR/session.json       which locations are done (a restarted session resumes after them)
+    STATE_DIR/session.json       which places of the tour are done (a restarted session resumes after them), how many in all
     STATE_DIR/events.jsonl       one JSON event per line, flushed as it happens
     STATE_DIR/transcript.jsonl   every dialogue turn (see dialogue.transcript)
     STATE_DIR/session.lock       who holds the folder: {pid, host, started} (while a session runs)
@@ -118,6 +118,7 @@ class StateDir:
 
     def __init__(self, path: str | os.PathLike[str], *, lock: bool = True) -> None:
         self.path = Path(path)
+        self.places_done = 0  # places finished with this folder in all (session.json, read by `progress`)
         if self.path.exists() and not self.path.is_dir():
             raise NormbotError(f"{self.path}: is a file; --state needs a folder")
         self._created = not self.path.exists()
@@ -266,6 +267,10 @@ class StateDir:
             done, in_progress = data["done"], data.get("in_progress")
             if not isinstance(done, list) or not all(isinstance(x, str) for x in done):
                 raise ValueError("'done' must be a list of location ids")
+            places = data.get("places", len(done))
+            if isinstance(places, bool) or not isinstance(places, int) or places < 0:
+                raise ValueError("'places' must be a count of places")
+            self.places_done = places
             if in_progress is not None and not (isinstance(in_progress, dict) and all(
                     isinstance(in_progress.get(k), str) for k in ("id", "label"))):
                 raise ValueError("'in_progress' must be null or {id, label, log}")
@@ -277,11 +282,14 @@ class StateDir:
         except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:
             raise NormbotError(f"{self.session}: unreadable session progress ({exc}); delete it to start over") from exc
 
-    def mark_done(self, done: list[str], in_progress: dict[str, Any] | None = None) -> None:
-        """Record the finished locations, and the one under way (its id, confirmed label, and where
-        the KB's evidence log stood then)."""
+    def mark_done(self, done: list[str], in_progress: dict[str, Any] | None = None, *,
+                  places: int | None = None) -> None:
+        """Record the finished locations (of the tour under way), how many places this folder has
+        seen in all, and the one under way (its id, confirmed label, and where the KB's evidence
+        log stood then)."""
         with atomic_write(self.session) as fh:
-            json.dump({"schema_version": 1, "done": done, "in_progress": in_progress}, fh, indent=1)
+            json.dump({"schema_version": 1, "done": done, "places": len(done) if places is None else places,
+                       "in_progress": in_progress}, fh, indent=1)
 
 
 def _now() -> str:

@@ -94,6 +94,7 @@ class Session:
         self.kb = self.state.load_kb("adaptive")
         self.model = self.state.load_model(EXTRACTOR)
         self.done, _ = self.state.progress()
+        self.places = self.state.places_done
         self.transcript = Transcript(self.state.transcript)
         self.events = EventLog(self.state.events)
         self.startup_s = time.perf_counter() - t0
@@ -120,7 +121,7 @@ class Session:
         t["decide"] = time.perf_counter()
         decide(self.kb, {context: 1.0})
         self.events.emit("decided", id=f"{i:06d}")
-        self.done.append(f"{i:06d}-{context}")
+        self.places += 1  # a live wander: session.json keeps the count, not the places (as `normbot run`)
         t["end"] = time.perf_counter()
         return {"perceive": t["ask"] - t["perceive"], "ask": t["decide"] - t["ask"], "decide": t["end"] - t["decide"]}
 
@@ -131,7 +132,7 @@ class Session:
         t1 = time.perf_counter()
         self.model.save(self.state.model)
         t2 = time.perf_counter()
-        self.state.mark_done(self.done)
+        self.state.mark_done([], places=self.places)
         return {"save kb": t1 - t0, "save model": t2 - t1, "save progress": time.perf_counter() - t2}
 
     def close(self) -> None:

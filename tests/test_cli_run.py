@@ -89,3 +89,31 @@ def test_a_lost_robot_connection_saves_and_exits_3(tmp_path, monkeypatch, capsys
     assert json.loads((state / "session.json").read_text())["done"] == ["01-a_kitchen"]
     events = [json.loads(line) for line in (state / "events.jsonl").read_text().splitlines()]
     assert events[-1]["event"] == "stopped" and events[-1]["done"] == 1
+
+
+def test_session_progress_keeps_this_tours_places_and_a_live_sessions_count_only(tmp_path):
+    """session.json does not grow with history: a tour's run keeps that tour's places done (not an
+    earlier tour's), a live session (places numbered loc-1, loc-2, ...) only how many there were."""
+    import json
+
+    from agent.loop import Agent
+    from agent.state import StateDir
+    from dialogue import ScriptedChannel, make_policy
+    from knowledge import NormKB
+
+    with StateDir(tmp_path / "s") as state:
+        state.mark_done(["old-1", "old-2"], places=40)
+    with StateDir(tmp_path / "s") as state:
+        agent = Agent(None, ScriptedChannel([]), NormKB(), make_policy("random"), state=state)
+        assert agent.places == 40 and agent.done == ["old-1", "old-2"]
+        agent.tour = {"new-1", "new-2"}
+        agent.done.append("new-1")
+        agent.places += 1
+        agent.stop()
+    data = json.loads((tmp_path / "s" / "session.json").read_text())
+    assert data["done"] == ["new-1"] and data["places"] == 41
+    with StateDir(tmp_path / "s") as state:
+        agent = Agent(None, ScriptedChannel([]), NormKB(), make_policy("random"), state=state)
+        agent.tour = set()  # live: numbered from the count
+        agent.stop()
+    assert json.loads((tmp_path / "s" / "session.json").read_text())["done"] == []

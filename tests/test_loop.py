@@ -90,7 +90,7 @@ def test_a_stopped_session_saves_and_resumes(tmp_path):
     assert [r.id for r in reports] == ["room-1", "room-2"]  # room-0 is not visited twice
     assert len(reports[0].questions) == 2  # room-1 had used 1 of its 3 questions before the stop
     assert json.loads(state.session.read_text()) == {"schema_version": 1, "done": ["room-0", "room-1", "room-2"],
-                                                     "in_progress": None}
+                                                     "places": 3, "in_progress": None}
     kb = NormKB.load(state.kb)
     assert len(kb) == 3 + 1 + 2 + 3 and channel.remaining == 0
     office = [(e.action, e.location) for e in kb.evidence if e.context == "office"]

@@ -94,6 +94,7 @@ def _run(args: argparse.Namespace) -> int:
 
                 print_table(NormKB.load(peek.kb), sys.stdout)  # read only: a peek writes nothing
                 return 0
+        args.tour_ids = {vid for vid, _ in tours}  # the whole tour, done places included (session.json)
         tours = [t for t in tours if t[0] not in done]  # resume: the places done are not revisited
         sources = {vid: _sim_source(where, args.fps) for vid, where in tours}
     extractor = _Loading(args)  # checked now; loaded on a thread once the session's files are read
@@ -185,9 +186,11 @@ def _session(args, robot, state, behaviour, tours, sources, thresholds, extracto
                   config=config, state=state, **hooks)
     stops = ("Ctrl-C stops" if tours is not None else "Ctrl-C or an empty answer stops" if args.robot == "sim"
              else "Ctrl-C or q stops")
-    print(f"normbot: session in {state.path} ({_plural(len(agent.done), 'location')} done before); "
+    # session.json keeps this tour's places done (a live tour's are numbered, not listed): it does not grow
+    agent.tour = set(args.tour_ids) if tours is not None else set()
+    print(f"normbot: session in {state.path} ({_plural(agent.places, 'location')} done before); "
           f"{stops}; everything is saved.")
-    n = len(agent.done)
+    n = agent.places
     lost: RobotConnectionError | None = None
     interrupted = False
     try:
