@@ -166,9 +166,7 @@ class NormKB:
                         raise KnowledgeBaseError(f"evidence id {ev.id!r} already holds a different record; "
                                                  "ids must be unique")
                     return False
-            apply = self.view.prepare(ev)  # the rule first: a record it refuses changes nothing
-            self.log.add(ev)  # on disk (a durable log) before anything changes
-            self._commit(ev, apply)
+            self._accept(ev)
         return True
 
     def take_in(self, records: Iterable[Evidence]) -> int:
@@ -179,13 +177,15 @@ class NormKB:
             if self.log.holds(ev.id) or ev.id in self.view.packs:
                 continue
             self._check_evidence(ev)
-            apply = self.view.prepare(ev)
-            self.log.add(ev, logged=True)
-            self._commit(ev, apply)
+            self._accept(ev, logged=True)
             added += 1
         return added
 
-    def _commit(self, ev: Evidence, apply: Any) -> None:
+    def _accept(self, ev: Evidence, *, logged: bool = False) -> None:
+        """Take a checked, new record: the rule first (a record it refuses changes nothing), then
+        the log (on disk, for a durable log, before anything changes), then the view."""
+        apply = self.view.prepare(ev)
+        self.log.add(ev, logged=logged)
         self.add_context(ev.context)
         apply()
         if ev.answer is not None or ev.given is not None:

@@ -115,12 +115,11 @@ def _take_in(kb: "NormKB", path: Path) -> int:
     """Merge into `kb` what another writer saved to `path` since `kb` last saw it: on the same
     log, its vocabulary (its records come from the log); on another log, all of it (`absorb`)."""
     try:
-        data = read_yaml(path, "knowledge base", KnowledgeBaseError)
-        log = data.get("log") if isinstance(data, dict) else None
-        if bound_to(kb, path) and isinstance(log, dict) and log.get("file") == kb.log.file.name:  # type: ignore[union-attr]
-            kb.take_vocabulary(kb_from_dict(data, path, type(kb)))
+        theirs = _from_data(read_yaml(path, "knowledge base", KnowledgeBaseError), path, type(kb))
+        if bound_to(kb, path) and theirs.log.file == kb.log.file:
+            kb.take_vocabulary(theirs)
             return 0
-        return kb.absorb(load_kb(path, type(kb)))
+        return kb.absorb(theirs)
     except KnowledgeBaseError as exc:
         raise KnowledgeBaseError(f"{path}: changed on disk since it was loaded, and cannot be merged ({exc}); "
                                  "not saved, so nothing there was overwritten: stop the other writer, "
@@ -140,7 +139,13 @@ def load_kb(path: str | Path, cls: "type[NormKB]") -> "NormKB":
     snapshot, then the records its log holds past the snapshot's mark."""
     path = Path(path)
     before = _stamp(path)
-    data = read_yaml(path, "knowledge base", KnowledgeBaseError)
+    kb = _from_data(read_yaml(path, "knowledge base", KnowledgeBaseError), path, cls)
+    kb.disk[os.path.abspath(path)] = before  # as read (a change meanwhile is merged at save)
+    return kb
+
+
+def _from_data(data: object, path: Path, cls: "type[NormKB]") -> "NormKB":
+    """The KB a file's YAML data gives: schema 1 (legacy.py) or the snapshot and its log's tail."""
     if isinstance(data, dict) and data.get("schema_version") == 1:
         from .legacy import load_v1
 
@@ -151,7 +156,6 @@ def load_kb(path: str | Path, cls: "type[NormKB]") -> "NormKB":
             kb.take_in(kb.log.read_new())
         except KnowledgeBaseError as exc:
             raise KnowledgeBaseError(f"{path}: {exc}") from exc
-    kb.disk[os.path.abspath(path)] = before  # as read (a change meanwhile is merged at save)
     return kb
 
 

@@ -13,8 +13,7 @@ number of answers:
 - every primary norm's interval.
 
 So one more answer touches one pair, and the snapshot (store.py) stores the view as it is: a
-load reads no history. `rebuild` recomputes it all from the records (merge, `with_rule`,
-`verify`).
+load reads no history; `verify` (operations.py) rebuilds one from the log to compare.
 """
 
 from __future__ import annotations
@@ -116,10 +115,6 @@ class NormView:
         """A pack entry read back from a snapshot (its counts are the tally's to add)."""
         self.tally.add(ev)
         self._pack(ev)
-
-    def add(self, ev: Evidence) -> None:
-        """Count one (checked, new) record and update its pair's norms."""
-        self.prepare(ev)()
 
     def _update(self, pair: PairKey) -> None:
         for op in PRIMARY:
@@ -242,32 +237,6 @@ class NormView:
                                         known.contradicted if known is not None else 0.0, tally.fixed[s],
                                         known is not None and known.estimated)
         return out
-
-    # -- from scratch -------------------------------------------------------------------------------
-    def rebuild(self, records: Iterable[Evidence], held: rel.Estimates | None = None) -> None:
-        """Recompute everything from the records, in order; a refitting rule fits its estimates
-        from the prior, or weighs the answers with `held` (what `verify` checks against)."""
-        self.tally, self.norms, self.folds, self.held = Tally(), {}, {}, None
-        self._reported, self._implied, self.packs, self._pack_pairs = None, {}, {}, {}
-        refits = self.rule.refits
-        for ev in records:
-            pair = (ev.context, ev.action)
-            folds = self.folds.setdefault(pair, {})
-            for name in _folds_of(ev, refits):
-                changes = updates(self.rule, ev, folds.get(name, {}).get)
-                if changes:
-                    folds.setdefault(name, {}).update(changes)
-            self.tally.add(ev)
-            if ev.given is not None:
-                self._pack(ev)
-        self.folds = {p: f for p, f in self.folds.items() if f}
-        if refits:
-            self.held = held if held is not None else self.rule.estimate(self.tally)
-            self.fitted = held is None
-            self.norms = self.rule.refit(self.tally, self.held)
-        else:
-            for pair in {k[:2] for k in self.tally.votes} | {k[:2] for k in self.tally.given}:
-                self._update(pair)
 
     def check(self) -> list[str]:
         """Where a stored norm is not what the view's own counts and folds give (a snapshot edited
