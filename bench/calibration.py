@@ -13,7 +13,8 @@ Features come from `--cache-dir` (eval scenes' feature cache, filled by the firs
 rerun extracts nothing; the forgetting check is skipped (it does not depend on the threshold).
 
 Run: python bench/calibration.py --cache-dir CACHE [--photos 3 5] [--seeds 0 1 2 3 4]
-     [--datasets places365_rooms scene15_indoor] [--max-photos 5] [--param name=value ...]
+     [--datasets places365_rooms scene15_indoor] [--max-photos 5 [--look-ceiling] [--learn-photos N]]
+     [--param name=value ...]
 """
 
 from __future__ import annotations
@@ -52,6 +53,9 @@ def main() -> int:
     ap.add_argument("--max-photos", type=int, default=None, help="a second look, up to this many photos")
     ap.add_argument("--look-margin", type=float, default=None)
     ap.add_argument("--look-gap", type=float, default=None)
+    ap.add_argument("--look-ceiling", action="store_true",
+                    help="instead of the second look, look again exactly while the answer is wrong (the ceiling)")
+    ap.add_argument("--learn-photos", type=int, default=0, help="photos more of a place named new, before learning it")
     ap.add_argument("--param", nargs="*", default=[], metavar="NAME=VALUE", help="CBCLPR parameters")
     ap.add_argument("--json", default=None, help="also write every run's figures here")
     args = ap.parse_args()
@@ -63,7 +67,9 @@ def main() -> int:
     extractor = make_extractor()
     cache = FeatureCache(extractor, args.cache_dir)
     print(f"extractor {extractor.name} ({extractor.runtime}); params {params or 'defaults'}; tours {args.tours}"
-          + (f"; second look up to {args.max_photos} photos" if args.max_photos else ""))
+          + (f"; {'look ceiling' if args.look_ceiling else 'second look'} up to {args.max_photos} photos"
+             if args.max_photos else "")
+          + (f"; learning look {args.learn_photos}" if args.learn_photos else ""))
     rows, gaps = [], {}
     for ds in args.datasets:
         for photos in args.photos:
@@ -71,6 +77,7 @@ def main() -> int:
                 t0 = time.perf_counter()
                 cfg = EvalConfig(data_dir=str(SCENES / ds), tours=args.tours, seed=seed, photos=photos,
                                  max_photos=args.max_photos, look_margin=args.look_margin, look_gap=args.look_gap,
+                                 look_ceiling=args.look_ceiling, learn_photos=args.learn_photos,
                                  model_params=dict(params), forgetting_check=False)
                 r = evaluate_scenes(cfg, cache=cache, progress=no_progress)
                 oracle = r["open_set_diagnostics"]["oracle_balanced"]

@@ -45,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from scene_features import CROPS, FLIPPED_CROPS, photo_features  # noqa: E402
 
-from perception.evaluate import open_set_diagnostics  # noqa: E402
+from perception.diagnostics import open_set_diagnostics  # noqa: E402
 from perception.extractors import FEATURES, feature_space  # noqa: E402
 from perception.normalize import l2_normalize, shipped_stats, transform_for  # noqa: E402
 

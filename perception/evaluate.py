@@ -15,6 +15,12 @@ most any D can give to known-category accuracy with this labeller), the AUC of f
 against revisit distances, and the single D that would have balanced new- and known-category
 accuracy had it been chosen with the test's own labels (an oracle: a diagnostic, not a result).
 
+Looking at more photos (`max_photos`): the second look (`SecondLook`) takes one more of a
+place's photos while the evidence is unsure, before the answer; the learning look
+(`learn_photos`) sweeps more of a place once it is named new, before it is learned; the look
+ceiling (`look_ceiling`, perception/diagnostics.py) looks again exactly while the answer is
+wrong, knowing the truth, the most any look policy could give. `mean_photos` counts them all.
+
 Features of identical frames (same photo, same crop box) are computed once per run and reused:
 the pixels, so the features, are the same. `timing_s.extract` is the median over the clips whose
 frames were all computed afresh (always at least the first one), so it is a real clip's cost.
@@ -29,13 +35,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 
 from normbot.errors import PerceptionError
 
 from .cbclpr import CBCLPR, UNKNOWN
+from .diagnostics import ceiling_look, open_set_diagnostics
 from .extractors import DEFAULT_EXTRACTOR, DEFAULT_FEATURES  # light: torch is imported when one is built
 from .rehearsal import softmax, train_softmax
 from .sources import PanSource, list_images, read_image
@@ -59,6 +66,8 @@ class EvalConfig:
     max_photos: int | None = None  # a second look at up to this many photos when unsure (SecondLook)
     look_margin: float | None = None  # SecondLook's margin and gap (None: its defaults)
     look_gap: float | None = None
+    look_ceiling: bool = False  # diagnostic: look again while the answer is wrong, knowing the truth
+    learn_photos: int = 0  # photos more of a place once it is named new, before it is learned
     device: str = "cpu"
     model_params: dict[str, Any] = field(default_factory=dict)
     cache_dir: str | None = None  # frames' features kept on disk for the next run (FeatureCache)
@@ -200,14 +209,16 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
     most = cfg.photos if cfg.max_photos is None else cfg.max_photos
     if most < cfg.photos:
         raise PerceptionError(f"--max-photos {most} is below --photos {cfg.photos}")
+    if cfg.learn_photos < 0:
+        raise PerceptionError(f"learn_photos must be >= 0, got {cfg.learn_photos}")
     look = None
-    if cfg.max_photos is not None:
+    if cfg.max_photos is not None and not cfg.look_ceiling:
         from .looking import SecondLook
 
         defaults = SecondLook()
         look = SecondLook(margin=defaults.margin if cfg.look_margin is None else cfg.look_margin,
                           gap=defaults.gap if cfg.look_gap is None else cfg.look_gap)
-    need = cfg.visits * most + HELDOUT_PER_CATEGORY
+    need = cfg.visits * most + HELDOUT_PER_CATEGORY  # a place has `most` photos, looked at or not
     short = [c for c, imgs in cats.items() if len(imgs) < need]
     if short:
         raise PerceptionError(
@@ -255,17 +266,23 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
                 t0 = time.perf_counter()
                 ev = model.evidence(X)
                 shown = cfg.photos
+                truth = label if label in seen else UNKNOWN
                 while look is not None and shown < most and look.unsure(ev):  # a second look: one more photo
-                    more, _ = cache.clip(PanSource([photos[shown]], duration_s=PanSource([]).duration_s / cfg.photos))
-                    X, shown = np.vstack([X, more]), shown + 1
+                    X, shown = _one_more(cache, X, photos, shown, cfg.photos)
                     ev = model.evidence(X)
-                looked.append(shown)
+                if cfg.look_ceiling:
+                    X, shown, ev = ceiling_look(model, X, shown, ev, truth, most,
+                                                lambda X, n: _one_more(cache, X, photos, n, cfg.photos))
                 pred = ev.prediction
                 t_pred = time.perf_counter() - t0
                 if model.is_fitted:
                     nearest, distance = model.nearest(X)
                     trials.append((label in seen, distance, nearest == label, tour))
-                (known_hits if label in seen else new_hits).append(pred == (label if label in seen else UNKNOWN))
+                if label not in seen:  # told it is new: a learning look, more views before it is learned
+                    for _ in range(min(cfg.learn_photos, most - shown)):
+                        X, shown = _one_more(cache, X, photos, shown, cfg.photos)
+                looked.append(shown)
+                (known_hits if label in seen else new_hits).append(pred == truth)
                 model.learn_many(X, label)
                 seen.add(label)
                 tour_X.append(X)
@@ -303,6 +320,8 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         "photos": cfg.photos,
         "max_photos": most,
         "mean_photos": float(np.mean(looked)) if looked else float(cfg.photos),
+        "look_ceiling": cfg.look_ceiling,
+        "learn_photos": cfg.learn_photos,
         "min_new_known": min(mean(new_hits) or 0.0, mean(known_hits) or 0.0),
         "seed": cfg.seed,
         "frames_per_location": PanSource([]).n_frames,
@@ -312,57 +331,11 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
     }
 
 
-def open_set_diagnostics(trials: Sequence[tuple[Any, ...]]) -> dict[str, Any]:
-    """Threshold-free figures of (revisit, nearest-prototype distance, nearest class right[, tour])
-    trials.
-
-    `nearest_location_accuracy`: revisits whose nearest prototype has the right class (with
-    D = infinity; no threshold can do better with the nearest-prototype labeller).
-    `distance_auc`: P(first-visit distance > revisit distance), ties counted half.
-    `oracle_balanced`: the D (over the observed distances) maximising min(new, known) accuracy,
-    chosen with the labels of these very trials, and the accuracies it gives.
-    `oracle_other_tours`: the same D chosen on the other half of the tours (even / odd) and
-    applied to this half, both halves pooled: what the best single threshold gives on tours it
-    was not chosen on (the in-sample oracle's optimism is the difference).
-    """
-    rev = np.array([t[0] for t in trials], dtype=bool)
-    d = np.array([t[1] for t in trials], dtype=np.float64)
-    ok = np.array([t[2] for t in trials], dtype=bool)
-    half = np.array([t[3] % 2 if len(t) > 3 else 0 for t in trials], dtype=int)
-    out: dict[str, Any] = {"trials": len(trials), "nearest_location_accuracy": None, "distance_auc": None,
-                           "oracle_balanced": None, "oracle_other_tours": None}
-    if rev.any():
-        out["nearest_location_accuracy"] = float(ok[rev].mean())
-    if rev.any() and (~rev).any():
-        a, b = d[~rev], d[rev]
-        out["distance_auc"] = float(((a[:, None] > b[None]).sum() + 0.5 * (a[:, None] == b[None]).sum()) / (len(a) * len(b)))
-        D, new, known = _balanced(d, rev, ok)
-        out["oracle_balanced"] = {"D": D, "new_category_accuracy": new, "known_category_accuracy": known}
-        hits_new, hits_known = [], []
-        for h in (0, 1):
-            train, test = half != h, half == h
-            if not (rev[train].any() and (~rev[train]).any()):
-                break
-            D = _balanced(d[train], rev[train], ok[train])[0]
-            hits_new += list(d[test & ~rev] >= D)
-            hits_known += list((d[test & rev] < D) & ok[test & rev])
-        else:
-            if hits_new and hits_known:
-                out["oracle_other_tours"] = {"new_category_accuracy": float(np.mean(hits_new)),
-                                             "known_category_accuracy": float(np.mean(hits_known))}
-    return out
-
-
-def _balanced(d: np.ndarray, rev: np.ndarray, ok: np.ndarray) -> tuple[float, float, float]:
-    """(D, new, known accuracy) of the D over the observed distances maximising min(new, known)."""
-    best = None
-    for D in np.unique(np.concatenate([d, d + 1e-9])):  # a trial is unknown when d >= D
-        new = float((d[~rev] >= D).mean())
-        known = float(((d[rev] < D) & ok[rev]).mean())
-        if best is None or min(new, known) > min(best[1], best[2]):
-            best = (float(D), new, known)
-    assert best is not None
-    return best
+def _one_more(cache: FeatureCache, X: np.ndarray, photos: list[Path], shown: int, first: int) -> tuple[np.ndarray, int]:
+    """The clip X of a place's first `shown` photos with the next one added (a pan over it as long
+    as each of the `first` photos had), and the photos now shown."""
+    more, _ = cache.clip(PanSource([photos[shown]], duration_s=PanSource([]).duration_s / first))
+    return np.vstack([X, more]), shown + 1
 
 
 def _heldout(model: CBCLPR, cache: FeatureCache, heldout: list[tuple[str, Path]], classifier: str | None = None) -> list[bool]:

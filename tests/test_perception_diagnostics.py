@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from perception.evaluate import open_set_diagnostics
+from perception.diagnostics import open_set_diagnostics
 
 
 def test_diagnostics_hand_example() -> None:

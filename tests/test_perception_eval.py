@@ -87,6 +87,20 @@ def test_eval_scenes_passes_model_options(monkeypatch, tmp_path, capsys) -> None
     assert configs[0].model_params == {"calibration": "median"}
 
 
+def test_eval_scenes_passes_the_look_diagnostics(monkeypatch, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """--look-ceiling and --learn-photos reach the evaluation, and need --max-photos (more photos)."""
+    import perception.evaluate as ev
+
+    configs = []
+    monkeypatch.setattr(ev, "evaluate_scenes", lambda cfg: configs.append(cfg) or {})
+    run([str(tmp_path), "--max-photos", "5", "--look-ceiling", "--learn-photos", "1"])
+    assert (configs[0].max_photos, configs[0].look_ceiling, configs[0].learn_photos) == (5, True, 1)
+    for extra in (["--look-ceiling"], ["--learn-photos", "2"]):
+        with pytest.raises(NormbotError, match="--max-photos"):
+            run([str(tmp_path), *extra])
+    assert len(configs) == 1  # refused before anything ran
+
+
 def test_cli_defaults_are_the_perception_defaults() -> None:
     """The CLI's literal defaults (kept literal so that `normbot --help` imports no numpy) are
     the package's: the default extractor, features and calibration."""

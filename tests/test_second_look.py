@@ -15,6 +15,7 @@ from agent.robots.sim import SimRobot
 from agent.state import StateDir
 from dialogue import ScriptedChannel, make_policy
 from knowledge import NormKB
+from normbot.errors import PerceptionError
 from perception.looking import UNKNOWN, ClipEvidence, SecondLook
 from perception.sources import Frame
 
@@ -120,31 +121,96 @@ def test_the_robot_turns_for_a_second_look_only_where_it_may_walk(tmp_path, walk
     assert [e["turned"] for e in events if e["event"] == "looked_again"] == [turns]
 
 
-def test_eval_scenes_reports_photos_looked_at(tmp_path) -> None:
-    """On generated photos: with --max-photos the mean number of photos looked at lies between
-    the start and the limit, and without it every place gives exactly its photos."""
+def _generated_photos(root):
+    """Six categories of 15 striped photos each (2 visits x 5 photos + 5 held out)."""
     cv2 = pytest.importorskip("cv2")
-    from perception.evaluate import EvalConfig, evaluate_scenes
-    from perception.extractors import make_extractor
-
-    data = tmp_path / "data"
     rng = np.random.default_rng(0)
     yy, xx = np.mgrid[0:120, 0:160]
     for k, name in enumerate(["bathroom", "bedroom", "kitchen", "office", "corridor", "library"]):
-        (data / name).mkdir(parents=True)
+        (root / name).mkdir(parents=True)
         tint = np.array((40 * k % 255, 120, 200 - 30 * k), np.float64)
         stripes = (np.sin(2 * np.pi * (xx + yy * (k % 2)) / (8 + 6 * k)) > 0)[..., None]
-        for i in range(15):  # 2 visits x 5 photos + 5 held out
+        for i in range(15):
             image = (np.where(stripes, tint, 255 - tint) + rng.normal(0, 8, (120, 160, 3))).clip(0, 255)
-            cv2.imwrite(str(data / name / f"{i}.png"), image.astype(np.uint8))
-    ext = make_extractor("efficientnet_lite0", features="pooled")
+            cv2.imwrite(str(root / name / f"{i}.png"), image.astype(np.uint8))
+    return root
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    from perception.extractors import make_extractor
+
+    data = _generated_photos(tmp_path_factory.mktemp("photos"))
     base = dict(data_dir=str(data), tours=1, seed=0, photos=3, categories=5, forgetting_check=False,
                 extractor="efficientnet_lite0", features="pooled")
+    return base, make_extractor("efficientnet_lite0", features="pooled")
+
+
+def test_eval_scenes_reports_photos_looked_at(generated) -> None:
+    """On generated photos: with --max-photos the mean number of photos looked at lies between
+    the start and the limit, and without it every place gives exactly its photos."""
+    from perception.evaluate import EvalConfig, evaluate_scenes
+
+    base, ext = generated
     fixed = evaluate_scenes(EvalConfig(**base), extractor=ext)
     assert fixed["mean_photos"] == 3.0
     looked = evaluate_scenes(EvalConfig(**base, max_photos=5, look_margin=10.0), extractor=ext)
     assert looked["max_photos"] == 5
     assert 3.0 < looked["mean_photos"] <= 5.0  # margin 10: every clip after the first is unsure
+
+
+def test_a_learning_look_sweeps_more_of_each_new_place_only(generated) -> None:
+    """--learn-photos 2: the 5 first visits of a tour (5 categories x 2 visits) are learned from 5
+    photos, the 5 revisits from their 3, so 4.0 photos a place; the answers come before it."""
+    from perception.evaluate import EvalConfig, evaluate_scenes
+
+    base, ext = generated
+    r = evaluate_scenes(EvalConfig(**base, max_photos=5, learn_photos=2), extractor=ext)
+    assert r["mean_photos"] == 4.0 and r["learn_photos"] == 2
+    capped = evaluate_scenes(EvalConfig(**base, max_photos=4, learn_photos=2), extractor=ext)
+    assert capped["mean_photos"] == 3.5  # no more photos than a place has
+    with pytest.raises(PerceptionError, match="learn_photos"):
+        evaluate_scenes(EvalConfig(**base, max_photos=5, learn_photos=-1), extractor=ext)
+
+
+def test_the_look_ceiling_looks_only_where_the_answer_is_wrong(generated) -> None:
+    """The ceiling looks again only while the answer is wrong and keeps the first look when no
+    number of photos answers right: with D tiny every answer is 'new', so first visits are right
+    at once and revisits wrong at any count; no photo more is counted and known accuracy is 0."""
+    from perception.evaluate import EvalConfig, evaluate_scenes
+
+    base, ext = generated
+    r = evaluate_scenes(EvalConfig(**base, max_photos=5, look_ceiling=True,
+                                   model_params={"distance_threshold": 1e-6}), extractor=ext)
+    assert r["look_ceiling"] and r["mean_photos"] == 3.0
+    assert r["new_category_accuracy"] == 1.0 and r["known_category_accuracy"] == 0.0
+    ceiling = evaluate_scenes(EvalConfig(**base, max_photos=5, look_ceiling=True), extractor=ext)
+    assert ceiling["mean_photos"] == 3.0 and ceiling["min_new_known"] == 1.0  # right at 3: no look
+
+
+class _CountingModel:
+    """Says `truth` once a clip has `right_at` rows, 'kitchen' before."""
+
+    def __init__(self, right_at: int) -> None:
+        self.right_at = right_at
+
+    def evidence(self, X):
+        from perception.looking import ClipEvidence
+
+        return ClipEvidence("unknown" if len(X) >= self.right_at else "kitchen", 1.0, 1.0, 2.0, {})
+
+
+@pytest.mark.parametrize("right_at, expected", [(3, 3), (4, 4), (5, 5), (6, 3)])
+def test_ceiling_look_stops_at_the_first_right_answer_or_keeps_the_first_look(right_at, expected) -> None:
+    """One row per photo: right at 4 photos -> 4 photos; never right up to 5 -> the first look's 3."""
+    from perception.diagnostics import ceiling_look
+
+    model = _CountingModel(right_at)
+    X = np.zeros((3, 2))
+    X_out, shown, ev = ceiling_look(model, X, 3, model.evidence(X), "unknown", 5,
+                                    lambda X, n: (np.vstack([X, np.zeros((1, 2))]), n + 1))
+    assert shown == expected and len(X_out) == expected
+    assert (ev.prediction == "unknown") == (right_at <= 5)
 
 
 def test_the_terminal_says_when_the_robot_looked_again(tmp_path) -> None:

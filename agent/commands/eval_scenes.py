@@ -47,6 +47,13 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
                    help="unsure when |distance - D| < F x D (default: perception.looking.SecondLook's)")
     p.add_argument("--look-gap", type=float, default=None, metavar="F",
                    help="unsure when the runner-up category is within F x D of the nearest (default: SecondLook's)")
+    p.add_argument("--look-ceiling", action="store_true",
+                   help="a diagnostic, not a policy: instead of the second look, look again (up to --max-photos) "
+                        "exactly while the answer is wrong, knowing the truth; the most any look policy could give "
+                        "at its mean_photos")
+    p.add_argument("--learn-photos", type=int, default=0, metavar="N",
+                   help="a learning look: once a place is named new, N more of its photos (up to --max-photos) "
+                        "are swept before it is learned; counted in mean_photos")
     p.add_argument("--device", default="cpu", help="torch device for the extractor (cpu or cuda)")
     p.add_argument("--distance-threshold", type=float, default=None, metavar="D",
                    help="unknown-scene threshold D; None: calibrated online, see docs/perception.md")
@@ -96,8 +103,12 @@ def run_scenes(args: argparse.Namespace) -> int:
     cfg = EvalConfig(
         data_dir=args.data_dir, extractor=args.extractor, features=args.features, weights=args.weights, tours=args.tours,
         seed=args.seed, categories=args.categories, visits=args.visits, photos=args.photos,
-        max_photos=args.max_photos, look_margin=args.look_margin, look_gap=args.look_gap, device=args.device, model_params=params, cache_dir=args.cache_dir,
+        max_photos=args.max_photos, look_margin=args.look_margin, look_gap=args.look_gap,
+        look_ceiling=args.look_ceiling, learn_photos=args.learn_photos,
+        device=args.device, model_params=params, cache_dir=args.cache_dir,
     )
+    if (args.look_ceiling or args.learn_photos) and args.max_photos is None:
+        raise NormbotError("--look-ceiling and --learn-photos look at more photos: give --max-photos M too")
     result = evaluate_scenes(cfg)
     text = json.dumps(result, indent=2, allow_nan=False)
     print(text)
