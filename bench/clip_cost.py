@@ -42,6 +42,7 @@ from machine import describe  # noqa: E402
 
 from perception.cbclpr import CBCLPR  # noqa: E402
 from perception.sources import PanSource, list_images  # noqa: E402
+from perception.spaces import frame_batches  # noqa: E402
 
 SCENES = ROOT.parent / "shared" / "data" / "scenes"
 
@@ -83,8 +84,8 @@ class ChannelsLast:
         b = self.base
         out = []
         with torch.inference_mode():
-            for i in range(0, len(frames), b.batch_size):
-                x = torch.from_numpy(np.stack([b._prepare(f) for f in frames[i : i + b.batch_size]]))
+            for batch in frame_batches(frames, b.input_size, b.name, b.batch_size):
+                x = torch.from_numpy(batch)
                 x = ((x.permute(0, 3, 1, 2).float() - b._mean) / b._std).contiguous(memory_format=torch.channels_last)
                 out.append(self.forward(x).float().numpy())
         return np.concatenate(out)

@@ -23,7 +23,7 @@ import numpy as np
 
 from normbot.errors import PerceptionError
 
-from .spaces import prepare_frame
+from .spaces import frame_batches, prepare_frame
 
 OPSET = 17
 
@@ -97,9 +97,8 @@ class OnnxExtractor:
         if len(frames) == 0:
             return np.zeros((0, self.dimension), dtype=np.float32)
         out = []
-        for i in range(0, len(frames), self.batch_size):
-            batch = np.stack([self._prepare(f) for f in frames[i : i + self.batch_size]]).astype(np.float32)
-            x = np.ascontiguousarray(((batch - self._mean) / self._std).transpose(0, 3, 1, 2))
+        for batch in frame_batches(frames, self.input_size, self.name, self.batch_size):
+            x = np.ascontiguousarray(((batch.astype(np.float32) - self._mean) / self._std).transpose(0, 3, 1, 2))
             out.append(self._session.run(None, {"x": x})[0])
         return np.concatenate(out).astype(np.float32, copy=False)
 

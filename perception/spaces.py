@@ -8,7 +8,7 @@ features (what earlier models were made with), `efficientnet_lite0_posterior`,
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 
@@ -51,3 +51,10 @@ def prepare_frame(image: Any, size: int, name: str) -> np.ndarray:
         shrinking = image.shape[0] > size or image.shape[1] > size
         image = cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA if shrinking else cv2.INTER_LINEAR)
     return image
+
+
+def frame_batches(frames: Sequence[Any], size: int, name: str, batch_size: int) -> Iterator[np.ndarray]:
+    """The frames checked and resized (`prepare_frame`), stacked `batch_size` at a time: uint8
+    batches [b, size, size, 3], what every runtime's `embed` feeds its network."""
+    for i in range(0, len(frames), batch_size):
+        yield np.stack([prepare_frame(f, size, name) for f in frames[i : i + batch_size]])

@@ -19,7 +19,7 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .onnx_runtime import cpu_threads
-from .spaces import INPUT_SIZE, feature_space, prepare_frame
+from .spaces import INPUT_SIZE, feature_space, frame_batches, prepare_frame
 
 log = logging.getLogger("normbot.perception")
 _threads_lock = threading.Lock()
@@ -120,8 +120,7 @@ class TorchExtractor:
             return np.zeros((0, self.dimension), dtype=np.float32)
         out = []
         with torch.inference_mode():
-            for i in range(0, len(frames), self.batch_size):
-                batch = np.stack([self._prepare(f) for f in frames[i : i + self.batch_size]])
+            for batch in frame_batches(frames, self.input_size, self.name, self.batch_size):
                 x = torch.from_numpy(batch).to(self.device).permute(0, 3, 1, 2).float()
                 x = (x - self._mean) / self._std
                 out.append(self._forward(x).float().cpu().numpy())
