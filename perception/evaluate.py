@@ -211,6 +211,8 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         raise PerceptionError(f"--max-photos {most} is below --photos {cfg.photos}")
     if cfg.learn_photos < 0:
         raise PerceptionError(f"learn_photos must be >= 0, got {cfg.learn_photos}")
+    if (cfg.look_ceiling or cfg.learn_photos) and cfg.max_photos is None:
+        raise PerceptionError("--look-ceiling and --learn-photos look at more photos: give --max-photos M too")
     look = None
     if cfg.max_photos is not None and not cfg.look_ceiling:
         from .looking import SecondLook

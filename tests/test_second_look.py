@@ -171,6 +171,9 @@ def test_a_learning_look_sweeps_more_of_each_new_place_only(generated) -> None:
     assert capped["mean_photos"] == 3.5  # no more photos than a place has
     with pytest.raises(PerceptionError, match="learn_photos"):
         evaluate_scenes(EvalConfig(**base, max_photos=5, learn_photos=-1), extractor=ext)
+    for extra in ({"learn_photos": 1}, {"look_ceiling": True}):  # no more photos to look at
+        with pytest.raises(PerceptionError, match="--max-photos"):
+            evaluate_scenes(EvalConfig(**base, **extra), extractor=ext)
 
 
 def test_the_look_ceiling_looks_only_where_the_answer_is_wrong(generated) -> None:
