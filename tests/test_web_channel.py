@@ -341,7 +341,7 @@ def test_the_page_ships_with_the_package() -> None:
     assert "dialogue.web.static" in setuptools["packages"]
     globs = setuptools["package-data"]["dialogue.web.static"]
     files = sorted(p.name for p in (root / "dialogue" / "web" / "static").iterdir())
-    assert files == ["app.js", "index.html", "style.css"]
+    assert files == ["app.js", "forbidden.html", "index.html", "style.css"]
     assert all(any(fnmatch.fnmatch(f, g) for g in globs) for f in files)
     assert all("==" in r for r in meta["project"]["optional-dependencies"]["web"])
 
@@ -415,7 +415,7 @@ def test_an_oversized_answer_is_refused_unread(web: WebParts) -> None:
 def test_a_websocket_is_refused_before_the_app() -> None:
     import asyncio
 
-    from dialogue.web.app import Guard
+    from dialogue.web.guard import Guard
 
     reached: list[dict[str, Any]] = []
     sent: list[dict[str, Any]] = []
@@ -436,7 +436,7 @@ def test_a_websocket_is_refused_before_the_app() -> None:
 
 def test_served_on_every_address_the_printed_one_is_on_the_default_route(monkeypatch: pytest.MonkeyPatch) -> None:
     """Debian resolves the host name to 127.0.1.1: the address a phone opens comes from the route."""
-    from dialogue.web import server
+    from dialogue.web import addresses as server
 
     monkeypatch.setattr(server, "address_towards", lambda peer: "192.168.1.5")
     monkeypatch.setattr(server.socket, "getaddrinfo", lambda *a, **k: [(2, 1, 6, "", ("127.0.1.1", 0))])

@@ -27,7 +27,7 @@ HALF = b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nX-a: "
 def serve(limits: Limits):  # type: ignore[no-untyped-def]
     web = open_web(ScriptedChannel(), port=0, keyboard=False, write=lambda text: None, start=False)
     from dialogue.web import app as web_app
-    from dialogue.web.server import WebServer
+    from dialogue.web.uvicorn_server import WebServer
 
     server = WebServer(web_app.build_app(web.view, web.board), "127.0.0.1", 0, limits=limits)
     server.start()

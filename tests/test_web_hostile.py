@@ -17,7 +17,7 @@ httpx = pytest.importorskip("httpx")
 
 from dialogue import ScriptedChannel  # noqa: E402
 from dialogue.web import WebParts, open_web  # noqa: E402
-from dialogue.web.app import cookie_name  # noqa: E402
+from dialogue.web.guard import cookie_name  # noqa: E402
 from run_helpers import wait_for  # noqa: E402
 from test_web_channel import WALK, Asking, base, open_question, post  # noqa: E402
 
@@ -87,7 +87,7 @@ def test_a_client_gone_mid_body_is_quiet(web: WebParts, logs: pytest.LogCaptureF
 
 def test_a_stalled_body_times_out_with_a_408_and_one_line(logs: pytest.LogCaptureFixture) -> None:
     from dialogue.web.app import build_app
-    from dialogue.web.server import WebServer
+    from dialogue.web.uvicorn_server import WebServer
 
     from dialogue.web import AnswerBoard, LiveView
 
@@ -276,7 +276,7 @@ def test_the_operators_terminal_gets_one_line_per_hostile_request(tmp_path: Path
 def test_an_unforeseen_error_is_a_500_and_one_line(logs: pytest.LogCaptureFixture) -> None:
     import asyncio
 
-    from dialogue.web.app import Guard, same_origin
+    from dialogue.web.guard import Guard, same_origin
 
     async def broken(scope: dict, receive: object, send: object) -> None:
         raise KeyError("a bug")

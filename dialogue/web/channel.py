@@ -9,7 +9,7 @@ recognition, stopped as soon as another answer came). The answer is returned as 
 dialogue parses it exactly as a terminal reply; the page then shows who answered.
 
 It is one of the page's four parts, each with one job, assembled once (`dialogue.web.open_web`,
-or `agent.factory` for a session): `PageServer` (serving.py: the server's lifecycle and the
+or `agent.factory` for a session): `PageServer` (page_server.py: the server's lifecycle and the
 page's address), `PagePublisher` (publisher.py: what the page shows), `Keyboard` (keyboard.py:
 the lines typed) and this channel (the answers).
 """
@@ -63,7 +63,7 @@ class WebChannel:
     def __init__(self, inner: Channel | None, board: AnswerBoard, page: PagePublisher, *,
                  keyboard: Keyboard | None = None, listen: Callable[[threading.Event], str | None] | None = None,
                  write: Callable[[str], None] | None = None) -> None:
-        self.write = write or _stdout_write
+        self.write = write or write_stdout
         self.inner = inner if inner is not None else Printed(self.write)
         self._voice = self.inner if isinstance(self.inner, TakesVoice) else None  # resolved once
         self.board, self.page, self.keyboard, self.listen = board, page, keyboard, listen
@@ -145,6 +145,7 @@ class WebChannel:
             self.page.show_prompt(None)
 
 
-def _stdout_write(text: str) -> None:
+def write_stdout(text: str) -> None:
+    """Write `text` to standard output at once (the default `write` of the page's parts)."""
     sys.stdout.write(text)
     sys.stdout.flush()

@@ -14,10 +14,10 @@ from typing import TYPE_CHECKING, Callable, TextIO
 from ..protocols import Channel
 from ..questions import Topic
 from .board import AnswerBoard
-from .channel import WebChannel, _stdout_write
+from .channel import WebChannel, write_stdout
 from .keyboard import Keyboard, make_keyboard
 from .publisher import PagePublisher
-from .serving import PageServer
+from .page_server import PageServer
 from .view import LiveView
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -93,7 +93,7 @@ def serve_page(*, host: str = "127.0.0.1", port: int = 8080, require_token: bool
     """The page's server and the keyboard reader beside it (keyboard None: when `stdin`, default
     sys.stdin, is a terminal or a pipe), both started unless `start` is False (DialogueError when
     the address cannot be served); `token_source` as PageServer's."""
-    write = write or _stdout_write
+    write = write or write_stdout
     server = PageServer(LiveView(), AnswerBoard(), host=host, port=port, require_token=require_token, title=title,
                         token_source=token_source)
     keys = make_keyboard(server.board, stdin if stdin is not None else sys.stdin, write, keyboard)

@@ -1,7 +1,7 @@
 """`PageServer`: the page's server lifecycle, and where the page can be opened.
 
 It serves `app.py`'s app over a `LiveView` and an `AnswerBoard` (uvicorn on a thread of its own,
-`server.py`). Safe by default: it serves 127.0.0.1 only; on any other address (`host`) every
+`uvicorn_server.py`). Safe by default: it serves 127.0.0.1 only; on any other address (`host`) every
 request must carry a random token (`url` has it), else 403: this session's own, or the one
 `token_source` gives (the state folder's, kept over a restart: agent.state.StateDir.web_token). Connected in
 `start()` (or `with`), not in `__init__`; `close()` refuses further answers, ends the pages'
@@ -15,8 +15,9 @@ from typing import Callable
 
 from normbot.errors import DialogueError
 
+from .addresses import address_towards, is_loopback, is_wildcard, local_addresses
 from .board import AnswerBoard
-from .server import WebServer, address_towards, is_loopback, is_wildcard, local_addresses
+from .uvicorn_server import WebServer
 from .view import LiveView
 
 
