@@ -15,6 +15,7 @@ from typing import Any, Callable, Sequence
 from urllib.parse import urlparse
 
 from dialogue.questions import action_phrase
+from dialogue.web.schema import CurvePoint, LocationPart, SummaryPart, location_part
 from knowledge import NormKB
 from knowledge.sources import disagreements
 from normbot.errors import RobotConnectionError, RobotError
@@ -36,7 +37,7 @@ def settled_share(kb: NormKB) -> float:
     return settled / (len(contexts) * len(kb.actions))
 
 
-def curve_point(report: VisitReport, kb: NormKB) -> dict[str, Any]:
+def curve_point(report: VisitReport, kb: NormKB) -> CurvePoint:
     """One point of the learning curve, after a place: how much is settled now, and whether the
     scene guess was right (a new place should have been "unknown"; None when nothing was guessed)."""
     right: bool | None = None
@@ -47,11 +48,10 @@ def curve_point(report: VisitReport, kb: NormKB) -> dict[str, Any]:
             "questions": len(report.questions)}
 
 
-def location_view(report: VisitReport) -> dict[str, Any]:
+def location_view(report: VisitReport) -> LocationPart:
     """The place as the page's header shows it."""
     distance = report.distance if report.distance is not None and report.distance != float("inf") else None
-    return {"id": report.id, "prediction": report.prediction, "distance": distance, "label": report.label,
-            "new": report.new_category}
+    return location_part(report.id, report.prediction, distance, report.label, report.new_category)
 
 
 #: How a session ended, as `WebView.finish` is told (the page words each).
@@ -75,12 +75,12 @@ class WebView:
 
     def __init__(self, page: Any, kb: NormKB, *, questions: Callable[[], int] | None = None) -> None:
         self.page, self.kb, self._questions = page, kb, questions
-        self.curve: list[dict[str, Any]] = []  # the latest CURVE_POINTS places
+        self.curve: list[CurvePoint] = []  # the latest CURVE_POINTS places
         self.places = self.guessed = self.recognised = 0  # every place of the session
         self._norms_before = norms_known(kb)
         page.refresh_table()
 
-    def summary(self, outcome: str) -> dict[str, Any]:
+    def summary(self, outcome: str) -> SummaryPart:
         """The session in a few figures, for the page's last word: how it ended, the places
         visited in this session, the questions the person answered (the channel's count: names
         and norms, on the page, at the keyboard or aloud), the norms learned (new in this

@@ -1,4 +1,4 @@
-"""`PagePublisher`: what the page shows, put on its `LiveView` (each part a plain dict).
+"""`PagePublisher`: what the page shows, put on its `LiveView` (each part a plain dict, typed in schema.py).
 
 The open question (republished after every change on the `AnswerBoard`, from whichever thread
 made it), the robot's words, its latest camera frame, the place, its six decisions, the norm
@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 from ..questions import Question, Topic
 from .board import AnswerBoard, OpenQuestion
+from .schema import CurvePoint, DecisionsPart, LocationPart, SummaryPart, location_part
 from .summary import name_choices, question_kind, rooms_view, table_view, topic_view
 from .view import LiveView
 
@@ -68,11 +69,11 @@ class PagePublisher:
         """What the robot is doing ("looking around", ...)."""
         self.view.set("status", {"text": text})
 
-    def show_location(self, location: dict[str, Any]) -> None:
+    def show_location(self, location: LocationPart) -> None:
         """The place: {"id", "prediction", "distance", "label", "new"} (what is known so far)."""
         self.view.set("location", location)
 
-    def show_decisions(self, decisions: dict[str, Any]) -> None:
+    def show_decisions(self, decisions: DecisionsPart) -> None:
         """{"location", "context", "items": [{"action", "status", "permitted", "reason", "P", "O"}]}."""
         self.view.set("decisions", decisions)
         self.refresh_table()
@@ -83,7 +84,7 @@ class PagePublisher:
         place's decisions stay, named as that place's (the page says so), until this place's
         come: its reasons stay readable while the robot moves on (on a phone, the only place
         they are seen)."""
-        self.view.set("location", {"id": place_id, "prediction": None, "distance": None, "label": None, "new": None})
+        self.view.set("location", location_part(place_id))
         self.view.set("status", {"text": "Looking around the next place"})
 
     def show_prompt(self, prompt: str | None) -> None:
@@ -92,14 +93,14 @@ class PagePublisher:
         text = None if prompt is None else prompt.strip().rstrip(":").strip()
         self.view.set("status", {"text": text, "prompt": text is not None})
 
-    def show_summary(self, summary: dict[str, Any]) -> None:
+    def show_summary(self, summary: SummaryPart) -> None:
         """The session is over: no answer is taken from now on, and every page shows `summary`
         ({"outcome", "places", "questions", "norms", ...}: agent.webview.WebView.finish) until
         the server closes; a page opened or reloaded meanwhile shows it too."""
         self.board.close(f"the session is over ({summary.get('outcome', 'ended')})")
         self.view.set("summary", summary)
 
-    def show_curve(self, points: Sequence[dict[str, Any]]) -> None:
+    def show_curve(self, points: Sequence[CurvePoint]) -> None:
         """The learning curve: one point per place (see agent.webview)."""
         self.view.set("curve", {"points": list(points)})
 
@@ -120,4 +121,4 @@ class PagePublisher:
                 self._placed = (question.id, (self.view.get("location") or {}).get("id"))
             place = self._placed[1]
             choices = name_choices(self._labels) if question.kind in ("name", "text") else {"labels": self._labels}
-            self.view.set("question", {**question.as_dict(), **choices, "place": place})
+            self.view.set("question", {**question.as_dict(), **choices, "place": place})  # a schema.QuestionPart

@@ -8,6 +8,7 @@ from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 from ..questions import Question, SceneTurn, Topic, action_phrase
+from .schema import RoomsPart, TablePart
 
 if TYPE_CHECKING:  # pragma: no cover
     from knowledge import NormKB
@@ -16,7 +17,7 @@ if TYPE_CHECKING:  # pragma: no cover
 TABLE_OPERATORS = (("P", "permitted"), ("O", "obligatory"), ("F", "forbidden"))
 
 
-def table_view(kb: "NormKB") -> dict[str, Any]:
+def table_view(kb: "NormKB") -> TablePart:
     """{"operators": {op: {"name", "contexts", "rows": [{"action", "cells": [{"text", "bel", "pl",
     "inherited"}]}]}}}: per operator the same header and cells as `normbot kb show --operator OP`
     (knowledge.table.table_rows), with each cell's numbers for its colour ("-": none, never asked)."""
@@ -81,6 +82,6 @@ def name_choices(labels: list[str]) -> dict[str, Any]:
     return {"labels": list(labels), "common": list(COMMON_ROOMS)}
 
 
-def rooms_view() -> dict[str, Any]:
+def rooms_view() -> RoomsPart:
     """The view's "rooms" part: the room-type vocabulary (dialogue/room_types.txt)."""
     return {"rooms": list(room_types())}

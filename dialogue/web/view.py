@@ -20,11 +20,13 @@ import threading
 import zlib
 from typing import TYPE_CHECKING, Any
 
+from .schema import PART_TYPES
+
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
-PARTS = ("session", "question", "status", "location", "frame", "decisions", "table", "curve", "log", "summary",
-         "rooms")
+#: The parts, in the order a page receives them at once (what each holds: schema.PART_TYPES).
+PARTS = tuple(PART_TYPES)
 #: Dialogue lines kept for the page.
 LOG_LINES = 40
 #: Frames wider than this are shrunk before they are sent (the page shows them at most this wide).
