@@ -148,6 +148,10 @@ def build_agent(options: AgentOptions) -> BuiltAgent:
         policy = make_policy(o.policy, seed=o.seed, thresholds=policy_thresholds(o.config.thresholds))
         agent = Agent(seen_by, channel, kb, policy, model=model, extractor=extractor, config=o.config,
                       state=state, tour=o.tour, notify=o.notify, **hooks)
+        if web is not None:  # the page's "forget the last place" (issue 32)
+            from .webview import forget_handler
+
+            web.page.last_place.offer(forget_handler(agent))
         built = BuiltAgent(agent, robot, human, state, web=web, webview=webview, tablet=tablet,
                            read_line=web.channel.read_line if web is not None else input)
         built._stack = stack.pop_all()

@@ -11,7 +11,7 @@ reasons, the learning curve) and chains onto the hooks a front end already print
 from __future__ import annotations
 
 import sys
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence, runtime_checkable
 from urllib.parse import urlparse
 
 from dialogue.questions import action_phrase
@@ -240,3 +240,49 @@ def serve_web_page(host: str, port: int, out: Callable[[str], None] = print,
     else:
         out("         (this machine only; --web-host 0.0.0.0 serves phones and Pepper's tablet, with a token)")
     return served
+
+
+@runtime_checkable
+class ForgetsPlaces(Protocol):
+    """A scene model that can take one place's increment back out, exactly (CBCL-PR, issue 32)."""
+
+    def forget(self, place: str, *, ref: str | None = None) -> int: ...
+
+    def save(self, path: str) -> None: ...
+
+
+def forget_handler(agent: Any) -> Callable[[str], str]:
+    """The page's "forget the last place" (POST /api/forget, dialogue.web.forget.LastPlace): what
+    `normbot forget PLACE` does (agent/commands/correct.py), on this session's own KB and scene
+    model: the place's answers withdrawn in the evidence log (one correction record, appended and
+    fsynced, nothing deleted), its increment taken out of the model under the same correction id,
+    both saved to the state folder before it returns (durable before the page's 200); the
+    correction's id (`normbot kb undo ID` takes it back). Called only while the robot is idle."""
+    def forget(place: str) -> str:
+        from knowledge import KnowledgeBaseError
+        from knowledge.corrections import correction
+        from normbot.errors import NormbotError, PerceptionError
+
+        kb, model, state = agent.kb, agent.model, agent.state
+        ref: str | None = None
+        refusals = []
+        try:
+            ref = kb.forget_place(place).id
+            if state is not None:
+                kb.save(state.kb)
+        except KnowledgeBaseError as exc:
+            refusals.append(f"the norms: {exc}")
+        if isinstance(model, ForgetsPlaces):
+            mine = ref or correction("forget", "-", "-").id  # an id of its own, as `normbot forget` gives
+            try:
+                model.forget(place, ref=mine)
+                if state is not None:
+                    model.save(str(state.model))
+                ref = mine
+            except PerceptionError as exc:
+                refusals.append(f"the scene model: {exc}")
+        if ref is None:
+            raise NormbotError(f"nothing to forget at {place}: " + "; ".join(refusals or ["no KB nor scene model"]))
+        return ref
+
+    return forget

@@ -25,7 +25,7 @@ CHROMIUM = ("chromium", "chromium-browser")
 DRIVER = "chromedriver"
 
 
-def _missing(why: str) -> None:
+def missing(why: str) -> None:
     if os.environ.get("CI", "").lower() == "true":
         pytest.fail(f"CI=true but {why}: make test installs chromium and chromium-driver with apt-get (.ci/system-deps)")
     pytest.skip(why)
@@ -36,16 +36,16 @@ def browser() -> Iterator[Any]:
     try:
         import cv2  # noqa: F401  (the tour's photos are written with it)
     except ImportError:
-        _missing("OpenCV is not installed (pip install -e '.[vision]')")
+        missing("OpenCV is not installed (pip install -e '.[vision]')")
     try:
         from selenium import webdriver
         from selenium.webdriver.chrome.service import Service
     except ImportError:
-        _missing("selenium is not installed (pip install -e '.[dev]')")
+        missing("selenium is not installed (pip install -e '.[dev]')")
     binary = next((shutil.which(name) for name in CHROMIUM if shutil.which(name)), None)
     driver_path = shutil.which(DRIVER) or ("/usr/bin/chromedriver" if Path("/usr/bin/chromedriver").exists() else None)
     if binary is None or driver_path is None:
-        _missing("no headless browser found (apt-get install chromium chromium-driver)")
+        missing("no headless browser found (apt-get install chromium chromium-driver)")
     options = webdriver.ChromeOptions()
     options.binary_location = binary
     for flag in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--disable-gpu",
@@ -368,7 +368,7 @@ def test_a_tour_on_a_phone_from_the_first_question_to_the_summary(browser: Any) 
         browser.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
 
 
-def _free_port() -> int:
+def free_port() -> int:
     import socket
 
     with socket.socket() as s:
@@ -401,7 +401,7 @@ def test_a_robot_gone_then_back_and_a_restarted_token_session(browser: Any) -> N
     """The robot's program killed: the page says it cannot reach it, its buttons go off, it tries
     again with back-off and comes back by itself when the program is there again. In token mode a
     new session is a new address: the old page says to open it, and a reload says so too."""
-    port = _free_port()
+    port = free_port()
     session = PageSession(port, place="01-kitchen")
     try:
         phone(browser)

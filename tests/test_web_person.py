@@ -11,14 +11,14 @@ from typing import Any
 
 
 from run_helpers import wait_for
-from test_web_browser import PageSession, _free_port, browser, click, open_question, phone, text  # noqa: F401
+from test_web_browser import PageSession, free_port, browser, click, open_question, phone, text  # noqa: F401
 
 
 def test_a_restart_with_the_same_state_folder_keeps_the_phone_page(browser: Any, tmp_path: Path) -> None:
     """Token mode (a phone on the network): the robot's program killed and started again on the
     same state folder keeps the token, so the open page reconnects by itself and answers the new
     session; the token file is this user's only; another folder's session is still refused."""
-    port, state = _free_port(), tmp_path / "state"
+    port, state = free_port(), tmp_path / "state"
     session = PageSession(port, token=True, place="01-kitchen", state=state)
     try:
         phone(browser)

@@ -100,22 +100,28 @@ def reads(body: str, name: str) -> set[str]:
     return set(re.findall(rf"(?<![\w.]){name}\s*\.\s*(\w+)", body))
 
 
-def all_functions() -> list[str]:
-    return [block(m.end()) for m in re.finditer(r"\bfunction\s*\w*\s*\([^)]*\)", JS)]
+def innermost_function(at: int) -> str:
+    """The body of the innermost function around the offset `at` of the script."""
+    spans = []
+    for m in re.finditer(r"\bfunction\s*\w*\s*\([^)]*\)", JS):
+        start = JS.index("{", m.end())
+        body = block(start)
+        if start <= at < start + len(body):
+            spans.append(body)
+    return min(spans, key=len)
 
 
 def part_reads(params: list[str], body: str) -> set[str]:
     """Every key of a part the page reads: from the drawer's parameter, from the state field it
     keeps the part in (`state.X = param`) anywhere, and from plain aliases of that field
-    (`var q = state.X;`) in any function."""
+    (`var q = state.X;`) in the function that makes them."""
     if not params:
         return set()
     keys = reads(body, params[0])
     for kept in re.findall(rf"\bstate\.(\w+)\s*=\s*{params[0]}\s*;", body):
         keys |= reads(JS, rf"state\.{kept}")
-        for fn in all_functions():
-            for alias in re.findall(rf"(?:\bvar\s+|,\s*)(\w+)\s*=\s*state\.{kept}\s*[;,]", fn):
-                keys |= reads(fn, alias)
+        for alias in re.finditer(rf"(?:\bvar\s+|,\s*)(\w+)\s*=\s*state\.{kept}\s*[;,]", JS):
+            keys |= reads(innermost_function(alias.start()), alias.group(1))
     return keys
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from normbot.errors import DialogueError
 from run_helpers import ROOT, wait_for
-from test_web_browser import ARTEFACTS, DOCS_IMAGES, _missing, browser, text  # noqa: F401
+from test_web_browser import ARTEFACTS, DOCS_IMAGES, missing, browser, text  # noqa: F401
 
 SIZES = {"phone": (390, 844), "tablet": (1280, 800)}
 #: The states, in the order a person meets them (docs/web.md shows each at both sizes).
@@ -44,7 +44,7 @@ def axe_violations(driver: Any) -> list[dict]:
     try:
         from axe_selenium_python import Axe
     except ImportError:
-        _missing("axe-selenium-python is not installed (pip install -e '.[dev]')")
+        missing("axe-selenium-python is not installed (pip install -e '.[dev]')")
     axe = Axe(driver, str(AXE_NPM)) if AXE_NPM.exists() else Axe(driver)
     if not driver.execute_script("return typeof window.axe !== 'undefined'"):
         axe.inject()

@@ -10,6 +10,8 @@
                          close to ("bath room" -> bathroom), the terminal's near-duplicate check
     POST /api/close      {}: the person is done with the summary (only once the session is over, else 409):
                          the robot's program may stop serving the page
+    POST /api/forget     {"place", "confirm": true}: forget the last place the robot finished (forget.py), 200 once
+                         the KB and the scene model are on disk; 409 when it is not the last one or the robot works
     POST /api/answer     {"id", "reply", "client"}: an answer to the open question (JSON only, MAX_BODY bytes at most);
                          200 once the robot has it on disk (or has moved on), 202 when it has taken it
                          but not yet recorded it within SETTLE_S seconds, 409 when it was not the one taken
@@ -47,6 +49,7 @@ from normbot.errors import DialogueError
 from ..labels import find_near_duplicate, normalise_label
 from .board import ACCEPTED, AnswerBoard, check_reply
 from .connections import Refusals
+from .forget import LastPlace
 from .guard import PAGE_HEADERS, ASGIApp, Guard, cookie_name, log, refused
 from .view import LiveView
 
@@ -75,6 +78,7 @@ class PageState:
     settle_s: float = SETTLE_S
     body_timeout_s: float = BODY_TIMEOUT_S
     refusals: Refusals = field(default_factory=Refusals)
+    last_place: LastPlace | None = None
 
 
 def served(request: Request) -> PageState:
@@ -150,10 +154,9 @@ async def label(request: Request) -> Response:
                          "error": None})
 
 
-async def answer(request: Request) -> Response:
-    """POST /api/answer: the first answer to the open question wins; 200 once it is on disk."""
-    s = served(request)
-
+async def read_json(request: Request, s: PageState) -> Any:
+    """A POST's body as JSON, at most MAX_BODY bytes within `body_timeout_s`; or the Response
+    that refuses it (one line in the operator's terminal)."""
     def invalid(status: int, error: str) -> Response:
         refused(request.scope, status, error, s.refusals)
         return JSONResponse({"status": "invalid", "error": error}, status_code=status,
@@ -173,13 +176,23 @@ async def answer(request: Request) -> Response:
         log.info("normbot: web page: a client (%s) went away before its body was read", client)
         return Response(status_code=400)
     try:
-        body = json.loads(raw)
+        return json.loads(raw)
     except RecursionError:
         return invalid(400, "the body is not JSON that can be read (nested too deeply)")
     except ValueError:
         return invalid(400, "the body is not JSON")
+
+
+async def answer(request: Request) -> Response:
+    """POST /api/answer: the first answer to the open question wins; 200 once it is on disk."""
+    s = served(request)
+    body = await read_json(request, s)
+    if isinstance(body, Response):
+        return body
     if not isinstance(body, dict) or not isinstance(body.get("id"), str):
-        return invalid(400, "send {\"id\": QUESTION_ID, \"reply\": TEXT}")
+        refused(request.scope, 400, "send {\"id\": QUESTION_ID, \"reply\": TEXT}", s.refusals)
+        return JSONResponse({"status": "invalid", "error": "send {\"id\": QUESTION_ID, \"reply\": TEXT}"},
+                            status_code=400)
     client = body.get("client")
     try:
         result = s.board.submit(body["id"], body.get("reply"), "page",
@@ -196,6 +209,24 @@ async def answer(request: Request) -> Response:
                         status_code=200 if recorded else 202)
 
 
+async def forget(request: Request) -> Response:
+    """POST /api/forget {"place", "confirm": true}: forget the last place the robot finished, as
+    `normbot forget PLACE` does (forget.LastPlace); 200 once the KB and the model are on disk."""
+    s = served(request)
+    body = await read_json(request, s)
+    if isinstance(body, Response):
+        return body
+    if not isinstance(body, dict) or not isinstance(body.get("place"), str) or body.get("confirm") is not True:
+        error = "send {\"place\": PLACE_ID, \"confirm\": true}"
+        refused(request.scope, 400, error, s.refusals)
+        return JSONResponse({"status": "invalid", "error": error}, status_code=400)
+    if s.last_place is None:
+        return JSONResponse({"status": "refused", "error": "this session cannot forget a place from the page"},
+                            status_code=409, headers=NO_STORE)
+    status, reply = await anyio.to_thread.run_sync(s.last_place.forget, body["place"])
+    return JSONResponse(reply, status_code=status, headers=NO_STORE)
+
+
 async def close(request: Request) -> Response:
     """POST /api/close: the person is done with the summary (409 while the session runs)."""
     board = served(request).board
@@ -208,16 +239,18 @@ async def close(request: Request) -> Response:
 ROUTES = [
     Route("/", page), Route("/api/state", state), Route("/api/events", events), Route("/api/frame", frame),
     Route("/api/label", label), Route("/api/answer", answer, methods=["POST"]),
-    Route("/api/close", close, methods=["POST"]),
+    Route("/api/close", close, methods=["POST"]), Route("/api/forget", forget, methods=["POST"]),
     Mount("/static", StaticFiles(packages=[("dialogue.web", "static")]), name="static"),
 ]
 
 
 def build_app(view: LiveView, board: AnswerBoard, *, token: str | None = None, loopback: bool = True,
-              settle_s: float = SETTLE_S, body_timeout_s: float = BODY_TIMEOUT_S) -> ASGIApp:
+              settle_s: float = SETTLE_S, body_timeout_s: float = BODY_TIMEOUT_S,
+              last_place: LastPlace | None = None) -> ASGIApp:
     """The page's ASGI app over `view` and `board`; `token` (None: none needed) and `loopback`
-    (the Host check) as `Guard` describes; an answer's body must arrive within `body_timeout_s`."""
-    page_state = PageState(view, board, token, settle_s, body_timeout_s)
+    (the Host check) as `Guard` describes; an answer's body must arrive within `body_timeout_s`;
+    `last_place`: what POST /api/forget forgets (None: nothing)."""
+    page_state = PageState(view, board, token, settle_s, body_timeout_s, last_place=last_place)
     app = Starlette(routes=ROUTES, middleware=[Middleware(Guard, token=token, loopback=loopback,
                                                           refusals=page_state.refusals)])
     app.state.page = page_state

@@ -17,6 +17,7 @@ from normbot.errors import DialogueError
 
 from .addresses import address_towards, is_loopback, is_wildcard, local_addresses
 from .board import AnswerBoard
+from .forget import LastPlace
 from .uvicorn_server import WebServer
 from .view import LiveView
 
@@ -37,6 +38,8 @@ class PageServer:
         make = token_source or (lambda: secrets.token_urlsafe(16))
         self.token: str | None = make() if needs else None
         self._port = port
+        #: The page's "forget the last place" (forget.py), served at POST /api/forget.
+        self.last_place = LastPlace(view)
         self._server: WebServer | None = None
 
     @property
@@ -49,7 +52,8 @@ class PageServer:
         if self._server is None:
             from .app import build_app
 
-            server = WebServer(build_app(self.view, self.board, token=self.token, loopback=self.loopback),
+            server = WebServer(build_app(self.view, self.board, token=self.token, loopback=self.loopback,
+                                         last_place=self.last_place),
                                self.host, self._port)
             server.start()
             self._server = server

@@ -109,7 +109,7 @@ def answer_on_page(served: Served, inner: Channel | None = None, *, kb: "NormKB 
     """The page's publisher (showing `kb`'s norm table) and its channel, saying the words
     through `inner` (default: printed) and hearing through `listen` (see WebChannel)."""
     server = served.server
-    page = PagePublisher(server.view, server.board, kb)
+    page = PagePublisher(server.view, server.board, kb, last_place=server.last_place)
     channel = WebChannel(inner, server.board, page, keyboard=served.keyboard, listen=listen, write=served.write)
     return WebParts(server, page, channel, served.keyboard)
 

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 from ..questions import Question, Topic
 from .board import AnswerBoard, OpenQuestion
+from .forget import LastPlace
 from .schema import CurvePoint, DecisionsPart, LocationPart, SummaryPart, location_part
 from .summary import name_choices, question_kind, rooms_view, table_view, topic_view
 from .view import LiveView
@@ -24,12 +25,16 @@ if TYPE_CHECKING:  # pragma: no cover
 class PagePublisher:
     """Publishes the session to `view`; `kb`: the knowledge base whose norm table the page shows."""
 
-    def __init__(self, view: LiveView, board: AnswerBoard, kb: "NormKB | None" = None) -> None:
+    def __init__(self, view: LiveView, board: AnswerBoard, kb: "NormKB | None" = None,
+                 last_place: LastPlace | None = None) -> None:
         self.view, self.board, self.kb = view, board, kb
         self._labels: list[str] = []  # the known place names, as of the open question
         self._showing = threading.Lock()  # one question published at a time (see _show_question)
         self._placed: tuple[str | None, str | None] = (None, None)  # (question id, the place it was asked at)
         board.listeners.append(self._show_question)
+        #: The page's "forget the last place" (forget.py): offered once the agent's side gives its handler.
+        self.last_place = last_place if last_place is not None else LastPlace(view)
+        self.last_place.refresh = self.refresh_table
         if view.get("rooms") is None:
             view.set("rooms", rooms_view())  # once: a name question carries only the few shown first
 
@@ -91,6 +96,7 @@ class PagePublisher:
         """The robot waits at its keyboard for `prompt` ("Take me to the next place and press
         Enter"): the page says what the person should do; None: it no longer waits."""
         text = None if prompt is None else prompt.strip().rstrip(":").strip()
+        self.last_place.idle(prompt is not None)  # back to work: after a forget in flight
         self.view.set("status", {"text": text, "prompt": text is not None})
 
     def show_summary(self, summary: SummaryPart) -> None:
@@ -99,10 +105,13 @@ class PagePublisher:
         the server closes; a page opened or reloaded meanwhile shows it too."""
         self.board.close(f"the session is over ({summary.get('outcome', 'ended')})")
         self.view.set("summary", summary)
+        self.last_place.idle(True)  # the robot does nothing more: its last place may be forgotten
 
     def show_curve(self, points: Sequence[CurvePoint]) -> None:
         """The learning curve: one point per place (see agent.webview)."""
         self.view.set("curve", {"points": list(points)})
+        if points:
+            self.last_place.finished(points[-1]["location"], points[-1]["label"])
 
     def _show_question(self, question: OpenQuestion) -> None:
         """Publish `question` on the page, unless a newer one is on the board already.

@@ -205,12 +205,24 @@ class RoomsPart(TypedDict):
     rooms: list[str]
 
 
+class ForgetPart(TypedDict):
+    """The page's "forget the last place" (forget.py): the last place the robot finished and its
+    label, whether this session offers forgetting, whether it can be done now (the robot idle),
+    and the correction's id once it was forgotten."""
+
+    place: str | None
+    label: str | None
+    offered: bool
+    ready: bool
+    forgotten: str | None
+
+
 #: Each part of the page, in the order a page receives them at once, with what it holds ("log"
 #: is a list of lines).
 PART_TYPES: dict[str, Any] = {
     "session": SessionPart, "question": QuestionPart, "status": StatusPart, "location": LocationPart,
     "frame": FramePart, "decisions": DecisionsPart, "table": TablePart, "curve": CurvePart, "log": list[LogLine],
-    "summary": SummaryPart, "rooms": RoomsPart,
+    "summary": SummaryPart, "rooms": RoomsPart, "forget": ForgetPart,
 }
 
 

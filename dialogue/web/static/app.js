@@ -9,7 +9,8 @@
   var client = pageId();
   var state = { question: null, labels: [], rooms: [], common: [], op: "P", table: null, location: null, sending: null,
                 ended: false, summary: null, unreachable: false, gone: false, failed: null, session: null,
-                frame: null, prompt: null, decisions: null, numbers: false };
+                frame: null, prompt: null, decisions: null, numbers: false, forget: null, forgetAsk: null,
+                forgetSending: false, forgetError: null };
 
   function $(id) { return document.getElementById(id); }
   function el(tag, cls, text) {
@@ -438,6 +439,52 @@
     }
     log.scrollTop = log.scrollHeight;
   }
+  /* -- "forget the last place": a wrong name taken back, after a confirmation (issue 32) ------- */
+  function drawForget(f) {
+    state.forget = f;
+    var ready = !!(f && f.offered && f.ready && !state.ended && !state.gone);
+    if (!ready || (f && state.forgetAsk !== f.place)) { state.forgetAsk = null; }
+    var asking = ready && state.forgetAsk === f.place;
+    var button = $("forget");
+    button.textContent = ready ? "Forget " + placeName(f.place) : "Forget the last place";
+    show(button, ready && !asking);
+    show($("forgetask"), asking);
+    $("forgetq").textContent = asking ? "Forget " + placeName(f.place) + (f.label ? " (told: " + spoken(f.label) + ")" : "") +
+      "? Its answers are withdrawn and the robot unlearns what it saw there. Nothing is deleted: it can be undone." : "";
+    $("forgetyes").disabled = $("forgetno").disabled = state.forgetSending || state.unreachable;
+    var note = $("forgetnote");
+    if (f && f.forgotten) {
+      note.textContent = "Forgotten: " + placeName(f.place) + ". Its answers are withdrawn and the robot no longer " +
+        "counts what it saw there (correction " + f.forgotten + "; normbot kb undo " + f.forgotten + " takes it back).";
+    } else { note.textContent = state.forgetError || ""; }
+    show(note, !!note.textContent);
+  }
+  function askForget() {
+    var f = state.forget;
+    if (!f || !f.ready) { return; }
+    state.forgetAsk = f.place;
+    state.forgetError = null;
+    drawForget(f);
+    $("forgetq").focus();
+  }
+  function keepPlace() {
+    state.forgetAsk = null;
+    drawForget(state.forget);
+    if (!$("forget").classList.contains("hidden")) { $("forget").focus(); }
+  }
+  function forgetPlace() {
+    var f = state.forget;
+    if (!f || state.forgetSending || state.forgetAsk !== f.place) { return; }  /* a double tap sends once */
+    state.forgetSending = true;
+    drawForget(f);
+    request("POST", "api/forget", { place: f.place, confirm: true }, function (status, data) {
+      state.forgetSending = false;
+      state.forgetAsk = null;
+      state.forgetError = status === 200 ? null : (data && data.error) || "Not forgotten: the robot cannot be reached.";
+      drawForget(state.forget);
+      $("forgetnote").focus();
+    });
+  }
   function setConn(text, cls) { var c = $("conn"); c.textContent = text; c.className = "conn " + cls; }
 
   var draw = {
@@ -459,7 +506,8 @@
     table: function (t) { state.table = t; drawTable(); },
     curve: drawCurve,
     log: drawLog,
-    summary: drawSummary
+    summary: drawSummary,
+    forget: drawForget
   };
 
   /* -- the connection: live, lost (retried with back-off), ended, or an earlier session's --- */
@@ -559,6 +607,9 @@
       } else { button.disabled = false; }
     });
   };
+  $("forget").onclick = askForget;
+  $("forgetyes").onclick = forgetPlace;
+  $("forgetno").onclick = keepPlace;
   $("retry").onclick = function () { backoff = 1000; stopRetrying(); banner("Trying again\u2026"); probe(); };
 
   var answers = document.querySelectorAll("#yesno button");
