@@ -529,6 +529,7 @@
     if (source) { source.close(); source = null; }
     setConn("session ended", "ended");
     drawQuestion();
+    drawForget(state.forget);  /* nothing more can be forgotten here */
   }
   function newSession() {  /* the robot's program started again on this address (no token): start afresh */
     state.ended = false;
@@ -544,6 +545,7 @@
     if (source) { source.close(); source = null; }
     setConn("old address", "ended");
     drawQuestion();
+    drawForget(state.forget);
   }
   function lost() {  /* the robot cannot be reached: buttons off, a banner, a retry after a growing wait */
     if (state.ended || state.gone) { return; }
