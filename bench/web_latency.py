@@ -79,8 +79,9 @@ def main() -> None:
         for _ in range(args.questions):
             done: dict[str, float] = {}
             opened = time.perf_counter()
+            # the robot has the answer, then says it is on disk (the dialogue's `recorded`): the 200 waits for it
             asker = threading.Thread(target=lambda: (web.ask_about(question.text, question),
-                                                     done.setdefault("t", time.perf_counter())))
+                                                     done.setdefault("t", time.perf_counter()), web.recorded()))
             asker.start()
             while web.board.current is None or web.board.current.id == previous:  # the question is open
                 time.sleep(0.0002)
