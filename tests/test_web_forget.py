@@ -184,3 +184,27 @@ def test_the_page_asks_before_it_forgets_and_stays_accessible(session: Any, tour
             assert axe_violations(driver) == [], which
     finally:
         driver.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
+
+
+def test_a_session_built_for_the_web_offers_it_on_its_own_kb(tmp_path: Path) -> None:
+    """build_agent wires the page's forgetting to the session's own KB (here without a scene
+    model: its norms alone are corrected), written to the state folder before the 200."""
+    from agent.factory import AgentOptions, WebOptions, build_agent
+
+    folder = tmp_path / "state"
+    options = AgentOptions(channel="web", web=WebOptions("127.0.0.1", 0), say=lambda text: None, state=folder)
+    with build_agent(options) as built:
+        web, kb = built.web, built.agent.kb
+        assert web.view.get("forget")["offered"] is True
+        kb.add_context("kitchen")
+        kb.add_answer("kitchen", "walk", "P", True, location="01-kitchen")
+        kb.add_answer("kitchen", "talkLoudly", "P", False, location="01-kitchen")
+        web.page.show_curve([{"location": "01-kitchen", "label": "kitchen", "new": True, "prediction": "unknown",
+                              "prediction_right": True, "settled": 0.33, "questions": 2}])
+        web.page.show_summary({"outcome": "finished"})  # type: ignore[typeddict-item]
+        done = post(web, {"place": "01-kitchen", "confirm": True})
+        assert done.status_code == 200, done.text
+        on_disk = NormKB.load(folder / "kb.yaml")
+        assert [(c["kind"], c["subject"]) for c in on_disk.corrections()] == [("forget", "01-kitchen")]
+        assert not on_disk.has_evidence("kitchen", "walk", "P")  # withdrawn, as if never answered
+        assert len(on_disk.log.records()) == 3  # nothing deleted
