@@ -11,10 +11,11 @@ reasons, the learning curve) and chains onto the hooks a front end already print
 from __future__ import annotations
 
 import sys
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence, runtime_checkable
 from urllib.parse import urlparse
 
 from dialogue.questions import action_phrase
+from dialogue.web.schema import CurvePoint, LocationPart, SummaryPart, location_part
 from knowledge import NormKB
 from knowledge.sources import disagreements
 from normbot.errors import RobotConnectionError, RobotError
@@ -36,7 +37,7 @@ def settled_share(kb: NormKB) -> float:
     return settled / (len(contexts) * len(kb.actions))
 
 
-def curve_point(report: VisitReport, kb: NormKB) -> dict[str, Any]:
+def curve_point(report: VisitReport, kb: NormKB) -> CurvePoint:
     """One point of the learning curve, after a place: how much is settled now, and whether the
     scene guess was right (a new place should have been "unknown"; None when nothing was guessed)."""
     right: bool | None = None
@@ -47,11 +48,10 @@ def curve_point(report: VisitReport, kb: NormKB) -> dict[str, Any]:
             "questions": len(report.questions)}
 
 
-def location_view(report: VisitReport) -> dict[str, Any]:
+def location_view(report: VisitReport) -> LocationPart:
     """The place as the page's header shows it."""
     distance = report.distance if report.distance is not None and report.distance != float("inf") else None
-    return {"id": report.id, "prediction": report.prediction, "distance": distance, "label": report.label,
-            "new": report.new_category}
+    return location_part(report.id, report.prediction, distance, report.label, report.new_category)
 
 
 #: How a session ended, as `WebView.finish` is told (the page words each).
@@ -75,12 +75,12 @@ class WebView:
 
     def __init__(self, page: Any, kb: NormKB, *, questions: Callable[[], int] | None = None) -> None:
         self.page, self.kb, self._questions = page, kb, questions
-        self.curve: list[dict[str, Any]] = []  # the latest CURVE_POINTS places
+        self.curve: list[CurvePoint] = []  # the latest CURVE_POINTS places
         self.places = self.guessed = self.recognised = 0  # every place of the session
         self._norms_before = norms_known(kb)
         page.refresh_table()
 
-    def summary(self, outcome: str) -> dict[str, Any]:
+    def summary(self, outcome: str) -> SummaryPart:
         """The session in a few figures, for the page's last word: how it ended, the places
         visited in this session, the questions the person answered (the channel's count: names
         and norms, on the page, at the keyboard or aloud), the norms learned (new in this
@@ -240,3 +240,49 @@ def serve_web_page(host: str, port: int, out: Callable[[str], None] = print,
     else:
         out("         (this machine only; --web-host 0.0.0.0 serves phones and Pepper's tablet, with a token)")
     return served
+
+
+@runtime_checkable
+class ForgetsPlaces(Protocol):
+    """A scene model that can take one place's increment back out, exactly (CBCL-PR, issue 32)."""
+
+    def forget(self, place: str, *, ref: str | None = None) -> int: ...
+
+    def save(self, path: str) -> None: ...
+
+
+def forget_handler(agent: Any) -> Callable[[str], str]:
+    """The page's "forget the last place" (POST /api/forget, dialogue.web.forget.LastPlace): what
+    `normbot forget PLACE` does (agent/commands/correct.py), on this session's own KB and scene
+    model: the place's answers withdrawn in the evidence log (one correction record, appended and
+    fsynced, nothing deleted), its increment taken out of the model under the same correction id,
+    both saved to the state folder before it returns (durable before the page's 200); the
+    correction's id (`normbot kb undo ID` takes it back). Called only while the robot is idle."""
+    def forget(place: str) -> str:
+        from knowledge import KnowledgeBaseError
+        from knowledge.corrections import correction
+        from normbot.errors import NormbotError, PerceptionError
+
+        kb, model, state = agent.kb, agent.model, agent.state
+        ref: str | None = None
+        refusals = []
+        try:
+            ref = kb.forget_place(place).id
+            if state is not None:
+                kb.save(state.kb)
+        except KnowledgeBaseError as exc:
+            refusals.append(f"the norms: {exc}")
+        if isinstance(model, ForgetsPlaces):
+            mine = ref or correction("forget", "-", "-").id  # an id of its own, as `normbot forget` gives
+            try:
+                model.forget(place, ref=mine)
+                if state is not None:
+                    model.save(str(state.model))
+                ref = mine
+            except PerceptionError as exc:
+                refusals.append(f"the scene model: {exc}")
+        if ref is None:
+            raise NormbotError(f"nothing to forget at {place}: " + "; ".join(refusals or ["no KB nor scene model"]))
+        return ref
+
+    return forget

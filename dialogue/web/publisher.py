@@ -1,4 +1,4 @@
-"""`PagePublisher`: what the page shows, put on its `LiveView` (each part a plain dict).
+"""`PagePublisher`: what the page shows, put on its `LiveView` (each part a plain dict, typed in schema.py).
 
 The open question (republished after every change on the `AnswerBoard`, from whichever thread
 made it), the robot's words, its latest camera frame, the place, its six decisions, the norm
@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 from ..questions import Question, Topic
 from .board import AnswerBoard, OpenQuestion
+from .forget import LastPlace
+from .schema import CurvePoint, DecisionsPart, LocationPart, SummaryPart, location_part
 from .summary import name_choices, question_kind, rooms_view, table_view, topic_view
 from .view import LiveView
 
@@ -23,12 +25,16 @@ if TYPE_CHECKING:  # pragma: no cover
 class PagePublisher:
     """Publishes the session to `view`; `kb`: the knowledge base whose norm table the page shows."""
 
-    def __init__(self, view: LiveView, board: AnswerBoard, kb: "NormKB | None" = None) -> None:
+    def __init__(self, view: LiveView, board: AnswerBoard, kb: "NormKB | None" = None,
+                 last_place: LastPlace | None = None) -> None:
         self.view, self.board, self.kb = view, board, kb
         self._labels: list[str] = []  # the known place names, as of the open question
         self._showing = threading.Lock()  # one question published at a time (see _show_question)
         self._placed: tuple[str | None, str | None] = (None, None)  # (question id, the place it was asked at)
         board.listeners.append(self._show_question)
+        #: The page's "forget the last place" (forget.py): offered once the agent's side gives its handler.
+        self.last_place = last_place if last_place is not None else LastPlace(view)
+        self.last_place.refresh = self.refresh_table
         if view.get("rooms") is None:
             view.set("rooms", rooms_view())  # once: a name question carries only the few shown first
 
@@ -68,11 +74,11 @@ class PagePublisher:
         """What the robot is doing ("looking around", ...)."""
         self.view.set("status", {"text": text})
 
-    def show_location(self, location: dict[str, Any]) -> None:
+    def show_location(self, location: LocationPart) -> None:
         """The place: {"id", "prediction", "distance", "label", "new"} (what is known so far)."""
         self.view.set("location", location)
 
-    def show_decisions(self, decisions: dict[str, Any]) -> None:
+    def show_decisions(self, decisions: DecisionsPart) -> None:
         """{"location", "context", "items": [{"action", "status", "permitted", "reason", "P", "O"}]}."""
         self.view.set("decisions", decisions)
         self.refresh_table()
@@ -83,25 +89,29 @@ class PagePublisher:
         place's decisions stay, named as that place's (the page says so), until this place's
         come: its reasons stay readable while the robot moves on (on a phone, the only place
         they are seen)."""
-        self.view.set("location", {"id": place_id, "prediction": None, "distance": None, "label": None, "new": None})
+        self.view.set("location", location_part(place_id))
         self.view.set("status", {"text": "Looking around the next place"})
 
     def show_prompt(self, prompt: str | None) -> None:
         """The robot waits at its keyboard for `prompt` ("Take me to the next place and press
         Enter"): the page says what the person should do; None: it no longer waits."""
         text = None if prompt is None else prompt.strip().rstrip(":").strip()
+        self.last_place.idle(prompt is not None)  # back to work: after a forget in flight
         self.view.set("status", {"text": text, "prompt": text is not None})
 
-    def show_summary(self, summary: dict[str, Any]) -> None:
+    def show_summary(self, summary: SummaryPart) -> None:
         """The session is over: no answer is taken from now on, and every page shows `summary`
         ({"outcome", "places", "questions", "norms", ...}: agent.webview.WebView.finish) until
         the server closes; a page opened or reloaded meanwhile shows it too."""
         self.board.close(f"the session is over ({summary.get('outcome', 'ended')})")
         self.view.set("summary", summary)
+        self.last_place.idle(True)  # the robot does nothing more: its last place may be forgotten
 
-    def show_curve(self, points: Sequence[dict[str, Any]]) -> None:
+    def show_curve(self, points: Sequence[CurvePoint]) -> None:
         """The learning curve: one point per place (see agent.webview)."""
         self.view.set("curve", {"points": list(points)})
+        if points:
+            self.last_place.finished(points[-1]["location"], points[-1]["label"])
 
     def _show_question(self, question: OpenQuestion) -> None:
         """Publish `question` on the page, unless a newer one is on the board already.
@@ -120,4 +130,4 @@ class PagePublisher:
                 self._placed = (question.id, (self.view.get("location") or {}).get("id"))
             place = self._placed[1]
             choices = name_choices(self._labels) if question.kind in ("name", "text") else {"labels": self._labels}
-            self.view.set("question", {**question.as_dict(), **choices, "place": place})
+            self.view.set("question", {**question.as_dict(), **choices, "place": place})  # a schema.QuestionPart

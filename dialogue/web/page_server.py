@@ -1,7 +1,7 @@
 """`PageServer`: the page's server lifecycle, and where the page can be opened.
 
 It serves `app.py`'s app over a `LiveView` and an `AnswerBoard` (uvicorn on a thread of its own,
-`server.py`). Safe by default: it serves 127.0.0.1 only; on any other address (`host`) every
+`uvicorn_server.py`). Safe by default: it serves 127.0.0.1 only; on any other address (`host`) every
 request must carry a random token (`url` has it), else 403: this session's own, or the one
 `token_source` gives (the state folder's, kept over a restart: agent.state.StateDir.web_token). Connected in
 `start()` (or `with`), not in `__init__`; `close()` refuses further answers, ends the pages'
@@ -15,8 +15,10 @@ from typing import Callable
 
 from normbot.errors import DialogueError
 
+from .addresses import address_towards, is_loopback, is_wildcard, local_addresses
 from .board import AnswerBoard
-from .server import WebServer, address_towards, is_loopback, is_wildcard, local_addresses
+from .forget import LastPlace
+from .uvicorn_server import WebServer
 from .view import LiveView
 
 
@@ -36,6 +38,8 @@ class PageServer:
         make = token_source or (lambda: secrets.token_urlsafe(16))
         self.token: str | None = make() if needs else None
         self._port = port
+        #: The page's "forget the last place" (forget.py), served at POST /api/forget.
+        self.last_place = LastPlace(view)
         self._server: WebServer | None = None
 
     @property
@@ -48,7 +52,8 @@ class PageServer:
         if self._server is None:
             from .app import build_app
 
-            server = WebServer(build_app(self.view, self.board, token=self.token, loopback=self.loopback),
+            server = WebServer(build_app(self.view, self.board, token=self.token, loopback=self.loopback,
+                                         last_place=self.last_place),
                                self.host, self._port)
             server.start()
             self._server = server
