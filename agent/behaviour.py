@@ -24,7 +24,7 @@ from normbot.datafile import Fields, read_data
 from normbot.errors import ScenarioError
 
 from .reasoner import Decision, speech_choice
-from .robots.base import LOUD_VOLUME, QUIET_VOLUME
+from .robots.base import LOUD_VOLUME, QUIET_VOLUME, Robot
 
 STEP_KINDS = ("speak", *PEPPER_ACTIONS)  # a wish to speak, or one of the robot's actions named
 
@@ -116,12 +116,63 @@ def _clause(reason: str) -> str:
     return reason if reason.startswith("I ") else reason[:1].lower() + reason[1:]
 
 
-def execute(steps: Sequence[Step], decisions: Mapping[str, Decision], robot: Any,
-            tell: Callable[[str, bool], None]) -> list[Outcome]:
+@dataclass(frozen=True)
+class Ran:
+    """What one action did on the robot: `detail` for the outcome, and `short` (why) when the
+    robot stopped before the action's end (the step is then recorded as not done)."""
+
+    detail: dict[str, Any] = field(default_factory=dict)
+    short: str | None = None
+
+
+#: How one action runs on a robot: the robot and the step, to what it did.
+ActionRunner = Callable[[Robot, Step], Ran]
+
+
+def _speak(volume: float) -> ActionRunner:
+    def speak(robot: Robot, step: Step) -> Ran:
+        robot.say(step.text or "Hello.", volume)
+        return Ran({"volume": volume})
+    return speak
+
+
+def _be_quiet(robot: Robot, step: Step) -> Ran:  # Pepper says nothing
+    return Ran({"silenced": step.text} if step.text else {})
+
+
+def _listen(robot: Robot, step: Step) -> Ran:
+    return Ran({"heard": robot.listen(step.duration_s)})
+
+
+def _watch(robot: Robot, step: Step) -> Ran:
+    return Ran({"frames": len(robot.watch(step.duration_s))})
+
+
+def _walk(robot: Robot, step: Step) -> Ran:
+    arrived = robot.walk(*step.move)
+    detail: dict[str, Any] = {"move": list(step.move)}
+    if arrived is False:  # the robot stopped short (Pepper: an obstacle, collision avoidance)
+        detail["interrupted"] = True
+        return Ran(detail, "the walk was interrupted before its end (the robot stopped short: an "
+                           "obstacle, or collision avoidance)")
+    return Ran(detail)
+
+
+#: The action -> how it runs, for each of the robot's actions (knowledge.PEPPER_ACTIONS). A new
+#: action (or a robot that runs one its own way) is one more entry: pass `actions=` to execute.
+ACTIONS: dict[str, ActionRunner] = {
+    "talkLoudly": _speak(LOUD_VOLUME), "talkQuietly": _speak(QUIET_VOLUME), "beQuiet": _be_quiet,
+    "listen": _listen, "watch": _watch, "walk": _walk,
+}
+
+
+def execute(steps: Sequence[Step], decisions: Mapping[str, Decision], robot: Robot,
+            tell: Callable[[str, bool], None], actions: Mapping[str, ActionRunner] = ACTIONS) -> list[Outcome]:
     """Run the steps on the robot, only those the decisions permit; returns what happened.
 
-    A blocked step is told: `tell(text, aloud)`, aloud only where some speech is permitted
-    (in a place where the robot must be quiet it is printed and logged, not spoken).
+    Each permitted action runs through `actions` (ACTIONS: one runner per action). A blocked
+    step is told: `tell(text, aloud)`, aloud only where some speech is permitted (in a place
+    where the robot must be quiet it is printed and logged, not spoken).
     """
     outcomes = []
     speech = speech_choice(decisions)  # the decisions do not change while the steps run
@@ -134,29 +185,12 @@ def execute(steps: Sequence[Step], decisions: Mapping[str, Decision], robot: Any
             outcomes.append(Outcome(step, action, False, d.reason))
             tell(f"I will not {_verb(action)} here: {_clause(d.reason)}.", aloud)
             continue
-        if action == "beQuiet":  # Pepper says nothing
-            reason = f"no speech is permitted: {decisions['talkQuietly'].reason}" if fallback else d.reason
-            outcomes.append(Outcome(step, action, True, reason, {"silenced": step.text} if step.text else {}))
+        ran = actions[action](robot, step)
+        if ran.short is not None:
+            outcomes.append(Outcome(step, action, False, ran.short, ran.detail))
             continue
-        detail: dict[str, Any] = {}
-        if action in ("talkLoudly", "talkQuietly"):
-            volume = LOUD_VOLUME if action == "talkLoudly" else QUIET_VOLUME
-            robot.say(step.text or "Hello.", volume)
-            detail["volume"] = volume
-        elif action == "listen":
-            heard = robot.listen(step.duration_s)
-            detail["heard"] = heard
-        elif action == "watch":
-            detail["frames"] = len(robot.watch(step.duration_s))
-        elif action == "walk":
-            arrived = robot.walk(*step.move)
-            detail["move"] = list(step.move)
-            if arrived is False:  # the robot stopped short (Pepper: an obstacle, collision avoidance)
-                detail["interrupted"] = True
-                outcomes.append(Outcome(step, action, False, "the walk was interrupted before its end "
-                                        "(the robot stopped short: an obstacle, or collision avoidance)", detail))
-                continue
-        outcomes.append(Outcome(step, action, True, d.reason, detail))
+        reason = (f"no speech is permitted: {decisions['talkQuietly'].reason}" if fallback else d.reason)
+        outcomes.append(Outcome(step, action, True, reason, ran.detail))
     return outcomes
 
 
