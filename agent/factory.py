@@ -15,7 +15,7 @@ from __future__ import annotations
 import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 from dialogue import Channel, make_channel, make_policy
 from knowledge import NormKB
@@ -23,7 +23,7 @@ from knowledge.rules import DEFAULT_RULE
 
 from .loop import Agent, AgentConfig, Hook
 from . import robots
-from .robots import ROBOT_CHANNELS, Robot
+from .robots import ROBOT_CHANNELS, Robot, RobotOptions
 from .state import StateDir
 from .thresholds import policy_thresholds
 
@@ -41,9 +41,11 @@ class AgentOptions:
     """What an agent is made of, by name (each a key of its registry), and its settings."""
 
     robot: str = "sim"  # ROBOTS
-    # a Pepper's qi_url, a sim's frame source, ...; or a function that gives them, called when the
-    # robot is made (after the page is served: a password is asked for then)
-    robot_options: dict[str, Any] | Callable[[], dict[str, Any]] = field(default_factory=dict)
+    # the robot kind's options (ROBOT_OPTIONS[robot]: PepperOptions, SimOptions), or a mapping of
+    # their fields (a Pepper's qi_url, a sim's frame source, ...); or a function that gives them,
+    # called when the robot is made (after the page is served: a password is asked for then)
+    robot_options: RobotOptions | Mapping[str, Any] | Callable[[], RobotOptions | Mapping[str, Any]] = field(
+        default_factory=dict)
     channel: str = "terminal"  # CHANNELS; "web": the page beside the terminal (or the robot's voice)
     channel_options: dict[str, Any] = field(default_factory=dict)  # the oracle's truth table, ...
     speech: bool = False  # a speaking robot also takes spoken yes/no answers
@@ -113,8 +115,9 @@ def build_agent(options: AgentOptions) -> BuiltAgent:
             served = serve_web_page(where.host, where.port, out=o.say,
                                     token_source=state.web_token if state is not None else None)
             stack.callback(served.server.close)
-        robot_options = o.robot_options() if callable(o.robot_options) else o.robot_options
-        robot = robots.make_robot(o.robot, **robot_options)
+        robot_options = robots.robot_options(o.robot, o.robot_options() if callable(o.robot_options)
+                                             else o.robot_options)
+        robot = robots.make_robot(o.robot, options=robot_options)
         robot.setup()  # connect first: a robot that is not there fails before the network loads
         stack.callback(robot.close)
         kb = state.load_kb(o.rule) if state is not None else NormKB(o.rule)
@@ -144,7 +147,7 @@ def build_agent(options: AgentOptions) -> BuiltAgent:
             hooks = webview.hooks(**hooks)
             seen_by = FrameTap(robot, web.page.show_frame, web.page.show_status)
             if isinstance(robot, ShowsWebview):
-                tablet = show_on_tablet(robot, web.server, str(robot_options.get("qi_url", "")))
+                tablet = show_on_tablet(robot, web.server, str(getattr(robot_options, "qi_url", "")))
         policy = make_policy(o.policy, seed=o.seed, thresholds=policy_thresholds(o.config.thresholds))
         agent = Agent(seen_by, channel, kb, policy, model=model, extractor=extractor, config=o.config,
                       state=state, tour=o.tour, notify=o.notify, **hooks)

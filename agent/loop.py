@@ -30,7 +30,7 @@ from knowledge.names import check_name
 from normbot.errors import NormbotError
 from perception.looking import SecondLook
 from perception.model import LearnsPlaces, SceneModel
-from perception.types import FeatureExtractor
+from perception.types import CLIP_S, FeatureExtractor
 
 from .behaviour import Outcome, Step, execute, planned_actions
 from .reasoner import UNKNOWN, Decision, Status, Thresholds, decide
@@ -45,7 +45,7 @@ class AgentConfig:
     default: str = "cautious"  # what to do with an uncertain action: cautious | permissive
     # per action (agent/thresholds.yaml), or one Thresholds for all (a scenario's settings.thresholds)
     thresholds: "Thresholds | ThresholdTable" = field(default_factory=default_thresholds)
-    clip_s: float = 20.0  # the head sweep's length (the paper: about 20 s)
+    clip_s: float = CLIP_S  # the head sweep's length (the paper: about 20 s)
     fps: float = 2.0
     ask_uncertain: bool = True  # spend the budget's rest on planned actions still uncertain
     # more views of a place while its clip is ambiguous (perception/looking.py); None: never

@@ -33,6 +33,7 @@ from knowledge import PEPPER_ACTIONS
 from knowledge.rows import ANSWER_TEXT
 from normbot.datafile import Fields, read_data
 from normbot.errors import NormbotError, ScenarioError
+from perception.types import CLIP_S
 
 from .behaviour import parse_behaviour
 from .loop import AgentConfig, Visit
@@ -120,7 +121,7 @@ def _config(path: Path, settings: dict[str, Any]) -> AgentConfig:
     except (TypeError, ValueError) as exc:
         raise _fail(path, "settings.thresholds", f"{exc} (keys: block_pl, allow_bel, require_bel, min_weight)") from exc
     return AgentConfig(budget=int(settings.get("budget", 3)), default=settings.get("default", "cautious"),
-                       thresholds=t, clip_s=float(settings.get("clip_s", 20.0)), fps=float(settings.get("fps", 2.0)),
+                       thresholds=t, clip_s=float(settings.get("clip_s", CLIP_S)), fps=float(settings.get("fps", 2.0)),
                        ask_uncertain=bool(settings.get("ask_uncertain", True)))
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from normbot.errors import PerceptionError
 
-from .types import Frame
+from .types import CLIP_S, Frame
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".ppm", ".pgm", ".tif", ".tiff", ".webp")
 
@@ -148,7 +148,7 @@ class VideoSource:
 class WebcamSource:
     """A live camera through OpenCV, `fps` frames per second for `duration_s` seconds."""
 
-    def __init__(self, index: int = 0, *, fps: float = 2.0, duration_s: float = 20.0) -> None:
+    def __init__(self, index: int = 0, *, fps: float = 2.0, duration_s: float = CLIP_S) -> None:
         self.index = index
         self.fps = fps
         self.duration_s = duration_s
@@ -243,7 +243,7 @@ class PanSource:
         self,
         photos: Sequence[str | os.PathLike[str] | np.ndarray],
         *,
-        duration_s: float = 20.0,
+        duration_s: float = CLIP_S,
         fps: float = 2.0,
         size: tuple[int, int] = (320, 240),
         seed: int = 0,

@@ -7,6 +7,9 @@ from typing import Iterator, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
+#: Seconds of a place's clip, the head sweep that takes its frames (the paper: about 20 s).
+CLIP_S = 20.0
+
 
 @dataclass(frozen=True)
 class Frame:

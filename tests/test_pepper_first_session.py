@@ -176,8 +176,8 @@ def test_a_session_killed_at_random_instants_is_put_back_by_the_next(photos, tmp
             if record is not None:
                 assert record["before"]["gain"] == 1.0 and record["before"]["tts_language"] == "Japanese"
             robot = robot_on(server, keep=keep)  # the next session puts it back first, then records
-            assert robot._before is not None and robot._before["gain"] == 1.0  # not the 0.35 left
-            assert robot._before["asr_language"] == "French" and robot._before["awareness_paused"] is False
+            assert robot.changes.before is not None and robot.changes.before["gain"] == 1.0  # not the 0.35 left
+            assert robot.changes.before["asr_language"] == "French" and robot.changes.before["awareness_paused"] is False
             robot.close()
             assert not keep.exists()
             tts = server._served[SimPepperServer.SERVICES.index("ALTextToSpeech")]
@@ -243,7 +243,7 @@ def test_rest_a_low_battery_or_a_hot_motor_stop_before_the_next_action(photos, h
             else:
                 server.chest_double_click()
             deadline = time.monotonic() + 3
-            while robot._safety.reason is None and time.monotonic() < deadline:  # type: ignore[union-attr]
+            while robot.safety.reason is None and time.monotonic() < deadline:  # type: ignore[union-attr]
                 time.sleep(0.02)
             with pytest.raises(RobotStoppedError, match="run again"):
                 robot.walk(0.3, 0.0)
@@ -345,7 +345,7 @@ def test_the_page_gone_from_the_tablet_is_shown_again_and_a_page_that_never_load
                 server.tablet_taken("the Launchpad")
                 robot.arrive("loc-3")
                 time.sleep(1.0)
-                assert robot._tablet.blank is None  # each page shown reported in
+                assert robot.tablet.blank is None  # each page shown reported in
             finally:
                 robot.close()
             shown = calls(server, "ALTabletService.showWebview")

@@ -115,11 +115,11 @@ def test_the_tablet_off_its_network_or_without_wifi_is_explained(tmp_path: Path)
         try:
             assert robot.show_webview("http://10.9.0.7:8080/?token=t") is True
             assert robot.show_webview("http://192.168.1.5:8080/?token=t") is True  # blank, and True
-            why = robot._tablet.check_loaded()
+            why = robot.tablet.check_loaded()
             assert why is not None and re.search(r"cannot reach 192\.168\.1\.5 from its Wi-Fi network.*--web-host", why)
             robot.call("ALTabletService", "disableWifi")
             robot.show_webview("http://10.9.0.7:8080/?token=t")
-            why = robot._tablet.check_loaded()
+            why = robot.tablet.check_loaded()
             assert why is not None and re.search("its Wi-Fi is DISCONNECTED.*enableWifi", why)
         finally:
             robot.close()

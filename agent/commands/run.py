@@ -10,6 +10,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agent.robots.qi_link import QI_TIMEOUT_S
+from perception.types import CLIP_S
+
 
 #: Where --channel web serves the page unless told otherwise: this machine only.
 WEB_HOST, WEB_PORT = "127.0.0.1", 8080
@@ -48,7 +51,7 @@ def _done_before(state: Any) -> "set[str]":
         return set(peek.progress()[0]) if peek.session.exists() else set()
 
 
-def _sim_source(where: str, fps: float, photos: int | None = None, max_photos: int | None = None, clip_s: float = 20.0):
+def _sim_source(where: str, fps: float, photos: int | None = None, max_photos: int | None = None, clip_s: float = CLIP_S):
     """The frame source for one place (a folder of photos or a video), checked now: its first
     frame is read, so a file that is not a video fails here, not at the place. A folder with
     `max_photos` gives its looks: a sweep over its first `photos` (3 unless given), then one more
@@ -87,7 +90,7 @@ def _plural(n: int, word: str) -> str:
     return f"{n} {word}{'' if n == 1 else 's'}"
 
 
-def _pepper_options(args: argparse.Namespace) -> dict[str, Any]:
+def _pepper_options(args: argparse.Namespace) -> Any:
     """PepperRobot's options from the command line: the link's timeout, Autonomous Life (asked at a
     terminal when --autonomous-life is not given), NAOqi 2.9's user and password, notices."""
     password = None
@@ -101,12 +104,14 @@ def _pepper_options(args: argparse.Namespace) -> dict[str, Any]:
     if args.autonomous_life is None and sys.stdin.isatty():
         def ask(question: str) -> bool:
             return input(f"normbot: {question} [y/N] ").strip().lower() in ("y", "yes")
-    return {"qi_url": args.qi_url, "call_timeout_s": args.qi_timeout, "autonomous_life": args.autonomous_life,
-            "ask": ask, "qi_user": args.qi_user, "qi_password": password,
-            "notify": lambda text: print(f"normbot: {text}", flush=True),
-            # what the robot had before the session, in the state folder: put back by the next
-            # session if this one dies (agent.state.RobotKeep)
-            "keep": Path(args.state) / "robot.json"}
+    from agent.robots import PepperOptions
+
+    return PepperOptions(qi_url=args.qi_url, call_timeout_s=args.qi_timeout, autonomous_life=args.autonomous_life,
+                         ask=ask, qi_user=args.qi_user, qi_password=password,
+                         notify=lambda text: print(f"normbot: {text}", flush=True),
+                         # what the robot had before the session, in the state folder: put back by
+                         # the next session if this one dies (agent.state.RobotKeep)
+                         keep=Path(args.state) / "robot.json")
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -114,7 +119,7 @@ def _check(args: argparse.Namespace) -> int:
     from agent.robots.pepper import PepperRobot
     from agent.robots.pepper_check import preflight
 
-    robot = PepperRobot(**_pepper_options(args))
+    robot = PepperRobot(options=_pepper_options(args))
     robot.connect()  # a robot that is not there: RobotConnectionError, exit 2
     try:
         rows = preflight(robot, tablet=args.channel == "web")  # the tablet only when it is used
@@ -372,7 +377,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--qi-user", metavar="USER",
                    help="pepper, NAOqi 2.9: the user for tcps:// (nao on most robots); the password is asked, "
                    "or read from NORMBOT_QI_PASSWORD")
-    p.add_argument("--qi-timeout", type=float, default=10.0, metavar="S",
+    p.add_argument("--qi-timeout", type=float, default=QI_TIMEOUT_S, metavar="S",
                    help="pepper: seconds a NAOqi call may take beyond its own work (speech, a walk) before the "
                    "link counts as dead: the session ends with everything saved, exit 3 (default %(default)s)")
     p.add_argument("--autonomous-life", choices=["keep", "disable"], default=None,
@@ -429,7 +434,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "posteriors, or both (default %(default)s; docs/perception.md)")
     p.add_argument("--weights", metavar="FILE", help="weights file for the places365 extractors")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
-    p.add_argument("--clip", type=float, default=20.0, help="seconds of head sweep per place (default 20)")
+    p.add_argument("--clip", type=float, default=CLIP_S, help=f"seconds of head sweep per place (default {CLIP_S:g})")
     p.add_argument("--fps", type=float, default=2.0, help="frames per second kept from the sweep (default 2)")
     p.add_argument("--photos", type=int, default=None, metavar="P",
                    help="photo tours: the photos of a place's folder the sweep passes over (default: all; "

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from .naoqi_services import CallRecorder, qi, served
+from .naoqi_serving import CallRecorder, qi, served
 
 if TYPE_CHECKING:
     from .naoqi_life import Body
@@ -64,9 +64,9 @@ def set_battery(body: "Body", percent: int, plugged: bool | None = None) -> None
     body.rec.add("NormbotSim", "battery", charge=int(percent), plugged=plugged)
     if plugged is not None and plugged != body.plugged:
         body.plugged = bool(plugged)
-        body._event(PLUGGED_KEY, bool(plugged))
+        body.event(PLUGGED_KEY, bool(plugged))
     if body.battery < LOW_BATTERY <= before:
-        body._event("BatteryLowDetected", True)
+        body.event("BatteryLowDetected", True)
 
 
 def heat(body: "Body", device: str = "WheelFL") -> None:
@@ -75,16 +75,16 @@ def heat(body: "Body", device: str = "WheelFL") -> None:
     body.rec.add("NormbotSim", "hot", device=device)
     if device.startswith("Wheel"):
         body.wheels_hot = True
-    body._event("HotDeviceDetected", [device, 2])
+    body.event("HotDeviceDetected", [device, 2])
 
 
 def chest_double_click(body: "Body") -> None:
     """The chest button pressed twice: the stiffness is removed (the robot rests)."""
     body.rec.add("NormbotSim", "chestDoubleClick")
-    body._event("ALChestButton/DoubleClickOccurred", True)
+    body.event("ALChestButton/DoubleClickOccurred", True)
     body.awake = False
     body.stiff = False
-    body._event("robotIsWakeUp", False)
+    body.event("robotIsWakeUp", False)
 
 
 def set_hatch(body: "Body", open_: bool) -> None:

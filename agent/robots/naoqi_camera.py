@@ -12,8 +12,8 @@ import numpy as np
 from normbot.errors import PerceptionError, RobotError
 from perception.types import Frame
 
-from .naoqi_services import ALIMAGE, CallRecorder, qi, served
-from .pepper import K_BGR, K_RGB, K_YUV, RESOLUTIONS
+from .naoqi_serving import ALIMAGE, CallRecorder, qi, served
+from .pepper_codec import K_BGR, K_RGB, K_YUV, RESOLUTIONS
 
 if TYPE_CHECKING:
     from .naoqi_life import Body

@@ -8,7 +8,7 @@ from typing import Any
 
 from normbot.errors import RobotError
 
-from .naoqi_services import CallRecorder, qi, served
+from .naoqi_serving import CallRecorder, qi, served
 
 #: Autonomous Life states in which basic awareness moves the head and ALDialog holds the recogniser.
 LIFE_STATES = ("solitary", "interactive", "disabled", "safeguard")
@@ -105,15 +105,15 @@ class Body:
         ALMotion/RobotIsFalling, then stiffness off, robotHasFallen, ALMotion/RobotIsFallen
         True, and Autonomous Life's state becomes "safeguard" until it is set upright."""
         self.rec.add("NormbotSim", "fall")
-        self._event("ALMotion/RobotIsFalling", True)
+        self.event("ALMotion/RobotIsFalling", True)
         with self.lock:
             self.fallen, self.awake = True, False
             self.moving = False
             before, self.life = self.life, "safeguard"
-        self._event("robotHasFallen", True)
-        self._event("ALMotion/RobotIsFallen", True)
+        self.event("robotHasFallen", True)
+        self.event("ALMotion/RobotIsFallen", True)
         if before != "safeguard":
-            self._event("AutonomousLife/State", "safeguard")
+            self.event("AutonomousLife/State", "safeguard")
         self._life_before_safeguard = before
 
     def upright(self) -> None:
@@ -122,10 +122,11 @@ class Body:
             self.fallen = False
             self.life = getattr(self, "_life_before_safeguard", "solitary")
         self.rec.add("NormbotSim", "upright")
-        self._event("ALMotion/RobotIsFallen", False)
-        self._event("AutonomousLife/State", self.life)
+        self.event("ALMotion/RobotIsFallen", False)
+        self.event("AutonomousLife/State", self.life)
 
-    def _event(self, key: str, value: Any) -> None:
+    def event(self, key: str, value: Any) -> None:
+        """Raise the ALMemory event `key` with `value` (once the server runs)."""
         if self.raise_event is not None:
             self.raise_event(key, value)
 
@@ -162,7 +163,7 @@ class ALAutonomousLife:
         before, self._body.life = self._body.life, state
         self._rec.add("ALAutonomousLife", "setState", state=state, was=before)
         if before != state:
-            self._body._event("AutonomousLife/State", state)
+            self._body.event("AutonomousLife/State", state)
         if state == "disabled" and before != "disabled":
             self._body.awake = False  # the robot goes to rest
             self._body.awareness_enabled = False

@@ -8,8 +8,9 @@ import math
 import time
 from typing import TYPE_CHECKING, Any
 
-from .naoqi_services import ALMemory, CallRecorder, qi, served
-from .sim import TURN_SPEED, WALK_SPEED
+from .naoqi_serving import CallRecorder, qi, served
+from .naoqi_services import ALMemory
+from .motion import TURN_SPEED, WALK_SPEED
 
 if TYPE_CHECKING:
     from .naoqi_life import Body

@@ -36,7 +36,8 @@ from .naoqi_body import ALBattery, ALBodyTemperature
 from .naoqi_camera import ALVideoDevice, CameraFeed
 from .naoqi_life import ALAudioDevice, ALAutonomousLife, ALBasicAwareness, Body
 from .naoqi_motion import ALMotion
-from .naoqi_services import ALMemory, ALSpeechRecognition, ALTextToSpeech, CallRecorder, NormbotSim, qi
+from .naoqi_serving import CallRecorder, qi
+from .naoqi_services import ALMemory, ALSpeechRecognition, ALTextToSpeech, NormbotSim
 from .naoqi_tablet import ALTabletService
 
 __all__ = ["SimPepperServer"]

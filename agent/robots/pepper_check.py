@@ -7,20 +7,19 @@ uses it (--channel web).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Callable
+from typing import Any, Callable
 
 from normbot.errors import RobotConnectionError, RobotError
 
 from .naoqi_body import HATCH_KEY, LOW_BATTERY, PLUGGED_KEY
 from .pepper_codec import CAMERA_NAME, K_QVGA, K_RGB, TOP_CAMERA, decode_alimage
-from .pepper_naoqi import LOW_MASTER_VOLUME, _ours
-
-if TYPE_CHECKING:
-    from .pepper import PepperRobot
+from .pepper_client import PepperClient
+from .pepper_naoqi import LOW_MASTER_VOLUME, is_ours
 
 
 
-def _data(robot: "PepperRobot", key: str) -> Any:
+
+def _data(robot: PepperClient, key: str) -> Any:
     """ALMemory.getData(key), or None when the robot has no such key."""
     try:
         return robot.call("ALMemory", "getData", key)
@@ -30,7 +29,7 @@ def _data(robot: "PepperRobot", key: str) -> Any:
         return None
 
 
-def preflight(robot: "PepperRobot", tablet: bool = True) -> list[tuple[str, bool, str]]:
+def preflight(robot: PepperClient, tablet: bool = True) -> list[tuple[str, bool, str]]:
     """Read what a session depends on, changing nothing: (item, ok, what was found / what to do)."""
     out: list[tuple[str, bool, str]] = [("connect", True, f"NAOqi at {robot.qi_url}")]
 
@@ -96,7 +95,7 @@ def preflight(robot: "PepperRobot", tablet: bool = True) -> list[tuple[str, bool
                        "the volume on the robot"))
 
     def camera() -> tuple[bool, str]:
-        taken = [str(h) for h in robot.call("ALVideoDevice", "getSubscribers") if _ours(str(h))]
+        taken = [str(h) for h in robot.call("ALVideoDevice", "getSubscribers") if is_ours(str(h))]
         handle = robot.call("ALVideoDevice", "subscribeCamera", CAMERA_NAME + "_check", TOP_CAMERA,
                             K_QVGA, K_RGB, 2)
         if not handle:
@@ -118,17 +117,17 @@ def preflight(robot: "PepperRobot", tablet: bool = True) -> list[tuple[str, bool
     def voice() -> tuple[bool, str]:
         now = str(robot.call("ALTextToSpeech", "getLanguage"))
         available = [str(x) for x in robot.call("ALTextToSpeech", "getAvailableLanguages")]
-        if now == robot.language:
+        if now == robot.options.language:
             return True, now
-        if robot.language in available:
-            return True, f"{now}: set to {robot.language} for the session, and put back at its end"
-        return False, (f"{now}, and no {robot.language} voice ({', '.join(available)}): install it on the "
+        if robot.options.language in available:
+            return True, f"{now}: set to {robot.options.language} for the session, and put back at its end"
+        return False, (f"{now}, and no {robot.options.language} voice ({', '.join(available)}): install it on the "
                        "robot, or the questions are said in a voice that does not know the words")
 
     def languages() -> tuple[bool, str]:
         available = [str(x) for x in robot.call("ALSpeechRecognition", "getAvailableLanguages")]
-        ok = robot.language in available
-        return ok, (f"{', '.join(available)}" + ("" if ok else f": {robot.language} is not among them "
+        ok = robot.options.language in available
+        return ok, (f"{', '.join(available)}" + ("" if ok else f": {robot.options.language} is not among them "
                                                  "(spoken answers would fall back to the keyboard)"))
 
     def wifi() -> tuple[bool, str]:

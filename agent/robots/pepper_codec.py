@@ -24,8 +24,8 @@ K_QVGA = 1
 RESOLUTIONS = {0: (160, 120), 1: (320, 240), 2: (640, 480), 3: (1280, 960)}
 #: The name normbot subscribes the camera under (NAOqi hands out NAME_0 .. NAME_5).
 CAMERA_NAME = "normbot"
-#: The head's pitch while the robot looks around (radians; 0: level, < 0 looks up).
-LOOK_PITCH = 0.0
+#: The robot's head as the tablet sees it (NAOqi 2.5: the tablet's internal link to the head).
+ROBOT_FROM_TABLET = "198.18.0.1"
 
 #: What to check when Pepper cannot be reached.
 HELP_CONNECT = ("Check that the robot is switched on and reachable at that address (NAOqi 2.5 "
@@ -73,7 +73,8 @@ def decode_alimage(image: Sequence[Any]) -> np.ndarray:
     return np.ascontiguousarray(pixels)
 
 
-def _is_loopback(host: str) -> bool:
+def is_loopback(host: str) -> bool:
+    """`host` is a loopback name or address (this machine only)."""
     if host == "localhost":
         return True
     try:

@@ -15,15 +15,15 @@ for it), and it is not restored.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Callable
+from typing import Any, Callable
 
 from normbot.errors import RobotConnectionError, RobotError
 
-if TYPE_CHECKING:
-    from .pepper import PepperRobot
+from .pepper_client import PepperClient
 
 
-def _read(robot: "PepperRobot", service: str, method: str, convert: Callable[[Any], Any]) -> Any:
+
+def _read(robot: PepperClient, service: str, method: str, convert: Callable[[Any], Any]) -> Any:
     try:
         return convert(robot.call(service, method))
     except RobotConnectionError:
@@ -32,7 +32,7 @@ def _read(robot: "PepperRobot", service: str, method: str, convert: Callable[[An
         return None  # a NAOqi without it: nothing of it to put back
 
 
-def read_before(robot: "PepperRobot") -> dict[str, Any]:
+def read_before(robot: PepperClient) -> dict[str, Any]:
     """What this session may change, as the robot has it now."""
     return {
         "gain": _read(robot, "ALTextToSpeech", "getVolume", float),
@@ -46,7 +46,7 @@ def read_before(robot: "PepperRobot") -> dict[str, Any]:
     }
 
 
-def begin(robot: "PepperRobot") -> dict[str, Any]:
+def begin(robot: PepperClient) -> dict[str, Any]:
     """Put back what a dead session left (its record), then record the robot as it is now."""
     keep = robot.keep
     left = keep.read() if keep is not None else None
@@ -57,32 +57,32 @@ def begin(robot: "PepperRobot") -> dict[str, Any]:
             raise RobotError(f"{keep.path}: the session that wrote it (pid {left.get('pid')}) still runs "  # type: ignore[union-attr]
                              "and uses this robot; wait for it to end, or use another --state folder")
         done, failed = put_back(robot, left["before"])
-        robot._record("keep_restored", restored=done, failed=failed, record=str(keep.path))  # type: ignore[union-attr]
+        robot.record("keep_restored", restored=done, failed=failed, record=str(keep.path))  # type: ignore[union-attr]
         if done or failed:
             robot.notify("put back what an earlier session that did not end cleanly left changed on "
                          f"Pepper: {', '.join(done) or 'nothing'}"
                          + (f" (could not: {', '.join(failed)})" if failed else ""))
         if failed:
-            robot._before = left["before"]  # still to put back: the record stays as it is
-            return robot._before
+            robot.changes.before = left["before"]  # still to put back: the record stays as it is
+            return robot.changes.before
         keep.clear()  # type: ignore[union-attr]
     before = read_before(robot)
-    robot._before = before
+    robot.changes.before = before
     if keep is not None:
         keep.write(robot.qi_url, before)
     return before
 
 
-def changed(robot: "PepperRobot", **what: Any) -> None:
+def changed(robot: PepperClient, **what: Any) -> None:
     """The session changed something more (`vocabulary_set=True`, ...): the record says so."""
-    if robot._before is None or all(robot._before.get(k) == v for k, v in what.items()):
+    if robot.changes.before is None or all(robot.changes.before.get(k) == v for k, v in what.items()):
         return
-    robot._before.update(what)
+    robot.changes.before.update(what)
     if robot.keep is not None:
-        robot.keep.write(robot.qi_url, robot._before)
+        robot.keep.write(robot.qi_url, robot.changes.before)
 
 
-def put_back(robot: "PepperRobot", before: dict[str, Any]) -> tuple[list[str], list[str]]:
+def put_back(robot: PepperClient, before: dict[str, Any]) -> tuple[list[str], list[str]]:
     """Set the robot back to `before`; (what was put back, what failed). Only what differs is
     set; a step that fails is logged and the rest is still done; a link that dies meanwhile
     leaves the rest to the next session (the record stays)."""
@@ -91,12 +91,12 @@ def put_back(robot: "PepperRobot", before: dict[str, Any]) -> tuple[list[str], l
     try:
         _put_back(robot, before, done, failed)
     except RobotConnectionError as exc:
-        robot._record("close_error", call="put back", error=str(exc))
+        robot.record("close_error", call="put back", error=str(exc))
         failed.append("the rest (the link was lost)")
     return done, failed
 
 
-def _put_back(robot: "PepperRobot", before: dict[str, Any], done: list[str], failed: list[str]) -> None:
+def _put_back(robot: PepperClient, before: dict[str, Any], done: list[str], failed: list[str]) -> None:
 
     def step(what: str, *calls: tuple[str, str, tuple[Any, ...]]) -> None:
         if not robot.connected:
@@ -107,7 +107,7 @@ def _put_back(robot: "PepperRobot", before: dict[str, Any], done: list[str], fai
                 robot.call(service, method, *args)
             done.append(what)
         except RobotError as exc:
-            robot._record("close_error", call=what, error=str(exc))
+            robot.record("close_error", call=what, error=str(exc))
             failed.append(what)
 
     try:  # a listener a killed session left subscribed (NAOqi keeps it until unsubscribed)

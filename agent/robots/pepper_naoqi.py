@@ -1,7 +1,6 @@
 """What a real Pepper does around normbot, and how `PepperRobot` meets it (NAOqi 2.5, and 2.9's port).
 
-- Connecting: NAOqi 2.5 listens on tcp://IP:9559; 2.9 (the Android tablet) refuses that and takes
-  tcps://IP:9503 with a user and password, sent by a client authenticator.
+- Connecting (NAOqi 2.5's tcp://IP:9559, 2.9's tcps://IP:9503 with a user and password): qi_link.py.
 - Camera: a subscriber name is taken at most six times, and a session that was killed leaves its
   subscriptions behind; setup releases normbot's leftovers, an empty handle is a clear error.
 - Autonomous Life: read at setup; disabled only when the user says so (and put back at close);
@@ -12,119 +11,47 @@
   ("modifiable_grammar" already exists) is removed first.
 - Tablet: why showWebview said no (its Wi-Fi, its network), and what to do.
 
-Each function takes the PepperRobot and talks to NAOqi only through `robot.call`.
+Each function takes the robot (a `PepperClient`: PepperRobot) and talks to NAOqi only through
+`robot.call`; what it finds and changes is kept in `robot.changes`.
 """
 
 from __future__ import annotations
 
 import re
-from typing import TYPE_CHECKING, Any
-from urllib.parse import urlparse
 
 from normbot.errors import RobotConnectionError, RobotError
 
 from . import pepper_keep as keeping
 from .base import LOUD_VOLUME, QUIET_VOLUME
-from .pepper_codec import CAMERA_NAME, HELP_CONNECT, LOOK_PITCH, import_qi
+from .motion import LOOK_PITCH
+from .pepper_client import PepperClient
+from .pepper_codec import CAMERA_NAME, ROBOT_FROM_TABLET
 
-if TYPE_CHECKING:
-    from .pepper import PepperRobot
-
-#: The robot's head as the tablet sees it (NAOqi 2.5).
-ROBOT_FROM_TABLET = "198.18.0.1"
 #: Below this master volume (0..100) quiet speech is hard to hear.
 LOW_MASTER_VOLUME = 30
 _GRAMMAR_EXISTS = "already exists"
 
 
-# -- connecting ------------------------------------------------------------------------------------
-
-class _Authenticator:
-    """libqi's client authenticator for NAOqi 2.9: the user and password as its first message."""
-
-    def __init__(self, user: str, password: str) -> None:
-        self.user, self.password = user, password
-
-    def initialAuthData(self) -> dict[str, str]:  # noqa: N802 - libqi's name
-        return {"user": self.user, "token": self.password}
-
-    def _processAuth(self, data: Any) -> dict[str, str]:  # noqa: N802 - libqi's name
-        return {}
-
-
-class _AuthenticatorFactory:
-    def __init__(self, user: str, password: str) -> None:
-        self.user, self.password = user, password
-
-    def newAuthenticator(self) -> _Authenticator:  # noqa: N802 - libqi's name
-        return _Authenticator(self.user, self.password)
-
-    def authVersionMajor(self) -> int:  # noqa: N802 - libqi's name
-        return 1
-
-    def authVersionMinor(self) -> int:  # noqa: N802 - libqi's name
-        return 0
-
-
-def naoqi_29_help(url: str) -> str:
-    """What a user of NAOqi 2.9 should do instead of `url`."""
-    host = urlparse(url).hostname or "ROBOT"
-    return (f"If this Pepper runs NAOqi 2.9 (the Android tablet), it refuses tcp:// on port 9559: "
-            f"connect with --qi-url tcps://{host}:9503 --qi-user nao (the password is asked); "
-            "normbot is tested on NAOqi 2.5")
-
-
-def open_session(robot: "PepperRobot") -> Any:
-    """A connected qi.Session to `robot.qi_url`; RobotConnectionError saying what to check."""
-    qi = import_qi()
-    url = robot.qi_url
-    scheme = urlparse(url).scheme
-    if scheme not in ("tcp", "tcps"):
-        raise RobotConnectionError(f"cannot connect to Pepper at {url}: use tcp://IP:9559 (NAOqi 2.5) "
-                                   "or tcps://IP:9503 with --qi-user (NAOqi 2.9)")
-    session = qi.Session()
-    if scheme == "tcps":
-        if not robot.qi_user or robot.qi_password is None:
-            raise RobotConnectionError(f"{url} is NAOqi 2.9's secure port, which takes a user and a "
-                                       "password: pass --qi-user (nao on most robots); the password "
-                                       "is asked, or read from NORMBOT_QI_PASSWORD")
-        session.setClientAuthenticatorFactory(_AuthenticatorFactory(robot.qi_user, robot.qi_password))
-    try:
-        session.connect(url, _async=True).value(int(robot.connect_timeout_s * 1000))
-    except RuntimeError as exc:
-        reason = str(exc).strip().splitlines()[0].rstrip(".") if str(exc).strip() else type(exc).__name__
-        if "timeout" in reason.lower():
-            reason = f"no answer within {robot.connect_timeout_s:g} s"
-        session.close()
-        advice = HELP_CONNECT
-        if scheme == "tcp" and "refused" in reason.lower():
-            advice = f"{HELP_CONNECT} {naoqi_29_help(url)}."
-        elif scheme == "tcps":
-            advice = ("Check the address (NAOqi 2.9 listens on port 9503), the user and the password "
-                      "(the robot's, as in its web page), and that the robot is on the network.")
-        raise RobotConnectionError(f"cannot connect to Pepper at {url}: {reason}. {advice}") from exc
-    return session
-
-
 # -- camera ----------------------------------------------------------------------------------------
 
-def _ours(handle: str) -> bool:
+def is_ours(handle: str) -> bool:
+    """`handle` is a camera subscription normbot made (NAME or NAME_k)."""
     return re.fullmatch(re.escape(CAMERA_NAME) + r"(_\d+)?", handle) is not None
 
 
-def release_stale_cameras(robot: "PepperRobot") -> list[str]:
+def release_stale_cameras(robot: PepperClient) -> list[str]:
     """Unsubscribe the camera handles an earlier normbot session left (killed, or its link lost)."""
-    stale = [str(h) for h in robot.call("ALVideoDevice", "getSubscribers") if _ours(str(h))]
+    stale = [str(h) for h in robot.call("ALVideoDevice", "getSubscribers") if is_ours(str(h))]
     for handle in stale:
         robot.call("ALVideoDevice", "unsubscribe", handle)
     if stale:
         robot.notify(f"released {len(stale)} camera subscription(s) an earlier session left on Pepper "
                      f"({', '.join(stale)})")
-    robot._record("camera_cleanup", handles=stale)
+    robot.record("camera_cleanup", handles=stale)
     return stale
 
 
-def no_camera_handle(robot: "PepperRobot") -> str:
+def no_camera_handle(robot: PepperClient) -> str:
     return (f"ALVideoDevice.subscribeCamera gave no camera handle for {CAMERA_NAME!r} on Pepper at "
             f"{robot.qi_url}: NAOqi takes a name 6 times at most, and they are taken (another client, "
             "or a session killed since this one started); run again (setup releases normbot's), or "
@@ -133,7 +60,7 @@ def no_camera_handle(robot: "PepperRobot") -> str:
 
 # -- Autonomous Life and basic awareness -----------------------------------------------------------
 
-def settle_autonomous_life(robot: "PepperRobot") -> None:
+def settle_autonomous_life(robot: PepperClient) -> None:
     """Read Autonomous Life's state; disable it if the user chose so (asked when not told)."""
     try:
         state = str(robot.call("ALAutonomousLife", "getState"))
@@ -144,57 +71,57 @@ def settle_autonomous_life(robot: "PepperRobot") -> None:
         robot.notify(f"could not read Autonomous Life ({exc}); its head tracking may move the camera")
         return
     robot.life_state = state
-    robot._record("autonomous_life", state=state)
+    robot.record("autonomous_life", state=state)
     if state in ("disabled", "safeguard"):  # safeguard: setup refuses the session, nothing changed
         return
-    choice = robot.autonomous_life
+    choice = robot.options.autonomous_life
     if choice is None:
         question = (f"Autonomous Life is '{state}' on Pepper: it turns the head towards people and "
                     "holds the speech recogniser. Disable it for this session (it is put back at the "
                     "end)?")
-        choice = "disable" if robot.ask is not None and robot.ask(question) else "keep"
+        choice = "disable" if robot.options.ask is not None and robot.options.ask(question) else "keep"
     if choice == "disable":
         robot.call("ALAutonomousLife", "setState", "disabled")
-        robot._restore_life = "solitary" if state == "interactive" else state
-        robot._pause_awareness = False
+        robot.changes.restore_life = "solitary" if state == "interactive" else state
+        robot.changes.pause_awareness = False
         robot.notify(f"Autonomous Life disabled for this session (it was '{state}'; put back at the end)")
         return
     try:
-        robot._pause_awareness = bool(robot.call("ALBasicAwareness", "isEnabled"))
+        robot.changes.pause_awareness = bool(robot.call("ALBasicAwareness", "isEnabled"))
     except RobotConnectionError:
         raise
     except RobotError:
-        robot._pause_awareness = False
+        robot.changes.pause_awareness = False
     robot.notify(f"Autonomous Life stays '{state}'; basic awareness is paused while the robot looks "
                  "around (--autonomous-life disable switches it off for the session)")
 
 
-def pause_awareness(robot: "PepperRobot") -> bool:
+def pause_awareness(robot: PepperClient) -> bool:
     """Pause basic awareness for a capture, if it runs; True when it was paused here."""
-    if not robot._pause_awareness or robot.call("ALBasicAwareness", "isAwarenessPaused"):
+    if not robot.changes.pause_awareness or robot.call("ALBasicAwareness", "isAwarenessPaused"):
         return False
     robot.call("ALBasicAwareness", "pauseAwareness")
     return True
 
 
-def level_head(robot: "PepperRobot", tolerance: float = 0.05) -> None:
+def level_head(robot: PepperClient, tolerance: float = 0.05) -> None:
     """Bring HeadPitch to the look's pitch before a sweep, when it is off (basic awareness
     pitches the head up to the face it tracks; a sweep that drives HeadYaw alone keeps that)."""
     pitch = float(robot.call("ALMotion", "getAngles", ["HeadPitch"], True)[0])
     if abs(pitch - LOOK_PITCH) > tolerance:
         robot.call("ALMotion", "angleInterpolation", ["HeadPitch"], [[LOOK_PITCH]], [[0.4]], True)
-        robot._record("motion", method="angleInterpolation", joint="HeadPitch", angles=[LOOK_PITCH],
+        robot.record("motion", method="angleInterpolation", joint="HeadPitch", angles=[LOOK_PITCH],
                       was=round(pitch, 3))
 
 
-def resume_awareness(robot: "PepperRobot") -> None:
+def resume_awareness(robot: PepperClient) -> None:
     if robot.connected:
         robot.call("ALBasicAwareness", "resumeAwareness")
 
 
 # -- volume ----------------------------------------------------------------------------------------
 
-def read_master_volume(robot: "PepperRobot") -> None:
+def read_master_volume(robot: PepperClient) -> None:
     """Read ALAudioDevice's master volume (0..100) and say it, with the speech gain."""
     try:
         robot.master_volume = int(robot.call("ALAudioDevice", "getOutputVolume"))
@@ -203,8 +130,8 @@ def read_master_volume(robot: "PepperRobot") -> None:
     except RobotError as exc:
         robot.notify(f"could not read Pepper's master volume ({exc})")
         return
-    gain = robot._initial_volume
-    robot._record("volume", master=robot.master_volume, gain=gain)
+    gain = robot.changes.initial_gain
+    robot.record("volume", master=robot.master_volume, gain=gain)
     note = (f"Pepper's master volume is {robot.master_volume} of 100 (speech gain {gain:g}); normbot "
             f"speaks at {LOUD_VOLUME:g} (loud) or {QUIET_VOLUME:g} (quiet) of it and leaves it as it is")
     if robot.master_volume < LOW_MASTER_VOLUME:
@@ -214,15 +141,15 @@ def read_master_volume(robot: "PepperRobot") -> None:
 
 # -- speech recognition ----------------------------------------------------------------------------
 
-def set_vocabulary(robot: "PepperRobot", words: list[str]) -> None:
+def set_vocabulary(robot: PepperClient, words: list[str]) -> None:
     """Give ALSpeechRecognition `words` once per session: paused, the language set, and a grammar
     already there (NAOqi keeps one "modifiable_grammar" per vocabulary) removed first."""
-    key = (robot.language, tuple(words))
-    if robot._vocabulary == key:
+    key = (robot.options.language, tuple(words))
+    if robot.changes.vocabulary == key:
         return
     robot.call("ALSpeechRecognition", "pause", True)
     try:
-        robot.call("ALSpeechRecognition", "setLanguage", robot.language)
+        robot.call("ALSpeechRecognition", "setLanguage", robot.options.language)
         try:
             robot.call("ALSpeechRecognition", "setVocabulary", words, False)
         except RobotConnectionError:
@@ -237,12 +164,12 @@ def set_vocabulary(robot: "PepperRobot", words: list[str]) -> None:
     finally:
         if robot.connected:
             robot.call("ALSpeechRecognition", "pause", False)
-    robot._vocabulary = key
+    robot.changes.vocabulary = key
 
 
 # -- the tablet ------------------------------------------------------------------------------------
 
-def why_not_shown(robot: "PepperRobot", url: str, host: str, loopback: bool) -> str:
+def why_not_shown(robot: PepperClient, url: str, host: str, loopback: bool) -> str:
     """Why the tablet did not show `url`, and what to do, in one line."""
     try:
         wifi = str(robot.call("ALTabletService", "getWifiStatus"))
@@ -265,27 +192,27 @@ def why_not_shown(robot: "PepperRobot", url: str, host: str, loopback: bool) -> 
 
 # -- the end ---------------------------------------------------------------------------------------
 
-def restore(robot: "PepperRobot") -> None:
+def restore(robot: PepperClient) -> None:
     """Put back what the session changed (a camera subscription still open, then everything
     pepper_keep recorded); each failure is logged, the rest still done; all put back: the
     record in the state folder goes."""
-    if robot._camera_handle is not None and robot.connected:
+    if robot.changes.camera_handle is not None and robot.connected:
         try:
-            robot.call("ALVideoDevice", "unsubscribe", robot._camera_handle)
+            robot.call("ALVideoDevice", "unsubscribe", robot.changes.camera_handle)
         except RobotError as exc:
-            robot._record("close_error", call="ALVideoDevice.unsubscribe", error=str(exc))
-    robot._camera_handle = None
-    robot._restore_life = None
-    if robot._before is None:
+            robot.record("close_error", call="ALVideoDevice.unsubscribe", error=str(exc))
+    robot.changes.camera_handle = None
+    robot.changes.restore_life = None
+    if robot.changes.before is None:
         return
-    done, failed = keeping.put_back(robot, robot._before)
-    robot._record("restored", restored=done, failed=failed)
+    done, failed = keeping.put_back(robot, robot.changes.before)
+    robot.record("restored", restored=done, failed=failed)
     if not failed and robot.connected and robot.keep is not None:
         robot.keep.clear()
 
 
-def set_voice_language(robot: "PepperRobot") -> None:
-    """Speak `robot.language`: ALTextToSpeech keeps the robot's own language (often Japanese
+def set_voice_language(robot: PepperClient) -> None:
+    """Speak `robot.options.language`: ALTextToSpeech keeps the robot's own language (often Japanese
     or French) until told; it is set for the session and put back at close."""
     try:
         voice = str(robot.call("ALTextToSpeech", "getLanguage"))
@@ -293,18 +220,20 @@ def set_voice_language(robot: "PepperRobot") -> None:
         raise
     except RobotError:
         return  # a NAOqi without it: the check says so
-    if voice == robot.language:
+    if voice == robot.options.language:
         return
     try:
         available = [str(x) for x in robot.call("ALTextToSpeech", "getAvailableLanguages")]
     except RobotConnectionError:
         raise
     except RobotError:
-        available = [robot.language]
-    if robot.language not in available:
-        robot.notify(f"Pepper's voice speaks {voice} and has no {robot.language} ({', '.join(available)}): "
+        available = [robot.options.language]
+    if robot.options.language not in available:
+        robot.notify(f"Pepper's voice speaks {voice} and has no {robot.options.language} "
+                     f"({', '.join(available)}): "
                      "the questions will be said in a voice that does not know the words")
         return
-    robot.call("ALTextToSpeech", "setLanguage", robot.language)
-    robot._record("voice", language=robot.language, was=voice)
-    robot.notify(f"Pepper's voice was set from {voice} to {robot.language} for this session (put back at the end)")
+    robot.call("ALTextToSpeech", "setLanguage", robot.options.language)
+    robot.record("voice", language=robot.options.language, was=voice)
+    robot.notify(f"Pepper's voice was set from {voice} to {robot.options.language} for this session "
+                 "(put back at the end)")

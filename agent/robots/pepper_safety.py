@@ -23,12 +23,12 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
-from typing import TYPE_CHECKING, Any, Callable, Iterator
+from typing import Any, Callable, Iterator
 
 from normbot.errors import RobotConnectionError, RobotError
 
-if TYPE_CHECKING:
-    from .pepper import PepperRobot
+from .pepper_client import PepperClient
+
 
 #: How long `walk` waits for a MoveFailed that trails moveTo's answer, when the odometry is short.
 MOVE_EVENT_GRACE_S = 0.5
@@ -44,22 +44,20 @@ class RobotStoppedError(RobotConnectionError):
 # -- events --------------------------------------------------------------------------------------
 
 @contextlib.contextmanager
-def watching(robot: "PepperRobot", key: str, callback: Callable[[Any], None]) -> Iterator[None]:
+def watching(robot: PepperClient, key: str, callback: Callable[[Any], None]) -> Iterator[None]:
     """`callback(value)` on each ALMemory event `key` while the block runs (then disconnected)."""
     subscriber = robot.call("ALMemory", "subscriber", key)
-    link = robot._wait(robot._guard(f"{key}.signal.connect", subscriber.signal.connect, callback,
-                                    _async=True), f"{key}.signal.connect", robot.call_timeout_s)
+    link = robot.link.connect_signal(key, subscriber, callback)
     try:
         yield
     finally:
         if robot.connected:
-            robot._wait(robot._guard(f"{key}.signal.disconnect", subscriber.signal.disconnect, link,
-                                     _async=True), f"{key}.signal.disconnect", robot.call_timeout_s)
+            robot.link.disconnect_signal(key, subscriber, link)
 
 
 # -- walking -------------------------------------------------------------------------------------
 
-def robot_position(robot: "PepperRobot") -> list[float] | None:
+def robot_position(robot: PepperClient) -> list[float] | None:
     """[x, y, theta] the odometry gives (ALMotion.getRobotPosition(True)); None if unreadable."""
     try:
         return [float(v) for v in robot.call("ALMotion", "getRobotPosition", True)][:3]
@@ -120,7 +118,7 @@ STOP_EVENTS: dict[str, tuple[Callable[[Any], bool], str, str]] = {
 class SafetyWatch:
     """Listens to STOP_EVENTS for a session; `reason` is the first that stopped it (or None)."""
 
-    def __init__(self, robot: "PepperRobot") -> None:
+    def __init__(self, robot: PepperClient) -> None:
         self.robot = robot
         self.reason: str | None = None
         self._links: list[tuple[Any, Any, str]] = []
@@ -129,9 +127,7 @@ class SafetyWatch:
     def start(self) -> None:
         for key in STOP_EVENTS:
             subscriber = self.robot.call("ALMemory", "subscriber", key)
-            link = self.robot._wait(self.robot._guard(f"{key}.signal.connect", subscriber.signal.connect,
-                                                      self._on(key), _async=True),
-                                    f"{key}.signal.connect", self.robot.call_timeout_s)
+            link = self.robot.link.connect_signal(key, subscriber, self._on(key))
             self._links.append((subscriber, link, key))
 
     def _on(self, key: str) -> Callable[[Any], None]:
@@ -144,7 +140,7 @@ class SafetyWatch:
                 first = self.reason is None
                 if first:
                     self.reason = f"{why} ({key}); everything it was told is saved: {todo}"
-            self.robot._record("safety", event=key, value=repr(value))
+            self.robot.record("safety", event=key, value=repr(value))
             if first:
                 self.robot.notify(f"{why} ({key}): the session stops here")
         return handler
@@ -160,14 +156,12 @@ class SafetyWatch:
             if not self.robot.connected:
                 return
             try:
-                self.robot._wait(self.robot._guard(f"{key}.signal.disconnect", subscriber.signal.disconnect,
-                                                   link, _async=True), f"{key}.signal.disconnect",
-                                 self.robot.call_timeout_s)
+                self.robot.link.disconnect_signal(key, subscriber, link)
             except RobotError:
                 return
 
 
-def refuse_if_stopped(robot: "PepperRobot") -> None:
+def refuse_if_stopped(robot: PepperClient) -> None:
     """At setup: a robot already fallen or in safeguard takes no orders; RobotStoppedError."""
     if robot.life_state == "safeguard":
         raise RobotStoppedError("Pepper is in Autonomous Life's safeguard (pushed, fallen, moved by hand, "
@@ -184,7 +178,7 @@ def refuse_if_stopped(robot: "PepperRobot") -> None:
                                 "run again")
 
 
-def check_safety(robot: "PepperRobot") -> None:
+def check_safety(robot: PepperClient) -> None:
     """Raise RobotStoppedError when the session's SafetyWatch saw the robot stop."""
-    if robot._safety is not None:
-        robot._safety.check()
+    if robot.safety is not None:
+        robot.safety.check()

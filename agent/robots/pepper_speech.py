@@ -9,26 +9,25 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import Any, Sequence
 
 from normbot.errors import RobotConnectionError
 
 from . import pepper_naoqi as naoqi
 from . import pepper_safety as safety
+from .pepper_client import PepperClient
 from .pepper_codec import heard_answer
 
-if TYPE_CHECKING:
-    from .pepper import PepperRobot
 
 
-def recognize(robot: "PepperRobot", vocabulary: Sequence[str], timeout_s: float,
+def recognize(robot: PepperClient, vocabulary: Sequence[str], timeout_s: float,
               min_confidence: float | None = None, stop: threading.Event | None = None) -> str | None:
     """See PepperRobot.recognize."""
     robot.rejected = None
     if stop is not None and stop.is_set():  # answered before the robot began to listen
         return None
     safety.check_safety(robot)
-    threshold = robot.min_confidence if min_confidence is None else float(min_confidence)
+    threshold = robot.options.min_confidence if min_confidence is None else float(min_confidence)
     words = [str(w) for w in vocabulary]
     heard: list[str] = []
     refused: list[str] = []
@@ -46,9 +45,7 @@ def recognize(robot: "PepperRobot", vocabulary: Sequence[str], timeout_s: float,
 
     naoqi.set_vocabulary(robot, words)
     subscriber = robot.call("ALMemory", "subscriber", "WordRecognized")
-    link = robot._wait(robot._guard("WordRecognized.signal.connect", subscriber.signal.connect,
-                                    on_word, _async=True),
-                       "WordRecognized.signal.connect", robot.call_timeout_s)
+    link = robot.link.connect_signal("WordRecognized", subscriber, on_word)
     robot.call("ALSpeechRecognition", "subscribe", "normbot")
     try:
         deadline = time.monotonic() + float(timeout_s)
@@ -61,12 +58,10 @@ def recognize(robot: "PepperRobot", vocabulary: Sequence[str], timeout_s: float,
     finally:
         if robot.connected:
             robot.call("ALSpeechRecognition", "unsubscribe", "normbot")
-            robot._wait(robot._guard("WordRecognized.signal.disconnect",
-                                     subscriber.signal.disconnect, link, _async=True),
-                        "WordRecognized.signal.disconnect", robot.call_timeout_s)
+            robot.link.disconnect_signal("WordRecognized", subscriber, link)
     if stop is not None and stop.is_set():
         return None
     if refused:
         robot.rejected = refused[0]
-        robot._record("heard_rejected", why=refused[0])
+        robot.record("heard_rejected", why=refused[0])
     return heard[0] if heard else None

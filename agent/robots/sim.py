@@ -8,32 +8,15 @@ fps and duration; a mapping location -> source switches the scene on `arrive`.
 
 from __future__ import annotations
 
-import math
 from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 from normbot.errors import RobotError
 from perception.types import Frame, FrameSource
 
-#: Head sweep of the capture: HeadYaw angles (radians, + is left) reached at these fractions of
-#: the clip. Pepper's head turns from centre to the left, then to the right, and back to centre.
-SWEEP_ANGLES = (0.6, -0.6, 0.0)
-SWEEP_FRACTIONS = (0.25, 0.75, 1.0)
+from .config import SimOptions
+from .motion import LOOK_TURN, SPEECH_S_PER_CHAR, SWEEP_ANGLES, SWEEP_FRACTIONS, SWEEP_YAW, TURN_SPEED, move_s, sweep_keyframes
 
-#: How far the body turns (radians, in place) before a second look at a location.
-LOOK_TURN = 0.8
-#: Seconds per character of speech, for the simulated clock only.
-SPEECH_S_PER_CHAR = 0.06
-#: Walking speed (m/s) and turning speed (rad/s), for the simulated clock only.
-WALK_SPEED = 0.35
-TURN_SPEED = 0.8
-
-
-def sweep_keyframes(duration_s: float, yaw: float = SWEEP_ANGLES[0]) -> tuple[list[float], list[float]]:
-    """HeadYaw angles and their times (s) for a centre -> left -> right -> centre sweep."""
-    angles = [yaw, -yaw, 0.0]
-    duration = max(float(duration_s), 0.3)
-    times = [round(f * duration, 6) for f in SWEEP_FRACTIONS]
-    return angles, times
+__all__ = ["SimRobot", "SWEEP_ANGLES", "SWEEP_FRACTIONS", "LOOK_TURN", "SPEECH_S_PER_CHAR", "sweep_keyframes"]
 
 
 class SimRobot:
@@ -55,7 +38,7 @@ class SimRobot:
         *,
         heard: Iterable[str] = (),
         volume: float = 0.7,
-        sweep_yaw: float = SWEEP_ANGLES[0],
+        sweep_yaw: float = SWEEP_YAW,
     ) -> None:
         self.actions_log: list[dict[str, Any]] = []
         self.clock_s = 0.0
@@ -71,6 +54,11 @@ class SimRobot:
             self._source = source
         self._heard = list(heard)
         self._closed = False
+
+    @classmethod
+    def from_options(cls, options: SimOptions) -> "SimRobot":
+        """The simulated robot `options` (ROBOT_OPTIONS["sim"]) describe."""
+        return cls(options.source, heard=options.heard, volume=options.volume, sweep_yaw=options.sweep_yaw)
 
     # -- protocol -------------------------------------------------------------------------
 
@@ -157,7 +145,7 @@ class SimRobot:
     def walk(self, x: float, y: float, theta: float = 0.0) -> None:
         """Record a moveTo(x, y, theta) in the robot frame."""
         self._record("walk", x=float(x), y=float(y), theta=float(theta))
-        self.clock_s += math.hypot(x, y) / WALK_SPEED + abs(theta) / TURN_SPEED
+        self.clock_s += move_s(x, y, theta)
 
     def close(self) -> None:
         """Record the end of the session once."""
