@@ -51,6 +51,21 @@ class ALMemory:
                 self._session.registerService(name, self._subs[key])
         return self._session.service(name)
 
+    @qi.nobind
+    def attach(self, session: Any) -> None:
+        """Serve each key's subscriber on `session` from now on (SimPepperServer.start)."""
+        self._session = session
+
+    @qi.nobind
+    def detach(self) -> list[Any]:
+        """Forget the session and the subscribers (SimPepperServer.stop); the subscribers, so
+        that the server can wait until qi has dropped them."""
+        with self._lock:
+            subs = list(self._subs.values())
+            self._subs.clear()
+            self._session = None
+        return subs
+
     @qi.bind(qi.Void, (qi.String, qi.Dynamic))
     def raiseEvent(self, key: str, value: Any) -> None:
         self.emit(key, value)

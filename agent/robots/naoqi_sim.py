@@ -147,7 +147,7 @@ class SimPepperServer:
                     ALBodyTemperature(rec, body), NormbotSim(rec, self._asr))
         for name, obj in zip(self.SERVICES, services):
             session.registerService(name, obj)
-        memory._session = session
+        memory.attach(session)
         body.raise_event = memory.emit
         body.insert_data = memory.put
         body.insert_data(naoqi_body.HATCH_KEY, 1 if body.hatch_open else 0)
@@ -248,9 +248,7 @@ class SimPepperServer:
         self._body.raise_event = self._body.insert_data = None  # they hold ALMemory
         objects = list(self._served)
         if self._memory is not None:
-            objects += list(self._memory._subs.values())
-            self._memory._subs.clear()
-            self._memory._session = None
+            objects += self._memory.detach()
         refs = [weakref.ref(o) for o in objects]
         del objects
         self._served, self._memory, self._asr = [], None, None
