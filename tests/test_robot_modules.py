@@ -59,6 +59,8 @@ def test_the_robot_modules_import_one_way() -> None:
             visit(m, [m])
     assert cycles == []
     assert "pepper" not in graph["pepper_naoqi"] and "naoqi_services" not in graph["naoqi_life"]
+    # the robot's side needs no simulator (whose modules import qi as they load)
+    assert {(m, dep) for m in CLIENT_SIDE for dep in graph[m] if dep.startswith("naoqi_")} == set()
 
 
 def test_no_module_imports_another_s_private_names() -> None:

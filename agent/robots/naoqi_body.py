@@ -20,16 +20,13 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from .naoqi_serving import CallRecorder, qi, served
+from .pepper_codec import HATCH_KEY, LOW_BATTERY, PLUGGED_KEY
 
 if TYPE_CHECKING:
     from .naoqi_life import Body
 
-#: Below this charge (percent) ALBattery raises BatteryLowDetected (and normbot's check says so).
-LOW_BATTERY = 20
-#: The ALMemory key of the power hatch (1: open). From field notes on Pepper 2.5 (docs/pepper.md).
-HATCH_KEY = "Device/SubDeviceList/Platform/ILS/Sensor/Value"
-#: The ALMemory key ALBattery raises when the charger is plugged in (True) or out.
-PLUGGED_KEY = "BatteryPowerPluggedChanged"
+__all__ = ["ALBattery", "ALBodyTemperature", "HATCH_KEY", "LOW_BATTERY", "PLUGGED_KEY", "chest_double_click",
+           "heat", "set_battery", "set_hatch"]
 
 
 @served

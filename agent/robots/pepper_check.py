@@ -11,9 +11,8 @@ from typing import Any, Callable
 
 from normbot.errors import RobotConnectionError, RobotError
 
-from .naoqi_body import HATCH_KEY, LOW_BATTERY, PLUGGED_KEY
-from .pepper_codec import CAMERA_NAME, K_QVGA, K_RGB, TOP_CAMERA, decode_alimage
 from .pepper_client import PepperClient
+from .pepper_codec import CAMERA_NAME, HATCH_KEY, K_QVGA, K_RGB, LOW_BATTERY, PLUGGED_KEY, TOP_CAMERA, decode_alimage
 from .pepper_naoqi import LOW_MASTER_VOLUME, is_ours
 
 

@@ -27,6 +27,13 @@ CAMERA_NAME = "normbot"
 #: The robot's head as the tablet sees it (NAOqi 2.5: the tablet's internal link to the head).
 ROBOT_FROM_TABLET = "198.18.0.1"
 
+#: Below this charge (percent) ALBattery raises BatteryLowDetected (and normbot's check says so).
+LOW_BATTERY = 20
+#: The ALMemory key of the power hatch (1: open). From field notes on Pepper 2.5 (docs/pepper.md).
+HATCH_KEY = "Device/SubDeviceList/Platform/ILS/Sensor/Value"
+#: The ALMemory key ALBattery raises when the charger is plugged in (True) or out.
+PLUGGED_KEY = "BatteryPowerPluggedChanged"
+
 #: What to check when Pepper cannot be reached.
 HELP_CONNECT = ("Check that the robot is switched on and reachable at that address (NAOqi 2.5 "
                 "listens on port 9559; `ping` the robot's IP, which Pepper says when you press "
