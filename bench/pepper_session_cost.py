@@ -54,7 +54,7 @@ def main() -> None:
             if (entry["service"], entry["method"]) == ("ALSpeechRecognition", "subscribe"):
                 threading.Timer(0.01, server.hear, ("yes",)).start()
 
-        server._recorder.on_record = hear_yes
+        server.on_record = hear_yes
         robot = PepperRobot(server.url, keep=keep, autonomous_life="keep")
         robot.setup()
         try:

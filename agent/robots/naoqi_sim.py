@@ -159,6 +159,15 @@ class SimPepperServer:
         return self.url
 
     @property
+    def on_record(self) -> Callable[[dict[str, Any]], None] | None:
+        """Called with every recorded call (settable while the server runs)."""
+        return self._recorder.on_record
+
+    @on_record.setter
+    def on_record(self, listener: Callable[[dict[str, Any]], None] | None) -> None:
+        self._recorder.on_record = listener
+
+    @property
     def endpoints(self) -> list[str]:
         """Every URL the server listens on."""
         if self._session is None:
