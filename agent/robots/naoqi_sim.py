@@ -36,7 +36,8 @@ from .naoqi_body import ALBattery, ALBodyTemperature
 from .naoqi_camera import ALVideoDevice, CameraFeed
 from .naoqi_life import ALAudioDevice, ALAutonomousLife, ALBasicAwareness, Body
 from .naoqi_motion import ALMotion
-from .naoqi_services import ALMemory, ALSpeechRecognition, ALTextToSpeech, CallRecorder, NormbotSim, qi
+from .naoqi_serving import CallRecorder, qi
+from .naoqi_services import ALMemory, ALSpeechRecognition, ALTextToSpeech, NormbotSim
 from .naoqi_tablet import ALTabletService
 
 __all__ = ["SimPepperServer"]
@@ -146,7 +147,7 @@ class SimPepperServer:
                     ALBodyTemperature(rec, body), NormbotSim(rec, self._asr))
         for name, obj in zip(self.SERVICES, services):
             session.registerService(name, obj)
-        memory._session = session
+        memory.attach(session)
         body.raise_event = memory.emit
         body.insert_data = memory.put
         body.insert_data(naoqi_body.HATCH_KEY, 1 if body.hatch_open else 0)
@@ -156,6 +157,15 @@ class SimPepperServer:
         self._memory = memory
         self._served = list(services)
         return self.url
+
+    @property
+    def on_record(self) -> Callable[[dict[str, Any]], None] | None:
+        """Called with every recorded call (settable while the server runs)."""
+        return self._recorder.on_record
+
+    @on_record.setter
+    def on_record(self, listener: Callable[[dict[str, Any]], None] | None) -> None:
+        self._recorder.on_record = listener
 
     @property
     def endpoints(self) -> list[str]:
@@ -247,9 +257,7 @@ class SimPepperServer:
         self._body.raise_event = self._body.insert_data = None  # they hold ALMemory
         objects = list(self._served)
         if self._memory is not None:
-            objects += list(self._memory._subs.values())
-            self._memory._subs.clear()
-            self._memory._session = None
+            objects += self._memory.detach()
         refs = [weakref.ref(o) for o in objects]
         del objects
         self._served, self._memory, self._asr = [], None, None
