@@ -13,12 +13,44 @@ interval comes from elsewhere (a norm pack, a parent context, similar places) th
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from dialogue.questions import action_phrase
+from knowledge import Interval
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .reasoner import Decision
+from .thresholds import Thresholds
+
+
+class Decision(Protocol):
+    """What the words read of a decision: the fields of `agent.reasoner.Decision` (declared here,
+    so that this module needs nothing of the reasoner's and the reasoner imports it one way)."""
+
+    @property
+    def action(self) -> str: ...
+    @property
+    def permitted(self) -> bool: ...
+    @property
+    def rule(self) -> str: ...
+    @property
+    def p(self) -> Interval: ...
+    @property
+    def o(self) -> Interval: ...
+    @property
+    def weights(self) -> tuple[tuple[str, float], ...]: ...
+    @property
+    def vacuous(self) -> float: ...
+    @property
+    def default(self) -> str: ...
+    @property
+    def thresholds(self) -> Thresholds: ...
+    @property
+    def note(self) -> str: ...
+    @property
+    def votes_p(self) -> tuple[int, int]: ...
+    @property
+    def votes_o(self) -> tuple[int, int]: ...
+    @property
+    def prior(self) -> str: ...
 
 #: Below this, a belief's unknown mass does not count as a mix (rounding).
 _EPS = 1e-9

@@ -26,8 +26,9 @@ KIND = "normbot-thresholds"
 _KEYS = ("block_pl", "allow_bel", "require_bel")
 
 
-class ThresholdsError(DataFileError):
-    """A thresholds file or value that cannot be used (the message names the file and field)."""
+class ThresholdsError(DataFileError, ValueError):
+    """A thresholds file or value that cannot be used (the message names the file and field).
+    Raised where the check is (`Thresholds` itself); a ValueError too, as a bad value is."""
 
 
 @dataclass(frozen=True)
@@ -43,13 +44,13 @@ class Thresholds:
         for name in ("block_pl", "allow_bel", "require_bel", "min_weight"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
-                raise ValueError(f"threshold {name} must be in [0, 1], got {value}")
+                raise ThresholdsError(f"threshold {name} must be in [0, 1], got {value}")
         # safe by construction: a norm answered only "no" (Bel(P) = 0 < 0.5) is never acted on
         if self.allow_bel < 0.5 or self.require_bel < 0.5:
-            raise ValueError(f"allow_bel and require_bel must be at least 0.5 (got {self.allow_bel:g}, "
+            raise ThresholdsError(f"allow_bel and require_bel must be at least 0.5 (got {self.allow_bel:g}, "
                              f"{self.require_bel:g}): below it, a norm answered only 'no' could be acted on")
         if self.block_pl > self.allow_bel:
-            raise ValueError(f"block_pl {self.block_pl:g} is above allow_bel {self.allow_bel:g}")
+            raise ThresholdsError(f"block_pl {self.block_pl:g} is above allow_bel {self.allow_bel:g}")
 
 
 @dataclass(frozen=True)
@@ -79,11 +80,8 @@ class ThresholdTable:
         given = {k: v for k, v in values.items() if v is not None}
         if not given:
             return self
-        try:
-            default = Thresholds(**{**_as_dict(self.default), **given})
-            actions = {a: Thresholds(**{**_as_dict(t), **given}) for a, t in self.actions.items()}
-        except ValueError as exc:
-            raise ThresholdsError(str(exc)) from None
+        default = Thresholds(**{**_as_dict(self.default), **given})  # ThresholdsError: a value it refuses
+        actions = {a: Thresholds(**{**_as_dict(t), **given}) for a, t in self.actions.items()}
         return ThresholdTable(default, actions, self.why, f"{self.origin} with {', '.join(f'{k}={v:g}' for k, v in given.items())}")
 
     @classmethod
@@ -124,13 +122,14 @@ def _unit(path: Path, where: str, value: Any) -> float:
 
 
 def _read(path: Path, where: str, value: Any, base: Thresholds) -> Thresholds:
+    fields = _fields(path, where, value, base)
     try:
-        return _fields(path, where, value, base)
-    except ValueError as exc:
+        return Thresholds(**fields)
+    except ThresholdsError as exc:  # Thresholds' own check: the message gains the file and the field
         raise ThresholdsError(f"{path}: {where}: {exc}") from None
 
 
-def _fields(path: Path, where: str, value: Any, base: Thresholds) -> Thresholds:
+def _fields(path: Path, where: str, value: Any, base: Thresholds) -> dict[str, float]:
     if not isinstance(value, dict):
         raise ThresholdsError(f"{path}: {where}: expected a mapping like {{allow_bel: 0.7}}, got {value!r}")
     unknown = set(value) - {*_KEYS, "why"}
@@ -139,7 +138,7 @@ def _fields(path: Path, where: str, value: Any, base: Thresholds) -> Thresholds:
                               f"use {', '.join(_KEYS)} (and why)")
     fields = _as_dict(base)
     fields.update({k: _unit(path, f"{where}.{k}", value[k]) for k in _KEYS if k in value})
-    return Thresholds(**fields)
+    return fields
 
 
 def policy_thresholds(thresholds: "Thresholds | ThresholdTable") -> dict[str, tuple[float, float, float]]:
