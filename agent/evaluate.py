@@ -33,6 +33,18 @@ from .thresholds import default_thresholds, policy_thresholds
 _SAYS_NO = {("P", False), ("F", True)}  # the answers that say "not permitted"
 
 
+def prediction_right(prediction: str | None, label: str | None, new: bool) -> bool | None:
+    """Whether a place's scene guess was right: a place of a category not seen before should have
+    been called "unknown", any other its label; None when nothing was guessed (or nothing named).
+    The one home of this count: the page's learning curve (`prediction_right`) and the demo's
+    (`prediction_correct`, `new` there being the truth's first visit) both ask it."""
+    if prediction is None or label is None:
+        return None
+    from .reasoner import UNKNOWN
+
+    return prediction == (UNKNOWN if new else label)
+
+
 def net_yes(kb: NormKB, context: str, action: str) -> int:
     """How many more of a norm's own answers said "permitted" than "not permitted" (an O yes says
     permitted; an O no says nothing about it)."""

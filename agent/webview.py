@@ -19,9 +19,10 @@ from knowledge import NormKB
 from knowledge.sources import disagreements
 from normbot.errors import RobotConnectionError, RobotError
 
+from .evaluate import prediction_right
 from .loop import VisitReport
 from .robots.base import ShowsWebview, StreamsFrames
-from .reasoner import UNKNOWN, Status, decide
+from .reasoner import Status, decide
 
 Hook = Callable[[VisitReport], None]
 
@@ -39,9 +40,7 @@ def settled_share(kb: NormKB) -> float:
 def curve_point(report: VisitReport, kb: NormKB) -> dict[str, Any]:
     """One point of the learning curve, after a place: how much is settled now, and whether the
     scene guess was right (a new place should have been "unknown"; None when nothing was guessed)."""
-    right: bool | None = None
-    if report.prediction is not None and report.label is not None:
-        right = report.prediction == (UNKNOWN if report.new_category else report.label)
+    right = prediction_right(report.prediction, report.label, report.new_category)
     return {"location": report.id, "label": report.label, "new": report.new_category,
             "prediction": report.prediction, "prediction_right": right, "settled": round(settled_share(kb), 4),
             "questions": len(report.questions)}

@@ -39,3 +39,17 @@ def test_thresholds_refuse_a_bad_value_with_their_own_error(unsafe):
 def test_an_override_that_thresholds_refuse_says_why_unwrapped():
     with pytest.raises(ThresholdsError, match="at least 0.5"):
         ThresholdTable().overridden(allow_bel=0.3)
+
+
+def test_prediction_right_has_one_home_that_the_page_and_the_demo_ask():
+    from agent.evaluate import prediction_right
+    from agent.reasoner import UNKNOWN
+
+    assert prediction_right(UNKNOWN, "kitchen", new=True) is True  # a new place should be unknown
+    assert prediction_right("office", "kitchen", new=True) is False
+    assert prediction_right("kitchen", "kitchen", new=False) is True
+    assert prediction_right(UNKNOWN, "kitchen", new=False) is False
+    assert prediction_right(None, "kitchen", new=False) is None  # nothing guessed
+    for path in ("webview.py", "commands/demo.py"):  # neither computes it on its own any more
+        text = (AGENT / path).read_text(encoding="utf-8")
+        assert "prediction_right(" in text and "== UNKNOWN" not in text and "UNKNOWN if" not in text

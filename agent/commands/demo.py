@@ -18,12 +18,11 @@ from pathlib import Path
 
 
 def _run(args: argparse.Namespace) -> int:
-    from agent.evaluate import score_decisions
+    from agent.evaluate import prediction_right, score_decisions
     from agent.report import EchoChannel, print_decisions, print_location_header, print_outcomes, print_perception, print_table
     from agent.scenario import load_scenario, run_scenario
     from agent.state import StateDir
     from dialogue import TruthTable
-    from perception import UNKNOWN
 
 
     t0 = time.perf_counter()
@@ -43,7 +42,7 @@ def _run(args: argparse.Namespace) -> int:
         truth_label = next(loc.visit.truth for loc in sc.locations if loc.visit.id == report.id)
         first = truth_label not in seen
         seen.add(truth_label)
-        right = (report.prediction == UNKNOWN) if first else (report.prediction == truth_label)
+        right = bool(prediction_right(report.prediction, truth_label, first))  # nothing guessed: not right
         acc = score_decisions(kb, truth, sc.settings.get("default", "cautious"))[0] if truth else None
         curve.append({"location": report.id, "first_visit": first, "prediction": report.prediction,
                       "prediction_correct": right, "decision_accuracy": acc, "questions": len(report.questions)})
