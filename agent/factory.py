@@ -21,7 +21,7 @@ from dialogue import Channel, make_channel, make_policy
 from knowledge import NormKB
 from knowledge.rules import DEFAULT_RULE
 
-from .loop import Agent, AgentConfig, Hook
+from .loop import Agent, AgentConfig
 from . import robots
 from .robots import ROBOT_CHANNELS, Robot
 from .state import StateDir
@@ -63,9 +63,6 @@ class AgentOptions:
     state: StateDir | Path | None = None  # a path is opened (and closed) here; a StateDir is the caller's
     config: AgentConfig = field(default_factory=AgentConfig)
     tour: set[str] | None = None  # the ids of the tour under way (Agent.tour)
-    on_report: Hook | None = None
-    on_decided: Hook | None = None
-    on_perceived: Hook | None = None
     notify: Callable[[str], None] | None = None
     say: Callable[[str], None] = print  # where the page's address is told
 
@@ -127,7 +124,6 @@ def build_agent(options: AgentOptions) -> BuiltAgent:
         model = _model(o, extractor, state)
         human = _human(o, robot)
         channel: Channel = o.channel_wrap(human) if o.channel_wrap else human
-        hooks = {"on_report": o.on_report, "on_decided": o.on_decided, "on_perceived": o.on_perceived}
         seen_by: Any = robot
         web = webview = tablet = None
         if served is not None:  # the page answers too, and shows what the robot sees, decides and learns
@@ -140,14 +136,14 @@ def build_agent(options: AgentOptions) -> BuiltAgent:
             listen = human.listen if o.speech and isinstance(human, HearsAnswers) else None
             web = answer_on_page(served, human, kb=kb, listen=listen)
             channel = web.channel
+            # a listener of the session (agent.session.Session): the front end hands it on
             webview = WebView(web.page, kb, questions=lambda: web.channel.answered)
-            hooks = webview.hooks(**hooks)
             seen_by = FrameTap(robot, web.page.show_frame, web.page.show_status)
             if isinstance(robot, ShowsWebview):
                 tablet = show_on_tablet(robot, web.server, str(robot_options.get("qi_url", "")))
         policy = make_policy(o.policy, seed=o.seed, thresholds=policy_thresholds(o.config.thresholds))
         agent = Agent(seen_by, channel, kb, policy, model=model, extractor=extractor, config=o.config,
-                      state=state, tour=o.tour, notify=o.notify, **hooks)
+                      state=state, tour=o.tour, notify=o.notify)
         built = BuiltAgent(agent, robot, human, state, web=web, webview=webview, tablet=tablet,
                            read_line=web.channel.read_line if web is not None else input)
         built._stack = stack.pop_all()

@@ -10,7 +10,8 @@ A place stopped in after its label was learned is resumed there (`Agent._resume`
 perceived again, and the questions asked there before count against its budget. When anything
 stops the session (the human leaves, Ctrl-C, a lost robot connection) whatever was learned is
 saved first ("stopped"). The loop knows nothing of a simulated human: the scenario runner tells
-its oracle each place's true label.
+its oracle each place's true label. A tour of places is run by `agent.session.Session`, which
+tells its listeners what happens at each (`visit(..., listener=...)`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
@@ -36,7 +37,10 @@ from .behaviour import Outcome, Step, execute, planned_actions
 from .reasoner import UNKNOWN, Decision, Status, Thresholds, decide
 from .thresholds import ThresholdTable, default_thresholds
 from .robots.base import LOUD_VOLUME, QUIET_VOLUME, Robot
-from .state import EventLog, StateDir
+from .state import EventLog, Progress, StateDir
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .session import SessionListener
 
 
 @dataclass
@@ -105,9 +109,6 @@ class _After:
         return self.inner.next_question(kb, context, asked=[*self.earlier, *asked], planned=planned)
 
 
-Hook = Callable[[VisitReport], None]
-
-
 class Agent:
     """Runs locations one after another on a robot, talking through a dialogue channel.
 
@@ -119,7 +120,6 @@ class Agent:
                  model: SceneModel | None = None, extractor: FeatureExtractor | None = None,
                  config: AgentConfig | None = None, state: StateDir | None = None, tour: set[str] | None = None,
                  events: EventLog | None = None, transcript: Transcript | None = None,
-                 on_report: Hook | None = None, on_decided: Hook | None = None, on_perceived: Hook | None = None,
                  notify: Callable[[str], None] | None = None) -> None:
         self.robot, self.channel, self.kb, self.policy = robot, channel, kb, policy
         self.notify = notify or (lambda text: print(f"  {text}", file=sys.stderr))
@@ -131,23 +131,31 @@ class Agent:
         self.state = state
         self.events = events or EventLog(state.events if state else None)
         self.transcript = transcript if transcript is not None else Transcript(state.transcript if state else None)
-        self.on_report = on_report  # after a location
-        self.on_decided = on_decided  # when its decisions are made, before the behaviour runs
-        self.on_perceived = on_perceived  # when perception has spoken, before the dialogue
-        # the locations a previous run finished, and the one it stopped in once its label was
-        # confirmed and its clip learned
-        self.done, self._in_progress = state.progress() if state else ([], None)
-        self.places = state.places_done if state else 0  # every place finished with this state folder
+        # the session's progress (agent.state.Progress): the locations a previous run finished,
+        # the one it stopped in once its label was confirmed and its clip learned, and every place
+        # finished with this state folder; read from the folder once, written back at each save
+        self.progress = state.read_progress() if state else Progress()
         # the ids of the tour under way: session.json keeps only those (None: every id), so it
         # does not grow with the places of earlier tours, nor with a live session's (set())
         self.tour = tour
         self._current: str | None = None
+        self._listener: SessionListener | None = None  # the tour's, during a visit (Session)
         self._report: VisitReport | None = None  # the location under way (its belief sets the voice)
         self._priors_unsaved = False  # a new context began since the priors file was written
         # a robot's channel: its own words follow the speech norms of the place believed
         self.voice: TakesVoice | None = channel if isinstance(channel, TakesVoice) else None
         if self.voice is not None:
             self.voice.set_voice(self.speech_volume)
+
+    @property
+    def done(self) -> list[str]:
+        """The ids of the tour's places done (the progress's)."""
+        return self.progress.done
+
+    @property
+    def places(self) -> int:
+        """Every place finished with this state folder (the progress's)."""
+        return self.progress.places
 
     def speech_volume(self) -> float:
         """How loud the robot says its own words here (questions, notices): LOUD_VOLUME only
@@ -161,14 +169,23 @@ class Agent:
         return LOUD_VOLUME if known else QUIET_VOLUME
 
     # -- one location ---------------------------------------------------------------------------
-    def visit(self, visit: Visit, *, policy: QuestionPolicy | None = None) -> VisitReport:
+    def visit(self, visit: Visit, *, policy: QuestionPolicy | None = None,
+              listener: "SessionListener | None" = None) -> VisitReport:
         """One location, step by step; each step that changes what is known ends with its save.
 
         resume (a place stopped in after its label was learned: not perceived again) or see
         (perceive, confirm, learn; save "learned") -> ask (the policy's norm questions) ->
         decide, then ask about planned actions still uncertain (save "decided") -> act (save
         "visited"). `policy`: this place's question policy instead of the agent's (a scenario's
-        scripted questions)."""
+        scripted questions); `listener` is told when perception has spoken (before the dialogue)
+        and when the decisions are made (before the behaviour runs)."""
+        self._listener = listener
+        try:
+            return self._visit(visit, policy)
+        finally:
+            self._listener = None
+
+    def _visit(self, visit: Visit, policy: QuestionPolicy | None) -> VisitReport:
         # the id goes into every answer's record: one the KB refuses fails here, before anything
         # is asked or acknowledged, not at the first answer's write (knowledge.names.clean_name)
         check_name("location", visit.id)
@@ -193,19 +210,17 @@ class Agent:
         self.events.emit("decisions", id=report.id, belief=report.belief,
                          decisions={a: d.to_dict() for a, d in report.decisions.items()})
         self._save("decided")
-        if self.on_decided:
-            self.on_decided(report)
+        if self._listener is not None:
+            self._listener.decided(report)
         self._act(visit, report)
         self._save("visited")
-        if self.on_report:
-            self.on_report(report)
         return report
 
     def _resume(self, visit_id: str, report: VisitReport) -> tuple[str, list[Question]] | None:
         """The place a previous run stopped in after its label was confirmed and its clip learned:
         (its label, the questions already asked there), not perceived, confirmed or learned
         again; None for any other place."""
-        resumed = self._in_progress
+        resumed = self.progress.in_progress
         if not resumed or resumed.get("id") != visit_id:
             return None
         label = report.label = resumed["label"]
@@ -221,8 +236,8 @@ class Agent:
         """Perceive the place, confirm its label with the human, learn its clip (the frames are
         then dropped); the label, or None when there is none."""
         X = self._perceive(visit, report)
-        if self.on_perceived and report.prediction is not None:
-            self.on_perceived(report)
+        if self._listener is not None and report.prediction is not None:
+            self._listener.perceived(report)
         label = self._confirm(visit, report, X)
         if label is not None and X is not None and self.model is not None:
             t0 = time.perf_counter()
@@ -237,7 +252,7 @@ class Agent:
         if label is not None:
             # where the KB's evidence ends: a resume reads this location's answers from there on
             file, offset = self.kb.mark()
-            self._in_progress = {"id": visit.id, "label": label, "log": [file, offset]}
+            self.progress.in_progress = {"id": visit.id, "label": label, "log": [file, offset]}
         return label
 
     def _ask(self, visit_id: str, label: str, policy: QuestionPolicy, *, budget: int,
@@ -264,9 +279,7 @@ class Agent:
         for o in report.outcomes:
             kind = "executed" if o.executed else "interrupted" if o.detail.get("interrupted") else "blocked"
             self.events.emit(kind, id=visit.id, **o.to_dict())
-        self.done.append(visit.id)
-        self.places += 1
-        self._in_progress = None
+        self.progress.finish(visit.id)
 
     def _perceive(self, visit: Visit, report: VisitReport) -> np.ndarray | None:
         if visit.label is not None and visit.features is None:
@@ -405,26 +418,13 @@ class Agent:
             self.model.save(self.state.model)
             self._model_unsaved = False
         if self.tour is not None:
-            self.done = [d for d in self.done if d in self.tour]
-        self.state.mark_done(self.done, self._in_progress, places=self.places)
-
-    def run(self, visits: Sequence[Visit]) -> list[VisitReport]:
-        """Visit each location not already done; save whatever was learned however it stops."""
-        reports = []
-        try:
-            for visit in visits:
-                if visit.id in self.done:
-                    self.events.emit("skipped", id=visit.id, reason="done in an earlier run")
-                    continue
-                reports.append(self.visit(visit))
-        finally:
-            self.stop()
-        return reports
+            self.progress.done = [d for d in self.progress.done if d in self.tour]
+        self.state.write_progress(self.progress)
 
     def stop(self, close_events: bool = False) -> None:
         """Save what was learned, log that the session stopped (then close the event log if
-        asked) and give the state folder's lock back, whatever fails on the way: every front end
-        ends a session through here."""
+        asked) and give the state folder's lock back, whatever fails on the way: the session
+        runner (agent.session.Session) ends every session through here."""
         try:
             self._save("stopped")
         finally:

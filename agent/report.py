@@ -4,6 +4,7 @@ Each function prints to `out`, by default (None) standard output as it is when i
 
 from __future__ import annotations
 
+import sys
 from typing import Any, TextIO
 
 from dialogue.channels import ask_via
@@ -12,6 +13,7 @@ from knowledge.table import render_text
 
 from .loop import VisitReport
 from .reasoner import Decision, Status
+from .session import Place, SessionListener
 
 _MARK = {s: (s.value.upper() if s in (Status.BLOCKED, Status.REQUIRED) else s.value).ljust(9) for s in Status}
 
@@ -92,3 +94,43 @@ def print_table(kb: NormKB, out: TextIO | None = None) -> None:
 
     for d in disagreements(kb):  # people who contradict each other: said plainly, for a researcher to check
         print(f"\nsources: {d.words()}", file=out)
+
+
+class TerminalPrinter(SessionListener):
+    """A session as a person at the terminal follows it (a session listener): each place's header,
+    what perception made of it, its decisions with reasons, what the behaviour became. `where`:
+    the header names the folder or video the place was shown from (`normbot run`); `stops`: say
+    on stderr why the session stops, before it is saved (Ctrl-C, SIGTERM, end of input, ended)."""
+
+    def __init__(self, out: TextIO | None = None, *, where: bool = False, stops: bool = False) -> None:
+        self.out, self.where, self.stops = out, where, stops
+
+    def place_started(self, place: Place) -> None:
+        if self.where:
+            print(f"\n=== location {place.id} {('(' + place.where + ')') if place.where else ''} ===", file=self.out)
+        else:
+            print_location_header(place.id, self.out)
+
+    def perceived(self, report: VisitReport) -> None:
+        print_perception(report, self.out)
+
+    def decided(self, report: VisitReport) -> None:
+        print_decisions(report, self.out)
+
+    def place_done(self, place: Place, report: VisitReport) -> None:
+        print_outcomes(report, self.out)
+
+    def stopping(self, outcome: str, error: BaseException | None) -> None:
+        if not self.stops or error is None:
+            return
+        from dialogue import SessionEnded
+        from normbot.errors import Terminated
+
+        if outcome == "interrupted":
+            why = "terminated (SIGTERM)" if Terminated.received else "interrupted (Ctrl-C)"
+            print(f"\nnormbot: {why}; saving.", file=sys.stderr)
+        elif isinstance(error, EOFError):
+            print("\nnormbot: end of input; saving.", file=sys.stderr)
+        elif isinstance(error, SessionEnded):
+            why = str(error) if "session ended" in str(error) else f"{error}: the session ended"
+            print(f"\nnormbot: {why}; saving.", file=sys.stderr)

@@ -7,19 +7,20 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from dialogue import ScriptedChannel, ScriptedPolicy, TruthTable
+from dialogue import ScriptedChannel, TruthTable
 from dialogue.channels import KnowsScene
 from knowledge import NormKB
 from normbot.errors import ScenarioError
 
 from .factory import AgentOptions, build_agent
-from .loop import Agent, VisitReport
+from .loop import VisitReport
 from .reasoner import Status
 from .scenario_schema import REPO, SCENARIOS, SCHEMA_VERSION, Location, Scenario, load_scenario, scenes_root
+from .session import Place, Session, SessionListener, scenario_places
 from .state import StateDir
 
 _STATUS_KEYS = {"allowed": Status.ALLOWED, "blocked": Status.BLOCKED, "required": Status.REQUIRED,
@@ -64,10 +65,7 @@ def _resolve_photos(sc: Scenario) -> None:
 
 
 def scenario_options(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = None,
-                     state: StateDir | None = None, on_report: Callable[[VisitReport], None] | None = None,
-                     on_decided: Callable[[VisitReport], None] | None = None,
-                     on_perceived: Callable[[VisitReport], None] | None = None,
-                     notify: Callable[[str], None] | None = None) -> AgentOptions:
+                     state: StateDir | None = None, notify: Callable[[str], None] | None = None) -> AgentOptions:
     """The agent a scenario describes, as the factory's options: the simulated robot in front of
     its photos (or none), its simulated human (an oracle answering from its truth table, or
     scripted replies), its policy, rule, seed and thresholds, and a scene model when it has clips
@@ -84,8 +82,7 @@ def scenario_options(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None 
     seed = int(s.get("seed", 0))
     options = AgentOptions(robot="sim", channel=channel, channel_options=channel_options, channel_wrap=channel_wrap,
                            policy=s.get("policy", "uncertainty"), seed=seed, rule=s.get("rule", DEFAULT_RULE),
-                           prior=bool(s.get("prior", True)), state=state, config=sc.config, on_report=on_report, on_decided=on_decided,
-                           on_perceived=on_perceived, notify=notify)
+                           prior=bool(s.get("prior", True)), state=state, config=sc.config, notify=notify)
     if any(loc.visit.features is not None or loc.photo_spec for loc in sc.locations):
         _perception(sc, options)
     return options
@@ -131,56 +128,46 @@ def _perception(sc: Scenario, options: AgentOptions) -> None:
 
 
 def run_scenario(sc: Scenario, *, channel_wrap: Callable[[Any], Any] | None = None,
-                 state: StateDir | None = None, on_visit: Callable[[Location], None] | None = None,
-                 on_report: Callable[[VisitReport, Agent], None] | None = None,
-                 on_decided: Callable[[VisitReport], None] | None = None,
-                 on_perceived: Callable[[VisitReport], None] | None = None,
+                 state: StateDir | None = None, listeners: Sequence[SessionListener] = (),
                  notify: Callable[[str], None] | None = None) -> ScenarioResult:
-    """Run every location, then check every expectation; failures are collected, not raised.
-
-    `on_visit(location)` is called before each location, `on_report(report, agent)` after it.
-    """
-    holder: list[Agent] = []  # the agent, for on_report's second argument
-    options = scenario_options(sc, channel_wrap=channel_wrap, state=state, notify=notify,
-                               on_report=None if on_report is None else (lambda report: on_report(report, holder[0])),
-                               on_decided=on_decided, on_perceived=on_perceived)
+    """Run every location (agent.session.Session: its `listeners` follow it, the terminal's, the
+    demo's), then check every expectation; failures are collected, not raised. What stops the
+    tour before its end (Ctrl-C, a lost robot, ...) is raised once what was learned is saved."""
+    options = scenario_options(sc, channel_wrap=channel_wrap, state=state, notify=notify)
     with build_agent(options) as built:
-        agent, human = built.agent, built.human
-        holder.append(agent)
-        skipped = [loc.visit.id for loc in sc.locations if loc.visit.id in agent.done]
-        reports, failures = _tour(sc, agent, human, on_visit)
-    failures += check_final(sc, agent.kb)
-    return ScenarioResult(sc, reports, agent.kb, failures, skipped)
+        agent, checks = built.agent, ScenarioHuman(built.human)
+        result = Session(agent, [*listeners, checks]).run(scenario_places(sc.locations))
+    if result.error is not None:
+        raise result.error
+    failures = checks.failures + check_final(sc, agent.kb)
+    return ScenarioResult(sc, result.reports, agent.kb, failures, result.skipped)
 
 
-def _tour(sc: Scenario, agent: Agent, human: Any,
-          on_visit: Callable[[Location], None] | None) -> tuple[list[VisitReport], list[str]]:
-    """Visit every place not done yet, briefing the simulated human before each (the loop never
-    knows the truth): the oracle is told the place's true label, scripted replies are queued;
-    each place's own questions are its visit's policy. Saved however it stops."""
-    scene = human if isinstance(human, KnowsScene) else None
-    script = human if isinstance(human, ScriptedChannel) else None
-    reports: list[VisitReport] = []
-    failures: list[str] = []
-    try:
-        for loc in sc.locations:
-            if loc.visit.id in agent.done:
-                continue
-            if on_visit:
-                on_visit(loc)
-            if scene is not None and loc.visit.truth:
-                scene.set_scene(loc.visit.truth)
-            if script is not None:
-                script.replies.extend(loc.replies)
-            report = agent.visit(loc.visit, policy=ScriptedPolicy(loc.questions) if loc.questions else None)
-            reports.append(report)
-            if script is not None and script.replies:
-                failures.append(f"{loc.visit.id}: {len(script.replies)} scripted replies were not used: {script.replies}")
-                script.replies.clear()
-            failures += check_location(loc, report)
-    finally:  # whatever stops the tour, what was learned is saved (with --state)
-        agent.stop(close_events=True)
-    return reports, failures
+class ScenarioHuman(SessionListener):
+    """A scenario's simulated human and checks, as a session listener: before each place the
+    human is briefed (the loop never knows the truth): the oracle is told the place's true label,
+    scripted replies are queued; after it, the place's expectations are checked, and replies
+    left unused are a failure. `failures` collects them."""
+
+    def __init__(self, human: Any) -> None:
+        self.scene = human if isinstance(human, KnowsScene) else None
+        self.script = human if isinstance(human, ScriptedChannel) else None
+        self.failures: list[str] = []
+
+    def place_started(self, place: Place) -> None:
+        loc: Location = place.data
+        if self.scene is not None and loc.visit.truth:
+            self.scene.set_scene(loc.visit.truth)
+        if self.script is not None:
+            self.script.replies.extend(loc.replies)
+
+    def place_done(self, place: Place, report: VisitReport) -> None:
+        loc: Location = place.data
+        script = self.script
+        if script is not None and script.replies:
+            self.failures.append(f"{loc.visit.id}: {len(script.replies)} scripted replies were not used: {script.replies}")
+            script.replies.clear()
+        self.failures += check_location(loc, report)
 
 
 # -- expectations -------------------------------------------------------------------------------
@@ -239,5 +226,5 @@ def check_final(sc: Scenario, kb: NormKB) -> list[str]:
     return out
 
 
-__all__ = ["Location", "REPO", "SCENARIOS", "SCHEMA_VERSION", "Scenario", "ScenarioResult", "check_final",
+__all__ = ["Location", "REPO", "SCENARIOS", "SCHEMA_VERSION", "Scenario", "ScenarioHuman", "ScenarioResult", "check_final",
            "check_location", "load_scenario", "run_scenario", "scenario_options", "scenes_root"]

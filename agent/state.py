@@ -31,6 +31,7 @@ import socket
 import sys
 import weakref
 from collections import deque
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, MutableSequence
@@ -124,7 +125,6 @@ class StateDir:
 
     def __init__(self, path: str | os.PathLike[str], *, lock: bool = True) -> None:
         self.path = Path(path)
-        self.places_done = 0  # places finished with this folder in all (session.json, read by `progress`)
         if self.path.exists() and not self.path.is_dir():
             raise NormbotError(f"{self.path}: is a file; --state needs a folder")
         self._created = not self.path.exists()
@@ -291,12 +291,11 @@ class StateDir:
 
         return CBCLPR.load(self.model, extractor=extractor) if self.model.exists() else CBCLPR(extractor=extractor, **params)
 
-    def progress(self) -> tuple[list[str], dict[str, Any] | None]:
-        """(done, in_progress) from session.json, read once: the ids of the locations a previous
-        run finished, and the one it stopped in after its label was confirmed (None if none);
-        ([], None) for a new session."""
+    def read_progress(self) -> Progress:
+        """The session's progress from session.json (a new `Progress` for a new session). Reads
+        only: nothing of the folder, nor of this object, changes. Refused when it is not one."""
         if not self.session.exists():
-            return [], None
+            return Progress()
         try:
             data = json.loads(self.session.read_text(encoding="utf-8"))
             done, in_progress = data["done"], data.get("in_progress")
@@ -305,7 +304,6 @@ class StateDir:
             places = data.get("places", len(done))
             if isinstance(places, bool) or not isinstance(places, int) or places < 0:
                 raise ValueError("'places' must be a count of places")
-            self.places_done = places
             if in_progress is not None and not (isinstance(in_progress, dict) and all(
                     isinstance(in_progress.get(k), str) for k in ("id", "label"))):
                 raise ValueError("'in_progress' must be null or {id, label, log}")
@@ -313,9 +311,18 @@ class StateDir:
             if log is not None and not (isinstance(log, list) and len(log) == 2 and isinstance(log[1], int)
                                         and (log[0] is None or isinstance(log[0], str))):
                 raise ValueError("'in_progress.log' must be [log file name, byte offset]")
-            return list(done), in_progress
+            return Progress(list(done), in_progress, places)
         except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:
             raise NormbotError(f"{self.session}: unreadable session progress ({exc}); delete it to start over") from exc
+
+    def progress(self) -> tuple[list[str], dict[str, Any] | None]:
+        """(done, in_progress) of `read_progress()`; reads only."""
+        p = self.read_progress()
+        return p.done, p.in_progress
+
+    def write_progress(self, progress: Progress) -> None:
+        """Record `progress` in session.json (atomically: a killed save leaves the one before)."""
+        self.mark_done(progress.done, progress.in_progress, places=progress.places)
 
     def mark_done(self, done: list[str], in_progress: dict[str, Any] | None = None, *,
                   places: int | None = None) -> None:
@@ -325,6 +332,25 @@ class StateDir:
         with atomic_write(self.session) as fh:
             json.dump({"schema_version": 1, "done": done, "places": len(done) if places is None else places,
                        "in_progress": in_progress}, fh, indent=1)
+
+
+@dataclass
+class Progress:
+    """Where a session on a state folder stands: the ids of the tour's places done, the place it
+    stopped in after its label was learned (id, label and where the KB's evidence log stood
+    then; a resume starts there), and how many places this folder has seen in all. Read and
+    written by `StateDir` only (`read_progress`, `write_progress`); the agent keeps the one of
+    the session under way."""
+
+    done: list[str] = field(default_factory=list)
+    in_progress: dict[str, Any] | None = None
+    places: int = 0
+
+    def finish(self, place: str) -> None:
+        """`place` is done: one more place in all, none under way."""
+        self.done.append(place)
+        self.places += 1
+        self.in_progress = None
 
 
 class RobotKeep:

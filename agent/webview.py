@@ -1,7 +1,7 @@
 """The agent's side of the web channel: what the page shows besides the question, and the tablet.
 
 `WebView` turns the loop's reports into the page's parts (the place, its six decisions with
-reasons, the learning curve) and chains onto the hooks a front end already prints with;
+reasons, the learning curve, the summary): a session listener (agent.session) beside the terminal's;
 `FrameTap` wraps a robot so that every camera frame it captures reaches the page;
 `show_on_tablet` / `hide_from_tablet` open the page on Pepper's chest tablet
 (ALTabletService.showWebview) at the address the tablet can reach. The page itself lives in
@@ -23,8 +23,7 @@ from .evaluate import prediction_right
 from .loop import VisitReport
 from .robots.base import ShowsWebview, StreamsFrames
 from .reasoner import Status, decide
-
-Hook = Callable[[VisitReport], None]
+from .session import OUTCOMES, Place, SessionListener, SessionResult
 
 
 def settled_share(kb: NormKB) -> float:
@@ -53,8 +52,6 @@ def location_view(report: VisitReport) -> dict[str, Any]:
             "new": report.new_category}
 
 
-#: How a session ended, as `WebView.finish` is told (the page words each).
-OUTCOMES = ("finished", "ended", "interrupted", "lost", "failed")
 #: The learning curve's points the page is sent (the latest): a long session's page stays small.
 CURVE_POINTS = 300
 #: The places the summary lists one by one (the latest); the figures count every place.
@@ -68,9 +65,9 @@ def norms_known(kb: NormKB) -> int:
     return sum(1 for c in kb.contexts for a in kb.actions if kb.has_evidence(c, a, "P") or kb.has_evidence(c, a, "O"))
 
 
-class WebView:
-    """Feeds the page (a `dialogue.web.PagePublisher`) from the agent's hooks (see `hooks`);
-    `questions()`: how many questions the person answered (the web channel's count)."""
+class WebView(SessionListener):
+    """Feeds the page (a `dialogue.web.PagePublisher`) from the session's events (a session
+    listener); `questions()`: how many questions the person answered (the web channel's count)."""
 
     def __init__(self, page: Any, kb: NormKB, *, questions: Callable[[], int] | None = None) -> None:
         self.page, self.kb, self._questions = page, kb, questions
@@ -123,18 +120,15 @@ class WebView:
         self.page.show_curve(self.curve)
         self.page.show_status("done at this place")
 
-    def hooks(self, on_report: Hook | None = None, on_decided: Hook | None = None,
-              on_perceived: Hook | None = None) -> dict[str, Hook]:
-        """The Agent's on_report / on_decided / on_perceived: the given ones, then the page's."""
-        def chain(first: Hook | None, then: Hook) -> Hook:
-            def both(report: VisitReport) -> None:
-                if first is not None:
-                    first(report)
-                then(report)
-            return both
+    # -- the session's events ----------------------------------------------------------------
+    def place_started(self, place: Place) -> None:
+        self.page.begin_place(place.id)
 
-        return {"on_report": chain(on_report, self.reported), "on_decided": chain(on_decided, self.decided),
-                "on_perceived": chain(on_perceived, self.perceived)}
+    def place_done(self, place: Place, report: VisitReport) -> None:
+        self.reported(report)
+
+    def ended(self, result: SessionResult) -> None:
+        self.finish(result.outcome)  # the session is saved by then: the summary counts what is on disk
 
 
 class FrameTap:

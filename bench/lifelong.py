@@ -93,8 +93,8 @@ class Session:
         self.state = StateDir(folder)
         self.kb = self.state.load_kb("adaptive")
         self.model = self.state.load_model(EXTRACTOR)
-        self.done, _ = self.state.progress()
-        self.places = self.state.places_done
+        progress = self.state.read_progress()
+        self.done, self.places = progress.done, progress.places
         self.transcript = Transcript(self.state.transcript)
         self.events = EventLog(self.state.events)
         self.startup_s = time.perf_counter() - t0

@@ -199,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
                 kb.add_action(action)
         view = WebView(web.page, kb, questions=lambda: web.channel.answered)
         agent = Agent(None, web, kb, Rotating(tuple(kb.actions)), config=AgentConfig(budget=3), state=state,
-                      notify=lambda text: None, **view.hooks())
+                      notify=lambda text: None)
         pages = mp.get_context("spawn").Process(
             target=pages_main, args=(args.pages, web.server.port, str(folder / "kb.yaml.*.log"), args.rate, results))
         pages.start()
@@ -223,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
             while time.monotonic() - t0 < args.duration:
                 context = rooms[places % len(rooms)]
                 web.page.begin_place(f"{places + 1:05d}-{context}")
-                agent.visit(Visit(f"{places + 1:05d}-{context}", belief={context: 1.0}))
+                view.reported(agent.visit(Visit(f"{places + 1:05d}-{context}", belief={context: 1.0}), listener=view))
                 places += 1
         finally:
             elapsed = time.monotonic() - t0

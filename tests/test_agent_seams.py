@@ -13,6 +13,7 @@ import pytest
 from agent.behaviour import parse_behaviour
 from agent.loop import Agent, AgentConfig, Visit
 from agent.robots.sim import SimRobot
+from agent.session import Session, tour_places
 from agent.state import StateDir
 from dialogue import OracleChannel, Question, ScriptedChannel, ScriptedPolicy, TruthTable, make_policy
 from dialogue.channels import AsksAbout, KnowsScene, TakesVoice
@@ -178,8 +179,8 @@ def test_a_resumed_place_is_not_seen_again_and_its_earlier_questions_count(tmp_p
     with StateDir(tmp_path / "s") as state:
         agent = Agent(SimRobot(), ScriptedChannel(replies), NormKB(), make_policy("random", seed=2),
                       config=AgentConfig(budget=3, ask_uncertain=False), state=state)
-        with pytest.raises(SessionEnded):
-            agent.run([Visit("k-1", label="kitchen")])
+        stopped = Session(agent).run(tour_places([Visit("k-1", label="kitchen")]))
+        assert isinstance(stopped.error, SessionEnded)
     with StateDir(tmp_path / "s") as state:
         kb = state.load_kb("paper")
         channel = ScriptedChannel(["no", "no"])

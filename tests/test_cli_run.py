@@ -115,8 +115,7 @@ def test_session_progress_keeps_this_tours_places_and_a_live_sessions_count_only
         agent = Agent(None, ScriptedChannel([]), NormKB(), make_policy("random"), state=state)
         assert agent.places == 40 and agent.done == ["old-1", "old-2"]
         agent.tour = {"new-1", "new-2"}
-        agent.done.append("new-1")
-        agent.places += 1
+        agent.progress.finish("new-1")  # one more place done (agent.state.Progress)
         agent.stop()
     data = json.loads((tmp_path / "s" / "session.json").read_text())
     assert data["done"] == ["new-1"] and data["places"] == 41

@@ -107,8 +107,7 @@ def test_the_web_channel_is_wired_when_it_is_built_and_served_until_close() -> N
     from dialogue.web import WebChannel
 
     said: list[str] = []
-    options = AgentOptions(channel="web", web=WebOptions("127.0.0.1", 0), say=said.append,
-                           on_report=lambda report: None)
+    options = AgentOptions(channel="web", web=WebOptions("127.0.0.1", 0), say=said.append)
     with build_agent(options) as built:
         url = _page_url(said)
         web = built.web

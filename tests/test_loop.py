@@ -7,6 +7,7 @@ import pytest
 from agent.behaviour import parse_behaviour
 from agent.loop import Agent, AgentConfig, Visit
 from agent.robots.sim import SimRobot
+from agent.session import Session, tour_places
 from agent.state import StateDir
 from dialogue import ScriptedChannel, SessionEnded, make_policy
 from knowledge import NormKB
@@ -84,13 +85,13 @@ def test_blocked_actions_are_said_and_logged(tmp_path, quiet_speech_allowed):
 def test_a_stopped_session_saves_and_resumes(tmp_path):
     tour = [Visit(f"room-{i}", label=c) for i, c in enumerate(["kitchen", "office", "library"])]
     agent, _, _, state = make_agent(tmp_path, ["yes"] * 3 + ["no", KeyboardInterrupt()], ask_uncertain=False)
-    with pytest.raises(SessionEnded):
-        agent.run(tour)
+    stopped = Session(agent).run(tour_places(tour))
+    assert stopped.outcome == "interrupted" and isinstance(stopped.error, SessionEnded)
     assert json.loads(state.session.read_text())["done"] == ["room-0"]
     kb = NormKB.load(state.kb)
     assert len([e for e in kb.evidence if e.context == "office"]) == 1  # the answer before Ctrl-C is kept
     again, _, channel, _ = make_agent(tmp_path, ["yes"] * 5, ask_uncertain=False)
-    reports = again.run(tour)
+    reports = Session(again).run(tour_places(tour)).reports
     assert [r.id for r in reports] == ["room-1", "room-2"]  # room-0 is not visited twice
     assert len(reports[0].questions) == 2  # room-1 had used 1 of its 3 questions before the stop
     assert json.loads(state.session.read_text()) == {"schema_version": 1, "done": ["room-0", "room-1", "room-2"],

@@ -13,6 +13,7 @@ from agent.loop import Agent, AgentConfig, Visit  # noqa: E402
 from agent.robots.naoqi_sim import SimPepperServer  # noqa: E402
 from agent.robots.pepper import PepperRobot  # noqa: E402
 from agent.robots.pepper_channel import PepperChannel  # noqa: E402
+from agent.session import Session, tour_places  # noqa: E402
 from agent.state import StateDir  # noqa: E402
 from dialogue import make_policy  # noqa: E402
 from knowledge import NormKB  # noqa: E402
@@ -79,7 +80,7 @@ def test_a_killed_robot_connection_saves_and_says_so(tmp_path, extractor):
                   make_policy("random"), model=CBCLPR(extractor=extractor.name), extractor=extractor,
                   config=AgentConfig(clip_s=2.0), state=state)
     server.stop()
-    with pytest.raises(RobotConnectionError):
-        agent.run([Visit("office-1")])
+    lost = Session(agent).run(tour_places([Visit("office-1")]))
+    assert lost.outcome == "lost" and isinstance(lost.error, RobotConnectionError)
     assert NormKB.load(state.kb).interval("office", "walk") == (1.0, 1.0)  # saved on the way out
     robot.close()

@@ -17,6 +17,7 @@ import pytest
 from agent.cli import main
 from agent.loop import Agent, AgentConfig, Visit
 from agent.robots.sim import SimRobot
+from agent.session import Session, tour_places
 from agent.state import StateDir
 from dialogue import ScriptedChannel, ScriptedPolicy
 from knowledge import NormKB
@@ -81,7 +82,7 @@ def test_a_kb_made_by_another_writer_before_the_first_save_is_merged(tmp_path, c
     state = StateDir(tmp_path / "session")
     agent = session_agent(state, ["yes"])
     assert main(["kb", "answer", str(state.kb), "library", "walk", "no"]) == 0
-    agent.run([Visit("kitchen-1", label="kitchen")])
+    Session(agent).run(tour_places([Visit("kitchen-1", label="kitchen")]))
     assert {e.context for e in NormKB.load(state.kb).evidence} == {"kitchen", "library"}
 
 
@@ -92,7 +93,7 @@ def test_the_event_log_is_strict_json_an_unknown_scene_has_a_null_distance(tmp_p
     agent = Agent(SimRobot(), ScriptedChannel(["kitchen", "yes"]), NormKB(), ScriptedPolicy([]),
                   model=CBCLPR(extractor="test"), config=AgentConfig(budget=0), state=state)
     clip = np.random.default_rng(0).normal(size=(4, 8)).astype(np.float32)
-    agent.run([Visit("kitchen-1", features=clip)])
+    Session(agent).run(tour_places([Visit("kitchen-1", features=clip)]))
 
     def refuse(constant):
         raise ValueError(f"not JSON: {constant}")

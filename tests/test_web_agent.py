@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from agent.loop import VisitReport
+from agent.loop import Visit, VisitReport
+from agent.session import Place
 from agent.webview import FrameTap, WebView, curve_point, hide_from_tablet, settled_share, show_on_tablet
 from knowledge import NormKB
 from normbot.errors import RobotError
@@ -86,11 +87,10 @@ def test_the_learning_curve_after_each_place() -> None:
     assert curve_point(again, kb)["prediction_right"] is False
     resumed = VisitReport("l3", label="kitchen")  # nothing was guessed
     assert curve_point(resumed, kb)["prediction_right"] is None
-    page, printed = Page(), []
+    page = Page()
     view = WebView(page, kb)
-    hooks = view.hooks(on_report=printed.append)
-    hooks["on_report"](first)
-    assert printed == [first] and view.curve[0]["location"] == "l1"
+    view.place_done(Place(Visit("l1")), first)  # a session listener: the place is done
+    assert view.curve[0]["location"] == "l1"
     assert ("show_curve", view.curve) in page.shown
 
 

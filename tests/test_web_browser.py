@@ -251,6 +251,7 @@ def test_a_tour_on_a_phone_from_the_first_question_to_the_summary(browser: Any) 
     import numpy as np
 
     from agent.loop import Agent, AgentConfig, Visit
+    from agent.session import Place
     from agent.webview import WebView
     from dialogue.policies import ScriptedPolicy
     from dialogue.web import open_web
@@ -261,7 +262,7 @@ def test_a_tour_on_a_phone_from_the_first_question_to_the_summary(browser: Any) 
     web = open_web(port=0, keyboard=False, kb=kb, write=lambda text: None)
     view = WebView(web.page, kb, questions=lambda: web.channel.answered)
     agent = Agent(None, web, kb, ScriptedPolicy([("talkLoudly", "P"), ("walk", "P")]),
-                  model=CBCLPR(extractor="test-features"), config=AgentConfig(budget=2), **view.hooks())
+                  model=CBCLPR(extractor="test-features"), config=AgentConfig(budget=2))
     rng = np.random.default_rng(7)
     long_name = "02-the_staff_room_on_the_second_floor_by_the_stairs"
     places = [("01-kitchen", rng.normal(0.0, 1.0, (6, 16)) + 5.0), (long_name, rng.normal(0.0, 1.0, (6, 16)) - 5.0)]
@@ -274,7 +275,8 @@ def test_a_tour_on_a_phone_from_the_first_question_to_the_summary(browser: Any) 
                 web.page.begin_place(vid)
                 if i:
                     gate.wait(120)  # the test looks at the page between the places
-                agent.visit(Visit(vid, features=features.astype(np.float32)))
+                report = agent.visit(Visit(vid, features=features.astype(np.float32)), listener=view)
+                view.place_done(Place(Visit(vid)), report)
             outcome.append("finished")
         except BaseException:  # noqa: BLE001 - the test fails on the outcome below
             outcome.append("failed")

@@ -19,7 +19,8 @@ from pathlib import Path
 
 def _run(args: argparse.Namespace) -> int:
     from agent.evaluate import prediction_right, score_decisions
-    from agent.report import EchoChannel, print_decisions, print_location_header, print_outcomes, print_perception, print_table
+    from agent.report import EchoChannel, TerminalPrinter, print_table
+    from agent.session import SessionListener
     from agent.scenario import load_scenario, run_scenario
     from agent.state import StateDir
     from dialogue import TruthTable
@@ -37,8 +38,16 @@ def _run(args: argparse.Namespace) -> int:
     curve: list[dict] = []
     seen: set[str] = set()
 
-    def on_report(report, agent) -> None:
-        kb = agent.kb
+    class Curve(SessionListener):
+        """The demo's learning curve, a point after each place (and its line, at the terminal)."""
+
+        def started(self, agent) -> None:
+            self.kb = agent.kb
+
+        def place_done(self, place, report) -> None:
+            on_report(report, self.kb)
+
+    def on_report(report, kb) -> None:
         truth_label = next(loc.visit.truth for loc in sc.locations if loc.visit.id == report.id)
         first = truth_label not in seen
         seen.add(truth_label)
@@ -46,18 +55,14 @@ def _run(args: argparse.Namespace) -> int:
         acc = score_decisions(kb, truth, sc.settings.get("default", "cautious"))[0] if truth else None
         curve.append({"location": report.id, "first_visit": first, "prediction": report.prediction,
                       "prediction_correct": right, "decision_accuracy": acc, "questions": len(report.questions)})
-        if not args.json:
-            print_outcomes(report, out)
+        if not args.json:  # after the printer's outcomes
             tag = "right" if right else "WRONG"
             print(f"  scene prediction {tag} ({'new place: should be unknown' if first else 'revisit'}); "
                   f"decision accuracy over all rooms now {acc:.2f}" if acc is not None else "", file=out)
 
     with StateDir(args.state) if args.state else contextlib.nullcontext() as state:  # held while it runs
         result = run_scenario(sc, channel_wrap=None if args.json else (lambda ch: EchoChannel(ch, out)), state=state,
-                              on_visit=None if args.json else (lambda loc: print_location_header(loc.visit.id, out)),
-                              on_report=on_report,
-                              on_decided=None if args.json else (lambda r: print_decisions(r, out)),
-                              on_perceived=None if args.json else (lambda r: print_perception(r, out)))
+                              listeners=[Curve()] if args.json else [TerminalPrinter(out), Curve()])
     elapsed = time.perf_counter() - t0
     new = [c["prediction_correct"] for c in curve if c["first_visit"]]
     known = [c["prediction_correct"] for c in curve if not c["first_visit"]]

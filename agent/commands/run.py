@@ -45,7 +45,7 @@ def _done_before(state: Any) -> "set[str]":
     if not Path(state).is_dir():
         return set()
     with StateDir(state, lock=False) as peek:
-        return set(peek.progress()[0]) if peek.session.exists() else set()
+        return set(peek.read_progress().done)
 
 
 def _sim_source(where: str, fps: float, photos: int | None = None, max_photos: int | None = None, clip_s: float = 20.0):
@@ -162,7 +162,7 @@ def _run(args: argparse.Namespace) -> int:
     # everything that can be checked is checked before the state folder is made or the robot moves
     behaviour = _behaviour(args.behaviour)
     tours = sources = None
-    if args.robot == "sim":
+    if args.robot in SHOWN_SCENES:  # --images and --video: a photo tour, for a robot shown its places' frames
         if args.images:
             if not args.images.is_dir():
                 raise PerceptionError(f"{args.images}: no such folder")
@@ -175,7 +175,7 @@ def _run(args: argparse.Namespace) -> int:
             tours = [("01-" + clean_name(args.video.stem), str(args.video))]
     if tours is not None:
         with StateDir(args.state, lock=False) as peek:  # a finished session: no robot, no network
-            done, _ = peek.progress() if peek.session.exists() else ([], None)
+            done = peek.read_progress().done
             if all(vid in done for vid, _ in tours) and peek.kb.exists():
                 print(f"normbot: every place of this tour was done in an earlier run with --state {args.state} "
                       "(delete that folder to start over); the norms learned:")
@@ -189,7 +189,6 @@ def _run(args: argparse.Namespace) -> int:
     from agent.factory import AgentOptions, WebOptions, build_agent
     from knowledge.rules import DEFAULT_RULE
     from agent.loop import AgentConfig
-    from agent.report import print_decisions, print_outcomes, print_perception
 
     config = AgentConfig(budget=args.budget, default=args.default, clip_s=args.clip, fps=args.fps,
                          thresholds=thresholds)
@@ -201,8 +200,7 @@ def _run(args: argparse.Namespace) -> int:
         rule=args.rule or DEFAULT_RULE, prior=not args.no_prior, extractor=args.extractor, features=args.features, weights=args.weights, device=args.device,
         background=True, state=args.state, config=config,
         # session.json keeps this tour's places done (a live tour's are numbered, not listed): it does not grow
-        tour=set(args.tour_ids) if tours is not None else set(),
-        on_report=print_outcomes, on_decided=print_decisions, on_perceived=print_perception)
+        tour=set(args.tour_ids) if tours is not None else set())
     with build_agent(options) as built:  # the extractor checked, the page served, the robot connected, the state held
         if args.rule and built.agent.kb.rule.name != args.rule:
             print(f"normbot: note: the session's KB keeps its own rule, {built.agent.kb.rule.name}: --rule {args.rule} "
@@ -212,95 +210,64 @@ def _run(args: argparse.Namespace) -> int:
 
 #: Each robot's options from the command line (asked for when the robot is made).
 ROBOT_OPTIONS: dict[str, Any] = {"sim": lambda args: {}, "pepper": _pepper_options}
+#: The robots that are put in front of a place's frames (agent.session.ShowsScenes) rather than
+#: taken there: --images and --video make their tours.
+SHOWN_SCENES = {"sim"}
 
 
 def _session(args: argparse.Namespace, built: Any, behaviour: list, tours: list | None, sources: dict | None) -> int:
-    from agent.loop import Visit
-    from agent.report import print_table
-    from dialogue import SessionEnded
-    from normbot.errors import PerceptionError, RobotConnectionError, SessionInterrupted
+    """Run the session (agent.session.Session) on its places: the photo tour's, or asked for one
+    by one (a folder for a robot that is shown its scenes, the simulated one; Enter where the
+    robot is taken to each place); the terminal, the page and its last word follow it."""
+    from agent.report import TerminalPrinter, print_table
+    from agent.session import Session, ShowsScenes, live_places, photo_tour
 
-    agent, robot, state, web, webview = built.agent, built.robot, built.state, built.web, built.webview
-    read_line = built.read_line
-    stops = ("Ctrl-C stops" if tours is not None else "Ctrl-C or an empty answer stops" if args.robot == "sim"
+    agent, state = built.agent, built.state
+    shown = isinstance(built.robot, ShowsScenes)  # the simulated robot: put in front of each place's frames
+    piped = args.channel != "web" and not _keyboard_is_terminal()
+    stops = ("Ctrl-C stops" if tours is not None else "Ctrl-C or an empty answer stops" if shown
              else "Ctrl-C or q (at any prompt) stops")
-    if tours is None and args.robot != "sim" and args.channel != "web" and not _keyboard_is_terminal():
+    if tours is None and not shown and piped:
         stops += ("; input is not a terminal: the first place is where Pepper stands, and each later "
                   "place takes an empty line first")
     print(f"normbot: session in {state.path} ({_plural(agent.places, 'location')} done before); "
           f"{stops}; everything is saved.")
-    n = first = agent.places
-    lost: RobotConnectionError | None = None
-    interrupted = False
-    outcome = "failed"  # how the page words the end: set below unless an error stops the session
-    try:
-        while True:
-            if tours is not None:
-                if not tours:
-                    break
-                vid, where = tours.pop(0)
-            else:
-                if args.robot == "sim":
-                    where = read_line("\nA folder of photos or a video for the next place (empty to stop): ").strip()
-                    if not where:
-                        break
-                elif n == first and args.channel != "web" and not _keyboard_is_terminal():
-                    # a pipe holds the answers: the first place is where Pepper stands, so the
-                    # first line answers the first question instead of this prompt
-                    where = ""
-                elif read_line("\nTake me to the next place and press Enter (q to stop): ").strip().lower() == "q":
-                    break
-                else:
-                    where = ""
-                vid = f"loc-{n + 1}"
-            if args.robot == "sim":
-                try:
-                    robot.show(sources[vid] if sources is not None else _sim_source(where, args.fps, args.photos, args.max_photos, args.clip))
-                except PerceptionError as exc:
-                    if tours is not None:
-                        raise
-                    print(f"normbot: {exc}; try again", file=sys.stderr)
-                    continue
-            n += 1
-            print(f"\n=== location {vid} {('(' + where + ')') if where else ''} ===")
-            if web is not None:
-                web.page.begin_place(vid)
-            agent.visit(Visit(vid, behaviour=behaviour))
-        outcome = "finished" if tours is not None else "ended"
-    except (SessionInterrupted, KeyboardInterrupt):
-        interrupted, outcome = True, "interrupted"
-        from normbot.errors import Terminated
-
-        why = "terminated (SIGTERM)" if Terminated.received else "interrupted (Ctrl-C)"
-        print(f"\nnormbot: {why}; saving.", file=sys.stderr)
-    except EOFError:
-        outcome = "ended"
-        print("\nnormbot: end of input; saving.", file=sys.stderr)
-    except SessionEnded as exc:
-        outcome = "ended"
-        why = str(exc) if "session ended" in str(exc) else f"{exc}: the session ended"
-        print(f"\nnormbot: {why}; saving.", file=sys.stderr)
-    except RobotConnectionError as exc:
-        lost, outcome = exc, "lost"
-    finally:
-        try:
-            agent.stop(close_events=True)
-            if webview is not None:  # saved first: the summary counts what is on disk
-                webview.finish(outcome)
-                _linger(web.channel, outcome)
-        finally:
-            if built.tablet is not None and lost is None:
-                from agent.webview import hide_from_tablet
-
-                hide_from_tablet(robot)
-    if lost is not None:
-        print(f"normbot: error: {str(lost).rstrip('.')}; everything learned so far is saved in {state.path}",
+    if tours is not None:
+        places, end = photo_tour(tours, sources or {}, behaviour), "finished"
+    else:
+        source = (lambda where: _sim_source(where, args.fps, args.photos, args.max_photos, args.clip)) if shown else None
+        places, end = live_places(built.read_line, agent.places, behaviour, source=source, piped=piped), "ended"
+    listeners = [TerminalPrinter(where=True, stops=True)]
+    if built.webview is not None:
+        listeners += [built.webview, _page_end(built)]
+    result = Session(agent, listeners).run(places, end=end)
+    if result.outcome == "lost":
+        print(f"normbot: error: {str(result.error).rstrip('.')}; everything learned so far is saved in {state.path}",
               file=sys.stderr)
         return 3
     print_table(agent.kb, sys.stdout)
     written = ", ".join(str(p) for p in (state.kb, state.model) if p.exists())  # only what is on disk
     print(f"\nsaved: {written or 'nothing (no place was done)'}, events in {state.events}")
-    return 130 if interrupted else 0
+    return 130 if result.outcome == "interrupted" else 0
+
+
+def _page_end(built: Any) -> Any:
+    """A session listener for the session's end on the page, after `WebView` showed its summary:
+    keep it served a while (`_linger`), then close the page on Pepper's tablet, unless the
+    robot's link is gone."""
+    from agent.session import SessionListener, SessionResult
+
+    class PageEnd(SessionListener):
+        def ended(self, result: SessionResult) -> None:
+            try:
+                _linger(built.web.channel, result.outcome)
+            finally:
+                if built.tablet is not None and result.outcome != "lost":
+                    from agent.webview import hide_from_tablet
+
+                    hide_from_tablet(built.robot)
+
+    return PageEnd()
 
 
 def _keyboard_is_terminal() -> bool:

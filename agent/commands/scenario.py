@@ -10,7 +10,7 @@ from pathlib import Path
 
 
 def _run(args: argparse.Namespace) -> int:
-    from agent.report import EchoChannel, print_decisions, print_location_header, print_outcomes, print_perception, print_table
+    from agent.report import EchoChannel, TerminalPrinter, print_table
     from agent.scenario import load_scenario, run_scenario
     from agent.state import StateDir
 
@@ -21,11 +21,7 @@ def _run(args: argparse.Namespace) -> int:
     wrap = None if quiet else (lambda ch: EchoChannel(ch, out))
     with StateDir(args.state) if args.state else contextlib.nullcontext() as state:  # held while it runs
         result = run_scenario(
-            sc, channel_wrap=wrap, state=state,
-            on_visit=None if quiet else (lambda loc: print_location_header(loc.visit.id, out)),
-            on_report=None if quiet else (lambda r, _agent: print_outcomes(r, out)),
-            on_decided=None if quiet else (lambda r: print_decisions(r, out)),
-            on_perceived=None if quiet else (lambda r: print_perception(r, out)),
+            sc, channel_wrap=wrap, state=state, listeners=[] if quiet else [TerminalPrinter(out)],
             notify=(lambda text: None) if quiet else (lambda text: print(f"  {text}", file=out)))
     if args.json:
         print(json.dumps(result.to_dict(), default=str))
