@@ -58,7 +58,7 @@ def quick_run(monkeypatch):
 def test_ctrl_c_in_a_session_saves_and_exits_130(tmp_path, quick_run, capsys, monkeypatch):
     state = tmp_path / "session"
 
-    def visit(self, v):
+    def visit(self, v, **kw):
         raise SessionInterrupted("interrupted (Ctrl-C): the session ended")
 
     assert quick_run(["--robot", "sim", "--state", state], [KeyboardInterrupt()]) == 130  # at the place prompt
@@ -86,7 +86,7 @@ def test_the_start_line_says_how_to_stop_and_counts_in_words(tmp_path, quick_run
 
 
 def test_a_lost_robot_exits_3_with_one_well_punctuated_line(tmp_path, quick_run, capsys, monkeypatch):
-    def visit(self, v):
+    def visit(self, v, **kw):
         raise RobotConnectionError("lost the connection to Pepper; the session can be resumed once it is back.")
 
     monkeypatch.setattr(Agent, "visit", visit)

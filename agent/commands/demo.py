@@ -45,9 +45,9 @@ def _run(args: argparse.Namespace) -> int:
             self.kb = agent.kb
 
         def place_done(self, place, report) -> None:
-            on_report(report, self.kb)
+            point(report, self.kb)
 
-    def on_report(report, kb) -> None:
+    def point(report, kb) -> None:
         truth_label = next(loc.visit.truth for loc in sc.locations if loc.visit.id == report.id)
         first = truth_label not in seen
         seen.add(truth_label)

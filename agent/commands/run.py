@@ -220,10 +220,10 @@ def _session(args: argparse.Namespace, built: Any, behaviour: list, tours: list 
     by one (a folder for a robot that is shown its scenes, the simulated one; Enter where the
     robot is taken to each place); the terminal, the page and its last word follow it."""
     from agent.report import TerminalPrinter, print_table
-    from agent.session import Session, ShowsScenes, live_places, photo_tour
+    from agent.session import Session, live_places, photo_tour
 
     agent, state = built.agent, built.state
-    shown = isinstance(built.robot, ShowsScenes)  # the simulated robot: put in front of each place's frames
+    shown = args.robot in SHOWN_SCENES  # the simulated robot: put in front of each place's frames
     piped = args.channel != "web" and not _keyboard_is_terminal()
     stops = ("Ctrl-C stops" if tours is not None else "Ctrl-C or an empty answer stops" if shown
              else "Ctrl-C or q (at any prompt) stops")
