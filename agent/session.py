@@ -167,9 +167,11 @@ class Session:
         robot = agent.robot
         self._shows: ShowsScenes | None = robot if isinstance(robot, ShowsScenes) else None
 
-    def run(self, places: Iterable[Place], *, end: str = "finished") -> SessionResult:
+    def run(self, places: Iterable[Place], *, end: str = "finished", keep_reports: bool = True) -> SessionResult:
         """Visit each place not done before; `end`: the outcome when the places run out
-        ("finished" for a tour, "ended" for a live session that the person ended)."""
+        ("finished" for a tour, "ended" for a live session that the person ended).
+        `keep_reports=False`: the result keeps no report (a live session's memory does not grow
+        with its places; the listeners have seen each)."""
         if end not in OUTCOMES:
             raise ValueError(f"end must be one of {OUTCOMES}, got {end!r}")
         result = SessionResult("failed")
@@ -189,7 +191,8 @@ class Session:
                         self._shows.show(place.source)
                     listener.place_started(place)
                     report = agent.visit(place.visit, policy=place.policy, listener=listener)
-                    result.reports.append(report)
+                    if keep_reports:
+                        result.reports.append(report)
                     listener.place_done(place, report)
                 result.outcome = end
             except BaseException as exc:

@@ -127,6 +127,13 @@ def test_the_robot_is_given_back_even_when_the_save_fails() -> None:
     assert agent.robot.closed == 1
 
 
+def test_a_session_need_not_keep_its_reports() -> None:
+    agent, heard = FakeAgent(), Recorder()
+    result = Session(agent, [heard]).run(places("a", "b"), keep_reports=False)  # type: ignore[arg-type]
+    assert result.reports == [] and agent.visited == ["a", "b"]
+    assert [e for e in heard.heard if e[0] == "place_done"] == [("place_done", "a"), ("place_done", "b")]
+
+
 def test_a_live_session_that_runs_out_of_places_ended() -> None:
     assert Session(FakeAgent()).run(places("a"), end="ended").outcome == "ended"  # type: ignore[arg-type]
     with pytest.raises(ValueError):

@@ -240,7 +240,7 @@ def _session(args: argparse.Namespace, built: Any, behaviour: list, tours: list 
     listeners = [TerminalPrinter(where=True, stops=True)]
     if built.webview is not None:
         listeners += [built.webview, _page_end(built)]
-    result = Session(agent, listeners).run(places, end=end)
+    result = Session(agent, listeners).run(places, end=end, keep_reports=False)  # the listeners printed them
     if result.outcome == "lost":
         print(f"normbot: error: {str(result.error).rstrip('.')}; everything learned so far is saved in {state.path}",
               file=sys.stderr)
