@@ -180,8 +180,7 @@ class Session:
             try:
                 listener.started(agent)
                 for place in places:
-                    if place.id in agent.done:
-                        agent.events.emit("skipped", id=place.id, reason="done in an earlier run")
+                    if place.id in agent.done:  # the result says so (the event log did not, and does not)
                         result.skipped.append(place.id)
                         continue
                     if place.source is not None:

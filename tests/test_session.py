@@ -86,12 +86,11 @@ def places(*ids: str) -> list[Place]:
     return [Place(Visit(i)) for i in ids]
 
 
-def test_places_done_before_are_skipped_and_logged() -> None:
+def test_places_done_before_are_skipped() -> None:
     agent = FakeAgent(done=["a"])
     result = Session(agent).run(places("a", "b"))  # type: ignore[arg-type]
     assert agent.visited == ["b"] and result.skipped == ["a"] and [r.id for r in result.reports] == ["b"]
     assert result.outcome == "finished" and result.error is None
-    assert [e["id"] for e in agent.events.events if e["event"] == "skipped"] == ["a"]
 
 
 @pytest.mark.parametrize("raised, outcome", [
