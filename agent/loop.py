@@ -19,7 +19,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
@@ -38,9 +38,6 @@ from .reasoner import UNKNOWN, Decision, Status, Thresholds, decide
 from .thresholds import ThresholdTable, default_thresholds
 from .robots.base import LOUD_VOLUME, QUIET_VOLUME, Robot
 from .state import EventLog, Progress, StateDir
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .session import SessionListener
 
 
 @dataclass
@@ -98,6 +95,16 @@ class VisitReport:
         }
 
 
+class VisitListener(Protocol):
+    """What a visit tells along the way (agent.session.SessionListener has these and more)."""
+
+    def perceived(self, report: VisitReport) -> None:
+        """The scene model's guess, before the person is asked."""
+
+    def decided(self, report: VisitReport) -> None:
+        """The place's decisions, before the behaviour runs."""
+
+
 class _After:
     """A policy that also counts the questions asked here before a stop as asked."""
 
@@ -139,7 +146,7 @@ class Agent:
         # does not grow with the places of earlier tours, nor with a live session's (set())
         self.tour = tour
         self._current: str | None = None
-        self._listener: SessionListener | None = None  # the tour's, during a visit (Session)
+        self._listener: VisitListener | None = None  # the tour's, during a visit (Session)
         self._report: VisitReport | None = None  # the location under way (its belief sets the voice)
         self._priors_unsaved = False  # a new context began since the priors file was written
         # a robot's channel: its own words follow the speech norms of the place believed
@@ -170,7 +177,7 @@ class Agent:
 
     # -- one location ---------------------------------------------------------------------------
     def visit(self, visit: Visit, *, policy: QuestionPolicy | None = None,
-              listener: "SessionListener | None" = None) -> VisitReport:
+              listener: VisitListener | None = None) -> VisitReport:
         """One location, step by step; each step that changes what is known ends with its save.
 
         resume (a place stopped in after its label was learned: not perceived again) or see

@@ -27,16 +27,13 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Protocol, Sequence, TextIO, runtime_checkable
+from typing import Any, Callable, Iterable, Iterator, Protocol, Sequence, TextIO, runtime_checkable
 
 from dialogue import SessionEnded
 from dialogue.policies import QuestionPolicy
 from normbot.errors import RobotConnectionError, RobotError, SessionInterrupted
 
-from .loop import Visit, VisitReport
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .loop import Agent
+from .loop import Agent, Visit, VisitReport
 
 #: How a session ended (agent.webview.WebView.finish words each on the page).
 OUTCOMES = ("finished", "ended", "interrupted", "lost", "failed")
@@ -81,7 +78,7 @@ class SessionListener(Protocol):
     `ended` (after it, the state folder given back; the robot still there). Subclass it and
     override what you need: every event does nothing by default."""
 
-    def started(self, agent: "Agent") -> None:
+    def started(self, agent: Agent) -> None:
         """The session begins with this agent (its KB, its progress)."""
 
     def place_started(self, place: Place) -> None:
@@ -117,7 +114,7 @@ class _All(SessionListener):
     def __init__(self, listeners: Sequence[SessionListener]) -> None:
         self.listeners = list(listeners)
 
-    def started(self, agent: "Agent") -> None:
+    def started(self, agent: Agent) -> None:
         for one in self.listeners:
             one.started(agent)
 
@@ -161,7 +158,7 @@ class Session:
     """Runs a tour of places on an agent, for every front end (`normbot run`, `normbot scenario
     run`, the demo, the tests); see the module docstring."""
 
-    def __init__(self, agent: "Agent", listeners: Sequence[SessionListener] = ()) -> None:
+    def __init__(self, agent: Agent, listeners: Sequence[SessionListener] = ()) -> None:
         self.agent = agent
         self.listener = _All(listeners)
         robot = agent.robot

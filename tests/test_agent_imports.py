@@ -53,3 +53,10 @@ def test_prediction_right_has_one_home_that_the_page_and_the_demo_ask():
     for path in ("webview.py", "commands/demo.py"):  # neither computes it on its own any more
         text = (AGENT / path).read_text(encoding="utf-8")
         assert "prediction_right(" in text and "== UNKNOWN" not in text and "UNKNOWN if" not in text
+
+
+def test_the_session_runner_imports_one_way():
+    # session.py drives the loop; the loop knows only a small listener Protocol of its own
+    assert ".loop" in _imports(AGENT / "session.py")
+    assert not {".session", "agent.session"} & _imports(AGENT / "loop.py")
+    assert "TYPE_CHECKING" not in (AGENT / "session.py").read_text(encoding="utf-8")
