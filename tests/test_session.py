@@ -11,7 +11,7 @@ import pytest
 from agent.loop import Agent, AgentConfig, Visit, VisitReport
 from agent.robots.sim import SimRobot
 from agent.session import Place, Session, SessionListener, SessionResult, live_places, tour_places
-from agent.state import EventLog, Progress, StateDir
+from agent.state import Progress, StateDir
 from dialogue import ScriptedChannel, ScriptedPolicy, SessionEnded
 from knowledge import NormKB
 from normbot.errors import (NormbotError, PerceptionError, RobotConnectionError, RobotError, SessionInterrupted,
@@ -30,13 +30,12 @@ class FakeRobot:
 
 
 class FakeAgent:
-    """What a Session drives: visit, done, events, stop, robot. `fail` maps a place id to what
-    its visit raises."""
+    """What a Session drives: visit, done, stop, robot. `fail` maps a place id to what its visit
+    raises."""
 
     def __init__(self, done: list[str] = (), fail: dict[str, BaseException] | None = None) -> None:
         self.robot = FakeRobot()
         self.progress = Progress(list(done))
-        self.events = EventLog(None)
         self.fail = fail or {}
         self.visited: list[str] = []
         self.stopped: list[bool] = []
