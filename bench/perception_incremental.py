@@ -125,7 +125,7 @@ def run_cbclpr(task: Task, seed: int, record: list[ReplaySource] | None = None, 
         curve.total_seconds.append(total)
         curve.seconds.append(train)
         Xt, yt = seen_test(task, t)
-        pred = [int(np.argmax(model._class_proba(x[None], "softmax"))) for x in Xt]
+        pred = [int(np.argmax(model.class_proba(x[None], "softmax"))) for x in Xt]
         curve.acc.append(float(np.mean(np.asarray(pred) == yt)))
     return curve, model
 
@@ -217,7 +217,7 @@ def run_all(task: Task, seed: int, lrs: Sequence[float], location_frames: int | 
     out: dict[str, Curve] = {}
     run_cbclpr(task, seed, record=sources)  # the port's replay: the clusters after whole classes
     shipped, model = run_cbclpr(task, seed, location_frames=location_frames)
-    out["authors"], out["authors (best epoch, peeking)"] = run_authors(task, seed, sources, model._normalise)
+    out["authors"], out["authors (best epoch, peeking)"] = run_authors(task, seed, sources, model.transform)
     d = model.get_params()
     out[f"CBCLPR defaults ({d['layer_init']}, lr={d['lr']:g})"] = shipped
     for init in ("warm", "fresh"):

@@ -1,8 +1,10 @@
 """CBCL-PR's unknown-scene threshold D, calibrated from what the robot has been told.
 
-A mixin of `CBCLPR` (perception/cbclpr.py), kept apart so that the rules can be read in one
-place; it reads the model's learned state (`prototypes_`, `classes_`, `D_`, `D0_`, the
-split-half sums) and the statistics shipped for its feature space. The rules, their figures and
+`UnknownThreshold` owns the threshold and everything it is calibrated from (D, D0, beta, the told
+ratios, the split-half sums, the between-category median); a `CBCLPR` (perception/cbclpr.py)
+holds one as `unknown_` and hands it what it learns (the pooled clips, the prototypes), so that
+the rules read in one place and touch no state but their own. They read the statistics shipped
+for the model's feature space. The rules, their figures and
 why (docs/perception.md):
 
 - `distance_threshold` given: D is that number, always.
@@ -16,7 +18,7 @@ why (docs/perception.md):
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Hashable, Sequence
 
 import numpy as np
 
@@ -42,27 +44,56 @@ def split_half_distance(Z: np.ndarray) -> float | None:
 
 
 
-class ThresholdCalibration:
-    """The threshold rules of `CBCLPR` (see the module docstring); no state of its own."""
+class UnknownThreshold:
+    """The unknown-place threshold of a CBCL-PR model and its calibration (see the module
+    docstring): the settings (the model's hyper-parameters that bear on D, and the feature space
+    whose shipped statistics it reads) and the learned state, which it alone changes.
 
-    # what the rules read from the model (set by CBCLPR)
-    distance_threshold: float | None
-    self_calibration_factor: float | None
-    calibration_beta: float | None
-    calibration: str
-    transform_: Any
-    extractor: str
-    D_: float
-    D0_: float
-    beta_: float
-    half_ratio_: float | None
-    between_: float | None
-    half_sq_sum_: float
-    half_count_: int
-    classes_: list[Any]
-    prototypes_: list[Any]
+    State: `D` (None until the first clip unless given), `D0` (the first clip's; None before),
+    `beta` and `prior_beta` (rule `told`: beta moves with the answers about the prior), the told
+    ratios `told_new` / `told_known`, `half_ratio` (r_h of the one-category rule), `between`
+    (median distance between prototypes of different categories; None before two categories),
+    and the learned clips' split-half sums `half_sq_sum` / `half_count`."""
 
-    def _initial_threshold(self) -> float | None:
+    def __init__(
+        self,
+        *,
+        distance_threshold: float | None,
+        self_calibration_factor: float | None,
+        calibration_beta: float | None,
+        calibration: str,
+        extractor: str,
+        kind: str,
+    ) -> None:
+        self.distance_threshold = distance_threshold
+        self.self_calibration_factor = self_calibration_factor
+        self.calibration_beta = calibration_beta
+        self.calibration = calibration
+        self.extractor = extractor
+        self.kind = kind  # the model's normalisation (FeatureTransform.kind): which shipped figures apply
+        self.D: float | None = None
+        self.D0: float | None = None
+        self.beta = 0.85
+        self.prior_beta = 0.85
+        self.told_new: list[float] = []
+        self.told_known: list[float] = []
+        self.half_ratio: float | None = None
+        self.between: float | None = None
+        self.half_sq_sum, self.half_count = 0.0, 0
+
+    def reset(self) -> None:
+        """The state of a model that has learned nothing (`CBCLPR._reset`, before a rebuild)."""
+        self.D = self.initial()
+        self.beta = self.rule_beta()
+        self.prior_beta = self.beta  # the told rule's prior; beta moves with the answers
+        self.told_new, self.told_known = [], []  # the told rule's ratios (`observe`)
+        self.half_ratio = self.shipped_half_ratio()  # fixed here like beta, so a saved model keeps it
+        self.between = None
+        self.half_sq_sum, self.half_count = 0.0, 0
+        self.D0 = None
+
+    def initial(self) -> float | None:
+        """D before any clip: `distance_threshold` when given (checked), else None."""
         if self.distance_threshold is not None:
             if not (self.distance_threshold > 0 and np.isfinite(self.distance_threshold)):
                 raise PerceptionError(f"distance_threshold must be > 0, got {self.distance_threshold}")
@@ -71,54 +102,66 @@ class ThresholdCalibration:
 
     def _stat(self, name: str) -> float | None:
         """A calibration figure shipped for the extractor and this normalisation (`name_kind`)."""
-        stats = shipped_stats(self.extractor) if self.transform_.kind != "l2" else None
-        key = f"{name}_{self.transform_.kind}"
+        stats = shipped_stats(self.extractor) if self.kind != "l2" else None
+        key = f"{name}_{self.kind}"
         return float(stats[key]) if stats is not None and key in stats else None
 
-    def _spread_ratio(self) -> float:
+    def spread_ratio(self) -> float:
         """r of the first-clip calibration: given, else shipped for the extractor, else 2.0."""
         if self.self_calibration_factor is not None:
             return float(self.self_calibration_factor)
         D, spread = self._stat("D"), self._stat("spread")
         return D / spread if D is not None and spread else 2.0
 
-    def _fallback_threshold(self) -> float:
+    def fallback(self) -> float:
         """D when the first clip cannot calibrate it: the extractor's shipped D, else 1.0 (on
         unit vectors, half the largest possible distance)."""
         D = self._stat("D")
         return D if D is not None else 1.0
 
-    def _observe(self, pooled: np.ndarray, half: float | None, label: Any) -> None:
+    def start(self, spread: float) -> None:
+        """Before a clip is learned: the first clip (D not yet known) calibrates D from its
+        spread (a clip of one frame, or of identical frames, has none: the fallback), and D0
+        is the first D the model learned with."""
+        if self.D is None:
+            self.D = self.spread_ratio() * spread if spread > MIN_SPREAD else self.fallback()
+            self.D0 = self.D
+        elif self.D0 is None:
+            self.D0 = self.D
+
+    def observe(self, pooled: np.ndarray, half: float | None, label: Hashable,
+                classes: Sequence[Hashable], prototypes: Sequence[Any]) -> None:
         """Before a clip whose label the robot was told is learned (rule `told`): what its
-        distances say. A clip of a new category gives a `new` ratio, its distance to the nearest
-        prototype over the clip's scale sqrt(B x noise); a revisit gives a `known` ratio (to its
-        own category's prototypes) and a `new` one (to the nearest other category: what it would
-        have looked like had its category been new). Then beta is refitted (`_told_beta`)."""
-        if self.calibration != "told" or self.distance_threshold is not None or getattr(self, "between_", None) is None:
+        distances to the model's `prototypes` (of `classes`) say. A clip of a new category gives
+        a `new` ratio, its distance to the nearest prototype over the clip's scale sqrt(B x
+        noise); a revisit gives a `known` ratio (to its own category's prototypes) and a `new`
+        one (to the nearest other category: what it would have looked like had its category
+        been new). Then beta is refitted (`told_beta`)."""
+        if self.calibration != "told" or self.distance_threshold is not None or self.between is None:
             return
         scale = self._noise_scale(half)
         if scale is None:
             return
-        unit = float(np.sqrt(self.between_ * scale))
-        d = np.array([np.sqrt(((p.centroids - pooled) ** 2).sum(axis=1)).min() for p in self.prototypes_]) / unit
-        if label in self.classes_:
-            k = self.classes_.index(label)
-            self.told_known_ = (self.told_known_ + [float(d[k])])[-TOLD_KEEP:]
+        unit = float(np.sqrt(self.between * scale))
+        d = np.array([np.sqrt(((p.centroids - pooled) ** 2).sum(axis=1)).min() for p in prototypes]) / unit
+        if label in classes:
+            k = list(classes).index(label)
+            self.told_known = (self.told_known + [float(d[k])])[-TOLD_KEEP:]
             others = np.delete(d, k)
             if len(others):
-                self.told_new_ = (self.told_new_ + [float(others.min())])[-TOLD_KEEP:]
+                self.told_new = (self.told_new + [float(others.min())])[-TOLD_KEEP:]
         else:
-            self.told_new_ = (self.told_new_ + [float(d.min())])[-TOLD_KEEP:]
-        self.beta_ = self._told_beta()
+            self.told_new = (self.told_new + [float(d.min())])[-TOLD_KEEP:]
+        self.beta = self.told_beta()
 
-    def _told_beta(self) -> float:
+    def told_beta(self) -> float:
         """beta from the told ratios: the MAP of a logistic model P(new | ratio) = sigmoid(slope x
         (log ratio - log beta)), new and known weighted equally, with a normal prior on log beta
         about the shipped beta (sd TOLD_PRIOR_SD). With no answers yet it is the shipped beta."""
-        prior = float(np.log(self.prior_beta_))
-        new, known = np.log(np.maximum(self.told_new_, 1e-9)), np.log(np.maximum(self.told_known_, 1e-9))
+        prior = float(np.log(self.prior_beta))
+        new, known = np.log(np.maximum(self.told_new, 1e-9)), np.log(np.maximum(self.told_known, 1e-9))
         if len(new) == 0 and len(known) == 0:
-            return self.prior_beta_
+            return self.prior_beta
         grid = prior + np.linspace(-4, 4, 321) * TOLD_PRIOR_SD
         half = (len(new) + len(known)) / 2.0
 
@@ -131,10 +174,10 @@ class ThresholdCalibration:
         score = loglik(new, 1.0) + loglik(known, -1.0) - 0.5 * ((grid - prior) / TOLD_PRIOR_SD) ** 2
         return float(np.exp(grid[int(np.argmax(score))]))
 
-    def _beta(self) -> float:
+    def rule_beta(self) -> float:
         """The calibration factor to use: `calibration_beta`, else the one shipped for the
         feature space and the calibration rule (chosen on scene15_indoor tours by
-        bench/perception_stats.py), else 0.85. Fixed at the first location as `beta_`, so a
+        bench/perception_stats.py), else 0.85. Fixed at the first location as `beta`, so a
         model keeps it even if the shipped statistics change."""
         if self.calibration_beta is not None:
             return float(self.calibration_beta)
@@ -144,43 +187,52 @@ class ThresholdCalibration:
         return beta if beta is not None else 0.85
 
     @property
-    def half_rms_(self) -> float | None:
+    def half_rms(self) -> float | None:
         """Root mean square of the learned clips' split-half distances (None before any)."""
-        return float(np.sqrt(self.half_sq_sum_ / self.half_count_)) if getattr(self, "half_count_", 0) else None
+        return float(np.sqrt(self.half_sq_sum / self.half_count)) if self.half_count else None
+
+    def add_half(self, half: float | None) -> None:
+        """A learned clip's split-half distance joins the learned clips' (None: it has none)."""
+        if half is not None:
+            self.half_sq_sum += half**2
+            self.half_count += 1
 
     def _calibrated(self, half: float | None) -> float:
         """D for a clip of split-half distance `half` (None: the learned clips' typical one),
         once two categories are learned: beta x median between-category distance (`median`),
         or beta x sqrt(median between-category distance x noise scale) (`geometric`), the
         noise scale being the RMS of the clip's and the learned clips' split-half distances."""
-        assert self.between_ is not None
+        assert self.between is not None
         scale = self._noise_scale(half)
         if self.calibration == "median" or scale is None:  # no noise scale seen: the median rule
-            return float(self.beta_ * self.between_)
-        return float(self.beta_ * np.sqrt(self.between_ * scale))
+            return float(self.beta * self.between)
+        return float(self.beta * np.sqrt(self.between * scale))
 
     def _noise_scale(self, half: float | None) -> float | None:
         """RMS of a clip's split-half distance `half` and the learned clips' RMS (the latter
         alone when `half` is None); None before any learned clip had a noise scale."""
-        typical = self.half_rms_
+        typical = self.half_rms
         if typical is None or typical <= MIN_SPREAD:
             return None
         scale = typical if half is None else float(np.sqrt((half**2 + typical**2) / 2.0))
         return max(scale, MIN_SPREAD)
 
-    def _threshold(self, Z: np.ndarray) -> float:
-        return self._threshold_at(split_half_distance(Z))
+    def for_clip(self, Z: np.ndarray) -> float:
+        """The threshold for a clip of normalised frames Z (`at` its split-half distance)."""
+        return self.at(split_half_distance(Z))
 
-    def _threshold_at(self, half: float | None) -> float:
-        """The threshold for a clip of split-half distance `half` (see `_threshold`)."""
+    def at(self, half: float | None) -> float:
+        """The threshold for a clip of split-half distance `half`: D itself when given or while
+        no rule applies, the one-category rule while one category is learned, the calibrated D
+        once two are; never below D0/4."""
         if self.distance_threshold is not None:
-            return float(self.D_)
-        if getattr(self, "between_", None) is None:  # one category learned: no between-category scale yet
+            return float(self.D)  # type: ignore[arg-type]
+        if self.between is None:  # one category learned: no between-category scale yet
             first = self._one_category_threshold(half)
-            return float(self.D_) if first is None else max(first, 0.25 * self.D0_)
-        return max(self._calibrated(half), 0.25 * self.D0_)
+            return float(self.D) if first is None else max(first, 0.25 * self.D0)  # type: ignore[arg-type,operator]
+        return max(self._calibrated(half), 0.25 * self.D0)  # type: ignore[operator]
 
-    def _half_ratio(self) -> float | None:
+    def shipped_half_ratio(self) -> float | None:
         """r_h of the one-category rule: D/half shipped for the feature space (the equal-error D
         of 3-photo clips of scene15_indoor over their median split-half distance), or None."""
         D, half = self._stat("D"), self._stat("half")
@@ -188,32 +240,33 @@ class ThresholdCalibration:
 
     def _one_category_threshold(self, half: float | None) -> float | None:
         """D for a clip of split-half distance `half` while one category is learned (geometric
-        rule): r_h x sqrt((h_clip^2 + h_learned^2) / 2). None (D_ is used) for the median rule,
+        rule): r_h x sqrt((h_clip^2 + h_learned^2) / 2). None (D is used) for the median rule,
         without a shipped r_h, or without a noise scale.
 
         Why: the first clip's spread (its frames' distance to its pooled vector) grows with the
         photos a location shows while the D that suits the next clip shrinks, so D = r x spread
         said "known" far too readily at 5 photos; the split-half distance shrinks with them."""
         scale = self._noise_scale(half)
-        if self.calibration == "median" or self.half_ratio_ is None or scale is None:
+        if self.calibration == "median" or self.half_ratio is None or scale is None:
             return None
-        return float(self.half_ratio_ * scale)
+        return float(self.half_ratio * scale)
 
-    def _recalibrate(self) -> None:
-        """D from the learned categories (`_calibrated` at the learned clips' typical noise
-        scale), from the median distance between prototypes of different categories.
+    def recalibrate(self, prototypes: Sequence[Any]) -> None:
+        """D from the learned categories' `prototypes` (one Clusters per category): `_calibrated`
+        at the learned clips' typical noise scale, from the median distance between prototypes
+        of different categories.
 
         Distances of zero (the same view named twice differently) say nothing and are left out;
         D never falls below a quarter of the first clip's calibration, so it cannot collapse.
         """
-        if self.distance_threshold is not None or len(self.classes_) < 2:
+        if self.distance_threshold is not None or len(prototypes) < 2:
             return
-        P = np.vstack([p.centroids for p in self.prototypes_])
-        owner = np.concatenate([np.full(len(p.counts), k) for k, p in enumerate(self.prototypes_)])
+        P = np.vstack([p.centroids for p in prototypes])
+        owner = np.concatenate([np.full(len(p.counts), k) for k, p in enumerate(prototypes)])
         dist = np.sqrt(np.maximum(((P[:, None, :] - P[None]) ** 2).sum(-1), 0.0))
         between = dist[owner[:, None] != owner[None, :]]
         between = between[between > MIN_SPREAD]
         if len(between) == 0:
             return
-        self.between_ = float(np.median(between))
-        self.D_ = max(self._calibrated(None), 0.25 * self.D0_)
+        self.between = float(np.median(between))
+        self.D = max(self._calibrated(None), 0.25 * self.D0)  # type: ignore[operator]

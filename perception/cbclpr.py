@@ -44,6 +44,7 @@ is given.
 
 from __future__ import annotations
 
+import inspect
 import time
 from typing import Any, Hashable
 
@@ -52,7 +53,7 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .aggvar import Clusters, budget_quotas, reduce_to
-from .calibration import CALIBRATIONS, MIN_SPREAD, ThresholdCalibration, split_half_distance  # noqa: F401 (re-exported)
+from .calibration import CALIBRATIONS, MIN_SPREAD, UnknownThreshold, split_half_distance  # noqa: F401 (re-exported)
 from .corrections import Corrections
 from .extractors import DEFAULT_SPACE
 from .increments import Increment, IncrementLearning, relabel
@@ -66,7 +67,7 @@ LAYER_INITS = ("warm", "fresh")
 PROTOTYPE_TEMPERATURE = 0.05  # of (d / D)^2 in the prototype classifier's softmax
 
 
-class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
+class CBCLPR(Corrections, IncrementLearning):
     """Centroid-based concept learning with pseudo-rehearsal, for one clip per location."""
 
     def __init__(
@@ -115,9 +116,43 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
         self.seed = seed
 
     # ---------------------------------------------------------------- set-up and checks
+    @classmethod
+    def param_names(cls) -> tuple[str, ...]:
+        """The hyper-parameters' names: the constructor's keyword arguments, in their order (the
+        order a saved model's header lists them in); a subclass's constructor that passes
+        `**params` on adds its own before its base's."""
+        names: list[str] = []
+        for klass in cls.__mro__:
+            init = vars(klass).get("__init__")
+            if init is None:
+                continue
+            params = inspect.signature(init).parameters.values()
+            names += [p.name for p in params if p.kind is p.KEYWORD_ONLY and p.name not in names]
+            if not any(p.kind is p.VAR_KEYWORD for p in params):
+                break
+        return tuple(names)
+
     def get_params(self) -> dict[str, Any]:
         """The hyper-parameters (constructor arguments), as sklearn's `get_params`."""
-        return {k: getattr(self, k) for k in _PARAMS}
+        return {k: getattr(self, k) for k in self.param_names()}
+
+    @property
+    def D_(self) -> float | None:
+        """The threshold D (`unknown_.D`): a clip at D or farther from every prototype is unknown
+        (before two categories are learned, or with a given `distance_threshold`, the very D a
+        clip is tested against; then the calibrated D at the learned clips' typical noise)."""
+        return self.unknown_.D
+
+    def rng_state(self) -> dict[str, Any]:
+        """The state of the model's random generator (pseudo-exemplars, the softmax layer), as
+        plain data: what a saved model keeps, so that learning goes on as if never saved."""
+        return dict(self._rng.bit_generator.state)
+
+    def set_rng_state(self, state: dict[str, Any]) -> None:
+        """Restore the generator state `rng_state` gave (a ValueError if it is not one)."""
+        rng = np.random.default_rng()
+        rng.bit_generator.state = state
+        self._rng = rng
 
     @property
     def is_fitted(self) -> bool:
@@ -148,11 +183,20 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
         self.dim_ = dim
         self.zdim_ = self.transform_.out_dim or dim
         self._rng = np.random.default_rng(self.seed)
+        self.unknown_ = self.new_threshold()
         self._reset()
         self.ledger_: list[dict[str, Any]] = []  # ledger records not yet on disk (increments.py)
         self._ledger_file, self._ledger_size = None, 0
         self.renames_: list[tuple[Hashable, Hashable]] = []  # the corrections of names that hold
         self.places_seen_ = 0  # increments recorded, set aside or learned
+
+    def new_threshold(self) -> UnknownThreshold:
+        """A threshold for this model's settings and normalisation, blank (nothing learned)."""
+        return UnknownThreshold(
+            distance_threshold=self.distance_threshold, self_calibration_factor=self.self_calibration_factor,
+            calibration_beta=self.calibration_beta, calibration=self.calibration, extractor=self.extractor,
+            kind=self.transform_.kind,
+        )
 
     def _reset(self) -> None:
         """The learned state of a model that has learned nothing (what `rebuild` starts from)."""
@@ -161,24 +205,15 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
         self.prototypes_: list[Clusters] = []
         self.coef_ = np.zeros((0, self.zdim_), dtype=np.float32)
         self.intercept_ = np.zeros(0, dtype=np.float32)
-        self.D_ = self._initial_threshold()
-        self.beta_ = self._beta()
-        self.prior_beta_ = self.beta_  # the told rule's prior; beta_ moves with the answers
-        self.told_new_: list[float] = []  # the told rule's ratios (calibration.py, _observe)
-        self.told_known_: list[float] = []
-        self.half_ratio_ = self._half_ratio()  # fixed here like beta_, so a saved model keeps it
-        self.between_ = None  # median distance between prototypes of different categories
-        self.half_sq_sum_, self.half_count_ = 0.0, 0  # split-half distances of the learned clips
+        self.unknown_.reset()
         self.n_locations_ = 0
         self.aside_: list[tuple[Increment, Hashable]] = []  # places kept aside, with their label
-        if hasattr(self, "D0_"):
-            del self.D0_
 
     def threshold(self, X: Any) -> float:
         """The unknown-scene threshold for this clip: D (`D_`) itself when given or before two
         categories are learned, else the calibrated D at this clip's own split-half distance
         (the geometric rule; docs/perception.md)."""
-        return self._threshold(self._normalise(self._check(X)))
+        return self.unknown_.for_clip(self.transform(self._check(X)))
 
     def _check(self, X: Any) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
@@ -220,9 +255,11 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
 
     def pooled(self, X: Any) -> np.ndarray:
         """The clip's pooled vector: mean of its normalised frames, L2-normalised."""
-        return l2_normalize(self._normalise(self._check(X)).mean(axis=0))
+        return l2_normalize(self.transform(self._check(X)).mean(axis=0))
 
-    def _normalise(self, X: np.ndarray) -> np.ndarray:
+    def transform(self, X: np.ndarray) -> np.ndarray:
+        """Frames' raw extractor features [n, dim] in the model's normalised space [n, zdim]
+        (centred, projected, L2-normalised: see `normalize.py`), where every distance is taken."""
         transform: FeatureTransform = self.transform_ if hasattr(self, "transform_") else transform_for(
             self.extractor, self.normalization
         )
@@ -240,7 +277,7 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
             raise PerceptionError(f"cannot learn the label {label!r}; name the scene's category")
         if not hasattr(self, "transform_"):
             self._setup(X.shape[1])
-        Z = self._normalise(X)
+        Z = self.transform(X)
         inc = self._increment(Z, label, place)
         self.ledger_.append(inc.record())
         self.places_seen_ += 1
@@ -310,7 +347,7 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
         """Distance from a pooled clip m to each class's nearest prototype (order of `classes_`)."""
         return np.array([np.sqrt(((p.centroids - m) ** 2).sum(axis=1)).min() for p in self.prototypes_])
 
-    def _class_proba(self, X: np.ndarray, classifier: str | None = None, d: np.ndarray | None = None) -> np.ndarray:
+    def class_proba(self, X: Any, classifier: str | None = None, d: np.ndarray | None = None) -> np.ndarray:
         """Closed-set class probabilities of a clip (order of `classes_`).
 
         "softmax": the linear layer's probabilities averaged over the frames. "prototype":
@@ -318,11 +355,11 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
         prototype (`d`, when the caller has it), so the label is the nearest prototype's class.
         """
         if (classifier or self.classifier) == "softmax":
-            Z = self._normalise(X).astype(np.float32)
+            Z = self.transform(X).astype(np.float32)
             return softmax(Z @ self.coef_.T + self.intercept_).mean(axis=0)
         if d is None:
             d = self._class_distances(self.pooled(X))
-        return softmax((-((d / max(self.D_, MIN_SPREAD)) ** 2) / PROTOTYPE_TEMPERATURE)[None])[0]
+        return softmax((-((d / max(self.unknown_.D, MIN_SPREAD)) ** 2) / PROTOTYPE_TEMPERATURE)[None])[0]
 
     def assess(self, X: Any) -> tuple[Hashable, float, dict[Hashable, float]]:
         """(prediction, distance, probabilities) of a clip from one pass over it: what
@@ -336,13 +373,13 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
         X = self._check(X)
         if not self.is_fitted:
             return ClipEvidence(UNKNOWN, float("inf"), float("inf"), float("inf"), {UNKNOWN: 1.0})
-        Z = self._normalise(X)
+        Z = self.transform(X)
         d = self._class_distances(l2_normalize(Z.mean(axis=0)))
         distance = float(d.min())
-        D = self._threshold(Z)
+        D = self.unknown_.for_clip(Z)
         z = float(np.clip((distance - D) / (0.05 * max(D, MIN_SPREAD)), -60, 60))
         p_unknown = 1.0 / (1.0 + np.exp(-z))
-        q = self._class_proba(X, d=d)
+        q = self.class_proba(X, d=d)
         probs: dict[Hashable, float] = {lab: float(p) for lab, p in zip(self.classes_, q * (1.0 - p_unknown))}
         probs[UNKNOWN] = float(p_unknown)
         prediction = UNKNOWN if distance >= D else self.classes_[int(np.argmax(q))]
@@ -353,7 +390,7 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
         """Probabilities of each learned category and of UNKNOWN for a clip.
 
         P(unknown) = sigmoid((distance - D) / (0.05 D)): 0.5 at the threshold. The rest of the
-        mass is shared by the classes as `_class_proba` says (see `classifier`).
+        mass is shared by the classes as `class_proba` says (see `classifier`).
         """
         return self.assess(X)[2]
 
@@ -388,26 +425,3 @@ class CBCLPR(Corrections, IncrementLearning, ThresholdCalibration):
         state = f", classes={len(self.classes_)}, centroids={len(self.counts_)}" if self.is_fitted else ""
         return f"CBCLPR(extractor={self.extractor!r}, covariance={self.covariance!r}{state})"
 
-
-_PARAMS = (
-    "extractor",
-    "distance_threshold",
-    "cluster_threshold",
-    "covariance",
-    "normalization",
-    "max_centroids",
-    "rehearsal_cap",
-    "replay_budget",
-    "lr",
-    "momentum",
-    "weight_decay",
-    "epochs",
-    "batch_size",
-    "self_calibration_factor",
-    "calibration_beta",
-    "calibration",
-    "classifier",
-    "layer_init",
-    "aside_gate",
-    "seed",
-)

@@ -140,10 +140,8 @@ class Corrections:
         label = relabel(label, getattr(self, "renames_", []))
         if not getattr(self, "classes_", None) or label not in self.classes_:
             return None
-        Z = self._normalise(self._check(X))  # type: ignore[attr-defined]
-        from .calibration import split_half_distance
-
-        D = self._threshold_at(split_half_distance(Z))  # type: ignore[attr-defined]
+        Z = self.transform(self._check(X))  # type: ignore[attr-defined]
+        D = self.unknown_.for_clip(Z)  # type: ignore[attr-defined]
         d = self._class_distances(l2_normalize(Z.mean(axis=0)))  # type: ignore[attr-defined]
         k = self.classes_.index(label)
         if not d[k] > factor * D:

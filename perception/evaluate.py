@@ -371,7 +371,7 @@ def _heldout(model: CBCLPR, cache: FeatureCache, heldout: list[tuple[str, Path]]
     """Closed-set check of the model's classifier on held-out whole photos (forgetting)."""
     out = []
     for label, path in heldout:
-        probs = model._class_proba(cache.photo(path), classifier)
+        probs = model.class_proba(cache.photo(path), classifier)
         out.append(model.classes_[int(np.argmax(probs))] == label)
     return out
 
@@ -381,7 +381,7 @@ def _offline(
 ) -> list[bool]:
     """The upper bound: the same linear layer trained on all the tour's frames at once."""
     classes = sorted(set(y))
-    Z = model._normalise(X)
+    Z = model.transform(X)
     yi = np.array([classes.index(v) for v in y])
     W, b = train_softmax(
         Z, yi, np.zeros((len(classes), Z.shape[1]), np.float32), np.zeros(len(classes), np.float32),
@@ -390,6 +390,6 @@ def _offline(
     )
     out = []
     for label, path in heldout:
-        p = softmax(model._normalise(cache.photo(path)).astype(np.float32) @ W.T + b).mean(axis=0)
+        p = softmax(model.transform(cache.photo(path)).astype(np.float32) @ W.T + b).mean(axis=0)
         out.append(classes[int(np.argmax(p))] == label)
     return out

@@ -179,6 +179,7 @@ class IncrementLearning:
 
     classes_: list[Any]
     aside_: list[tuple[Increment, Hashable]]
+    unknown_: Any  # the model's UnknownThreshold (calibration.py)
 
     def _increment(self, Z: np.ndarray, label: Hashable, place: str | None) -> Increment:
         """A normalised clip's increment: its pooled vector, split-half distance, spread and its
@@ -189,7 +190,7 @@ class IncrementLearning:
         if self.cluster_threshold is not None:
             threshold = float(self.cluster_threshold)
         else:
-            threshold = self._spread_ratio() * spread if spread > MIN_SPREAD else self._fallback_threshold()
+            threshold = self.unknown_.spread_ratio() * spread if spread > MIN_SPREAD else self.unknown_.fallback()
         local = agg_var(Clusters.empty(self.zdim_, self.covariance == "full"), Z, threshold)
         name = place if place is not None else f"#{self.places_seen_ + 1}"
         return Increment(str(name), label, pooled, split_half_distance(Z), spread, local)
@@ -200,15 +201,10 @@ class IncrementLearning:
         that class's prototypes waits, unless a place kept aside under the same label agrees
         with it (within D); a later place that agrees with one kept aside brings it in. Whether
         it was merged. The first clip calibrates D0."""
-        if self.D_ is None:  # self-calibration from the first clip's spread
-            # a clip of one frame, or of identical frames, has no spread to calibrate from
-            self.D_ = self._spread_ratio() * inc.spread if inc.spread > MIN_SPREAD else self._fallback_threshold()
-            self.D0_ = self.D_
-        elif not hasattr(self, "D0_"):
-            self.D0_ = self.D_
+        self.unknown_.start(inc.spread)  # self-calibration from the first clip's spread
         joining: list[tuple[Increment, Hashable]] = []
         if self.aside_gate is not None and label in self.classes_:
-            D = self._threshold_at(inc.half)
+            D = self.unknown_.at(inc.half)
             joining = [a for a in self.aside_ if a[1] == label and np.linalg.norm(a[0].pooled - inc.pooled) < D]
             own = self._class_distances(inc.pooled)[self.classes_.index(label)]
             if own > self.aside_gate * D and not joining:
@@ -222,7 +218,8 @@ class IncrementLearning:
 
     def _merge(self, inc: Increment, label: Hashable) -> None:
         """Add an increment's counts and sums to class `label` (a new class if need be)."""
-        self._observe(inc.pooled, inc.half, label)  # what the clip said, now that its label is told (rule `told`)
+        # what the clip said, now that its label is told (rule `told`)
+        self.unknown_.observe(inc.pooled, inc.half, label, self.classes_, self.prototypes_)
         if label not in self.classes_:
             self.classes_.append(label)
             self.clusters_.append(Clusters.empty(self.zdim_, self.covariance == "full"))
@@ -230,13 +227,11 @@ class IncrementLearning:
             self.coef_ = np.vstack([self.coef_, np.zeros((1, self.zdim_), np.float32)])
             self.intercept_ = np.append(self.intercept_, np.float32(0.0))
         k = self.classes_.index(label)
-        if inc.half is not None:
-            self.half_sq_sum_ += inc.half**2
-            self.half_count_ += 1
-        threshold = self.cluster_threshold if self.cluster_threshold is not None else self.D0_
+        self.unknown_.add_half(inc.half)
+        threshold = self.cluster_threshold if self.cluster_threshold is not None else self.unknown_.D0
         self.clusters_[k] = merge_clusters(self.clusters_[k], inc.local, threshold)
-        self.prototypes_[k] = agg_var(self.prototypes_[k], inc.pooled[None], self.D_)
+        self.prototypes_[k] = agg_var(self.prototypes_[k], inc.pooled[None], self.unknown_.D)
         self._enforce_budget()
-        self._recalibrate()
+        self.unknown_.recalibrate(self.prototypes_)
         self.n_locations_ += 1
 

@@ -39,30 +39,31 @@ def save_model(model: Any, path: str | os.PathLike[str]) -> None:
     pending = model.ledger_ if same else model.ledger()
     size = append_ledger(file, model._ledger_size if same else 0, pending)
     model._ledger_file, model._ledger_size, model.ledger_ = file, size, []
+    u = model.unknown_
     header = {
         "format": FORMAT,
         "version": VERSION,
         "params": model.get_params(),
         "extractor": model.extractor,
         "classes": list(model.classes_),
-        "D": model.D_,
-        "D0": getattr(model, "D0_", None),
+        "D": u.D,
+        "D0": u.D0,
         "ledger_bytes": size,
         "places_seen": model.places_seen_,
         "renames": [list(r) for r in model.renames_],
         "aside": [dict(inc.record(), told=inc.label, label=label) for inc, label in model.aside_],
-        "beta": model.beta_,
-        "prior_beta": model.prior_beta_,
-        "told_new": list(model.told_new_),  # rule `told`: the newest ratios (at most TOLD_KEEP each)
-        "told_known": list(model.told_known_),
-        "between": model.between_,
-        "half_ratio": model.half_ratio_,
-        "half_sq_sum": model.half_sq_sum_,
-        "half_count": model.half_count_,
+        "beta": u.beta,
+        "prior_beta": u.prior_beta,
+        "told_new": list(u.told_new),  # rule `told`: the newest ratios (at most TOLD_KEEP each)
+        "told_known": list(u.told_known),
+        "between": u.between,
+        "half_ratio": u.half_ratio,
+        "half_sq_sum": u.half_sq_sum,
+        "half_count": u.half_count,
         "dim": model.dim_,
         "n_locations": model.n_locations_,
         "transform_kind": model.transform_.kind,
-        "rng_state": model._rng.bit_generator.state,
+        "rng_state": model.rng_state(),
     }
     try:
         text = json.dumps(header)
@@ -113,20 +114,21 @@ def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | N
         model.transform_ = FeatureTransform.from_arrays(arrays, header["transform_kind"])
         model.dim_ = int(header["dim"])
         model.zdim_ = model.transform_.out_dim or model.dim_
+        u = model.unknown_ = model.new_threshold()
         model.classes_ = list(header["classes"])
         n = len(model.classes_)
         model.clusters_ = [Clusters(arrays[f"c{k}_centroids"], arrays[f"c{k}_counts"], arrays[f"c{k}_m2"]) for k in range(n)]
         model.prototypes_ = [Clusters(arrays[f"p{k}_centroids"], arrays[f"p{k}_counts"], arrays[f"p{k}_m2"]) for k in range(n)]
         model.coef_, model.intercept_ = arrays["coef"], arrays["intercept"]
         if header["D"] is None and not n:  # every place forgotten: nothing learned, D not yet calibrated
-            model.D_ = model._initial_threshold()
+            u.D = u.initial()
         else:
-            model.D_ = float(header["D"])
-        if model.D_ is not None and not (np.isfinite(model.D_) and model.D_ > 0):
-            raise ModelFormatError(f"{p}: its distance threshold D is {model.D_}, not a positive number; "
+            u.D = float(header["D"])
+        if u.D is not None and not (np.isfinite(u.D) and u.D > 0):
+            raise ModelFormatError(f"{p}: its distance threshold D is {u.D}, not a positive number; "
                                    "the file is damaged (delete it to learn again)")
         if header["D0"] is not None:
-            model.D0_ = float(header["D0"])
+            u.D0 = float(header["D0"])
         full = model.covariance == "full"
         model._ledger_file = ledger_path(p)  # older files: no ledger; nothing learned before can be corrected
         model._ledger_size = int(header.get("ledger_bytes", 0))
@@ -135,20 +137,19 @@ def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | N
         model.renames_ = [tuple(r) for r in header.get("renames", [])]
         model.aside_ = [(Increment.from_record(dict(r, label=r["told"]), model.zdim_, full), r["label"])
                         for r in header.get("aside", [])]
-        # files from before beta_ was kept name it in their hyper-parameters
-        model.beta_ = float(header.get("beta", model.calibration_beta if model.calibration_beta is not None else 0.85))
-        model.prior_beta_ = float(header.get("prior_beta", model.beta_))  # no told ratios kept: none told yet
-        model.told_new_ = [float(x) for x in header.get("told_new", [])]
-        model.told_known_ = [float(x) for x in header.get("told_known", [])]
+        # files from before beta was kept name it in their hyper-parameters
+        u.beta = float(header.get("beta", model.calibration_beta if model.calibration_beta is not None else 0.85))
+        u.prior_beta = float(header.get("prior_beta", u.beta))  # no told ratios kept: none told yet
+        u.told_new = [float(x) for x in header.get("told_new", [])]
+        u.told_known = [float(x) for x in header.get("told_known", [])]
         model.n_locations_ = int(header["n_locations"])
-        # older files: no between-category median kept, so D_ (already calibrated) is used as is
-        model.between_ = None if header.get("between") is None else float(header["between"])
-        # older files: no one-category rule, so D_ is used until two categories are learned
-        model.half_ratio_ = None if header.get("half_ratio") is None else float(header["half_ratio"])
-        model.half_sq_sum_ = float(header.get("half_sq_sum", 0.0))
-        model.half_count_ = int(header.get("half_count", 0))
-        model._rng = np.random.default_rng()
-        model._rng.bit_generator.state = header["rng_state"]
+        # older files: no between-category median kept, so D (already calibrated) is used as is
+        u.between = None if header.get("between") is None else float(header["between"])
+        # older files: no one-category rule, so D is used until two categories are learned
+        u.half_ratio = None if header.get("half_ratio") is None else float(header["half_ratio"])
+        u.half_sq_sum = float(header.get("half_sq_sum", 0.0))
+        u.half_count = int(header.get("half_count", 0))
+        model.set_rng_state(header["rng_state"])
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelFormatError(f"{p}: incomplete or inconsistent model file ({exc!r})") from exc
     if model.coef_.shape != (n, model.zdim_):

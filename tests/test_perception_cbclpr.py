@@ -227,24 +227,24 @@ def test_told_calibration_learns_from_answers_keeps_a_bounded_history_and_surviv
     m = make_model(distance_threshold=None, self_calibration_factor=2.0, calibration="told")
     for k in range(3):
         m.learn_many(blob(rng, centres[k]), f"c{k}")
-    assert m.prior_beta_ > 0 and len(m.told_new_) >= 1  # a new category's ratio once two are learned
+    assert m.unknown_.prior_beta > 0 and len(m.unknown_.told_new) >= 1  # a new category's ratio once two are learned
     for visit in range(8):  # revisits: a known ratio each (and a new one, to the nearest other category)
         m.learn_many(blob(rng, centres[visit % 3]), f"c{visit % 3}")
-    assert len(m.told_known_) == 6 and len(m.told_new_) == 6  # bounded: the newest kept
-    assert max(m.told_known_) < m.beta_ < min(m.told_new_)  # well apart: beta lies between them
-    assert m.beta_ == m.prior_beta_  # and nothing pulls it from the shipped one
-    m.told_known_, m.told_new_ = [1.0] * 6, [1.2] * 6  # answers that say the boundary is near 1.1
-    assert 1.0 < m._told_beta() < 1.2 and abs(m._told_beta() - 1.1) < abs(m.prior_beta_ - 1.1)
-    m.beta_ = m._told_beta()
+    assert len(m.unknown_.told_known) == 6 and len(m.unknown_.told_new) == 6  # bounded: the newest kept
+    assert max(m.unknown_.told_known) < m.unknown_.beta < min(m.unknown_.told_new)  # well apart: beta lies between them
+    assert m.unknown_.beta == m.unknown_.prior_beta  # and nothing pulls it from the shipped one
+    m.unknown_.told_known, m.unknown_.told_new = [1.0] * 6, [1.2] * 6  # answers that say the boundary is near 1.1
+    assert 1.0 < m.unknown_.told_beta() < 1.2 and abs(m.unknown_.told_beta() - 1.1) < abs(m.unknown_.prior_beta - 1.1)
+    m.unknown_.beta = m.unknown_.told_beta()
     path = tmp_path / "told.npz"
     m.save(str(path))
     back = CBCLPR.load(str(path))
-    assert (back.told_new_, back.told_known_, back.prior_beta_, back.beta_) == (
-        m.told_new_, m.told_known_, m.prior_beta_, m.beta_)
+    assert (back.unknown_.told_new, back.unknown_.told_known, back.unknown_.prior_beta, back.unknown_.beta) == (
+        m.unknown_.told_new, m.unknown_.told_known, m.unknown_.prior_beta, m.unknown_.beta)
     X = blob(rng, centres[1])
     m.learn_many(X, "c1")
     back.learn_many(X, "c1")
-    assert back.beta_ == m.beta_ and back.D_ == m.D_
+    assert back.unknown_.beta == m.unknown_.beta and back.D_ == m.D_
 
 
 def test_load_rejects_other_extractor_and_garbage(tmp_path, centres: np.ndarray) -> None:
@@ -277,6 +277,58 @@ def test_hyperparameters_only_in_constructor() -> None:
     m = make_model(epochs=3)
     assert m.get_params()["epochs"] == 3
     assert not any(k.endswith("_") for k in vars(m))
+
+
+def test_hyperparameters_are_read_from_the_constructor_and_saved_in_its_order(tmp_path) -> None:
+    """get_params lists every keyword of the constructor, in its order (what a saved model's
+    header keeps and `load` passes back): a subclass's own hyper-parameter is saved and reloaded
+    with no list to keep by hand."""
+    import inspect
+    import json
+    from typing import Any
+
+    names = [n for n in inspect.signature(CBCLPR.__init__).parameters if n != "self"]
+    m = make_model(epochs=3, aside_gate=1.3)
+    assert list(m.get_params()) == names and m.get_params()["aside_gate"] == 1.3
+
+    class Tuned(CBCLPR):  # its own hyper-parameter, the base's passed on
+        def __init__(self, *, margin: float = 0.5, **params: Any) -> None:
+            super().__init__(**params)
+            self.margin = margin
+
+    t = Tuned(margin=0.7, extractor="plain", epochs=2)
+    assert list(t.get_params()) == ["margin"] + names and t.get_params()["epochs"] == 2
+    t.learn_many(blob(np.random.default_rng(0), np.zeros(DIM)), "a")
+    t.save(tmp_path / "t.npz")
+    with np.load(tmp_path / "t.npz") as z:
+        header = json.loads(z["__header__"].tobytes())
+    assert list(header["params"]) == ["margin"] + names and header["params"]["margin"] == 0.7
+    assert Tuned.load(tmp_path / "t.npz").margin == 0.7
+
+
+def test_the_unknown_threshold_owns_its_state_and_a_reload_restores_the_generator(tmp_path, centres: np.ndarray) -> None:
+    """The threshold and what calibrates it live in `unknown_` (nothing of it on the model but
+    the read-only D_); the generator's state comes and goes through rng_state / set_rng_state."""
+    from perception.calibration import UnknownThreshold
+
+    rng = np.random.default_rng(9)
+    m = make_model(distance_threshold=None, self_calibration_factor=2.0)
+    m.learn_many(blob(rng, centres[0]), "a")
+    u = m.unknown_
+    assert isinstance(u, UnknownThreshold) and u.D0 == u.D == m.D_ and u.between is None and u.half_count == 1
+    m.learn_many(blob(rng, centres[1]), "b")
+    assert u.between is not None and u.half_count == 2 and m.D_ == u.D >= 0.25 * u.D0
+    assert not any(k in vars(m) for k in ("D_", "D0_", "beta_", "between_"))
+    with pytest.raises(AttributeError):
+        m.D_ = 1.0  # type: ignore[misc]
+    state = m.rng_state()
+    other = make_model(seed=5)
+    other.learn_many(blob(rng, centres[2]), "c")
+    assert other.rng_state() != state
+    other.set_rng_state(state)
+    assert other.rng_state() == state
+    with pytest.raises(ValueError):
+        other.set_rng_state({"bit_generator": "MT19937"})
 
 
 def test_degenerate_clips_never_collapse_the_threshold(tmp_path) -> None:
@@ -319,19 +371,19 @@ def test_default_normalisation_is_the_shipped_pca(tmp_path) -> None:
     assert model.transform_.kind == "pca_l2" and model.zdim_ == 64
     assert model.centroids_.shape[1] == 64 and model.coef_.shape == (2, 64)
     assert model.calibration == "geometric"
-    assert model.beta_ == pytest.approx(float(stats["beta_geometric_pca_l2"]))
+    assert model.unknown_.beta == pytest.approx(float(stats["beta_geometric_pca_l2"]))
     median = CBCLPR(extractor=lite0, calibration="median", seed=0).learn_many(clip(a), "x")
-    assert median.beta_ == pytest.approx(float(stats["beta_median_pca_l2"]))
-    assert CBCLPR(extractor=lite0, seed=0, calibration_beta=0.9).learn_many(clip(a), "x").beta_ == 0.9
+    assert median.unknown_.beta == pytest.approx(float(stats["beta_median_pca_l2"]))
+    assert CBCLPR(extractor=lite0, seed=0, calibration_beta=0.9).learn_many(clip(a), "x").unknown_.beta == 0.9
     # the first clip's D follows its spread: a noisier first clip gets a larger one, and with
     # it a revisit is still recognised while another category is not
     first = CBCLPR(extractor=lite0, seed=0).learn_many(clip(a), "kitchen")
     noisy_first = CBCLPR(extractor=lite0, seed=0).learn_many(clip(a) + 0.3 * rng.normal(size=(12, 1280)), "kitchen")
-    assert first.D0_ < noisy_first.D0_
+    assert first.unknown_.D0 < noisy_first.unknown_.D0
     assert first.predict(clip(a)) == "kitchen" and first.predict(clip(b)) == UNKNOWN
     model.save(tmp_path / "m.npz")
     back = CBCLPR.load(tmp_path / "m.npz", extractor=lite0)
-    assert back.transform_.kind == "pca_l2" and back.beta_ == model.beta_
+    assert back.transform_.kind == "pca_l2" and back.unknown_.beta == model.unknown_.beta
     probe = clip(a)
     assert back.predict(probe) == model.predict(probe)
     assert back.predict_proba(probe) == pytest.approx(model.predict_proba(probe))
@@ -365,7 +417,7 @@ def test_geometric_threshold_follows_the_clip_noise() -> None:
     for c, m in centres.items():
         half.learn_many(m + 0.3 * np.random.default_rng(4).normal(size=(20, DIM)), c)
     assert half.threshold(clean) < model.threshold(clean)
-    assert split_half_distance(model._normalise(clean)[:1]) is None  # one frame: no halves
+    assert split_half_distance(model.transform(clean)[:1]) is None  # one frame: no halves
     # the median rule ignores the clip: D is beta x median
     med = CBCLPR(extractor="plain", calibration="median", calibration_beta=0.9, seed=0)
     for c, m in centres.items():
@@ -417,7 +469,7 @@ def test_one_category_threshold_follows_the_split_half_distance(tmp_path) -> Non
 
     model = CBCLPR(extractor=DEFAULT_SPACE, seed=0).learn_many(clip(0.3), "kitchen")
     ratio = float(stats["D_pca_l2"] / stats["half_pca_l2"])
-    assert model.half_ratio_ == pytest.approx(ratio)
+    assert model.unknown_.half_ratio == pytest.approx(ratio)
     clean, noisy = clip(0.1), clip(1.0)
     thresholds = [model.threshold(clip(noise)) for noise in (0.1, 0.3, 1.0, 3.0)]
     assert thresholds == sorted(thresholds) and thresholds[0] < thresholds[-1]  # the noisier, the larger
@@ -427,7 +479,7 @@ def test_one_category_threshold_follows_the_split_half_distance(tmp_path) -> Non
     assert median.threshold(clean) == median.threshold(noisy) == median.D_
     model.save(tmp_path / "m.npz")
     back = CBCLPR.load(tmp_path / "m.npz")
-    assert back.half_ratio_ == model.half_ratio_ and back.threshold(clean) == model.threshold(clean)
+    assert back.unknown_.half_ratio == model.unknown_.half_ratio and back.threshold(clean) == model.threshold(clean)
     with np.load(tmp_path / "m.npz") as z:
         arrays = {k: z[k] for k in z.files}
     header = json.loads(arrays["__header__"].tobytes())

@@ -21,14 +21,14 @@ def assert_same_state(a: CBCLPR, b: CBCLPR, tol: float = 1e-9) -> None:
         assert ca.counts.tolist() == cb.counts.tolist()
         np.testing.assert_allclose(ca.centroids, cb.centroids, atol=tol, rtol=0)
         np.testing.assert_allclose(ca.m2, cb.m2, atol=tol, rtol=0)
-    for name in ("D_", "D0_", "between_", "half_sq_sum_", "beta_"):
-        va, vb = getattr(a, name, None), getattr(b, name, None)
+    for name in ("D", "D0", "between", "half_sq_sum", "beta"):
+        va, vb = getattr(a.unknown_, name), getattr(b.unknown_, name)
         assert (va is None) == (vb is None), name
         if va is not None:
             assert abs(va - vb) <= tol, (name, va, vb)
-    np.testing.assert_allclose(a.told_new_, b.told_new_, atol=tol)
-    np.testing.assert_allclose(a.told_known_, b.told_known_, atol=tol)
-    assert a.half_count_ == b.half_count_ and a.n_locations_ == b.n_locations_
+    np.testing.assert_allclose(a.unknown_.told_new, b.unknown_.told_new, atol=tol)
+    np.testing.assert_allclose(a.unknown_.told_known, b.unknown_.told_known, atol=tol)
+    assert a.unknown_.half_count == b.unknown_.half_count and a.n_locations_ == b.n_locations_
     assert [lab for _, lab in a.aside_] == [lab for _, lab in b.aside_]
     for (ia, _), (ib, _) in zip(a.aside_, b.aside_):
         np.testing.assert_allclose(ia.pooled, ib.pooled, atol=tol)

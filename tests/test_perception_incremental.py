@@ -89,7 +89,7 @@ def test_defaults_learn_class_incrementally_at_least_as_well_as_the_authors_loop
         task = _synthetic_task(seed)
         sources: list = []
         curve, model = run_cbclpr(task, seed, record=sources, **SYNTHETIC)  # the constructor's defaults
-        final, _ = run_authors(task, seed, sources, model._normalise)
+        final, _ = run_authors(task, seed, sources, model.transform)
         assert len(curve.acc) == len(final.acc) == 6 and curve.acc[0] == final.acc[0] == 1.0
         ours.append(curve.acc[-1])
         port.append(final.acc[-1])
