@@ -41,11 +41,11 @@ from enum import Enum
 from typing import Iterable, Mapping, NamedTuple, Sequence
 
 from knowledge import Interval, NormKB
+from perception.looking import UNKNOWN
 
 from . import reasons
 from .thresholds import Thresholds, ThresholdTable, default_thresholds
 
-UNKNOWN = "unknown"
 SPEECH = ("talkLoudly", "talkQuietly", "beQuiet")  # loudest first
 DEFAULTS = ("cautious", "permissive")
 

@@ -86,7 +86,7 @@ class ChannelsLast:
         with torch.inference_mode():
             for batch in frame_batches(frames, b.input_size, b.name, b.batch_size):
                 x = torch.from_numpy(batch)
-                x = ((x.permute(0, 3, 1, 2).float() - b._mean) / b._std).contiguous(memory_format=torch.channels_last)
+                x = ((x.permute(0, 3, 1, 2).float() - b.pixel_mean) / b.pixel_std).contiguous(memory_format=torch.channels_last)
                 out.append(self.forward(x).float().numpy())
         return np.concatenate(out)
 
@@ -104,7 +104,7 @@ class Int8:
         quantize_dynamic(str(base.path), str(path), weight_type=QuantType.QUInt8)
         meta = {k: getattr(base, k) for k in ("name", "network", "features", "dimension", "input_size",
                                               "pooled_dimension")}
-        meta.update(mean=base._mean.ravel().tolist(), std=base._std.ravel().tolist(), weights=base.weights + ":int8")
+        meta.update(mean=base.pixel_mean.ravel().tolist(), std=base.pixel_std.ravel().tolist(), weights=base.weights + ":int8")
         self.inner = OnnxExtractor(path, meta)
         self.name, self.dimension, self.weights = self.inner.name, self.inner.dimension, self.inner.weights
         self.size_mb = path.stat().st_size / 1e6, Path(base.path).stat().st_size / 1e6

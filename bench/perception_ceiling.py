@@ -90,8 +90,8 @@ def extract(data: Path, cache: Path | None) -> dict[str, np.ndarray]:
     t0 = time.perf_counter()
     for i, (_, p) in enumerate(photos):
         frames = [f.image for f in PanSource([p], fps=0.2).frames()] + [read_image(p)]
-        batch = np.stack([ext._prepare(f) for f in frames])
-        x = (torch.from_numpy(batch).permute(0, 3, 1, 2).float() - ext._mean) / ext._std  # the extractor's own
+        batch = np.stack([ext.prepare(f) for f in frames])
+        x = (torch.from_numpy(batch).permute(0, 3, 1, 2).float() - ext.pixel_mean) / ext.pixel_std  # the extractor's own
         with torch.inference_mode():
             for k, v in lite0_variants(net, x).items():
                 feats.setdefault(k, []).append(v.numpy().astype(np.float16))

@@ -13,7 +13,7 @@ from typing import Any
 
 _EXPORTS = {
     "CBCLPR": "perception.cbclpr",
-    "UNKNOWN": "perception.cbclpr",
+    "UNKNOWN": "perception.looking",
     "EXTRACTORS": "perception.extractors",
     "DEFAULT_EXTRACTOR": "perception.extractors",
     "make_extractor": "perception.extractors",

@@ -229,7 +229,7 @@ def _built(network: str, weights: str, features: str, device: str, cache: bool, 
 
     def built(trace: bool) -> TorchExtractor:
         extractor = build(trace)
-        extractor._meta["weights"] = source
+        extractor.weights = source
         return extractor
 
     if runtime == "onnx":

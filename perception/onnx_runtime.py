@@ -75,8 +75,9 @@ class OnnxExtractor:
         self.weights = str(meta["weights"])  # the weights file's name and size (see TorchExtractor.weights)
         self.device = "cpu"
         self.batch_size = batch_size
-        self._mean = np.asarray(meta["mean"], dtype=np.float32).reshape(1, 1, 1, 3)
-        self._std = np.asarray(meta["std"], dtype=np.float32).reshape(1, 1, 1, 3)
+        # the per-channel mean and std a batch [n, h, w, 3] of pixels is normalised with
+        self.pixel_mean = np.asarray(meta["mean"], dtype=np.float32).reshape(1, 1, 1, 3)
+        self.pixel_std = np.asarray(meta["std"], dtype=np.float32).reshape(1, 1, 1, 3)
         options = ort.SessionOptions()
         threads = int(os.environ.get("OMP_NUM_THREADS") or 0) or cpu_threads()
         options.intra_op_num_threads = threads
@@ -88,7 +89,7 @@ class OnnxExtractor:
         except Exception as exc:  # onnxruntime raises its own Fail/InvalidGraph classes
             raise PerceptionError(f"{self.path}: ONNX Runtime cannot load this graph ({exc})") from exc
 
-    def _prepare(self, image: np.ndarray) -> np.ndarray:
+    def prepare(self, image: np.ndarray) -> np.ndarray:
         """Check one frame and resize it to the network's input (spaces.prepare_frame)."""
         return prepare_frame(image, self.input_size, self.name)
 
@@ -98,7 +99,7 @@ class OnnxExtractor:
             return np.zeros((0, self.dimension), dtype=np.float32)
         out = []
         for batch in frame_batches(frames, self.input_size, self.name, self.batch_size):
-            x = np.ascontiguousarray(((batch.astype(np.float32) - self._mean) / self._std).transpose(0, 3, 1, 2))
+            x = np.ascontiguousarray(((batch.astype(np.float32) - self.pixel_mean) / self.pixel_std).transpose(0, 3, 1, 2))
             out.append(self._session.run(None, {"x": x})[0])
         return np.concatenate(out).astype(np.float32, copy=False)
 

@@ -76,8 +76,9 @@ class TorchExtractor:
         self.net: Any = network.to(device).eval()  # the torch module (None when read from the compiled cache)
         # traced and frozen (trace=False: eager, for a network about to be exported to ONNX)
         self._forward = _compile(self.net, device, features, self.input_size) if trace else features_module(self.net, features)
-        self._mean = torch.tensor(mean, dtype=torch.float32, device=device).view(1, 3, 1, 1)
-        self._std = torch.tensor(std, dtype=torch.float32, device=device).view(1, 3, 1, 1)
+        # the per-channel mean and std a batch [n, 3, h, w] of pixels is normalised with
+        self.pixel_mean = torch.tensor(mean, dtype=torch.float32, device=device).view(1, 3, 1, 1)
+        self.pixel_std = torch.tensor(std, dtype=torch.float32, device=device).view(1, 3, 1, 1)
         self._meta = {"name": self.name, "network": network_name, "features": features, "dimension": self.dimension,
                       "pooled_dimension": self.pooled_dimension, "input_size": self.input_size, "mean": list(mean),
                       "std": list(std), "weights": ""}
@@ -87,6 +88,10 @@ class TorchExtractor:
         """The weights file's name and size (`name:size`): with `name`, what fixes the features
         whatever runs the network (FeatureCache keys by it)."""
         return str(self._meta["weights"])
+
+    @weights.setter
+    def weights(self, source: str) -> None:
+        self._meta["weights"] = source
 
     def export(self) -> tuple[Any, dict[str, Any]]:
         """(the compiled network, what `compiled` needs besides): what the cache keeps."""
@@ -104,11 +109,11 @@ class TorchExtractor:
         self.pooled_dimension = int(meta["pooled_dimension"])
         self.device, self.batch_size, self._forward, self._meta = device, batch_size, forward, dict(meta)
         self.net = None
-        self._mean = torch.tensor(meta["mean"], dtype=torch.float32, device=device).view(1, 3, 1, 1)
-        self._std = torch.tensor(meta["std"], dtype=torch.float32, device=device).view(1, 3, 1, 1)
+        self.pixel_mean = torch.tensor(meta["mean"], dtype=torch.float32, device=device).view(1, 3, 1, 1)
+        self.pixel_std = torch.tensor(meta["std"], dtype=torch.float32, device=device).view(1, 3, 1, 1)
         return self
 
-    def _prepare(self, image: np.ndarray) -> np.ndarray:
+    def prepare(self, image: np.ndarray) -> np.ndarray:
         """Check one frame and resize it to the network's input (spaces.prepare_frame)."""
         return prepare_frame(image, self.input_size, self.name)
 
@@ -122,7 +127,7 @@ class TorchExtractor:
         with torch.inference_mode():
             for batch in frame_batches(frames, self.input_size, self.name, self.batch_size):
                 x = torch.from_numpy(batch).to(self.device).permute(0, 3, 1, 2).float()
-                x = (x - self._mean) / self._std
+                x = (x - self.pixel_mean) / self.pixel_std
                 out.append(self._forward(x).float().cpu().numpy())
         return np.concatenate(out).astype(np.float32, copy=False)
 

@@ -71,7 +71,7 @@ def test_places365_checkpoint_loading(tmp_path, name: str, dim: int) -> None:
     F = ext.embed(frames)
     assert F.shape == (2, dim) and np.all(np.isfinite(F))
     with torch.inference_mode():  # same as the original network's features
-        x = torch.from_numpy(np.stack([ext._prepare(f) for f in frames])).permute(0, 3, 1, 2).float()
+        x = torch.from_numpy(np.stack([ext.prepare(f) for f in frames])).permute(0, 3, 1, 2).float()
         mean = torch.tensor(_IMAGENET_MEAN).view(1, 3, 1, 1)
         std = torch.tensor(_IMAGENET_STD).view(1, 3, 1, 1)
         ref = net.pooled((x - mean) / std).numpy()
