@@ -18,7 +18,7 @@ import numpy as np
 
 from normbot.errors import PerceptionError
 
-from .increments import Increment, active, effective, read_ledger, relabel, renames
+from .increments import Increment, active, append_ledger, effective, read_ledger, relabel, renames
 from .normalize import l2_normalize
 from .rehearsal import init_linear, train_softmax
 
@@ -54,6 +54,20 @@ class Corrections:
             return []
         on_disk = read_ledger(self._ledger_file, self._ledger_size) if self._ledger_file is not None else []
         return on_disk + self.ledger_
+
+    def flush_ledger(self, file: Path) -> int:
+        """Write to the ledger file `file` what it lacks (the records not yet saved; the whole
+        history when the model's ledger was another file), appended and fsynced, a tail no saved
+        model took in cut off first; the bytes the file then holds (the saved model's mark)."""
+        same = self._ledger_file is not None and Path(self._ledger_file).resolve() == file.resolve()
+        pending = self.ledger_ if same else self.ledger()
+        size = append_ledger(file, self._ledger_size if same else 0, pending)
+        self._ledger_file, self._ledger_size, self.ledger_ = file, size, []
+        return size
+
+    def attach_ledger(self, file: Path, size: int) -> None:
+        """The ledger of a model read back: the first `size` bytes of `file` are what it took in."""
+        self._ledger_file, self._ledger_size, self.ledger_ = file, size, []
 
     def places(self) -> list[tuple[str, Hashable]]:
         """The places of the corrected history, in order: (place id, label as corrected)."""

@@ -21,7 +21,7 @@ from normbot.errors import ModelFormatError
 from normbot.fileio import atomic_write
 
 from .aggvar import Clusters
-from .increments import Increment, append_ledger, ledger_path
+from .increments import Increment, ledger_path
 from .normalize import FeatureTransform
 
 FORMAT = "normbot.cbclpr"
@@ -34,11 +34,7 @@ def save_model(model: Any, path: str | os.PathLike[str]) -> None:
     if not hasattr(model, "dim_"):
         raise ModelFormatError(f"{path}: nothing learned yet; learn a location before saving")
     # the ledger first (appended, fsynced): the model below counts what of it it took in
-    file = ledger_path(path)
-    same = model._ledger_file is not None and Path(model._ledger_file).resolve() == file.resolve()
-    pending = model.ledger_ if same else model.ledger()
-    size = append_ledger(file, model._ledger_size if same else 0, pending)
-    model._ledger_file, model._ledger_size, model.ledger_ = file, size, []
+    size = model.flush_ledger(ledger_path(path))
     u = model.unknown_
     header = {
         "format": FORMAT,
@@ -130,9 +126,8 @@ def load_model(cls: type[T], path: str | os.PathLike[str], *, extractor: str | N
         if header["D0"] is not None:
             u.D0 = float(header["D0"])
         full = model.covariance == "full"
-        model._ledger_file = ledger_path(p)  # older files: no ledger; nothing learned before can be corrected
-        model._ledger_size = int(header.get("ledger_bytes", 0))
-        model.ledger_ = []
+        # older files: no ledger; nothing learned before can be corrected
+        model.attach_ledger(ledger_path(p), int(header.get("ledger_bytes", 0)))
         model.places_seen_ = int(header.get("places_seen", header["n_locations"]))
         model.renames_ = [tuple(r) for r in header.get("renames", [])]
         model.aside_ = [(Increment.from_record(dict(r, label=r["told"]), model.zdim_, full), r["label"])
