@@ -2,7 +2,7 @@
 question and the aside gate, on photo folders (the features cached by `--cache-dir`).
 
     python bench/label_noise.py DATA_DIR [DATA_DIR ...] --cache-dir DIR [--tours 20] [--noise 0 0.1 0.2]
-        [--gates 1.3] [--doubts 1.3]
+        [--gates 1.3] [--doubts 1.3] [--guess-margins 0.15]
 
 Prints, per data folder and label noise, new- and known-place accuracy without and with items 1
 and 3, the extra questions per place, and the wrong labels caught (perception/noisy.py). The
@@ -36,6 +36,8 @@ def main() -> None:
     ap.add_argument("--doubts", type=float, nargs="+", default=[1.3], help="doubt factors to try (x D)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--rounds", type=int, default=1, help="names doubted per place at most")
+    ap.add_argument("--guess-margins", type=float, nargs="*", default=[],
+                    help="also try doubting a 'yes' to a guess within this x D of unknown (CBCLPR.doubt guess_margin)")
     ap.add_argument("--epochs", type=int, default=0,
                     help="the softmax layer's epochs (it labels nothing here: prototype classifier, no forgetting "
                          "check; 0 gives the same new/known figures, faster)")
@@ -53,6 +55,9 @@ def main() -> None:
             variants = [("without", dict(doubt=False), ep)]
             variants += [(f"doubt {d} + aside {g}", dict(doubt=True, doubt_factor=d, doubt_rounds=args.rounds), {**ep, "aside_gate": g})
                          for g in args.gates for d in args.doubts]
+            variants += [(f"doubt {d} + aside {g} + guesses {m}", dict(doubt=True, doubt_factor=d, doubt_rounds=args.rounds,
+                                                                     guess_margin=m), {**ep, "aside_gate": g})
+                         for g in args.gates for d in args.doubts for m in args.guess_margins]
             for name, kw, params in variants:
                 t0 = time.perf_counter()
                 cfg = replace(base, data_dir=data, label_noise=noise, model_params=params, **kw)

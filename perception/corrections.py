@@ -24,6 +24,7 @@ from .rehearsal import init_linear, train_softmax
 
 DOUBT_FACTOR = 1.0  # a label is doubted when its class lies farther than D from the clip (measured: docs/BENCHMARKS.md)
 ASIDE_GATE = 1.3  # `eval scenes --label-noise` and the agent: a place farther than this x D from its class waits
+GUESS_MARGIN = 0.15  # a "yes" to the robot's guess is doubted when the guess was within this x D of unknown
 
 
 @dataclass(frozen=True)
@@ -147,10 +148,17 @@ class Corrections:
         return relabel(label, getattr(self, "renames_", []))
 
     # ---------------------------------------------------------------- doubt
-    def doubt(self, X: Any, label: Hashable, *, factor: float = DOUBT_FACTOR) -> LabelDoubt | None:
+    def doubt(self, X: Any, label: Hashable, *, factor: float = DOUBT_FACTOR,
+              guess_margin: float | None = None) -> LabelDoubt | None:
         """Whether the told `label` contradicts strong visual evidence: its class (a known one)
         lies farther than `factor` x D from the clip. None when it does not, or when the class is
-        new to the model (nothing to contradict)."""
+        new to the model (nothing to contradict).
+
+        `guess_margin` m: `label` is the robot's own guess, which the person said "yes" to; it is
+        doubted when the guess was a near thing, its class farther than (1 - m) x D from the clip
+        (a guess is within D: the clip was nearly called new). At noise 0 such a doubt costs an
+        honest person a question and changes nothing; a slip's "yes" to a wrong guess at a new
+        category's first visit is otherwise never caught (docs/BENCHMARKS.md, issue 32)."""
         label = relabel(label, getattr(self, "renames_", []))
         if not getattr(self, "classes_", None) or label not in self.classes_:
             return None
@@ -158,7 +166,7 @@ class Corrections:
         D = self.unknown_.for_clip(Z)  # type: ignore[attr-defined]
         d = self._class_distances(l2_normalize(Z.mean(axis=0)))  # type: ignore[attr-defined]
         k = self.classes_.index(label)
-        if not d[k] > factor * D:
+        if not d[k] > (factor if guess_margin is None else 1.0 - guess_margin) * D:
             return None
         j = int(np.argmin(d))
         return LabelDoubt(label, self.classes_[j] if j != k and d[j] < D else None, float(d[k]), float(D))

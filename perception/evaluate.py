@@ -76,6 +76,7 @@ class EvalConfig:
     doubt: bool = False  # ask once more when a name contradicts what the robot sees (issue 32, item 1)
     doubt_factor: float | None = None  # its threshold, x D (None: perception.corrections.DOUBT_FACTOR)
     doubt_rounds: int = 1  # names doubted per place at most
+    guess_margin: float | None = None  # with doubt, a "yes" to a near-thing guess too (CBCLPR.doubt; None: never)
 
 
 def load_categories(data_dir: str | Path) -> dict[str, list[Path]]:
@@ -254,7 +255,7 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         if not 0.0 <= (cfg.label_noise or 0.0) <= 1.0:
             raise PerceptionError(f"--label-noise must be within [0, 1], got {cfg.label_noise}")
         person = FalliblePerson(cfg.label_noise or 0.0, seed=cfg.seed, doubt=cfg.doubt, doubt_factor=cfg.doubt_factor,
-                                doubt_rounds=cfg.doubt_rounds)
+                                doubt_rounds=cfg.doubt_rounds, guess_margin=cfg.guess_margin)
     names = sorted(cats)
     new_hits: list[bool] = []
     known_hits: list[bool] = []

@@ -56,6 +56,7 @@ class FalliblePerson:
     doubt: bool = False
     doubt_factor: float | None = None  # None: CBCLPR.doubt's default (perception/corrections.py)
     doubt_rounds: int = 1  # names doubted per place at most (a name given after a "no" is one more)
+    guess_margin: float | None = None  # with `doubt`, a "yes" to a near-thing guess is doubted too (CBCLPR.doubt)
     tally: Tally = field(default_factory=Tally)
 
     def __post_init__(self) -> None:
@@ -91,6 +92,15 @@ class FalliblePerson:
         wrong_first = label != truth
         self.tally.wrong_labels += wrong_first
         rounds = self.doubt_rounds if self.doubt and named and model.is_fitted else 0
+        if not named and self.doubt and self.guess_margin is not None and model.doubt(X, label, guess_margin=self.guess_margin):
+            # a "yes" to a near-thing guess: "This does not look like the P I know. Is it really the P?"
+            self.tally.doubts += 1
+            self.tally.extra_questions += 1
+            self.tally.doubts_of_right_labels += label == truth
+            really = (label == truth) != self._slips()
+            if not really:  # "Then what is this place?" (a name after a doubt is not doubted again)
+                self.tally.extra_questions += 1
+                label = self._name(truth, known, exclude=(label,))
         refused: tuple[Hashable, ...] = ()
         for _ in range(rounds):
             why = model.doubt(X, label) if self.doubt_factor is None else model.doubt(X, label, factor=self.doubt_factor)

@@ -1,0 +1,57 @@
+"""Issue 32, target 5 at label noise 0.2: a "yes" to the robot's own guess is doubted when the
+guess was a near thing (the clip within GUESS_MARGIN x D of being called new), so that a slip's
+"yes" to a wrong guess at a new category's first visit can still be caught."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.cbclpr import CBCLPR
+from perception.noisy import FalliblePerson
+
+DIM = 16
+
+
+def model_and_probe(ratio: float) -> tuple[CBCLPR, np.ndarray]:
+    """Two learned rooms and a clip of the first whose distance to it is `ratio` x D (D given)."""
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=DIM) * 4.0, rng.normal(size=DIM) * 4.0
+    clip_a, clip_b = a + 0.3 * rng.normal(size=(12, DIM)), b + 0.3 * rng.normal(size=(12, DIM))
+    probe = a + 0.3 * rng.normal(size=(12, DIM)) + rng.normal(size=DIM) * 1.5
+    d = CBCLPR(extractor="synthetic", normalization="l2", seed=0, epochs=1).learn_many(clip_a, "a").distance(probe)
+    model = CBCLPR(extractor="synthetic", normalization="l2", seed=0, epochs=1, distance_threshold=d / ratio)
+    model.learn_many(clip_a, "a").learn_many(clip_b, "b")
+    assert model.predict(probe) == "a" and model.distance(probe) == d
+    return model, probe
+
+
+def test_a_near_thing_guess_is_doubted_and_a_clear_one_is_not() -> None:
+    near, probe = model_and_probe(0.9)  # within 0.15 D of unknown
+    why = near.doubt(probe, "a", guess_margin=0.15)
+    assert why is not None and why.label == "a" and 0.85 * why.threshold < why.distance < why.threshold
+    assert near.doubt(probe, "a") is None  # as a name, a guess within D contradicts nothing
+    clear, probe = model_and_probe(0.5)
+    assert clear.doubt(probe, "a", guess_margin=0.15) is None
+
+
+def scripted(person: FalliblePerson, slips: list[bool]) -> FalliblePerson:
+    draws = iter(slips)
+    person._slips = lambda: next(draws)  # type: ignore[method-assign]
+    return person
+
+
+def test_a_slips_yes_to_a_wrong_near_guess_is_caught_and_an_honest_yes_costs_one_question() -> None:
+    model, probe = model_and_probe(0.9)
+    # a new room ("c") guessed as "a": the person slips into "yes", then says "no" to the doubt
+    person = scripted(FalliblePerson(0.2, doubt=True, guess_margin=0.15), [True, False, False])
+    assert person.label(model, probe, "a", "c") == "c"
+    t = person.tally
+    assert (t.wrong_labels, t.caught_by_doubt, t.doubts, t.extra_questions) == (1, 1, 1, 2)
+    # without the guess doubt the slip's "yes" is learned
+    person = scripted(FalliblePerson(0.2, doubt=True), [True])
+    assert person.label(model, probe, "a", "c") == "a" and person.tally.doubts == 0
+    # an honest person: the right guess stands, at the cost of one question
+    person = FalliblePerson(0.0, doubt=True, guess_margin=0.15)
+    assert person.label(model, probe, "a", "a") == "a"
+    t = person.tally
+    assert (t.doubts, t.doubts_of_right_labels, t.extra_questions, t.wrong_labels) == (1, 1, 1, 0)
