@@ -60,12 +60,9 @@ def lite0_variants(net: Any, x: Any) -> dict[str, Any]:
 
     ends = list(np.cumsum([s[0] for s in LITE0_STAGES]) - 1)
     out = {}
-    x = F.relu6(net._bn0(net._conv_stem(x)))
-    for i, block in enumerate(net._blocks):
-        x = block(x)
-        if i in ends[4:6]:
-            out[f"stage{ends.index(i) + 1}_gap"] = x.mean((2, 3))
-    a = F.relu6(net._bn1(net._conv_head(x)))
+    maps, a = net.activations(x)
+    for i in ends[4:6]:
+        out[f"stage{ends.index(i) + 1}_gap"] = maps[i].mean((2, 3))
     out["gap"] = a.mean((2, 3))  # what the extractor gives
     out["gem3"] = (a.clamp(min=1e-6) ** 3).mean((2, 3)) ** (1 / 3)
     out["max"] = a.amax((2, 3))

@@ -133,6 +133,17 @@ class EfficientNetLite(nn.Module):
         x = F.relu6(self._bn1(self._conv_head(x)))
         return x.mean(dim=(2, 3))
 
+    def activations(self, x: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
+        """What `pooled` computes on the way, for studies of other poolings and depths
+        (bench/perception_ceiling.py): each block's output map, and the head's activation map
+        [n, 1280, h, w] whose global average is `pooled(x)`."""
+        x = F.relu6(self._bn0(self._conv_stem(x)))
+        maps = []
+        for block in self._blocks:
+            x = block(x)
+            maps.append(x)
+        return maps, F.relu6(self._bn1(self._conv_head(x)))
+
     def head(self, pooled: torch.Tensor) -> torch.Tensor:
         """The ImageNet logits of pooled features."""
         return self._fc(pooled)

@@ -94,3 +94,18 @@ def test_import_perception_is_light() -> None:
     code = "import sys, perception, perception.cbclpr, perception.sources; print('torch' in sys.modules, 'cv2' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
+
+
+def test_activations_are_what_pooled_averages() -> None:
+    """EfficientNetLite.activations (for bench/perception_ceiling.py, instead of the network's
+    private layers): one map per block, and a head map whose global average is `pooled`."""
+    from perception.arch import LITE0_STAGES, EfficientNetLite
+
+    torch.manual_seed(0)
+    net = EfficientNetLite(0).eval()
+    x = torch.randn(2, 3, 64, 64)
+    with torch.inference_mode():
+        maps, head = net.activations(x)
+        pooled = net.pooled(x)
+    assert len(maps) == sum(s[0] for s in LITE0_STAGES) and head.shape[:2] == (2, 1280)
+    torch.testing.assert_close(head.mean((2, 3)), pooled)
