@@ -60,12 +60,9 @@ def lite0_variants(net: Any, x: Any) -> dict[str, Any]:
 
     ends = list(np.cumsum([s[0] for s in LITE0_STAGES]) - 1)
     out = {}
-    x = F.relu6(net._bn0(net._conv_stem(x)))
-    for i, block in enumerate(net._blocks):
-        x = block(x)
-        if i in ends[4:6]:
-            out[f"stage{ends.index(i) + 1}_gap"] = x.mean((2, 3))
-    a = F.relu6(net._bn1(net._conv_head(x)))
+    maps, a = net.activations(x)
+    for i in ends[4:6]:
+        out[f"stage{ends.index(i) + 1}_gap"] = maps[i].mean((2, 3))
     out["gap"] = a.mean((2, 3))  # what the extractor gives
     out["gem3"] = (a.clamp(min=1e-6) ** 3).mean((2, 3)) ** (1 / 3)
     out["max"] = a.amax((2, 3))
@@ -90,8 +87,8 @@ def extract(data: Path, cache: Path | None) -> dict[str, np.ndarray]:
     t0 = time.perf_counter()
     for i, (_, p) in enumerate(photos):
         frames = [f.image for f in PanSource([p], fps=0.2).frames()] + [read_image(p)]
-        batch = np.stack([ext._prepare(f) for f in frames])
-        x = (torch.from_numpy(batch).permute(0, 3, 1, 2).float() - ext._mean) / ext._std  # the extractor's own
+        batch = np.stack([ext.prepare(f) for f in frames])
+        x = (torch.from_numpy(batch).permute(0, 3, 1, 2).float() - ext.pixel_mean) / ext.pixel_std  # the extractor's own
         with torch.inference_mode():
             for k, v in lite0_variants(net, x).items():
                 feats.setdefault(k, []).append(v.numpy().astype(np.float16))

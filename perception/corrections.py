@@ -18,12 +18,13 @@ import numpy as np
 
 from normbot.errors import PerceptionError
 
-from .increments import Increment, active, effective, read_ledger, relabel, renames
+from .increments import Increment, active, append_ledger, effective, read_ledger, relabel, renames
 from .normalize import l2_normalize
 from .rehearsal import init_linear, train_softmax
 
 DOUBT_FACTOR = 1.0  # a label is doubted when its class lies farther than D from the clip (measured: docs/BENCHMARKS.md)
 ASIDE_GATE = 1.3  # `eval scenes --label-noise` and the agent: a place farther than this x D from its class waits
+GUESS_MARGIN = 0.15  # a "yes" to the robot's guess is doubted when the guess was within this x D of unknown
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,20 @@ class Corrections:
             return []
         on_disk = read_ledger(self._ledger_file, self._ledger_size) if self._ledger_file is not None else []
         return on_disk + self.ledger_
+
+    def flush_ledger(self, file: Path) -> int:
+        """Write to the ledger file `file` what it lacks (the records not yet saved; the whole
+        history when the model's ledger was another file), appended and fsynced, a tail no saved
+        model took in cut off first; the bytes the file then holds (the saved model's mark)."""
+        same = self._ledger_file is not None and Path(self._ledger_file).resolve() == file.resolve()
+        pending = self.ledger_ if same else self.ledger()
+        size = append_ledger(file, self._ledger_size if same else 0, pending)
+        self._ledger_file, self._ledger_size, self.ledger_ = file, size, []
+        return size
+
+    def attach_ledger(self, file: Path, size: int) -> None:
+        """The ledger of a model read back: the first `size` bytes of `file` are what it took in."""
+        self._ledger_file, self._ledger_size, self.ledger_ = file, size, []
 
     def places(self) -> list[tuple[str, Hashable]]:
         """The places of the corrected history, in order: (place id, label as corrected)."""
@@ -133,20 +148,25 @@ class Corrections:
         return relabel(label, getattr(self, "renames_", []))
 
     # ---------------------------------------------------------------- doubt
-    def doubt(self, X: Any, label: Hashable, *, factor: float = DOUBT_FACTOR) -> LabelDoubt | None:
+    def doubt(self, X: Any, label: Hashable, *, factor: float = DOUBT_FACTOR,
+              guess_margin: float | None = None) -> LabelDoubt | None:
         """Whether the told `label` contradicts strong visual evidence: its class (a known one)
         lies farther than `factor` x D from the clip. None when it does not, or when the class is
-        new to the model (nothing to contradict)."""
+        new to the model (nothing to contradict).
+
+        `guess_margin` m: `label` is the robot's own guess, which the person said "yes" to; it is
+        doubted when the guess was a near thing, its class farther than (1 - m) x D from the clip
+        (a guess is within D: the clip was nearly called new). At noise 0 such a doubt costs an
+        honest person a question and changes nothing; a slip's "yes" to a wrong guess at a new
+        category's first visit is otherwise never caught (docs/BENCHMARKS.md, issue 32)."""
         label = relabel(label, getattr(self, "renames_", []))
         if not getattr(self, "classes_", None) or label not in self.classes_:
             return None
-        Z = self._normalise(self._check(X))  # type: ignore[attr-defined]
-        from .calibration import split_half_distance
-
-        D = self._threshold_at(split_half_distance(Z))  # type: ignore[attr-defined]
+        Z = self.transform(self._check(X))  # type: ignore[attr-defined]
+        D = self.unknown_.for_clip(Z)  # type: ignore[attr-defined]
         d = self._class_distances(l2_normalize(Z.mean(axis=0)))  # type: ignore[attr-defined]
         k = self.classes_.index(label)
-        if not d[k] > factor * D:
+        if not d[k] > (factor if guess_margin is None else 1.0 - guess_margin) * D:
             return None
         j = int(np.argmin(d))
         return LabelDoubt(label, self.classes_[j] if j != k and d[j] < D else None, float(d[k]), float(D))

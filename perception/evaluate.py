@@ -76,6 +76,7 @@ class EvalConfig:
     doubt: bool = False  # ask once more when a name contradicts what the robot sees (issue 32, item 1)
     doubt_factor: float | None = None  # its threshold, x D (None: perception.corrections.DOUBT_FACTOR)
     doubt_rounds: int = 1  # names doubted per place at most
+    guess_margin: float | None = None  # with doubt, a "yes" to a near-thing guess too (CBCLPR.doubt; None: never)
 
 
 def load_categories(data_dir: str | Path) -> dict[str, list[Path]]:
@@ -254,7 +255,7 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         if not 0.0 <= (cfg.label_noise or 0.0) <= 1.0:
             raise PerceptionError(f"--label-noise must be within [0, 1], got {cfg.label_noise}")
         person = FalliblePerson(cfg.label_noise or 0.0, seed=cfg.seed, doubt=cfg.doubt, doubt_factor=cfg.doubt_factor,
-                                doubt_rounds=cfg.doubt_rounds)
+                                doubt_rounds=cfg.doubt_rounds, guess_margin=cfg.guess_margin)
     names = sorted(cats)
     new_hits: list[bool] = []
     known_hits: list[bool] = []
@@ -371,7 +372,7 @@ def _heldout(model: CBCLPR, cache: FeatureCache, heldout: list[tuple[str, Path]]
     """Closed-set check of the model's classifier on held-out whole photos (forgetting)."""
     out = []
     for label, path in heldout:
-        probs = model._class_proba(cache.photo(path), classifier)
+        probs = model.class_proba(cache.photo(path), classifier)
         out.append(model.classes_[int(np.argmax(probs))] == label)
     return out
 
@@ -381,7 +382,7 @@ def _offline(
 ) -> list[bool]:
     """The upper bound: the same linear layer trained on all the tour's frames at once."""
     classes = sorted(set(y))
-    Z = model._normalise(X)
+    Z = model.transform(X)
     yi = np.array([classes.index(v) for v in y])
     W, b = train_softmax(
         Z, yi, np.zeros((len(classes), Z.shape[1]), np.float32), np.zeros(len(classes), np.float32),
@@ -390,6 +391,6 @@ def _offline(
     )
     out = []
     for label, path in heldout:
-        p = softmax(model._normalise(cache.photo(path)).astype(np.float32) @ W.T + b).mean(axis=0)
+        p = softmax(model.transform(cache.photo(path)).astype(np.float32) @ W.T + b).mean(axis=0)
         out.append(classes[int(np.argmax(p))] == label)
     return out
