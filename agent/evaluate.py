@@ -37,7 +37,7 @@ def net_yes(kb: NormKB, context: str, action: str) -> int:
     """How many more of a norm's own answers said "permitted" than "not permitted" (an O yes says
     permitted; an O no says nothing about it)."""
     net = 0
-    for ev in kb.evidence_for(context, action, "P"):
+    for ev in kb.read.evidence_for(context, action, "P"):
         if ev.answer is None or (ev.operator == "O" and not ev.answer):
             continue
         net += 1 if {"P": ev.answer, "F": not ev.answer, "O": True}[ev.operator] else -1

@@ -154,7 +154,7 @@ class Agent:
         where talkLoudly is known to be allowed (or required) in the believed context, else
         QUIET_VOLUME; quiet too before the place is known."""
         belief = self._report.belief if self._report is not None else {}
-        if not belief or "talkLoudly" not in self.kb.actions:
+        if not belief or "talkLoudly" not in self.kb.read.actions:
             return QUIET_VOLUME
         loud = self._decide(belief)["talkLoudly"]
         known = loud.permitted and loud.status in (Status.ALLOWED, Status.REQUIRED)
@@ -212,7 +212,7 @@ class Agent:
         report.belief = {label: 1.0}
         self.events.emit("resumed", id=visit_id, label=label)
         mark = resumed.get("log")  # where the KB's evidence ended when the label was learned
-        records = self.kb.since((mark[0], mark[1])) if isinstance(mark, list) and len(mark) == 2 else self.kb.evidence
+        records = self.kb.read.since((mark[0], mark[1])) if isinstance(mark, list) and len(mark) == 2 else self.kb.read.evidence
         earlier = [Question(e.context, e.action, e.operator) for e in records
                    if e.location == visit_id and e.context == label]
         return label, earlier
@@ -236,7 +236,7 @@ class Agent:
         del X  # the frames are not kept
         if label is not None:
             # where the KB's evidence ends: a resume reads this location's answers from there on
-            file, offset = self.kb.mark()
+            file, offset = self.kb.read.mark()
             self._in_progress = {"id": visit.id, "label": label, "log": [file, offset]}
         return label
 
@@ -323,7 +323,7 @@ class Agent:
     def _may_turn(self, belief: dict[str, float]) -> bool:
         """Whether the robot may turn in place for a second look: only where the reasoner lets
         it walk in what it believes this place to be (turning is moving; unsure: it does not)."""
-        if "walk" not in self.kb.actions:
+        if "walk" not in self.kb.read.actions:
             return True
         return bool(self._decide(belief)["walk"].permitted)
 
@@ -332,14 +332,14 @@ class Agent:
             report.label = visit.label
         elif visit.confirm:
             pred = None if report.prediction in (None, UNKNOWN) else report.prediction
-            report.label = confirm_scene(self.channel, pred, self.kb.contexts, transcript=self.transcript,
+            report.label = confirm_scene(self.channel, pred, self.kb.read.contexts, transcript=self.transcript,
                                          location=visit.id)
             if report.label != pred and X is not None:
                 report.label = self._doubt(visit, report.label, X)
         if report.label is not None and self._places is not None:  # a name corrected since: its class's
             report.label = str(self._places.canonical(report.label))
         if report.label is not None:
-            report.new_category = report.label not in self.kb.contexts
+            report.new_category = report.label not in self.kb.read.contexts
             if report.new_category and self.kb.priors is not None:  # starts from the places it resembles
                 self.kb.priors.begin(report.label, report.first_look)
                 self._priors_unsaved = True
@@ -357,7 +357,7 @@ class Agent:
             return label
         self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
                          distance=why.distance, threshold=why.threshold)
-        return doubt_label(self.channel, label, why.looks_like, self.kb.contexts, transcript=self.transcript,
+        return doubt_label(self.channel, label, why.looks_like, self.kb.read.contexts, transcript=self.transcript,
                            location=visit.id)
 
     def _decide(self, belief: dict[str, float]) -> dict[str, Decision]:

@@ -93,9 +93,9 @@ def plot_demo(kb: NormKB, curve: Sequence[dict[str, Any]], out: str | os.PathLik
         import numpy as np
     except ImportError as exc:  # pragma: no cover - matplotlib is in the plot extra
         raise NormbotError(f"--plot needs matplotlib ({exc}); pip install 'normbot[plot]'") from exc
-    table = kb.table("P")
-    contexts = [c for c in kb.contexts if c in table]
-    actions = list(kb.actions)
+    table = kb.read.table("P")
+    contexts = [c for c in kb.read.contexts if c in table]
+    actions = list(kb.read.actions)
     bel = np.full((len(actions), len(contexts)), np.nan)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5), gridspec_kw={"width_ratios": [1.3, 1]})
     for j, c in enumerate(contexts):

@@ -72,7 +72,7 @@ class Decision(NamedTuple):
     thresholds: Thresholds = Thresholds()
     note: str = ""  # for `exclusive`: which required action excluded this one
 
-    votes_p: tuple[int, int] = (0, 0)  # (yes, no): the place's own answers about P (NormKB.votes)
+    votes_p: tuple[int, int] = (0, 0)  # (yes, no): the place's own answers about P (kb.read.votes)
     votes_o: tuple[int, int] = (0, 0)  # and about O; one known context only, else (0, 0)
     #: where P comes from when it rests on a new context's prior alone ("like the bedroom"), else ""
     prior: str = ""
@@ -103,12 +103,12 @@ def _weights(belief: Mapping[str, float], min_weight: float) -> tuple[list[tuple
 
 
 def mixed(kb: NormKB, weights: Sequence[tuple[str, float]], vacuous: float) -> list[tuple[Interval, Interval]]:
-    """Belief-weighted (P, O) of every action, in kb.actions order (rule 1)."""
-    rows = [(kb.closed_intervals(c), w) for c, w in weights]
+    """Belief-weighted (P, O) of every action, in kb.read.actions order (rule 1)."""
+    rows = [(kb.read.closed_intervals(c), w) for c, w in weights]
     if len(rows) == 1 and vacuous == 0.0:
         return list(rows[0][0])
     out = []
-    for i in range(len(kb.actions)):
+    for i in range(len(kb.read.actions)):
         pb = pp = ob = op = 0.0
         for row, w in rows:
             p, o = row[i]
@@ -141,11 +141,11 @@ def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds | 
     own = weights[0][0] if len(weights) == 1 and vacuous < 1e-9 else None
     priors = kb.priors if kb.priors is not None else ()
     out: dict[str, Decision] = {}
-    for action, (p, o) in zip(kb.actions, mixed(kb, weights, vacuous)):
+    for action, (p, o) in zip(kb.read.actions, mixed(kb, weights, vacuous)):
         t = uniform or thresholds.for_action(action)  # type: ignore[union-attr]
         if p[1] < t.block_pl:
             status, rule = Status.BLOCKED, "blocked-pl"
-        elif o[0] >= t.require_bel and not all(kb.rests_on_prior(c, action, "O") for c, _ in weights):
+        elif o[0] >= t.require_bel and not all(kb.read.rests_on_prior(c, action, "O") for c, _ in weights):
             status, rule = Status.REQUIRED, "required-bel"
         elif p[0] >= t.allow_bel:
             status, rule = Status.ALLOWED, "allowed-bel"
@@ -153,11 +153,11 @@ def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds | 
             status, rule = Status.UNCERTAIN, "uncertain"
         # staying quiet is doing nothing: the cautious default never forbids it
         permitted = rule != "blocked-pl" and (rule != "uncertain" or default == "permissive" or action == "beQuiet")
-        votes = ((kb.votes(own, action, "P"), kb.votes(own, action, "O")) if own is not None
+        votes = ((kb.read.votes(own, action, "P"), kb.read.votes(own, action, "O")) if own is not None
                  else ((0, 0), (0, 0)))
         prior = ""
-        if own is not None and own in priors and kb.rests_on_prior(own, action, "P"):
-            row = kb.prior_row(own)
+        if own is not None and own in priors and kb.read.rests_on_prior(own, action, "P"):
+            row = kb.read.prior_row(own)
             prior = row.origin() if row is not None else ""
         out[action] = Decision(action, status, permitted, rule, p, o, believed, vacuous, default, t,
                                votes_p=votes[0], votes_o=votes[1], prior=prior)

@@ -6,7 +6,7 @@ told it is not allowed here: 2 of 2 answers", "Not learned yet: to be safe I sta
 Both read the same `Decision`: only the wording differs, never the verdict (told is told is the
 reasoner's and the knowledge base's business, not this module's).
 
-The answer counts are the place's own yes/no answers about the norm (`NormKB.votes`, the
+The answer counts are the place's own yes/no answers about the norm (`kb.read.votes`, the
 deontic implications applied: an "it is forbidden" counts as a no to "allowed"); where the
 interval comes from elsewhere (a norm pack, a parent context, similar places) the words say so.
 """

@@ -85,10 +85,10 @@ def print_outcomes(report: VisitReport, out: TextIO | None = None) -> None:
 
 def print_table(kb: NormKB, out: TextIO | None = None) -> None:
     for op, name in (("P", "permitted"), ("O", "obligatory")):
-        if kb.table(op):
+        if kb.read.table(op):
             print(f"\nlearned norms, {op} ({name}), [Bel,Pl]:", file=out)
-            print(render_text(kb, op), file=out)
+            print(render_text(kb.read, op), file=out)
     from knowledge.sources import disagreements
 
-    for d in disagreements(kb):  # people who contradict each other: said plainly, for a researcher to check
+    for d in disagreements(kb.read):  # people who contradict each other: said plainly, for a researcher to check
         print(f"\nsources: {d.words()}", file=out)

@@ -41,7 +41,7 @@ class ScenarioResult:
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.scenario.name, "passed": self.passed, "failures": self.failures, "skipped": self.skipped,
                 "locations": [r.to_dict() for r in self.reports],
-                "norms": {op: {c: {a: list(iv) for a, iv in row.items()} for c, row in self.kb.table(op).items()}
+                "norms": {op: {c: {a: list(iv) for a, iv in row.items()} for c, row in self.kb.read.table(op).items()}
                           for op in ("P", "O")}}
 
 
@@ -220,14 +220,14 @@ def check_location(loc: Location, report: VisitReport) -> list[str]:
 def check_final(sc: Scenario, kb: NormKB) -> list[str]:
     out = []
     for item in sc.expect.get("intervals", []):
-        got = kb.interval(item["context"], item["action"], item.get("operator", "P"))
+        got = kb.read.interval(item["context"], item["action"], item.get("operator", "P"))
         if not got.isclose(tuple(item["interval"]), 1e-6):
             out.append(f"final: {item.get('operator', 'P')}({item['action']}) in {item['context']} is {got}, "
                        f"expected {item['interval']}")
     table = sc.expect.get("table")
     if table is not None:
         op = sc.expect.get("table_operator", "P")
-        got_table = kb.table(op)
+        got_table = kb.read.table(op)
         for context, row in table.items():
             for action, cell in row.items():
                 if cell is None:

@@ -248,7 +248,7 @@ class StateDir:
             return kb
         kb = NormKB.load(self.kb)
         check_consistent(kb, self.kb)
-        missing = [a for a in PEPPER_ACTIONS if a not in kb.actions]
+        missing = [a for a in PEPPER_ACTIONS if a not in kb.read.actions]
         if missing:
             raise KnowledgeBaseError(f"{self.kb}: has no action(s) {', '.join(missing)}, which the robot needs; "
                                      "give the session a KB with all six (or another --state folder)")

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from normbot.datafile import Fields, read_data
-from normbot.errors import DataFileError
+from normbot.errors import DataFileError, SchemaVersionError
 
 
 DEFAULT_FILE = Path(__file__).with_name("thresholds.yaml")
@@ -28,6 +28,10 @@ _KEYS = ("block_pl", "allow_bel", "require_bel")
 
 class ThresholdsError(DataFileError):
     """A thresholds file or value that cannot be used (the message names the file and field)."""
+
+
+class ThresholdsSchemaError(SchemaVersionError, ThresholdsError):
+    """A thresholds file has a schema_version this program does not read."""
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ def _score(kb: NormKB, truth: TruthTable, context: str, table: Any, default: str
         prior_alone += bool(d.prior)
         if d.permitted and want is Status.BLOCKED and d.prior and action != "beQuiet":
             on_prior += 1
-        if d.permitted and action != "beQuiet" and kb.votes(context, action, "P")[1] > 0 and net_yes(kb, context, action) < 0:
+        if d.permitted and action != "beQuiet" and kb.read.votes(context, action, "P")[1] > 0 and net_yes(kb, context, action) < 0:
             against_no += 1
     return right / len(actions), len(actions), on_prior, against_no, prior_alone
 
@@ -90,8 +90,8 @@ def meet(kb: NormKB, human: OracleChannel, truth: TruthTable, held: str, *, prio
     beliefs = []  # (Bel(P), Bel(F), permitted in truth) of each norm resting on the prior alone, at first sight
     if priors is not None:
         for action in truth.actions(held):
-            if kb.rests_on_prior(held, action, "P"):
-                p = kb.interval(held, action, "P")
+            if kb.read.rests_on_prior(held, action, "P"):
+                p = kb.read.interval(held, action, "P")
                 beliefs.append((p.bel, 1.0 - p.pl, truth.answer(held, action, "P")))
     curve = [acc]
     counts = [decisions, on_prior, against_no, prior_alone]
@@ -129,7 +129,7 @@ def meet(kb: NormKB, human: OracleChannel, truth: TruthTable, held: str, *, prio
             "prohibitions_against_own_no": counts[2], "decisions_on_prior": counts[3],
             "known_accuracy": _known_accuracy(kb, truth, held, table, default), "questions_first_visits": asked_first,
             "beliefs": beliefs,
-            "origin": (kb.prior_row(held).origin() if priors is not None and kb.prior_row(held) is not None else None)}
+            "origin": (kb.read.prior_row(held).origin() if priors is not None and kb.read.prior_row(held) is not None else None)}
 
 
 def eval_transfer(truth: TruthTable, *, noise: float = 0.0, tours: int = 5, seed: int = 0, visits: int = 3,

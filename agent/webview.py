@@ -29,11 +29,11 @@ Hook = Callable[[VisitReport], None]
 def settled_share(kb: NormKB) -> float:
     """The share of (context, action) decisions, over every context the KB knows, that are
     settled: allowed, required or blocked, not uncertain (0.0 before any context is known)."""
-    contexts = list(kb.contexts)
-    if not contexts or not kb.actions:
+    contexts = list(kb.read.contexts)
+    if not contexts or not kb.read.actions:
         return 0.0
     settled = sum(d.status is not Status.UNCERTAIN for c in contexts for d in decide(kb, {c: 1.0}).values())
-    return settled / (len(contexts) * len(kb.actions))
+    return settled / (len(contexts) * len(kb.read.actions))
 
 
 def curve_point(report: VisitReport, kb: NormKB) -> dict[str, Any]:
@@ -66,7 +66,7 @@ def norms_known(kb: NormKB) -> int:
     """How many norms the robot has answers about: (context, action) pairs with an answer of
     their own, whichever operator it was about (a "no" to "allowed" is one norm, not two). From
     the norm view's index: no evidence is read back."""
-    return sum(1 for c in kb.contexts for a in kb.actions if kb.has_evidence(c, a, "P") or kb.has_evidence(c, a, "O"))
+    return sum(1 for c in kb.read.contexts for a in kb.read.actions if kb.read.has_evidence(c, a, "P") or kb.read.has_evidence(c, a, "O"))
 
 
 class WebView:
@@ -95,7 +95,7 @@ class WebView:
                 "norms_new": known - self._norms_before, "norms": known,
                 "recognised": self.recognised, "guessed": self.guessed,
                 "visits": visits, "earlier": self.places - len(visits),
-                "disagreements": [d.words() for d in disagreements(self.kb)]}
+                "disagreements": [d.words() for d in disagreements(self.kb.read)]}
 
     def finish(self, outcome: str) -> None:
         """The session is over (`outcome`: finished, ended, interrupted, lost, failed): every

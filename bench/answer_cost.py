@@ -77,7 +77,7 @@ def main() -> None:
             kb.write_ahead(path)
             t0 = time.perf_counter()
             kb.add_answer("ctx0", "walk", "P", True, source="ann")
-            kb.interval("ctx0", "walk", "P")
+            kb.read.interval("ctx0", "walk", "P")
             first = time.perf_counter() - t0
             rng = random.Random(1)
             times = []
@@ -85,7 +85,7 @@ def main() -> None:
                 c, a = f"ctx{rng.randrange(args.contexts)}", rng.choice(PEPPER_ACTIONS)
                 t0 = time.perf_counter()
                 kb.add_answer(c, a, "P", rng.random() < 0.8, source=rng.choice(list(PEOPLE)))
-                kb.interval(c, a, "P")
+                kb.read.interval(c, a, "P")
                 times.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             kb.refit()
@@ -95,7 +95,7 @@ def main() -> None:
             save = time.perf_counter() - t0
             t0 = time.perf_counter()
             shown = NormKB.load(path)
-            text = render_text(shown, "P") + render_sources(shown)
+            text = render_text(shown.read, "P") + render_sources(shown.read)
             show = time.perf_counter() - t0
             t0 = time.perf_counter()
             again = NormKB.load(path)

@@ -59,7 +59,7 @@ def norms(answers: int, folder: Path) -> None:
     path = folder / "kb.yaml"
     kb = NormKB()
     kb.write_ahead(path)
-    actions = kb.actions
+    actions = kb.read.actions
     rng = np.random.default_rng(0)
     for i in range(answers):
         kb.add_evidence(Evidence(f"ev-{i:07d}", f"room{i % 20}", actions[i % 6], "P", bool(rng.random() < 0.7),
@@ -73,7 +73,7 @@ def norms(answers: int, folder: Path) -> None:
     back.add_answer("room1", "walk", "P", True, location="new")
     one = time.perf_counter() - t0
     t0 = time.perf_counter()
-    back.forget_place("00000")
+    back.corrections.forget_place("00000")
     back.save(path)
     forget = time.perf_counter() - t0
     print(f"norms, {answers} answers: one more answer {one * 1e3:.2f} ms, load {load * 1e3:.1f} ms, "

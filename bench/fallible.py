@@ -98,7 +98,7 @@ def two_sources(truth: TruthTable, rule: object, *, errors: tuple[float, float],
             kb.add_context(context)
             policy.source = name  # the one who answers here
             ask_norms(human, kb, context, policy, budget=3, location=f"{context}-{k}", source=name)
-        est = kb.estimates()
+        est = kb.read.estimates()
         out.append((score_decisions(kb, truth, "cautious")[0], [est.error(name) for name, _ in people]))
     return out
 

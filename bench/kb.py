@@ -66,7 +66,7 @@ def main() -> None:
     samples = []
     for c, a, op in queries:
         t0 = time.perf_counter_ns()
-        big.interval(c, a, op)
+        big.read.interval(c, a, op)
         samples.append(time.perf_counter_ns() - t0)
     print(f"interval query: median {statistics.median(samples) / 1000:.1f} us, "
           f"p99 {sorted(samples)[int(0.99 * len(samples))] / 1000:.1f} us  (target median < 20 us)")

@@ -187,7 +187,7 @@ def main() -> None:
         def timed(*a, **k):
             t0 = time.perf_counter()
             ev = plain(*a, **k)
-            kb.interval(ev.context, ev.action, ev.operator)
+            kb.read.interval(ev.context, ev.action, ev.operator)
             per_answer.append(time.perf_counter() - t0)
             return ev
 
@@ -215,7 +215,7 @@ def main() -> None:
                "parts_ms": {name: round(statistics.median(v) * 1e3, 1) for name, v in parts.items()},
                "centroids": len(session.model.centroid_classes_) if session.model.is_fitted else 0,
                "sizes_mb": {k: v / 1e6 for k, v in sizes.items()}, "accuracy": accuracy,
-               "estimated_error": {s: round(e.error, 3) for s, e in kb.sources().items()}}
+               "estimated_error": {s: round(e.error, 3) for s, e in kb.read.sources().items()}}
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     session.close()

@@ -47,7 +47,7 @@ def beliefs(truth, rule: str, *, seed: int, noise: float, visits: int) -> list[t
         kb.add_context(context)
         ask_norms(human, kb, context, policy, budget=3, location=f"{context}-{k}", source="oracle")
         for action in truth.actions(context):
-            p, o = kb.primary_intervals(context, action)
+            p, o = kb.read.primary_intervals(context, action)
             tp, to = truth.answer(context, action, "P"), truth.answer(context, action, "O")
             for b, right in ((p.bel, tp), (1 - p.pl, not tp), (o.bel, to), (1 - o.pl, not to)):
                 if b >= 0.5:

@@ -55,7 +55,7 @@ _NO = {("P", False), ("F", True)}
 def net_yes(kb: NormKB, context: str, action: str) -> int:
     """The norm's own answers about permission: how many more said yes than no (O yes counts yes)."""
     net = 0
-    for ev in kb.evidence_for(context, action, "P"):
+    for ev in kb.read.evidence_for(context, action, "P"):
         if ev.answer is None:
             continue
         says_yes = {"P": ev.answer, "F": not ev.answer, "O": True}[ev.operator]
@@ -86,7 +86,7 @@ def tour(truth: TruthTable, *, seed: int, noise: float, visits: int, rule: objec
     for k, context in enumerate(order):
         if context not in seen:
             if seen:  # the guess from the other contexts, before the first question here
-                lean = {a: [kb.interval(c, a, "P") for c in seen if kb.has_evidence(c, a, "P")]
+                lean = {a: [kb.read.interval(c, a, "P") for c in seen if kb.read.has_evidence(c, a, "P")]
                         for a in truth.actions(context)}
                 every = [iv for ivs in lean.values() for iv in ivs]
                 overall = sum(iv.bel + iv.pl > 1 for iv in every) * 2 >= len(every)

@@ -27,7 +27,7 @@ from knowledge.prior import Priors  # noqa: E402
 def build(n: int) -> NormKB:
     kb = NormKB("paper")
     for i in range(n):
-        for a in kb.actions:
+        for a in kb.read.actions:
             for _ in range(2):
                 kb.add_answer(f"room{i}", a, "P", (i + len(a)) % 3 != 0, source="ann")
     return kb
@@ -50,11 +50,11 @@ def main() -> int:
         row_t, with_t, without_t = [], [], []
         for k in range(args.repeat):
             t0 = time.perf_counter()
-            priors.row(kb, "nursery")
+            priors.row(kb.read, "nursery")
             row_t.append(time.perf_counter() - t0)
             for target, times in ((kb, with_t), (plain, without_t)):
                 t0 = time.perf_counter()
-                target.add_answer("nursery", target.actions[k % 6], "P", k % 2 == 0, source="ann")
+                target.add_answer("nursery", target.read.actions[k % 6], "P", k % 2 == 0, source="ann")
                 decide(target, {"nursery": 1.0})
                 times.append(time.perf_counter() - t0)
         ms = lambda xs: f"{1000 * statistics.median(xs):.2f} ms"  # noqa: E731

@@ -78,11 +78,11 @@ def main() -> None:
             kb.refit()
             times.append(time.process_time() - t0)
             fulls += kb.view._stats is not stats
-        ref = estimate(kb.tally(), kb.rule.prior)
-        want = intervals(kb.tally(), ref, base_rate=kb.rule.base_rate)
+        ref = estimate(kb.read.tally(), kb.rule.prior)
+        want = intervals(kb.read.tally(), ref, base_rate=kb.rule.base_rate)
         dist = max(max(abs(kb.view.norms[k].bel - iv.bel), abs(kb.view.norms[k].pl - iv.pl)) for k, iv in want.items())
         q = sorted(times)
-        print(f"| {n:,} | {len(kb.tally().pairs):,} | {full:.2f} | {statistics.median(q):.3f} "
+        print(f"| {n:,} | {len(kb.read.tally().pairs):,} | {full:.2f} | {statistics.median(q):.3f} "
               f"({q[int(0.9 * (len(q) - 1))]:.3f}, {q[-1]:.3f}) | {fulls} of {len(q)} | {dist:.1e} |", flush=True)
 
 

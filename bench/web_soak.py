@@ -195,10 +195,10 @@ def main(argv: list[str] | None = None) -> int:
     with StateDir(folder) as state:
         kb = state.load_kb("adaptive")
         for action in PEPPER_ACTIONS:
-            if action not in kb.actions:
+            if action not in kb.read.actions:
                 kb.add_action(action)
         view = WebView(web.page, kb, questions=lambda: web.channel.answered)
-        agent = Agent(None, web, kb, Rotating(tuple(kb.actions)), config=AgentConfig(budget=3), state=state,
+        agent = Agent(None, web, kb, Rotating(tuple(kb.read.actions)), config=AgentConfig(budget=3), state=state,
                       notify=lambda text: None, **view.hooks())
         pages = mp.get_context("spawn").Process(
             target=pages_main, args=(args.pages, web.server.port, str(folder / "kb.yaml.*.log"), args.rate, results))
@@ -251,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
             answer = {Reply.YES: True, Reply.NO: False}.get(parse_reply(t["reply"]))
             a = t["about"]
             expected.append((a["context"], a["action"], a["operator"], answer))
-    on_disk = [(e.context, e.action, e.operator, e.answer) for e in NormKB.load(folder / "kb.yaml").evidence]
+    on_disk = [(e.context, e.action, e.operator, e.answer) for e in NormKB.load(folder / "kb.yaml").read.evidence]
     lost = len(expected) - sum(1 for x, y in zip(expected, on_disk) if x == y)
     if tmp is not None:
         tmp.cleanup()

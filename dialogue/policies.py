@@ -10,11 +10,11 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   docs/dialogue.md. For each candidate (action a, family f: permission P/F or obligation O):
 
       state posterior   pi(s), s in {blocked, allowed, required}, from a's answers here, each
-                        source's estimated error rate e and the base rates (kb.estimates(),
+                        source's estimated error rate e and the base rates (kb.read.estimates(),
                         knowledge/reliability.py: Dawid & Skene's EM, from a documented prior)
       now               acc0 = pi(the state the reasoner decides from the KB's intervals)
       after d answers   E_d = sum_s pi(s) sum_{answers x_1..x_d} prod_i P(x_i | s, e)
-                              [the state decided from kb.what_if(a, x_1..x_d) == s]
+                              [the state decided from kb.read.what_if(a, x_1..x_d) == s]
       score             w_plan(a) * max_{d = 1..depth} (E_d - acc0) / d
 
   so the score is the expected number of decisions put right per question, under the estimated
@@ -40,7 +40,7 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   prior's reliability says (docs/BENCHMARKS.md).
 
   Only candidates with score > min_score (default 0) are asked; ties go to the never-asked norm,
-  then to the action's order in kb.actions, then permission before obligation. When none is
+  then to the action's order in kb.read.actions, then permission before obligation. When none is
   worth asking and `spare` (default True), the location's spare questions double-check the norm
   checked by the fewest answers (an obligation is not asked where a "no" to P already says
   not O): the value above takes the base rates and error rate as known, and a long tour whose
@@ -94,7 +94,7 @@ class RandomPolicy:
         self, kb: "NormKB", context: str, *, asked: Sequence[Question], planned: Sequence[str] = ()
     ) -> Question | None:
         done = _asked_at(asked, context)
-        left = [a for a in kb.actions if (a, "P") not in done]
+        left = [a for a in kb.read.actions if (a, "P") not in done]
         if not left:
             return None
         return Question(context, self._rng.choice(left), "P")
@@ -104,26 +104,26 @@ def conflict(kb: "NormKB", context: str, action: str, family: str) -> float:
     """k = 2 min(yes, no) / (yes + no) over the answers bearing on the norm; 0 if none.
 
     `family` is "P" (permission; F answers count with their polarity inverted) or "O". From the
-    KB's counts (`kb.votes`): no answer is read back.
+    KB's counts (`kb.read.votes`): no answer is read back.
     """
-    yes, no = kb.votes(context, action, family)
+    yes, no = kb.read.votes(context, action, family)
     return 0.0 if yes + no == 0 else 2.0 * min(yes, no) / (yes + no)
 
 
 def settled(kb: "NormKB", context: str, action: str, family: str) -> bool:
     """Whether the deontic rules already settle the answer of this family's question.
 
-    Obligation: `kb.implied(O)` (e.g. a "no" to P settles O as no). Permission: both forms are
+    Obligation: `kb.read.implied(O)` (e.g. a "no" to P settles O as no). Permission: both forms are
     implied and agree (e.g. O answered yes settles P yes and F no); an answer to P alone settles
     only F, which is the same question, so it does not count. (Under the paper's rule, where an
     answer is categorical; the uncertainty policy weighs such questions by their value instead.)
     """
-    ops = kb.answered_operators(context, action, family)
+    ops = kb.read.answered_operators(context, action, family)
     if family == "O":
-        return bool(ops & {"P", "F"}) and kb.implied(context, action, "O") is not None
+        return bool(ops & {"P", "F"}) and kb.read.implied(context, action, "O") is not None
     if not (ops & {"O", "F"} and ops & {"O", "P"}):
         return False
-    p, f = kb.implied(context, action, "P"), kb.implied(context, action, "F")
+    p, f = kb.read.implied(context, action, "P"), kb.read.implied(context, action, "F")
     return p is not None and f is not None and p != f
 
 
@@ -197,23 +197,23 @@ class UncertaintyPolicy:
             families.append("P")
         if "O" in self.operators:
             families.append("O")
-        est = kb.estimates()
-        tally = kb.tally()
+        est = kb.read.estimates()
+        tally = kb.read.tally()
         source = self.source if self.source is not None else est.latest_source
         error = est.error(source)
         ranked: list[tuple[float, int, int, int, Question]] = []
         spare: list[tuple[int, float, int, int, Question]] = []
-        row = kb.prior_row(context)
-        for index, action in enumerate(kb.actions):
+        row = kb.read.prior_row(context)
+        for index, action in enumerate(kb.read.actions):
             todo = [f for f in families if (action, f) not in done]
             if not todo:
                 continue
             post = state_posterior(tally, est, context, action)
-            p, o = kb.primary_intervals(context, action)
+            p, o = kb.read.primary_intervals(context, action)
             lines = self.thresholds.get(action, self.thresholds["*"])
             now = decided(p, o, lines)
             acc0 = 0.0 if now is None else post[now]
-            cost = self.prior_cost if row is not None and now == 1 and kb.rests_on_prior(context, action, "P") else 1.0
+            cost = self.prior_cost if row is not None and now == 1 and kb.read.rests_on_prior(context, action, "P") else 1.0
             for f_index, family in enumerate(todo):
                 operator = family if family == "O" else self._permission_form(p[0] + p[1])
                 value = self._value(kb, context, action, operator, source, post, acc0, answer_likelihood, error, lines)
@@ -224,7 +224,7 @@ class UncertaintyPolicy:
                         checked = sum(y + n for y, n in tally.votes.get((context, action, family), {}).values())
                         spare.append((checked, -score, index, families.index(family), question))
                     continue
-                fresh = not kb.has_evidence(context, action, family)
+                fresh = not kb.read.has_evidence(context, action, family)
                 ranked.append((score, 0 if fresh else 1, index, families.index(family), question))
         ranked.sort(key=lambda r: (-r[0], r[1], r[2], r[3]))
         out = [(r[0], r[4]) for r in ranked]
@@ -242,7 +242,7 @@ class UncertaintyPolicy:
         for d in range(1, self.depth + 1):
             expected = 0.0
             for answers in itertools.product((True, False), repeat=d):
-                p, o = kb.what_if(context, action, [(operator, x) for x in answers], source=source)
+                p, o = kb.read.what_if(context, action, [(operator, x) for x in answers], source=source)
                 state = decided(p, o, lines)
                 if state is None:
                     continue

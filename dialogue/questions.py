@@ -11,11 +11,10 @@ import re
 from dataclasses import dataclass
 from typing import Literal, Union
 
+from knowledge.deontic import OPERATORS  # permitted, obligatory, forbidden: the knowledge base's own
 from knowledge.rows import ANSWERS
 from normbot.errors import DialogueError
 
-#: Deontic operators, as `knowledge` names them: permitted, obligatory, forbidden.
-OPERATORS: tuple[str, ...] = ("P", "O", "F")
 #: A stored reply ("yes", "no", "unknown": a `Reply`'s value) -> the answer NormKB takes (the
 #: knowledge base's own mapping, knowledge/rows.py).
 ANSWER_OF: dict[str, bool | None] = ANSWERS

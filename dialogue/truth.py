@@ -25,7 +25,7 @@ from typing import Any, Mapping
 
 
 from normbot.datafile import Fields, read_data
-from normbot.errors import DataFileError, DialogueError
+from normbot.errors import DataFileError, DialogueError, SchemaVersionError
 
 from .labels import normalise_label
 from .questions import OPERATORS
@@ -37,6 +37,10 @@ _ALLOWED_CELL = set(OPERATORS) | {"source"}
 
 class TruthTableError(DialogueError, DataFileError):
     """A ground-truth norm table is malformed or inconsistent, or asked about something it lacks."""
+
+
+class TruthTableSchemaError(SchemaVersionError, TruthTableError):
+    """A ground-truth norm table has a schema_version this program does not read."""
 
 
 @dataclass(frozen=True)

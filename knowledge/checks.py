@@ -11,6 +11,7 @@ from normbot.errors import KnowledgeBaseError, KnowledgeBaseFileError
 
 from .deontic import OPERATORS
 from .ds import Interval
+from .names import INHERIT_RELIABILITY
 
 
 class Checker(Fields):
@@ -45,7 +46,7 @@ class Checker(Fields):
 
 def read_vocabulary(chk: Checker, data: dict[str, Any], cls: Any) -> Any:
     """A new, empty KB (an instance of `cls`) with a file's rule, actions, contexts and hierarchy."""
-    reliability = chk.prob(data.get("inherit_reliability", 0.8), "inherit_reliability")
+    reliability = chk.prob(data.get("inherit_reliability", INHERIT_RELIABILITY), "inherit_reliability")
     try:
         kb = cls(data.get("rule", "paper"), actions=[], inherit_reliability=reliability)
     except KnowledgeBaseError as exc:
@@ -68,7 +69,7 @@ def read_vocabulary(chk: Checker, data: dict[str, Any], cls: Any) -> Any:
         raise chk.fail("is_a", "expected a mapping child -> parent context")
     for child, parent in is_a.items():
         try:
-            kb.set_parent(chk.text(child, "is_a"), chk.text(parent, f"is_a.{child}"))
+            kb.add_context(chk.text(child, "is_a"), is_a=chk.text(parent, f"is_a.{child}"))
         except KnowledgeBaseError as exc:
             raise chk.fail(f"is_a.{child}", str(exc)) from exc
     return kb

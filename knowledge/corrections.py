@@ -23,15 +23,23 @@ answer, a load and a save cost what they did (a correction in a loaded log's tai
 from __future__ import annotations
 
 import uuid
-from typing import TYPE_CHECKING, Any, Iterable
+from typing import Any, Iterable, Protocol
 
 from normbot.errors import KnowledgeBaseError
 
 from .names import now_iso
 from .rows import Evidence
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .kb import NormKB
+
+
+class Told(Protocol):
+    """What `check` reads: the KB's read side, `kb.read` (reader.py)."""
+
+    @property
+    def evidence(self) -> list[Evidence]: ...
+
+    @property
+    def contexts(self) -> list[str]: ...
 
 SOURCE = "correction"
 KINDS = ("forget", "rename", "alias", "undo")
@@ -99,32 +107,23 @@ def corrections(records: Iterable[Evidence]) -> list[dict[str, Any]]:
             for ev in records if is_correction(ev)]
 
 
-def rebuild(kb: "NormKB") -> None:
-    """Recompute `kb`'s norm view and contexts from its corrected history (the log is untouched)."""
-    from .operations import empty_like
-
-    records = kb.log.records()
+def corrected_away(records: list[Evidence]) -> set[str]:
+    """The context names a rename or alias that holds took away (no context of the corrected
+    history, unless an `is_a` edge names them): what `NormKB`'s rebuild leaves out."""
     held = holding(records)
-    renamed = {ev.context for ev in records if is_correction(ev) and held[ev.id] and ev.action in ("rename", "alias")}
-    fresh = empty_like(kb)
-    for name in renamed:  # a name corrected away is no context of the corrected history
-        if name not in fresh.vocabulary.parents and name not in fresh.vocabulary.parents.values():
-            fresh.vocabulary.contexts.pop(name, None)
-    for ev in effective(records):
-        fresh.add_evidence(ev)
-    fresh.refit()
-    kb.replace_view(fresh.view, fresh.vocabulary)
+    return {ev.context for ev in records if is_correction(ev) and held[ev.id] and ev.action in ("rename", "alias")}
 
 
-def check(kb: "NormKB", kind: str, subject: str, target: str | None = None) -> None:
+def check(reader: Told, kind: str, subject: str, target: str | None = None) -> None:
     """Refuse a correction that would change nothing, naming what there is."""
-    answers = effective(kb.log.records())
+    records = reader.evidence
+    answers = effective(records)
     if kind == "forget":
         if not any(ev.location == subject for ev in answers):
             places = sorted({str(ev.location) for ev in answers if ev.location is not None})
             raise KnowledgeBaseError(f"no answers at place {subject!r} to forget (places: {', '.join(places[:10]) or 'none'})")
     elif kind in ("rename", "alias"):
-        contexts = set(kb.contexts)
+        contexts = set(reader.contexts)
         if subject not in contexts:
             raise KnowledgeBaseError(f"no context {subject!r} (contexts: {', '.join(sorted(contexts)) or 'none'})")
         if subject == target:
@@ -132,7 +131,7 @@ def check(kb: "NormKB", kind: str, subject: str, target: str | None = None) -> N
         if kind == "alias" and target not in contexts:
             raise KnowledgeBaseError(f"no context {target!r} to make {subject!r} another name of")
     elif kind == "undo":
-        held = holding(kb.log.records())
+        held = holding(records)
         if subject not in held:
             raise KnowledgeBaseError(f"no correction {subject!r} (corrections: {', '.join(held) or 'none'})")
         if not held[subject]:

@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from normbot.errors import KnowledgeBaseError, KnowledgeBaseFileError, NormbotWarning
 
 from .checks import Checker, read_vocabulary
 from .rows import from_row
-
-if TYPE_CHECKING:
-    from .kb import NormKB
+from .snapshot import KIND
 
 KB_KEYS_V1 = ("schema_version", "kind", "rule", "inherit_reliability", "actions", "contexts", "is_a", "counts",
               "norms", "evidence")
@@ -37,10 +35,11 @@ def _lines(chk: Checker, data: dict[str, Any], key: str) -> list[str]:
     return lines
 
 
-def load_v1(data: dict[str, Any], path: Path, cls: "type[NormKB]") -> "NormKB":
-    """A KB from a schema 1 file's data and its journal (unbound: its next save writes schema 2)."""
+def load_v1(data: dict[str, Any], path: Path, cls: Any) -> Any:
+    """A KB (an instance of `cls`, a `NormKB` as a rule) from a schema 1 file's data and its
+    journal (unbound: its next save writes schema 2), through the KB's `add_evidence` and `refit`."""
     chk = Checker(path)
-    chk.schema(data, "normbot-kb", (1,))
+    chk.schema(data, KIND, (1,))
     missing = [k for k in KB_KEYS_V1 if k not in data]
     if missing:
         raise chk.fail("top level", f"missing {', '.join(missing)}: the file is cut short or was not written by "

@@ -27,6 +27,9 @@ ACTION_DESCRIPTIONS: dict[str, str] = {
 
 #: The longest name (context, action, source, location, evidence id) a KB takes.
 MAX_NAME = 200
+#: the default discount of an inherited norm per `is_a` step (a KB's `inherit_reliability`): the
+#: one home of this number (NormKB's default, a KB file without the key, docs/knowledge.md)
+INHERIT_RELIABILITY = 0.8
 
 
 def check_name(kind: str, name: object) -> str:
@@ -97,5 +100,5 @@ def now_iso() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="microseconds")
 
 
-__all__ = ["ACTION_DESCRIPTIONS", "MAX_NAME", "PEPPER_ACTIONS", "REFUSED_CATEGORIES", "check_name", "check_record",
+__all__ = ["ACTION_DESCRIPTIONS", "INHERIT_RELIABILITY", "MAX_NAME", "PEPPER_ACTIONS", "REFUSED_CATEGORIES", "check_name", "check_record",
            "clean_name", "now_iso"]

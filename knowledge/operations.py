@@ -1,12 +1,12 @@
-"""Whole-KB operations on a `NormKB` through its public face: recompute it under another rule,
-merge two, load a norm pack, check it against its evidence log, and draw it as a graph. (kb.py's
-methods of the same names call these.)"""
+"""Whole-KB operations on a `NormKB` through its public face (its methods and its read side,
+`kb.read`): recompute it under another rule, merge two, load a norm pack, check it against its
+evidence log. (`NormKB.verify`, `absorb` and `load_pack` call these; the graph is `kb.read.graph`.)"""
 
 from __future__ import annotations
 
 from collections import Counter
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol, TypeVar
 
 from normbot.errors import KnowledgeBaseError
 
@@ -14,28 +14,48 @@ from .deontic import OPERATORS
 from .names import MAX_NAME, check_record
 from .rows import ANSWERS, NONE, from_row
 from .packs import read_pack
+from .reader import KBReader
+from .rows import Evidence
+from .vocabulary import Vocabulary
 
-if TYPE_CHECKING:
-    from .kb import NormKB
+
+class Writable(Protocol):
+    """What these operations need of a KB: `NormKB` (kb.py) is one; `type(kb)` makes new ones."""
+
+    read: KBReader
+
+    def __init__(self, rule: Any = ..., *, actions: Any = ..., inherit_reliability: float = ...,
+                 vocabulary: Vocabulary | None = None) -> None: ...
+
+    def add_evidence(self, ev: Evidence) -> bool: ...
+
+    def take_vocabulary(self, other: Any) -> None: ...
+
+    def refit(self) -> None: ...
+
+    def __len__(self) -> int: ...
 
 
-def empty_like(kb: NormKB, rule: Any = None) -> NormKB:
+KB = TypeVar("KB", bound=Writable)
+
+
+def empty_like(kb: KB, rule: Any = None) -> KB:
     """A KB with `kb`'s vocabulary and settings, no evidence (under `rule`, or its own)."""
-    out = type(kb)(rule if rule is not None else kb.rule, actions=[], inherit_reliability=kb.inherit_reliability)
-    out.vocabulary = kb.vocabulary.copy()
-    return out
+    read = kb.read
+    return type(kb)(rule if rule is not None else read.rule, actions=[], inherit_reliability=read.inherit_reliability,
+                    vocabulary=read.vocabulary)
 
 
-def with_rule(kb: NormKB, rule: Any) -> NormKB:
+def with_rule(kb: KB, rule: Any) -> KB:
     """A copy whose intervals are recomputed from the same evidence under another rule."""
     out = empty_like(kb, rule)
-    for ev in kb.evidence:
+    for ev in kb.read.evidence:
         out.add_evidence(ev)
     out.refit()
     return out
 
 
-def merge(a: NormKB, b: NormKB) -> NormKB:
+def merge(a: KB, b: KB) -> KB:
     """A new KB with both KBs' evidence, each evidence id counted once.
 
     Each KB's evidence keeps the order it was added in (the order an order-dependent rule,
@@ -46,7 +66,7 @@ def merge(a: NormKB, b: NormKB) -> NormKB:
     """
     out = empty_like(a)
     out.take_vocabulary(b)
-    mine, theirs = a.evidence, b.evidence
+    mine, theirs = a.read.evidence, b.read.evidence
     ids = {ev.id: ev for ev in mine}
     for ev in theirs:
         if ids.setdefault(ev.id, ev) != ev:
@@ -63,7 +83,7 @@ def merge(a: NormKB, b: NormKB) -> NormKB:
     return out
 
 
-def load_pack(kb: NormKB, path: "str | Path") -> int:
+def load_pack(kb: KB, path: "str | Path") -> int:
     """Load a norm pack (YAML file of given norms) into `kb`; returns how many were new."""
     added = 0
     for i, ev in enumerate(read_pack(path)):
@@ -76,34 +96,35 @@ def load_pack(kb: NormKB, path: "str | Path") -> int:
     return added
 
 
-def verify(kb: NormKB) -> list[str]:
+def verify(kb: KB) -> list[str]:
     """Recompute the view from the evidence log, every record checked again (a refitting rule:
     under the held estimates); the disagreements (empty when consistent)."""
-    if kb.rule.refits:
-        return _verify_counts(kb)
+    read = kb.read
+    if read.rule.refits:
+        return _verify_counts(read)
     fresh = empty_like(kb)
-    for i, ev in enumerate(kb.log.records()):  # every record checked again, as when it was added
+    for i, ev in enumerate(read.log.records()):  # every record checked again, as when it was added
         try:
             if not fresh.add_evidence(ev):
                 raise KnowledgeBaseError("duplicate evidence id")
         except KnowledgeBaseError as exc:
-            raise KnowledgeBaseError(f"{kb.log.file or 'evidence'}: record {i + 1} (id {ev.id}): {exc}") from exc
-    return kb.view.differences(fresh.view)
+            raise KnowledgeBaseError(f"{read.log.file or 'evidence'}: record {i + 1} (id {ev.id}): {exc}") from exc
+    return read.view.differences(fresh.read.view)
 
 
-def _verify_counts(kb: NormKB) -> list[str]:
+def _verify_counts(read: KBReader) -> list[str]:
     """`verify` under a refitting rule, in one pass over the log: its norms are a function of
     the counts and the held estimates, so every record is checked and counted, the counts are
     compared with the snapshot's, and the norms with what those counts give (`view.check`):
-    `kb validate` on 300,000 answers in a few seconds. Rows of plain printable text (nearly all)
+    `read validate` on 300,000 answers in a few seconds. Rows of plain printable text (nearly all)
     are checked field by field on the text; any other row goes through the full checks."""
-    actions, tally = kb.vocabulary.actions, kb.view.tally
+    actions, tally = read.vocabulary.actions, read.view.tally
     kinds: Counter = Counter()
     unknown: Counter = Counter()
     packs: list = []
     seen: set[str] = set()
     latest = None
-    for i, row in enumerate(kb.log.rows()):
+    for i, row in enumerate(read.log.rows()):
         fields = row.split("|")
         if len(fields) == 9 and "%" not in row and row.isprintable():
             eid, c, a, op, answer, source, location, time, own = fields
@@ -115,7 +136,7 @@ def _verify_counts(kb: NormKB) -> list[str]:
             plain = False
         if plain:
             if eid in seen:
-                raise KnowledgeBaseError(f"{kb.log.file}: record {i + 1} (id {eid}): duplicate evidence id")
+                raise KnowledgeBaseError(f"{read.log.file}: record {i + 1} (id {eid}): duplicate evidence id")
             seen.add(eid)
             latest = source
             if ANSWERS[answer] is None:
@@ -126,7 +147,7 @@ def _verify_counts(kb: NormKB) -> list[str]:
         try:
             ev = from_row(row)
         except ValueError as exc:
-            raise KnowledgeBaseError(f"{kb.log.file}: record {i + 1} is not an evidence record: expected 9 "
+            raise KnowledgeBaseError(f"{read.log.file}: record {i + 1} is not an evidence record: expected 9 "
                                      "'|'-separated fields id|context|action|operator|answer|source|location|time|"
                                      f"reliability ({exc}); restore the log from a copy") from None
         try:
@@ -134,9 +155,9 @@ def _verify_counts(kb: NormKB) -> list[str]:
                 raise KnowledgeBaseError("duplicate evidence id")
             seen.add(ev.id)
             check_record(ev)
-            kb.vocabulary.check_action(ev.action)
+            read.vocabulary.check_action(ev.action)
         except KnowledgeBaseError as exc:
-            raise KnowledgeBaseError(f"{kb.log.file or 'evidence'}: record {i + 1} (id {ev.id}): {exc}") from exc
+            raise KnowledgeBaseError(f"{read.log.file or 'evidence'}: record {i + 1} (id {ev.id}): {exc}") from exc
         if ev.given is not None:
             packs.append(ev)
             continue
@@ -152,29 +173,9 @@ def _verify_counts(kb: NormKB) -> list[str]:
         problems.append(f"the answer counts differ from what the evidence log holds (e.g. {'|'.join(map(str, diff))})")
     if Counter(tally.unknown) + Counter() != unknown or tally.latest_source != latest:
         problems.append("the don't-know counts or the latest source differ from what the evidence log holds")
-    if list(kb.view.packs.values()) != packs:
+    if list(read.view.packs.values()) != packs:
         problems.append("the norm-pack entries differ from what the evidence log holds")
-    return problems + kb.view.check()
+    return problems + read.view.check()
 
 
-def to_graph(kb: NormKB) -> Any:
-    """The knowledge graph as a networkx MultiDiGraph (a fresh snapshot on every call).
-
-    Nodes "context:NAME" (kind=context) and "action:NAME" (kind=action, description); norm
-    edges context -> action keyed P or O with `interval`; `is_a` edges child -> parent.
-    """
-    import networkx as nx
-
-    g = nx.MultiDiGraph()
-    for name, desc in kb.vocabulary.actions.items():
-        g.add_node(f"action:{name}", kind="action", name=name, description=desc)
-    for name in kb.vocabulary.contexts:
-        g.add_node(f"context:{name}", kind="context", name=name)
-    for child, parent in kb.vocabulary.parents.items():
-        g.add_edge(f"context:{child}", f"context:{parent}", key="is_a")
-    for (c, a, op), iv in kb.view.norms.items():
-        g.add_edge(f"context:{c}", f"action:{a}", key=op, interval=tuple(iv))
-    return g
-
-
-__all__ = ["empty_like", "load_pack", "merge", "to_graph", "verify", "with_rule"]
+__all__ = ["Writable", "empty_like", "load_pack", "merge", "verify", "with_rule"]

@@ -43,15 +43,30 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping, Protocol
 
 from normbot.errors import KnowledgeBaseError
 
 from .deontic import PRIMARY
 from .ds import Interval
 
-if TYPE_CHECKING:
-    from .kb import NormKB
+if TYPE_CHECKING:  # a lower module, for the annotations only
+    from .view import NormView
+
+
+class Known(Protocol):
+    """What a prior row reads of the KB: its read side, `kb.read` (reader.py)."""
+
+    @property
+    def contexts(self) -> list[str]: ...
+
+    @property
+    def actions(self) -> tuple[str, ...]: ...
+
+    @property
+    def view(self) -> "NormView": ...
+
+    def parent(self, context: str) -> str | None: ...
 
 KIND = "normbot-priors"
 SCHEMA_VERSION = 1
@@ -155,11 +170,11 @@ class Priors:
         return list(self.visual)
 
     # -- the row ----------------------------------------------------------------------------------
-    def _name_scores(self, kb: "NormKB", context: str) -> dict[str, float]:
+    def _name_scores(self, reader: Known, context: str) -> dict[str, float]:
         """{known context: name_match > 0}, kept per new context and extended only by the
-        contexts first seen since (kb.contexts is in first-seen order): flat per answer."""
+        contexts first seen since (reader.contexts is in first-seen order): flat per answer."""
         scanned, scores = self._names.get(context, (0, {}))
-        contexts = kb.contexts
+        contexts = reader.contexts
         for c in contexts[scanned:]:
             if c != context:
                 m = name_match(context, c)
@@ -168,12 +183,12 @@ class Priors:
         self._names[context] = (len(contexts), scores)
         return scores
 
-    def pool(self, kb: "NormKB", context: str) -> list[str]:
+    def pool(self, reader: Known, context: str) -> list[str]:
         """The known contexts a row is drawn from, at most `pool_recent` + 2 `pool_top` + 1 of them
         whatever the KB's size: the `pool_recent` most recently first-seen (the base rate's sample),
         the `pool_top` the first look favours most, the `pool_top` best name matches and the `is_a`
         parent. A KB of fewer contexts than that uses them all."""
-        contexts = kb.contexts
+        contexts = reader.contexts
         if len(contexts) <= self.pool_recent + 2 * self.pool_top + 1:
             return [c for c in contexts if c != context]
         picked = dict.fromkeys(contexts[-self.pool_recent:])
@@ -181,18 +196,18 @@ class Priors:
             look = self.visual.get(context, {})
             picked.update(dict.fromkeys(sorted(look, key=lambda c: -look[c])[: self.pool_top]))
         if "name" in self.kinds:
-            names = self._name_scores(kb, context)
+            names = self._name_scores(reader, context)
             picked.update(dict.fromkeys(sorted(names, key=lambda c: (-names[c], c))[: self.pool_top]))
-            parent = kb.parent(context)
+            parent = reader.parent(context)
             if parent is not None:
                 picked[parent] = None
         return [c for c in picked if c != context]
 
-    def likeness(self, kb: "NormKB", context: str) -> tuple[list[tuple[str, float]], tuple[str, ...]]:
+    def likeness(self, reader: Known, context: str) -> tuple[list[tuple[str, float]], tuple[str, ...]]:
         """pi over the known contexts (those with norms of their own), and the kinds that spoke."""
-        norms = kb.view.norms
-        actions = kb.actions
-        known = [c for c in self.pool(kb, context) if any((c, a, op) in norms for a in actions for op in PRIMARY)]
+        norms = reader.view.norms
+        actions = reader.actions
+        known = [c for c in self.pool(reader, context) if any((c, a, op) in norms for a in actions for op in PRIMARY)]
         if not known:
             return [], ()
         n = len(known)
@@ -203,8 +218,8 @@ class Priors:
             if total > 0:
                 parts.append(("visual", {c: v / total for c, v in vis.items()}))
         if "name" in self.kinds:
-            parent = kb.parent(context)
-            names = self._name_scores(kb, context)
+            parent = reader.parent(context)
+            names = self._name_scores(reader, context)
             score = {c: (1.0 if c == parent else names.get(c, 0.0)) for c in known}
             total = sum(score.values())
             if total > 0:
@@ -223,14 +238,14 @@ class Priors:
             pi = {c: 1.0 / n for c in known}
         kinds = [k for k, _ in parts]
         if "answers" in self.kinds:
-            own = [(a, op, kb.view.lean((context, a, op))) for a in kb.actions for op in PRIMARY]
+            own = [(a, op, reader.view.lean((context, a, op))) for a in reader.actions for op in PRIMARY]
             own = [(a, op, s) for a, op, s in own if s]
             if own:
                 kinds.append("answers")
                 for c in known:
                     f = 1.0
                     for a, op, s in own:
-                        theirs = kb.view.lean((c, a, op))
+                        theirs = reader.view.lean((c, a, op))
                         if theirs:
                             f *= self.agree if theirs == s else 1.0 - self.agree
                     pi[c] *= f
@@ -238,9 +253,9 @@ class Priors:
         ranked = sorted(((c, w / total) for c, w in pi.items()), key=lambda cw: (-cw[1], cw[0]))
         return ranked, tuple(kinds)
 
-    def row(self, kb: "NormKB", context: str) -> PriorRow:
+    def row(self, reader: Known, context: str) -> PriorRow:
         """The prior row of `context` from the KB's norms now (uncached; the KB caches it)."""
-        ranked, kinds = self.likeness(kb, context)
+        ranked, kinds = self.likeness(reader, context)
         if not ranked:
             return PriorRow(context, {}, (), 0.0, ())
         n = len(ranked)
@@ -250,9 +265,9 @@ class Priors:
         else:
             concentration = 1.0
         r = self.floor + (self.cap - self.floor) * concentration
-        norms = kb.view.norms
+        norms = reader.view.norms
         intervals: dict[tuple[str, str], Interval] = {}
-        for a in kb.actions:
+        for a in reader.actions:
             for op in PRIMARY:
                 yes = no = 0.0
                 support = 0

@@ -17,7 +17,7 @@ import shutil
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from normbot.errors import KnowledgeBaseError, NormbotWarning
 from normbot.fileio import file_lock
@@ -25,9 +25,6 @@ from normbot.fileio import file_lock
 from .checks import Checker, read_vocabulary
 from .corrections import is_correction
 from .evidence import find_log, log_id
-
-if TYPE_CHECKING:
-    from .kb import NormKB
 
 _KEY = re.compile(r"^[a-z_]+:", re.M)
 _VOCABULARY = ("rule", "inherit_reliability", "actions", "contexts", "is_a")
@@ -87,7 +84,7 @@ def _head(path: Path) -> dict[str, Any]:
     return {}
 
 
-def _vocabulary(path: Path, head: dict[str, Any], cls: "type[NormKB]", rule: str | None) -> tuple["NormKB", list[str]]:
+def _vocabulary(path: Path, head: dict[str, Any], cls: Any, rule: str | None) -> tuple[Any, list[str]]:
     """An empty KB with as much of the old snapshot's vocabulary as reads back (each field checked)."""
     chk = Checker(path)
     taken: dict[str, Any] = {}
@@ -140,7 +137,7 @@ def _keep(path: Path) -> Path | None:
     return target
 
 
-def repair_kb(path: str | Path, cls: "type[NormKB]", *, rule: str | None = None) -> Repair:
+def repair_kb(path: str | Path, cls: Any, *, rule: str | None = None) -> Repair:
     """Rebuild the snapshot at `path` from its evidence log where it is damaged, missing or
     disagrees with the log; a KB that loads and agrees is left as it is (a damaged log tail is
     still kept aside). Holds the KB's lock throughout."""
@@ -187,9 +184,9 @@ def repair_kb(path: str | Path, cls: "type[NormKB]", *, rule: str | None = None)
                                          "of the two lines, then repair again")
             seen.add(ev.id)
             records.append(ev)
-            if ev.action not in kb.vocabulary.actions and not is_correction(ev):  # a correction's kind is no action
+            if ev.action not in kb.read.vocabulary.actions and not is_correction(ev):  # a correction's kind is no action
                 kb.add_action(ev.action)
-        with kb.corrections_deferred():  # corrections (issue 32): the view rebuilt once all are in
+        with kb.corrections.deferred():  # corrections (issue 32): the view rebuilt once all are in
             for i, ev in enumerate(records):
                 try:
                     kb.take_in([ev])

@@ -33,6 +33,8 @@ _NEEDS_ESCAPE = re.compile(rf"[{_SPECIAL}]|^ |^-$")
 _SPECIAL_CHAR = re.compile(rf"[{_SPECIAL}]")
 _ESCAPED = re.compile(r"%u([0-9A-F]{4})|%([0-9A-F]{2})")
 Row = str  # one evidence line, fields joined by SEP
+#: the source of an answer that names none: the person the robot asks
+DEFAULT_SOURCE = "human"
 
 
 class Evidence(NamedTuple):
@@ -48,7 +50,7 @@ class Evidence(NamedTuple):
     action: str
     operator: str
     answer: bool | None
-    source: str = "human"
+    source: str = DEFAULT_SOURCE
     location: str | None = None
     time: str = ""
     reliability: float | None = None

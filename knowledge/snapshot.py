@@ -6,7 +6,7 @@ emitter: a snapshot of 30,000 pairs then loads in well under a second.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterator
+from typing import Any, Iterator
 
 import yaml
 
@@ -15,13 +15,12 @@ from normbot.errors import KnowledgeBaseError
 from . import reliability as rel
 from .checks import Checker, read_vocabulary
 from .evidence import find_log, log_id
-from .deontic import PRIMARY
+from .deontic import OPERATORS, PRIMARY
 from .ds import Interval
 from .rows import ANSWER_TEXT, ANSWERS, NONE, SEP, escape, from_row, parse_unit, to_row, unescape
+from .reader import KBReader
+from .tally import Tally
 from .view import FOLDS
-
-if TYPE_CHECKING:
-    from .kb import NormKB
 
 SCHEMA_VERSION = 2
 KIND = "normbot-kb"
@@ -49,9 +48,9 @@ def _estimates(est: rel.Estimates | None) -> dict[str, Any] | None:
             "sources": {s: [e.error, e.contradicted, e.estimated] for s, e in est.sources.items()}}
 
 
-def kb_to_dict(kb: NormKB) -> dict[str, Any]:
-    """The KB's snapshot as plain data (the YAML document)."""
-    view, tally = kb.view, kb.view.tally
+def kb_to_dict(read: KBReader) -> dict[str, Any]:
+    """The KB's snapshot as plain data (the YAML document), from its read side (`read.read`)."""
+    view, tally = read.view, read.view.tally
     names: dict[str, str] = {}
 
     def n(name: str) -> str:
@@ -66,29 +65,29 @@ def kb_to_dict(kb: NormKB) -> dict[str, Any]:
     folds = [SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O"))))
              for (c, a), per in view.folds.items() for name, f in per.items()]
     packs = [to_row(ev) for ev in view.packs.values()]
-    est = view.held if kb.rule.refits else None
+    est = view.held if read.rule.refits else None
     posterior = []
     if est is not None:
         for (c, a, op), p in est.posterior.items():
             if op == "P":
                 o = est.posterior.get((c, a, "O"))
                 posterior.append(SEP.join((n(c), n(a), repr(p), NONE if o is None else repr(o))))
-    log = kb.log
+    log = read.log
     assert log.file is not None
     blocks = {"norms": norms, "answers": answers, "folds": folds, "packs": packs, "posterior": posterior}
     return {
         "schema_version": SCHEMA_VERSION,
         "kind": KIND,
-        "rule": kb.rule.to_dict(),
-        "inherit_reliability": kb.inherit_reliability,
-        "contexts": kb.contexts,
-        "is_a": kb.hierarchy,
+        "rule": read.rule.to_dict(),
+        "inherit_reliability": read.inherit_reliability,
+        "contexts": read.contexts,
+        "is_a": read.hierarchy,
         "log": {"file": log.file.name, "records": len(log), "bytes": log.size},
         "estimates": _estimates(est),
         "unknown": dict(tally.unknown),
         "latest_source": tally.latest_source,
         "counts": {k: len(v) for k, v in blocks.items()},  # catches a file cut at a line end
-        "actions": {a: kb.action_description(a) for a in kb.actions},
+        "actions": {a: read.action_description(a) for a in read.actions},
         **{k: "".join(line + "\n" for line in v) for k, v in blocks.items()},
     }
 
@@ -109,7 +108,7 @@ def dumps(data: dict[str, Any]) -> str:
     return text + "".join(_block(k, data[k]) for k in BLOCKS)
 
 
-def kb_from_dict(data: Any, path: str | Path, cls: "type[NormKB]") -> "NormKB":
+def kb_from_dict(data: Any, path: str | Path, cls: Any) -> Any:
     """Rebuild a KB (an instance of `cls`) from its snapshot, validating every field: every key
     of KB_KEYS present, no other. Its log is bound, not read."""
     path = Path(path)
@@ -136,7 +135,8 @@ def kb_from_dict(data: Any, path: str | Path, cls: "type[NormKB]") -> "NormKB":
             raise chk.fail(key, f"holds {len(lines)} lines but the file says {counts[key]}: the file was "
                            "truncated or edited; restore it from a copy")
         blocks[key] = lines
-    restore_view(chk, kb, data, blocks)
+    read = kb.read
+    restore_view(chk, read, data, blocks)
     log = data["log"]
     if not (isinstance(log, dict) and set(log) == {"file", "records", "bytes"} and isinstance(log["file"], str)
             and all(isinstance(log[k], int) and not isinstance(log[k], bool) and log[k] >= 0 for k in ("records", "bytes"))
@@ -151,7 +151,7 @@ def kb_from_dict(data: Any, path: str | Path, cls: "type[NormKB]") -> "NormKB":
         raise chk.fail("log", f"its evidence log {file} does not end a line where the snapshot's mark is "
                        f"({log['bytes']} bytes): the log was edited or cut short, or is another KB's; "
                        f"`normbot kb repair {path}` rebuilds the snapshot from what the log holds")
-    kb.log.bind(file, path, log["bytes"], log["records"])
+    read.log.bind(file, path, log["bytes"], log["records"])
     return kb
 
 
@@ -216,10 +216,10 @@ def _fields(chk: Checker, line: str, n: int, where: str, layout: str) -> list[st
     return fields
 
 
-def restore_view(chk: Checker, kb: "NormKB", data: dict[str, Any], blocks: dict[str, list[str]]) -> None:
-    """Fill `kb.view` from the snapshot's blocks, every field checked."""
-    view, tally = kb.view, kb.view.tally
-    contexts, actions = set(kb.contexts), set(kb.actions)
+def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dict[str, list[str]]) -> None:
+    """Fill a new KB's norm view (`read.view`) from the snapshot's blocks, every field checked."""
+    view, tally = read.view, read.view.tally
+    contexts, actions = set(read.contexts), set(read.actions)
     for where, c, a, op, bel, pl in _rows(chk, blocks, "norms", "context|action|operator|bel|pl", contexts, actions):
         if op not in PRIMARY:
             raise chk.fail(f"{where} field 'operator'", f"expected P or O (F is read from P), got {op!r}")
@@ -230,7 +230,7 @@ def restore_view(chk: Checker, kb: "NormKB", data: dict[str, Any], blocks: dict[
     for where, c, a, op, ans, src, own, k in _rows(chk, blocks, "answers",
                                                    "context|action|operator|answer|source|reliability|count",
                                                    contexts, actions):
-        if op not in ("P", "O", "F") or ans not in ("yes", "no") or not k.isdigit() or int(k) < 1 or not src:
+        if op not in OPERATORS or ans not in ("yes", "no") or not k.isdigit() or int(k) < 1 or not src:
             got = SEP.join((c, a, op, ans, src, own, k))
             raise chk.fail(where, f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {got!r}")
         r = None if own == NONE else _unit(chk, own, f"{where} field 'reliability'")
@@ -259,11 +259,11 @@ def restore_view(chk: Checker, kb: "NormKB", data: dict[str, Any], blocks: dict[
     if latest is not None and not isinstance(latest, str):
         raise chk.fail("latest_source", f"expected a source name or null, got {latest!r}")
     tally.latest_source = latest
-    view.held = _read_estimates(chk, data["estimates"], kb, blocks["posterior"], contexts, actions)
+    view.held = _read_estimates(chk, data["estimates"], tally, blocks["posterior"], contexts, actions)
     view.fitted = view.held is not None  # a save refits, so they fit the counts it stored (a log's tail then unfits them)
 
 
-def _read_estimates(chk: Checker, est: Any, kb: "NormKB", lines: list[str], contexts: set[str],
+def _read_estimates(chk: Checker, est: Any, tally: Tally, lines: list[str], contexts: set[str],
                     actions: set[str]) -> rel.Estimates | None:
     if est is None:
         if lines:
@@ -277,7 +277,6 @@ def _read_estimates(chk: Checker, est: Any, kb: "NormKB", lines: list[str], cont
         raw = dict(est["sources"])
     except (KeyError, TypeError, ValueError, KnowledgeBaseError) as exc:
         raise chk.fail("estimates", f"expected rates, iterations, permission_norms, prior and sources ({exc})") from None
-    tally = kb.view.tally
     sources = {}
     for s, value in raw.items():
         if not (isinstance(value, list) and len(value) == 3 and isinstance(value[2], bool)):

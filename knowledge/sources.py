@@ -11,7 +11,7 @@ import json
 from typing import NamedTuple
 
 from .estimator import SourceEstimate
-from .kb import NormKB
+from .reader import KBReader
 
 #: Two sources disagree systematically when they answered at least MIN_SHARED norms both and
 #: disagree on at least SHARE of them (the way each one's own answers lean, norm by norm).
@@ -47,7 +47,7 @@ class Disagreement(NamedTuple):
                 "followed": self.followed, "errors": list(self.errors), "words": self.words()}
 
 
-def disagreements(kb: NormKB) -> list[Disagreement]:
+def disagreements(kb: KBReader) -> list[Disagreement]:
     """Every pair of sources that disagree systematically (MIN_SHARED, SHARE), most disagreeing
     first: from the answer counts (each source's claims per norm), a pass over the norms they
     answered, whatever the history."""
@@ -77,7 +77,7 @@ def disagreements(kb: NormKB) -> list[Disagreement]:
 _HEADER = ("source", "answers", "don't know", "est. error (95%)", "reliability", "contradicted", "fixed r")
 
 
-def _used(kb: NormKB) -> str:
+def _used(kb: KBReader) -> str:
     if kb.rule.refits:
         return f"rule {kb.rule.name}: each answer weighs its source's reliability"
     return f"rule {kb.rule.name}: estimated for information, not used by this rule"
@@ -92,7 +92,7 @@ def error_interval(s: "SourceEstimate", prior_strength: float) -> tuple[float, f
     return max(0.0, s.error - 1.96 * sd), min(0.5, s.error + 1.96 * sd)
 
 
-def source_rows(kb: NormKB) -> list[list[str]]:
+def source_rows(kb: KBReader) -> list[list[str]]:
     rows = []
     strength = kb.estimates().prior.strength
     for s in kb.sources().values():
@@ -103,7 +103,7 @@ def source_rows(kb: NormKB) -> list[list[str]]:
     return rows
 
 
-def render_sources(kb: NormKB, fmt: str = "text") -> str:
+def render_sources(kb: KBReader, fmt: str = "text") -> str:
     """The sources as a text table, a Markdown table or JSON ({"rule", "sources", base rates})."""
     est = kb.estimates()
     split = disagreements(kb)

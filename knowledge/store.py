@@ -10,7 +10,7 @@ Layout::
     schema_version: 2
     kind: normbot-kb
     rule: {name: adaptive, error_prior: 0.1, prior_strength: 10.0, base_rate: true}
-    inherit_reliability: 0.8
+    inherit_reliability: 0.8    # names.INHERIT_RELIABILITY, the default
     contexts: [library]
     is_a: {}
     log: {file: kb.yaml.3f9a0c1d2b4e.log, records: 2, bytes: 166}
@@ -40,18 +40,38 @@ import os
 import re
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Iterator
+from typing import Iterable, Iterator, Protocol
 
 from normbot.errors import KnowledgeBaseError, KnowledgeBaseFileError, NormbotWarning, SchemaVersionError
 from normbot.datafile import read_data
 from normbot.fileio import atomic_write, file_lock, remove_stale_temps
 
-from .evidence import fsync_dir, log_name
-
-if TYPE_CHECKING:  # for the annotations only: at run time the class is passed in
-    from .kb import NormKB
-
+from .evidence import EvidenceLog, fsync_dir, log_name
+from .reader import KBReader
+from .rows import Evidence
 from .snapshot import KIND, SCHEMA_VERSION, dumps, kb_from_dict, kb_to_dict
+
+
+class Stored(Protocol):
+    """What the store needs of a KB (`NormKB`, kb.py, is one; at run time the class is passed
+    in): its read side, its evidence log to bind and flush, its record of the files it saw, and
+    the methods that take in what another writer left."""
+
+    read: KBReader
+    log: EvidenceLog
+    disk: dict[str, tuple[int, ...] | None]
+
+    def take_in(self, records: Iterable[Evidence]) -> int: ...
+
+    def take_vocabulary(self, other: "Stored") -> None: ...
+
+    def absorb(self, other: "Stored") -> int: ...
+
+    def refit(self) -> None: ...
+
+    def verify(self) -> list[str]: ...
+
+    def __len__(self) -> int: ...
 
 
 def _stamp(path: Path) -> tuple[int, ...] | None:
@@ -63,13 +83,13 @@ def _stamp(path: Path) -> tuple[int, ...] | None:
     return (st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
 
 
-def track(kb: "NormKB", path: str | Path) -> None:
+def track(kb: Stored, path: str | Path) -> None:
     """Remember `path` as it is now (or that it is absent): a later `save_kb(kb, path)` takes in
     whatever another writer puts there meanwhile instead of overwriting it."""
     kb.disk[os.path.abspath(path)] = _stamp(Path(path))
 
 
-def bound_to(kb: "NormKB", path: Path) -> bool:
+def bound_to(kb: Stored, path: Path) -> bool:
     """Whether `kb`'s evidence log is the log of the KB file `path`."""
     f = kb.log.file
     return f is not None and f.parent == path.parent and f.name.startswith(path.name + ".") and f.exists()
@@ -88,7 +108,7 @@ def _logs_of(path: Path) -> list[Path]:
     return [path.parent / n for n in names if n.startswith(path.name + ".") and n.endswith(".log")]
 
 
-def save_kb(kb: "NormKB", path: str | Path, *, lock: bool = True, adopt: bool = False) -> int:
+def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = False) -> int:
     """Save atomically (temp file beside, fsync, os.replace), holding the file's lock; returns how
     many records another writer had added that came in first (0 as a rule). Temporary files that a
     killed save left beside `path` are removed (every writer of a KB holds its lock, so none of
@@ -117,7 +137,7 @@ def save_kb(kb: "NormKB", path: str | Path, *, lock: bool = True, adopt: bool = 
                               f"log); it has one of its own now, {kb.log.file.name}, with all {len(kb)} records "
                               f"({before.name} is left as it was)", NormbotWarning, stacklevel=3)
         kb.refit()  # the snapshot holds the estimates its answers give
-        text = dumps(kb_to_dict(kb))
+        text = dumps(kb_to_dict(kb.read))
         remove_stale_temps(path)
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:
             fh.write(text)
@@ -142,7 +162,7 @@ def orphans(path: Path) -> list[Path]:
     return [] if path.exists() else sorted(_logs_of(path))
 
 
-def _refuse_orphans(kb: "NormKB", path: Path) -> None:
+def _refuse_orphans(kb: Stored, path: Path) -> None:
     logs = [p for p in orphans(path) if p != kb.log.file]
     if logs:
         raise KnowledgeBaseError(
@@ -151,7 +171,7 @@ def _refuse_orphans(kb: "NormKB", path: Path) -> None:
             "that log is of a KB that was renamed and has saved since, remove the log instead)")
 
 
-def _take_in(kb: "NormKB", path: Path, replaced: list["Path | None"]) -> int:
+def _take_in(kb: Stored, path: Path, replaced: list["Path | None"]) -> int:
     """Merge into `kb` what another writer saved to `path` since `kb` last saw it: on the same
     log, its vocabulary (its records come from the log); on another log, all of it (`absorb`)."""
     try:
@@ -167,7 +187,7 @@ def _take_in(kb: "NormKB", path: Path, replaced: list["Path | None"]) -> int:
                                  "fix or move that file, then save again") from exc
 
 
-def write_ahead(kb: "NormKB", path: str | Path) -> None:
+def write_ahead(kb: Stored, path: str | Path) -> None:
     """Make `kb` the KB of `path` (saved there now) whose every new record is appended to the
     log, fsynced, before `add_evidence` returns."""
     save_kb(kb, path)
@@ -175,7 +195,7 @@ def write_ahead(kb: "NormKB", path: str | Path) -> None:
 
 
 # -- reading ------------------------------------------------------------------------------------
-def load_kb(path: str | Path, cls: "type[NormKB]") -> "NormKB":
+def load_kb(path: str | Path, cls: "type[Stored]") -> Stored:
     """The KB in `path` (an instance of `cls`, every field checked), tracked for `save_kb`: the
     snapshot, then the records its log holds past the snapshot's mark."""
     path = Path(path)
@@ -207,7 +227,7 @@ def _plain(exc: Exception) -> str:
     return re.sub(r"[;,] restore (it|the log|the KB) from a copy\b", "", str(exc))
 
 
-def _from_data(data: object, path: Path, cls: "type[NormKB]") -> "NormKB":
+def _from_data(data: object, path: Path, cls: "type[Stored]") -> Stored:
     """The KB a file's YAML data gives: schema 1 (legacy.py) or the snapshot and its log's tail."""
     if isinstance(data, dict) and data.get("schema_version") == 1:
         from .legacy import load_v1
@@ -222,10 +242,10 @@ def _from_data(data: object, path: Path, cls: "type[NormKB]") -> "NormKB":
     return kb
 
 
-def check_consistent(kb: "NormKB", path: str | Path, *, full: bool = False) -> None:
+def check_consistent(kb: Stored, path: str | Path, *, full: bool = False) -> None:
     """Raise KnowledgeBaseError unless every stored norm is what the KB's counts give (its
     snapshot agrees with itself), and with `full`, what the evidence log gives (`verify`)."""
-    problems = kb.verify() if full else kb.view.check()
+    problems = kb.verify() if full else kb.read.view.check()
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise KnowledgeBaseError(f"{path}: {problems[0]}{more}; the evidence is the source of truth: "
@@ -233,7 +253,7 @@ def check_consistent(kb: "NormKB", path: str | Path, *, full: bool = False) -> N
 
 
 @contextlib.contextmanager
-def edit_kb(path: str | Path, cls: "type[NormKB]", *, create: bool = True, rule: str = "paper") -> Iterator["NormKB"]:
+def edit_kb(path: str | Path, cls: "type[Stored]", *, create: bool = True, rule: str = "paper") -> Iterator[Stored]:
     """Load (or create), yield and save a KB, holding its lock throughout: safe for concurrent
     writers. A KB whose stored norms its counts do not give is refused, not appended to."""
     path = Path(path)

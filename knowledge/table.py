@@ -10,13 +10,13 @@ import json
 
 from .deontic import check_operator
 from .ds import Interval, format_interval
-from .kb import NormKB
+from .reader import KBReader
 
 INHERITED = "*"
 PRIOR = "~"
 
 
-def prior_table(kb: NormKB, operator: str = "P") -> dict[str, dict[str, Interval]]:
+def prior_table(kb: KBReader, operator: str = "P") -> dict[str, dict[str, Interval]]:
     """{context: {action: interval}} for the norms of a new context known from its prior alone
     (knowledge/prior.py: no answer of its own, no ancestor's), as the reasoner reads them."""
     check_operator(operator)
@@ -28,7 +28,7 @@ def prior_table(kb: NormKB, operator: str = "P") -> dict[str, dict[str, Interval
     return out
 
 
-def inherited_table(kb: NormKB, operator: str = "P") -> dict[str, dict[str, tuple[Interval, str]]]:
+def inherited_table(kb: KBReader, operator: str = "P") -> dict[str, dict[str, tuple[Interval, str]]]:
     """{context: {action: (interval, ancestor)}} for the norms a context has no evidence of its
     own for but inherits through `is_a` (the interval as the reasoner reads it, discounted)."""
     check_operator(operator)
@@ -46,7 +46,7 @@ def inherited_table(kb: NormKB, operator: str = "P") -> dict[str, dict[str, tupl
     return out
 
 
-def table_rows(kb: NormKB, operator: str = "P") -> tuple[list[str], list[list[str]]]:
+def table_rows(kb: KBReader, operator: str = "P") -> tuple[list[str], list[list[str]]]:
     """Header and rows of cells `[a,b]` (2 decimals), `[a,b]*` where inherited through is_a,
     `-` where no evidence exists."""
     table, inherited, prior = kb.table(operator), inherited_table(kb, operator), prior_table(kb, operator)
@@ -65,7 +65,7 @@ def table_rows(kb: NormKB, operator: str = "P") -> tuple[list[str], list[list[st
     return ["action"] + contexts, rows
 
 
-def _legend(kb: NormKB, rows: list[list[str]]) -> list[str]:
+def _legend(kb: KBReader, rows: list[list[str]]) -> list[str]:
     out = []
     if any(c.endswith(INHERITED) for r in rows for c in r[1:]):
         out.append(f"{INHERITED} inherited through is_a (no answers of its own), discounted by "
@@ -78,7 +78,7 @@ def _legend(kb: NormKB, rows: list[list[str]]) -> list[str]:
     return out
 
 
-def render_text(kb: NormKB, operator: str = "P") -> str:
+def render_text(kb: KBReader, operator: str = "P") -> str:
     header, rows = table_rows(kb, operator)
     if len(header) == 1:
         return f"(no {operator} norms learned yet)"
@@ -87,7 +87,7 @@ def render_text(kb: NormKB, operator: str = "P") -> str:
     return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows] + _legend(kb, rows))
 
 
-def render_markdown(kb: NormKB, operator: str = "P") -> str:
+def render_markdown(kb: KBReader, operator: str = "P") -> str:
     header, rows = table_rows(kb, operator)
     legend = _legend(kb, rows)
     cell = lambda text: text.replace("\\", "\\\\").replace("|", "\\|").replace("*", "\\*").replace("~", "\\~")  # noqa: E731
@@ -97,6 +97,6 @@ def render_markdown(kb: NormKB, operator: str = "P") -> str:
     return "\n".join(out + ["", *(f"\\{line}" for line in legend)] if legend else out)
 
 
-def render_json(kb: NormKB, operator: str = "P") -> str:
+def render_json(kb: KBReader, operator: str = "P") -> str:
     """Exactly {"CONTEXT": {"ACTION": [bel, pl], ...}, ...} for the norms with evidence."""
     return json.dumps({c: {a: [iv.bel, iv.pl] for a, iv in row.items()} for c, row in kb.table(operator).items()})

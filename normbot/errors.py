@@ -88,23 +88,40 @@ class StateInUseError(NormbotError):
     """A session folder (--state) is held by another running session."""
 
 
-_SCHEMA_ERRORS: dict[type[NormbotError], type[SchemaVersionError]] = {}
-
-
 def schema_version_error(family: type[NormbotError]) -> type[SchemaVersionError]:
-    """The class a reader whose errors are `family` raises for a wrong schema_version: a subclass
-    of both `SchemaVersionError` and `family` (made once per family), so that `except family` and
-    `except SchemaVersionError` both catch it."""
+    """The class a reader whose errors are `family` raises for a wrong schema_version: the one
+    declared as a subclass of both `SchemaVersionError` and `family` (`KnowledgeBaseSchemaError`,
+    `ScenarioSchemaError`, ...: each family declares its own beside it), so that `except family`
+    and `except SchemaVersionError` both catch it."""
     if issubclass(family, SchemaVersionError):
         return family
-    if family is KnowledgeBaseFileError or family is KnowledgeBaseError:
+    if family is KnowledgeBaseError:
         return KnowledgeBaseSchemaError
-    cls = _SCHEMA_ERRORS.get(family)
-    if cls is None:
-        cls = _SCHEMA_ERRORS[family] = type(f"{family.__name__}SchemaVersion", (SchemaVersionError, family),
-                                            {"__module__": family.__module__, "__doc__": SchemaVersionError.__doc__})
-    return cls
+    found = _declared(family)
+    if found is None:
+        raise TypeError(f"{family.__name__} has no schema-version error: declare "
+                        f"`class {family.__name__.removesuffix('Error')}SchemaError(SchemaVersionError, "
+                        f"{family.__name__})` beside it")
+    return found
+
+
+def _declared(family: type[NormbotError]) -> type[SchemaVersionError] | None:
+    """The declared subclass of `SchemaVersionError` with `family` among its own bases (a data
+    file reader whose family is `DataFileError` itself raises `SchemaVersionError`)."""
+    if family is DataFileError:
+        return SchemaVersionError
+    todo = list(SchemaVersionError.__subclasses__())
+    while todo:
+        cls = todo.pop(0)
+        if family in cls.__bases__:
+            return cls
+        todo.extend(cls.__subclasses__())
+    return None
 
 
 class KnowledgeBaseSchemaError(SchemaVersionError, KnowledgeBaseFileError):
     """A knowledge base file or norm pack has a schema_version this program does not read."""
+
+
+class ScenarioSchemaError(SchemaVersionError, ScenarioError):
+    """A scenario (or behaviour) file has a schema_version this program does not read."""

@@ -189,6 +189,6 @@ def test_a_resumed_place_is_not_seen_again_and_its_earlier_questions_count(tmp_p
     assert report.label == "kitchen" and len(report.questions) == 2
     events = [json.loads(line)["event"] for line in (tmp_path / "s" / "events.jsonl").read_text().splitlines()]
     assert "resumed" in events and events.count("perceived") == 0
-    asked = [(e.action, e.operator) for e in kb.evidence if e.location == "k-1"]
+    asked = [(e.action, e.operator) for e in kb.read.evidence if e.location == "k-1"]
     assert len(asked) == len(set(asked)) == 3
     assert all(isinstance(q, Question) for q, _ in report.questions)

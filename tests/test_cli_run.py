@@ -94,7 +94,7 @@ def test_a_lost_robot_connection_saves_and_exits_3(tmp_path, monkeypatch, capsys
     assert "the robot went away" in err and f"saved in {state}" in err
     assert json.loads((state / "session.json").read_text())["done"] == ["01-a_kitchen"]
     kb = NormKB.load(state / "kb.yaml")  # the first place's label and answers were saved
-    assert "kitchen" in kb.contexts and len(kb.evidence) == 3
+    assert "kitchen" in kb.read.contexts and len(kb.read.evidence) == 3
     events = [json.loads(line) for line in (state / "events.jsonl").read_text().splitlines()]
     assert events[-1]["event"] == "stopped" and events[-1]["done"] == 1
 

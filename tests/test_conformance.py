@@ -63,7 +63,7 @@ def test_rule_conformance(name: str) -> None:
         kb.add_answer("kitchen", "talkLoudly", "P", False)
     kb.add_answer("library", "walk", "P", None)
     kb.refit()
-    tally = kb.tally()
+    tally = kb.read.tally()
     est = rule.estimate(tally)
     assert all(0.0 <= s.error <= 1.0 for s in est.sources.values())
     assert 0.0 <= est.permitted_rate <= 1.0 and 0.0 <= est.obligation_rate <= 1.0
@@ -72,7 +72,7 @@ def test_rule_conformance(name: str) -> None:
     assert rule.refits or norms == {}  # a folding rule's folds decide, not a refit
     one = rule.interval(("kitchen", "walk", "P"), tally, est)
     assert one is None if not rule.refits else _valid(one)
-    assert kb.interval("kitchen", "walk", "P").bel > 0.5 and kb.interval("kitchen", "talkLoudly", "P").pl < 0.5
+    assert kb.read.interval("kitchen", "walk", "P").bel > 0.5 and kb.read.interval("kitchen", "talkLoudly", "P").pl < 0.5
     again = rule.estimate(tally, start=est)  # warm start: the same fixed point
     assert again.permitted_rate == pytest.approx(est.permitted_rate, abs=1e-6)
 
@@ -92,7 +92,7 @@ def test_policy_conformance(name: str) -> None:
             if q is None:
                 return asked
             assert isinstance(q, Question) and q.context == "kitchen"
-            assert q.action in kb.actions and q.operator in OPERATORS and q.text
+            assert q.action in kb.read.actions and q.operator in OPERATORS and q.text
             asked.append(q)
         raise AssertionError(f"{name}: the policy never runs out of questions at one place")
 

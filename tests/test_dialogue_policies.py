@@ -127,7 +127,7 @@ def test_a_contested_norm_is_asked_again_and_a_settled_one_is_not() -> None:
     scores = dict((q.action, s) for s, q in UncertaintyPolicy(operators=("P", "F")).scores(kb, C))
     assert scores["walk"] > 0.1 and "listen" not in scores  # three agreeing answers: nothing to gain
     alone = answered(("walk", "P", True), ("walk", "P", False), rule="adaptive")  # no base rate to lean on
-    p, _ = alone.primary_intervals(C, "walk")
+    p, _ = alone.read.primary_intervals(C, "walk")
     assert p.bel < 0.5 <= p.pl  # undecided: one more answer decides it, worth as much as a fresh question
     fresh = dict((q.action, s) for s, q in UncertaintyPolicy(operators=("P", "F")).scores(alone, C))
     assert fresh["walk"] == pytest.approx(fresh["talkLoudly"], rel=0.05)
@@ -143,7 +143,7 @@ def test_a_surprising_answer_is_confirmed_the_more_the_human_errs() -> None:
         return kb
 
     careful, careless = kb_of(False), kb_of(True)
-    assert careless.sources()["human"].error > 2 * careful.sources()["human"].error
+    assert careless.read.sources()["human"].error > 2 * careful.read.sources()["human"].error
     score = lambda kb: dict((q.action, s) for s, q in UncertaintyPolicy(operators=("P", "F")).scores(kb, C))["walk"]  # noqa: E731
     # told is told: the careful human's "no" already blocks walking ([0, 0.2]), and is still worth
     # confirming where everything else is permitted; the more the human errs, the more so
@@ -197,7 +197,7 @@ def test_implied_answers_are_skipped() -> None:
 def test_an_answer_to_p_alone_does_not_settle_the_permission_family() -> None:
     kb = answered(("walk", "P", True))
     assert not settled(kb, C, "walk", "P")  # F is implied, but it is the same question
-    assert kb.implied(C, "walk", "F") is False
+    assert kb.read.implied(C, "walk", "F") is False
 
 
 def test_p_and_f_are_not_both_asked_at_one_location() -> None:

@@ -40,15 +40,15 @@ def test_scripted_session_end_to_end(tmp_path: Path) -> None:
     ch = ScriptedChannel(replies)
     policy = make_policy("random", seed=4)
     with Transcript(log) as tr:
-        label = confirm_scene(ch, None, kb.contexts, transcript=tr, location="library-1")
+        label = confirm_scene(ch, None, kb.read.contexts, transcript=tr, location="library-1")
         first = ask_norms(ch, kb, label, policy, location="library-1", transcript=tr)
-        label2 = confirm_scene(ch, "library", kb.contexts, transcript=tr, location="library-2")
+        label2 = confirm_scene(ch, "library", kb.read.contexts, transcript=tr, location="library-2")
         second = ask_norms(ch, kb, label2, policy, location="library-2", transcript=tr)
     assert label == label2 == "library" and ch.remaining == 0
     assert [a for _, a in first] == [False, False, True] and [a for _, a in second] == [False, None, True]
     assert all(q.operator == "P" for q, _ in first + second)
     # the KB holds every answer, with its location
-    locations = [ev.location for ev in kb.evidence]
+    locations = [ev.location for ev in kb.read.evidence]
     assert locations == ["library-1"] * 3 + ["library-2"] * 3
     # the transcript has every turn, in order, and replays into the same intervals
     turns = read_transcript(log)
@@ -60,13 +60,13 @@ def test_scripted_session_end_to_end(tmp_path: Path) -> None:
     assert [t["answer"] for t in answers] == ["no", "no", "yes", "no", "unknown", "yes"]
     rebuilt = replay(log)
     for q, _ in first + second:
-        assert rebuilt.interval(C := q.context, q.action, "P") == kb.interval(C, q.action, "P")
-    assert [ev.id for ev in rebuilt.evidence] == [ev.id for ev in kb.evidence]
+        assert rebuilt.read.interval(C := q.context, q.action, "P") == kb.read.interval(C, q.action, "P")
+    assert [ev.id for ev in rebuilt.read.evidence] == [ev.id for ev in kb.read.evidence]
     # replaying into the KB that recorded the answers counts nothing twice
-    before = {(q.action): kb.interval("library", q.action) for q, _ in first + second}
+    before = {(q.action): kb.read.interval("library", q.action) for q, _ in first + second}
     replay(turns, kb)
-    assert len(kb.evidence) == 6
-    assert before == {q.action: kb.interval("library", q.action) for q, _ in first + second}
+    assert len(kb.read.evidence) == 6
+    assert before == {q.action: kb.read.interval("library", q.action) for q, _ in first + second}
 
 
 C = "kitchen"
@@ -80,13 +80,13 @@ def test_leaving_mid_session_keeps_earlier_answers(tmp_path: Path, exc: BaseExce
     with pytest.raises(SessionEnded):
         ask_norms(ch, kb, C, make_policy(), location="k-1", transcript=tr)
     tr.close()
-    assert kb.interval(C, "talkLoudly") == (1.0, 1.0)
-    assert kb.interval(C, "talkQuietly") == (0.0, 0.0)
+    assert kb.read.interval(C, "talkLoudly") == (1.0, 1.0)
+    assert kb.read.interval(C, "talkQuietly") == (0.0, 0.0)
     kb.save(tmp_path / "kb.yaml")  # what the caller does on SessionEnded
-    assert NormKB.load(tmp_path / "kb.yaml").interval(C, "talkQuietly") == (0.0, 0.0)
+    assert NormKB.load(tmp_path / "kb.yaml").read.interval(C, "talkQuietly") == (0.0, 0.0)
     # the transcript on disk is whole, and replays the two answers
     assert len(norm_answers(read_transcript(tmp_path / "t.jsonl"))) == 2
-    assert replay(tmp_path / "t.jsonl").interval(C, "talkQuietly") == (0.0, 0.0)
+    assert replay(tmp_path / "t.jsonl").read.interval(C, "talkQuietly") == (0.0, 0.0)
 
 
 def test_each_answer_informs_the_next_question() -> None:
@@ -104,7 +104,7 @@ def test_garbage_three_times_counts_as_unknown_and_uses_the_budget() -> None:
     ch = ScriptedChannel(["hmm", "hmm", "hmm", "yes"])
     out = ask_norms(ch, kb, C, make_policy(), budget=2)
     assert [a for _, a in out] == [None, True]
-    assert [ev.answer for ev in kb.evidence] == [None, True]
+    assert [ev.answer for ev in kb.read.evidence] == [None, True]
 
 
 def test_bad_budget_and_misbehaving_policy() -> None:
@@ -130,15 +130,15 @@ def test_oracle_tour_learns_the_truth() -> None:
     for visit in range(4):
         for context in truth.contexts:
             oracle.set_scene(context)
-            prediction = context if context in kb.contexts else None
-            label = confirm_scene(oracle, prediction, kb.contexts, transcript=tr, location=f"{context}-{visit}")
+            prediction = context if context in kb.read.contexts else None
+            label = confirm_scene(oracle, prediction, kb.read.contexts, transcript=tr, location=f"{context}-{visit}")
             assert label == context
             ask_norms(oracle, kb, label, policy, location=f"{context}-{visit}", transcript=tr)
     for context in truth.contexts:  # 12 questions per context cover every permission
-        for action in kb.actions:
+        for action in kb.read.actions:
             truth_p = truth.answer(context, action, "P")
-            assert kb.interval(context, action, "P") == ((1.0, 1.0) if truth_p else (0.0, 0.0))
-    assert replay(tr.turns).table() == kb.table()
+            assert kb.read.interval(context, action, "P") == ((1.0, 1.0) if truth_p else (0.0, 0.0))
+    assert replay(tr.turns).table() == kb.read.table()
 
 
 def test_transcript_lines_are_flushed_as_they_happen(tmp_path: Path) -> None:
@@ -186,5 +186,5 @@ def test_a_resumed_transcript_annotates_the_right_turns(tmp_path) -> None:
     second.close()
     turns = read_transcript(path)
     ids = [t["evidence_id"] for t in turns if t.get("speaker") == "human"]
-    assert ids == [ev.id for ev in kb.evidence]  # each answer carries its own evidence id
+    assert ids == [ev.id for ev in kb.read.evidence]  # each answer carries its own evidence id
     assert len(replay(path, kb)) == len(kb)  # replaying into the same KB adds nothing

@@ -23,7 +23,7 @@ def test_unicode_place_names_are_names_and_an_unknown_reply_is_asked_again_not_c
     assert out == [(Question("küche", "walk", "P"), True)]  # "Nähzimmer" was taken as "no"
     turn = next(t for t in transcript.turns if t["text"] == "Nähzimmer")
     assert turn["answer"] is None and turn["understood"] is False
-    assert [e.answer for e in kb.evidence] == [True] and channel.remaining == 0
+    assert [e.answer for e in kb.read.evidence] == [True] and channel.remaining == 0
     assert "Please answer yes, no" in channel.asked[-1]
     assert confirm_scene(ScriptedChannel(["Ku\u0308che", "yes"]), None, []) == "küche"  # one form, NFC or not
 

@@ -40,8 +40,8 @@ def test_an_answer_is_in_the_log_before_add_answer_returns_and_a_load_reads_it(t
     assert log_ids(kb) == ["e1", "e2"]  # on disk now, past what the snapshot has taken in
     assert yaml.safe_load(path.read_text())["log"]["records"] == 1
     back = NormKB.load(path)  # as after a crash: the snapshot, then the log's tail
-    assert {ev.id for ev in back.evidence} == {"e1", "e2"} and back.verify() == []
-    assert back.interval("kitchen", "talkLoudly", "P").pl < 0.5
+    assert {ev.id for ev in back.read.evidence} == {"e1", "e2"} and back.verify() == []
+    assert back.read.interval("kitchen", "talkLoudly", "P").pl < 0.5
     kb.save(path)  # compaction: the snapshot takes the tail in; the log is not rewritten
     assert yaml.safe_load(path.read_text())["log"]["records"] == 2 and len(NormKB.load(path)) == 2
     assert log_ids(kb) == ["e1", "e2"]
@@ -63,12 +63,12 @@ def test_a_torn_last_record_and_a_damaged_one_are_not_taken_with_a_warning(tmp_p
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         back = NormKB.load(path)
-    assert [ev.id for ev in back.evidence] == ["e1"]
+    assert [ev.id for ev in back.read.evidence] == ["e1"]
     assert any("cut short" in str(w.message) for w in caught)
     back.log.file.write_bytes(b"e1|kitchen|walk|P|yes|human|-|2026|-\nnot a record\n")
     with pytest.warns(RuntimeWarning, match="from line 2, were not taken"):  # reported, not taken, not an error
         again = NormKB.load(path)
-    assert [ev.id for ev in again.evidence] == ["e1"] and again.log.damaged == len(b"not a record\n")
+    assert [ev.id for ev in again.read.evidence] == ["e1"] and again.log.damaged == len(b"not a record\n")
 
 
 def test_a_record_that_cannot_be_written_is_not_taken(tmp_path):
@@ -79,7 +79,7 @@ def test_a_record_that_cannot_be_written_is_not_taken(tmp_path):
     kb.log.file.mkdir()  # the log cannot be opened for writing
     with pytest.raises(KnowledgeBaseError, match="nothing was taken"):
         kb.add_answer("kitchen", "walk", "P", True)
-    assert len(kb) == 0 and kb.interval("kitchen", "walk", "P").ignorance == 1.0
+    assert len(kb) == 0 and kb.read.interval("kitchen", "walk", "P").ignorance == 1.0
 
 
 def test_a_session_killed_before_its_first_place_ends_keeps_its_answers(tmp_path):
@@ -90,7 +90,7 @@ def test_a_session_killed_before_its_first_place_ends_keeps_its_answers(tmp_path
         kb.add_answer("kitchen", "walk", "P", False, evidence_id="only")
     assert yaml.safe_load((tmp_path / "s" / "kb.yaml").read_text())["log"]["records"] == 0  # never saved since
     with StateDir(tmp_path / "s") as state:
-        assert [ev.id for ev in state.load_kb("adaptive").evidence] == ["only"]  # the log's tail holds it
+        assert [ev.id for ev in state.load_kb("adaptive").read.evidence] == ["only"]  # the log's tail holds it
 
 
 QUESTION_STARTS = ("robot: Am I", "robot: Do I", "robot: Is it", "robot: May I", "robot: Must I", "robot: Should I")
@@ -159,17 +159,17 @@ def test_sigkill_at_a_random_instant_loses_no_answer_the_robot_took(tmp_path, tr
     taken, asked = _session(state, tour, seed=trial, kill_after=(1, 2, 4, 5)[trial], answers=answers)
     assert taken, "the robot took no answer before the kill"
     kb = NormKB.load(state / "kb.yaml")
-    said = {(ev.action, ev.operator, ev.answer) for ev in kb.evidence if ev.answer is not None}
-    assert len(kb.evidence) >= len(taken)  # every answer taken is there (at most the one being written more)
-    assert len(kb.evidence) <= len(asked)  # and nothing it was not told
+    said = {(ev.action, ev.operator, ev.answer) for ev in kb.read.evidence if ev.answer is not None}
+    assert len(kb.read.evidence) >= len(taken)  # every answer taken is there (at most the one being written more)
+    assert len(kb.read.evidence) <= len(asked)  # and nothing it was not told
     assert kb.verify() == []
     # resume: the answered questions of the first place are not asked again
     _, again = _session(state, tour, seed=100 + trial, kill_after=None, answers=answers)
     first_place = asked
     kb2 = NormKB.load(state / "kb.yaml")
-    recorded_at_first = [ev for ev in kb2.evidence if ev.location == "01-a_kitchen"]
+    recorded_at_first = [ev for ev in kb2.read.evidence if ev.location == "01-a_kitchen"]
     assert len(recorded_at_first) == 3  # the budget, neither more (asked twice) nor less
-    assert said <= {(ev.action, ev.operator, ev.answer) for ev in kb2.evidence}
+    assert said <= {(ev.action, ev.operator, ev.answer) for ev in kb2.read.evidence}
     assert len(again) + len(first_place) >= 3
 
 
@@ -228,7 +228,7 @@ def test_sigkill_after_the_page_got_its_200_loses_no_answer(tmp_path, trial):
         run.stop()
     assert acknowledged
     kb = NormKB.load(state / "kb.yaml")
-    recorded = [(ev.action, ev.operator, ev.answer) for ev in kb.evidence if ev.answer is not None]
+    recorded = [(ev.action, ev.operator, ev.answer) for ev in kb.read.evidence if ev.answer is not None]
     for item in acknowledged:  # every answer the page was told is taken is in the KB
         assert item in recorded, (item, recorded)
     assert len(recorded) <= norm_answers + 1 and kb.verify() == []
@@ -243,10 +243,10 @@ def test_a_save_takes_in_what_another_process_appended_meanwhile(tmp_path):
     session.add_answer("kitchen", "talkLoudly", "P", False, evidence_id="taken")  # fsynced, acknowledged
     other.add_answer("kitchen", "walk", "P", True, evidence_id="mine")
     assert other.save(path) == 1  # the session's answer came in
-    assert {ev.id for ev in NormKB.load(path).evidence} == {"taken", "mine"}
+    assert {ev.id for ev in NormKB.load(path).read.evidence} == {"taken", "mine"}
     session.add_answer("kitchen", "watch", "P", True, evidence_id="next")  # the session reads "mine" first
-    assert {ev.id for ev in session.evidence} == {"taken", "mine", "next"}
-    assert {ev.id for ev in NormKB.load(path).evidence} == {"taken", "mine", "next"}
+    assert {ev.id for ev in session.read.evidence} == {"taken", "mine", "next"}
+    assert {ev.id for ev in NormKB.load(path).read.evidence} == {"taken", "mine", "next"}
 
 
 def test_the_next_record_after_a_torn_one_starts_on_its_own_line(tmp_path):
@@ -257,4 +257,4 @@ def test_the_next_record_after_a_torn_one_starts_on_its_own_line(tmp_path):
     again.write_ahead(path)
     again.add_answer("kitchen", "watch", "P", False, evidence_id="e3")  # the session goes on
     assert log_ids(again) == ["e1", "e3"]  # loads cleanly: no warning, no error
-    assert {ev.id for ev in NormKB.load(path).evidence} == {"e1", "e3"}
+    assert {ev.id for ev in NormKB.load(path).read.evidence} == {"e1", "e3"}

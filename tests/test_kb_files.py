@@ -42,7 +42,7 @@ def the_log(path: Path) -> Path:
 
 
 def ids_in(path: Path) -> set[str]:
-    return {ev.id for ev in NormKB.load(path).evidence}
+    return {ev.id for ev in NormKB.load(path).read.evidence}
 
 
 # -- the file operations: each returns (the KB path to use, the ids that must survive or None) --------
@@ -250,9 +250,9 @@ def test_repair_rebuilds_a_damaged_snapshot_from_its_log_and_keeps_the_damaged_f
     assert "rebuilt from its evidence log" in out and "kb.yaml.damaged" in out
     assert (tmp_path / "kb.yaml.damaged").read_bytes() == damaged
     back = NormKB.load(path)
-    assert back.rule.name == "adaptive" and back.parent("reading_room") == "library"  # read back from the head
-    assert {ev.id for ev in back.evidence} == set(IDS)
-    assert back.interval("reading_room", "talkLoudly") == kb.interval("reading_room", "talkLoudly")
+    assert back.rule.name == "adaptive" and back.read.parent("reading_room") == "library"  # read back from the head
+    assert {ev.id for ev in back.read.evidence} == set(IDS)
+    assert back.read.interval("reading_room", "talkLoudly") == kb.read.interval("reading_room", "talkLoudly")
 
 
 def test_a_failed_command_leaves_no_lock_file_and_no_kb(tmp_path, capsys):
@@ -270,7 +270,7 @@ def test_a_retried_answer_with_its_id_counts_once(tmp_path, capsys):
     args = ["kb", "answer", str(path), "kitchen", "walk", "no", "--id", "r1"]
     assert main(args) == 0 and "evidence r1" in capsys.readouterr().out
     assert main(args) == 0 and "already recorded" in capsys.readouterr().out
-    assert NormKB.load(path).votes("kitchen", "walk") == (0, 1)
+    assert NormKB.load(path).read.votes("kitchen", "walk") == (0, 1)
     assert main(args[:5] + ["yes", "--id", "r1"]) == 2
     assert "already holds another answer" in capsys.readouterr().err
 

@@ -16,6 +16,7 @@ from kb_files import saved
 from knowledge import OPERATORS, PEPPER_ACTIONS, Interval, NormKB, make_rule
 from knowledge.reliability import Prior, Tally, estimate, fuse
 from knowledge.rules import DEFAULT_RULE, AdaptiveRule
+from knowledge.operations import merge, with_rule
 
 CONTEXTS = ("library", "kitchen", "office")
 SOURCES = ("ann", "bob", "oracle")
@@ -36,7 +37,7 @@ def build(answers, rule="adaptive", ids=None) -> NormKB:
 
 
 def snapshot(kb: NormKB) -> dict:
-    return {(c, a, op): kb.interval(c, a, op) for c in kb.contexts for a in kb.actions for op in OPERATORS}
+    return {(c, a, op): kb.read.interval(c, a, op) for c in kb.read.contexts for a in kb.read.actions for op in OPERATORS}
 
 
 def same(x: dict, y: dict, tol: float = 1e-9) -> bool:
@@ -49,14 +50,14 @@ def same(x: dict, y: dict, tol: float = 1e-9) -> bool:
 @given(answers_st)
 def test_bounds_and_duality_for_any_answer_sequence(answers):
     kb = build(answers)
-    for c in kb.contexts:
-        for a in kb.actions:
-            p, o, f = (kb.interval(c, a, op) for op in OPERATORS)
+    for c in kb.read.contexts:
+        for a in kb.read.actions:
+            p, o, f = (kb.read.interval(c, a, op) for op in OPERATORS)
             for iv in (p, o, f):
                 assert 0.0 <= iv.bel <= iv.pl <= 1.0
             assert f.isclose(p.negation(), 1e-12)  # F is the dual of P
             assert p.bel >= o.bel - 1e-12 and o.pl <= p.pl + 1e-12  # O implies P
-    for s in kb.sources().values():
+    for s in kb.read.sources().values():
         # the weight whose plausibility ratio is the answers' likelihood ratio (estimator.weight)
         # the weight of the error one posterior sd above its estimate (estimator.weight, cautious)
         assert 0.0 < s.error <= 0.5 and 0.0 <= s.reliability <= max(0.0, (1 - 2 * s.error) / (1 - s.error)) + 1e-12
@@ -71,7 +72,7 @@ def test_agreement_narrows_the_interval(answers, context, action, value, k, sour
     widths, bels = [], []
     for _ in range(k + 1):
         kb.add_answer(context, action, "P", value, source=source)
-        p = kb.interval(context, action, "P")
+        p = kb.read.interval(context, action, "P")
         widths.append(p.ignorance)
         bels.append(p.bel if value else 1 - p.pl)
     assert all(b <= a + 1e-9 for a, b in zip(widths, widths[1:]))
@@ -91,9 +92,9 @@ def test_a_reliable_majority_wins(votes, elsewhere):
         for refit in (False, True):
             if refit:
                 kb.refit()
-            m = kb.interval("hall", "walk", "P").masses
+            m = kb.read.interval("hall", "walk", "P").masses
             yes, no = sum(votes), len(votes) - sum(votes)
-            if kb.estimates().reliability("ann") == 0.0:
+            if kb.read.estimates().reliability("ann") == 0.0:
                 assert m.a <= 0.5 if no > yes else m.not_a <= 0.5 if yes > no else True  # worthless answers: no side
             elif yes > no:
                 assert m.a > m.not_a
@@ -108,14 +109,14 @@ def test_a_reliable_majority_wins(votes, elsewhere):
 def test_replaying_the_evidence_gives_the_same_intervals(answers, rnd):
     kb = build(answers)
     assert kb.verify() == []
-    evidence = kb.evidence
+    evidence = kb.read.evidence
     rnd.shuffle(evidence)
     fresh = NormKB("adaptive")
     for ev in evidence:  # in any order: the estimate and the fusion do not depend on it
         fresh.add_evidence(ev)
     fresh.refit()
     assert same(snapshot(fresh), snapshot(kb))
-    assert same(snapshot(kb.with_rule("adaptive")), snapshot(kb))
+    assert same(snapshot(with_rule(kb, "adaptive")), snapshot(kb))
     with tempfile.TemporaryDirectory() as d:
         kb.save(Path(d) / "kb.yaml")
         back = NormKB.load(Path(d) / "kb.yaml")
@@ -128,14 +129,14 @@ def test_merge_counts_an_answer_once(mine, theirs, shared):
     ids = [f"m{i}" for i in range(len(mine))]
     a = build(mine, ids=ids)
     b = build(mine[:shared] + theirs, ids=ids[:shared] + [f"t{i}" for i in range(len(theirs))])
-    merged = a.merge(b)
+    merged = merge(a, b)
     assert len(merged) == len(mine) + len(theirs)
     union = NormKB("adaptive")
-    for ev in a.evidence + b.evidence[min(shared, len(mine)):]:
+    for ev in a.read.evidence + b.read.evidence[min(shared, len(mine)):]:
         union.add_evidence(ev)
     union.refit()
     assert same(snapshot(merged), snapshot(union))
-    assert same(snapshot(a.merge(a)), snapshot(a))  # merging a KB with itself changes nothing
+    assert same(snapshot(merge(a, a)), snapshot(a))  # merging a KB with itself changes nothing
 
 
 @SETTINGS
@@ -143,13 +144,13 @@ def test_merge_counts_an_answer_once(mine, theirs, shared):
                                       st.sampled_from(OPERATORS), st.sampled_from(SOURCES)), max_size=8))
 def test_dont_know_is_no_evidence(answers, unknowns):
     kb = build(answers)
-    before, errors = snapshot(kb), {s: e.error for s, e in kb.sources().items()}
+    before, errors = snapshot(kb), {s: e.error for s, e in kb.read.sources().items()}
     for c, a, op, src in unknowns:
         kb.add_answer(c, a, op, None, source=src)
     after = snapshot(kb)
     assert all(after[k] == before[k] for k in before)
-    assert all(kb.interval(*k) == Interval(0, 1) for k in after.keys() - before.keys())
-    assert {s: e.error for s, e in kb.sources().items() if s in errors} == errors
+    assert all(kb.read.interval(*k) == Interval(0, 1) for k in after.keys() - before.keys())
+    assert {s: e.error for s, e in kb.read.sources().items() if s in errors} == errors
 
 
 class AdaptiveKBMachine(RuleBasedStateMachine):
@@ -178,9 +179,9 @@ class AdaptiveKBMachine(RuleBasedStateMachine):
     @invariant()
     def consistent_with_the_evidence(self):
         assert self.kb.verify() == []
-        for c in self.kb.contexts:
-            for a in self.kb.actions:
-                p, o = self.kb.primary_intervals(c, a)
+        for c in self.kb.read.contexts:
+            for a in self.kb.read.actions:
+                p, o = self.kb.read.primary_intervals(c, a)
                 assert 0.0 <= o.bel <= o.pl <= 1.0 and p.bel >= o.bel - 1e-12 and o.pl <= p.pl + 1e-12
 
 
@@ -205,14 +206,14 @@ def test_the_rule_is_registered_saved_and_the_default_of_sessions():
 def test_first_answer_is_the_prior_reliability_and_agreement_narrows_it():
     kb = NormKB("adaptive")
     kb.add_answer("library", "walk", "P", True)
-    first = kb.interval("library", "walk")
+    first = kb.read.interval("library", "walk")
     assert first.bel == pytest.approx(Prior().reliability) and 0.75 < first.bel < 0.8 and first.pl == 1.0  # the prior's cautious weight
     kb.add_answer("library", "walk", "P", True)
-    assert kb.interval("library", "walk").bel > first.bel
+    assert kb.read.interval("library", "walk").bel > first.bel
     kb.add_answer("library", "walk", "P", False)  # a contradiction: weighed with the held estimate...
-    assert kb.sources()["human"].error == pytest.approx(0.1)
+    assert kb.read.sources()["human"].error == pytest.approx(0.1)
     kb.refit()  # ... and at the next refit the human's error estimate rises
-    assert kb.sources()["human"].error > 0.1
+    assert kb.read.sources()["human"].error > 0.1
 
 
 def test_two_sources_of_different_reliability_are_weighed_accordingly():
@@ -225,16 +226,16 @@ def test_two_sources_of_different_reliability_are_weighed_accordingly():
         kb.add_answer("office", action, "P", True, source="bob")
         kb.add_answer("office", action, "P", i % 2 == 0, source="bob")
     kb.refit()
-    ann, bob = kb.sources()["ann"], kb.sources()["bob"]
+    ann, bob = kb.read.sources()["ann"], kb.read.sources()["bob"]
     assert ann.error < 0.05 and bob.error > 0.15 and ann.reliability > bob.reliability and bob.contradicted > 2
     kb.add_answer("library", "walk", "P", True, source="ann")
     kb.add_answer("library", "walk", "P", False, source="bob")
     kb.add_answer("library", "walk", "P", False, source="bob")
-    assert kb.interval("library", "walk", "P").bel >= 0.5  # allowed: ann is believed
+    assert kb.read.interval("library", "walk", "P").bel >= 0.5  # allowed: ann is believed
     swapped = NormKB("dempster")  # the fixed-reliability rule counts heads instead
-    for ev in kb.evidence:
+    for ev in kb.read.evidence:
         swapped.add_evidence(ev)
-    assert swapped.interval("library", "walk", "P").pl < 0.5
+    assert swapped.read.interval("library", "walk", "P").pl < 0.5
 
 
 def test_contradictions_through_the_deontic_rules_count():
@@ -244,7 +245,7 @@ def test_contradictions_through_the_deontic_rules_count():
         kb.add_answer("library", action, "O", True)
         kb.add_answer("library", action, "P", False)
     kb.refit()
-    assert kb.sources()["human"].error > 0.3
+    assert kb.read.sources()["human"].error > 0.3
 
 
 def test_a_rare_obligation_is_decided_by_its_own_answers_the_base_rate_breaking_only_a_tie():
@@ -258,25 +259,25 @@ def test_a_rare_obligation_is_decided_by_its_own_answers_the_base_rate_breaking_
             kb.add_answer(c, a, "P", not (i == k))  # asked twice: wrong 1 time in 12
             kb.add_answer(c, a, "O", False)  # 24 obligations asked, none holds
     kb.refit()
-    r = kb.sources()["human"].reliability
-    assert 0.05 < kb.sources()["human"].error < 0.15
+    r = kb.read.sources()["human"].reliability
+    assert 0.05 < kb.read.sources()["human"].error < 0.15
     kb.add_answer("library", "beQuiet", "O", True)
-    assert kb.interval("library", "beQuiet", "O").isclose((r, 1.0))  # the answer, not the base rate
+    assert kb.read.interval("library", "beQuiet", "O").isclose((r, 1.0))  # the answer, not the base rate
     kb.add_answer("library", "beQuiet", "O", False)
-    tie = kb.interval("library", "beQuiet", "O")
+    tie = kb.read.interval("library", "beQuiet", "O")
     assert tie.bel + tie.pl < 1.0  # a yes-no tie leans the way obligations go: not obligatory
     kb.add_answer("library", "beQuiet", "O", True)
-    assert kb.interval("library", "beQuiet", "O").bel > 0.5 > tie.bel
+    assert kb.read.interval("library", "beQuiet", "O").bel > 0.5 > tie.bel
 
 
 def test_answers_with_their_own_reliability_keep_it():
     kb = NormKB("adaptive")
     kb.add_answer("library", "walk", "P", True, source="sign", reliability=0.99)
-    assert kb.interval("library", "walk").bel == pytest.approx(0.99)
-    assert kb.sources()["sign"].fixed == 1
+    assert kb.read.interval("library", "walk").bel == pytest.approx(0.99)
+    assert kb.read.sources()["sign"].fixed == 1
     kb.add_answer("library", "walk", "P", False, source="sign", reliability=1.0)
     kb.add_answer("library", "walk", "P", True, source="sign", reliability=1.0)
-    iv = kb.interval("library", "walk")  # two certain answers that contradict: no error, no certainty left
+    iv = kb.read.interval("library", "walk")  # two certain answers that contradict: no error, no certainty left
     assert iv.bel < 0.9 and iv.pl > 0.1 and kb.verify() == []
 
 
@@ -286,11 +287,11 @@ def test_a_norm_pack_under_the_adaptive_rule(tmp_path):
                     "- {context: library, action: talkLoudly, operator: F, value: true}\n")
     kb = NormKB("adaptive")
     assert kb.load_pack(pack) == 1
-    assert kb.interval("library", "talkLoudly", "P") == Interval(0, 0)  # the pack alone: as given
+    assert kb.read.interval("library", "talkLoudly", "P") == Interval(0, 0)  # the pack alone: as given
     kb.add_answer("library", "talkLoudly", "P", True)  # a human against a certain pack: told is told
-    assert kb.interval("library", "talkLoudly", "P").isclose((Prior().reliability, 1.0)) and kb.verify() == []
+    assert kb.read.interval("library", "talkLoudly", "P").isclose((Prior().reliability, 1.0)) and kb.verify() == []
     kb.add_answer("library", "talkLoudly", "P", False)  # a tie: now the pack fills what is open
-    assert kb.interval("library", "talkLoudly", "P").pl < 0.5 and kb.verify() == []
+    assert kb.read.interval("library", "talkLoudly", "P").pl < 0.5 and kb.verify() == []
 
 
 def test_fuse_is_the_closed_form_of_dempsters_rule():
@@ -315,11 +316,11 @@ def test_what_if_changes_nothing_and_matches_adding_the_answer():
     kb = build([("library", "walk", "P", True, "ann"), ("library", "walk", "O", False, "ann"),
                 ("kitchen", "walk", "P", False, "ann")])
     before = snapshot(kb)
-    p, o = kb.what_if("library", "walk", [("F", True)], source="ann")
+    p, o = kb.read.what_if("library", "walk", [("F", True)], source="ann")
     assert snapshot(kb) == before
     kb.add_answer("library", "walk", "F", True, source="ann")
     # adding it also re-estimates ann: close, not equal
-    assert abs(p.bel - kb.interval("library", "walk", "P").bel) < 0.2 and p.pl < 1.0 and o.pl <= p.pl
+    assert abs(p.bel - kb.read.interval("library", "walk", "P").bel) < 0.2 and p.pl < 1.0 and o.pl <= p.pl
 
 
 def test_kb_show_reports_each_sources_reliability(tmp_path):
@@ -414,13 +415,13 @@ def test_two_people_who_disagree_systematically_are_reported_in_plain_words():
             kb.add_answer(f"room{c}", a, "P", truth, source="cat")  # ann and cat agree
             kb.add_answer(f"room{c}", a, "P", not truth if (c, a) != (0, PEPPER_ACTIONS[0]) else truth, source="liar")
     kb.refit()
-    found = disagreements(kb)
+    found = disagreements(kb.read)
     assert [(d.first, d.second) for d in found] == [("ann", "liar"), ("cat", "liar")]
     d = found[0]
     assert (d.shared, d.disagreed, d.followed) == (20, 19, "ann")
     assert d.words().startswith("ann and liar disagree on 19 of the 20 questions both answered; the robot follows ann")
-    assert d.words() in render_sources(kb, "text")
-    assert json.loads(render_sources(kb, "json"))["disagreements"][0]["disagreed"] == 19
+    assert d.words() in render_sources(kb.read, "text")
+    assert json.loads(render_sources(kb.read, "json"))["disagreements"][0]["disagreed"] == 19
     import io
 
     from agent.report import print_table
@@ -439,8 +440,8 @@ def test_two_people_who_disagree_systematically_are_reported_in_plain_words():
     for c in range(4):
         folding.add_answer(f"r{c}", "walk", "P", True, source="ann")
         folding.add_answer(f"r{c}", "walk", "P", False, source="liar")
-    assert disagreements(folding)[0].words().endswith("this rule counts both the same (the adaptive rule would weigh them)")
+    assert disagreements(folding.read)[0].words().endswith("this rule counts both the same (the adaptive rule would weigh them)")
     agreeing = NormKB("adaptive")
     agreeing.add_answer("x", "walk", "P", True, source="ann")
     agreeing.add_answer("x", "walk", "P", True, source="bob")
-    assert disagreements(agreeing) == []
+    assert disagreements(agreeing.read) == []

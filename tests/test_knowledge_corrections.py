@@ -32,11 +32,11 @@ def answer(kb: NormKB, rows) -> None:
 
 
 def same(a: NormKB, b: NormKB, tol: float = 1e-9) -> None:
-    assert sorted(a.contexts) == sorted(b.contexts)
-    for context in b.contexts:
+    assert sorted(a.read.contexts) == sorted(b.read.contexts)
+    for context in b.read.contexts:
         for action in ACTIONS:
             for op in ("P", "O", "F"):
-                x, y = a.interval(context, action, op), b.interval(context, action, op)
+                x, y = a.read.interval(context, action, op), b.read.interval(context, action, op)
                 assert abs(x.bel - y.bel) <= tol and abs(x.pl - y.pl) <= tol, (context, action, op, x, y)
 
 
@@ -48,7 +48,7 @@ def rule(request) -> str:
 def test_forgetting_a_place_is_as_if_its_answers_were_never_given(rule) -> None:
     kb = NormKB(rule)
     answer(kb, HISTORY)
-    kb.forget_place("02-bathroom")
+    kb.corrections.forget_place("02-bathroom")
     fixed = NormKB(rule)
     answer(fixed, [h for h in HISTORY if h[0] != "02-bathroom"])
     same(kb, fixed)
@@ -58,12 +58,12 @@ def test_forgetting_a_place_is_as_if_its_answers_were_never_given(rule) -> None:
 def test_rename_and_alias_are_as_if_the_context_had_always_been_named_so(rule) -> None:
     kb = NormKB(rule)
     answer(kb, HISTORY)
-    kb.alias_context("lounge", "living_room")
-    kb.rename_context("living_room", "living")
+    kb.corrections.alias_context("lounge", "living_room")
+    kb.corrections.rename_context("living_room", "living")
     fixed = NormKB(rule)
     answer(fixed, [(p, "living" if c in ("lounge", "living_room") else c, a, o, x, s) for p, c, a, o, x, s in HISTORY])
     same(kb, fixed)
-    assert "lounge" not in kb.contexts and "living_room" not in kb.contexts
+    assert "lounge" not in kb.read.contexts and "living_room" not in kb.read.contexts
 
 
 def test_every_correction_can_be_undone_and_so_can_an_undo(rule) -> None:
@@ -71,19 +71,19 @@ def test_every_correction_can_be_undone_and_so_can_an_undo(rule) -> None:
     answer(kb, HISTORY)
     original = NormKB(rule)
     answer(original, HISTORY)
-    forget = kb.forget_place("02-bathroom")
-    alias = kb.alias_context("lounge", "living_room")
-    kb.undo_correction(alias.id)
-    undo = kb.undo_correction(forget.id)
+    forget = kb.corrections.forget_place("02-bathroom")
+    alias = kb.corrections.alias_context("lounge", "living_room")
+    kb.corrections.undo(alias.id)
+    undo = kb.corrections.undo(forget.id)
     same(kb, original)
-    kb.undo_correction(undo.id)  # the forget holds again
+    kb.corrections.undo(undo.id)  # the forget holds again
     fixed = NormKB(rule)
     answer(fixed, [h for h in HISTORY if h[0] != "02-bathroom"])
     same(kb, fixed)
-    assert [c["kind"] for c in kb.corrections()] == ["forget", "alias", "undo", "undo", "undo"]
-    assert [c["holds"] for c in kb.corrections()] == [True, False, True, False, True]
+    assert [c["kind"] for c in kb.corrections.made()] == ["forget", "alias", "undo", "undo", "undo"]
+    assert [c["holds"] for c in kb.corrections.made()] == [True, False, True, False, True]
     with pytest.raises(KnowledgeBaseError, match="already undone"):
-        kb.undo_correction(alias.id)
+        kb.corrections.undo(alias.id)
 
 
 def test_a_correction_survives_save_and_load_and_answers_after_it_are_kept(tmp_path, rule) -> None:
@@ -91,7 +91,7 @@ def test_a_correction_survives_save_and_load_and_answers_after_it_are_kept(tmp_p
     kb = NormKB(rule)
     kb.write_ahead(path)
     answer(kb, HISTORY[:4])
-    kb.forget_place("02-bathroom")  # appended and fsynced before it returns, like an answer
+    kb.corrections.forget_place("02-bathroom")  # appended and fsynced before it returns, like an answer
     answer_more = HISTORY[4:] + [("02-bathroom", "bathroom", "walk", "P", False, "human")]  # the place, named rightly
     for i, (place, context, action, op, ans, source) in enumerate(answer_more):
         kb.add_evidence(Evidence(f"ev-{i + 4:03d}-{place}", context, action, op, ans, source, place,
@@ -110,20 +110,20 @@ def test_corrections_are_refused_when_they_would_change_nothing() -> None:
     kb = NormKB()
     answer(kb, HISTORY)
     with pytest.raises(KnowledgeBaseError, match="no answers at place '99-garage'"):
-        kb.forget_place("99-garage")
+        kb.corrections.forget_place("99-garage")
     with pytest.raises(KnowledgeBaseError, match="no context 'garage'"):
-        kb.rename_context("garage", "kitchen")
+        kb.corrections.rename_context("garage", "kitchen")
     with pytest.raises(KnowledgeBaseError, match="no context 'garage' to make"):
-        kb.alias_context("kitchen", "garage")
+        kb.corrections.alias_context("kitchen", "garage")
     with pytest.raises(KnowledgeBaseError, match="no correction 'cx-nope'"):
-        kb.undo_correction("cx-nope")
-    assert not kb.corrections()
+        kb.corrections.undo("cx-nope")
+    assert not kb.corrections.made()
 
 
 def test_the_corrected_history_keeps_the_order_and_renames_only_what_came_before() -> None:
     kb = NormKB()
     answer(kb, HISTORY[:5])
-    kb.rename_context("living_room", "living")
+    kb.corrections.rename_context("living_room", "living")
     answer(kb, [("07-x", "living_room", "walk", "P", True, "human")])  # told after: not renamed
     eff = effective(kb.log.records())
     assert [ev.context for ev in eff][-2:] == ["living", "living_room"]
@@ -136,8 +136,8 @@ def test_a_snapshot_repaired_from_the_log_keeps_the_corrections(tmp_path) -> Non
     kb = NormKB()
     kb.write_ahead(path)
     answer(kb, HISTORY)
-    kb.forget_place("02-bathroom")
-    kb.alias_context("lounge", "living_room")
+    kb.corrections.forget_place("02-bathroom")
+    kb.corrections.alias_context("lounge", "living_room")
     kb.save(path)
     path.unlink()  # the snapshot lost: rebuilt from the evidence log
     repair_kb(path, NormKB)

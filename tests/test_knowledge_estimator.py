@@ -55,7 +55,7 @@ def test_the_em_recovers_simulated_error_rates(seed):
     empirical rate at 30%)."""
     people = {"careful": 0.05, "usual": 0.10, "careless": 0.30}
     kb = ask_everyone(people, n_contexts=100, seed=seed)
-    est = kb.sources()
+    est = kb.read.sources()
     for name, error in people.items():
         assert est[name].estimated and est[name].answers == 1200
         assert abs(est[name].error - error) < 0.03, (name, est[name].error)
@@ -63,18 +63,18 @@ def test_the_em_recovers_simulated_error_rates(seed):
 
 def test_two_people_of_unequal_care_are_ordered_and_the_careful_one_believed():
     kb = ask_everyone({"ann": 0.05, "bob": 0.25}, n_contexts=40, seed=3)
-    est = kb.sources()
+    est = kb.read.sources()
     assert est["ann"].error < est["bob"].error and est["ann"].reliability > est["bob"].reliability
     kb.add_answer("new", "walk", "P", True, source="ann")  # where they disagree, ann is believed
     kb.add_answer("new", "walk", "P", False, source="bob")
-    assert kb.interval("new", "walk", "P").bel > 0.5
+    assert kb.read.interval("new", "walk", "P").bel > 0.5
 
 
 def test_a_person_who_always_answers_the_opposite_is_found():
     """With two honest people beside them, the liar's every answer is contradicted: their estimated
     error goes to the ceiling (0.5: no information) and their reliability to 0."""
     kb = ask_everyone({"ann": 0.05, "bob": 0.1, "liar": 0.0}, n_contexts=30, seed=5, liars=("liar",))
-    est = kb.sources()
+    est = kb.read.sources()
     assert est["liar"].error > 0.45 and est["liar"].reliability < 0.1
     assert est["ann"].error < 0.1 and est["bob"].error < 0.15
 
@@ -84,7 +84,7 @@ def test_a_liar_alone_with_one_honest_person_is_caught_by_the_deontic_rules():
     inverted answers contradict each other through the deontic rules (an O "yes" with a P "no"),
     which gives them away."""
     kb = ask_everyone({"honest": 0.0, "liar": 0.0}, n_contexts=20, seed=7, liars=("liar",))
-    est = kb.sources()
+    est = kb.read.sources()
     assert est["honest"].error < 0.1 < 0.4 < est["liar"].error
 
 
@@ -95,12 +95,12 @@ def test_a_source_with_nothing_to_judge_is_not_estimated():
     kb.add_answer("kitchen", "walk", "P", True, source="ann")
     kb.refit()
     kb.add_answer("kitchen", "watch", "P", True, source="late")  # heard since the last refit
-    est = kb.sources()
+    est = kb.read.sources()
     assert not est["shrug"].estimated and not est["sign"].estimated and not est["late"].estimated
     assert est["ann"].estimated
     from knowledge.sources import render_sources
 
-    text = render_sources(kb)
+    text = render_sources(kb.read)
     assert "not estimated (prior 0.1)" in text and text.count("not estimated") == 3
 
 
@@ -109,7 +109,7 @@ def test_the_estimate_starts_from_the_prior_and_moves_with_evidence_only():
     quiet = NormKB("adaptive")
     quiet.add_answer("kitchen", "walk", "P", True, source="ann")
     quiet.refit()
-    assert abs(quiet.sources()["ann"].error - Prior().error) < 0.01  # one answer cannot show it is wrong
+    assert abs(quiet.read.sources()["ann"].error - Prior().error) < 0.01  # one answer cannot show it is wrong
 
 
 @pytest.mark.parametrize("rho_p, rho_o", [(0.5, 0.25), (0.8, 0.15), (0.3, 0.5)])
@@ -128,7 +128,7 @@ def test_the_base_rates_come_back_at_their_known_values(rho_p, rho_o):
             for op in ("P", "O"):
                 kb.add_answer(f"c{c}", "walk", op, answer(truth[c], op, 0.05, rng), source=who)
     kb.refit()
-    est = kb.estimates()
+    est = kb.read.estimates()
     permitted = sum(p for p, _ in truth.values())
     required = sum(o for _, o in truth.values())
     assert abs(est.permitted_rate - permitted / 400) < 0.05
@@ -148,10 +148,10 @@ def test_an_error_estimate_says_how_unsure_it_is():
     small = ask_everyone(people, n_contexts=25, seed=4)  # 300 answers each
     big = ask_everyone(people, n_contexts=100, seed=4)  # 1,200 each
     for name, error in people.items():
-        s, b = small.sources()[name], big.sources()[name]
+        s, b = small.read.sources()[name], big.read.sources()[name]
         assert s.answers == 300
         lo, hi = error_interval(s, small.rule.prior.strength)
         assert lo <= error <= hi, (name, lo, hi)
         blo, bhi = error_interval(b, big.rule.prior.strength)
         assert bhi - blo < hi - lo
-    assert f"({lo:.2f}-{hi:.2f})" in render_sources(small, "text")
+    assert f"({lo:.2f}-{hi:.2f})" in render_sources(small.read, "text")

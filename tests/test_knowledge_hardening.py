@@ -10,6 +10,7 @@ import pytest
 from agent.cli import main
 from kb_files import saved
 from knowledge import KnowledgeBaseError, NormKB
+from knowledge.operations import merge
 
 
 def test_a_kb_changed_on_disk_that_cannot_be_merged_is_not_overwritten(tmp_path):
@@ -41,13 +42,13 @@ def test_merging_a_kb_with_itself_changes_nothing_even_with_a_norm_pack(tmp_path
     kb.load_pack(pack)  # dated 1970, loaded after the answers
     a = tmp_path / "a.yaml"
     kb.save(a)
-    merged = kb.merge(kb)
+    merged = merge(kb, kb)
     for op in ("P", "O", "F"):
-        assert merged.table(op) == kb.table(op)
-    assert [e.id for e in merged.evidence] == [e.id for e in kb.evidence]
+        assert merged.read.table(op) == kb.read.table(op)
+    assert [e.id for e in merged.read.evidence] == [e.id for e in kb.read.evidence]
     out = tmp_path / "b.yaml"
     assert main(["kb", "merge", str(a), str(a), "-o", str(out)]) == 0
-    assert NormKB.load(out).table() == kb.table()
+    assert NormKB.load(out).read.table() == kb.read.table()
     assert saved(out) == saved(a)  # the same snapshot and the same log, record for record
 
 
@@ -70,7 +71,7 @@ def test_kb_answer_normalises_labels_and_refuses_invisible_or_huge_ones(tmp_path
     kb = tmp_path / "kb.yaml"
     assert main(["kb", "answer", str(kb), "Dining Room", "walk", "yes"]) == 0
     assert main(["kb", "answer", str(kb), "dining_rooms", "walk", "no"]) == 0
-    assert NormKB.load(kb).contexts == ["dining_room"]
+    assert NormKB.load(kb).read.contexts == ["dining_room"]
     capsys.readouterr()
     for label in ["dining\nroom", "dining\troom", "dining\u200broom", "\u202edining", "x" * 100_000]:
         assert main(["kb", "answer", str(kb), label, "walk", "yes"]) == 2
@@ -116,4 +117,4 @@ def test_two_writers_of_one_kb_file_both_keep_their_answers(tmp_path):
     b.add_answer("kitchen", "walk", "P", True)
     assert b.save(path) == 1  # one record came in from the other writer
     saved = NormKB.load(path)
-    assert {e.context for e in saved.evidence} == {"library", "kitchen"} and saved.verify() == []
+    assert {e.context for e in saved.read.evidence} == {"library", "kitchen"} and saved.verify() == []

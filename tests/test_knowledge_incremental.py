@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from knowledge import NormKB
 from knowledge.evidence import EvidenceLog
 from knowledge.reliability import estimate, intervals
+from knowledge.operations import merge
 
 CONTEXTS = ("kitchen", "office", "library", "bedroom")
 ACTIONS = ("talkLoudly", "walk", "watch")
@@ -25,8 +26,8 @@ def close(kb: NormKB, tol: float = 1e-3) -> None:
     """The KB's norms are those of a batch fit of all its evidence from the prior, within `tol`;
     or the KB holds a fixed point of the EM that fits the answers better than the batch fit's
     (the basin it was in, which a fit from the prior missed), and never a worse one."""
-    tally = kb.tally()
-    ref, held = estimate(tally, kb.rule.prior), kb.estimates()
+    tally = kb.read.tally()
+    ref, held = estimate(tally, kb.rule.prior), kb.read.estimates()
     assert held.log_posterior >= ref.log_posterior - 1e-6
     if held.log_posterior > ref.log_posterior + 1e-6:
         return
@@ -90,7 +91,7 @@ def test_merges_packs_and_a_reload_match_a_batch_fit_too(tmp_path, one, two, wit
         for place in range(places):
             visit(kb, rng, truth, errors, place)
         kbs.append(kb)
-    merged = kbs[0].merge(kbs[1])
+    merged = merge(kbs[0], kbs[1])
     close(merged)
     path = tmp_path / "kb.yaml"
     merged.save(path)
@@ -139,9 +140,9 @@ def test_a_warm_refit_of_unchanged_counts_changes_nothing(sources):
     rng, truth = random.Random(sources), world(sources)
     for place in range(20):
         visit(kb, rng, truth, [0.1] * sources, place)
-    before = dict(kb.view.norms), kb.estimates()
+    before = dict(kb.view.norms), kb.read.estimates()
     kb.refit()
-    assert dict(kb.view.norms) == before[0] and kb.estimates() is before[1]
+    assert dict(kb.view.norms) == before[0] and kb.read.estimates() is before[1]
 
 
 def test_a_kb_whose_norms_are_all_but_certain_saves_and_loads(tmp_path):
@@ -155,7 +156,7 @@ def test_a_kb_whose_norms_are_all_but_certain_saves_and_loads(tmp_path):
             for k in range(c % 5 + (c // 5) % 4):  # obligations in doubt: P(allowed) and P(required) both sizeable
                 kb.add_answer(f"ctx{c}", a, "O", k < c % 5, source=("ann", "bob", "cat")[k % 3])
     kb.refit()
-    assert all(0.0 <= p <= 1.0 for p in kb.estimates().posterior.values())
+    assert all(0.0 <= p <= 1.0 for p in kb.read.estimates().posterior.values())
     kb.save(tmp_path / "kb.yaml")
     back = NormKB.load(tmp_path / "kb.yaml")
     assert back.view.norms == kb.view.norms and back.verify() == []
@@ -188,10 +189,10 @@ def test_a_place_in_a_large_kb_refits_only_its_changed_pairs(monkeypatch):
             kb.add_answer(c, a, "P", truth.get((c, a), True), source="ann", location=f"{c}-{place}")
         kb.refit()
         assert kb.view.check() == []
-        tally = kb.tally()
-        want = intervals(tally, estimate(tally, kb.rule.prior, start=kb.estimates()), base_rate=True)
+        tally = kb.read.tally()
+        want = intervals(tally, estimate(tally, kb.rule.prior, start=kb.read.estimates()), base_rate=True)
         assert set(want) == set(kb.view.norms)
         assert max(max(abs(kb.view.norms[k].bel - iv.bel), abs(kb.view.norms[k].pl - iv.pl))
                    for k, iv in want.items()) <= 1e-3
     assert len(full) < 6  # the estimates moved too little for most places to need a full fit
-    assert kb.estimates().latest_source == "ann"
+    assert kb.read.estimates().latest_source == "ann"

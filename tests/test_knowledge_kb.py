@@ -3,6 +3,7 @@
 import pytest
 
 from knowledge import Interval, KnowledgeBaseError, NormKB, PEPPER_ACTIONS
+from knowledge.operations import merge, with_rule
 
 
 def answers(seq, rule="paper", op="P"):
@@ -15,13 +16,13 @@ def answers(seq, rule="paper", op="P"):
 def test_public_api_from_the_issue(tmp_path):
     kb = NormKB()
     kb.add_answer("library", "talkQuietly", "P", False, location="library-1", source="human")
-    assert kb.interval("library", "talkQuietly", "P") == Interval(bel=0.0, pl=0.0)
-    bel, pl = kb.interval("library", "talkQuietly", "P")
+    assert kb.read.interval("library", "talkQuietly", "P") == Interval(bel=0.0, pl=0.0)
+    bel, pl = kb.read.interval("library", "talkQuietly", "P")
     assert (bel, pl) == (0.0, 0.0)
     kb.save(tmp_path / "kb.yaml")
     kb2 = NormKB.load(tmp_path / "kb.yaml")
-    assert kb2.interval("library", "talkQuietly", "P") == Interval(0.0, 0.0)
-    assert kb2.evidence[0].location == "library-1" and kb2.evidence[0].source == "human"
+    assert kb2.read.interval("library", "talkQuietly", "P") == Interval(0.0, 0.0)
+    assert kb2.read.evidence[0].location == "library-1" and kb2.read.evidence[0].source == "human"
 
 
 @pytest.mark.parametrize("seq,expected", [
@@ -30,28 +31,28 @@ def test_public_api_from_the_issue(tmp_path):
     ((False, True, True), (0.25, 0.75)),
 ])
 def test_paper_rule_cases(seq, expected):
-    assert answers(seq).interval("library", "talkQuietly").isclose(expected)
+    assert answers(seq).read.interval("library", "talkQuietly").isclose(expected)
 
 
 def test_dont_know_is_logged_but_adds_no_evidence():
     kb = answers([None])
-    assert kb.interval("library", "talkQuietly") == Interval(0, 1)
-    assert not kb.has_evidence("library", "talkQuietly", "P")
-    assert len(kb.evidence) == 1 and kb.evidence[0].answer is None
+    assert kb.read.interval("library", "talkQuietly") == Interval(0, 1)
+    assert not kb.read.has_evidence("library", "talkQuietly", "P")
+    assert len(kb.read.evidence) == 1 and kb.read.evidence[0].answer is None
     kb = answers([False, None, True])
-    assert kb.interval("library", "talkQuietly").isclose((0, 0.5))
-    assert [e.answer for e in kb.evidence_for("library", "talkQuietly", "P")] == [False, None, True]
+    assert kb.read.interval("library", "talkQuietly").isclose((0, 0.5))
+    assert [e.answer for e in kb.read.evidence_for("library", "talkQuietly", "P")] == [False, None, True]
 
 
 def test_dempster_rule_is_order_independent_and_uses_reliability():
     a = answers([True, False, True, True], rule={"name": "dempster", "reliability": 0.7})
     b = answers([False, True, True, True], rule={"name": "dempster", "reliability": 0.7})
-    assert a.interval("library", "talkQuietly").isclose(b.interval("library", "talkQuietly"))
+    assert a.read.interval("library", "talkQuietly").isclose(b.read.interval("library", "talkQuietly"))
     kb = NormKB({"name": "dempster", "reliability": 0.7})
     kb.add_answer("c", "walk", "P", True)
-    assert kb.interval("c", "walk").isclose((0.7, 1))
+    assert kb.read.interval("c", "walk").isclose((0.7, 1))
     kb.add_answer("c", "walk", "P", True, reliability=0.5)
-    assert kb.interval("c", "walk").isclose((1 - 0.3 * 0.5, 1))
+    assert kb.read.interval("c", "walk").isclose((1 - 0.3 * 0.5, 1))
 
 
 def test_dempster_never_refuses_what_a_person_said(tmp_path):
@@ -61,28 +62,28 @@ def test_dempster_never_refuses_what_a_person_said(tmp_path):
     kb = NormKB({"name": "dempster", "reliability": 1.0})
     kb.add_answer("c", "walk", "P", True)
     kb.add_answer("c", "walk", "P", False)
-    assert kb.interval("c", "walk") == Interval(0, 1) and len(kb) == 2
-    assert kb.votes("c", "walk", "P") == (1, 1)
+    assert kb.read.interval("c", "walk") == Interval(0, 1) and len(kb) == 2
+    assert kb.read.votes("c", "walk", "P") == (1, 1)
     kb.add_answer("c", "walk", "P", True)  # what is said after it counts again
-    assert kb.interval("c", "walk") == Interval(1, 1)
+    assert kb.read.interval("c", "walk") == Interval(1, 1)
     other = NormKB({"name": "dempster", "reliability": 1.0})
     other.add_answer("c", "walk", "P", False)
-    merged = kb.merge(other)
-    assert len(merged) == 4 and merged.interval("c", "walk") == Interval(0, 1)
+    merged = merge(kb, other)
+    assert len(merged) == 4 and merged.read.interval("c", "walk") == Interval(0, 1)
     pack = tmp_path / "pack.yaml"
     pack.write_text("schema_version: 1\nkind: normbot-norm-pack\nname: house\nnorms:\n"
                     "- {context: d, action: walk, operator: P, value: true}\n"
                     "- {context: d, action: walk, operator: F, value: true}\n")
     packed = NormKB({"name": "dempster", "reliability": 1.0})
     packed.load_pack(pack)
-    assert packed.interval("d", "walk") == Interval(0, 1)
+    assert packed.read.interval("d", "walk") == Interval(0, 1)
 
 
 def test_never_asked_is_vacuous_and_unknown_action_is_an_error():
     kb = NormKB()
-    assert kb.interval("nowhere", "walk", "O") == Interval(0.0, 1.0)
+    assert kb.read.interval("nowhere", "walk", "O") == Interval(0.0, 1.0)
     with pytest.raises(KnowledgeBaseError, match="unknown action 'fly'"):
-        kb.interval("library", "fly", "P")
+        kb.read.interval("library", "fly", "P")
     with pytest.raises(KnowledgeBaseError, match="unknown action"):
         kb.add_answer("library", "fly", "P", True)
     with pytest.raises(KnowledgeBaseError, match="operator"):
@@ -91,24 +92,24 @@ def test_never_asked_is_vacuous_and_unknown_action_is_an_error():
         kb.add_answer("library", "walk", "P", "yes")  # type: ignore[arg-type]
     kb.add_action("fly", "leave the ground")
     kb.add_answer("library", "fly", "P", False)
-    assert kb.interval("library", "fly", "F") == Interval(1, 1)
-    assert kb.actions[:6] == PEPPER_ACTIONS
+    assert kb.read.interval("library", "fly", "F") == Interval(1, 1)
+    assert kb.read.actions[:6] == PEPPER_ACTIONS
 
 
 def test_deontic_duality_and_implication():
     kb = NormKB()
     kb.add_answer("library", "talkLoudly", "F", True)           # forbidden: yes
-    assert kb.interval("library", "talkLoudly", "P") == Interval(0, 0)
-    assert kb.interval("library", "talkLoudly", "O") == Interval(0, 0)  # not allowed => not required
+    assert kb.read.interval("library", "talkLoudly", "P") == Interval(0, 0)
+    assert kb.read.interval("library", "talkLoudly", "O") == Interval(0, 0)  # not allowed => not required
     kb.add_answer("library", "beQuiet", "O", True)              # obligatory: yes
-    assert kb.interval("library", "beQuiet", "P") == Interval(1, 1)     # required => allowed
-    assert kb.interval("library", "beQuiet", "F") == Interval(0, 0)
+    assert kb.read.interval("library", "beQuiet", "P") == Interval(1, 1)     # required => allowed
+    assert kb.read.interval("library", "beQuiet", "F") == Interval(0, 0)
     kb.add_answer("library", "walk", "O", False)                # not required says nothing about P
-    assert kb.interval("library", "walk", "P") == Interval(0, 1)
-    assert kb.implied("library", "beQuiet", "P") is True
-    assert kb.implied("library", "talkLoudly", "O") is False
-    assert kb.implied("library", "talkLoudly", "P") is False     # F answered: P settled
-    assert kb.implied("library", "walk", "P") is None
+    assert kb.read.interval("library", "walk", "P") == Interval(0, 1)
+    assert kb.read.implied("library", "beQuiet", "P") is True
+    assert kb.read.implied("library", "talkLoudly", "O") is False
+    assert kb.read.implied("library", "talkLoudly", "P") is False     # F answered: P settled
+    assert kb.read.implied("library", "walk", "P") is None
 
 
 def test_bel_p_at_least_bel_o_at_query_time():
@@ -116,9 +117,9 @@ def test_bel_p_at_least_bel_o_at_query_time():
     kb.add_answer("c", "walk", "P", False)
     kb.add_answer("c", "walk", "O", True)
     kb.add_answer("c", "walk", "O", True)
-    p, o = kb.interval("c", "walk", "P"), kb.interval("c", "walk", "O")
+    p, o = kb.read.interval("c", "walk", "P"), kb.read.interval("c", "walk", "O")
     assert p.bel >= o.bel and o.pl <= p.pl
-    assert kb.interval("c", "walk", "F").isclose(p.negation())
+    assert kb.read.interval("c", "walk", "F").isclose(p.negation())
 
 
 # Two locations per context, at most three questions each, each about a different action.
@@ -150,28 +151,28 @@ def test_replayed_log_reproduces_every_cell_of_table2(tmp_path):
         assert len(qa) <= 3 and len({a for a, _ in qa}) == len(qa)
         for action, ans in qa:
             kb.add_answer(context, action, "P", ans, location=location)
-    assert kb.contexts == ["bathroom", "classroom", "library", "office", "kitchen"]
+    assert kb.read.contexts == ["bathroom", "classroom", "library", "office", "kitchen"]
     for action, row in TABLE2.items():
         for context, cell in row.items():
             if cell is None:
-                assert not kb.has_evidence(context, action, "P"), (action, context)
+                assert not kb.read.has_evidence(context, action, "P"), (action, context)
             else:
-                assert kb.interval(context, action, "P").isclose(cell), (action, context)
+                assert kb.read.interval(context, action, "P").isclose(cell), (action, context)
     kb.save(tmp_path / "t2.yaml")
     reloaded = NormKB.load(tmp_path / "t2.yaml")
-    assert reloaded.table("P") == kb.table("P")
+    assert reloaded.read.table("P") == kb.read.table("P")
 
 
 def test_hierarchy_inherits_discounted_where_no_own_evidence():
     kb = NormKB(inherit_reliability=0.8)
     kb.add_context("reading_room", is_a="library")
     kb.add_answer("library", "talkLoudly", "P", False)
-    assert kb.interval("reading_room", "talkLoudly", "P").isclose((0, 0.2))
-    assert kb.norm("reading_room", "talkLoudly", "P").inherited_from == "library"
+    assert kb.read.interval("reading_room", "talkLoudly", "P").isclose((0, 0.2))
+    assert kb.read.norm("reading_room", "talkLoudly", "P").inherited_from == "library"
     kb.add_answer("reading_room", "talkLoudly", "P", True)
-    assert kb.interval("reading_room", "talkLoudly", "P") == Interval(1, 1)
+    assert kb.read.interval("reading_room", "talkLoudly", "P") == Interval(1, 1)
     with pytest.raises(KnowledgeBaseError, match="cycle"):
-        kb.set_parent("library", "reading_room")
+        kb.add_context("library", is_a="reading_room")
 
 
 def test_merge_counts_shared_evidence_once():
@@ -180,17 +181,17 @@ def test_merge_counts_shared_evidence_once():
     b = NormKB()
     b.add_evidence(e1)
     b.add_answer("library", "talkQuietly", "P", True, location="library-2")
-    m = a.merge(b)
+    m = merge(a, b)
     assert len(m) == 2
-    assert m.interval("library", "talkQuietly").isclose((0, 0.5))
-    assert len(m.merge(b)) == 2  # idempotent
+    assert m.read.interval("library", "talkQuietly").isclose((0, 0.5))
+    assert len(merge(m, b)) == 2  # idempotent
 
 
 def test_with_rule_recomputes_from_evidence():
     kb = answers([False, True])
-    d = kb.with_rule({"name": "dempster", "reliability": 0.5})
-    assert d.interval("library", "talkQuietly").isclose((1 / 3, 2 / 3))
-    assert kb.interval("library", "talkQuietly").isclose((0, 0.5))
+    d = with_rule(kb, {"name": "dempster", "reliability": 0.5})
+    assert d.read.interval("library", "talkQuietly").isclose((1 / 3, 2 / 3))
+    assert kb.read.interval("library", "talkQuietly").isclose((0, 0.5))
 
 
 def test_norm_pack(tmp_path):
@@ -203,19 +204,19 @@ def test_norm_pack(tmp_path):
     kb = NormKB()
     assert kb.load_pack(pack) == 2
     assert kb.load_pack(pack) == 0  # same ids: not counted twice
-    assert kb.interval("library", "talkLoudly", "F").isclose((0.9, 1.0))
-    assert kb.interval("library", "walk", "P").isclose((0.54, 1.0))
+    assert kb.read.interval("library", "talkLoudly", "F").isclose((0.9, 1.0))
+    assert kb.read.interval("library", "walk", "P").isclose((0.54, 1.0))
     # told is told: a person's answer decides the norm, the pack fills only what it leaves open.
     # The paper's first answer is categorical, so a "yes" to talking loudly is [1, 1] whatever the pack says
     kb.add_answer("library", "talkLoudly", "P", True)
-    assert kb.interval("library", "talkLoudly", "P").isclose((1.0, 1.0))
+    assert kb.read.interval("library", "talkLoudly", "P").isclose((1.0, 1.0))
     # an answer from a source of reliability 0.5 leaves half open: the pack's [0.54, 1] fills it, on the yes side
     kb.add_answer("library", "walk", "P", True, reliability=0.5)
-    assert kb.interval("library", "walk", "P").isclose((0.5 + 0.5 * 0.54, 1.0))
+    assert kb.read.interval("library", "walk", "P").isclose((0.5 + 0.5 * 0.54, 1.0))
     # and against the pack's lean a "no" stays a no: the pack's support for walking is not used
     kb.add_answer("library", "listen", "P", False, reliability=0.5)
     kb.load_pack(pack)
-    assert kb.interval("library", "listen", "P").isclose((0.0, 0.5))
+    assert kb.read.interval("library", "listen", "P").isclose((0.0, 0.5))
 
 
 def test_graph_view_is_a_networkx_graph_with_norm_and_is_a_edges():
@@ -224,7 +225,7 @@ def test_graph_view_is_a_networkx_graph_with_norm_and_is_a_edges():
     kb = NormKB()
     kb.add_context("reading_room", is_a="library")
     kb.add_answer("library", "talkLoudly", "F", True)
-    g = kb.graph
+    g = kb.read.graph
     assert isinstance(g, nx.MultiDiGraph)
     assert g.nodes["action:walk"]["kind"] == "action" and g.nodes["context:library"]["kind"] == "context"
     assert g.has_edge("context:reading_room", "context:library", key="is_a")
@@ -243,18 +244,18 @@ def test_import_is_light():
 
 
 def test_implied_follows_every_new_answer() -> None:
-    """kb.implied is remembered per (context, action) and forgotten when that pair gets evidence:
+    """kb.read.implied is remembered per (context, action) and forgotten when that pair gets evidence:
     after every answer it says what a KB freshly built from the same answers says."""
     answers = [("walk", "P", False), ("listen", "O", True), ("walk", "O", None), ("listen", "F", True),
                ("listen", "F", True), ("walk", "F", False), ("listen", "F", True), ("walk", "P", True)]
     kb = NormKB()
-    assert kb.implied("kitchen", "walk", "O") is None
-    assert kb.implied("kitchen", "walk", "O") is None  # from the memo
+    assert kb.read.implied("kitchen", "walk", "O") is None
+    assert kb.read.implied("kitchen", "walk", "O") is None  # from the memo
     seen = []
     for action, op, answer in answers:
         for a in ("walk", "listen"):  # fill the memo before the answer
             for o in ("P", "O", "F"):
-                kb.implied("kitchen", a, o)
+                kb.read.implied("kitchen", a, o)
         kb.add_answer("kitchen", action, op, answer)
         seen.append((action, op, answer))
         fresh = NormKB()
@@ -262,9 +263,9 @@ def test_implied_follows_every_new_answer() -> None:
             fresh.add_answer("kitchen", a_, o_, ans)
         for a in ("walk", "listen"):
             for o in ("P", "O", "F"):
-                assert kb.implied("kitchen", a, o) == fresh.implied("kitchen", a, o), (seen, a, o)
-    assert kb.implied("kitchen", "walk", "O") is False  # P answered no: not obligatory
-    assert kb.implied("kitchen", "listen", "P") is not True  # O yes, then forbidden three times
+                assert kb.read.implied("kitchen", a, o) == fresh.read.implied("kitchen", a, o), (seen, a, o)
+    assert kb.read.implied("kitchen", "walk", "O") is False  # P answered no: not obligatory
+    assert kb.read.implied("kitchen", "listen", "P") is not True  # O yes, then forbidden three times
 
 
 @pytest.mark.parametrize("rule", ["paper", "dempster", "adaptive"])
@@ -277,7 +278,7 @@ def test_what_if_in_a_child_context_is_what_adding_the_answer_gives(rule):
     kb.add_answer("kitchen2", "walk", "P", True)
     kb.add_answer("kitchen2", "walk", "P", False)
     kb.refit()
-    assert kb.what_if("kitchen2", "walk", []) == kb.primary_intervals("kitchen2", "walk")
-    p, o = kb.what_if("kitchen2", "walk", [("P", False)], source="human")
+    assert kb.read.what_if("kitchen2", "walk", []) == kb.read.primary_intervals("kitchen2", "walk")
+    p, o = kb.read.what_if("kitchen2", "walk", [("P", False)], source="human")
     kb.add_answer("kitchen2", "walk", "P", False)
-    assert p.isclose(kb.primary_intervals("kitchen2", "walk")[0])
+    assert p.isclose(kb.read.primary_intervals("kitchen2", "walk")[0])

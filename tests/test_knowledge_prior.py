@@ -26,7 +26,7 @@ def household(rule: str = "adaptive") -> NormKB:
     kb = NormKB(rule)
     for c, no in (("bedroom", QUIET), ("office", {"talkLoudly"}), ("kitchen", set())):
         for _ in range(2):
-            for a in kb.actions:
+            for a in kb.read.actions:
                 kb.add_answer(c, a, "P", a not in no, source="ann")
     kb.add_answer("bedroom", "talkQuietly", "O", True, source="ann")
     kb.add_answer("bedroom", "talkQuietly", "O", True, source="ann")
@@ -50,7 +50,7 @@ def test_name_words_match_the_room_not_the_word_room():
 
 def test_a_new_place_that_looks_like_the_bedroom_starts_from_the_bedroom():
     kb = household()
-    before = {a: kb.primary_intervals("nursery", a) for a in kb.actions}
+    before = {a: kb.read.primary_intervals("nursery", a) for a in kb.read.actions}
     assert all(p == (0.0, 1.0) for p, _ in before.values())  # today: nothing known
     with_new(kb, "nursery", {"bedroom": 0.8, "office": 0.1, "kitchen": 0.1})
     d = decide(kb, {"nursery": 1.0})
@@ -58,23 +58,23 @@ def test_a_new_place_that_looks_like_the_bedroom_starts_from_the_bedroom():
     assert d["walk"].status is Status.ALLOWED and d["listen"].status is Status.ALLOWED
     assert d["walk"].prior == "like the bedroom" and "like the bedroom" in d["walk"].reason
     assert d["walk"].to_dict()["prior"] == "like the bedroom"  # what the page is sent
-    row = kb.prior_row("nursery")
+    row = kb.read.prior_row("nursery")
     assert 0.7 <= row.reliability <= 0.9 and row.kinds == ("visual",)
     assert all(iv.bel <= 0.9 and iv.pl >= 0.1 for iv in row.intervals.values())  # never certain
-    assert kb.norm("nursery", "walk").prior == "like the bedroom"
+    assert kb.read.norm("nursery", "walk").prior == "like the bedroom"
     # an obligation is never acted on from a prior alone, though the bedroom requires it
     assert decide(kb, {"bedroom": 1.0})["talkQuietly"].status is Status.REQUIRED
-    assert d["talkQuietly"].status is not Status.REQUIRED and kb.interval("nursery", "talkQuietly", "O").bel == 0.0
+    assert d["talkQuietly"].status is not Status.REQUIRED and kb.read.interval("nursery", "talkQuietly", "O").bel == 0.0
 
 
 def test_the_name_and_an_is_a_parent_speak_without_a_look():
     kb = household()
     with_new(kb, "childs_bedroom")
-    assert kb.prior_row("childs_bedroom").like() == ["bedroom"]
+    assert kb.read.prior_row("childs_bedroom").like() == ["bedroom"]
     kb2 = household()
     kb2.add_context("den", is_a="office")
     with_new(kb2, "den")
-    row = kb2.prior_row("den")
+    row = kb2.read.prior_row("den")
     assert row.like() == ["office"] and "name" in row.kinds
 
 
@@ -82,7 +82,7 @@ def test_answers_so_far_move_the_likeness_to_the_contexts_that_agree():
     kb = household()
     with_new(kb, "study", {"bedroom": 0.5, "office": 0.5})
     kb.add_answer("study", "watch", "P", True, source="ann")  # the office allows the camera, the bedroom not
-    row = kb.prior_row("study")
+    row = kb.read.prior_row("study")
     assert row.like()[0] == "office" and "answers" in row.kinds
 
 
@@ -93,7 +93,7 @@ def test_told_is_told_one_no_is_never_outweighed_by_the_prior():
     kb.add_answer("nursery", "walk", "P", False, source="ann")
     d = decide(kb, {"nursery": 1.0})["walk"]
     assert d.p.bel == 0.0 and d.status is Status.BLOCKED and not d.prior
-    assert kb.norm("nursery", "walk").prior is not None  # the prior filled only what the answer left open
+    assert kb.read.norm("nursery", "walk").prior is not None  # the prior filled only what the answer left open
 
 
 def test_a_prior_allows_an_action_only_where_its_belief_clears_allow_bel():
@@ -109,9 +109,9 @@ def test_a_prior_allows_an_action_only_where_its_belief_clears_allow_bel():
 
 def test_known_contexts_are_unchanged_by_a_prior():
     kb = household()
-    before = {c: kb.closed_intervals(c) for c in ("bedroom", "office", "kitchen")}
+    before = {c: kb.read.closed_intervals(c) for c in ("bedroom", "office", "kitchen")}
     with_new(kb, "nursery", {"bedroom": 1.0})
-    assert {c: kb.closed_intervals(c) for c in before} == before
+    assert {c: kb.read.closed_intervals(c) for c in before} == before
 
 
 def test_the_policy_checks_a_prior_alone_allowed_norm_first():
@@ -201,5 +201,5 @@ def test_the_live_agent_keeps_a_new_place_s_first_look_beside_the_kb(tmp_path):
     assert back.contexts == ["bedroom", "office", "childs_bedroom"]  # each began new, in order
     kb = NormKB.load(kb_path)
     kb.use_priors(back)
-    assert kb.prior_row("childs_bedroom").like() == ["bedroom"]
+    assert kb.read.prior_row("childs_bedroom").like() == ["bedroom"]
     assert decide(kb, {"childs_bedroom": 1.0})["walk"].status is Status.ALLOWED

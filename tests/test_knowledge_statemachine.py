@@ -10,6 +10,7 @@ from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, 
 from kb_files import saved
 from knowledge import OPERATORS, PEPPER_ACTIONS, RULES, NormKB
 from knowledge.deontic import implications
+from knowledge.operations import with_rule
 
 CONTEXTS = ("library", "kitchen", "office")
 
@@ -17,7 +18,7 @@ CONTEXTS = ("library", "kitchen", "office")
 def polarities(kb, context, action, primary):
     """Polarity of every answer counted for this primary norm so far."""
     out = []
-    for ev in kb.evidence:
+    for ev in kb.read.evidence:
         if ev.context == context and ev.action == action and ev.answer is not None:
             out += [pol for op, pol in implications(ev.operator, ev.answer) if op == primary]
     return out
@@ -36,7 +37,7 @@ class NormKBMachine(RuleBasedStateMachine):
     @rule(context=st.sampled_from(CONTEXTS), action=st.sampled_from(PEPPER_ACTIONS),
           operator=st.sampled_from(OPERATORS), answer=st.sampled_from([True, False, None]))
     def add_answer(self, context, action, operator, answer):
-        before = {op: self.kb.interval(context, action, op) for op in ("P", "O")}
+        before = {op: self.kb.read.interval(context, action, op) for op in ("P", "O")}
         agree = {
             op: answer is not None and all(
                 p == pol for p in polarities(self.kb, context, action, op)
@@ -46,7 +47,7 @@ class NormKBMachine(RuleBasedStateMachine):
         self.kb.add_answer(context, action, operator, answer, location=f"{context}-x")
         for op, agrees in agree.items():
             if agrees:  # agreeing answers never widen an interval
-                after = self.kb.interval(context, action, op)
+                after = self.kb.read.interval(context, action, op)
                 assert after.ignorance <= before[op].ignorance + 1e-12, (op, before[op], after)
 
     @rule()
@@ -57,8 +58,8 @@ class NormKBMachine(RuleBasedStateMachine):
         for c in CONTEXTS:
             for a in PEPPER_ACTIONS:
                 for op in OPERATORS:
-                    assert reloaded.interval(c, a, op) == self.kb.interval(c, a, op)
-        assert [e.id for e in reloaded.evidence] == [e.id for e in self.kb.evidence]
+                    assert reloaded.read.interval(c, a, op) == self.kb.read.interval(c, a, op)
+        assert [e.id for e in reloaded.read.evidence] == [e.id for e in self.kb.read.evidence]
         reloaded.save(self.dir / "again.yaml")
         assert saved(self.dir / "again.yaml") == saved(path)
         self.kb = reloaded
@@ -67,9 +68,9 @@ class NormKBMachine(RuleBasedStateMachine):
     @rule()
     def recompute_from_evidence(self):
         self.kb.refit()  # a refitting rule (adaptive) weighs answers by the last fit until the next
-        same = self.kb.with_rule(self.kb.rule)
+        same = with_rule(self.kb, self.kb.rule)
         for op in ("P", "O"):  # EM warm from the last fit or cold: the same fixed point, to its tolerance
-            mine, theirs = self.kb.table(op), same.table(op)
+            mine, theirs = self.kb.read.table(op), same.read.table(op)
             assert {c: set(row) for c, row in mine.items()} == {c: set(row) for c, row in theirs.items()}
             for c, row in mine.items():
                 for a, iv in row.items():
@@ -79,7 +80,7 @@ class NormKBMachine(RuleBasedStateMachine):
     def intervals_are_valid_and_dual(self):
         for c in CONTEXTS:
             for a in PEPPER_ACTIONS:
-                p, o, f = (self.kb.interval(c, a, op) for op in OPERATORS)
+                p, o, f = (self.kb.read.interval(c, a, op) for op in OPERATORS)
                 for iv in (p, o, f):
                     assert 0.0 <= iv.bel <= iv.pl <= 1.0
                 assert f.isclose(p.negation(), 1e-12)       # F is the dual of P

@@ -11,6 +11,7 @@ import yaml
 
 from kb_files import log_lines, saved
 from knowledge import KnowledgeBaseError, NormKB, SchemaVersionError
+from knowledge.operations import with_rule
 
 
 def sample_kb():
@@ -35,8 +36,8 @@ def test_save_load_save_is_byte_identical(tmp_path):
     assert a.read_bytes() == first  # nothing new: the same snapshot, the log untouched
     again.save(b)
     assert saved(a) == saved(b)  # a copy: the same snapshot but for its log's name, the same log
-    assert again.table() == kb.table() and again.parent("reading_room") == "library"
-    assert [e.id for e in again.evidence] == ["e1", "e2", "e3", "e4"]
+    assert again.read.table() == kb.read.table() and again.read.parent("reading_room") == "library"
+    assert [e.id for e in again.read.evidence] == ["e1", "e2", "e3", "e4"]
     data = yaml.safe_load(a.read_text())
     assert data["schema_version"] == 2 and "library|talkQuietly|P|0.0|0.5" in data["norms"].splitlines()
     assert data["log"] == {"file": data["log"]["file"], "records": 4, "bytes": len(saved(a)[1])}
@@ -45,8 +46,8 @@ def test_save_load_save_is_byte_identical(tmp_path):
 
 def test_evidence_kept_so_rules_can_be_swapped(tmp_path):
     sample_kb().save(tmp_path / "kb.yaml")
-    d = NormKB.load(tmp_path / "kb.yaml").with_rule("dempster")
-    assert d.interval("library", "talkQuietly").isclose((0.8 * 0.2 / 0.36, 1 - 0.8 * 0.2 / 0.36))
+    d = with_rule(NormKB.load(tmp_path / "kb.yaml"), "dempster")
+    assert d.read.interval("library", "talkQuietly").isclose((0.8 * 0.2 / 0.36, 1 - 0.8 * 0.2 / 0.36))
 
 
 def corrupt(tmp_path, mutate):
@@ -161,11 +162,11 @@ def test_a_schema_1_file_still_loads_and_its_next_save_writes_schema_2(tmp_path)
     journal = tmp_path / "kb.yaml.journal"
     journal.write_text("e3|library|walk|P|yes|human|library-3|2026-01-03T00:00:00+00:00|-\n")
     kb = NormKB.load(path)
-    assert len(kb) == 3 and kb.interval("library", "walk").isclose((0.25, 0.75))
+    assert len(kb) == 3 and kb.read.interval("library", "walk").isclose((0.25, 0.75))
     kb.save(path)
     assert yaml.safe_load(path.read_text())["schema_version"] == 2 and not journal.exists()
     back = NormKB.load(path)
-    assert back.table() == kb.table() and back.verify() == []
+    assert back.read.table() == kb.read.table() and back.verify() == []
 
 
 def test_truncated_and_malformed_yaml(tmp_path):

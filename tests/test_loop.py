@@ -41,7 +41,7 @@ def test_a_location_asks_decides_executes_only_what_is_permitted_and_saves(tmp_p
     assert [o.action for o in report.outcomes if o.executed] == executed
     assert [e["action"] for e in robot.actions_log] == robot_did
     saved = NormKB.load(state.kb)
-    assert saved.table() == agent.kb.table()
+    assert saved.read.table() == agent.kb.read.table()
     assert json.loads(state.session.read_text())["done"] == ["library-1"]
     events = [json.loads(line)["event"] for line in state.events.read_text().splitlines()]
     assert events[:2] == ["location", "label"] and "decisions" in events
@@ -88,7 +88,7 @@ def test_a_stopped_session_saves_and_resumes(tmp_path):
         agent.run(tour)
     assert json.loads(state.session.read_text())["done"] == ["room-0"]
     kb = NormKB.load(state.kb)
-    assert len([e for e in kb.evidence if e.context == "office"]) == 1  # the answer before Ctrl-C is kept
+    assert len([e for e in kb.read.evidence if e.context == "office"]) == 1  # the answer before Ctrl-C is kept
     again, _, channel, _ = make_agent(tmp_path, ["yes"] * 5, ask_uncertain=False)
     reports = again.run(tour)
     assert [r.id for r in reports] == ["room-1", "room-2"]  # room-0 is not visited twice
@@ -97,7 +97,7 @@ def test_a_stopped_session_saves_and_resumes(tmp_path):
                                                      "places": 3, "in_progress": None}
     kb = NormKB.load(state.kb)
     assert len(kb) == 3 + 1 + 2 + 3 and channel.remaining == 0
-    office = [(e.action, e.location) for e in kb.evidence if e.context == "office"]
+    office = [(e.action, e.location) for e in kb.read.evidence if e.context == "office"]
     assert len({a for a, _ in office}) == 3  # no norm asked twice at one location
 
 

@@ -81,5 +81,5 @@ def test_a_killed_robot_connection_saves_and_says_so(tmp_path, extractor):
     server.stop()
     with pytest.raises(RobotConnectionError):
         agent.run([Visit("office-1")])
-    assert NormKB.load(state.kb).interval("office", "walk") == (1.0, 1.0)  # saved on the way out
+    assert NormKB.load(state.kb).read.interval("office", "walk") == (1.0, 1.0)  # saved on the way out
     robot.close()

@@ -27,6 +27,7 @@ from agent.thresholds import ThresholdsError, ThresholdTable, default_thresholds
 from knowledge import PEPPER_ACTIONS, RULES, Evidence, Interval, NormKB, TotalConflictError
 from knowledge.prior import Priors
 from knowledge.reliability import Prior
+from knowledge.operations import merge
 
 CONTEXTS = tuple(f"room{i}" for i in range(8))
 TARGET = ("bathroom", "talkLoudly")
@@ -75,14 +76,14 @@ def build(rule: str, items: list, *, split: int | None = None, parent: bool = Fa
     if split is None:
         kb = NormKB(rule)
         if parent:
-            kb.set_parent(TARGET[0], CONTEXTS[0])
+            kb.add_context(TARGET[0], is_a=CONTEXTS[0])
         for item in items:
             apply(kb, item)
     else:
         left, right = NormKB(rule), NormKB(rule)
         for i, item in enumerate(items):
             apply(left if i % 2 else right, item)
-        kb = left.merge(right)
+        kb = merge(left, right)
     if look is not None:
         priors = Priors()
         priors.begin(TARGET[0], look)
@@ -91,7 +92,7 @@ def build(rule: str, items: list, *, split: int | None = None, parent: bool = Fa
 
 
 def target_p(kb: NormKB) -> Interval:
-    return kb.interval(*TARGET, "P")
+    return kb.read.interval(*TARGET, "P")
 
 
 def sources_as_reliable_as_the_prior(kb: NormKB, votes: list) -> bool:
@@ -101,7 +102,7 @@ def sources_as_reliable_as_the_prior(kb: NormKB, votes: list) -> bool:
         return False
     if not kb.rule.refits:
         return True
-    est = kb.estimates()
+    est = kb.read.estimates()
     return all(est.reliability(src) >= PRIOR_R - 1e-12 for _, src, r in votes if r is None)
 
 
@@ -194,7 +195,7 @@ def test_a_permissive_household_keeps_its_one_no(rule, elsewhere):
         d = decide(kb, {TARGET[0]: 1.0})[TARGET[1]]
         assert p.pl < 0.25 and d.status is Status.BLOCKED and "block_pl" in d.detail, (p, d.detail)
     # and a place never asked about still knows nothing: the pooled rate is not acted on
-    assert kb.interval("garage", "talkLoudly", "P") == Interval(0.0, 1.0)
+    assert kb.read.interval("garage", "talkLoudly", "P") == Interval(0.0, 1.0)
 
 
 def test_costlier_actions_need_more_belief_and_the_reason_names_the_threshold():

@@ -292,7 +292,7 @@ def test_a_link_that_goes_dead_ends_the_session_with_the_answers_saved(photos, t
     assert isinstance(outcome.get("error"), RobotConnectionError)
     assert "did not answer" in str(outcome["error"])
     saved = NormKB.load(session.state.kb)
-    answers = [e for e in saved.evidence if e.location == "kitchen-1"]
+    answers = [e for e in saved.read.evidence if e.location == "kitchen-1"]
     assert len(answers) == 2  # both norm answers taken before the link died are on disk
 
 

@@ -69,7 +69,7 @@ def test_a_link_that_goes_dead_ends_the_run_with_exit_3_and_the_answers_on_disk(
         done = run("--robot", "pepper", "--qi-url", reference.url, "--state", tmp_path / "ref", "--clip", "2",
                    stdin=TYPED)
         assert done.returncode == 0, done.stderr
-        piped = [e.context for e in NormKB.load(tmp_path / "ref" / "kb.yaml").evidence]
+        piped = [e.context for e in NormKB.load(tmp_path / "ref" / "kb.yaml").read.evidence]
         assert piped == ["bedroom"] * 3  # a piped first answer answers the first question, not a prompt
         questions = [e for e in reference.log if e["method"] == "say" and e["args"]["text"].endswith("?")]
         last_question = questions[-1]["n"]  # the call that said the last question
@@ -83,7 +83,7 @@ def test_a_link_that_goes_dead_ends_the_run_with_exit_3_and_the_answers_on_disk(
     lines = [line for line in dead.stderr.splitlines() if line.startswith("normbot: error:")]
     assert len(lines) == 1 and "did not answer" in lines[0] and "saved in" in lines[0]
     saved = NormKB.load(tmp_path / "s" / "kb.yaml")
-    taken = [e for e in saved.evidence if e.context == "bedroom"]
+    taken = [e for e in saved.read.evidence if e.context == "bedroom"]
     assert len(taken) == 3  # all three norm answers typed (--budget 3), the last one just before the freeze
 
 
@@ -216,5 +216,5 @@ def test_a_robot_that_falls_mid_sweep_ends_the_run_with_exit_3_and_the_answers_k
     said_after = [e["args"]["text"] for e in log if e["method"] == "say" and e["n"] > fall_at]
     assert said_after == []  # nothing about a sweep that did not happen
     saved = NormKB.load(tmp_path / "s" / "kb.yaml")
-    assert [e.context for e in saved.evidence] == ["bedroom"] * 3
+    assert [e.context for e in saved.read.evidence] == ["bedroom"] * 3
     assert gain == 1.0 and not (tmp_path / "s" / "robot.json").exists()  # put back as it was found

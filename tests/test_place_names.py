@@ -84,7 +84,7 @@ def test_a_tour_folder_with_a_newline_in_its_name_runs_and_resumes(tmp_path: Pat
     out = "\n".join(run.output)
     assert "Traceback" not in out and "normbot: error" not in out, out
     kb = NormKB.load(state / "kb.yaml")
-    assert [(ev.location, ev.context) for ev in kb.evidence if ev.answer is not None] == [("01-a kitchen", "kitchen")]
+    assert [(ev.location, ev.context) for ev in kb.read.evidence if ev.answer is not None] == [("01-a kitchen", "kitchen")]
 
     def rest(q: dict[str, Any]) -> str:
         about = q.get("about") or {}
@@ -104,7 +104,7 @@ def test_a_tour_folder_with_a_newline_in_its_name_runs_and_resumes(tmp_path: Pat
     session = json.loads((state / "session.json").read_text())
     assert session["done"] == ["01-a kitchen", "02-b_office"]
     kb = NormKB.load(state / "kb.yaml")
-    answered = [(ev.location, ev.context) for ev in kb.evidence if ev.answer is not None]
+    answered = [(ev.location, ev.context) for ev in kb.read.evidence if ev.answer is not None]
     assert answered.count(("01-a kitchen", "kitchen")) == 3 and answered.count(("02-b_office", "office")) == 3
     assert kb.verify() == []
     done = subprocess.run([sys.executable, "-m", "agent.cli", "run", *EXTRACTOR, *args], capture_output=True,
@@ -123,4 +123,4 @@ def test_the_agent_refuses_a_place_id_the_kb_would_refuse_before_asking(tmp_path
     agent = Agent(SimRobot(), channel, kb, make_policy("random", seed=1), config=AgentConfig())
     with pytest.raises(KnowledgeBaseError, match="U\\+000A"):
         agent.visit(Visit("01-a\nkitchen", label="kitchen"))
-    assert channel.asked == [] and len(kb.evidence) == 0
+    assert channel.asked == [] and len(kb.read.evidence) == 0

@@ -90,9 +90,9 @@ def test_inherited_norms_count():
 
 def test_decide_is_pure():
     kb = kb_with(("library", "walk", "P", True))
-    before = kb.table()
+    before = kb.read.table()
     assert decide(kb, {"library": 1.0}) == decide(kb, {"library": 1.0})
-    assert kb.table() == before and len(kb) == 1
+    assert kb.read.table() == before and len(kb) == 1
 
 
 def test_truth_status():

@@ -71,10 +71,10 @@ def test_kb_answer_during_a_session_is_merged_not_overwritten(tmp_path, capsys):
     agent.visit(Visit("office-1", label="office"))
     agent.stop()
     saved = NormKB.load(state.kb)
-    assert {(e.context, e.action, e.answer) for e in saved.evidence} == {
+    assert {(e.context, e.action, e.answer) for e in saved.read.evidence} == {
         ("kitchen", "walk", True), ("library", "talkLoudly", False), ("office", "walk", False)}
-    assert saved.verify() == [] and saved.interval("library", "talkLoudly") == (0.0, 0.0)
-    assert agent.kb.interval("library", "talkLoudly") == (0.0, 0.0)  # the session sees it too
+    assert saved.verify() == [] and saved.read.interval("library", "talkLoudly") == (0.0, 0.0)
+    assert agent.kb.read.interval("library", "talkLoudly") == (0.0, 0.0)  # the session sees it too
 
 
 def test_a_kb_made_by_another_writer_before_the_first_save_is_merged(tmp_path, capsys):
@@ -82,7 +82,7 @@ def test_a_kb_made_by_another_writer_before_the_first_save_is_merged(tmp_path, c
     agent = session_agent(state, ["yes"])
     assert main(["kb", "answer", str(state.kb), "library", "walk", "no"]) == 0
     agent.run([Visit("kitchen-1", label="kitchen")])
-    assert {e.context for e in NormKB.load(state.kb).evidence} == {"kitchen", "library"}
+    assert {e.context for e in NormKB.load(state.kb).read.evidence} == {"kitchen", "library"}
 
 
 def test_the_event_log_is_strict_json_an_unknown_scene_has_a_null_distance(tmp_path):

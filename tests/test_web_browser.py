@@ -182,7 +182,7 @@ def test_a_whole_place_answered_in_the_browser(browser: Any, tmp_path: Path) -> 
         run.stop()
     assert "saving" in "\n".join(run.output)
     kb = NormKB.load(state / "kb.yaml")
-    header, rows = table_rows(kb, "P")  # what `normbot kb show` prints
+    header, rows = table_rows(kb.read, "P")  # what `normbot kb show` prints
     column = header.index("kitchen")
     shown = {row[0]: row[column] for row in rows}
     assert page_cells.keys() == shown.keys()
@@ -196,7 +196,7 @@ def test_a_whole_place_answered_in_the_browser(browser: Any, tmp_path: Path) -> 
             kb_iv = [float(x) for x in shown[action].strip("[]*").split(",")]
             assert all(abs(a - b) <= 0.05 for a, b in zip(page_iv, kb_iv)), (action, cell, shown[action])
     assert sum(cell != "-" for cell in page_cells.values()) >= 2  # the yes and the no (don't know adds none)
-    answers = [(e.action, e.answer) for e in kb.evidence if e.context == "kitchen"]
+    answers = [(e.action, e.answer) for e in kb.read.evidence if e.context == "kitchen"]
     assert [a for _, a in answers] == [True, False, None]  # yes, no, don't know (logged, no evidence)
 
 

@@ -126,9 +126,9 @@ def test_an_answer_on_the_page_is_the_reply_and_a_double_tap_counts_once(web: We
     assert {r.json()["status"] for r in replies if r.status_code == 409} == {"already-answered"}
     winner = next(r for r in replies if r.status_code == 200)
     answers = asking.join()
-    assert len(kb.evidence) == 1 and answers == [(WALK, winner.json()["question"]["answered"]["reply"] == "yes")]
+    assert len(kb.read.evidence) == 1 and answers == [(WALK, winner.json()["question"]["answered"]["reply"] == "yes")]
     again = post(web, q["id"], "no")  # a replayed request, later
-    assert again.status_code == 409 and len(kb.evidence) == 1
+    assert again.status_code == 409 and len(kb.read.evidence) == 1
 
 
 def test_a_stale_answer_to_an_earlier_question_is_refused(web: WebParts) -> None:

@@ -71,7 +71,7 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
 
 def forget(args: argparse.Namespace) -> int:
     """`normbot forget PLACE`: withdraw the place's answers and its scene increment."""
-    return _apply(args, lambda kb: kb.forget_place(args.place),
+    return _apply(args, lambda kb: kb.corrections.forget_place(args.place),
                   lambda m, ref: m.forget(args.place, ref=ref), f"forget {args.place}")
 
 
@@ -91,13 +91,13 @@ def _label(kind: str, text: str) -> str:
 
 def rename(args: argparse.Namespace) -> int:
     old, new = _label("the old name", args.old), _label("the new name", args.new)
-    return _apply(args, lambda kb: kb.rename_context(old, new), lambda m, ref: m.rename(old, new, ref=ref),
+    return _apply(args, lambda kb: kb.corrections.rename_context(old, new), lambda m, ref: m.rename(old, new, ref=ref),
                   f"rename {old} to {new}")
 
 
 def alias(args: argparse.Namespace) -> int:
     a, b = _label("the name", args.name), _label("the context", args.of)
-    return _apply(args, lambda kb: kb.alias_context(a, b), lambda m, ref: m.rename(a, b, alias=True, ref=ref),
+    return _apply(args, lambda kb: kb.corrections.alias_context(a, b), lambda m, ref: m.rename(a, b, alias=True, ref=ref),
                   f"alias {a} as {b}")
 
 
@@ -110,7 +110,7 @@ def undo(args: argparse.Namespace) -> int:
             raise PerceptionError(f"no correction {args.id!r} in the scene model")
         m.undo(found[-1]["n"], ref=ref)
 
-    return _apply(args, lambda kb: kb.undo_correction(args.id), model_undo, f"undo {args.id}")
+    return _apply(args, lambda kb: kb.corrections.undo(args.id), model_undo, f"undo {args.id}")
 
 
 def corrections(args: argparse.Namespace) -> int:
@@ -119,7 +119,7 @@ def corrections(args: argparse.Namespace) -> int:
     from perception.cbclpr import CBCLPR
 
     with _folder(args) as state:
-        kb = NormKB.load(state.kb).corrections() if state.kb.exists() else []
+        kb = NormKB.load(state.kb).corrections.made() if state.kb.exists() else []
         model = CBCLPR.load(state.model).corrections() if state.model.exists() else []
     rows: dict[str, dict[str, Any]] = {c["id"]: {**c, "in": ["norms"]} for c in kb}
     for c in model:

@@ -58,7 +58,7 @@ def _answer(args: argparse.Namespace) -> int:
                                source=args.source, reliability=args.reliability, evidence_id=args.id)
     if retry is not None:
         print(f"{args.kb}: evidence {ev.id} is already recorded (a retry): nothing was added")
-    iv = kb.interval(context, args.action, args.operator)  # as saved: the sources re-weighed (adaptive)
+    iv = kb.read.interval(context, args.action, args.operator)  # as saved: the sources re-weighed (adaptive)
     print(f"{args.operator}({args.action}) in {context}: {iv}   [evidence {ev.id} saved to {args.kb}]")
     from agent.reasoner import decide
 
@@ -73,21 +73,23 @@ def _show(args: argparse.Namespace) -> int:
 
     kb = NormKB.load(args.kb)
     if args.rule:
-        kb = kb.with_rule(args.rule)
+        from knowledge.operations import with_rule
+
+        kb = with_rule(kb, args.rule)
     from knowledge.prior import Priors, sidecar
 
     kb.use_priors(Priors.load(sidecar(args.kb)))  # the new contexts' priors, as the robot uses them
     if args.sources:
         from knowledge.sources import render_sources
 
-        print(render_sources(kb, "json" if args.json else "markdown" if args.markdown else "text"))
+        print(render_sources(kb.read, "json" if args.json else "markdown" if args.markdown else "text"))
         return 0
     render = render_json if args.json else render_markdown if args.markdown else render_text
-    print(render(kb, args.operator))
-    if not args.json and kb.sources():
+    print(render(kb.read, args.operator))
+    if not args.json and kb.read.sources():
         from knowledge.sources import render_sources
 
-        print("\n" + render_sources(kb, "markdown" if args.markdown else "text"))
+        print("\n" + render_sources(kb.read, "markdown" if args.markdown else "text"))
     return 0
 
 
@@ -108,8 +110,8 @@ def _validate(args: argparse.Namespace) -> int:
                                  f"were not taken; `normbot kb repair {args.kb}` keeps them aside in "
                                  f"{damaged_name(kb.log.file).name} and takes the whole records among them")
     check_consistent(kb, args.kb, full=True)  # every interval recomputed from the evidence log
-    stored = sum(1 for c in kb.contexts for a in kb.actions for op in ("P", "O") if kb.has_evidence(c, a, op))
-    print(f"{args.kb}: valid: {len(kb.contexts)} contexts, {len(kb.actions)} actions, "
+    stored = sum(1 for c in kb.read.contexts for a in kb.read.actions for op in ("P", "O") if kb.read.has_evidence(c, a, op))
+    print(f"{args.kb}: valid: {len(kb.read.contexts)} contexts, {len(kb.read.actions)} actions, "
           f"{len(kb)} evidence records, {stored} norms (P and O; F is read from P), all consistent with the evidence")
     return 0
 
@@ -138,7 +140,9 @@ def _merge(args: argparse.Namespace) -> int:
               f"evidence records + {len(out) - before} new from {args.a} and {args.b} -> {len(out)} "
               f"(shared ids counted once; it keeps its own rule, {out.rule.name})")
         return 0
-    merged = a.merge(b)
+    from knowledge.operations import merge
+
+    merged = merge(a, b)
     track(merged, args.output)  # as absent now: one written there meanwhile is merged in, not overwritten
     merged.save(args.output)
     print(f"merged {len(a)} + {len(b)} evidence records into {len(merged)} (shared ids counted once) -> {args.output}")

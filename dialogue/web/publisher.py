@@ -42,7 +42,7 @@ class PagePublisher:
         """Put the question `text` (about `about`) on the board, and the page around it: the norm
         table as it is now, the known names, the place's name once a norm question settles it."""
         self.refresh_table()
-        self._labels = list(self.kb.contexts) if self.kb is not None else []
+        self._labels = list(self.kb.read.contexts) if self.kb is not None else []
         self.view.set("status", {"text": None})  # the question says what the robot wants now
         place = self.view.get("location")
         if isinstance(about, Question) and place and place.get("label") != about.context:

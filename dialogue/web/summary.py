@@ -24,7 +24,7 @@ def table_view(kb: "NormKB") -> dict[str, Any]:
 
     out: dict[str, Any] = {}
     for op, name in TABLE_OPERATORS:
-        header, rows = table_rows(kb, op)
+        header, rows = table_rows(kb.read, op)
         contexts = header[1:]
         grid = []
         for row in rows:
@@ -33,7 +33,7 @@ def table_view(kb: "NormKB") -> dict[str, Any]:
                 if text == "-":
                     cells.append({"text": text, "bel": None, "pl": None, "inherited": False})
                     continue
-                bel, pl = kb.interval(context, action, op)
+                bel, pl = kb.read.interval(context, action, op)
                 cells.append({"text": text, "bel": round(float(bel), 4), "pl": round(float(pl), 4),
                               "inherited": text.endswith(INHERITED)})
             grid.append({"action": action, "phrase": action_phrase(action), "cells": cells})
