@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from typing import Any, Callable, Protocol, runtime_checkable
 
-from normbot.errors import KnowledgeBaseError
+from normbot.errors import KnowledgeBaseError, RuleParameterError
 
 from . import reliability as rel
 from .ds import Interval, yager
@@ -97,7 +97,7 @@ class PaperRule(FoldingRule):
 
     def __init__(self, weight: float = 0.5) -> None:
         if not 0.0 < weight <= 1.0:
-            raise ValueError(f"paper rule weight must be in (0, 1], got {weight}")
+            raise RuleParameterError(f"bad parameters for rule 'paper': paper rule weight must be in (0, 1], got {weight}")
         self.weight = float(weight)
 
     def update(self, current: Interval | None, answer: bool, reliability: float | None) -> Interval:
@@ -120,7 +120,8 @@ class DempsterRule(FoldingRule):
 
     def __init__(self, reliability: float = 0.8) -> None:
         if not 0.0 <= reliability <= 1.0:
-            raise ValueError(f"dempster rule reliability must be in [0, 1], got {reliability}")
+            raise RuleParameterError(f"bad parameters for rule 'dempster': dempster rule reliability must be in [0, 1], "
+                                     f"got {reliability}")
         self.reliability = float(reliability)
 
     def update(self, current: Interval | None, answer: bool, reliability: float | None) -> Interval:
@@ -148,11 +149,11 @@ class AdaptiveRule:
 
     def __init__(self, error_prior: float = 0.1, prior_strength: float = 10.0, base_rate: bool = True) -> None:
         if not isinstance(base_rate, bool):
-            raise ValueError(f"base_rate must be true or false, got {base_rate!r}")
+            raise RuleParameterError(f"bad parameters for rule 'adaptive': base_rate must be true or false, got {base_rate!r}")
         try:
             self.prior = rel.Prior(error=float(error_prior), strength=float(prior_strength))
-        except KnowledgeBaseError as exc:
-            raise ValueError(str(exc)) from None
+        except KnowledgeBaseError as exc:  # the prior's own check: said as this rule's parameter
+            raise RuleParameterError(f"bad parameters for rule 'adaptive': {exc}") from None
         self.base_rate = base_rate
 
     def update(self, current: Interval | None, answer: bool, reliability: float | None) -> Interval:
@@ -200,7 +201,9 @@ def make_rule(spec: "str | dict[str, Any] | CombinationRule") -> CombinationRule
             )
         try:
             return RULES[name](**params)
-        except (TypeError, ValueError) as exc:
+        except RuleParameterError:  # the rule's own check said which parameter
+            raise
+        except (TypeError, ValueError) as exc:  # an unknown keyword, a parameter that is no number
             raise KnowledgeBaseError(f"bad parameters for rule {name!r}: {exc}") from exc
     if isinstance(spec, (FoldingRule, AdaptiveRule)) or isinstance(spec, CombinationRule):
         return spec  # the cheap check first: a runtime Protocol check costs about 0.1 ms

@@ -48,6 +48,12 @@ class KnowledgeBaseFileError(KnowledgeBaseError, DataFileError):
     """A knowledge base file or norm pack cannot be read or is malformed."""
 
 
+class RuleParameterError(KnowledgeBaseError, ValueError):
+    """A combination rule was given a parameter it cannot use, raised by the rule's own check
+    (knowledge/rules.py); the message names the rule and the parameter. A `ValueError` too, as a
+    bad argument is."""
+
+
 class TotalConflictError(NormbotError, ValueError):
     """Dempster's rule was asked to combine totally conflicting evidence (K = 1)."""
 

@@ -91,3 +91,34 @@ def test_one_home_for_the_operators_and_the_inherit_reliability_default():
     assert NormKB().inherit_reliability == names.INHERIT_RELIABILITY
     for name in ("kb.py", "checks.py"):
         assert "0.8" not in (PACKAGE / name).read_text(), name
+
+
+@pytest.mark.parametrize("spec", [{"name": "paper", "weight": 0}, {"name": "dempster", "reliability": 2},
+                                  {"name": "adaptive", "base_rate": 1}, {"name": "adaptive", "error_prior": 0.7}])
+def test_a_rule_s_bad_parameter_is_a_kb_error_from_the_rule_s_own_check(spec):
+    """Raised where the check is, in the KB's error family, with the words `kb show --rule`
+    prints; not a ValueError that `make_rule` re-wraps."""
+    from knowledge.rules import RULES, make_rule
+    from normbot.errors import KnowledgeBaseError, RuleParameterError
+
+    params = {k: v for k, v in spec.items() if k != "name"}
+    with pytest.raises(RuleParameterError, match=f"^bad parameters for rule '{spec['name']}': ") as direct:
+        RULES[spec["name"]](**params)
+    with pytest.raises(KnowledgeBaseError) as made:
+        make_rule(spec)
+    assert type(made.value) is RuleParameterError and str(made.value) == str(direct.value)
+
+
+def test_every_data_file_family_has_a_declared_schema_version_error():
+    """No error class is made at run time: each reader's family has its own, declared."""
+    from agent.thresholds import ThresholdsError
+    from dialogue.truth import TruthTableError
+    from normbot import errors
+
+    for family in (errors.KnowledgeBaseError, errors.KnowledgeBaseFileError, errors.ScenarioError, ThresholdsError,
+                   TruthTableError, errors.DataFileError):
+        cls = errors.schema_version_error(family)
+        assert issubclass(cls, errors.SchemaVersionError) and issubclass(cls, family)
+        assert cls is errors.schema_version_error(family)
+        assert cls.__module__ in (errors.__name__, family.__module__) and cls.__qualname__ in vars(
+            __import__(cls.__module__, fromlist=["_"]))  # a class written in a module, not made by type()
