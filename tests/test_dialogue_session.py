@@ -138,7 +138,7 @@ def test_oracle_tour_learns_the_truth() -> None:
         for action in kb.read.actions:
             truth_p = truth.answer(context, action, "P")
             assert kb.read.interval(context, action, "P") == ((1.0, 1.0) if truth_p else (0.0, 0.0))
-    assert replay(tr.turns).table() == kb.read.table()
+    assert replay(tr.turns).read.table() == kb.read.table()
 
 
 def test_transcript_lines_are_flushed_as_they_happen(tmp_path: Path) -> None:
