@@ -8,12 +8,13 @@ from normbot.errors import KnowledgeBaseError, SchemaVersionError, TotalConflict
 from .deontic import OPERATOR_NAMES, OPERATORS
 from .ds import VACUOUS, Interval, dempster, format_interval, yager
 from .kb import ACTION_DESCRIPTIONS, PEPPER_ACTIONS, Norm, NormKB
+from .reader import KBReader
 from .rows import Evidence
 from .rules import RULES, CombinationRule, DempsterRule, PaperRule, make_rule
 
 __all__ = [
     "ACTION_DESCRIPTIONS", "OPERATORS", "OPERATOR_NAMES", "PEPPER_ACTIONS", "RULES", "VACUOUS",
-    "CombinationRule", "DempsterRule", "Evidence", "Interval", "KnowledgeBaseError", "Norm", "NormKB",
+    "CombinationRule", "DempsterRule", "Evidence", "Interval", "KBReader", "KnowledgeBaseError", "Norm", "NormKB",
     "PaperRule", "SchemaVersionError", "TotalConflictError", "dempster", "format_interval", "make_rule",
     "yager",
 ]
