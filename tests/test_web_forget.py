@@ -72,7 +72,7 @@ def unchanged(state: Any, tour: list) -> None:
     original = NormKB()
     answer(original, HISTORY)
     same(NormKB.load(state.kb), original)
-    assert NormKB.load(state.kb).corrections() == []
+    assert NormKB.load(state.kb).corrections.made() == []
     assert_same_state(CBCLPR.load(str(state.model)), learn(make(), tour))
 
 
@@ -84,7 +84,7 @@ def forgotten(state: Any, tour: list, correction: str) -> None:
     kb = NormKB.load(state.kb)
     same(kb, fixed)
     assert len(kb.log.records()) == len(HISTORY) + 1  # withdrawn, not deleted
-    assert [(c["id"], c["kind"], c["subject"], c["holds"]) for c in kb.corrections()] == [(correction, "forget", LAST, True)]
+    assert [(c["id"], c["kind"], c["subject"], c["holds"]) for c in kb.corrections.made()] == [(correction, "forget", LAST, True)]
     model = CBCLPR.load(str(state.model))
     assert_same_state(model, learn(make(), [t for t in tour if t[0] != LAST]))
     assert [(c["kind"], c["place"], c["ref"]) for c in model.corrections()] == [("forget", LAST, correction)]
@@ -205,6 +205,6 @@ def test_a_session_built_for_the_web_offers_it_on_its_own_kb(tmp_path: Path) -> 
         done = post(web, {"place": "01-kitchen", "confirm": True})
         assert done.status_code == 200, done.text
         on_disk = NormKB.load(folder / "kb.yaml")
-        assert [(c["kind"], c["subject"]) for c in on_disk.corrections()] == [("forget", "01-kitchen")]
+        assert [(c["kind"], c["subject"]) for c in on_disk.corrections.made()] == [("forget", "01-kitchen")]
         assert not on_disk.has_evidence("kitchen", "walk", "P")  # withdrawn, as if never answered
         assert len(on_disk.log.records()) == 3  # nothing deleted
