@@ -241,10 +241,15 @@ def test_robot_conformance(name: str, tmp_path: Path) -> None:
         heard = robot.listen(0.2)
         assert heard is None or isinstance(heard, str)
         _frames_ok(robot.watch(0.5))
-        assert robot.walk(0.1, 0.0, 0.0) in (True, False, None)
+        # a 10 cm walk with nothing in the way (the sim-pepper's obstacle stands 1 m ahead) is done:
+        # never False, which says the robot stopped short; the log records the move asked for
+        assert robot.walk(0.1, 0.0, 0.0) is not False
         log = robot.actions_log
         assert all(isinstance(e, dict) and isinstance(e.get("action"), str) for e in log)
         assert {"say", "walk"} <= {e["action"] for e in log}
+        walked = [e for e in log if e["action"] == "walk"][-1]
+        assert (walked["x"], walked["y"], walked["theta"]) == (0.1, 0.0, 0.0)
+        assert walked.get("done", True) is True
     finally:
         robot.close()
         robot.close()

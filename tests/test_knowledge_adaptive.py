@@ -57,9 +57,12 @@ def test_bounds_and_duality_for_any_answer_sequence(answers):
             assert f.isclose(p.negation(), 1e-12)  # F is the dual of P
             assert p.bel >= o.bel - 1e-12 and o.pl <= p.pl + 1e-12  # O implies P
     for s in kb.sources().values():
-        # the weight whose plausibility ratio is the answers' likelihood ratio (estimator.weight)
-        # the weight of the error one posterior sd above its estimate (estimator.weight, cautious)
-        assert 0.0 < s.error <= 0.5 and 0.0 <= s.reliability <= max(0.0, (1 - 2 * s.error) / (1 - s.error)) + 1e-12
+        # numbers mean what they say: one answer of a source wrong e of the time is right 1 - e of
+        # the time, so the belief its answer alone gives (its weight) is never above 1 - e; a
+        # source no better than a coin (e = 0.5) says nothing
+        assert 0.0 < s.error <= 0.5 and 0.0 <= s.reliability <= 1.0 - s.error + 1e-12
+        if s.error >= 0.5:
+            assert s.reliability == 0.0
 
 
 @SETTINGS

@@ -61,10 +61,28 @@ def test_dempster_associative_where_defined(x, y, z):
 
 @given(intervals(), intervals())
 def test_yager_never_fails_and_moves_conflict_to_ignorance(x, y):
+    """Yager never raises, and never claims more than Dempster: Dempster shares the conflict out
+    over A and not A, Yager gives it to ignorance, so Yager's interval holds Dempster's; with no
+    conflict (one of them vacuous, or both on the same side) the two agree."""
     xy = yager(x, y)
-    mx, my = x.masses, y.masses
-    k = mx.a * my.not_a + mx.not_a * my.a
-    assert xy.masses.theta == pytest.approx(mx.theta * my.theta + k, abs=1e-9)
+    assert 0.0 <= xy.bel <= xy.pl <= 1.0
+    assert xy.ignorance >= x.ignorance * y.ignorance - 1e-9  # what neither knows stays unknown
+    try:
+        d = dempster(x, y)
+    except TotalConflictError:
+        assert xy.isclose((0.0, 1.0), 1e-9)  # all of it conflict: nothing known
+        return
+    assert xy.bel <= d.bel + 1e-9 and xy.pl >= d.pl - 1e-9
+    if (x.bel == 0.0 and y.bel == 0.0) or (x.pl == 1.0 and y.pl == 1.0):  # no conflict to move
+        assert xy.isclose(d, 1e-9)
+
+
+def test_yager_known_value():
+    # 0.8 for A against 0.5 for not A: m(A) = 0.8 * 0.5 = 0.4, m(not A) = 0.2 * 0.5 = 0.1, and
+    # the conflict 0.8 * 0.5 = 0.4 joins the ignorance 0.2 * 0.5: [0.4, 0.9] (Dempster: [0.67, 0.83])
+    assert yager(Interval(0.8, 1), Interval(0, 0.5)).isclose((0.4, 0.9))
+    assert yager(Interval(1, 1), Interval(0, 0)).isclose((0.0, 1.0))  # total conflict: vacuous
+    assert yager(Interval(0.8, 1), Interval(0.8, 1)).isclose((0.96, 1.0))  # agreeing: as Dempster
 
 
 def test_total_conflict_is_a_clear_error():

@@ -153,12 +153,17 @@ def test_reasons_in_plain_words_count_the_answers_and_keep_the_notation_as_detai
     assert d["listen"].status is Status.UNCERTAIN
     assert d["listen"].reason == "Not sure yet (I was told yes once and no once): to be safe I don't listen to what people say"
     assert "Bel(P)" not in d["listen"].reason and "allow_bel" in d["listen"].detail
+    # 2 yes and 1 no leave P = [0.5, 1]: walking (acting) needs Bel(P) >= allow_bel 0.6, so the
+    # robot does not walk, and says why in the answers' own counts
     walk = d["walk"]
     assert walk.votes_p == (2, 1)
-    if walk.status is Status.ALLOWED:
-        assert walk.reason == "I was told it is allowed here: 2 of 3 answers"
-    else:
-        assert walk.reason.startswith("Not sure yet (I was told yes twice and no once)")
+    assert walk.status is Status.UNCERTAIN and not walk.permitted
+    assert walk.reason == "Not sure yet (I was told yes twice and no once): to be safe I don't walk around"
+    assert "P = [0.5,1]" in walk.detail and "acting needs Bel(P) >= allow_bel 0.6" in walk.detail
+    # the same place told three times yes and never no: allowed, and the reason counts them
+    told = decide(kb_with(*[("hall", "walk", "P", True)] * 3), {"hall": 1.0})["walk"]
+    assert told.status is Status.ALLOWED and told.permitted and told.votes_p == (3, 0)
+    assert told.reason == "I was told it is allowed here: 3 of 3 answers"
     as_dict = d["talkLoudly"].to_dict()
     assert as_dict["reason"] == d["talkLoudly"].reason and as_dict["detail"].startswith("forbidden in the hall: Pl(P)")
 
