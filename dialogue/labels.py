@@ -14,6 +14,7 @@ not taken for "living room" (`typo_cost`).
 from __future__ import annotations
 
 import unicodedata
+from collections import Counter
 from typing import Iterable
 
 from normbot.errors import DialogueError
@@ -139,6 +140,44 @@ def typo_cost(a: str, b: str) -> int:
     return prev[len(b)]
 
 
+def typo_cost_within(a: str, b: str, limit: int) -> int | None:
+    """`typo_cost(a, b)` when it is at most `limit`, else None; the same table, but only the
+    band of cells a path of cost <= `limit` can cross (each step off the diagonal is a slip), and
+    it stops once two rows in a row are all over `limit` (every path crosses one of them: a
+    swap skips a row, never two). What `find_near_duplicate` asks, many times faster."""
+    if a == b:
+        return 0
+    slip, wrong = SLIP_COST, WRONG_LETTER_COST
+    band = limit // slip
+    if abs(len(a) - len(b)) > band:
+        return None
+    over = limit + 1
+    prev2: list[int] = []
+    prev = [slip * j if j <= band else over for j in range(len(b) + 1)]
+    for i, ca in enumerate(a, 1):
+        cur = [slip * i if i <= band else over] + [over] * len(b)
+        for j in range(max(1, i - band), min(len(b), i + band) + 1):
+            cb = b[j - 1]
+            v = min(prev[j] + slip, cur[j - 1] + slip, prev[j - 1] + (0 if ca == cb else wrong))
+            if i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                v = min(v, prev2[j - 2] + slip)
+            cur[j] = min(v, over)
+        if min(cur) > limit and min(prev) > limit:
+            return None
+        prev2, prev = prev, cur
+    return prev[len(b)] if prev[len(b)] <= limit else None
+
+
+def _letters_apart(a: str, b: str) -> int:
+    """A lower bound on the edits between `a` and `b`, from their letters alone (the bag
+    distance): a swap keeps the letters, and an insertion, a deletion or a substitution changes
+    the count of at most one letter on each side, so it takes at least this many of them, each
+    costing SLIP_COST or more in `typo_cost`. Counting is much cheaper than `typo_cost`'s table."""
+    extra = Counter(a)
+    extra.subtract(b)
+    return max(sum(n for n in extra.values() if n > 0), -sum(n for n in extra.values() if n < 0))
+
+
 def near_threshold(label: str) -> int:
     """The largest `typo_cost` at which a typed name still counts as a typo of the known `label`:
     one slip or one wrong letter up to 7 letters (compact length); from 8, two edits of which at
@@ -171,9 +210,12 @@ def find_near_duplicate(label: str, known: Iterable[str]) -> str | None:
             limit = near_threshold(other)  # the name meant says how many typos it takes
             if abs(len(other_compact) - len(target)) * SLIP_COST > limit:
                 continue
-            cost = typo_cost(target, other_compact)
-            if cost > limit:
+            if _letters_apart(target, other_compact) * SLIP_COST > limit:  # a cheap lower bound
                 continue
+            within = typo_cost_within(target, other_compact, limit)
+            if within is None:
+                continue
+            cost = within
         if best is None or (cost, index) < best[:2]:
             best = (cost, index, other)
     return None if best is None else best[2]

@@ -25,9 +25,17 @@ def scenes_dir() -> Path:
 @pytest.fixture(scope="session", autouse=True)
 def _compiled_networks_cache(tmp_path_factory):
     """Compiled feature networks (perception/compiled.py) go to a folder of the test run, not the
-    user's ~/.cache; subprocesses inherit it."""
+    user's ~/.cache; subprocesses inherit it. Under pytest-xdist (`-n 2`) the workers share one
+    folder (the run's root, above each worker's own), so a network is compiled once per run, not
+    once per worker; the cache's writes are atomic (a temporary file per process, then
+    `os.replace`), so two workers storing the same entry at once is safe."""
     if "NORMBOT_CACHE_DIR" not in os.environ:
-        os.environ["NORMBOT_CACHE_DIR"] = str(tmp_path_factory.mktemp("normbot-cache"))
+        if os.environ.get("PYTEST_XDIST_WORKER"):
+            folder = tmp_path_factory.getbasetemp().parent / "normbot-cache"
+            folder.mkdir(exist_ok=True)
+        else:
+            folder = tmp_path_factory.mktemp("normbot-cache")
+        os.environ["NORMBOT_CACHE_DIR"] = str(folder)
     yield
 
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dialogue.channels import ScriptedChannel
-from dialogue.labels import edit_distance, find_near_duplicate, normalise_label, singular
+from dialogue.labels import (edit_distance, find_near_duplicate, normalise_label, singular, typo_cost,
+                             typo_cost_within)
 from dialogue.questions import (
     ACTION_PHRASES,
     Question,
@@ -260,3 +261,12 @@ def test_eof_during_scene_turn_ends_the_session() -> None:
                                            ("movies", "movie"), ("libraries", "library"), ("classes", "class")])
 def test_plural_exceptions(plural, single) -> None:
     assert normalise_label(plural) == single
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text("abcde_", max_size=10), st.text("abcde_", max_size=10), st.integers(0, 8))
+def test_the_banded_typo_cost_is_the_full_one_up_to_its_limit(a: str, b: str, limit: int) -> None:
+    """find_near_duplicate's fast table (typo_cost_within) gives typo_cost's own number whenever
+    that is within the limit, and None exactly when it is not."""
+    cost = typo_cost(a, b)
+    assert typo_cost_within(a, b, limit) == (cost if cost <= limit else None)
