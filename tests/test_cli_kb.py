@@ -1,10 +1,17 @@
-"""`normbot kb ...` as a user runs it: real subprocesses, exit codes, one-line errors."""
+"""`normbot kb ...` as a user runs it: real subprocesses, exit codes, one-line errors; the
+commands' tables and JSON through `agent.cli.main` in this process (the same parser and code,
+without a second of interpreter start-up per command)."""
 
+import contextlib
+import io
 import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import pytest
+
+from agent.cli import main
 
 
 def normbot(*args, cwd=None):
@@ -12,7 +19,19 @@ def normbot(*args, cwd=None):
                           cwd=cwd)
 
 
+def in_process(*args) -> SimpleNamespace:
+    """`normbot ARGS` as `main` runs it: its exit code and what it printed, like `normbot`'s."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as done:  # argparse's --help and usage errors
+            code = done.code if isinstance(done.code, int) else 2
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
+
+
 def test_answer_show_validate_merge(tmp_path):
+    normbot = in_process
     kb = tmp_path / "kb.yaml"
     assert normbot("kb", "answer", kb, "library", "talkQuietly", "no", "--location", "library-1").returncode == 0
     r = normbot("kb", "answer", kb, "library", "talkQuietly", "yes", "--location", "library-2")
@@ -58,12 +77,14 @@ def test_user_errors_are_one_line_and_exit_2(tmp_path, args, message):
 
 
 def test_help_for_every_kb_command():
+    normbot = in_process
     for cmd in ["answer", "show", "validate", "merge", "pack"]:
         r = normbot("kb", cmd, "--help")
         assert r.returncode == 0 and "usage: normbot kb " + cmd in r.stdout
 
 
 def test_validate_recomputes_the_norms(tmp_path):
+    normbot = in_process
     kb = tmp_path / "kb.yaml"
     normbot("kb", "answer", kb, "library", "walk", "no")
     normbot("kb", "answer", kb, "library", "walk", "yes")
