@@ -4,7 +4,8 @@ drift from it).
 
 Every `import` and `from ... import` in a package's modules (module level or inside a function)
 that names another of normbot's packages is an edge, counted; the Protocols are the classes
-deriving from `typing.Protocol` in each package.
+deriving from `typing.Protocol` in each package; the registries are its module-level
+`NAME: dict[str, ...] = {...}` tables of plug-ins by name.
 
 Run: python docs/architecture_diagram.py [--out docs/images/architecture.png]
 """
@@ -69,13 +70,36 @@ def protocols() -> dict[str, list[str]]:
     return {p: sorted(set(v)) for p, v in found.items()}
 
 
+def registries() -> dict[str, list[str]]:
+    """package -> its registries: the module-level dicts from a name to a class or a factory
+    (every value a name or a call, not data), spelt in capitals and declared `dict[str, ...]`
+    (`ROBOTS: dict[str, Callable[..., Robot]] = {"sim": _sim, ...}`),
+    the tables a plug-in is added to (docs/architecture.md, "How to add ...")."""
+    found: dict[str, list[str]] = {p: [] for p in PACKAGES}
+    for package in PACKAGES:
+        for module in _modules(package):
+            tree = ast.parse(module.read_text(encoding="utf-8"), filename=str(module))
+            for node in tree.body:
+                if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                        and node.target.id.isupper() and isinstance(node.value, ast.Dict)
+                        and isinstance(node.annotation, ast.Subscript)
+                        and isinstance(node.annotation.value, ast.Name) and node.annotation.value.id == "dict"
+                        and isinstance(node.annotation.slice, ast.Tuple)
+                        and isinstance(node.annotation.slice.elts[0], ast.Name)
+                        and node.annotation.slice.elts[0].id == "str"
+                        and node.value.values
+                        and all(isinstance(v, (ast.Name, ast.Attribute, ast.Call)) for v in node.value.values)):
+                    found[package].append(node.target.id)
+    return {p: sorted(set(v)) for p, v in found.items()}
+
+
 def draw(out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    edges, protos = import_graph(), protocols()
+    edges, protos, tables = import_graph(), protocols(), registries()
     fig, ax = plt.subplots(figsize=(11, 7.5))
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
@@ -84,6 +108,8 @@ def draw(out: Path) -> None:
     for package, (x, y) in PLACE.items():
         names = protos[package]
         lines = [f"{package}/"] + [", ".join(names[i:i + 3]) for i in range(0, len(names), 3)]
+        if tables[package]:
+            lines.append("registries: " + ", ".join(tables[package]))
         boxes[package] = ax.text(x, y, "\n".join(lines), ha="center", va="center", fontsize=8.5, zorder=3,
                                  bbox=dict(boxstyle="round,pad=0.5", fc="#eef3f9", ec="#2d4a6b", lw=1.2))
     for (src, dst), n in sorted(edges.items()):
@@ -94,7 +120,7 @@ def draw(out: Path) -> None:
                                     patchB=boxes[dst].get_bbox_patch()))
         ax.text(x0 + 0.45 * (x1 - x0), y0 + 0.45 * (y1 - y0), str(n), fontsize=8, color="#5b6b7f", ha="center",
                 bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none"))
-    ax.set_title("normbot: packages, imports between them (counted) and the Protocols each defines\n"
+    ax.set_title("normbot: packages, imports between them (counted), the Protocols and the registries each defines\n"
                  "(drawn from the code by docs/architecture_diagram.py)", fontsize=10)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110, bbox_inches="tight")
@@ -109,6 +135,9 @@ def main() -> int:
     edges = import_graph()
     for (src, dst), n in sorted(edges.items()):
         print(f"{src} -> {dst}: {n} imports")
+    for package, names in registries().items():
+        if names:
+            print(f"{package} registries: {', '.join(names)}")
     print(f"wrote {args.out}")
     return 0
 

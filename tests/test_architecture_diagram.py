@@ -40,3 +40,12 @@ def test_it_writes_the_picture(tmp_path) -> None:
     out = tmp_path / "architecture.png"
     diagram().draw(out)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+
+
+def test_it_finds_the_registries_a_plug_in_is_added_to() -> None:
+    """The tables docs/architecture.md's "How to add ..." names, and no data table (phrases,
+    answers) taken for one."""
+    found = diagram().registries()
+    assert {"ROBOTS", "ROBOT_CHANNELS"} <= set(found["agent"])
+    assert {"CHANNELS", "POLICIES"} <= set(found["dialogue"]) and "ACTION_PHRASES" not in found["dialogue"]
+    assert found["knowledge"] == ["RULES"] and {"EXTRACTORS", "SOURCES"} <= set(found["perception"])
