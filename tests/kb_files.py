@@ -7,12 +7,16 @@ from pathlib import Path
 
 import yaml
 
+#: libyaml's safe loader where PyYAML has it (as normbot's own reads), else the pure-Python one:
+#: the same data, read many times faster (the state machines compare thousands of saves)
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 
 def saved(path: Path) -> tuple[str, bytes]:
     """(the snapshot's text with its log's name left out, the evidence log's bytes): two saves of
     the same KB to different paths give the same pair."""
     text = path.read_text()
-    log = path.with_name(yaml.safe_load(text)["log"]["file"])
+    log = path.with_name(yaml.load(text, Loader=SAFE_LOADER)["log"]["file"])
     return re.sub(r"file: \S+\.log,", "file: LOG,", text), log.read_bytes()
 
 

@@ -23,6 +23,7 @@ import yaml
 
 from agent.cli import main
 from knowledge import NormKB
+from kb_files import SAFE_LOADER
 
 ROOT = Path(__file__).resolve().parents[1]
 IDS = ["e1", "e2", "e3"]
@@ -38,7 +39,7 @@ def make_kb(path: Path, ids=IDS) -> NormKB:
 
 
 def the_log(path: Path) -> Path:
-    return path.with_name(yaml.safe_load(path.read_text())["log"]["file"])
+    return path.with_name(yaml.load(path.read_text(), Loader=SAFE_LOADER)["log"]["file"])
 
 
 def ids_in(path: Path) -> set[str]:
