@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import socket
 from pathlib import Path
 from typing import Iterator
@@ -43,12 +44,18 @@ def refusals(logs: pytest.LogCaptureFixture) -> list[str]:
 
 
 def raw(port: int, request: bytes) -> bytes:
-    """Send `request` on a socket of its own; everything the server answers until it closes."""
+    """Send `request` on a socket of its own; the server's answer: its head and as many bytes of
+    body as its content-length says, or everything until it closes (without waiting for a kept-alive
+    connection's idle timeout, 5 s a request)."""
     with socket.create_connection(("127.0.0.1", port), timeout=30) as sock:
         sock.sendall(request)
         got = b""
         while chunk := sock.recv(65536):
             got += chunk
+            head, sep, body = got.partition(b"\r\n\r\n")
+            length = re.search(rb"(?im)^content-length:\s*(\d+)\s*$", head) if sep else None
+            if length is not None and len(body) >= int(length.group(1)):
+                break
         return got
 
 
