@@ -27,7 +27,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	.ci/system-deps
 	.ci/axe-core
-	$(BIN)/python -m pytest -q -n 2
+	$(BIN)/python -m pytest -q -n 2 --dist worksteal
 
 clean:
 	rm -rf $(VENV) build *.egg-info
