@@ -381,14 +381,17 @@ def test_a_demo_session_is_adaptive_and_its_transcript_replays_to_the_same_norms
     assert len(replay(state / "transcript.jsonl", kb)) == len(kb)  # replaying into it adds nothing
 
 
-def test_rule_options_of_demo_and_scenario_run(tmp_path):
-    import subprocess
-    import sys
+def test_rule_options_of_demo_and_scenario_run(tmp_path, capsys):
+    from types import SimpleNamespace
 
+    from agent.cli import main
     from agent.scenario import SCENARIOS
 
-    run = lambda *a: subprocess.run([sys.executable, "-m", "agent.cli", *map(str, a)],  # noqa: E731
-                                    capture_output=True, text=True, timeout=300)
+    def run(*args):  # the CLI in this process: the options are the point, not the interpreter
+        code = main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=out, stderr=err)
+
     r = run("demo", "--json", "--rule", "paper", "--state", tmp_path / "demo")
     assert r.returncode == 0, r.stderr
     assert NormKB.load(tmp_path / "demo" / "kb.yaml").rule.name == "paper"
