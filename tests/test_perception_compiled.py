@@ -45,8 +45,9 @@ def test_the_second_extractor_comes_from_the_cache_with_the_same_features(tmp_pa
 
 
 @pytest.mark.parametrize("features", ["pooled", "both"])
-def test_onnx_runtime_gives_torchs_features_within_1e_4(tmp_path, monkeypatch, features):
-    monkeypatch.setenv("NORMBOT_CACHE_DIR", str(tmp_path))
+def test_onnx_runtime_gives_torchs_features_within_1e_4(features):
+    # the test run's own cache (tests/conftest.py): an export made by an earlier test is read
+    # back, not made again; what is compared is the same either way
     onnx = make_extractor("efficientnet_lite0", features=features)  # the default runtime on CPU
     torch_ = make_extractor("efficientnet_lite0", features=features, runtime="torch")
     assert onnx.runtime == "onnx" and torch_.runtime == "torch"
