@@ -58,9 +58,12 @@ def test_bounds_and_duality_for_any_answer_sequence(answers):
             assert f.isclose(p.negation(), 1e-12)  # F is the dual of P
             assert p.bel >= o.bel - 1e-12 and o.pl <= p.pl + 1e-12  # O implies P
     for s in kb.read.sources().values():
-        # the weight whose plausibility ratio is the answers' likelihood ratio (estimator.weight)
-        # the weight of the error one posterior sd above its estimate (estimator.weight, cautious)
-        assert 0.0 < s.error <= 0.5 and 0.0 <= s.reliability <= max(0.0, (1 - 2 * s.error) / (1 - s.error)) + 1e-12
+        # numbers mean what they say: one answer of a source wrong e of the time is right 1 - e of
+        # the time, so the belief its answer alone gives (its weight) is never above 1 - e; a
+        # source no better than a coin (e = 0.5) says nothing
+        assert 0.0 < s.error <= 0.5 and 0.0 <= s.reliability <= 1.0 - s.error + 1e-12
+        if s.error >= 0.5:
+            assert s.reliability == 0.0
 
 
 @SETTINGS
@@ -379,14 +382,17 @@ def test_a_demo_session_is_adaptive_and_its_transcript_replays_to_the_same_norms
     assert len(replay(state / "transcript.jsonl", kb)) == len(kb)  # replaying into it adds nothing
 
 
-def test_rule_options_of_demo_and_scenario_run(tmp_path):
-    import subprocess
-    import sys
+def test_rule_options_of_demo_and_scenario_run(tmp_path, capsys):
+    from types import SimpleNamespace
 
+    from agent.cli import main
     from agent.scenario import SCENARIOS
 
-    run = lambda *a: subprocess.run([sys.executable, "-m", "agent.cli", *map(str, a)],  # noqa: E731
-                                    capture_output=True, text=True, timeout=300)
+    def run(*args):  # the CLI in this process: the options are the point, not the interpreter
+        code = main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=out, stderr=err)
+
     r = run("demo", "--json", "--rule", "paper", "--state", tmp_path / "demo")
     assert r.returncode == 0, r.stderr
     assert NormKB.load(tmp_path / "demo" / "kb.yaml").rule.name == "paper"
