@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, Callable, ClassVar, Iterator
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ import test_conformance as conformance
 from agent.loop import Agent, Visit
 from agent.reasoner import Status, decide
 from agent.robots import ROBOTS, Robot, make_robot
+from agent.robots.config import ROBOT_OPTIONS, RobotOptions, robot_options
 from agent.state import StateDir
 from dialogue import CHANNELS, Question, ScriptedPolicy, make_channel, parse_reply
 from dialogue.answers import Reply
@@ -31,6 +33,21 @@ from perception.types import Frame
 
 
 # -- a robot --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ToyOptions(RobotOptions):
+    """The toy robot's options (agent/robots/config.py: one dataclass per robot kind)."""
+
+    kind: ClassVar[str] = "toy"
+    grey: int = 128
+
+
+def make_toy(options: ToyOptions | None = None, **values: Any) -> "ToyRobot":
+    """The toy's factory, as agent/robots/__init__.py's `_sim` and `_pepper` are."""
+    o = robot_options("toy", options, **values)
+    assert isinstance(o, ToyOptions)
+    return ToyRobot(o.grey)
+
+
 class ToyRobot:
     """A robot whose camera sees one grey picture, and whose moves and words are only logged."""
 
@@ -82,7 +99,8 @@ class ToyRobot:
 
 
 def test_how_to_add_a_robot(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    monkeypatch.setitem(ROBOTS, "toy", ToyRobot)  # agent/robots/__init__.py: ROBOTS["toy"] = ...
+    monkeypatch.setitem(ROBOT_OPTIONS, "toy", ToyOptions)  # agent/robots/config.py: ROBOT_OPTIONS
+    monkeypatch.setitem(ROBOTS, "toy", make_toy)  # agent/robots/__init__.py: ROBOTS["toy"] = ...
 
     def cases(tmp_path: Path) -> Iterator[Robot]:
         yield ROBOTS["toy"]()
@@ -91,6 +109,7 @@ def test_how_to_add_a_robot(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> 
     conformance.test_robot_conformance("toy", tmp_path)
     robot = make_robot("toy", grey=10)  # what `--robot toy` builds (agent/factory.py)
     assert isinstance(robot, ToyRobot) and isinstance(robot, Robot) and robot.grey == 10
+    assert make_robot("toy", ToyOptions(grey=3)).grey == 3  # or from its options dataclass
 
 
 # -- a channel ------------------------------------------------------------------------------------
@@ -161,7 +180,7 @@ def test_how_to_add_a_rule(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> N
     kb.save(path)  # the rule and its parameters are saved with the KB, and read back by name
     again = NormKB.load(path)
     assert again.rule.to_dict() == {"name": "half_trust", "reliability": 0.8}
-    assert again.interval("library", "walk", "P").isclose((0.64, 1.0), 1e-9)
+    assert again.read.interval("library", "walk", "P").isclose((0.64, 1.0), 1e-9)
     assert make_rule({"name": "half_trust", "reliability": 0.5}).reliability == 0.5
 
 
