@@ -14,6 +14,9 @@ Three kinds of evidence weigh the known contexts c (the *likeness* pi(c), summin
 - the answers so far: each of the new context's own norms that leans one way multiplies
   pi(c) by `agree` (0.8) where c's norm leans the same way and by 1 - agree where it leans the
   other (Bayes' rule with "the new place is like c, each norm kept with probability 0.8").
+  An action's own answers weigh the contexts only for the *other* actions' priors (leave one
+  action out): they speak for their own norm directly, and one more answer then moves that norm
+  only its own way.
 
 A share `uniform` (0.2) of the likeness is spread over every known context (the base rate), so
 no single neighbour decides alone. Per norm, the prior's masses are the likeness-weighted
@@ -203,8 +206,11 @@ class Priors:
                 picked[parent] = None
         return [c for c in picked if c != context]
 
-    def likeness(self, reader: Known, context: str) -> tuple[list[tuple[str, float]], tuple[str, ...]]:
-        """pi over the known contexts (those with norms of their own), and the kinds that spoke."""
+    def likeness(self, reader: Known, context: str,
+                 leave_out: str | None = None) -> tuple[list[tuple[str, float]], tuple[str, ...]]:
+        """pi over the known contexts (those with norms of their own), and the kinds that spoke.
+        `leave_out`: an action whose own answers are not used to weigh the contexts (the row's
+        intervals for that action: see `row`)."""
         norms = reader.view.norms
         actions = reader.actions
         known = [c for c in self.pool(reader, context) if any((c, a, op) in norms for a in actions for op in PRIMARY)]
@@ -239,7 +245,7 @@ class Priors:
         kinds = [k for k, _ in parts]
         if "answers" in self.kinds:
             own = [(a, op, reader.view.lean((context, a, op))) for a in reader.actions for op in PRIMARY]
-            own = [(a, op, s) for a, op, s in own if s]
+            own = [(a, op, s) for a, op, s in own if s and a != leave_out]
             if own:
                 kinds.append("answers")
                 for c in known:
@@ -258,20 +264,21 @@ class Priors:
         ranked, kinds = self.likeness(reader, context)
         if not ranked:
             return PriorRow(context, {}, (), 0.0, ())
-        n = len(ranked)
-        if n > 1:
-            entropy = -sum(w * math.log(w) for _, w in ranked if w > 0.0)
-            concentration = max(0.0, 1.0 - entropy / math.log(n))
-        else:
-            concentration = 1.0
-        r = self.floor + (self.cap - self.floor) * concentration
+        r = self._reliability(ranked)
         norms = reader.view.norms
         intervals: dict[tuple[str, str], Interval] = {}
         for a in reader.actions:
+            # An action's own answers here do not choose the contexts its prior is drawn from (they
+            # speak for themselves, told is told): one more answer about a norm then moves the
+            # norm only its own way, whatever it does to the other actions' weights.
+            weights, r_a = ranked, r
+            if any(reader.view.lean((context, a, op)) for op in PRIMARY):
+                weights, _ = self.likeness(reader, context, leave_out=a)
+                r_a = self._reliability(weights)
             for op in PRIMARY:
                 yes = no = 0.0
                 support = 0
-                for c, w in ranked:
+                for c, w in weights:
                     iv = norms.get((c, a, op))
                     if iv is not None:
                         yes += w * iv[0]
@@ -281,8 +288,18 @@ class Priors:
                     continue  # one context alone: no agreement to see, no prior
                 if op == "O":  # never required from a prior alone: only the "not required" mass
                     yes = 0.0
-                intervals[(a, op)] = Interval.from_masses(r * yes, r * no)
+                intervals[(a, op)] = Interval.from_masses(r_a * yes, r_a * no)
         return PriorRow(context, intervals, tuple(ranked), r, kinds)
+
+    def _reliability(self, ranked: list[tuple[str, float]]) -> float:
+        """r = floor + (cap - floor) x concentration of the weights (1 - normalised entropy)."""
+        n = len(ranked)
+        if n > 1:
+            entropy = -sum(w * math.log(w) for _, w in ranked if w > 0.0)
+            concentration = max(0.0, 1.0 - entropy / math.log(n))
+        else:
+            concentration = 1.0
+        return self.floor + (self.cap - self.floor) * concentration
 
     # -- the sidecar file -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

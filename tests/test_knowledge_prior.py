@@ -14,7 +14,8 @@ from agent.reasoner import Status, decide
 from dialogue import TruthTable, make_policy
 from dialogue.questions import Question
 from agent.thresholds import default_thresholds, policy_thresholds
-from knowledge import NormKB
+from knowledge import Interval, NormKB
+from knowledge.evidence import Evidence
 from knowledge.prior import Priors, name_match, sidecar
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -203,3 +204,30 @@ def test_the_live_agent_keeps_a_new_place_s_first_look_beside_the_kb(tmp_path):
     kb.use_priors(back)
     assert kb.read.prior_row("childs_bedroom").like() == ["bedroom"]
     assert decide(kb, {"childs_bedroom": 1.0})["walk"].status is Status.ALLOWED
+
+
+@pytest.mark.parametrize("rule", ["paper", "dempster", "adaptive"])
+@pytest.mark.parametrize("r", [0.0, 1e-6, 0.05, None])
+def test_an_answer_about_a_norm_does_not_choose_the_contexts_its_own_prior_comes_from(rule, r):
+    """Found by hypothesis (test_norm_safety): a faint "yes" to talking loudly in a new place made
+    the answers-likeness favour the place whose pack says a certain no over the one whose answers
+    say no, and the norm's Bel fell (8.1e-8 -> 3.0e-8 under a weightless yes). An action's own
+    answers now weigh the contexts only for the other actions' priors, so a yes moves its norm up."""
+    kb = NormKB(rule)
+    for _ in range(10):
+        kb.add_answer("room0", "talkLoudly", "P", False, source="ann")
+    kb.add_answer("room0", "talkLoudly", "P", True, source="ann")
+    kb.add_evidence(Evidence("pack-room1", "room1", "talkLoudly", "P", None, "pack", None,
+                             "1970-01-01T00:00:00+00:00", None, Interval(0.0, 0.0)))
+    kb.refit()
+    priors = Priors()
+    priors.begin("bathroom", {})
+    kb.use_priors(priors)
+    before = kb.read.interval("bathroom", "talkLoudly", "P")
+    assert before.pl < 0.5  # the prior alone leans no
+    kb.add_answer("bathroom", "talkLoudly", "P", True, source="ann", reliability=r)
+    after = kb.read.interval("bathroom", "talkLoudly", "P")
+    assert after.bel >= before.bel and after.pl >= before.pl, (before, after)
+    # the answer still speaks for the other actions' weights: the contexts are ranked by it
+    row = kb.read.prior_row("bathroom")
+    assert row is not None and "answers" in row.kinds
