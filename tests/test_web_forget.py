@@ -206,5 +206,5 @@ def test_a_session_built_for_the_web_offers_it_on_its_own_kb(tmp_path: Path) -> 
         assert done.status_code == 200, done.text
         on_disk = NormKB.load(folder / "kb.yaml")
         assert [(c["kind"], c["subject"]) for c in on_disk.corrections.made()] == [("forget", "01-kitchen")]
-        assert not on_disk.has_evidence("kitchen", "walk", "P")  # withdrawn, as if never answered
+        assert not on_disk.read.has_evidence("kitchen", "walk", "P")  # withdrawn, as if never answered
         assert len(on_disk.log.records()) == 3  # nothing deleted
