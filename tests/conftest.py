@@ -4,10 +4,20 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 from pathlib import Path
 from typing import Iterator
 
 import pytest
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Ctrl-C reaches the tests that send it (to themselves, or to a normbot they started) as at a
+    terminal, however pytest was started: a shell starts a background job with SIGINT ignored, and
+    Python then installs no KeyboardInterrupt handler, in pytest, its xdist workers and every
+    normbot they spawn (an ignored signal stays ignored across exec; a handler does not)."""
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 SCENES = Path(__file__).resolve().parents[2] / "shared" / "data" / "scenes"
 
