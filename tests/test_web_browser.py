@@ -251,7 +251,7 @@ def test_a_tour_on_a_phone_from_the_first_question_to_the_summary(browser: Any) 
     import numpy as np
 
     from agent.loop import Agent, AgentConfig, Visit
-    from agent.session import Place
+    from agent.session import Place, Session, SessionListener
     from agent.webview import WebView
     from dialogue.policies import ScriptedPolicy
     from dialogue.web import open_web
@@ -269,21 +269,21 @@ def test_a_tour_on_a_phone_from_the_first_question_to_the_summary(browser: Any) 
     gate, ended = threading.Event(), threading.Event()
     outcome: list[str] = []
 
-    def tour() -> None:  # as `normbot run` goes from place to place
+    class BetweenPlaces(SessionListener):  # the test looks at the page between the places
+        def place_done(self, place: Place, report: Any) -> None:
+            if place.id == places[0][0]:
+                web.page.begin_place(places[1][0])  # the robot goes on: the page says so while it waits
+                gate.wait(120)
+
+    def tour() -> None:  # as `normbot run` goes from place to place: the session runner
         try:
-            for i, (vid, features) in enumerate(places):
-                web.page.begin_place(vid)
-                if i:
-                    gate.wait(120)  # the test looks at the page between the places
-                report = agent.visit(Visit(vid, features=features.astype(np.float32)), listener=view)
-                view.place_done(Place(Visit(vid)), report)
-            outcome.append("finished")
+            result = Session(agent, [view, BetweenPlaces()]).run(
+                Place(Visit(vid, features=features.astype(np.float32))) for vid, features in places)
+            outcome.append(result.outcome)
         except BaseException:  # noqa: BLE001 - the test fails on the outcome below
             outcome.append("failed")
             raise
         finally:
-            agent.stop()
-            view.finish(outcome[-1] if outcome else "failed")
             ended.set()
 
     agent_thread = threading.Thread(target=tour, daemon=True)
