@@ -35,7 +35,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import describe  # noqa: E402
@@ -178,6 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     from agent.loop import Agent, AgentConfig, Visit
+    from agent.session import Place, Session
     from agent.state import StateDir
     from agent.webview import WebView
     from dialogue.answers import Reply, parse_reply
@@ -219,16 +220,18 @@ def main(argv: list[str] | None = None) -> int:
         sampler = threading.Thread(target=sample, daemon=True)
         sampler.start()
         places = 0
-        try:
+
+        def tour() -> Iterator[Place]:  # places until the soak's time is up
+            nonlocal places
             while time.monotonic() - t0 < args.duration:
                 context = rooms[places % len(rooms)]
-                web.page.begin_place(f"{places + 1:05d}-{context}")
-                view.reported(agent.visit(Visit(f"{places + 1:05d}-{context}", belief={context: 1.0}), listener=view))
+                yield Place(Visit(f"{places + 1:05d}-{context}", belief={context: 1.0}))
                 places += 1
+
+        try:
+            Session(agent, [view]).run(tour(), keep_reports=False)  # the page's listener; saved and stopped at the end
         finally:
             elapsed = time.monotonic() - t0
-            agent.stop()
-            view.finish("finished")
             stop_sampling.set()
             sampler.join()
             web.close()
