@@ -118,6 +118,7 @@ class TableCell(TypedDict):
     bel: float | None
     pl: float | None
     inherited: bool
+    prior: str | None  # a new place's prior alone: where it comes from ("like the bedroom and the office")
 
 
 class TableRow(TypedDict):

@@ -19,9 +19,11 @@ TABLE_OPERATORS = (("P", "permitted"), ("O", "obligatory"), ("F", "forbidden"))
 
 def table_view(kb: "NormKB") -> TablePart:
     """{"operators": {op: {"name", "contexts", "rows": [{"action", "cells": [{"text", "bel", "pl",
-    "inherited"}]}]}}}: per operator the same header and cells as `normbot kb show --operator OP`
-    (knowledge.table.table_rows), with each cell's numbers for its colour ("-": none, never asked)."""
-    from knowledge.table import INHERITED, table_rows
+    "inherited", "prior"}]}]}}}: per operator the same header and cells as `normbot kb show
+    --operator OP` (knowledge.table.table_rows), with each cell's numbers for its colour ("-":
+    none, never asked) and, for a cell that rests on a new place's prior alone, where the prior
+    comes from ("like the bedroom and the office"; None otherwise)."""
+    from knowledge.table import INHERITED, PRIOR, table_rows
 
     out: dict[str, Any] = {}
     for op, name in TABLE_OPERATORS:
@@ -32,11 +34,13 @@ def table_view(kb: "NormKB") -> TablePart:
             action, cells = row[0], []
             for context, text in zip(contexts, row[1:]):
                 if text == "-":
-                    cells.append({"text": text, "bel": None, "pl": None, "inherited": False})
+                    cells.append({"text": text, "bel": None, "pl": None, "inherited": False, "prior": None})
                     continue
                 bel, pl = kb.read.interval(context, action, op)
+                prior_row = kb.read.prior_row(context) if text.endswith(PRIOR) else None
                 cells.append({"text": text, "bel": round(float(bel), 4), "pl": round(float(pl), 4),
-                              "inherited": text.endswith(INHERITED)})
+                              "inherited": text.endswith(INHERITED),
+                              "prior": prior_row.origin() if prior_row is not None else None})
             grid.append({"action": action, "phrase": action_phrase(action), "cells": cells})
         out[op] = {"name": name, "contexts": contexts, "rows": grid}
     return {"operators": out}

@@ -333,7 +333,7 @@
   function cellWords(cell) {
     if (cell.bel === null || cell.bel === undefined) { return "not asked"; }
     var word = cell.bel > 0.5 ? "yes" : (cell.pl < 0.5 ? "no" : "not sure");
-    return word + (cell.inherited ? " *" : "");
+    return word + (cell.inherited ? " *" : "") + (cell.prior ? " ~" : "");
   }
   function drawTable() {
     var t = state.table && state.table.operators && state.table.operators[state.op];
@@ -344,6 +344,7 @@
       row.appendChild(el("td", "empty", "Nothing learned yet."));
       body.appendChild(row);
       table.appendChild(body);
+      show($("legend-prior"), false);
       return;
     }
     var head = el("thead"), hr = el("tr");
@@ -351,7 +352,7 @@
     for (var c = 0; c < t.contexts.length; c++) { hr.appendChild(el("th", null, spoken(t.contexts[c]))); }
     head.appendChild(hr);
     table.appendChild(head);
-    var tbody = el("tbody");
+    var tbody = el("tbody"), priors = {};
     for (var r = 0; r < t.rows.length; r++) {
       var tr = el("tr");
       tr.appendChild(el("th", "act-name", actionWords(t.rows[r])));
@@ -362,11 +363,21 @@
         td.setAttribute("data-action", t.rows[r].action);
         if (cell.bel !== null) { td.style.backgroundColor = colour(state.op, cell.bel, cell.pl); }
         if (t.contexts[k] === here) { td.className += " here"; }
+        if (cell.prior) {
+          td.title = "A guess for a new place, " + cell.prior + ": nobody told me here yet";
+          priors[t.contexts[k]] = cell.prior;
+        }
         tr.appendChild(td);
       }
       tbody.appendChild(tr);
     }
     table.appendChild(tbody);
+    /* where each new place's guesses come from, in words under the table */
+    var legend = $("legend-prior"), said = [];
+    for (var place in priors) { said.push(spoken(place) + ": " + priors[place]); }
+    legend.textContent = said.length ? "~: a guess for a new place from the places it resembles, until someone " +
+      "answers there (" + said.join("; ") + ")." : "";
+    show(legend, said.length > 0);
   }
   var SVG = "http://www.w3.org/2000/svg";
   function svg(tag, attrs, text) {
