@@ -51,6 +51,8 @@ def with_rule(kb: KB, rule: Any) -> KB:
     out = empty_like(kb, rule)
     for ev in kb.read.evidence:
         out.add_evidence(ev)
+    if kb.read.priors is not None:  # the new contexts keep their prior under the other rule
+        out.use_priors(kb.read.priors.union(None))
     out.refit()
     return out
 
@@ -62,7 +64,8 @@ def merge(a: KB, b: KB) -> KB:
     like the paper's, replays), and the two are interleaved by time: so merging a KB with
     itself changes none of its norms, even where a norm pack (dated 1970) was loaded after
     the answers. The rule and inheritance discount are `a`'s; actions, contexts and
-    hierarchy are the union.
+    hierarchy are the union, and so are the new contexts' priors (knowledge/prior.py; a context
+    begun as new in both keeps `a`'s first look).
     """
     out = empty_like(a)
     out.take_vocabulary(b)
@@ -79,6 +82,9 @@ def merge(a: KB, b: KB) -> KB:
         else:
             out.add_evidence(theirs[j])
             j += 1
+    pa, pb = a.read.priors, b.read.priors
+    if pa is not None or pb is not None:
+        out.use_priors(pa.union(pb) if pa is not None else pb.union(None))  # type: ignore[union-attr]
     out.refit()
     return out
 

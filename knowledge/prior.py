@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping, Protocol
 
@@ -167,6 +167,14 @@ class Priors:
 
     def __contains__(self, context: object) -> bool:
         return context in self.visual
+
+    def union(self, other: "Priors | None") -> "Priors":
+        """These priors' settings, with the new contexts of both (a context begun in both keeps
+        this one's first look): what a merge of two KBs carries (knowledge.operations.merge)."""
+        out = replace(self, visual={c: dict(v) for c, v in self.visual.items()}, _names={})
+        for c, v in (other.visual.items() if other is not None else ()):
+            out.visual.setdefault(c, dict(v))
+        return out
 
     @property
     def contexts(self) -> list[str]:

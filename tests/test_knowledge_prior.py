@@ -231,3 +231,41 @@ def test_an_answer_about_a_norm_does_not_choose_the_contexts_its_own_prior_comes
     # the answer still speaks for the other actions' weights: the contexts are ranked by it
     row = kb.read.prior_row("bathroom")
     assert row is not None and "answers" in row.kinds
+
+
+def test_a_merge_and_a_change_of_rule_carry_the_new_places_priors(tmp_path, capsys):
+    from agent.cli import main
+    from knowledge.operations import merge, with_rule
+
+    kb = household()
+    with_new(kb, "nursery", {"bedroom": 0.8, "office": 0.1, "kitchen": 0.1})
+    other = NormKB("adaptive")
+    other.add_answer("hall", "walk", "P", True, source="bob")
+    with_new(other, "studio", {"office": 1.0})
+    expected = kb.read.interval("nursery", "talkLoudly", "P")
+    assert expected.pl < 0.5  # the nursery is quiet, like the bedroom, on its prior alone
+    both = merge(kb, other)
+    assert both.read.priors is not None and set(both.read.priors.contexts) == {"nursery", "studio"}
+    assert both.read.interval("nursery", "talkLoudly", "P").pl < 0.5  # still like the bedroom
+    assert both.read.norm("nursery", "walk").prior == "like the bedroom"
+    again = with_rule(kb, "dempster")
+    assert again.read.priors is not None and "nursery" in again.read.priors
+    assert again.read.interval("nursery", "talkLoudly", "P").pl < 0.5
+    # `normbot kb merge` writes the merged first looks beside its output, and into an existing one
+    a, b, out = tmp_path / "a.yaml", tmp_path / "b.yaml", tmp_path / "out.yaml"
+    kb.save(a)
+    kb.read.priors.save(sidecar(a))
+    other.save(b)
+    other.read.priors.save(sidecar(b))
+    assert main(["kb", "merge", str(a), str(b), "-o", str(out)]) == 0
+    assert set(Priors.load(sidecar(out)).contexts) == {"nursery", "studio"}
+    assert main(["kb", "show", str(out)]) == 0
+    assert "~ nursery: a new place's prior, like the bedroom" in capsys.readouterr().out
+    third = NormKB("adaptive")
+    third.add_answer("garage", "walk", "P", True, source="cat")
+    with_new(third, "workshop", {"garage": 1.0})
+    c = tmp_path / "c.yaml"
+    third.save(c)
+    third.read.priors.save(sidecar(c))
+    assert main(["kb", "merge", str(c), str(a), "-o", str(out)]) == 0  # out exists: merged into it
+    assert set(Priors.load(sidecar(out)).contexts) == {"nursery", "studio", "workshop"}

@@ -130,12 +130,19 @@ def _merge(args: argparse.Namespace) -> int:
     from knowledge import NormKB
     from knowledge.store import track
 
+    from knowledge.prior import Priors, sidecar
+
     a, b = NormKB.load(args.a), NormKB.load(args.b)
+    # the new places' first looks beside each KB (KB.priors.yaml) are merged with it
+    first_looks = [Priors.load(sidecar(p)) for p in (args.output, args.a, args.b)]
+    carried = first_looks[0].union(first_looks[1]).union(first_looks[2])
     if args.output.exists():
         with NormKB.edit(args.output, create=False) as out:  # its lock held from load to save
             before = len(out)
             out.absorb(a)
             out.absorb(b)
+            if carried.visual:
+                carried.save(sidecar(args.output))
         print(f"{args.output} existed, so A and B were merged into it (nothing of it was lost): its {before} "
               f"evidence records + {len(out) - before} new from {args.a} and {args.b} -> {len(out)} "
               f"(shared ids counted once; it keeps its own rule, {out.rule.name})")
@@ -145,6 +152,8 @@ def _merge(args: argparse.Namespace) -> int:
     merged = merge(a, b)
     track(merged, args.output)  # as absent now: one written there meanwhile is merged in, not overwritten
     merged.save(args.output)
+    if carried.visual:
+        carried.save(sidecar(args.output))
     print(f"merged {len(a)} + {len(b)} evidence records into {len(merged)} (shared ids counted once) -> {args.output}")
     return 0
 
