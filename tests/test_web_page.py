@@ -189,7 +189,7 @@ def test_the_summary_stays_served_until_enter_or_close_while_a_page_shows_it() -
     import threading
     import time
 
-    from agent.commands.run import _linger
+    from agent.commands.run import linger_on_page
     from dialogue.web.board import AnswerBoard
     from dialogue.web.view import LiveView
 
@@ -208,23 +208,23 @@ def test_the_summary_stays_served_until_enter_or_close_while_a_page_shows_it() -
         def __init__(self) -> None:
             self.view = LiveView()
 
-    class Web:  # the parts of the web channel that _linger uses
+    class Web:  # the parts of the web channel that linger_on_page uses
         def __init__(self, keyboard: Keyboard | None) -> None:
             self.keyboard, self.board, self.page = keyboard, AnswerBoard(), Page()
 
     for outcome in ("finished", "ended", "lost", "failed"):  # at a terminal: until Enter (or Close)
         web = Web(Keyboard(False, [""]))
-        _linger(web, outcome)
+        linger_on_page(web, outcome)
         assert web.keyboard.prompts == ["normbot: the page shows the session's summary; press Enter (or Close on "
                                         "the page) to end. "]
     web = Web(Keyboard(False, [""]))
-    _linger(web, "interrupted")  # Ctrl-C: the operator asked to stop now
+    linger_on_page(web, "interrupted")  # Ctrl-C: the operator asked to stop now
     assert web.keyboard.prompts == []
     web = Web(Keyboard(False, [None]))  # end of input ends the wait
-    _linger(web, "finished")
+    linger_on_page(web, "finished")
     for keyboard in (None, Keyboard(True, [])):  # no terminal, no page: nothing to wait for
         began = time.monotonic()
-        _linger(Web(keyboard), "finished", linger_s=5)
+        linger_on_page(Web(keyboard), "finished", linger_s=5)
         assert time.monotonic() - began < 0.5
     loop = asyncio.new_event_loop()
     try:
@@ -232,12 +232,12 @@ def test_the_summary_stays_served_until_enter_or_close_while_a_page_shows_it() -
         web.page.view.subscribe(loop)
         threading.Timer(0.4, web.board.dismissed.set).start()
         began = time.monotonic()
-        _linger(web, "finished", linger_s=10)
+        linger_on_page(web, "finished", linger_s=10)
         assert 0.35 < time.monotonic() - began < 3
         web = Web(Keyboard(True, []))  # ... or at most linger_s
         web.page.view.subscribe(loop)
         began = time.monotonic()
-        _linger(web, "ended", linger_s=0.5)
+        linger_on_page(web, "ended", linger_s=0.5)
         assert 0.45 < time.monotonic() - began < 3
     finally:
         loop.close()

@@ -149,7 +149,7 @@ def test_after_the_session_a_reload_still_shows_the_summary_until_the_page_is_cl
     import threading
     import time
 
-    from agent.commands.run import _linger
+    from agent.commands.run import linger_on_page
     from agent.webview import WebView
 
     web = _session()
@@ -160,7 +160,7 @@ def test_after_the_session_a_reload_still_shows_the_summary_until_the_page_is_cl
         wait_for(lambda: text(browser, "conn") == "live", 20, "the live page")
         view.finish("finished")
         wait_for(lambda: text(browser, "endtitle") == "The tour is finished", 10, "the summary")
-        lingering = threading.Thread(target=_linger, args=(web.channel, "finished", 60.0), daemon=True)
+        lingering = threading.Thread(target=linger_on_page, args=(web.channel, "finished", 60.0), daemon=True)
         lingering.start()
         time.sleep(0.5)
         assert lingering.is_alive()

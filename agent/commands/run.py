@@ -258,14 +258,14 @@ def _session(args: argparse.Namespace, built: Any, behaviour: list, tours: list 
 
 def _page_end(built: Any) -> Any:
     """A session listener for the session's end on the page, after `WebView` showed its summary:
-    keep it served a while (`_linger`), then close the page on Pepper's tablet, unless the
+    keep it served a while (`linger_on_page`), then close the page on Pepper's tablet, unless the
     robot's link is gone."""
     from agent.session import SessionListener, SessionResult
 
     class PageEnd(SessionListener):
         def ended(self, result: SessionResult) -> None:
             try:
-                _linger(built.web.channel, result.outcome)
+                linger_on_page(built.web.channel, result.outcome)
             finally:
                 if built.tablet is not None and result.outcome != "lost":
                     from agent.webview import hide_from_tablet
@@ -290,7 +290,7 @@ LINGER_S = 120.0
 LINGER_GONE_S = 5.0
 
 
-def _linger(web: Any, outcome: str, linger_s: float = LINGER_S) -> None:
+def linger_on_page(web: Any, outcome: str, linger_s: float = LINGER_S) -> None:
     """Keep the page's summary served after the session, so that a phone that reloads it sees
     the summary, not "This site can't be reached": at a terminal until Enter or the page's
     Close button; without one (no keyboard, a pipe), while a page watches, until Close or

@@ -92,7 +92,7 @@ class AnswerBoard:
         self._cond = threading.Condition()
         self.listeners: list[Any] = []  # called with the question after each change (outside the lock)
         #: Set when a person closes the page's summary (POST /api/close, once the session is over):
-        #: the robot's program stops keeping the page served (agent/commands/run.py, _linger).
+        #: the robot's program stops keeping the page served (agent/commands/run.py, linger_on_page).
         self.dismissed = threading.Event()
 
     @property
