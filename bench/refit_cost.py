@@ -73,11 +73,11 @@ def main() -> None:
             for a in rng.sample(PEPPER_ACTIONS, 3):
                 ask(kb, rng, truth, c, a, who, i)
                 i += 1
-            stats = kb.view._stats
+            before = kb.view.full_fits
             t0 = time.process_time()
             kb.refit()
             times.append(time.process_time() - t0)
-            fulls += kb.view._stats is not stats
+            fulls += kb.view.full_fits > before
         ref = estimate(kb.read.tally(), kb.rule.prior)
         want = intervals(kb.read.tally(), ref, base_rate=kb.rule.base_rate)
         dist = max(max(abs(kb.view.norms[k].bel - iv.bel), abs(kb.view.norms[k].pl - iv.pl)) for k, iv in want.items())

@@ -84,6 +84,8 @@ class NormView:
         self._reported: rel.Estimates | None = None  # a folding rule's (for the report), until new evidence
         self._stats: FitStats | None = None  # a refitting rule's last full fit's statistics (incremental.py)
         self._changed: set[PairKey] = set()  # the pairs changed since they were last folded into `_stats`
+        #: how many full fits `refit` has done (the rest were incremental): bench/refit_cost.py counts them
+        self.full_fits = 0
         self._implied: dict[PairKey, dict[str, bool | None]] = {}
         self.packs: dict[str, Evidence] = {}  # the pack entries by id (few, and stable: a pack loaded twice adds nothing)
         self._pack_pairs: dict[PairKey, list[Evidence]] = {}
@@ -233,6 +235,7 @@ class NormView:
                 return True
         held, kept = self.rule.estimate(self.tally, start=self.held, keep=True)
         self.held, self._stats, self._changed = held, FitStats(kept, held), set()
+        self.full_fits += 1
         self.fitted = True
         self.norms.update(self.rule.refit(self.tally, self.held))
         return True
