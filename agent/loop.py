@@ -52,6 +52,10 @@ class AgentConfig:
     # more views of a place while its clip is ambiguous (perception/looking.py); None: never
     second_look: SecondLook | None = field(default_factory=SecondLook)
     doubt: bool = True  # ask once more when a name contradicts what the robot sees (issue 32)
+    # with doubt, also ask once more after a "yes" to the robot's own guess when the guess was a
+    # near thing (CBCLPR.doubt's guess_margin; None: never): catches a slip's "yes", costs honest
+    # people about one question per 5 to 9 places (docs/BENCHMARKS.md, issue 32)
+    guess_margin: float | None = None
     max_looks: int = 2  # further looks at most (a photo tour: one more photo each, up to --max-photos)
 
 
@@ -354,8 +358,8 @@ class Agent:
             pred = None if report.prediction in (None, UNKNOWN) else report.prediction
             report.label = confirm_scene(self.channel, pred, self.kb.read.contexts, transcript=self.transcript,
                                          location=visit.id)
-            if report.label != pred and X is not None:
-                report.label = self._doubt(visit, report.label, X)
+            if X is not None and (report.label != pred or self.config.guess_margin is not None):
+                report.label = self._doubt(visit, report.label, X, guess=report.label == pred)
         if report.label is not None and self._places is not None:  # a name corrected since: its class's
             report.label = str(self._places.canonical(report.label))
         if report.label is not None:
@@ -367,12 +371,13 @@ class Agent:
             self.events.emit("label", id=visit.id, label=report.label, new=report.new_category)
         return report.label
 
-    def _doubt(self, visit: Visit, label: str, X: np.ndarray) -> str:
-        """A name the person gave (not a yes to the robot's guess) that contradicts strong visual
-        evidence is asked about once more (dialogue.doubt_label); the label to learn."""
-        if not self.config.doubt or self._places is None:
+    def _doubt(self, visit: Visit, label: str | None, X: np.ndarray, *, guess: bool = False) -> str | None:
+        """A name the person gave that contradicts strong visual evidence, or (`guess`, with
+        `config.guess_margin`) a "yes" to the robot's own guess that was a near thing, is asked
+        about once more (dialogue.doubt_label); the label to learn."""
+        if label is None or not self.config.doubt or self._places is None:
             return label
-        why = self._places.doubt(X, label)
+        why = self._places.doubt(X, label, guess_margin=self.config.guess_margin) if guess else self._places.doubt(X, label)
         if why is None:
             return label
         self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,

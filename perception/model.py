@@ -41,5 +41,6 @@ class LearnsPlaces(Protocol):
     def canonical(self, label: Hashable) -> Hashable:
         """The class a told label is learned under (a renamed or aliased name corrected)."""
 
-    def doubt(self, X: Any, label: Hashable) -> Any:
-        """Why the told `label` contradicts the clip (`LabelDoubt`: `looks_like`), or None."""
+    def doubt(self, X: Any, label: Hashable, *, guess_margin: float | None = None) -> Any:
+        """Why the told `label` contradicts the clip (`LabelDoubt`: `looks_like`), or None;
+        `guess_margin` m: `label` was the model's own guess, doubted when a near thing."""

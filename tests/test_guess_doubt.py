@@ -55,3 +55,41 @@ def test_a_slips_yes_to_a_wrong_near_guess_is_caught_and_an_honest_yes_costs_one
     assert person.label(model, probe, "a", "a") == "a"
     t = person.tally
     assert (t.doubts, t.doubts_of_right_labels, t.extra_questions, t.wrong_labels) == (1, 1, 1, 0)
+
+
+def agent_at_probe(replies: list[str], **config: object) -> tuple[str | None, list[str]]:
+    """The agent at the near-thing clip of room "a", its model knowing "a" and "b"."""
+    from agent.loop import Agent, AgentConfig, Visit
+    from agent.robots.sim import SimRobot
+    from dialogue import ScriptedChannel, make_policy
+    from knowledge import NormKB
+
+    model, probe = model_and_probe(0.9)
+    channel = ScriptedChannel(replies)
+    agent = Agent(SimRobot(), channel, NormKB(), make_policy("random", seed=1), model=model,
+                  config=AgentConfig(budget=0, ask_uncertain=False, **config))  # type: ignore[arg-type]
+    report = agent.visit(Visit("05-room", features=probe))
+    assert report.prediction == "a" and channel.remaining == 0
+    return report.label, channel.asked
+
+
+def test_the_agent_doubts_a_yes_to_a_near_thing_guess_only_when_asked_to() -> None:
+    # `normbot run --guess-margin 0.15`: a slip's "yes" to the guess is asked about once more and
+    # taken back ("no", then the place's real name, confirmed)
+    label, asked = agent_at_probe(["yes", "no", "c", "yes"], guess_margin=0.15)
+    assert label == "c" and any("Is it really the a?" in q for q in asked)
+    # an honest "yes" stands, at the cost of the one question
+    label, asked = agent_at_probe(["yes", "yes"], guess_margin=0.15)
+    assert label == "a" and sum("really" in q for q in asked) == 1
+    # the default (no margin): the "yes" is taken as it is, no question more
+    label, asked = agent_at_probe(["yes"])
+    assert label == "a" and not any("really" in q for q in asked)
+
+
+def test_the_guess_margin_options_are_checked_before_any_work(tmp_path, capsys) -> None:
+    from agent.cli import main
+
+    assert main(["run", "--robot", "sim", "--images", str(tmp_path), "--guess-margin", "1.5"]) == 2
+    assert "--guess-margin must be within (0, 1)" in capsys.readouterr().err
+    assert main(["eval", "scenes", str(tmp_path), "--guess-margin", "0.15"]) == 2
+    assert "--guess-margin goes with --label-noise" in capsys.readouterr().err

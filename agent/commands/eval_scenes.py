@@ -78,6 +78,10 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--aside-gate", type=float, default=None, metavar="G",
                    help="with --label-noise: keep a place aside when it lies farther than G x D from its own "
                         "class (default: perception.corrections.ASIDE_GATE)")
+    p.add_argument("--guess-margin", type=float, default=None, metavar="M",
+                   help="with --label-noise: also doubt a 'yes' to the robot's own guess when the guess was a near "
+                        "thing (its class farther than (1 - M) x D from the clip; 0.15 meets issue 32's noise-0.2 "
+                        "target at about one extra question per 5 to 9 places; default: never)")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the figures to this JSON file")
     p.add_argument("--cache-dir", default=None, metavar="DIR",
                    help="keep every photo's frame features in DIR (keyed by the photo's bytes and the "
@@ -121,8 +125,11 @@ def run_scenes(args: argparse.Namespace) -> int:
         raise NormbotError("--look-ceiling and --learn-photos look at more photos: give --max-photos M too")
     from perception.evaluate import no_progress
 
+    if args.guess_margin is not None and args.label_noise is None:
+        raise NormbotError("--guess-margin goes with --label-noise P (the run with the doubt question)")
     if args.label_noise is not None:
-        result = _with_and_without(cfg, args.label_noise, args.aside_gate, no_progress if args.quiet else None)
+        result = _with_and_without(cfg, args.label_noise, args.aside_gate, no_progress if args.quiet else None,
+                                   guess_margin=args.guess_margin)
     else:
         result = evaluate_scenes(cfg, progress=no_progress) if args.quiet else evaluate_scenes(cfg)
     text = json.dumps(result, indent=2, allow_nan=False)
@@ -134,7 +141,8 @@ def run_scenes(args: argparse.Namespace) -> int:
     return 0
 
 
-def _with_and_without(cfg: "object", noise: float, gate: float | None, progress: "object" = None) -> dict:
+def _with_and_without(cfg: "object", noise: float, gate: float | None, progress: "object" = None,
+                      guess_margin: float | None = None) -> dict:
     """The label-noise run (issue 32): the same tours and the same person, without and with the
     doubt question and the aside gate; one extraction serves both (the feature cache)."""
     from dataclasses import replace
@@ -148,15 +156,17 @@ def _with_and_without(cfg: "object", noise: float, gate: float | None, progress:
     gate = ASIDE_GATE if gate is None else gate
     if not gate > 0:
         raise NormbotError(f"--aside-gate must be > 0, got {gate}")
+    if guess_margin is not None and not 0.0 < guess_margin < 1.0:
+        raise NormbotError(f"--guess-margin must be within (0, 1), got {guess_margin}")
     extractor = make_extractor(cfg.extractor, features=cfg.features, weights=cfg.weights, device=cfg.device)
     cache = FeatureCache(extractor, cfg.cache_dir)
     kw = {} if progress is None else {"progress": progress}
     plain = evaluate_scenes(replace(cfg, label_noise=noise, doubt=False), cache=cache, **kw)
-    robust = evaluate_scenes(replace(cfg, label_noise=noise, doubt=True,
+    robust = evaluate_scenes(replace(cfg, label_noise=noise, doubt=True, guess_margin=guess_margin,
                                      model_params={**cfg.model_params, "aside_gate": gate}), cache=cache, **kw)
     keys = ("new_category_accuracy", "known_category_accuracy")
     return {
-        "label_noise": noise, "aside_gate": gate,
+        "label_noise": noise, "aside_gate": gate, "guess_margin": guess_margin,
         "summary": {name: {**{k: r[k] for k in keys}, **r["labelling"]} for name, r in
                     (("without", plain), ("with_doubt_and_aside", robust))},
         "without": plain, "with_doubt_and_aside": robust,
