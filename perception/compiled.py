@@ -21,6 +21,7 @@ import contextlib
 import hashlib
 import json
 import os
+import threading
 import warnings
 from pathlib import Path
 from typing import Any
@@ -78,6 +79,12 @@ def load_onnx(entry: str | None) -> tuple[Path, dict[str, Any]] | None:
     return (graph, info) if info is not None else None
 
 
+#: torch's ONNX exporter is not thread-safe: two threads of one process exporting at once can
+#: crash it (a segmentation fault, seen in a fresh-clone CI run where a test built two
+#: extractors at once). One export at a time per process; processes use their own temp files.
+_EXPORT_LOCK = threading.Lock()
+
+
 def store_onnx(entry: str | None, forward: Any, meta: dict[str, Any], folder: Path | None = None) -> Path:
     """Export `forward` as `<entry>.onnx` (+ `.json`) into the cache, or into `folder` when
     given (an uncached run's temporary folder); returns the graph's path. Written to temporary
@@ -88,10 +95,12 @@ def store_onnx(entry: str | None, forward: Any, meta: dict[str, Any], folder: Pa
     if folder is None or entry is None:
         raise ValueError("store_onnx: no folder to write to")
     folder.mkdir(parents=True, exist_ok=True)
-    tmp_graph = folder / f".{entry}.{os.getpid()}.onnx"
-    tmp_json = folder / f".{entry}.{os.getpid()}.json"
+    mine = f"{os.getpid()}-{threading.get_ident()}"  # a thread's own temporary files
+    tmp_graph = folder / f".{entry}.{mine}.onnx"
+    tmp_json = folder / f".{entry}.{mine}.json"
     try:
-        onnx_runtime.export(forward, tmp_graph, int(meta["input_size"]))
+        with _EXPORT_LOCK:
+            onnx_runtime.export(forward, tmp_graph, int(meta["input_size"]))
         tmp_json.write_text(json.dumps(meta), encoding="utf-8")
         os.replace(tmp_graph, folder / f"{entry}.onnx")
         os.replace(tmp_json, folder / f"{entry}.json")

@@ -110,3 +110,37 @@ def test_an_unknown_runtime_is_refused_with_the_choices():
 
     with pytest.raises(PerceptionError, match="onnx, torch"):
         make_extractor("efficientnet_lite0", runtime="tensorflow")
+
+
+def test_two_threads_exporting_at_once_take_turns_and_their_own_files(tmp_path, monkeypatch) -> None:
+    """torch's ONNX exporter crashed (a segmentation fault) when two agents' extractor threads of
+    one process exported at once, and both wrote the same temporary file (named by the pid)."""
+    import threading
+    import time as _time
+
+    from perception import compiled, onnx_runtime
+
+    inside, overlaps, paths = [0], [], []
+    lock = threading.Lock()
+
+    def export(forward, path, size):  # a stand-in that notices a second export inside the first
+        with lock:
+            inside[0] += 1
+            overlaps.append(inside[0] > 1)
+            paths.append(path)
+        _time.sleep(0.2)
+        path.write_bytes(b"graph")
+        with lock:
+            inside[0] -= 1
+
+    monkeypatch.setattr(onnx_runtime, "export", export)
+    threads = [threading.Thread(target=compiled.store_onnx, args=(f"entry{i}", None, {"input_size": 224}, tmp_path))
+               for i in range(2)] + [threading.Thread(target=compiled.store_onnx,
+                                                      args=("entry0", None, {"input_size": 224}, tmp_path))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert overlaps == [False, False, False]  # one export at a time
+    assert len(set(paths)) == 3  # each its own temporary file, the same entry's two included
+    assert (tmp_path / "entry0.onnx").read_bytes() == b"graph" and (tmp_path / "entry1.onnx").exists()
