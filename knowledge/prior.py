@@ -219,11 +219,19 @@ class Priors:
         """pi over the known contexts (those with norms of their own), and the kinds that spoke.
         `leave_out`: an action whose own answers are not used to weigh the contexts (the row's
         intervals for that action: see `row`)."""
+        pi, kinds, agreement = self._evidence(reader, context)
+        return self._ranked(pi, agreement, leave_out), kinds
+
+    def _evidence(self, reader: Known, context: str) -> tuple[dict[str, float], tuple[str, ...],
+                                                              dict[str, dict[str, float]]]:
+        """(pi from the look and the name, the kinds that spoke, per known context the factor of
+        each action's own answers here: `agree` per norm leaning c's way, 1 - agree per norm
+        leaning the other)."""
         norms = reader.view.norms
         actions = reader.actions
         known = [c for c in self.pool(reader, context) if any((c, a, op) in norms for a in actions for op in PRIMARY)]
         if not known:
-            return [], ()
+            return {}, (), {}
         n = len(known)
         parts: list[tuple[str, dict[str, float]]] = []
         if "visual" in self.kinds:
@@ -251,27 +259,39 @@ class Priors:
         else:
             pi = {c: 1.0 / n for c in known}
         kinds = [k for k, _ in parts]
+        agreement: dict[str, dict[str, float]] = {}
         if "answers" in self.kinds:
-            own = [(a, op, reader.view.lean((context, a, op))) for a in reader.actions for op in PRIMARY]
-            own = [(a, op, s) for a, op, s in own if s and a != leave_out]
+            own = [(a, op, reader.view.lean((context, a, op))) for a in actions for op in PRIMARY]
+            own = [(a, op, s) for a, op, s in own if s]
             if own:
                 kinds.append("answers")
                 for c in known:
-                    f = 1.0
+                    per = agreement[c] = {}
                     for a, op, s in own:
                         theirs = reader.view.lean((c, a, op))
                         if theirs:
-                            f *= self.agree if theirs == s else 1.0 - self.agree
-                    pi[c] *= f
-        total = sum(pi.values())
-        ranked = sorted(((c, w / total) for c, w in pi.items()), key=lambda cw: (-cw[1], cw[0]))
-        return ranked, tuple(kinds)
+                            per[a] = per.get(a, 1.0) * (self.agree if theirs == s else 1.0 - self.agree)
+        return pi, tuple(kinds), agreement
+
+    @staticmethod
+    def _ranked(pi: dict[str, float], agreement: dict[str, dict[str, float]],
+                leave_out: str | None) -> list[tuple[str, float]]:
+        """pi times the answers' factors (but `leave_out`'s), normalised, largest first."""
+        weighted = {}
+        for c, w in pi.items():
+            for a, f in agreement.get(c, {}).items():
+                if a != leave_out:
+                    w *= f
+            weighted[c] = w
+        total = sum(weighted.values())
+        return sorted(((c, w / total) for c, w in weighted.items()), key=lambda cw: (-cw[1], cw[0]))
 
     def row(self, reader: Known, context: str) -> PriorRow:
         """The prior row of `context` from the KB's norms now (uncached; the KB caches it)."""
-        ranked, kinds = self.likeness(reader, context)
-        if not ranked:
+        pi, kinds, agreement = self._evidence(reader, context)
+        if not pi:
             return PriorRow(context, {}, (), 0.0, ())
+        ranked = self._ranked(pi, agreement, None)
         r = self._reliability(ranked)
         norms = reader.view.norms
         intervals: dict[tuple[str, str], Interval] = {}
@@ -281,7 +301,7 @@ class Priors:
             # norm only its own way, whatever it does to the other actions' weights.
             weights, r_a = ranked, r
             if any(reader.view.lean((context, a, op)) for op in PRIMARY):
-                weights, _ = self.likeness(reader, context, leave_out=a)
+                weights = self._ranked(pi, agreement, a)
                 r_a = self._reliability(weights)
             for op in PRIMARY:
                 yes = no = 0.0
