@@ -377,7 +377,7 @@ class Agent:
         about once more (dialogue.doubt_label); the label to learn."""
         if label is None or not self.config.doubt or self._places is None:
             return label
-        why = self._places.doubt(X, label, guess_margin=self.config.guess_margin) if guess else self._places.doubt(X, label)
+        why = self._places.doubt(X, label, guess_margin=self.config.guess_margin if guess else None)
         if why is None:
             return label
         self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
