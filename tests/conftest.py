@@ -10,6 +10,17 @@ from typing import Iterator
 
 import pytest
 
+#: Under pytest-xdist each worker gets its share of the cores for its math libraries' threads
+#: (torch, ONNX Runtime and OpenBLAS read these when they load; the subprocesses a test starts
+#: inherit them). Left alone, each of the 2 workers on 2 cores ran 2 threads: 4 threads
+#: spinning on 2 cores made a torch test take 3x the CPU (33 s against 11 s).
+_WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT") or 0)
+if _WORKERS > 1:
+    _share = str(max(1, (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+                     // _WORKERS))
+    for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_name, _share)
+
 
 def pytest_configure(config: pytest.Config) -> None:
     """Ctrl-C reaches the tests that send it (to themselves, or to a normbot they started) as at a

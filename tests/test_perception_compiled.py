@@ -6,8 +6,10 @@ features within 1e-4 and starts without importing torch."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +22,20 @@ from perception import compiled, make_extractor  # noqa: E402
 from perception.extractors import lite_weights_path  # noqa: E402
 
 SUFFIX = {"onnx": ".onnx", "torch": ".pt"}
+
+
+def _seeded(cache: Path, runtime: str, features: str = "pooled") -> Path:
+    """`cache` holding a copy of lite0's entry from the test run's own cache (tests/conftest.py),
+    where it is built once per run: for tests about what happens to an entry, not its building."""
+    make_extractor("efficientnet_lite0", features=features, runtime=runtime)  # the run's cache
+    run_cache = compiled.cache_dir()
+    assert run_cache is not None
+    k = compiled.key(lite_weights_path(0), "efficientnet_lite0", features, "cpu", runtime)
+    (cache / "compiled").mkdir(parents=True)
+    for p in run_cache.glob(f"{k}.*"):
+        shutil.copy(p, cache / "compiled" / p.name)
+    assert len(list((cache / "compiled").iterdir())) == 2  # the network and its .json
+    return cache
 
 
 def _frames(n: int = 3) -> list[np.ndarray]:
@@ -58,14 +74,13 @@ def test_onnx_runtime_gives_torchs_features_within_1e_4(features):
 
 
 def test_a_cached_onnx_start_does_not_import_torch(tmp_path):
-    env = {**os.environ, "NORMBOT_CACHE_DIR": str(tmp_path)}
+    # the first start exports from torch (test_the_second_extractor_comes_from_the_cache_...)
+    env = {**os.environ, "NORMBOT_CACHE_DIR": str(_seeded(tmp_path, "onnx"))}
     script = ("import sys, numpy as np; from perception import make_extractor; "
               "e = make_extractor('efficientnet_lite0'); v = e.embed([np.zeros((64, 64, 3), np.uint8)]); "
               "print(e.runtime, v.shape[1], 'torch' in sys.modules)")
-    first = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
-    assert first.stdout.split() == ["onnx", "1280", "True"]  # exported from torch once
     again = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
-    assert again.stdout.split() == ["onnx", "1280", "False"]  # then read back: no torch at all
+    assert again.stdout.split() == ["onnx", "1280", "False"]  # read back: no torch at all
 
 
 def test_without_a_cache_the_onnx_graph_is_exported_for_the_run_only(tmp_path, monkeypatch):
@@ -94,8 +109,7 @@ def test_other_weights_another_torch_or_no_cache_make_another_key(tmp_path, monk
 
 @pytest.mark.parametrize("runtime", ["onnx", "torch"])
 def test_a_damaged_entry_is_built_again(tmp_path, monkeypatch, runtime):
-    monkeypatch.setenv("NORMBOT_CACHE_DIR", str(tmp_path))
-    make_extractor("efficientnet_lite0", runtime=runtime)
+    monkeypatch.setenv("NORMBOT_CACHE_DIR", str(_seeded(tmp_path, runtime)))
     for p in (tmp_path / "compiled").glob("*" + SUFFIX[runtime]):
         p.write_bytes(b"not a network")
     extractor = make_extractor("efficientnet_lite0", runtime=runtime)  # rebuilt, and the entry rewritten

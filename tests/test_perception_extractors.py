@@ -55,8 +55,10 @@ def test_embed_checks_input(lite0) -> None:  # type: ignore[no-untyped-def]
         lite0.embed([np.zeros((10, 10), np.uint8)])
 
 
-@pytest.mark.parametrize("name,dim", [("resnet18_places365", 512), ("vgg16_places365", 4096)])
-def test_places365_checkpoint_loading(tmp_path, name: str, dim: int) -> None:
+# ResNet18's checkpoint goes the default way (exported to ONNX Runtime); VGG16's 138M weights
+# are read into torch only: exporting them is the same code, and took 10 s of the suite's time
+@pytest.mark.parametrize("name,dim,runtime", [("resnet18_places365", 512, None), ("vgg16_places365", 4096, "torch")])
+def test_places365_checkpoint_loading(tmp_path, name: str, dim: int, runtime: str | None) -> None:
     from perception.arch import VGG16, ResNet18
 
     torch.manual_seed(0)
@@ -64,8 +66,8 @@ def test_places365_checkpoint_loading(tmp_path, name: str, dim: int) -> None:
     nested = {"epoch": 90, "arch": name, "state_dict": {f"module.{k}": v for k, v in net.state_dict().items()}}
     path = tmp_path / f"{name}.pth.tar"
     torch.save(nested, path)
-    ext = make_extractor(name, weights=str(path))
-    assert ext.dimension == dim
+    ext = make_extractor(name, weights=str(path), runtime=runtime, cache=runtime is None)
+    assert ext.dimension == dim and ext.runtime == (runtime or "onnx")
     rng = np.random.default_rng(0)
     frames = [rng.integers(0, 255, (240, 320, 3), dtype=np.uint8) for _ in range(2)]
     F = ext.embed(frames)

@@ -44,8 +44,10 @@ def test_lite_family_registered_and_shaped_like_its_wheels() -> None:
 
 @pytest.mark.parametrize("name", ["efficientnet_lite1", "efficientnet_lite2"])
 def test_larger_lite_models_recognise_imagenet_content(name: str, scenes_dir) -> None:  # type: ignore[no-untyped-def]
-    """Weights, architecture and preprocessing agree: bathroom photos look like bathroom objects."""
-    ext = make_extractor(name, features="posterior")
+    """Weights, architecture and preprocessing agree: bathroom photos look like bathroom objects.
+    (In torch: the export to ONNX Runtime is the same code for every network, and lite0's
+    tests compare the two runtimes.)"""
+    ext = make_extractor(name, features="posterior", runtime="torch", cache=False)
     photos = sorted((scenes_dir / "places365_rooms" / "bathroom").glob("*.jpg"))[:8]
     top = ext.embed([read_image(p) for p in photos]).argmax(1).tolist()
     assert sum(c in BATHROOM_CLASSES for c in top) >= 4, top
@@ -82,6 +84,10 @@ def test_feature_choice_is_checked() -> None:
         make_extractor("efficientnet_lite9")
 
 
+#: What a head-or-no-head test needs: the network in torch, not exported and cached for each checkpoint
+TORCH = {"runtime": "torch", "cache": False}
+
+
 def test_places365_posterior_needs_the_head(tmp_path) -> None:  # type: ignore[no-untyped-def]
     from perception.arch import ResNet18
 
@@ -89,16 +95,16 @@ def test_places365_posterior_needs_the_head(tmp_path) -> None:  # type: ignore[n
     net = ResNet18().eval()
     with_head = tmp_path / "full.pth"
     torch.save({"state_dict": net.state_dict()}, with_head)
-    ext = make_extractor("resnet18_places365", weights=str(with_head), features="both")
+    ext = make_extractor("resnet18_places365", weights=str(with_head), features="both", **TORCH)
     assert ext.name == "resnet18_places365_both" and ext.dimension == 512 + 365
     frame = np.random.default_rng(0).integers(0, 255, (240, 320, 3), dtype=np.uint8)
     F = ext.embed([frame])
     np.testing.assert_allclose((F[0, 512:] ** 2).sum(), 1.0, atol=1e-4)
     headless = tmp_path / "headless.pth"
     torch.save({k: v for k, v in net.state_dict().items() if not k.startswith("fc.")}, headless)
-    assert make_extractor("resnet18_places365", weights=str(headless)).dimension == 512  # pooled: fine
+    assert make_extractor("resnet18_places365", weights=str(headless), **TORCH).dimension == 512  # pooled: fine
     with pytest.raises(PerceptionError, match="lacks"):
-        make_extractor("resnet18_places365", weights=str(headless), features="posterior")
+        make_extractor("resnet18_places365", weights=str(headless), features="posterior", **TORCH)
 
 
 @pytest.mark.parametrize("network", ["efficientnet_lite0", "efficientnet_lite1", "efficientnet_lite2"])
