@@ -11,7 +11,18 @@ the event it is a belief in: Bel(P) in "permitted", Bel(F) = 1 - Pl(P) in "forbi
 "obligatory", 1 - Pl(O) in "not obligatory". The beliefs of 0.5 and more (those a decision can
 rest on: every threshold is at least 0.5) are binned by tenths, and per bin we report how many,
 their mean belief and the share of them that is right on the table. Calibrated means: the share
-right is at least the mean belief in every bin (`short`: the largest shortfall, 0 when none).
+right is at least the mean belief in every bin (`short`: the largest shortfall, 0 when none;
+`big`: the same over the bins holding at least 5% of the beliefs, which small bins of a few
+beliefs do not dominate).
+
+`act` and `refrain` split the beliefs by what the robot does on them (issue 28, item 1): Bel(P)
+and Bel(O) are what it acts on (allow_bel, require_bel), Bel(F) and 1 - Pl(O) what it refrains
+on. Told is told bounds the second: a lone "no" among mostly permitted norms keeps its answer's
+weight however rarely such a "no" is right (tests/test_norm_safety.py), so that side can be
+surer than right by design; errors there are on the refraining side. `--split` prints a row per
+side as well; `--kinds` a row per kind of belief: the event and how many of the norm's own
+answers said yes and no to it (e.g. `F 0/1`: Bel(F) of a norm told "not permitted" once), with
+how many, the mean belief and the share right, so that a shortfall is traced to its cause.
 """
 
 from __future__ import annotations
@@ -33,8 +44,25 @@ from knowledge import NormKB  # noqa: E402
 BINS = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0 + 1e-9]
 
 
-def beliefs(truth, rule: str, *, seed: int, noise: float, visits: int) -> list[tuple[float, bool]]:
-    """(belief, right) pairs of one tour (module docstring)."""
+def counts(kb: NormKB, context: str, action: str) -> tuple[int, int, int, int]:
+    """How many of the norm's own answers said permitted, not permitted, obligatory, not obligatory."""
+    py = pn = oy = on = 0
+    for ev in kb.read.evidence_for(context, action, "P"):
+        if ev.answer is None:
+            continue
+        if ev.operator == "O":
+            oy, on = oy + ev.answer, on + (not ev.answer)
+            py += ev.answer  # an O yes says permitted too
+        else:
+            yes = ev.answer if ev.operator == "P" else not ev.answer
+            py, pn = py + yes, pn + (not yes)
+    return py, pn, oy, on
+
+
+def beliefs(truth, rule: str, *, seed: int, noise: float, visits: int,
+            sides: bool = False) -> list[tuple[float, bool]] | list[tuple[float, bool, str, str]]:
+    """(belief, right) pairs of one tour (module docstring); `sides`: (belief, right, "act" or
+    "refrain", the kind of belief: `--kinds`)."""
     rng = random.Random(seed)
     order = [c for c in truth.contexts for _ in range(visits)]
     rng.shuffle(order)
@@ -49,9 +77,11 @@ def beliefs(truth, rule: str, *, seed: int, noise: float, visits: int) -> list[t
         for action in truth.actions(context):
             p, o = kb.read.primary_intervals(context, action)
             tp, to = truth.answer(context, action, "P"), truth.answer(context, action, "O")
-            for b, right in ((p.bel, tp), (1 - p.pl, not tp), (o.bel, to), (1 - o.pl, not to)):
+            py, pn, oy, on = counts(kb, context, action) if sides else (0, 0, 0, 0)
+            for b, right, side, kind in ((p.bel, tp, "act", f"P {py}/{pn}"), (1 - p.pl, not tp, "refrain", f"F {pn}/{py}"),
+                                         (o.bel, to, "act", f"O {oy}/{on}"), (1 - o.pl, not to, "refrain", f"not O {on}/{oy}")):
                 if b >= 0.5:
-                    out.append((b, right))
+                    out.append((b, right, side, kind) if sides else (b, right))
     return out
 
 
@@ -66,6 +96,13 @@ def diagram(points: list[tuple[float, bool]]) -> list[dict[str, float]]:
     return rows
 
 
+def shortfall(rows: list[dict[str, float]], *, share: float = 0.0) -> float:
+    """The largest shortfall (mean belief minus share right, 0 when none) over the bins holding at
+    least `share` of the beliefs."""
+    total = sum(r["n"] for r in rows)
+    return max([r["belief"] - r["right"] for r in rows if r["n"] >= share * total] + [0.0])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--truth", nargs="+", default=[*SHIPPED, "random8"])
@@ -76,23 +113,43 @@ def main() -> None:
     ap.add_argument("--rule", default="adaptive")
     ap.add_argument("--plot", type=Path, metavar="OUT.png")
     ap.add_argument("--json", type=Path, metavar="OUT")
+    ap.add_argument("--split", action="store_true", help="a row per side too: beliefs acted on, refrained on")
+    ap.add_argument("--kinds", action="store_true", help="a row per kind of belief (event, answers yes/no) too")
     args = ap.parse_args()
     print(describe())
     print(f"rule {args.rule}; {args.tours} tours from each seed of {args.seeds}; beliefs >= 0.5 after every location")
-    print("| truth | noise | visits | bins: mean belief -> share right (n) | short |")
-    print("| --- | --- | --- | --- | --- |")
+    print("| truth | noise | visits | beliefs | bins: mean belief -> share right (n) | short | big |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     results = []
     for name in args.truth:
         truth = load(name)
         for noise in args.noise:
             for visits in args.visits:
                 points = [x for s in args.seeds for t in range(args.tours)
-                          for x in beliefs(truth, args.rule, seed=s + t, noise=noise, visits=visits)]
-                rows = diagram(points)
-                short = max((r["belief"] - r["right"] for r in rows), default=0.0)
-                cells = "; ".join(f"{r['belief']:.2f} -> {r['right']:.3f} ({r['n']})" for r in rows)
-                print(f"| {name} | {noise:g} | {visits} | {cells} | {max(short, 0.0):.3f} |", flush=True)
-                results.append({"truth": name, "noise": noise, "visits": visits, "bins": rows})
+                          for x in beliefs(truth, args.rule, seed=s + t, noise=noise, visits=visits, sides=True)]
+                split = {"all": [(b, r) for b, r, _, _ in points]}
+                for side in ("act", "refrain"):
+                    split[side] = [(b, r) for b, r, s_, _ in points if s_ == side]
+                row: dict[str, object] = {"truth": name, "noise": noise, "visits": visits}
+                for side, pts in split.items():
+                    rows = diagram(pts)
+                    row[side if side != "all" else "bins"] = rows
+                    if side != "all" and not args.split:
+                        continue
+                    cells = "; ".join(f"{r['belief']:.2f} -> {r['right']:.3f} ({r['n']})" for r in rows)
+                    print(f"| {name} | {noise:g} | {visits} | {side} | {cells} | {shortfall(rows):.3f} | "
+                          f"{shortfall(rows, share=0.05):.3f} |", flush=True)
+                if args.kinds:
+                    kinds: dict[str, list[tuple[float, bool]]] = {}
+                    for b, r, _, kind in points:
+                        kinds.setdefault(kind, []).append((b, r))
+                    cells = "; ".join(f"{k}: {sum(b for b, _ in v) / len(v):.2f} -> {sum(r for _, r in v) / len(v):.3f} ({len(v)})"
+                                      for k, v in sorted(kinds.items(), key=lambda kv: -len(kv[1]))
+                                      if len(v) >= 0.02 * len(points))
+                    print(f"| {name} | {noise:g} | {visits} | kinds | {cells} | | |", flush=True)
+                    row["kinds"] = {k: {"n": len(v), "belief": sum(b for b, _ in v) / len(v),
+                                        "right": sum(r for _, r in v) / len(v)} for k, v in kinds.items()}
+                results.append(row)
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
     if args.plot:

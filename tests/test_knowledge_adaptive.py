@@ -451,3 +451,29 @@ def test_two_people_who_disagree_systematically_are_reported_in_plain_words():
     agreeing.add_answer("x", "walk", "P", True, source="ann")
     agreeing.add_answer("x", "walk", "P", True, source="bob")
     assert disagreements(agreeing.read) == []
+
+
+def test_beliefs_acted_on_are_right_as_often_as_they_say():
+    """Issue 28, item 1, on a small fixed set of tours (bench/norm_calibration.py, the tours of `eval
+    questions`): after every location, the beliefs the robot acts on (Bel(P), Bel(O)) of 0.6 and
+    more are, pooled, right at least as often as they say at noise 0.2 (the weights of e's mean,
+    without `estimator.cautious`, say 0.933 where 0.908 is right on these tours), and at noise 0
+    every belief of 0.5 and more is right. The refraining side (Bel(F), 1 - Pl(O)) is not asked:
+    told is told keeps a lone "no" at its answer's weight however often such a "no" is wrong
+    (docs/BENCHMARKS.md, issue 28's calibration by kind)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+    import norm_calibration
+    from careless import load
+
+    truth = load("paper_contexts")
+    assert all(right for _, right in norm_calibration.beliefs(truth, "adaptive", seed=0, noise=0.0, visits=4))
+    points = [x for seed in (0, 1)
+              for x in norm_calibration.beliefs(truth, "adaptive", seed=seed, noise=0.2, visits=4, sides=True)]
+    acted = [(b, right) for b, right, side, _ in points if side == "act" and b >= 0.6]
+    assert len(acted) > 100  # enough beliefs for the share to mean something
+    belief = sum(b for b, _ in acted) / len(acted)
+    right = sum(r for _, r in acted) / len(acted)
+    assert right >= belief - 0.01, (belief, right)
