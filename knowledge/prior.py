@@ -52,6 +52,7 @@ from normbot.errors import KnowledgeBaseError
 
 from .deontic import PRIMARY
 from .ds import Interval
+from .prior_check import Checks
 
 if TYPE_CHECKING:  # a lower module, for the annotations only
     from .view import NormView
@@ -98,8 +99,10 @@ class PriorRow:
     context: str
     intervals: Mapping[tuple[str, str], Interval]
     likeness: tuple[tuple[str, float], ...]  # the known contexts by weight, largest first
-    reliability: float  # the discount r applied to the mixture
+    reliability: float  # the likeness' concentration discount (the look's and the name's share)
     kinds: tuple[str, ...]  # which evidence kinds spoke ("visual", "name", "answers")
+    #: per (action, op) the discount applied: the checks' r for the base rate's share, blended
+    per_norm: Mapping[tuple[str, str], float] = field(default_factory=dict)
 
     def get(self, action: str, op: str) -> Interval | None:
         return self.intervals.get((action, op))
@@ -122,7 +125,8 @@ class PriorRow:
     def to_dict(self) -> dict[str, Any]:
         return {"context": self.context, "like": self.like(), "origin": self.origin(),
                 "likeness": [[c, round(w, 4)] for c, w in self.likeness[:5]], "reliability": round(self.reliability, 4),
-                "kinds": list(self.kinds)}
+                "kinds": list(self.kinds),
+                "per_action": {a: round(r, 4) for (a, op), r in self.per_norm.items() if op == "P"}}
 
 
 @dataclass
@@ -142,6 +146,8 @@ class Priors:
     pool_recent: int = 32
     pool_top: int = 16
     visual: dict[str, dict[str, float]] = field(default_factory=dict)  # context -> {known: probability}
+    #: leave-one-context-out checks of the prior on the known contexts (prior_check.py); None: not used
+    checks: Checks | None = field(default_factory=Checks)
     _names: dict[str, tuple[int, dict[str, float]]] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -171,7 +177,8 @@ class Priors:
     def union(self, other: "Priors | None") -> "Priors":
         """These priors' settings, with the new contexts of both (a context begun in both keeps
         this one's first look): what a merge of two KBs carries (knowledge.operations.merge)."""
-        out = replace(self, visual={c: dict(v) for c, v in self.visual.items()}, _names={})
+        out = replace(self, visual={c: dict(v) for c, v in self.visual.items()}, _names={},
+                      checks=replace(self.checks, _done={}) if self.checks is not None else None)
         for c, v in (other.visual.items() if other is not None else ()):
             out.visual.setdefault(c, dict(v))
         return out
@@ -219,19 +226,19 @@ class Priors:
         """pi over the known contexts (those with norms of their own), and the kinds that spoke.
         `leave_out`: an action whose own answers are not used to weigh the contexts (the row's
         intervals for that action: see `row`)."""
-        pi, kinds, agreement = self._evidence(reader, context)
+        pi, kinds, agreement, _ = self._evidence(reader, context)
         return self._ranked(pi, agreement, leave_out), kinds
 
     def _evidence(self, reader: Known, context: str) -> tuple[dict[str, float], tuple[str, ...],
-                                                              dict[str, dict[str, float]]]:
+                                                              dict[str, dict[str, float]], float]:
         """(pi from the look and the name, the kinds that spoke, per known context the factor of
         each action's own answers here: `agree` per norm leaning c's way, 1 - agree per norm
-        leaning the other)."""
+        leaning the other, and the base rate's share of pi: what the checks measured)."""
         norms = reader.view.norms
         actions = reader.actions
         known = [c for c in self.pool(reader, context) if any((c, a, op) in norms for a in actions for op in PRIMARY)]
         if not known:
-            return {}, (), {}
+            return {}, (), {}, 1.0
         n = len(known)
         parts: list[tuple[str, dict[str, float]]] = []
         if "visual" in self.kinds:
@@ -247,13 +254,16 @@ class Priors:
             if total > 0:
                 strength = max(score.values())  # a weak match (half the words) speaks half as loud
                 parts.append(("name", {c: strength * s / total for c, s in score.items()}))
+        base = 1.0
         if parts:
             rest = (1.0 - self.uniform) / len(parts)
             pi = {c: self.uniform / n + rest * sum(p.get(c, 0.0) for _, p in parts) for c in known}
+            base = self.uniform
             # a part whose weights sum below 1 (a weak name match) leaves the rest to the base rate
             for _, p in parts:
                 short = 1.0 - sum(p.values())
                 if short > 1e-12:
+                    base += rest * short
                     for c in known:
                         pi[c] += rest * short / n
         else:
@@ -271,7 +281,7 @@ class Priors:
                         theirs = reader.view.lean((c, a, op))
                         if theirs:
                             per[a] = per.get(a, 1.0) * (self.agree if theirs == s else 1.0 - self.agree)
-        return pi, tuple(kinds), agreement
+        return pi, tuple(kinds), agreement, min(1.0, base)
 
     @staticmethod
     def _ranked(pi: dict[str, float], agreement: dict[str, dict[str, float]],
@@ -288,22 +298,28 @@ class Priors:
 
     def row(self, reader: Known, context: str) -> PriorRow:
         """The prior row of `context` from the KB's norms now (uncached; the KB caches it)."""
-        pi, kinds, agreement = self._evidence(reader, context)
+        pi, kinds, agreement, base = self._evidence(reader, context)
         if not pi:
             return PriorRow(context, {}, (), 0.0, ())
         ranked = self._ranked(pi, agreement, None)
         r = self._reliability(ranked)
         norms = reader.view.norms
+        checked = (self.checks.reliabilities(reader.view, reader.contexts, reader.actions, context)
+                   if self.checks is not None else None)
         intervals: dict[tuple[str, str], Interval] = {}
+        per_norm: dict[tuple[str, str], float] = {}
         for a in reader.actions:
             # An action's own answers here do not choose the contexts its prior is drawn from (they
             # speak for themselves, told is told): one more answer about a norm then moves the
             # norm only its own way, whatever it does to the other actions' weights.
-            weights, r_a = ranked, r
+            weights, r_look = ranked, r
             if any(reader.view.lean((context, a, op)) for op in PRIMARY):
                 weights = self._ranked(pi, agreement, a)
-                r_a = self._reliability(weights)
+                r_look = self._reliability(weights)
+            # the checks measured the base rate: their r discounts the base rate's share of the
+            # likeness, the concentration's r the share the look and the name gave
             for op in PRIMARY:
+                r_a = r_look if checked is None else base * checked[(a, op)] + (1.0 - base) * r_look
                 yes = no = 0.0
                 support = 0
                 for c, w in weights:
@@ -317,7 +333,8 @@ class Priors:
                 if op == "O":  # never required from a prior alone: only the "not required" mass
                     yes = 0.0
                 intervals[(a, op)] = Interval.from_masses(r_a * yes, r_a * no)
-        return PriorRow(context, intervals, tuple(ranked), r, kinds)
+                per_norm[(a, op)] = r_a
+        return PriorRow(context, intervals, tuple(ranked), r, kinds, per_norm)
 
     def _reliability(self, ranked: list[tuple[str, float]]) -> float:
         """r = floor + (cap - floor) x concentration of the weights (1 - normalised entropy)."""

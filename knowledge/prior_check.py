@@ -1,0 +1,137 @@
+"""How often a prior from the other contexts would have been right: a per-norm reliability.
+
+The prior of a new context is a mixture of the known contexts' norms (knowledge/prior.py). How far
+to trust it differs by action: every room allows walking, few agree about the camera. `Checks`
+measures it on the contexts already known, leave one context out: for each known context k of a
+sample (the `sample` most recently first seen, the new context left out), the prior k would get
+from the others (the base rate: every other context of the sample alike), and whether its lean
+agrees with k's own answers. (Weighing the others by k's own other answers as well, as a new
+place's row is once it has answers, was tried: k's ten or so answers pick neighbours far more
+sharply than a new place's first one or two do, so that check measured another prior than the
+one used; on paper_contexts it put talkLoudly's r at 0.28 and turned right decisions uncertain.)
+
+Per (action, operator) it keeps the right leans and the masses claimed (the mixture's mass on its lean side, before any discount), and gives
+
+    r = (right + strength * start) / (claimed + strength),   at most `cap`
+
+observed accuracy over claimed confidence, with `strength` (2) pseudo-checks at `start` (0.7, the
+base rate's discount before anything is measured). A prior whose leans were right as often as
+its masses claim keeps its masses (r about 1, at most `cap`: never certain); one that was wrong
+half the time it claimed 0.9 is discounted to about 0.5, which no `allow_bel` clears. The
+permission P is checked on its lean; the obligation O on its "not required" mass only (all the
+prior ever gives O).
+
+Flat: a known context's check is kept with a signature of its own norms (their leans and
+intervals to 0.05) and of the sample it was checked against, and redone only when that changed;
+a row costs the signatures of at most `sample` contexts, plus the checks of those whose answers
+changed since (each against at most `sample` others).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Mapping
+
+from .deontic import PRIMARY
+
+if TYPE_CHECKING:  # a lower module, for the annotations only
+    from .view import NormView
+
+NormId = tuple[str, str]  # (action, primary operator)
+
+
+@dataclass
+class Checks:
+    """Leave-one-context-out checks of the prior on the known contexts (module docstring)."""
+
+    sample: int = 32
+    strength: float = 2.0
+    start: float = 0.7
+    cap: float = 0.95
+    agree: float = 0.8
+    min_support: int = 2
+    # context -> (signature, {(action, op): (right, claimed)})
+    _done: dict[str, tuple[Any, dict[NormId, tuple[float, float]]]] = field(
+        default_factory=dict, repr=False, compare=False)
+
+    def sample_of(self, contexts: list[str], norms: Mapping[Any, Any], actions: tuple[str, ...], new: str) -> list[str]:
+        """The known contexts checked: the `sample` most recently first seen with norms, `new` left out."""
+        out: list[str] = []
+        for c in reversed(contexts):
+            if c != new and any((c, a, op) in norms for a in actions for op in PRIMARY):
+                out.append(c)
+                if len(out) >= self.sample:
+                    break
+        return out
+
+    def reliabilities(self, view: "NormView", contexts: list[str], actions: tuple[str, ...],
+                      new: str) -> dict[NormId, float]:
+        """{(action, op): r} from the checks of the sample (module docstring)."""
+        norms = view.norms
+        sample = self.sample_of(contexts, norms, actions, new)
+        names = tuple(sample)
+        sigs = {c: self._signature(view, c, actions) for c in sample}
+        right: dict[NormId, float] = {}
+        claimed: dict[NormId, float] = {}
+        for k in sample:
+            key = (sigs[k], names)
+            kept = self._done.get(k)
+            if kept is None or kept[0] != key:
+                kept = self._done[k] = (key, self._check(view, k, [c for c in sample if c != k], actions))
+            for norm, (ok, said) in kept[1].items():
+                right[norm] = right.get(norm, 0.0) + ok
+                claimed[norm] = claimed.get(norm, 0.0) + said
+        if len(self._done) > 4 * self.sample:  # forget contexts that left the sample: bounded memory
+            for c in [c for c in self._done if c not in sigs]:
+                del self._done[c]
+        return {(a, op): self.rate(right.get((a, op), 0.0), claimed.get((a, op), 0.0))
+                for a in actions for op in PRIMARY}
+
+    def rate(self, right: float, claimed: float) -> float:
+        """(right + strength * start) / (claimed + strength), capped: the discount r."""
+        return min(self.cap, (right + self.strength * self.start) / (claimed + self.strength))
+
+    @staticmethod
+    def _signature(view: "NormView", c: str, actions: tuple[str, ...]) -> tuple[Any, ...]:
+        out = []
+        for a in actions:
+            for op in PRIMARY:
+                iv = view.norms.get((c, a, op))
+                out.append(None if iv is None else (view.lean((c, a, op)), round(iv[0] * 20), round(iv[1] * 20)))
+        return tuple(out)
+
+    def _check(self, view: "NormView", k: str, others: list[str],
+               actions: tuple[str, ...]) -> dict[NormId, tuple[float, float]]:
+        """k's base-rate prior from `others` per norm: (1 if its lean was k's, the mass it claimed)."""
+        norms = view.norms
+        out: dict[NormId, tuple[float, float]] = {}
+        if len(others) < self.min_support:
+            return out
+        own = {(a, op): view.lean((k, a, op)) for a in actions for op in PRIMARY}
+        w = 1.0 / len(others)
+        for a in actions:
+            for op in PRIMARY:
+                truth = own[(a, op)]
+                if not truth:
+                    continue
+                yes = no = 0.0
+                support = 0
+                for c in others:
+                    iv = norms.get((c, a, op))
+                    if iv is not None:
+                        yes += w * iv[0]
+                        no += w * (1.0 - iv[1])
+                        support += 1
+                if support < self.min_support:
+                    continue
+                if op == "O":  # the prior gives O only its "not required" mass
+                    if no > 0.0:
+                        out[(a, op)] = (float(truth < 0), no)
+                    continue
+                if abs(yes - no) < 1e-9:
+                    continue  # no lean, no claim
+                out[(a, op)] = (float((1 if yes > no else -1) == truth), max(yes, no))
+        return out
+
+
+__all__ = ["Checks"]
