@@ -157,6 +157,8 @@ class UncertaintyPolicy:
         thresholds: "tuple[float, float, float] | Mapping[str, tuple[float, float, float]]" = (0.5, 0.5, 0.5),
         seed: int = 0,
         prior_cost: float = 2.0,
+        prior_risk: bool = True,
+        prior_posterior: bool = True,
     ) -> None:
         bad = [op for op in operators if op not in OPERATORS]
         if bad or not operators:
@@ -182,6 +184,8 @@ class UncertaintyPolicy:
         if prior_cost < 1.0:
             raise DialogueError(f"prior_cost must be >= 1, got {prior_cost}")
         self.prior_cost = float(prior_cost)  # a prior-alone ALLOWED is worth this much more to check
+        self.prior_risk = bool(prior_risk)  # a prior-alone decision is worth its risk: chance wrong x cost
+        self.prior_posterior = bool(prior_posterior)  # a prior-alone norm's state chances from the prior
 
     def scores(
         self, kb: "NormKB", context: str, *, asked: Sequence[Question] = (), planned: Sequence[str] = ()
@@ -212,12 +216,19 @@ class UncertaintyPolicy:
             p, o = kb.read.primary_intervals(context, action)
             lines = self.thresholds.get(action, self.thresholds["*"])
             now = decided(p, o, lines)
+            if row is not None and self.prior_posterior and kb.read.rests_on_prior(context, action, "P"):
+                post = self._prior_post(p, post)
             acc0 = 0.0 if now is None else post[now]
-            cost = self.prior_cost if row is not None and now == 1 and kb.read.rests_on_prior(context, action, "P") else 1.0
+            on_prior = row is not None and now in (0, 1) and kb.read.rests_on_prior(context, action, "P")
+            cost = self.prior_cost if on_prior and now == 1 else 1.0
+            risk = self._risk(p, now, lines, error) if on_prior and self.prior_risk else 0.0
             for f_index, family in enumerate(todo):
                 operator = family if family == "O" else self._permission_form(p[0] + p[1])
                 value = self._value(kb, context, action, operator, source, post, acc0, answer_likelihood, error, lines)
-                score = value * (self.planned_weight if action in planned_set else 1.0) * cost
+                value *= cost
+                if family == "P":  # the permission answer is what puts a wrong prior right
+                    value = max(value, risk)
+                score = value * (self.planned_weight if action in planned_set else 1.0)
                 question = Question(context, action, operator)
                 if score <= self.min_score:
                     if self.spare and not (family == "O" and now == 0):  # a "no" to P already says not O
@@ -252,6 +263,31 @@ class UncertaintyPolicy:
                 expected += chance
             best = max(best, (expected - acc0) / d)
         return best
+
+    @staticmethod
+    def _prior_post(p: Any, post: tuple[float, float, float]) -> tuple[float, float, float]:
+        """A norm resting on the prior alone: its chance of being permitted is the prior's betting
+        probability (Bel + Pl) / 2 (the prior is measured per action, prior_check.py), shared
+        between allowed and required as the base rates share it."""
+        perm = 0.5 * (p[0] + p[1])
+        held = post[1] + post[2]
+        req = post[2] / held if held > 0.0 else 0.0
+        return (1.0 - perm, perm * (1.0 - req), perm * req)
+
+    @staticmethod
+    def _risk(p: Any, now: int | None, lines: tuple[float, float, float], error: float) -> float:
+        """What asking about a norm decided on a prior alone is worth: the prior's own chance of
+        being wrong (1 - Bel(P) for ALLOWED: all it is not sure of, since acting where the action
+        may be forbidden needs more certainty than refraining; (Bel + Pl) / 2 for BLOCKED),
+        times what a wrong decision costs (an ALLOWED that is wrong is a prohibition done:
+        allow_bel / (1 - allow_bel), the odds the action's threshold puts on it, 3 for watch and
+        talkLoudly; a wrong BLOCKED is one refusal: 1), times the chance the answer is right."""
+        if now == 1:
+            allow = min(lines[1], 0.95)
+            return (1.0 - p[0]) * allow / (1.0 - allow) * (1.0 - error)
+        if now == 0:
+            return 0.5 * (p[0] + p[1]) * (1.0 - error)
+        return 0.0
 
     def _permission_form(self, bel_plus_pl: float) -> str:
         if "P" not in self.operators:

@@ -45,7 +45,7 @@ class Checks:
     """Leave-one-context-out checks of the prior on the known contexts (module docstring)."""
 
     sample: int = 32
-    strength: float = 2.0
+    strength: float = 4.0
     start: float = 0.7
     cap: float = 0.95
     agree: float = 0.8

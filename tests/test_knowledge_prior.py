@@ -119,8 +119,11 @@ def test_the_policy_checks_a_prior_alone_allowed_norm_first():
     kb = household()
     with_new(kb, "pantry", {"kitchen": 1.0})
     table = default_thresholds()
-    cheap = make_policy("uncertainty", thresholds=policy_thresholds(table), prior_cost=1.0)
-    costly = make_policy("uncertainty", thresholds=policy_thresholds(table), prior_cost=3.0)
+    # the value of information alone (the prior's own risk and chances off: tests/test_prior_policy.py)
+    cheap = make_policy("uncertainty", thresholds=policy_thresholds(table), prior_cost=1.0, prior_risk=False,
+                        prior_posterior=False)
+    costly = make_policy("uncertainty", thresholds=policy_thresholds(table), prior_cost=3.0, prior_risk=False,
+                         prior_posterior=False)
     plain = dict((q, s) for s, q in cheap.scores(kb, "pantry"))
     weighed = dict((q, s) for s, q in costly.scores(kb, "pantry"))
     walk = Question("pantry", "walk", "P")

@@ -1,0 +1,41 @@
+"""The question policy in a new place reads the prior (issue 30, item 3; dialogue/policies.py)."""
+
+from __future__ import annotations
+
+from agent.reasoner import Status, decide
+from agent.thresholds import default_thresholds, policy_thresholds
+from dialogue import make_policy
+from dialogue.questions import Question
+
+from test_prior_checks import begin, offices
+
+LINES = policy_thresholds(default_thresholds())
+
+
+def scores(**kw) -> dict[Question, float]:
+    kb = offices()
+    begin(kb, "office9")
+    d = decide(kb, {"office9": 1.0})
+    assert d["watch"].status is Status.ALLOWED and d["walk"].status is Status.ALLOWED
+    assert d["watch"].p == d["walk"].p  # the prior is as sure of both
+    return {q: s for s, q in make_policy("uncertainty", thresholds=LINES, **kw).scores(kb, "office9")}
+
+
+def test_a_prior_alone_allowed_camera_is_checked_before_walking_a_wrong_one_costs_more():
+    s = scores()
+    watch, walk = Question("office9", "watch", "P"), Question("office9", "walk", "P")
+    # watch needs Bel 0.75 (a wrong one is a prohibition at odds 3), walk 0.6 (odds 1.5)
+    assert s[watch] > 1.5 * s.get(walk, 0.0)
+    assert s[watch] > max(v for q, v in s.items() if q.operator == "P" and q.action in ("walk", "talkLoudly"))
+
+
+def test_without_the_risk_the_policy_does_not_tell_the_camera_from_walking():
+    s = scores(prior_risk=False, prior_posterior=False)
+    assert s[Question("office9", "watch", "P")] == s[Question("office9", "walk", "P")]
+
+
+def test_a_norm_the_prior_leaves_uncertain_is_asked_before_one_it_is_sure_of():
+    s = scores()
+    first = max(s, key=s.get)
+    assert first.operator == "P" and first.action in ("talkQuietly", "beQuiet", "listen")  # uncertain or unknown
+    assert s[first] > s[Question("office9", "watch", "P")]
