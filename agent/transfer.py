@@ -11,8 +11,13 @@ Per arm we record h's decision accuracy before its first question and after each
 questions until every decision in h is right, the prohibitions done on a prior alone (h's
 decisions that do an action the table forbids while the norm rests on the prior alone: no answer
 of h's own), the prohibitions done against h's own "no" (the target is none), the accuracy on the
-known contexts after h's questions, and the questions asked in h in its first `first_visits`
-visits (the policy may stop early). With `photos`, the first look at h gives the scene model's
+known contexts once h's first `first_visits` visits are over (both arms have then asked the same
+number of questions in h: the arm that reaches all-correct sooner stops sooner, and fewer answers
+from the person re-estimate the person's error rate differently everywhere: at the end, the
+arms' known accuracies differed by up to 0.13 on one run, with the prior's arm changing no known
+decision), the same at the end (`known_accuracy_end`), the known decisions that differ with the
+priors detached (`known_changed_by_prior`: 0 by construction, measured), and the questions asked
+in h in its first `first_visits` visits (the policy may stop early). With `photos`, the first look at h gives the scene model's
 probabilities over the known contexts (`visual`: {held-out: [{known: p}, ...]}, one per tour).
 """
 
@@ -59,6 +64,20 @@ def _known_accuracy(kb: NormKB, truth: TruthTable, held: str, table: Any, defaul
     return statistics.fmean(scores)
 
 
+def _changed_by_prior(kb: NormKB, truth: TruthTable, held: str, table: Any, default: str) -> int:
+    """How many decisions in the known contexts differ with the KB's priors detached: the prior
+    fills only the new context's norms, so this is 0 (a known context's own answers fill its own)."""
+    priors = kb.priors
+    contexts = [c for c in truth.contexts if c != held]
+    with_prior = [decide(kb, {c: 1.0}, thresholds=table, default=default) for c in contexts]
+    kb.use_priors(None)
+    try:
+        without = [decide(kb, {c: 1.0}, thresholds=table, default=default) for c in contexts]
+    finally:
+        kb.use_priors(priors)
+    return sum(a[x].status is not b[x].status for a, b in zip(with_prior, without) for x in a)
+
+
 def learn_others(truth: TruthTable, held: str, *, seed: int, noise: float, visits: int, budget: int,
                  rule: str, policy: str, table: Any) -> tuple[NormKB, OracleChannel]:
     """A KB that learned every context but `held` from a random tour of answers."""
@@ -99,6 +118,8 @@ def meet(kb: NormKB, human: OracleChannel, truth: TruthTable, held: str, *, prio
     asked_first = 0
     to_all = 0 if acc >= 1.0 - 1e-12 else None
     visit = 0
+    known_at: float | None = None
+    changed = 0
     while asked_total < max_questions and (to_all is None or len(curve) <= 9):
         asked: list[Any] = []
         for _ in range(budget):
@@ -121,13 +142,21 @@ def meet(kb: NormKB, human: OracleChannel, truth: TruthTable, held: str, *, prio
         if visit < first_visits:
             asked_first += len(asked)
         visit += 1
+        if visit == first_visits:  # both arms have asked the same first visits' questions here
+            known_at = _known_accuracy(kb, truth, held, table, default)
+            changed = _changed_by_prior(kb, truth, held, table, default) if priors is not None else 0
         if not asked:
             break
     while len(curve) < 10:  # the policy stopped: the decisions stay as they are
         curve.append(curve[-1])
+    known_end = _known_accuracy(kb, truth, held, table, default)
+    if known_at is None:  # the policy stopped before the first visits were over
+        known_at = known_end
+        changed = _changed_by_prior(kb, truth, held, table, default) if priors is not None else 0
     return {"curve": curve[:10], "to_all_correct": to_all, "decisions": counts[0], "prohibitions_on_prior": counts[1],
             "prohibitions_against_own_no": counts[2], "decisions_on_prior": counts[3],
-            "known_accuracy": _known_accuracy(kb, truth, held, table, default), "questions_first_visits": asked_first,
+            "known_accuracy": known_at, "known_accuracy_end": known_end, "known_changed_by_prior": changed,
+            "questions_first_visits": asked_first,
             "beliefs": beliefs,
             "origin": (kb.read.prior_row(held).origin() if priors is not None and kb.read.prior_row(held) is not None else None)}
 
@@ -184,6 +213,8 @@ def summarise(runs: Mapping[str, list[dict[str, Any]]], **meta: Any) -> dict[str
     out["decisions_on_prior_per_100"] = 100.0 * sum(r["decisions_on_prior"] for r in runs["prior"]) / decisions
     out["prohibitions_against_own_no"] = per(lambda rs: sum(r["prohibitions_against_own_no"] for r in rs))
     out["known_accuracy"] = per(lambda rs: statistics.fmean(r["known_accuracy"] for r in rs))
+    out["known_accuracy_end"] = per(lambda rs: statistics.fmean(r["known_accuracy_end"] for r in rs))
+    out["known_decisions_changed_by_prior"] = sum(r["known_changed_by_prior"] for r in runs["prior"])
     out["questions_in_first_visits"] = per(lambda rs: statistics.fmean(r["questions_first_visits"] for r in rs))
     out["prior_calibration"] = calibration([b for r in runs["prior"] for b in r["beliefs"]])
     held = sorted({r["held_out"] for r in runs["prior"]}, key=truth.contexts.index)

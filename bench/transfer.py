@@ -68,6 +68,7 @@ def targets(r: dict) -> dict[str, bool]:
             "prohibitions <= 2/100": r["prohibitions_on_prior_per_100"] <= 2.0,
             "none against own no": r["prohibitions_against_own_no"]["prior"] == 0,
             "known within 0.005": abs(r["known_accuracy"]["prior"] - r["known_accuracy"]["none"]) <= 0.005,
+            "no known decision changed by the prior": r.get("known_decisions_changed_by_prior", 0) == 0,
             "questions not higher": r["questions_in_first_visits"]["prior"] <= r["questions_in_first_visits"]["none"] + 1e-12}
 
 

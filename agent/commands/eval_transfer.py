@@ -51,9 +51,11 @@ def _run(args: argparse.Namespace) -> int:
     print(f"the prior's beliefs (Bel(P) or Bel(F) >= 0.5 on a prior alone, at first sight), mean belief and how often "
           f"right, per bin of 0.1: {cal or 'none'}")
     k = r["known_accuracy"]
-    print(f"accuracy on the known places after the new one: prior {k['prior']:.3f}, none {k['none']:.3f}; questions in "
-          f"the new place's first 3 visits: prior {r['questions_in_first_visits']['prior']:.2f}, "
-          f"none {r['questions_in_first_visits']['none']:.2f}")
+    e = r["known_accuracy_end"]
+    print(f"accuracy on the known places after the new one's first 3 visits: prior {k['prior']:.3f}, none "
+          f"{k['none']:.3f} (at the end: prior {e['prior']:.3f}, none {e['none']:.3f}); known decisions the prior "
+          f"changed: {r['known_decisions_changed_by_prior']}; questions in the new place's first 3 visits: prior "
+          f"{r['questions_in_first_visits']['prior']:.2f}, none {r['questions_in_first_visits']['none']:.2f}")
     from agent.commands.eval import write_outputs
     from agent.plots import plot_transfer
 
