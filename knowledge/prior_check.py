@@ -21,8 +21,8 @@ half the time it claimed 0.9 is discounted to about 0.5, which no `allow_bel` cl
 permission P is checked on its lean; the obligation O on its "not required" mass only (all the
 prior ever gives O).
 
-Flat: a known context's check is kept with a signature of its own norms (their leans and
-intervals to 0.05) and of the sample it was checked against, and redone only when that changed;
+Flat: a known context's check is kept with a signature of its own norms (their intervals to
+0.05) and of the sample it was checked against, and redone only when that changed;
 a row costs the signatures of at most `sample` contexts, plus the checks of those whose answers
 changed since (each against at most `sample` others).
 """
@@ -93,11 +93,13 @@ class Checks:
 
     @staticmethod
     def _signature(view: "NormView", c: str, actions: tuple[str, ...]) -> tuple[Any, ...]:
+        """c's norms to 0.05 (an interval moves across its lean's side only by moving)."""
+        norms = view.norms
         out = []
         for a in actions:
             for op in PRIMARY:
-                iv = view.norms.get((c, a, op))
-                out.append(None if iv is None else (view.lean((c, a, op)), round(iv[0] * 20), round(iv[1] * 20)))
+                iv = norms.get((c, a, op))
+                out.append(None if iv is None else (round(iv[0] * 20), round(iv[1] * 20)))
         return tuple(out)
 
     def _check(self, view: "NormView", k: str, others: list[str],
