@@ -30,14 +30,21 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   "I don't know" is no evidence: it changes neither the posterior nor the intervals.
 
   A new context's prior (knowledge/prior.py) enters through the intervals: the decision now and
-  after each look-ahead answer is read from them, while pi(s) stays the answers' and base rates'
-  (sceptical of the prior: a norm the prior decides is worth asking as far as the base rates
-  doubt it). So the policy asks first where the prior is least sure (a norm it leaves uncertain
-  has acc0 = 0); and where a norm rests on the prior alone and is decided ALLOWED (a wrong prior
-  would be a prohibition done), the score is multiplied by `prior_cost` (2). Taking the prior's
-  own chances into pi(s) instead was measured and made the paper table slower to learn (median
-  10 questions to all-correct against 7 without a prior): its contexts differ more than the
-  prior's reliability says (docs/BENCHMARKS.md).
+  after each look-ahead answer is read from them. For a norm resting on the prior alone, pi(s)
+  is the prior's own (`prior_posterior`): permitted with its betting probability (Bel + Pl) / 2,
+  now that the prior is measured per action (knowledge/prior_check.py), split between allowed and
+  required as the base rates split it (a prior never says required, so where the prior is sure
+  of P, the obligation question is what is left to learn). And such a norm's permission question
+  is worth at least its risk (`prior_risk`): the prior's chance of being wrong (1 - Bel(P) for an
+  ALLOWED, all it is not sure of, since acting needs more certainty than refraining; (Bel + Pl)
+  / 2 for a BLOCKED) times what a wrong decision costs (a wrong ALLOWED is a prohibition done, at
+  the odds allow_bel / (1 - allow_bel) the action's threshold puts on it: 3 for watch and
+  talkLoudly, 1.5 for walk; a wrong BLOCKED is one refusal, 1) times the chance the answer is
+  right. So the policy asks first where the prior is least sure, and where a wrong prior costs
+  most; a prior-alone ALLOWED's value is also multiplied by `prior_cost` (2). With the earlier,
+  unmeasured prior, its chances in pi(s) made the paper table slower to learn (median 10
+  questions to all-correct against 7 without a prior); measured per action, they do not
+  (docs/BENCHMARKS.md, issue 30).
 
   Only candidates with score > min_score (default 0) are asked; ties go to the never-asked norm,
   then to the action's order in kb.read.actions, then permission before obligation. When none is

@@ -21,10 +21,15 @@ Three kinds of evidence weigh the known contexts c (the *likeness* pi(c), summin
 A share `uniform` (0.2) of the likeness is spread over every known context (the base rate), so
 no single neighbour decides alone. Per norm, the prior's masses are the likeness-weighted
 masses of the contexts' own intervals (a context without the norm counts as ignorance),
-discounted (Shafer) by r = floor + (cap - floor) * concentration, where concentration is one
-minus the likeness' normalised entropy: 0.7 for a place that resembles nothing in particular,
-up to 0.9 for one that resembles one context only; never certain. A norm known in fewer than
-`min_support` (2) other contexts gets no prior: one context alone shows no agreement.
+discounted (Shafer) per (action, operator) by r: the share of the likeness the base rate holds
+(all of it when neither the look nor the name spoke) by the norm's *measured* reliability
+(prior_check.py: how often the base rate's prior would have been right on the known contexts,
+leave one context out, right leans over the masses claimed; 0.7 before anything is measured, at
+most 0.95), the share the look and the name gave by their concentration's r = floor + (cap -
+floor) * concentration (one minus the likeness' normalised entropy: 0.7 for a place that
+resembles nothing in particular, up to 0.9 for one that resembles one context only); never
+certain. A norm known in fewer than `min_support` (2) other contexts gets no prior: one context
+alone shows no agreement.
 
 An obligation is never acted on from a prior alone: the prior's O interval keeps only its
 "not required" mass ([0, Pl]); what is required comes from the place's own answers.
@@ -37,7 +42,8 @@ takes the prior row's interval.
 Cost: a row is drawn from a pool of at most 65 known contexts (`pool`: the 32 most recently
 first seen, the 16 the first look favours most, the 16 best name matches, the `is_a` parent; all
 of them in a smaller KB), from their norms (never the answers), and cached by the KB until its
-norms change: 1.5 to 2 ms whether the KB holds 16 or 1,666 contexts (bench/prior_cost.py).
+norms change; the per-action checks are kept per known context and redone only for those whose
+norms moved (bench/prior_cost.py, docs/BENCHMARKS.md: flat from 16 to 1,666 contexts).
 """
 
 from __future__ import annotations
