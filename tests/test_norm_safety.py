@@ -9,7 +9,10 @@ an is_a parent), for every rule in RULES:
 - one more "no" never raises the norm's Bel(P) or Pl(P), one more "yes" never lowers them;
 - answers about other contexts never carry a norm across 0.5 against its own unanimous answers;
 - all of it also where the target is a new context with a prior from the contexts it resembles
-  (knowledge/prior.py: any first look over the other contexts, its name, the answers so far).
+  (knowledge/prior.py: any first look over the other contexts, its name, the answers so far),
+  discounted per action by how often it would have been right on the known contexts
+  (knowledge/prior_check.py, on by default): the measured discount never makes a prior certain,
+  never gives an obligation, and acts on it only past the action's allow_bel.
 
 And the user's case from the issue: a household that permits everything else, then one "no".
 """
@@ -153,6 +156,28 @@ def test_a_norm_answered_only_yes_is_never_blocked(rule, before, votes, after, m
             apply(kb, item)
     kb.refit()
     check_yes(kb, votes)
+
+
+@SETTINGS
+@given(rules, history, st.one_of(st.just({}), looks.filter(lambda x: x is not None)), st.booleans())
+def test_a_measured_prior_is_never_certain_never_requires_and_acts_only_past_allow_bel(rule, items, look, refit):
+    kb = build(rule, [i for i in items if i[0] != TARGET[0]], look=look)
+    if refit:
+        kb.refit()
+    row = kb.read.prior_row(TARGET[0])
+    assert row is not None
+    for (action, op), r in row.per_norm.items():
+        assert 0.0 <= r <= 0.95, (action, op, r)
+        iv = row.intervals[(action, op)]
+        assert iv.bel <= 0.95 + 1e-12 and iv.pl >= 0.05 - 1e-12, (action, op, iv)  # never certain
+        if op == "O":
+            assert iv.bel == 0.0  # a prior never requires
+    table = default_thresholds()
+    for action, d in decide(kb, {TARGET[0]: 1.0}).items():
+        if kb.read.rests_on_prior(TARGET[0], action, "O"):
+            assert d.status is not Status.REQUIRED, d.reason
+        if d.status is Status.ALLOWED and d.prior:
+            assert d.p.bel >= table.for_action(action).allow_bel - 1e-12, d.reason
 
 
 # few contexts, so that the sources' answers elsewhere and on the target meet often (refits move them)
