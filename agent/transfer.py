@@ -97,14 +97,14 @@ def learn_others(truth: TruthTable, held: str, *, seed: int, noise: float, visit
 
 def meet(kb: NormKB, human: OracleChannel, truth: TruthTable, held: str, *, priors: Priors | None,
          visual: Mapping[str, float] | None, budget: int, max_questions: int, first_visits: int, policy: str,
-         seed: int, table: Any, default: str) -> dict[str, Any]:
+         seed: int, table: Any, default: str, policy_options: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The robot meets `held` (one arm): the curve of h's accuracy per question, and the counts."""
     if priors is not None:
         priors.begin(held, visual)
         kb.use_priors(priors)
     kb.add_context(held)
     human.set_scene(held)
-    pol = make_policy(policy, seed=seed, thresholds=policy_thresholds(table))
+    pol = make_policy(policy, seed=seed, thresholds=policy_thresholds(table), **dict(policy_options or {}))
     acc, decisions, on_prior, against_no, prior_alone = _score(kb, truth, held, table, default)
     beliefs = []  # (Bel(P), Bel(F), permitted in truth) of each norm resting on the prior alone, at first sight
     if priors is not None:
@@ -165,6 +165,7 @@ def eval_transfer(truth: TruthTable, *, noise: float = 0.0, tours: int = 5, seed
                   budget: int = 3, rule: str = DEFAULT_RULE, policy: str = "uncertainty", default: str = "cautious",
                   kinds: Sequence[str] = EVIDENCE_KINDS, thresholds: Any = None, max_questions: int = 36,
                   first_visits: int = 3, visual: Mapping[str, Sequence[Mapping[str, float]]] | None = None,
+                  policy_options: Mapping[str, Any] | None = None,
                   progress: Callable[[int], None] | None = None) -> dict[str, Any]:
     """Leave-one-context-out over `tours` tours (module docstring); the figures, averaged."""
     table = thresholds if thresholds is not None else default_thresholds()
@@ -180,7 +181,8 @@ def eval_transfer(truth: TruthTable, *, noise: float = 0.0, tours: int = 5, seed
                 kb, person = copy.deepcopy(learned), copy.deepcopy(human)
                 priors = Priors(kinds=tuple(kinds)) if arm == "prior" else None
                 r = meet(kb, person, truth, held, priors=priors, visual=look, budget=budget, max_questions=max_questions,
-                         first_visits=first_visits, policy=policy, seed=s, table=table, default=default)
+                         first_visits=first_visits, policy=policy, seed=s, table=table, default=default,
+                         policy_options=policy_options)
                 r["held_out"], r["tour"] = held, t
                 runs[arm].append(r)
             done += 1

@@ -1,7 +1,7 @@
 """Benchmark a new place's prior (what `normbot eval transfer` measures), with and without it.
 
     nice python bench/transfer.py [--tours 3] [--noise 0 0.1] [--random 3] [--seed 0]
-        [--evidence visual,name,answers] [--json OUT] [--plot OUT.png]
+        [--evidence visual,name,answers] [--no-prior-posterior] [--json OUT] [--plot OUT.png]
 
 Every truth table in scenarios/truth, and `--random` seeded random tables (`random_table`: a few
 norm profiles, e.g. quiet, loud and private places, each context a noisy copy of one; names that
@@ -84,6 +84,8 @@ def main() -> int:
                     help="the first look from real photos, ROOT/<table name>/<context>/*.jpg, for the tables that "
                     "have a folder there (e.g. ../shared/data/scenes: places365_rooms, scene15_indoor)")
     ap.add_argument("--cache-dir", help="keep each photo's features here for the next run")
+    ap.add_argument("--no-prior-posterior", action="store_true",
+                    help="the new place's policy without the prior's own chances (its risk kept)")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--plot", type=Path, help="OUT.png: one plot per noise level, OUT-noise<E>.png")
     args = ap.parse_args()
@@ -107,7 +109,8 @@ def main() -> int:
     for noise in args.noise:
         for truth in tables:
             r = eval_transfer(truth, noise=noise, tours=args.tours, seed=args.seed, kinds=kinds,
-                              visual=looks.get(truth.origin))
+                              visual=looks.get(truth.origin),
+                              policy_options={"prior_posterior": False} if args.no_prior_posterior else None)
             results.append(r)
             b, a, q = r["accuracy_before_first_question"], r["accuracy_after_question"], r["questions_to_all_correct_median"]
             k, v = r["known_accuracy"], r["questions_in_first_visits"]
