@@ -31,10 +31,13 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
 
   A new context's prior (knowledge/prior.py) enters through the intervals: the decision now and
   after each look-ahead answer is read from them. For a norm resting on the prior alone, pi(s)
-  is the prior's own (`prior_posterior`): permitted with its betting probability (Bel + Pl) / 2,
-  now that the prior is measured per action (knowledge/prior_check.py), split between allowed and
-  required as the base rates split it (a prior never says required, so where the prior is sure
-  of P, the obligation question is what is left to learn). And such a norm's permission question
+  is the prior's own (`prior_posterior`) for the share of the prior its checks measured (the base
+  rate's, knowledge/prior_check.py; all of it without a look or a name): permitted with its
+  betting probability (Bel + Pl) / 2, split between allowed and required as the base rates split
+  it (a prior never says required, so where the prior is sure of P, the obligation question is
+  what is left to learn); the share the look and the name gave, unmeasured, keeps the base rates'
+  sceptical chances (taking the look's prior at its word made the photo runs slower: places365
+  after 3 questions 0.889 against 0.972). And such a norm's permission question
   is worth at least its risk (`prior_risk`): the prior's chance of being wrong (1 - Bel(P) for an
   ALLOWED, all it is not sure of, since acting needs more certainty than refraining; (Bel + Pl)
   / 2 for a BLOCKED) times what a wrong decision costs (a wrong ALLOWED is a prohibition done, at
@@ -223,8 +226,9 @@ class UncertaintyPolicy:
             p, o = kb.read.primary_intervals(context, action)
             lines = self.thresholds.get(action, self.thresholds["*"])
             now = decided(p, o, lines)
-            if row is not None and self.prior_posterior and kb.read.rests_on_prior(context, action, "P"):
-                post = self._prior_post(p, post)
+            if row is not None and self.prior_posterior and row.measured > 0.0 and kb.read.rests_on_prior(
+                    context, action, "P"):
+                post = self._prior_post(p, post, row.measured)
             acc0 = 0.0 if now is None else post[now]
             on_prior = row is not None and now in (0, 1) and kb.read.rests_on_prior(context, action, "P")
             cost = self.prior_cost if on_prior and now == 1 else 1.0
@@ -272,14 +276,18 @@ class UncertaintyPolicy:
         return best
 
     @staticmethod
-    def _prior_post(p: Any, post: tuple[float, float, float]) -> tuple[float, float, float]:
+    def _prior_post(p: Any, post: tuple[float, float, float], measured: float) -> tuple[float, float, float]:
         """A norm resting on the prior alone: its chance of being permitted is the prior's betting
-        probability (Bel + Pl) / 2 (the prior is measured per action, prior_check.py), shared
-        between allowed and required as the base rates share it."""
+        probability (Bel + Pl) / 2, split between allowed and required as the base rates split
+        it, for the share of the prior its checks measured (prior_check.py: the base rate's); the
+        rest (what the look and the name gave, unmeasured) keeps the base rates' sceptical chances."""
         perm = 0.5 * (p[0] + p[1])
         held = post[1] + post[2]
         req = post[2] / held if held > 0.0 else 0.0
-        return (1.0 - perm, perm * (1.0 - req), perm * req)
+        mine = (1.0 - perm, perm * (1.0 - req), perm * req)
+        if measured >= 1.0:
+            return mine
+        return tuple(measured * m + (1.0 - measured) * q for m, q in zip(mine, post))  # type: ignore[return-value]
 
     @staticmethod
     def _risk(p: Any, now: int | None, lines: tuple[float, float, float], error: float) -> float:

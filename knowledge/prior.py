@@ -109,6 +109,8 @@ class PriorRow:
     kinds: tuple[str, ...]  # which evidence kinds spoke ("visual", "name", "answers")
     #: per (action, op) the discount applied: the checks' r for the base rate's share, blended
     per_norm: Mapping[tuple[str, str], float] = field(default_factory=dict)
+    #: the share of the likeness the checks measured (the base rate's: 1 without a look or a name)
+    measured: float = 0.0
 
     def get(self, action: str, op: str) -> Interval | None:
         return self.intervals.get((action, op))
@@ -340,7 +342,8 @@ class Priors:
                     yes = 0.0
                 intervals[(a, op)] = Interval.from_masses(r_a * yes, r_a * no)
                 per_norm[(a, op)] = r_a
-        return PriorRow(context, intervals, tuple(ranked), r, kinds, per_norm)
+        return PriorRow(context, intervals, tuple(ranked), r, kinds, per_norm,
+                        base if self.checks is not None else 0.0)
 
     def _reliability(self, ranked: list[tuple[str, float]]) -> float:
         """r = floor + (cap - floor) x concentration of the weights (1 - normalised entropy)."""

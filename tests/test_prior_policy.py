@@ -39,3 +39,23 @@ def test_a_norm_the_prior_leaves_uncertain_is_asked_before_one_it_is_sure_of():
     first = max(s, key=s.get)
     assert first.operator == "P" and first.action in ("talkQuietly", "beQuiet", "listen")  # uncertain or unknown
     assert s[first] > s[Question("office9", "watch", "P")]
+
+
+def test_the_prior_s_own_chances_count_only_for_the_share_its_checks_measured():
+    from dialogue.policies import UncertaintyPolicy
+    from knowledge.prior import Priors
+
+    kb = offices()
+    begin(kb, "office9")
+    assert kb.read.prior_row("office9").measured == 1.0  # the base rate alone: all of it measured
+    looked = Priors()
+    looked.begin("office8", {"office0": 1.0})
+    kb.use_priors(looked)
+    kb.add_context("office8")
+    assert abs(kb.read.prior_row("office8").measured - 0.2) < 1e-12  # the look's 0.8 is not measured
+    p, post = (0.8, 1.0), (0.3, 0.6, 0.1)
+    assert UncertaintyPolicy._prior_post(p, post, 0.0) == post
+    mine = UncertaintyPolicy._prior_post(p, post, 1.0)
+    assert abs(mine[0] - 0.1) < 1e-12 and abs(sum(mine) - 1.0) < 1e-12
+    half = UncertaintyPolicy._prior_post(p, post, 0.5)
+    assert all(abs(h - (m + q) / 2) < 1e-12 for h, m, q in zip(half, mine, post))
