@@ -46,8 +46,9 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   right. So the policy asks first where the prior is least sure, and where a wrong prior costs
   most; a prior-alone ALLOWED's value is also multiplied by `prior_cost` (2). With the earlier,
   unmeasured prior, its chances in pi(s) made the paper table slower to learn (median 10
-  questions to all-correct against 7 without a prior); measured per action, they do not
-  (docs/BENCHMARKS.md, issue 30).
+  questions to all-correct against 7 without a prior); measured per action, median 8 against 7
+  (mean 7.47 against 7.40), and without them 7 (mean 6.20), but random-1001 after 3 questions
+  0.889 with them against 0.819 without: neither wins on both (docs/BENCHMARKS.md, issue 30).
 
   Only candidates with score > min_score (default 0) are asked; ties go to the never-asked norm,
   then to the action's order in kb.read.actions, then permission before obligation. When none is
