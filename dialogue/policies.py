@@ -30,8 +30,9 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   "I don't know" is no evidence: it changes neither the posterior nor the intervals.
 
   A new context's prior (knowledge/prior.py) enters through the intervals: the decision now and
-  after each look-ahead answer is read from them. For a norm resting on the prior alone, pi(s)
-  is the prior's own (`prior_posterior`) for the share of the prior its checks measured (the base
+  after each look-ahead answer is read from them. With `prior_posterior` (off by default: on,
+  `normbot demo`'s curve fell once, 0.806 -> 0.778, where a truthful person's answers must only
+  raise it), for a norm resting on the prior alone pi(s) is the prior's own for the share of the prior its checks measured (the base
   rate's, knowledge/prior_check.py; all of it without a look or a name): permitted with its
   betting probability (Bel + Pl) / 2, split between allowed and required as the base rates split
   it (a prior never says required, so where the prior is sure of P, the obligation question is
@@ -169,7 +170,7 @@ class UncertaintyPolicy:
         seed: int = 0,
         prior_cost: float = 2.0,
         prior_risk: bool = True,
-        prior_posterior: bool = True,
+        prior_posterior: bool = False,
     ) -> None:
         bad = [op for op in operators if op not in OPERATORS]
         if bad or not operators:

@@ -22,7 +22,10 @@ def scores(**kw) -> dict[Question, float]:
 
 
 def test_a_prior_alone_allowed_camera_is_checked_before_walking_a_wrong_one_costs_more():
-    s = scores()
+    # with the prior's own chances (off by default: they broke the demo's rising curve), the value of
+    # information of a sure prior is small and the risk decides; the default's sceptical value is
+    # the same for both here (prior_cost x the base rates' doubt), and above the risk
+    s = scores(prior_posterior=True)
     watch, walk = Question("office9", "watch", "P"), Question("office9", "walk", "P")
     # watch needs Bel 0.75 (a wrong one is a prohibition at odds 3), walk 0.6 (odds 1.5)
     assert s[watch] > 1.5 * s.get(walk, 0.0)
@@ -35,7 +38,7 @@ def test_without_the_risk_the_policy_does_not_tell_the_camera_from_walking():
 
 
 def test_a_norm_the_prior_leaves_uncertain_is_asked_before_one_it_is_sure_of():
-    s = scores()
+    s = scores(prior_posterior=True)
     first = max(s, key=s.get)
     assert first.operator == "P" and first.action in ("talkQuietly", "beQuiet", "listen")  # uncertain or unknown
     assert s[first] > s[Question("office9", "watch", "P")]
