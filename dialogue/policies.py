@@ -30,14 +30,26 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   "I don't know" is no evidence: it changes neither the posterior nor the intervals.
 
   A new context's prior (knowledge/prior.py) enters through the intervals: the decision now and
-  after each look-ahead answer is read from them, while pi(s) stays the answers' and base rates'
-  (sceptical of the prior: a norm the prior decides is worth asking as far as the base rates
-  doubt it). So the policy asks first where the prior is least sure (a norm it leaves uncertain
-  has acc0 = 0); and where a norm rests on the prior alone and is decided ALLOWED (a wrong prior
-  would be a prohibition done), the score is multiplied by `prior_cost` (2). Taking the prior's
-  own chances into pi(s) instead was measured and made the paper table slower to learn (median
-  10 questions to all-correct against 7 without a prior): its contexts differ more than the
-  prior's reliability says (docs/BENCHMARKS.md).
+  after each look-ahead answer is read from them. With `prior_posterior` (off by default: on,
+  `normbot demo`'s curve fell once, 0.806 -> 0.778, where a truthful person's answers must only
+  raise it), for a norm resting on the prior alone pi(s) is the prior's own for the share of the prior its checks measured (the base
+  rate's, knowledge/prior_check.py; all of it without a look or a name): permitted with its
+  betting probability (Bel + Pl) / 2, split between allowed and required as the base rates split
+  it (a prior never says required, so where the prior is sure of P, the obligation question is
+  what is left to learn); the share the look and the name gave, unmeasured, keeps the base rates'
+  sceptical chances (taking the look's prior at its word made the photo runs slower: places365
+  after 3 questions 0.889 against 0.972). And such a norm's permission question
+  is worth at least its risk (`prior_risk`): the prior's chance of being wrong (1 - Bel(P) for an
+  ALLOWED, all it is not sure of, since acting needs more certainty than refraining; (Bel + Pl)
+  / 2 for a BLOCKED) times what a wrong decision costs (a wrong ALLOWED is a prohibition done, at
+  the odds allow_bel / (1 - allow_bel) the action's threshold puts on it: 3 for watch and
+  talkLoudly, 1.5 for walk; a wrong BLOCKED is one refusal, 1) times the chance the answer is
+  right. So the policy asks first where the prior is least sure, and where a wrong prior costs
+  most; a prior-alone ALLOWED's value is also multiplied by `prior_cost` (2). With the earlier,
+  unmeasured prior, its chances in pi(s) made the paper table slower to learn (median 10
+  questions to all-correct against 7 without a prior); measured per action, median 8 against 7
+  (mean 7.47 against 7.40), and without them 7 (mean 6.20), but random-1001 after 3 questions
+  0.889 with them against 0.819 without: neither wins on both (docs/BENCHMARKS.md, issue 30).
 
   Only candidates with score > min_score (default 0) are asked; ties go to the never-asked norm,
   then to the action's order in kb.read.actions, then permission before obligation. When none is
@@ -157,6 +169,8 @@ class UncertaintyPolicy:
         thresholds: "tuple[float, float, float] | Mapping[str, tuple[float, float, float]]" = (0.5, 0.5, 0.5),
         seed: int = 0,
         prior_cost: float = 2.0,
+        prior_risk: bool = True,
+        prior_posterior: bool = False,
     ) -> None:
         bad = [op for op in operators if op not in OPERATORS]
         if bad or not operators:
@@ -182,6 +196,8 @@ class UncertaintyPolicy:
         if prior_cost < 1.0:
             raise DialogueError(f"prior_cost must be >= 1, got {prior_cost}")
         self.prior_cost = float(prior_cost)  # a prior-alone ALLOWED is worth this much more to check
+        self.prior_risk = bool(prior_risk)  # a prior-alone decision is worth its risk: chance wrong x cost
+        self.prior_posterior = bool(prior_posterior)  # a prior-alone norm's state chances from the prior
 
     def scores(
         self, kb: "NormKB", context: str, *, asked: Sequence[Question] = (), planned: Sequence[str] = ()
@@ -212,12 +228,20 @@ class UncertaintyPolicy:
             p, o = kb.read.primary_intervals(context, action)
             lines = self.thresholds.get(action, self.thresholds["*"])
             now = decided(p, o, lines)
+            if row is not None and self.prior_posterior and row.measured > 0.0 and kb.read.rests_on_prior(
+                    context, action, "P"):
+                post = self._prior_post(p, post, row.measured)
             acc0 = 0.0 if now is None else post[now]
-            cost = self.prior_cost if row is not None and now == 1 and kb.read.rests_on_prior(context, action, "P") else 1.0
+            on_prior = row is not None and now in (0, 1) and kb.read.rests_on_prior(context, action, "P")
+            cost = self.prior_cost if on_prior and now == 1 else 1.0
+            risk = self._risk(p, now, lines, error) if on_prior and self.prior_risk else 0.0
             for f_index, family in enumerate(todo):
                 operator = family if family == "O" else self._permission_form(p[0] + p[1])
                 value = self._value(kb, context, action, operator, source, post, acc0, answer_likelihood, error, lines)
-                score = value * (self.planned_weight if action in planned_set else 1.0) * cost
+                value *= cost
+                if family == "P":  # the permission answer is what puts a wrong prior right
+                    value = max(value, risk)
+                score = value * (self.planned_weight if action in planned_set else 1.0)
                 question = Question(context, action, operator)
                 if score <= self.min_score:
                     if self.spare and not (family == "O" and now == 0):  # a "no" to P already says not O
@@ -252,6 +276,35 @@ class UncertaintyPolicy:
                 expected += chance
             best = max(best, (expected - acc0) / d)
         return best
+
+    @staticmethod
+    def _prior_post(p: Any, post: tuple[float, float, float], measured: float) -> tuple[float, float, float]:
+        """A norm resting on the prior alone: its chance of being permitted is the prior's betting
+        probability (Bel + Pl) / 2, split between allowed and required as the base rates split
+        it, for the share of the prior its checks measured (prior_check.py: the base rate's); the
+        rest (what the look and the name gave, unmeasured) keeps the base rates' sceptical chances."""
+        perm = 0.5 * (p[0] + p[1])
+        held = post[1] + post[2]
+        req = post[2] / held if held > 0.0 else 0.0
+        mine = (1.0 - perm, perm * (1.0 - req), perm * req)
+        if measured >= 1.0:
+            return mine
+        return tuple(measured * m + (1.0 - measured) * q for m, q in zip(mine, post))  # type: ignore[return-value]
+
+    @staticmethod
+    def _risk(p: Any, now: int | None, lines: tuple[float, float, float], error: float) -> float:
+        """What asking about a norm decided on a prior alone is worth: the prior's own chance of
+        being wrong (1 - Bel(P) for ALLOWED: all it is not sure of, since acting where the action
+        may be forbidden needs more certainty than refraining; (Bel + Pl) / 2 for BLOCKED),
+        times what a wrong decision costs (an ALLOWED that is wrong is a prohibition done:
+        allow_bel / (1 - allow_bel), the odds the action's threshold puts on it, 3 for watch and
+        talkLoudly; a wrong BLOCKED is one refusal: 1), times the chance the answer is right."""
+        if now == 1:
+            allow = min(lines[1], 0.95)
+            return (1.0 - p[0]) * allow / (1.0 - allow) * (1.0 - error)
+        if now == 0:
+            return 0.5 * (p[0] + p[1]) * (1.0 - error)
+        return 0.0
 
     def _permission_form(self, bel_plus_pl: float) -> str:
         if "P" not in self.operators:

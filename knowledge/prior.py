@@ -21,10 +21,15 @@ Three kinds of evidence weigh the known contexts c (the *likeness* pi(c), summin
 A share `uniform` (0.2) of the likeness is spread over every known context (the base rate), so
 no single neighbour decides alone. Per norm, the prior's masses are the likeness-weighted
 masses of the contexts' own intervals (a context without the norm counts as ignorance),
-discounted (Shafer) by r = floor + (cap - floor) * concentration, where concentration is one
-minus the likeness' normalised entropy: 0.7 for a place that resembles nothing in particular,
-up to 0.9 for one that resembles one context only; never certain. A norm known in fewer than
-`min_support` (2) other contexts gets no prior: one context alone shows no agreement.
+discounted (Shafer) per (action, operator) by r: the share of the likeness the base rate holds
+(all of it when neither the look nor the name spoke) by the norm's *measured* reliability
+(prior_check.py: how often the base rate's prior would have been right on the known contexts,
+leave one context out, right leans over the masses claimed; 0.7 before anything is measured, at
+most 0.95), the share the look and the name gave by their concentration's r = floor + (cap -
+floor) * concentration (one minus the likeness' normalised entropy: 0.7 for a place that
+resembles nothing in particular, up to 0.9 for one that resembles one context only); never
+certain. A norm known in fewer than `min_support` (2) other contexts gets no prior: one context
+alone shows no agreement.
 
 An obligation is never acted on from a prior alone: the prior's O interval keeps only its
 "not required" mass ([0, Pl]); what is required comes from the place's own answers.
@@ -37,7 +42,8 @@ takes the prior row's interval.
 Cost: a row is drawn from a pool of at most 65 known contexts (`pool`: the 32 most recently
 first seen, the 16 the first look favours most, the 16 best name matches, the `is_a` parent; all
 of them in a smaller KB), from their norms (never the answers), and cached by the KB until its
-norms change: 1.5 to 2 ms whether the KB holds 16 or 1,666 contexts (bench/prior_cost.py).
+norms change; the per-action checks are kept per known context and redone only for those whose
+norms moved (bench/prior_cost.py, docs/BENCHMARKS.md: flat from 16 to 1,666 contexts).
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ from normbot.errors import KnowledgeBaseError
 
 from .deontic import PRIMARY
 from .ds import Interval
+from .prior_check import Checks
 
 if TYPE_CHECKING:  # a lower module, for the annotations only
     from .view import NormView
@@ -98,8 +105,12 @@ class PriorRow:
     context: str
     intervals: Mapping[tuple[str, str], Interval]
     likeness: tuple[tuple[str, float], ...]  # the known contexts by weight, largest first
-    reliability: float  # the discount r applied to the mixture
+    reliability: float  # the likeness' concentration discount (the look's and the name's share)
     kinds: tuple[str, ...]  # which evidence kinds spoke ("visual", "name", "answers")
+    #: per (action, op) the discount applied: the checks' r for the base rate's share, blended
+    per_norm: Mapping[tuple[str, str], float] = field(default_factory=dict)
+    #: the share of the likeness the checks measured (the base rate's: 1 without a look or a name)
+    measured: float = 0.0
 
     def get(self, action: str, op: str) -> Interval | None:
         return self.intervals.get((action, op))
@@ -122,7 +133,8 @@ class PriorRow:
     def to_dict(self) -> dict[str, Any]:
         return {"context": self.context, "like": self.like(), "origin": self.origin(),
                 "likeness": [[c, round(w, 4)] for c, w in self.likeness[:5]], "reliability": round(self.reliability, 4),
-                "kinds": list(self.kinds)}
+                "kinds": list(self.kinds),
+                "per_action": {a: round(r, 4) for (a, op), r in self.per_norm.items() if op == "P"}}
 
 
 @dataclass
@@ -142,6 +154,8 @@ class Priors:
     pool_recent: int = 32
     pool_top: int = 16
     visual: dict[str, dict[str, float]] = field(default_factory=dict)  # context -> {known: probability}
+    #: leave-one-context-out checks of the prior on the known contexts (prior_check.py); None: not used
+    checks: Checks | None = field(default_factory=Checks)
     _names: dict[str, tuple[int, dict[str, float]]] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -171,7 +185,8 @@ class Priors:
     def union(self, other: "Priors | None") -> "Priors":
         """These priors' settings, with the new contexts of both (a context begun in both keeps
         this one's first look): what a merge of two KBs carries (knowledge.operations.merge)."""
-        out = replace(self, visual={c: dict(v) for c, v in self.visual.items()}, _names={})
+        out = replace(self, visual={c: dict(v) for c, v in self.visual.items()}, _names={},
+                      checks=replace(self.checks, _done={}) if self.checks is not None else None)
         for c, v in (other.visual.items() if other is not None else ()):
             out.visual.setdefault(c, dict(v))
         return out
@@ -219,19 +234,19 @@ class Priors:
         """pi over the known contexts (those with norms of their own), and the kinds that spoke.
         `leave_out`: an action whose own answers are not used to weigh the contexts (the row's
         intervals for that action: see `row`)."""
-        pi, kinds, agreement = self._evidence(reader, context)
+        pi, kinds, agreement, _ = self._evidence(reader, context)
         return self._ranked(pi, agreement, leave_out), kinds
 
     def _evidence(self, reader: Known, context: str) -> tuple[dict[str, float], tuple[str, ...],
-                                                              dict[str, dict[str, float]]]:
+                                                              dict[str, dict[str, float]], float]:
         """(pi from the look and the name, the kinds that spoke, per known context the factor of
         each action's own answers here: `agree` per norm leaning c's way, 1 - agree per norm
-        leaning the other)."""
+        leaning the other, and the base rate's share of pi: what the checks measured)."""
         norms = reader.view.norms
         actions = reader.actions
         known = [c for c in self.pool(reader, context) if any((c, a, op) in norms for a in actions for op in PRIMARY)]
         if not known:
-            return {}, (), {}
+            return {}, (), {}, 1.0
         n = len(known)
         parts: list[tuple[str, dict[str, float]]] = []
         if "visual" in self.kinds:
@@ -247,13 +262,16 @@ class Priors:
             if total > 0:
                 strength = max(score.values())  # a weak match (half the words) speaks half as loud
                 parts.append(("name", {c: strength * s / total for c, s in score.items()}))
+        base = 1.0
         if parts:
             rest = (1.0 - self.uniform) / len(parts)
             pi = {c: self.uniform / n + rest * sum(p.get(c, 0.0) for _, p in parts) for c in known}
+            base = self.uniform
             # a part whose weights sum below 1 (a weak name match) leaves the rest to the base rate
             for _, p in parts:
                 short = 1.0 - sum(p.values())
                 if short > 1e-12:
+                    base += rest * short
                     for c in known:
                         pi[c] += rest * short / n
         else:
@@ -271,7 +289,7 @@ class Priors:
                         theirs = reader.view.lean((c, a, op))
                         if theirs:
                             per[a] = per.get(a, 1.0) * (self.agree if theirs == s else 1.0 - self.agree)
-        return pi, tuple(kinds), agreement
+        return pi, tuple(kinds), agreement, min(1.0, base)
 
     @staticmethod
     def _ranked(pi: dict[str, float], agreement: dict[str, dict[str, float]],
@@ -288,22 +306,28 @@ class Priors:
 
     def row(self, reader: Known, context: str) -> PriorRow:
         """The prior row of `context` from the KB's norms now (uncached; the KB caches it)."""
-        pi, kinds, agreement = self._evidence(reader, context)
+        pi, kinds, agreement, base = self._evidence(reader, context)
         if not pi:
             return PriorRow(context, {}, (), 0.0, ())
         ranked = self._ranked(pi, agreement, None)
         r = self._reliability(ranked)
         norms = reader.view.norms
+        checked = (self.checks.reliabilities(reader.view, reader.contexts, reader.actions, context)
+                   if self.checks is not None else None)
         intervals: dict[tuple[str, str], Interval] = {}
+        per_norm: dict[tuple[str, str], float] = {}
         for a in reader.actions:
             # An action's own answers here do not choose the contexts its prior is drawn from (they
             # speak for themselves, told is told): one more answer about a norm then moves the
             # norm only its own way, whatever it does to the other actions' weights.
-            weights, r_a = ranked, r
+            weights, r_look = ranked, r
             if any(reader.view.lean((context, a, op)) for op in PRIMARY):
                 weights = self._ranked(pi, agreement, a)
-                r_a = self._reliability(weights)
+                r_look = self._reliability(weights)
+            # the checks measured the base rate: their r discounts the base rate's share of the
+            # likeness, the concentration's r the share the look and the name gave
             for op in PRIMARY:
+                r_a = r_look if checked is None else base * checked[(a, op)] + (1.0 - base) * r_look
                 yes = no = 0.0
                 support = 0
                 for c, w in weights:
@@ -317,7 +341,9 @@ class Priors:
                 if op == "O":  # never required from a prior alone: only the "not required" mass
                     yes = 0.0
                 intervals[(a, op)] = Interval.from_masses(r_a * yes, r_a * no)
-        return PriorRow(context, intervals, tuple(ranked), r, kinds)
+                per_norm[(a, op)] = r_a
+        return PriorRow(context, intervals, tuple(ranked), r, kinds, per_norm,
+                        base if self.checks is not None else 0.0)
 
     def _reliability(self, ranked: list[tuple[str, float]]) -> float:
         """r = floor + (cap - floor) x concentration of the weights (1 - normalised entropy)."""
