@@ -14,7 +14,7 @@ Per (action, operator) it keeps the right leans and the masses claimed (the mixt
 
     r = (right + strength * start) / (claimed + strength),   at most `cap`
 
-observed accuracy over claimed confidence, with `strength` (2) pseudo-checks at `start` (0.7, the
+observed accuracy over claimed confidence, with `strength` (4) pseudo-checks at `start` (0.7, the
 base rate's discount before anything is measured). A prior whose leans were right as often as
 its masses claim keeps its masses (r about 1, at most `cap`: never certain); one that was wrong
 half the time it claimed 0.9 is discounted to about 0.5, which no `allow_bel` clears. The
