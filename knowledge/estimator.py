@@ -23,6 +23,11 @@ from .tally import NormKey, Tally
 STATES: tuple[str, ...] = ("blocked", "allowed", "required")
 _TRUE_IN = {"P": (False, True, True), "F": (True, False, False), "O": (False, False, True)}
 MIN_ERROR = 1e-6  # an estimate never reaches 0: a source is never infallible by inference
+MAX_ERROR = 1.0 - MIN_ERROR  # nor 1 (a source wrong more often than right is one that answers the opposite)
+#: The prior share of sources who answer the opposite of what holds (who hear "forbidden" for
+#: "permitted", or lie): the prior on e is the mixture (1 - CONTRARY) Beta(a + 1, b - a + 1) +
+#: CONTRARY Beta(b - a + 1, a + 1), the documented careful prior and its mirror (`log_prior`).
+CONTRARY = 0.01
 
 
 @dataclass(frozen=True)
@@ -239,12 +244,42 @@ def e_step(problem: Problem, error: "Any", rp: float, ro: float) -> tuple:
     return pi, miss, top + np.log(z)
 
 
-def log_prior(prior: Prior, error: "Any", rp: float, ro: float) -> float:
-    """The priors as pseudo-counts (the M-step's): what `_em` adds to the log likelihood."""
-    np = __import__("numpy")
+def _log_error_prior(prior: Prior, e: "Any") -> "Any":
+    """log of the prior density of error rates `e` (an array), up to a constant: the careful
+    Beta and, with weight CONTRARY, its mirror (both have the same normaliser)."""
+    np = _numpy()
     a, b = prior.error * prior.strength, prior.strength
-    e = np.minimum(np.asarray(error, dtype=float), 1 - 1e-12)
-    out = float((a * np.log(e) + (b - a) * np.log(1.0 - e)).sum())
+    careful = a * np.log(e) + (b - a) * np.log(1.0 - e)
+    if CONTRARY <= 0.0:
+        return careful
+    contrary = (b - a) * np.log(e) + a * np.log(1.0 - e)
+    return np.logaddexp(math.log1p(-CONTRARY) + careful, math.log(CONTRARY) + contrary)
+
+
+def m_error(prior: Prior, wrong: "Any", answers: "Any", error: "Any") -> "Any":
+    """The M-step of the error rates: each source's expected wrong answers `wrong` among its
+    `answers`, its current rate `error` (arrays). The prior is a mixture (CONTRARY), so the step
+    is EM's over which part a source comes from too: r, the posterior share of the mirror at the
+    current rate, turns the careful prior's pseudo-counts (a wrong, b - a right) towards the
+    mirror's (b - a wrong, a right); with CONTRARY 0 it is e = (a + wrong) / (b + answers).
+    Shared with the incremental refit (incremental.py), so both take the same step."""
+    np = _numpy()
+    a, b = prior.error * prior.strength, prior.strength
+    e = np.clip(np.asarray(error, dtype=float), MIN_ERROR, MAX_ERROR)
+    if CONTRARY > 0.0:
+        careful = math.log1p(-CONTRARY) + a * np.log(e) + (b - a) * np.log(1.0 - e)
+        contrary = math.log(CONTRARY) + (b - a) * np.log(e) + a * np.log(1.0 - e)
+        r = np.exp(contrary - np.logaddexp(careful, contrary))
+        a = a * (1.0 - r) + (b - a) * r
+    return np.clip((a + wrong) / (b + answers), MIN_ERROR, MAX_ERROR)
+
+
+def log_prior(prior: Prior, error: "Any", rp: float, ro: float) -> float:
+    """The priors (the M-step's): what `_em` adds to the log likelihood. The error rates' is the
+    careful Beta mixed with its mirror (`CONTRARY`, `m_error`)."""
+    np = _numpy()
+    e = np.clip(np.asarray(error, dtype=float), MIN_ERROR, MAX_ERROR)
+    out = float(_log_error_prior(prior, e).sum())
     return out + (prior.permitted[0] * math.log(rp) + prior.permitted[1] * math.log(1 - rp)
                   + prior.obligatory[0] * math.log(ro) + prior.obligatory[1] * math.log(1 - ro))
 
@@ -259,7 +294,6 @@ def _em(problem: Problem, sources: list[str], prior: Prior, start: dict[str, flo
     Beta pseudo-counts of rho_P and rho_O), so fixed points reached from different starts compare.
     One iteration is a few array operations over the entries: no Python loop over the pairs."""
     np = problem.np
-    a, b = prior.error * prior.strength, prior.strength
     error = np.array([start[s] for s in sources], dtype=float)
     rp, ro = rates or (prior.permitted[0] / sum(prior.permitted), prior.obligatory[0] / sum(prior.obligatory))
     est, src = problem.estimated, problem.src
@@ -272,7 +306,7 @@ def _em(problem: Problem, sources: list[str], prior: Prior, start: dict[str, flo
         pi, miss, logz = e_step(problem, error, rp, ro)
         loglik = float(logz.sum())
         wrong = np.bincount(src[est], weights=miss[est], minlength=len(sources)) if len(sources) else wrong
-        new_error = np.clip((a + wrong) / (b + problem.answers), MIN_ERROR, 0.5)
+        new_error = m_error(prior, wrong, problem.answers, error)
         new_rp = (prior.permitted[0] + float((pi[:, 1] + pi[:, 2]).sum())) / (sum(prior.permitted) + n_pairs)
         # rho_O is P(required | permitted): over the pairs where an obligation was asked, the
         # expected required ones over the expected permitted ones (not over every asked pair: a
@@ -284,6 +318,8 @@ def _em(problem: Problem, sources: list[str], prior: Prior, start: dict[str, flo
         error, rp, ro = new_error, min(max(new_rp, 1e-9), 1 - 1e-9), min(max(new_ro, 1e-9), 1 - 1e-9)
         if delta < tol:
             break
+    # the log posterior at the estimates returned (the loop's is one step behind them)
+    loglik = float(e_step(problem, error, rp, ro)[2].sum())
     logprior = log_prior(prior, error, rp, ro)
     return ({s: float(v) for s, v in zip(sources, error)}, rp, ro, pi, loglik + logprior, iterations,
             {s: float(v) for s, v in zip(sources, wrong)})
@@ -291,10 +327,22 @@ def _em(problem: Problem, sources: list[str], prior: Prior, start: dict[str, flo
 
 #: The error rate a restart gives one source: "this one is barely better than chance".
 _RESTART_ERROR = 0.45
-#: Restarts are tried while there are at most this many sources (each one costs an EM), and
-#: only when the first fit judges some source wrong more often than this (nearly ignored).
+#: Restarts are tried while there are at most this many sources (each one costs an EM).
 _MAX_RESTARTS = 6
-_DOUBTED = 0.3
+
+
+def _starts(sources: list[str], first: dict[str, float], prior: Prior) -> list[dict[str, float]]:
+    """The EM starts beside the prior's (`estimate`): each source in turn judged nearly worthless
+    (`_RESTART_ERROR`, the others at the prior), and the first fit with its most trusted source
+    and each other one swapped (who is believed, turned round)."""
+    out = [{s: (_RESTART_ERROR if s == other else prior.error) for s in sources} for other in sources]
+    trusted = min(sources, key=lambda s: (first[s], s))
+    for other in sources:
+        if other != trusted:
+            swapped = dict(first)
+            swapped[trusted], swapped[other] = first[other], first[trusted]
+            out.append(swapped)
+    return out
 
 
 def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" = None, max_iterations: int = 200,
@@ -306,13 +354,19 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     obligatory" about a forbidden action says nothing about its permission, though its vote counts
     for P in the intervals (an O that holds implies P).
 
-    EM runs from the prior. Two people who always disagree fit the answers equally well whichever
-    of them is believed; EM can end in the wrong one (a liar
-    trusted, the honest person ignored). So when a fit nearly ignores someone (error above
-    `_DOUBTED`), EM also starts once from each other source judged nearly worthless (error 0.45),
-    with two to `_MAX_RESTARTS` sources, and the fixed point of the highest posterior (likelihood
-    times the documented prior) is kept; the deontic rules, which a liar's answers break (an O
-    "yes" with a P "no"), then decide. `start` (the estimates of the last refit) is one more
+    EM runs from the prior. Two people who always disagree can fit the answers about as well
+    whichever of them is believed, and EM can end in the wrong one (a liar trusted, the honest
+    person ignored). So with two to `_MAX_RESTARTS` sources EM also starts from each source judged
+    nearly worthless (error 0.45) and from the first fit with who is trusted swapped (`_starts`),
+    always, and the fixed point of the highest posterior is kept. What tells the two apart (issue
+    28, item 4): an error rate may pass 0.5 (a source wrong more often than right answers the
+    opposite, and its answers, turned round, still agree or not with the others' and with the
+    deontic rules: a "no, not obligatory" from one person beside "no, not permitted" from
+    another cannot be turned round into a possible pair), and the prior on e is the careful Beta
+    mixed with its mirror (`CONTRARY`), so that a source who contradicts nearly every claim of
+    another is judged a contrary one, not a careless one. The weight of a source with e >= 0.5 is
+    0 (estimator.weight): its answers are never turned round into evidence in the intervals, only
+    in the EM. `start` (the estimates of the last refit) is one more
     start: a robot keeps the basin it was in where that fits the answers better than any fit from
     the prior, and is never worse off than a batch fit (tests/test_knowledge_incremental.py).
     Deterministic: the same answers and start give the same estimates however they were added.
@@ -326,16 +380,10 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     def fit(errors: dict[str, float], rates: tuple[float, float] | None = None) -> tuple:
         return _em(problem, sources, prior, errors, max_iterations, tol, rates)
 
-    def doubts(result: tuple) -> list[str]:
-        return [s for s in sources if result[0][s] > _DOUBTED]
-
     best = fit({s: prior.error for s in sources})
-    doubted = doubts(best)
-    if doubted and 2 <= len(sources) <= _MAX_RESTARTS:  # someone is being ignored: was it the right one?
-        for other in sources:
-            if other in doubted:
-                continue
-            restart = fit({s: (_RESTART_ERROR if s == other else prior.error) for s in sources})
+    if 2 <= len(sources) <= _MAX_RESTARTS:  # who is trusted: every start, the fixed point of the highest posterior
+        for start_errors in _starts(sources, best[0], prior):
+            restart = fit(start_errors)
             if restart[4] > best[4] + 1e-9:
                 best = restart
     if start is not None:  # the basin the robot was in: kept where it fits the answers better

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from typing import Any, Iterable
 
-from .estimator import Estimates, Problem, Prior, cautious, e_step, log_prior, weight, MIN_ERROR
+from .estimator import Estimates, Problem, Prior, cautious, e_step, log_prior, weight, m_error
 from .tally import PairKey, Tally
 
 #: The largest move of an error rate or base rate, in one EM iteration from the held estimates,
@@ -112,9 +112,8 @@ class FitStats:
                 self._overlay[pair] = new
                 self._add(new, 1.0)
         prior = self.prior
-        a, b = prior.error * prior.strength, prior.strength
         answers = np.array([tally.answers[s] - tally.fixed[s] for s in self.sources], dtype=float)
-        error = np.clip((a + self.wrong) / (b + answers), MIN_ERROR, 0.5) if self.sources else self.error
+        error = m_error(prior, self.wrong, answers, self.error) if self.sources else self.error
         rp = (prior.permitted[0] + self.permitted) / (sum(prior.permitted) + self.pairs)
         ro = (prior.obligatory[0] + self.required_asked) / (sum(prior.obligatory) + self.permitted_asked)
         weights = np.array([weight(cautious(float(e), float(n), prior.strength)) for e, n in zip(error, answers)])

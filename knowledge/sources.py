@@ -85,18 +85,79 @@ def _used(kb: KBReader) -> str:
 
 def error_interval(s: "SourceEstimate", prior_strength: float) -> tuple[float, float]:
     """About 95% of the error rate's posterior (Beta, its mean s.error and (prior strength +
-    answers) pseudo-counts; the normal approximation, clipped to [0, 0.5]): how unsure the
-    estimate is. 300 answers give about +-0.035 at e = 0.1 (issue 28, item 4)."""
+    answers) pseudo-counts; the normal approximation, clipped to [0, 1]: a liar's passes 0.5):
+    how unsure the estimate would be if every answer were checked against others. 300 answers
+    give about +-0.035 at e = 0.1. `error_intervals` is the one `kb show --sources` gives."""
     n = prior_strength + max(s.answers - s.fixed, 0)
     sd = (s.error * (1.0 - s.error) / (n + 1.0)) ** 0.5
-    return max(0.0, s.error - 1.96 * sd), min(0.5, s.error + 1.96 * sd)
+    return max(0.0, s.error - 1.96 * sd), min(1.0, s.error + 1.96 * sd)
+
+
+def error_intervals(kb: KBReader) -> dict[str, tuple[float, float]]:
+    """About 95% of each estimated source's error rate: e +- 1.96 sd, the sd from the curvature of
+    the log posterior the EM climbs (every pair's states summed out), the Hessian over all the
+    error rates and both base rates inverted (Laplace's approximation). An answer no one else
+    checks tells little about its source's error rate (only through the base rates), so a source
+    whose answers are mostly unchecked gets a wide interval, however many answers it gave, where
+    error_interval's counts every answer as checked (issue 28, item 4: 300 answers over 1,200
+    pairs, a careful 0.05 estimated 0.10). Its cost is a few E-steps over the pairs, for each
+    pair of sources: for `kb show`, not the robot's refit. A source not estimated: its
+    error_interval."""
+    from .estimator import MAX_ERROR, MIN_ERROR, Problem, e_step, log_prior
+
+    est, tally = kb.estimates(), kb.tally()
+    sources = sorted(s for s in tally.claims if s in est.sources and est.sources[s].estimated)
+    out = {s: error_interval(e, est.prior.strength) for s, e in kb.sources().items()}
+    pairs = sorted(p for p, c in tally.pairs.items() if c)
+    if not sources or not pairs:
+        return out
+    import numpy as np
+
+    names = sorted(tally.claims)
+    problem = Problem(tally, names, pairs)
+    index = [names.index(s) for s in sources]
+    x0 = np.array([est.error(s) for s in sources] + [est.permitted_rate, est.obligation_rate], dtype=float)
+    lo = np.full(len(x0), MIN_ERROR)
+    hi = np.concatenate([np.full(len(sources), MAX_ERROR), [1 - 1e-9, 1 - 1e-9]])
+    full = np.array([est.error(s) for s in names], dtype=float)
+
+    def f(x: "np.ndarray") -> float:
+        x = np.clip(x, lo, hi)
+        e = full.copy()
+        e[index] = x[:len(sources)]
+        rp, ro = float(x[-2]), float(x[-1])
+        return float(e_step(problem, e, rp, ro)[2].sum()) + log_prior(est.prior, e, rp, ro)
+
+    k = len(x0)
+    h = np.minimum(1e-4, np.minimum(x0 - lo, hi - x0) / 2 + 1e-12)
+    f0 = f(x0)
+    hess = np.zeros((k, k))
+    for i in range(k):
+        di = np.eye(k)[i] * h[i]
+        hess[i, i] = (f(x0 + di) - 2 * f0 + f(x0 - di)) / h[i] ** 2
+        for j in range(i):
+            dj = np.eye(k)[j] * h[j]
+            hess[i, j] = hess[j, i] = (f(x0 + di + dj) - f(x0 + di - dj) - f(x0 - di + dj)
+                                       + f(x0 - di - dj)) / (4 * h[i] * h[j])
+    try:
+        cov = np.linalg.inv(-hess)
+    except np.linalg.LinAlgError:
+        return out
+    for i, s in enumerate(sources):
+        var = float(cov[i, i])
+        if not var > 0.0:  # not a maximum along this rate (an estimate at a bound): keep the count's
+            continue
+        sd = var ** 0.5
+        e = float(x0[i])
+        out[s] = (max(0.0, e - 1.96 * sd), min(1.0, e + 1.96 * sd))
+    return out
 
 
 def source_rows(kb: KBReader) -> list[list[str]]:
     rows = []
-    strength = kb.estimates().prior.strength
+    spans = error_intervals(kb)
     for s in kb.sources().values():
-        lo, hi = error_interval(s, strength)
+        lo, hi = spans[s.source]
         error = f"{s.error:.3f} ({lo:.2f}-{hi:.2f})" if s.estimated else f"not estimated (prior {s.error:g})"
         rows.append([s.source, str(s.answers), str(s.unknown), error, f"{s.reliability:.3f}",
                      f"{s.contradicted:.1f}", str(s.fixed)])
@@ -107,10 +168,11 @@ def render_sources(kb: KBReader, fmt: str = "text") -> str:
     """The sources as a text table, a Markdown table or JSON ({"rule", "sources", base rates})."""
     est = kb.estimates()
     split = disagreements(kb)
+    spans = error_intervals(kb) if fmt == "json" else {}
     if fmt == "json":
         return json.dumps({"rule": kb.rule.to_dict(), "uses_reliability": kb.rule.refits,
                            **est.to_dict(),
-                           "sources": {s: {**e.to_dict(), "error_interval": list(error_interval(e, est.prior.strength))}
+                           "sources": {s: {**e.to_dict(), "error_interval": list(spans[s])}
                                        for s, e in kb.sources().items()},
                            "disagreements": [d.to_dict() for d in split]})
     rows = source_rows(kb)

@@ -60,8 +60,9 @@ def test_bounds_and_duality_for_any_answer_sequence(answers):
     for s in kb.read.sources().values():
         # numbers mean what they say: one answer of a source wrong e of the time is right 1 - e of
         # the time, so the belief its answer alone gives (its weight) is never above 1 - e; a
-        # source no better than a coin (e = 0.5) says nothing
-        assert 0.0 < s.error <= 0.5 and 0.0 <= s.reliability <= 1.0 - s.error + 1e-12
+        # source no better than a coin (e = 0.5) says nothing, nor one wrong more often than right
+        # (issue 28, item 4: an estimate may pass 0.5, its weight stays 0)
+        assert 0.0 < s.error < 1.0 and 0.0 <= s.reliability <= 1.0 - s.error + 1e-12
         if s.error >= 0.5:
             assert s.reliability == 0.0
 

@@ -72,7 +72,7 @@ def test_two_people_of_unequal_care_are_ordered_and_the_careful_one_believed():
 
 def test_a_person_who_always_answers_the_opposite_is_found():
     """With two honest people beside them, the liar's every answer is contradicted: their estimated
-    error goes to the ceiling (0.5: no information) and their reliability to 0."""
+    error passes 0.5 (wrong more often than right) and their reliability goes to 0."""
     kb = ask_everyone({"ann": 0.05, "bob": 0.1, "liar": 0.0}, n_contexts=30, seed=5, liars=("liar",))
     est = kb.read.sources()
     assert est["liar"].error > 0.45 and est["liar"].reliability < 0.1
@@ -142,7 +142,7 @@ def test_the_base_rates_come_back_at_their_known_values(rho_p, rho_o):
 def test_an_error_estimate_says_how_unsure_it_is():
     """Issue 28, item 4: with 300 answers per person the estimate may miss by more than 0.03;
     the interval `kb show --sources` gives with it covers the truth, and narrows with answers."""
-    from knowledge.sources import error_interval, render_sources
+    from knowledge.sources import error_interval, error_intervals, render_sources
 
     people = {"careful": 0.05, "careless": 0.3}
     small = ask_everyone(people, n_contexts=25, seed=4)  # 300 answers each
@@ -150,8 +150,10 @@ def test_an_error_estimate_says_how_unsure_it_is():
     for name, error in people.items():
         s, b = small.read.sources()[name], big.read.sources()[name]
         assert s.answers == 300
-        lo, hi = error_interval(s, small.rule.prior.strength)
-        assert lo <= error <= hi, (name, lo, hi)
+        for lo, hi in (error_interval(s, small.rule.prior.strength), error_intervals(small.read)[name]):
+            assert lo <= error <= hi, (name, lo, hi)
         blo, bhi = error_interval(b, big.rule.prior.strength)
+        assert bhi - blo < error_interval(s, small.rule.prior.strength)[1] - error_interval(s, small.rule.prior.strength)[0]
+        blo, bhi = error_intervals(big.read)[name]
         assert bhi - blo < hi - lo
-    assert f"({lo:.2f}-{hi:.2f})" in render_sources(small.read, "text")
+    assert f"({lo:.2f}-{hi:.2f})" in render_sources(small.read, "text")  # kb show gives error_intervals
