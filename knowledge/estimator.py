@@ -361,8 +361,9 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     always, and the fixed point of the highest posterior is kept. What tells the two apart (issue
     28, item 4): an error rate may pass 0.5 (a source wrong more often than right answers the
     opposite, and its answers, turned round, still agree or not with the others' and with the
-    deontic rules: a "no, not obligatory" from one person beside "no, not permitted" from
-    another cannot be turned round into a possible pair), and the prior on e is the careful Beta
+    deontic rules: where one person said "no, not obligatory" and another "no, not permitted",
+    the first cannot be the one who answers the opposite while the second is believed, for that
+    would be obligatory but not permitted), and the prior on e is the careful Beta
     mixed with its mirror (`CONTRARY`), so that a source who contradicts nearly every claim of
     another is judged a contrary one, not a careless one. The weight of a source with e >= 0.5 is
     0 (estimator.weight): its answers are never turned round into evidence in the intervals, only
