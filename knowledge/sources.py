@@ -93,6 +93,10 @@ def error_interval(s: "SourceEstimate", prior_strength: float) -> tuple[float, f
     return max(0.0, s.error - 1.96 * sd), min(1.0, s.error + 1.96 * sd)
 
 
+#: Up to this many rates (the estimated sources and both base rates) the whole Hessian is taken.
+_FULL_HESSIAN = 10
+
+
 def error_intervals(kb: KBReader) -> dict[str, tuple[float, float]]:
     """About 95% of each estimated source's error rate: e +- 1.96 sd, the sd from the curvature of
     the log posterior the EM climbs (every pair's states summed out), the Hessian over all the
@@ -101,8 +105,9 @@ def error_intervals(kb: KBReader) -> dict[str, tuple[float, float]]:
     whose answers are mostly unchecked gets a wide interval, however many answers it gave, where
     error_interval's counts every answer as checked (issue 28, item 4: 300 answers over 1,200
     pairs, a careful 0.05 estimated 0.10). Its cost is a few E-steps over the pairs, for each
-    pair of sources: for `kb show`, not the robot's refit. A source not estimated: its
-    error_interval."""
+    pair of sources (up to `_FULL_HESSIAN` rates; beyond, each rate's own curvature, which
+    leaves out how the rates covary): for `kb show`, not the robot's refit. A source not
+    estimated: its error_interval."""
     from .estimator import MAX_ERROR, MIN_ERROR, Problem, e_step, log_prior
 
     est, tally = kb.estimates(), kb.tally()
@@ -135,7 +140,7 @@ def error_intervals(kb: KBReader) -> dict[str, tuple[float, float]]:
     for i in range(k):
         di = np.eye(k)[i] * h[i]
         hess[i, i] = (f(x0 + di) - 2 * f0 + f(x0 - di)) / h[i] ** 2
-        for j in range(i):
+        for j in range(i if k <= _FULL_HESSIAN else 0):  # many sources: each rate's own curvature
             dj = np.eye(k)[j] * h[j]
             hess[i, j] = hess[j, i] = (f(x0 + di + dj) - f(x0 + di - dj) - f(x0 - di + dj)
                                        + f(x0 - di - dj)) / (4 * h[i] * h[j])
