@@ -284,15 +284,22 @@ def log_prior(prior: Prior, error: "Any", rp: float, ro: float) -> float:
                   + prior.obligatory[0] * math.log(ro) + prior.obligatory[1] * math.log(1 - ro))
 
 
+#: A restart whose iterate comes this close (in every error rate and both base rates) to a fixed
+#: point already found has joined that point's basin: it would end there, no better (`_em`).
+_JOINED = 1e-4
+
+
 def _em(problem: Problem, sources: list[str], prior: Prior, start: dict[str, float], max_iterations: int,
-        tol: float, rates: tuple[float, float] | None = None) -> tuple:
+        tol: float, rates: tuple[float, float] | None = None, found: "list[tuple] | None" = None) -> tuple | None:
     """EM from the error rates `start`: (error, rho_P, rho_O, pi per pair (an array), log
     posterior, iterations, each source's expected number of wrong answers under the last pi).
 
     The log posterior is the answers' log likelihood (each pair's states summed out) plus the
     priors as the pseudo-counts the M-step adds (a wrong and b - a right answers per source; the
     Beta pseudo-counts of rho_P and rho_O), so fixed points reached from different starts compare.
-    One iteration is a few array operations over the entries: no Python loop over the pairs."""
+    One iteration is a few array operations over the entries: no Python loop over the pairs.
+    `found`: the fixed points (error array, rho_P, rho_O) of the fits already made; where the
+    iterate joins one of them (within `_JOINED`), None (a restart that ends where another fit did)."""
     np = problem.np
     error = np.array([start[s] for s in sources], dtype=float)
     rp, ro = rates or (prior.permitted[0] / sum(prior.permitted), prior.obligatory[0] / sum(prior.obligatory))
@@ -318,6 +325,9 @@ def _em(problem: Problem, sources: list[str], prior: Prior, start: dict[str, flo
         error, rp, ro = new_error, min(max(new_rp, 1e-9), 1 - 1e-9), min(max(new_ro, 1e-9), 1 - 1e-9)
         if delta < tol:
             break
+        if found and any(max(abs(rp - f_rp), abs(ro - f_ro), float(np.abs(error - f_error).max())) < _JOINED
+                         for f_error, f_rp, f_ro in found):
+            return None
     # the log posterior at the estimates returned (the loop's is one step behind them)
     loglik = float(e_step(problem, error, rp, ro)[2].sum())
     logprior = log_prior(prior, error, rp, ro)
@@ -378,14 +388,20 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     problem = Problem(tally, sources, pairs)
     asked_o = problem.asked_o.tolist()
 
-    def fit(errors: dict[str, float], rates: tuple[float, float] | None = None) -> tuple:
-        return _em(problem, sources, prior, errors, max_iterations, tol, rates)
+    found: list[tuple] = []  # the fixed points reached so far: a restart that joins one stops there
+
+    def fit(errors: dict[str, float], rates: tuple[float, float] | None = None, restart: bool = False) -> tuple | None:
+        out = _em(problem, sources, prior, errors, max_iterations, tol, rates, found if restart else None)
+        if out is not None:
+            found.append((problem.np.array([out[0][s] for s in sources], dtype=float), out[1], out[2]))
+        return out
 
     best = fit({s: prior.error for s in sources})
+    assert best is not None
     if 2 <= len(sources) <= _MAX_RESTARTS:  # who is trusted: every start, the fixed point of the highest posterior
         for start_errors in _starts(sources, best[0], prior):
-            restart = fit(start_errors)
-            if restart[4] > best[4] + 1e-9:
+            restart = fit(start_errors, restart=True)
+            if restart is not None and restart[4] > best[4] + 1e-9:
                 best = restart
     if start is not None:  # the basin the robot was in: kept where it fits the answers better
         warm = fit({s: start.error(s) for s in sources}, (start.permitted_rate, start.obligation_rate))
