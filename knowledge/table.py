@@ -7,10 +7,14 @@ them (discounted), marked `*`; `-` is left for norms neither asked nor inherited
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 from .deontic import check_operator
 from .ds import Interval, format_interval
 from .reader import KBReader
+
+if TYPE_CHECKING:
+    from .prior import PriorRow
 
 INHERITED = "*"
 PRIOR = "~"
@@ -73,9 +77,20 @@ def _legend(kb: KBReader, rows: list[list[str]]) -> list[str]:
     for c in (kb.priors.contexts if kb.priors is not None else ()):
         row = kb.prior_row(c)
         if row is not None and row.intervals:
-            out.append(f"{PRIOR} {c}: a new place's prior, {row.origin()} (r = {row.reliability:.2f}; it fills only "
+            out.append(f"{PRIOR} {c}: a new place's prior, {row.origin()} ({_discount(row)}; it fills only "
                        "what the place's own answers leave open)")
     return out
+
+
+def _discount(row: "PriorRow") -> str:
+    """The discount the row's intervals were taken at: one r, or the range of the per-action ones
+    (knowledge/prior_check.py: how often such a prior was right on the known places)."""
+    rs = sorted({round(row.per_norm[k], 2) for k in row.intervals if k in row.per_norm})
+    if not rs:
+        return f"r = {row.reliability:.2f}"
+    if rs[0] == rs[-1]:
+        return f"r = {rs[0]:.2f}"
+    return f"r = {rs[0]:.2f} to {rs[-1]:.2f} by action"
 
 
 def render_text(kb: KBReader, operator: str = "P") -> str:

@@ -180,6 +180,11 @@ def test_kb_show_says_where_a_new_place_s_intervals_come_from(tmp_path, capsys):
     walk = next(line for line in out.splitlines() if line.startswith("walk"))
     assert not walk.split()[-1].endswith("~")  # answered: its own
     assert "~ nursery: a new place's prior, like the bedroom and the office" in out
+    # the discount printed is the one the intervals were taken at (per action, prior_check.py)
+    row = kb.read.prior_row("nursery")
+    rs = sorted({round(row.per_norm[k], 2) for k in row.intervals})
+    said = f"r = {rs[0]:.2f}" + (f" to {rs[-1]:.2f} by action" if rs[-1] != rs[0] else "")
+    assert f"({said};" in out, (said, out)
 
 
 def test_calibration_bins_say_how_often_a_prior_belief_was_right():
