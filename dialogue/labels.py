@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import unicodedata
 from collections import Counter
+from functools import lru_cache
 from typing import Iterable
 
 from normbot.errors import DialogueError
@@ -168,14 +169,30 @@ def typo_cost_within(a: str, b: str, limit: int) -> int | None:
     return prev[len(b)] if prev[len(b)] <= limit else None
 
 
-def _letters_apart(a: str, b: str) -> int:
-    """A lower bound on the edits between `a` and `b`, from their letters alone (the bag
+def _letters_apart(a: "Counter[str]", b: "Counter[str]") -> int:
+    """A lower bound on the edits between two words, from their letter counts alone (the bag
     distance): a swap keeps the letters, and an insertion, a deletion or a substitution changes
     the count of at most one letter on each side, so it takes at least this many of them, each
     costing SLIP_COST or more in `typo_cost`. Counting is much cheaper than `typo_cost`'s table."""
-    extra = Counter(a)
-    extra.subtract(b)
-    return max(sum(n for n in extra.values() if n > 0), -sum(n for n in extra.values() if n < 0))
+    more = fewer = 0  # letters `a` has more of than `b`, and fewer
+    for letter, n in a.items():
+        d = n - b.get(letter, 0)
+        if d > 0:
+            more += d
+        else:
+            fewer -= d
+    for letter, n in b.items():
+        if letter not in a:
+            fewer += n
+    return max(more, fewer)
+
+
+@lru_cache(maxsize=4096)
+def _shape(label: str) -> tuple[str, "Counter[str]", int]:
+    """A known label's compact form, its letter counts and its `near_threshold`: computed once
+    per label, as `find_near_duplicate` meets the same known labels again and again."""
+    short = compact(label)
+    return short, Counter(short), near_threshold(label)
 
 
 def near_threshold(label: str) -> int:
@@ -201,16 +218,16 @@ def find_near_duplicate(label: str, known: Iterable[str]) -> str | None:
     if label in known:
         return None
     target = compact(label)
+    letters = Counter(target)
     best: tuple[int, int, str] | None = None
     for index, other in enumerate(known):
-        other_compact = compact(other)
+        other_compact, other_letters, limit = _shape(other)  # limit: how many typos the name meant allows
         if other_compact == target:
             cost = 0
         else:
-            limit = near_threshold(other)  # the name meant says how many typos it takes
             if abs(len(other_compact) - len(target)) * SLIP_COST > limit:
                 continue
-            if _letters_apart(target, other_compact) * SLIP_COST > limit:  # a cheap lower bound
+            if _letters_apart(letters, other_letters) * SLIP_COST > limit:  # a cheap lower bound
                 continue
             within = typo_cost_within(target, other_compact, limit)
             if within is None:

@@ -33,6 +33,8 @@ from .tally import NormKey, PairKey, Tally
 #: A pair's folds: its answers, its pack entries, and all its evidence but each operator's own.
 FOLDS: tuple[str, ...] = ("answers", "packs", "-P", "-O", "-F")
 Fold = dict[str, Interval]  # primary operator -> interval
+_MEMO = 50_000  # the most intervals a view remembers (`_refit_interval`)
+_MISSING = object()
 
 
 def updates(rule: CombinationRule, ev: Evidence, own: Callable[[str], Interval | None]) -> list[tuple[str, Interval]]:
@@ -89,6 +91,8 @@ class NormView:
         self._implied: dict[PairKey, dict[str, bool | None]] = {}
         self.packs: dict[str, Evidence] = {}  # the pack entries by id (few, and stable: a pack loaded twice adds nothing)
         self._pack_pairs: dict[PairKey, list[Evidence]] = {}
+        self._memo: dict[tuple, Interval | None] = {}  # `_refit_interval`'s, for `_memo_est`
+        self._memo_est: rel.Estimates | None = None
 
     # -- evidence ---------------------------------------------------------------------------------
     def prepare(self, ev: Evidence) -> Callable[[], None]:
@@ -135,11 +139,32 @@ class NormView:
         """One norm from its statistics: under the held estimates (a refitting rule), or its
         answers' fold with its packs' filling what they leave open (told is told)."""
         if self.rule.refits:
-            return self.rule.interval(key, self.tally, self.weights(), extra)
+            return self._refit_interval(key, extra)
         folds = self.folds.get(key[:2], {})
         own = answers if answers is not None else folds.get("answers", {}).get(key[2])
         net = self.tally.net(key) + sum(y - n for y, n in (extra or {}).values())
         return told(own, folds.get("packs", {}).get(key[2]), net)
+
+    def _refit_interval(self, key: NormKey, extra: dict[rel.SourceKey, list[int]] | None) -> Interval | None:
+        """A refitting rule's interval of one norm, remembered while the held estimates stay: a
+        pure function of the norm's own counts, its pack entries, `extra` and the estimates, so
+        the question policy's what-ifs (thousands per place, most of them the same as the last
+        question's) are computed once. The counts enter the key in their order, the order `fuse`
+        multiplies them in, so a remembered interval is the very float computed afresh. Bounded:
+        the memo is emptied when it holds _MEMO entries."""
+        est = self.weights()
+        if est is not self._memo_est:
+            self._memo, self._memo_est = {}, est
+        votes = self.tally.votes.get(key)
+        memo_key = (key, tuple((k, tuple(v)) for k, v in votes.items()) if votes else (),
+                    tuple((k, tuple(v)) for k, v in extra.items()) if extra else (),
+                    tuple(self.tally.given.get(key, ())))
+        hit = self._memo.get(memo_key, _MISSING)
+        if hit is _MISSING:
+            if len(self._memo) >= _MEMO:
+                self._memo.clear()
+            hit = self._memo[memo_key] = self.rule.interval(key, self.tally, est, extra)
+        return hit  # type: ignore[return-value]
 
     # -- reading ----------------------------------------------------------------------------------
     def lean(self, key: NormKey) -> int | None:

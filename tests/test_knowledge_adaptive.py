@@ -327,6 +327,37 @@ def test_what_if_changes_nothing_and_matches_adding_the_answer():
     assert abs(p.bel - kb.read.interval("library", "walk", "P").bel) < 0.2 and p.pl < 1.0 and o.pl <= p.pl
 
 
+def test_a_remembered_what_if_is_the_one_computed_afresh(tmp_path):
+    """The view remembers a refitting rule's intervals while its estimates are held (view.py's
+    `_refit_interval`); over answers, packs, refits and hypothetical answers on every norm, what
+    it returns is exactly what a copy of the KB that remembers nothing computes."""
+    import copy
+
+    rng = random.Random(7)
+    kb = NormKB("adaptive")
+    contexts, actions = ("library", "kitchen", "office"), (*PEPPER_ACTIONS[:3], "watch")
+    asks = [[(op, x)] for op in ("P", "F", "O") for x in (True, False)] + [[("P", True), ("P", False)]]
+
+    def every_what_if(k: NormKB) -> list:
+        return [k.read.what_if(c, a, answers, source=s) for c in contexts for a in actions
+                for answers in asks for s in ("ann", "bob")]
+
+    for step in range(40):
+        c, a = rng.choice(contexts), rng.choice(actions)
+        if step == 20:  # a pack entry on a norm that has answers, one on a norm that has none
+            pack = tmp_path / "pack.yaml"
+            pack.write_text("schema_version: 1\nkind: normbot-norm-pack\nname: house\nnorms:\n"
+                            f"- {{context: {c}, action: {a}, operator: P, interval: [0.6, 0.9]}}\n"
+                            "- {context: office, action: watch, operator: F, value: true}\n")
+            assert kb.load_pack(pack) == 2
+        kb.add_answer(c, a, rng.choice("PFO"), rng.random() < 0.6, source=rng.choice(("ann", "bob")))
+        if step % 4 == 3:
+            kb.refit()
+        fresh = copy.deepcopy(kb)
+        fresh.view._memo_est = None  # it remembers nothing: every interval computed afresh
+        assert every_what_if(kb) == every_what_if(fresh)  # kb's memo: from the steps before
+
+
 def test_kb_show_reports_each_sources_reliability(tmp_path):
     import json
     import subprocess
