@@ -24,10 +24,14 @@ demo: $(STAMP)
 
 # .ci/system-deps: chromium, chromium-driver and espeak-ng through apt-get when missing (root or
 # sudo without a password), else one line says what to run; the browser and speech tests need them.
+# PYTHONDONTWRITEBYTECODE emptied: the hundreds of normbot processes the tests start read the
+# project's compiled modules (and pytest its rewritten test modules) instead of compiling them
+# again each time, where the environment turns bytecode off (these machines do); __pycache__ is
+# ignored by git.
 test: $(STAMP)
 	.ci/system-deps
 	.ci/axe-core
-	$(BIN)/python -m pytest -q -n 2 --dist worksteal
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n 2 --dist worksteal
 
 clean:
 	rm -rf $(VENV) build *.egg-info
