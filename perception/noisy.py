@@ -33,6 +33,10 @@ class Tally:
     wrong_learned: int = 0  # labels still wrong, merged into a class at once
     wrong_kept_aside: int = 0  # labels still wrong, kept aside by the gate (item 3)
     right_kept_aside: int = 0  # right labels kept aside (the gate's cost)
+    guesses: int = 0  # places the robot guessed a known class at (with a guess margin)
+    guesses_wrong: int = 0  # of those, the guess wrong
+    near_guesses: int = 0  # guesses within the margin of unknown, whatever the person said
+    near_guesses_wrong: int = 0  # of those, the guess wrong: what a doubted "yes" risks
 
     def figures(self) -> dict[str, Any]:
         n = max(self.places, 1)
@@ -44,6 +48,8 @@ class Tally:
             "caught_by_doubt": self.caught_by_doubt, "wrong_kept_aside": self.wrong_kept_aside,
             "wrong_learned": self.wrong_learned, "right_kept_aside": self.right_kept_aside,
             "caught_fraction": (self.caught_by_doubt + self.wrong_kept_aside) / wrong if self.wrong_labels else None,
+            "guesses": self.guesses, "guesses_wrong": self.guesses_wrong, "near_guesses": self.near_guesses,
+            "near_guesses_wrong": self.near_guesses_wrong,
         }
 
 
@@ -81,6 +87,13 @@ class FalliblePerson:
         known = list(getattr(model, "classes_", []))
         self.tally.places += 1
         named = True
+        near = False
+        if prediction != UNKNOWN and self.doubt and self.guess_margin:
+            near = model.doubt(X, prediction, guess_margin=self.guess_margin) is not None
+            self.tally.guesses += 1
+            self.tally.guesses_wrong += prediction != truth
+            self.tally.near_guesses += near
+            self.tally.near_guesses_wrong += near and prediction != truth
         if prediction != UNKNOWN:  # "I think this is a P. Am I right?"
             yes = (prediction == truth) != self._slips()
             if yes:
@@ -92,7 +105,7 @@ class FalliblePerson:
         wrong_first = label != truth
         self.tally.wrong_labels += wrong_first
         rounds = self.doubt_rounds if self.doubt and named and model.is_fitted else 0
-        if not named and self.doubt and self.guess_margin is not None and model.doubt(X, label, guess_margin=self.guess_margin):
+        if not named and near:
             # a "yes" to a near-thing guess: "This does not look like the P I know. Is it really the P?"
             self.tally.doubts += 1
             self.tally.extra_questions += 1
