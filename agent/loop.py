@@ -30,7 +30,7 @@ from knowledge import NormKB
 from knowledge.names import check_name
 from normbot.errors import NormbotError
 from perception.looking import SecondLook
-from perception.model import LearnsPlaces, SceneModel
+from perception.model import GUESS_MARGIN, LearnsPlaces, SceneModel
 from perception.types import CLIP_S, FeatureExtractor
 
 from .behaviour import Outcome, Step, execute, planned_actions
@@ -53,9 +53,9 @@ class AgentConfig:
     second_look: SecondLook | None = field(default_factory=SecondLook)
     doubt: bool = True  # ask once more when a name contradicts what the robot sees (issue 32)
     # with doubt, also ask once more after a "yes" to the robot's own guess when the guess was a
-    # near thing (CBCLPR.doubt's guess_margin; None: never): catches a slip's "yes", costs honest
-    # people about one question per 5 to 9 places (docs/BENCHMARKS.md, issue 32)
-    guess_margin: float | None = None
+    # near thing (CBCLPR.doubt's guess_margin; 0 or None: never): catches a slip's "yes", at the
+    # cost measured in docs/BENCHMARKS.md (issue 32); on by default
+    guess_margin: float | None = GUESS_MARGIN
     max_looks: int = 2  # further looks at most (a photo tour: one more photo each, up to --max-photos)
 
 
@@ -358,7 +358,7 @@ class Agent:
             pred = None if report.prediction in (None, UNKNOWN) else report.prediction
             report.label = confirm_scene(self.channel, pred, self.kb.read.contexts, transcript=self.transcript,
                                          location=visit.id)
-            if X is not None and (report.label != pred or self.config.guess_margin is not None):
+            if X is not None and (report.label != pred or self.config.guess_margin):
                 report.label = self._doubt(visit, report.label, X, guess=report.label == pred)
         if report.label is not None and self._places is not None:  # a name corrected since: its class's
             report.label = str(self._places.canonical(report.label))
@@ -377,7 +377,7 @@ class Agent:
         about once more (dialogue.doubt_label); the label to learn."""
         if label is None or not self.config.doubt or self._places is None:
             return label
-        why = self._places.doubt(X, label, guess_margin=self.config.guess_margin if guess else None)
+        why = self._places.doubt(X, label, guess_margin=(self.config.guess_margin or None) if guess else None)
         if why is None:
             return label
         self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,

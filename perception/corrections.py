@@ -19,12 +19,12 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .increments import Increment, active, append_ledger, effective, read_ledger, relabel, renames
+from .model import GUESS_MARGIN  # noqa: F401  (re-exported: where the doubt's other settings are)
 from .normalize import l2_normalize
 from .rehearsal import init_linear, train_softmax
 
 DOUBT_FACTOR = 1.0  # a label is doubted when its class lies farther than D from the clip (measured: docs/BENCHMARKS.md)
 ASIDE_GATE = 1.3  # `eval scenes --label-noise` and the agent: a place farther than this x D from its class waits
-GUESS_MARGIN = 0.15  # a "yes" to the robot's guess is doubted when the guess was within this x D of unknown
 
 
 @dataclass(frozen=True)

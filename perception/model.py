@@ -11,6 +11,12 @@ from typing import Any, Hashable, Protocol, runtime_checkable
 
 from .looking import ClipEvidence
 
+# A "yes" to the robot's own guess is asked about once more when the guess was within this x D of
+# being called new (`LearnsPlaces.doubt`'s guess_margin; CBCLPR: perception/corrections.py). The
+# agent and `eval scenes --label-noise` use it by default; 0 turns it off. Why this value: the
+# measured trade-off of docs/BENCHMARKS.md (issue 32), "The guess doubt by default".
+GUESS_MARGIN = 0.15
+
 
 @runtime_checkable
 class SceneModel(Protocol):

@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from agent.loop import AgentConfig
 from perception.cbclpr import CBCLPR
+from perception.model import GUESS_MARGIN
 from perception.noisy import FalliblePerson
 
 DIM = 16
@@ -73,23 +75,42 @@ def agent_at_probe(replies: list[str], **config: object) -> tuple[str | None, li
     return report.label, channel.asked
 
 
-def test_the_agent_doubts_a_yes_to_a_near_thing_guess_only_when_asked_to() -> None:
-    # `normbot run --guess-margin 0.15`: a slip's "yes" to the guess is asked about once more and
-    # taken back ("no", then the place's real name, confirmed)
-    label, asked = agent_at_probe(["yes", "no", "c", "yes"], guess_margin=0.15)
+def test_the_agent_doubts_a_yes_to_a_near_thing_guess_by_default() -> None:
+    # the default AgentConfig (`normbot run` without --guess-margin): a slip's "yes" to the guess is
+    # asked about once more and taken back ("no", then the place's real name, confirmed)
+    assert AgentConfig().guess_margin == GUESS_MARGIN > 0
+    label, asked = agent_at_probe(["yes", "no", "c", "yes"])
     assert label == "c" and any("Is it really the a?" in q for q in asked)
     # an honest "yes" stands, at the cost of the one question
-    label, asked = agent_at_probe(["yes", "yes"], guess_margin=0.15)
+    label, asked = agent_at_probe(["yes", "yes"])
     assert label == "a" and sum("really" in q for q in asked) == 1
-    # the default (no margin): the "yes" is taken as it is, no question more
-    label, asked = agent_at_probe(["yes"])
-    assert label == "a" and not any("really" in q for q in asked)
+    # turned off (`--guess-margin 0`): the "yes" is taken as it is, no question more
+    for off in (0.0, None):
+        label, asked = agent_at_probe(["yes"], guess_margin=off)
+        assert label == "a" and not any("really" in q for q in asked)
+
+
+def test_normbot_run_asks_the_guess_doubt_unless_told_0(tmp_path, monkeypatch) -> None:
+    import agent.factory
+    from agent.cli import main
+    from normbot.errors import NormbotError
+
+    seen: list[object] = []
+
+    def stop(options: object) -> None:
+        seen.append(options.config.guess_margin)  # type: ignore[attr-defined]
+        raise NormbotError("stopped before the robot is made")
+
+    monkeypatch.setattr(agent.factory, "build_agent", stop)
+    for extra in ([], ["--guess-margin", "0"], ["--guess-margin", "0.3"]):
+        assert main(["run", "--robot", "sim", "--state", str(tmp_path / "s"), *extra]) != 0
+    assert seen == [GUESS_MARGIN, 0.0, 0.3]
 
 
 def test_the_guess_margin_options_are_checked_before_any_work(tmp_path, capsys) -> None:
     from agent.cli import main
 
     assert main(["run", "--robot", "sim", "--images", str(tmp_path), "--guess-margin", "1.5"]) == 2
-    assert "--guess-margin must be within (0, 1)" in capsys.readouterr().err
+    assert "--guess-margin must be within [0, 1)" in capsys.readouterr().err
     assert main(["eval", "scenes", str(tmp_path), "--guess-margin", "0.15"]) == 2
     assert "--guess-margin goes with --label-noise" in capsys.readouterr().err

@@ -7,6 +7,7 @@ import pytest
 
 from normbot.errors import PerceptionError
 from perception.evaluate import EvalConfig, evaluate_scenes
+from perception.model import GUESS_MARGIN
 from tests.test_second_look import generated  # noqa: F401  (the fixture)
 
 
@@ -54,6 +55,7 @@ def test_the_cli_runs_without_and_with_on_the_same_tours(generated, monkeypatch,
     assert main(["eval", "scenes", base["data_dir"], "--tours", "1", "--label-noise", "0.3", "--aside-gate", "1.2"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["label_noise"] == 0.3 and out["aside_gate"] == 1.2
+    assert out["guess_margin"] == GUESS_MARGIN > 0  # the agent's default: a near-thing "yes" doubted too
     assert set(out["summary"]) == {"without", "with_doubt_and_aside"}
     assert out["without"]["doubt"] is False and out["with_doubt_and_aside"]["doubt"] is True
     assert out["with_doubt_and_aside"]["aside_gate"] == 1.2 and out["without"]["aside_gate"] is None

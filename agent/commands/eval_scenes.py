@@ -12,6 +12,7 @@ from normbot.errors import NormbotError
 def register_eval(eval_sub: argparse._SubParsersAction) -> None:
     """Add the `scenes` evaluation to the `normbot eval` subcommands."""
     from perception.extractors import DEFAULT_EXTRACTOR, DEFAULT_FEATURES, EXTRACTORS, FEATURES
+    from perception.model import GUESS_MARGIN
 
     p = eval_sub.add_parser(
         "scenes",
@@ -79,9 +80,9 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
                    help="with --label-noise: keep a place aside when it lies farther than G x D from its own "
                         "class (default: perception.corrections.ASIDE_GATE)")
     p.add_argument("--guess-margin", type=float, default=None, metavar="M",
-                   help="with --label-noise: also doubt a 'yes' to the robot's own guess when the guess was a near "
-                        "thing (its class farther than (1 - M) x D from the clip; 0.15 meets issue 32's noise-0.2 "
-                        "target at about one extra question per 5 to 9 places; default: never)")
+                   help="with --label-noise: the run with the doubt also doubts a 'yes' to the robot's own guess when "
+                        "the guess was a near thing (its class farther than (1 - M) x D from the clip), as the agent "
+                        f"does (None: the agent's default, {GUESS_MARGIN:g}, perception.model.GUESS_MARGIN; 0: names only)")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the figures to this JSON file")
     p.add_argument("--cache-dir", default=None, metavar="DIR",
                    help="keep every photo's frame features in DIR (keyed by the photo's bytes and the "
@@ -147,7 +148,7 @@ def _with_and_without(cfg: "object", noise: float, gate: float | None, progress:
     doubt question and the aside gate; one extraction serves both (the feature cache)."""
     from dataclasses import replace
 
-    from perception.corrections import ASIDE_GATE
+    from perception.corrections import ASIDE_GATE, GUESS_MARGIN
     from perception.evaluate import FeatureCache, evaluate_scenes
     from perception.extractors import make_extractor
 
@@ -156,13 +157,14 @@ def _with_and_without(cfg: "object", noise: float, gate: float | None, progress:
     gate = ASIDE_GATE if gate is None else gate
     if not gate > 0:
         raise NormbotError(f"--aside-gate must be > 0, got {gate}")
-    if guess_margin is not None and not 0.0 < guess_margin < 1.0:
-        raise NormbotError(f"--guess-margin must be within (0, 1), got {guess_margin}")
+    guess_margin = GUESS_MARGIN if guess_margin is None else guess_margin  # the agent's default
+    if not 0.0 <= guess_margin < 1.0:
+        raise NormbotError(f"--guess-margin must be within [0, 1) (0: never), got {guess_margin}")
     extractor = make_extractor(cfg.extractor, features=cfg.features, weights=cfg.weights, device=cfg.device)
     cache = FeatureCache(extractor, cfg.cache_dir)
     kw = {} if progress is None else {"progress": progress}
     plain = evaluate_scenes(replace(cfg, label_noise=noise, doubt=False), cache=cache, **kw)
-    robust = evaluate_scenes(replace(cfg, label_noise=noise, doubt=True, guess_margin=guess_margin,
+    robust = evaluate_scenes(replace(cfg, label_noise=noise, doubt=True, guess_margin=guess_margin or None,
                                      model_params={**cfg.model_params, "aside_gate": gate}), cache=cache, **kw)
     keys = ("new_category_accuracy", "known_category_accuracy")
     return {

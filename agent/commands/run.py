@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from agent.robots.qi_link import QI_TIMEOUT_S
+from perception.model import GUESS_MARGIN
 from perception.types import CLIP_S
 
 
@@ -144,8 +145,9 @@ def _run(args: argparse.Namespace) -> int:
         print("normbot: error: --check, --qi-user and --autonomous-life are for a Pepper: add --robot pepper",
               file=sys.stderr)
         return 2
-    if args.guess_margin is not None and not 0.0 < args.guess_margin < 1.0:
-        print(f"normbot: error: --guess-margin must be within (0, 1), got {args.guess_margin:g}", file=sys.stderr)
+    if args.guess_margin is not None and not 0.0 <= args.guess_margin < 1.0:
+        print(f"normbot: error: --guess-margin must be within [0, 1) (0: never), got {args.guess_margin:g}",
+              file=sys.stderr)
         return 2
     if args.qi_timeout <= 0:
         print("normbot: error: --qi-timeout must be > 0 seconds", file=sys.stderr)
@@ -199,7 +201,9 @@ def _run(args: argparse.Namespace) -> int:
     from agent.loop import AgentConfig
 
     config = AgentConfig(budget=args.budget, default=args.default, clip_s=args.clip, fps=args.fps,
-                         thresholds=thresholds, guess_margin=args.guess_margin)
+                         thresholds=thresholds)
+    if args.guess_margin is not None:  # else AgentConfig's default (perception.model.GUESS_MARGIN)
+        config.guess_margin = args.guess_margin
     if args.max_photos is not None:  # a photo tour's looks: one more photo each
         config.max_looks = args.max_photos - (args.photos or 3)
     options = AgentOptions(
@@ -383,10 +387,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--default", choices=["cautious", "permissive"], default="cautious",
                    help="what to do with an action whose norm is unknown (default cautious: don't)")
     p.add_argument("--guess-margin", type=float, default=None, metavar="M",
-                   help="also ask once more after a 'yes' to the robot's own guess when the guess was a near "
-                   "thing (its class farther than (1 - M) x the unknown-place threshold): catches a slip's 'yes' "
-                   "at a new kind of place, at about one extra question per 5 to 9 places (issue 32; 0.15 was "
-                   "measured; default: never)")
+                   help="ask once more after a 'yes' to the robot's own guess when the guess was a near thing (its "
+                   f"class farther than (1 - M) x the unknown-place threshold): catches a slip's 'yes' at a new kind "
+                   f"of place (issue 32; default {GUESS_MARGIN:g}, perception.model.GUESS_MARGIN, measured in "
+                   "docs/BENCHMARKS.md; 0: never)")
     p.add_argument("--no-prior", action="store_true",
                    help="start a new place with every norm unknown, not from the places it resembles "
                    "(knowledge/prior.py; default: a prior, kept in KB.priors.yaml)")
