@@ -19,7 +19,6 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .increments import Increment, active, append_ledger, effective, read_ledger, relabel, renames
-from .model import GUESS_MARGIN  # noqa: F401  (re-exported: where the doubt's other settings are)
 from .normalize import l2_normalize
 from .rehearsal import init_linear, train_softmax
 

@@ -148,7 +148,8 @@ def _with_and_without(cfg: "object", noise: float, gate: float | None, progress:
     doubt question and the aside gate; one extraction serves both (the feature cache)."""
     from dataclasses import replace
 
-    from perception.corrections import ASIDE_GATE, GUESS_MARGIN
+    from perception.corrections import ASIDE_GATE
+    from perception.model import GUESS_MARGIN
     from perception.evaluate import FeatureCache, evaluate_scenes
     from perception.extractors import make_extractor
 
