@@ -383,7 +383,7 @@ class Agent:
         self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
                          distance=why.distance, threshold=why.threshold)
         return doubt_label(self.channel, label, why.looks_like, self.kb.read.contexts, transcript=self.transcript,
-                           location=visit.id)
+                           location=visit.id, guess=guess)
 
     def _decide(self, belief: dict[str, float]) -> dict[str, Decision]:
         cfg = self.config

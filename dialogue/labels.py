@@ -238,12 +238,16 @@ def find_near_duplicate(label: str, known: Iterable[str]) -> str | None:
     return None if best is None else best[2]
 
 
-def doubt_text(label: str, looks_like: str | None) -> str:
+def doubt_text(label: str, looks_like: str | None, *, guess: bool = False) -> str:
     """The question asked once when a name contradicts what the robot sees, in plain words:
     "This looks like the bathroom I know. Is it really the kitchen?" (`looks_like` a known
     category the place resembles), or "This does not look like the kitchen I know. Is it really
-    the kitchen?" (it resembles none)."""
+    the kitchen?" (it resembles none). After a "yes" to the robot's own guess that was a near
+    thing (`guess`), the robot says it was not sure of it: "I was not sure: this looks only a
+    little like the kitchen I know. Is it really the kitchen?"."""
     named = label.replace("_", " ")
     if looks_like is not None and looks_like != label:
         return f"This looks like the {looks_like.replace('_', ' ')} I know. Is it really the {named}?"
+    if guess:
+        return f"I was not sure: this looks only a little like the {named} I know. Is it really the {named}?"
     return f"This does not look like the {named} I know. Is it really the {named}?"

@@ -100,12 +100,14 @@ def doubt_label(
     transcript: Transcript | None = None,
     location: str | None = None,
     max_tries: int = 3,
+    guess: bool = False,
 ) -> str:
-    """Ask once more about a name that contradicts what the robot sees (`doubt_text`); the label
-    to learn. "Yes" (or "I don't know": the person's word stands) keeps `label`; "no" asks for the
-    name again, as `confirm_scene` does after a "no" (read back, "did you mean"), and is not
-    doubted again: one extra question, two when the person takes the name back."""
-    reply = ask_yes_no(channel, doubt_text(label, looks_like), about=SceneTurn("doubt", label),
+    """Ask once more about a name that contradicts what the robot sees (`doubt_text`; `guess`: a
+    "yes" to the robot's own near-thing guess); the label to learn. "Yes" (or "I don't know": the
+    person's word stands) keeps `label`; "no" asks for the name again, as `confirm_scene` does
+    after a "no" (read back, "did you mean"), and is not doubted again: one extra question, two
+    when the person takes the name back."""
+    reply = ask_yes_no(channel, doubt_text(label, looks_like, guess=guess), about=SceneTurn("doubt", label),
                        transcript=transcript, location=location, max_tries=max_tries)
     if reply is not Reply.NO:
         _confirmed(transcript, label, channel)  # on disk before the page is told "recorded"

@@ -80,7 +80,7 @@ def test_the_agent_doubts_a_yes_to_a_near_thing_guess_by_default() -> None:
     # asked about once more and taken back ("no", then the place's real name, confirmed)
     assert AgentConfig().guess_margin == GUESS_MARGIN > 0
     label, asked = agent_at_probe(["yes", "no", "c", "yes"])
-    assert label == "c" and any("Is it really the a?" in q for q in asked)
+    assert label == "c" and "I was not sure: this looks only a little like the a I know. Is it really the a?" in asked
     # an honest "yes" stands, at the cost of the one question
     label, asked = agent_at_probe(["yes", "yes"])
     assert label == "a" and sum("really" in q for q in asked) == 1

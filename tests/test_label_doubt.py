@@ -67,6 +67,14 @@ def test_the_doubt_is_in_plain_words(label, looks_like, text) -> None:
     assert doubt_text(label, looks_like) == text
 
 
+def test_the_doubt_of_a_near_thing_guess_says_the_robot_was_not_sure() -> None:
+    # the robot guessed "dining room" itself and the person said yes: it says it was not sure,
+    # not that the room does not look like the one it has just named
+    assert doubt_text("dining_room", None, guess=True) == (
+        "I was not sure: this looks only a little like the dining room I know. Is it really the dining room?")
+    assert doubt_text("kitchen", "bathroom", guess=True) == DOUBT  # another class is nearer: as for a name
+
+
 def test_a_name_corrected_away_is_learned_under_its_class() -> None:
     agent, channel, model, _ = run(FIRST_TWO + ["yes"])
     model.alias("kitchen", "bathroom")  # the person meant one room all along
