@@ -25,7 +25,8 @@ discounted (Shafer) per (action, operator) by r: the share of the likeness the b
 (all of it when neither the look nor the name spoke) by the norm's *measured* reliability
 (prior_check.py: how often the base rate's prior would have been right on the known contexts,
 leave one context out, right leans over the masses claimed; 0.7 before anything is measured, at
-most 0.95), the share the look and the name gave by their concentration's r = floor + (cap -
+most 0.95; the mass on permitted, which lets the robot act, at one posterior sd below the checks'
+mean accuracy, the mass on forbidden, which makes it refrain, at the mean), the share the look and the name gave by their concentration's r = floor + (cap -
 floor) * concentration (one minus the likeness' normalised entropy: 0.7 for a place that
 resembles nothing in particular, up to 0.9 for one that resembles one context only); never
 certain. A norm known in fewer than `min_support` (2) other contexts gets no prior: one context
@@ -111,6 +112,9 @@ class PriorRow:
     per_norm: Mapping[tuple[str, str], float] = field(default_factory=dict)
     #: the share of the likeness the checks measured (the base rate's: 1 without a look or a name)
     measured: float = 0.0
+    #: per (action, op) the discount of the mass that makes the robot refrain (forbidden, not
+    #: required): the checks' mean, where `per_norm` (what would let it act) takes their lower bound
+    refrain: Mapping[tuple[str, str], float] = field(default_factory=dict)
 
     def get(self, action: str, op: str) -> Interval | None:
         return self.intervals.get((action, op))
@@ -312,10 +316,11 @@ class Priors:
         ranked = self._ranked(pi, agreement, None)
         r = self._reliability(ranked)
         norms = reader.view.norms
-        checked = (self.checks.reliabilities(reader.view, reader.contexts, reader.actions, context)
+        checked = (self.checks.bounds(reader.view, reader.contexts, reader.actions, context)
                    if self.checks is not None else None)
         intervals: dict[tuple[str, str], Interval] = {}
         per_norm: dict[tuple[str, str], float] = {}
+        refrain: dict[tuple[str, str], float] = {}
         for a in reader.actions:
             # An action's own answers here do not choose the contexts its prior is drawn from (they
             # speak for themselves, told is told): one more answer about a norm then moves the
@@ -325,9 +330,15 @@ class Priors:
                 weights = self._ranked(pi, agreement, a)
                 r_look = self._reliability(weights)
             # the checks measured the base rate: their r discounts the base rate's share of the
-            # likeness, the concentration's r the share the look and the name gave
+            # likeness, the concentration's r the share the look and the name gave; the mass that
+            # would let the robot act (permitted) at the checks' lower bound, the mass that makes
+            # it refrain (forbidden, not required) at their mean
             for op in PRIMARY:
-                r_a = r_look if checked is None else base * checked[(a, op)] + (1.0 - base) * r_look
+                r_a = r_no = r_look
+                if checked is not None:
+                    low, mean = checked[(a, op)]
+                    r_a = base * low + (1.0 - base) * r_look
+                    r_no = base * mean + (1.0 - base) * r_look
                 yes = no = 0.0
                 support = 0
                 for c, w in weights:
@@ -340,10 +351,11 @@ class Priors:
                     continue  # one context alone: no agreement to see, no prior
                 if op == "O":  # never required from a prior alone: only the "not required" mass
                     yes = 0.0
-                intervals[(a, op)] = Interval.from_masses(r_a * yes, r_a * no)
+                intervals[(a, op)] = Interval.from_masses(r_a * yes, r_no * no)
                 per_norm[(a, op)] = r_a
+                refrain[(a, op)] = r_no
         return PriorRow(context, intervals, tuple(ranked), r, kinds, per_norm,
-                        base if self.checks is not None else 0.0)
+                        base if self.checks is not None else 0.0, refrain)
 
     def _reliability(self, ranked: list[tuple[str, float]]) -> float:
         """r = floor + (cap - floor) x concentration of the weights (1 - normalised entropy)."""

@@ -10,16 +10,26 @@ place's row is once it has answers, was tried: k's ten or so answers pick neighb
 sharply than a new place's first one or two do, so that check measured another prior than the
 one used; on paper_contexts it put talkLoudly's r at 0.28 and turned right decisions uncertain.)
 
-Per (action, operator) it keeps the right leans and the masses claimed (the mixture's mass on its lean side, before any discount), and gives
+Per (action, operator) it keeps the checks n, the right leans and the masses claimed (the
+mixture's mass on its lean side, before any discount), and gives
 
-    r = (right + strength * start) / (claimed + strength),   at most `cap`
+    acc = (right + strength * start) / (n + strength)          the leans' accuracy (Beta mean)
+    low = acc - z * sqrt(acc * (1 - acc) / (n + strength + 1))  one posterior sd below it (z = 1)
+    r   = low * (n + strength) / (claimed + strength),          at most `cap`
 
-observed accuracy over claimed confidence, with `strength` (4) pseudo-checks at `start` (0.7, the
-base rate's discount before anything is measured). A prior whose leans were right as often as
-its masses claim keeps its masses (r about 1, at most `cap`: never certain); one that was wrong
-half the time it claimed 0.9 is discounted to about 0.5, which no `allow_bel` clears. The
-permission P is checked on its lean; the obligation O on its "not required" mass only (all the
-prior ever gives O).
+the accuracy's lower bound over the claimed confidence, with `strength` (4) pseudo-checks at
+`start` (0.7, the base rate's discount before anything is measured): at z = 0 it is the mean,
+(right + strength * start) / (claimed + strength). A prior whose leans were right as often as
+its masses claim keeps most of its masses (never certain: at most `cap`); one that was wrong
+half the time it claimed 0.9 is discounted below any `allow_bel`. The lower bound is the check's
+own sample size speaking (the error rates' `estimator.cautious` takes the same one sd): four
+known places that all allow the camera were right in all four leave-one-out checks, and the
+mean made that r 0.86 (Bel 0.83, past watch's 0.75); but four agreeing checks are little
+evidence (Laplace's rule gives a fifth place the same lean 5 times in 6), and on
+paper_contexts the one place where the four others agree about the camera or quiet talk is the
+exception (the bathroom, the library). The bound gives r 0.74 there (Bel 0.72: below 0.75, above
+walk's and listen's 0.6), and 0.87 once eleven agree. The permission P is checked on its lean;
+the obligation O on its "not required" mass only (all the prior ever gives O).
 
 Flat: a known context's check is kept with a signature of its own norms (their intervals to
 0.05) and of the sample it was checked against, and redone only when that changed;
@@ -50,6 +60,7 @@ class Checks:
     cap: float = 0.95
     agree: float = 0.8
     min_support: int = 2
+    z: float = 1.0  # posterior sds below the mean accuracy (0: the mean, the checks' first form)
     # context -> (signature, {(action, op): (right, claimed)})
     _done: dict[str, tuple[Any, dict[NormId, tuple[float, float]]]] = field(
         default_factory=dict, repr=False, compare=False)
@@ -66,13 +77,22 @@ class Checks:
 
     def reliabilities(self, view: "NormView", contexts: list[str], actions: tuple[str, ...],
                       new: str) -> dict[NormId, float]:
-        """{(action, op): r} from the checks of the sample (module docstring)."""
+        """{(action, op): r} from the checks of the sample (module docstring): the acting side's
+        discount, `z` sds below the mean accuracy."""
+        return {norm: low for norm, (low, _) in self.bounds(view, contexts, actions, new).items()}
+
+    def bounds(self, view: "NormView", contexts: list[str], actions: tuple[str, ...],
+               new: str) -> dict[NormId, tuple[float, float]]:
+        """{(action, op): (r at `z` sds below the mean accuracy, r at the mean)}: the first
+        discounts what would let the robot act (the mass on permitted), the second what makes it
+        refrain (the mass on forbidden; refraining needs less certainty than acting)."""
         norms = view.norms
         sample = self.sample_of(contexts, norms, actions, new)
         names = tuple(sample)
         sigs = {c: self._signature(view, c, actions) for c in sample}
         right: dict[NormId, float] = {}
         claimed: dict[NormId, float] = {}
+        count: dict[NormId, int] = {}
         for k in sample:
             key = (sigs[k], names)
             kept = self._done.get(k)
@@ -81,15 +101,26 @@ class Checks:
             for norm, (ok, said) in kept[1].items():
                 right[norm] = right.get(norm, 0.0) + ok
                 claimed[norm] = claimed.get(norm, 0.0) + said
+                count[norm] = count.get(norm, 0) + 1
         if len(self._done) > 4 * self.sample:  # forget contexts that left the sample: bounded memory
             for c in [c for c in self._done if c not in sigs]:
                 del self._done[c]
-        return {(a, op): self.rate(right.get((a, op), 0.0), claimed.get((a, op), 0.0))
-                for a in actions for op in PRIMARY}
+        out = {}
+        for a in actions:
+            for op in PRIMARY:
+                seen = (right.get((a, op), 0.0), claimed.get((a, op), 0.0), count.get((a, op), 0))
+                out[(a, op)] = (self.rate(*seen), self.rate(*seen, z=0.0))
+        return out
 
-    def rate(self, right: float, claimed: float) -> float:
-        """(right + strength * start) / (claimed + strength), capped: the discount r."""
-        return min(self.cap, (right + self.strength * self.start) / (claimed + self.strength))
+    def rate(self, right: float, claimed: float, n: int, z: float | None = None) -> float:
+        """The discount r from `n` checks, `right` of them right, claiming `claimed` in all: the
+        leans' accuracy `z` (default `self.z`) posterior sds below its mean, over the claimed
+        confidence, capped."""
+        z = self.z if z is None else z
+        s = self.strength
+        acc = (right + s * self.start) / (n + s)
+        low = max(0.0, acc - z * (acc * (1.0 - acc) / (n + s + 1.0)) ** 0.5)
+        return min(self.cap, low * (n + s) / (claimed + s))
 
     @staticmethod
     def _signature(view: "NormView", c: str, actions: tuple[str, ...]) -> tuple[Any, ...]:

@@ -9,13 +9,13 @@ from knowledge import NormKB
 from knowledge.prior import Priors
 from knowledge.prior_check import Checks
 
-# five offices that all allow the camera and walking, and split 3 to 2 about quiet talk
-ROOMS = {f"office{i}": {"watch": True, "walk": True, "talkQuietly": i < 3, "talkLoudly": False} for i in range(5)}
+# eight offices that all allow the camera and walking, and split 5 to 3 about quiet talk
+ROOMS = {f"office{i}": {"watch": True, "walk": True, "talkQuietly": i < 5, "talkLoudly": False} for i in range(8)}
 
 
-def offices(rule: str = "adaptive") -> NormKB:
+def offices(rule: str = "adaptive", rooms: dict = ROOMS) -> NormKB:
     kb = NormKB(rule)
-    for c, norms in ROOMS.items():
+    for c, norms in rooms.items():
         for _ in range(2):
             for a, yes in norms.items():
                 kb.add_answer(c, a, "P", yes, source="ann")
@@ -37,14 +37,45 @@ def test_an_action_every_known_place_agrees_on_is_trusted_more_than_a_split_one(
     begin(kb, "office9")
     row = kb.read.prior_row("office9")
     r = {a: row.per_norm[(a, "P")] for a in ("watch", "walk", "talkQuietly")}
-    assert r["watch"] > 0.85 and r["walk"] > 0.85  # right every time it was checked
-    assert r["talkQuietly"] < r["watch"]  # wrong where it leaned yes (its claims there were modest: 3 to 1)
+    assert r["watch"] > 0.8 and r["walk"] > 0.8  # right every time it was checked (8 checks)
+    assert r["talkQuietly"] < r["watch"]  # wrong where it leaned yes (its claims there were modest: 5 to 2)
     assert all(x <= 0.95 for x in row.per_norm.values())  # never certain
     d = decide(kb, {"office9": 1.0})
     # the camera needs Bel(P) 0.75: the flat 0.7 discount of the base rate never gave it
     assert d["watch"].status is Status.ALLOWED and d["watch"].p.bel >= 0.75 and d["watch"].prior
     assert d["talkLoudly"].status is Status.BLOCKED
-    assert d["talkQuietly"].status is Status.UNCERTAIN  # 3 to 2, wrong 2 in 5: not acted on
+    assert d["talkQuietly"].status is Status.UNCERTAIN  # 5 to 3, wrong 3 in 8: not acted on
+
+
+@pytest.mark.parametrize("rule", ["paper", "dempster", "adaptive"])
+def test_four_places_that_agree_allow_walking_but_not_yet_the_camera(rule):
+    """paper_contexts' bathroom: the four other places all allow the camera, and the bathroom is
+    the one that forbids it. Four agreeing leave-one-out checks are little evidence: the mean
+    accuracy made r 0.86 and Bel 0.83, past watch's 0.75 (a prohibition done on a prior alone);
+    one posterior sd below it (the checks' own sample size) the camera waits for an answer, while
+    walking (0.6) is still allowed; eight agreeing places allow the camera as well (the test above)."""
+    four = {c: ROOMS[c] for c in list(ROOMS)[:4]}
+    kb = offices(rule, four)
+    begin(kb, "office9")
+    d = decide(kb, {"office9": 1.0})
+    assert d["walk"].status is Status.ALLOWED and d["walk"].prior
+    assert d["watch"].status is Status.UNCERTAIN and 0.6 <= d["watch"].p.bel < 0.75
+    # the mean (z = 0, the checks' first form) allowed it
+    kb = offices(rule, four)
+    begin(kb, "office9", checks=Checks(z=0.0))
+    assert decide(kb, {"office9": 1.0})["watch"].status is Status.ALLOWED
+    # refraining needs less certainty than acting: the mass on forbidden is taken at the mean
+    row = kb.read.prior_row("office9")
+    assert row.refrain[("talkLoudly", "P")] >= row.per_norm[("talkLoudly", "P")]
+
+
+def test_the_bound_rises_with_the_checks_and_never_passes_the_mean():
+    c = Checks()
+    for right in (0, 2, 4):
+        assert c.rate(right, 3.9, 4) < c.rate(right, 3.9, 4, z=0.0)
+    assert c.rate(4, 3.9, 4) < c.rate(10, 9.75, 10) < c.rate(40, 39.0, 40)  # same accuracy, more checks
+    assert abs(c.rate(0, 0.0, 0, z=0.0) - 0.7) < 1e-12  # nothing measured: the start
+    assert c.rate(400, 390.0, 400) <= 0.95  # never certain
 
 
 def test_without_the_checks_the_flat_discount_leaves_the_camera_uncertain():
