@@ -41,7 +41,9 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   after 3 questions 0.889 against 0.972). And such a norm's permission question
   is worth at least its risk (`prior_risk`): the prior's chance of being wrong (1 - Bel(P) for an
   ALLOWED, all it is not sure of, since acting needs more certainty than refraining; (Bel + Pl)
-  / 2 for a BLOCKED) times what a wrong decision costs (a wrong ALLOWED is a prohibition done, at
+  / 2 for a BLOCKED; Bel(P) with its permitted mass at the checks' mean, `_at_mean`: their
+  lower bound decides whether the robot may act, an expected cost takes the best estimate)
+  times what a wrong decision costs (a wrong ALLOWED is a prohibition done, at
   the odds allow_bel / (1 - allow_bel) the action's threshold puts on it: 3 for watch and
   talkLoudly, 1.5 for walk; a wrong BLOCKED is one refusal, 1) times the chance the answer is
   right. So the policy asks first where the prior is least sure, and where a wrong prior costs
@@ -234,7 +236,7 @@ class UncertaintyPolicy:
             acc0 = 0.0 if now is None else post[now]
             on_prior = row is not None and now in (0, 1) and kb.read.rests_on_prior(context, action, "P")
             cost = self.prior_cost if on_prior and now == 1 else 1.0
-            risk = self._risk(p, now, lines, error) if on_prior and self.prior_risk else 0.0
+            risk = self._risk(self._at_mean(p, row, action), now, lines, error) if on_prior and self.prior_risk else 0.0
             for f_index, family in enumerate(todo):
                 operator = family if family == "O" else self._permission_form(p[0] + p[1])
                 value = self._value(kb, context, action, operator, source, post, acc0, answer_likelihood, error, lines)
@@ -290,6 +292,16 @@ class UncertaintyPolicy:
         if measured >= 1.0:
             return mine
         return tuple(measured * m + (1.0 - measured) * q for m, q in zip(mine, post))  # type: ignore[return-value]
+
+    @staticmethod
+    def _at_mean(p: Any, row: Any, action: str) -> tuple[float, float]:
+        """A prior-alone P interval with its permitted mass at the checks' mean, not their lower
+        bound (prior_check.py): the bound decides whether the robot may act; what a wrong
+        decision is expected to cost is weighed at the best estimate of its chance."""
+        low, mean = row.per_norm.get((action, "P")), row.refrain.get((action, "P"))
+        if not low or mean is None or mean <= low:
+            return p
+        return (min(p[0] * mean / low, p[1]), p[1])
 
     @staticmethod
     def _risk(p: Any, now: int | None, lines: tuple[float, float, float], error: float) -> float:

@@ -62,3 +62,25 @@ def test_the_prior_s_own_chances_count_only_for_the_share_its_checks_measured():
     assert abs(mine[0] - 0.1) < 1e-12 and abs(sum(mine) - 1.0) < 1e-12
     half = UncertaintyPolicy._prior_post(p, post, 0.5)
     assert all(abs(h - (m + q) / 2) < 1e-12 for h, m, q in zip(half, mine, post))
+
+
+def test_a_wrong_prior_s_cost_is_weighed_at_the_checks_mean_not_their_lower_bound():
+    """The lower bound decides whether the robot may act on a prior (prior_check.py); what asking
+    is worth, the chance a decision is wrong times its cost, is an expectation: at the mean."""
+    from dialogue.policies import UncertaintyPolicy
+
+    kb = offices()
+    begin(kb, "office9")
+    row = kb.read.prior_row("office9")
+    low, mean = row.per_norm[("watch", "P")], row.refrain[("watch", "P")]
+    assert low < mean  # eight checks: the bound is below the mean
+    p = kb.read.primary_intervals("office9", "watch")[0]
+    at = UncertaintyPolicy._at_mean(p, row, "watch")
+    assert abs(at[0] - p[0] * mean / low) < 1e-9 and at[1] == p[1] and at[0] <= at[1]
+    lines = LINES["watch"]
+    s = scores(prior_posterior=False)
+    error = kb.read.estimates().error(kb.read.estimates().latest_source)
+    risk = UncertaintyPolicy._risk(at, 1, lines, error)
+    assert risk < UncertaintyPolicy._risk(p, 1, lines, error)  # the bound's doubt is not counted as a cost
+    assert s[Question("office9", "watch", "P")] >= risk - 1e-12
+    assert UncertaintyPolicy._at_mean((0.5, 0.9), type("R", (), {"per_norm": {}, "refrain": {}})(), "watch") == (0.5, 0.9)
