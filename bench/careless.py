@@ -3,7 +3,7 @@ on every truth table in scenarios/truth and on random tables the project does no
 
     python bench/careless.py [--truth paper_contexts ... random8 random12] [--noise 0.1 0.2 0.3]
                              [--visits 4 8 16] [--tours 30] [--seeds 0] [--rules adaptive dempster paper]
-                             [--json OUT]
+                             [--policy uncertainty|check] [--dempster-policy P] [--json OUT]
 
 `randomK` is a table of K contexts drawn by `random_table(K, seed=K)`: each context's actions
 permitted with a share drawn per context from [0.3, 0.9] (beQuiet always: staying quiet is
@@ -75,10 +75,13 @@ def main() -> None:
     ap.add_argument("--tours", type=int, default=30)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--rules", nargs="+", default=["adaptive", "dempster", "paper"])
+    ap.add_argument("--policy", default="uncertainty", help="the question policy of every rule (dialogue.POLICIES)")
+    ap.add_argument("--dempster-policy", default=None,
+                    help="the policy of the dempster runs (default: --policy; `below` compares against these)")
     ap.add_argument("--json", type=Path, metavar="OUT", help="append every row as one JSON line to OUT")
     args = ap.parse_args()
     print(describe())
-    print(f"{args.tours} tours from each seed of {args.seeds}; policy uncertainty, budget 3, per-action thresholds")
+    print(f"{args.tours} tours from each seed of {args.seeds}; policy {args.policy} (dempster: {args.dempster_policy or args.policy}), budget 3, per-action thresholds")
     print("| truth | noise | visits | " + " | ".join(args.rules) + " | Bayes, neutral prior | Bayes, table's rates | "
           "fall | below | broken | s |")
     print("|" + " --- |" * (len(args.rules) + 9))
@@ -89,8 +92,9 @@ def main() -> None:
                 t0 = time.perf_counter()
                 runs = {}
                 for rule in args.rules:
-                    per_seed = [eval_questions(truth, rule=rule, tours=args.tours, noise=noise, visits=visits, seed=s)
-                                for s in args.seeds]
+                    policy = (args.dempster_policy or args.policy) if rule == "dempster" else args.policy
+                    per_seed = [eval_questions(truth, policy=policy, rule=rule, tours=args.tours, noise=noise,
+                                               visits=visits, seed=s) for s in args.seeds]
                     finals = [x for r in per_seed for x in r["final_accuracy_per_tour"]]
                     curves = [r["accuracy_after_location"] for r in per_seed]
                     mean = [statistics.fmean(c[i] for c in curves) for i in range(len(curves[0]))]
@@ -109,7 +113,7 @@ def main() -> None:
                       f"{time.perf_counter() - t0:.0f} |", flush=True)
                 if args.json:
                     with open(args.json, "a") as fh:
-                        fh.write(json.dumps({"truth": name, "noise": noise, "visits": visits, "tours": args.tours,
+                        fh.write(json.dumps({"truth": name, "policy": args.policy, "noise": noise, "visits": visits, "tours": args.tours,
                                              "seeds": args.seeds,
                                              **{r: statistics.fmean(runs[r]["final"]) for r in args.rules},
                                              "bayes_neutral": neutral["final_accuracy"],

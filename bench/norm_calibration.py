@@ -60,14 +60,14 @@ def counts(kb: NormKB, context: str, action: str) -> tuple[int, int, int, int]:
 
 
 def beliefs(truth, rule: str, *, seed: int, noise: float, visits: int,
-            sides: bool = False) -> list[tuple[float, bool]] | list[tuple[float, bool, str, str]]:
+            sides: bool = False, policy_name: str = "uncertainty") -> list[tuple[float, bool]] | list[tuple[float, bool, str, str]]:
     """(belief, right) pairs of one tour (module docstring); `sides`: (belief, right, "act" or
     "refrain", the kind of belief: `--kinds`)."""
     rng = random.Random(seed)
     order = [c for c in truth.contexts for _ in range(visits)]
     rng.shuffle(order)
     kb = NormKB(rule)
-    policy = make_policy("uncertainty", seed=seed, thresholds=policy_thresholds(default_thresholds()))
+    policy = make_policy(policy_name, seed=seed, thresholds=policy_thresholds(default_thresholds()))
     human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
     out = []
     for k, context in enumerate(order):
@@ -111,13 +111,14 @@ def main() -> None:
     ap.add_argument("--tours", type=int, default=30)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--rule", default="adaptive")
+    ap.add_argument("--policy", default="uncertainty", help="the question policy (dialogue.POLICIES): uncertainty, check")
     ap.add_argument("--plot", type=Path, metavar="OUT.png")
     ap.add_argument("--json", type=Path, metavar="OUT")
     ap.add_argument("--split", action="store_true", help="a row per side too: beliefs acted on, refrained on")
     ap.add_argument("--kinds", action="store_true", help="a row per kind of belief (event, answers yes/no) too")
     args = ap.parse_args()
     print(describe())
-    print(f"rule {args.rule}; {args.tours} tours from each seed of {args.seeds}; beliefs >= 0.5 after every location")
+    print(f"rule {args.rule}, policy {args.policy}; {args.tours} tours from each seed of {args.seeds}; beliefs >= 0.5 after every location")
     print("| truth | noise | visits | beliefs | bins: mean belief -> share right (n) | short | big |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     results = []
@@ -126,7 +127,8 @@ def main() -> None:
         for noise in args.noise:
             for visits in args.visits:
                 points = [x for s in args.seeds for t in range(args.tours)
-                          for x in beliefs(truth, args.rule, seed=s + t, noise=noise, visits=visits, sides=True)]
+                          for x in beliefs(truth, args.rule, seed=s + t, noise=noise, visits=visits, sides=True,
+                                                   policy_name=args.policy)]
                 split = {"all": [(b, r) for b, r, _, _ in points]}
                 for side in ("act", "refrain"):
                     split[side] = [(b, r) for b, r, s_, _ in points if s_ == side]

@@ -37,7 +37,7 @@ def all_permissions_certain(but: tuple[str, ...] = ()) -> list[tuple[str, str, b
 
 
 def test_registry_and_protocol() -> None:
-    assert set(POLICIES) == {"random", "uncertainty"}
+    assert set(POLICIES) == {"random", "uncertainty", "check"}
     for name in POLICIES:
         assert isinstance(make_policy(name, seed=1), QuestionPolicy)
     assert isinstance(make_policy(), UncertaintyPolicy)  # the default
