@@ -2,7 +2,7 @@
 
     python bench/calibration_ways.py [--ways now 2sd weak4 weak4-0.75sd prior0.2 upper fewer]
                                      [--truth paper_contexts random8] [--noise 0 0.1 0.2 0.3]
-                                     [--tours 10] [--seed 0] [--rule adaptive]
+                                     [--tours 10] [--seed 0] [--rule adaptive] [--policy check]
 
 Each way replaces, for the run only, the adaptive rule's prior or `estimator.cautious` (the
 error rate the weight of an answer is taken at); nothing is changed in the shipped code:
@@ -11,7 +11,11 @@ error rate the weight of an answer is taken at); nothing is changed in the shipp
 - 2sd: two sd above;  weak4: the prior worth 4 answers;  weak4-0.75sd: worth 4, 0.75 sd (one
   answer of a new person weighs 0.75, as now 0.765);  prior0.2: the prior 1 in 5 worth 10;
 - upper: one sd plus (e - 0.1) once e passes the prior's 0.1 (the prior's pull added back);
-- fewer: the sd over n (0.1 / e)^2 answers once e passes 0.1 (fewer answers judged the person).
+- fewer: the sd over n (0.1 / e)^2 answers once e passes 0.1 (fewer answers judged the person);
+- mean: the weight at e's estimate itself (no sd);  half: half an sd above it.
+
+`--policy check` asks with the check policy (dialogue/checks.py) instead of `uncertainty`: a
+person found careless early, so the way the weights offset a lagging estimate can be less wide.
 
 Over the tours of `eval questions` (agent/evaluate.py: the same order, oracle and policy) one
 line per table and noise: the final accuracy (an uncertain decision is wrong), the largest fall
@@ -53,7 +57,8 @@ def _cautious(k: float = 1.0, upper: float = 0.0, fewer: float = 0.0, prior_erro
 #: way -> (error prior, prior strength, cautious)
 WAYS = {"now": (0.1, 10.0, None), "2sd": (0.1, 10.0, _cautious(k=2.0)), "weak4": (0.1, 4.0, None),
         "weak4-0.75sd": (0.1, 4.0, _cautious(k=0.75)), "prior0.2": (0.2, 10.0, None),
-        "upper": (0.1, 10.0, _cautious(upper=1.0)), "fewer": (0.1, 10.0, _cautious(fewer=2.0))}
+        "upper": (0.1, 10.0, _cautious(upper=1.0)), "fewer": (0.1, 10.0, _cautious(fewer=2.0)),
+        "mean": (0.1, 10.0, _cautious(k=0.0)), "half": (0.1, 10.0, _cautious(k=0.5))}
 
 
 def use(way: str) -> None:
@@ -66,7 +71,8 @@ def use(way: str) -> None:
 _SHIPPED = estimator.cautious
 
 
-def tour(truth, *, seed: int, noise: float, visits: int, rule: str) -> tuple[list, list[float], int | None]:
+def tour(truth, *, seed: int, noise: float, visits: int, rule: str,
+         policy_name: str = "uncertainty") -> tuple[list, list[float], int | None]:
     """(beliefs as bench/norm_calibration.py takes them, the accuracy after each location, the
     questions to all correct or None) of one tour of `eval questions`."""
     rng = random.Random(seed)
@@ -74,7 +80,7 @@ def tour(truth, *, seed: int, noise: float, visits: int, rule: str) -> tuple[lis
     rng.shuffle(order)
     kb = NormKB(rule)
     table = default_thresholds()
-    policy = make_policy("uncertainty", seed=seed, thresholds=policy_thresholds(table))
+    policy = make_policy(policy_name, seed=seed, thresholds=policy_thresholds(table))
     human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
     points, acc, asked, total = [], [], [], 0
     for k, context in enumerate(order):
@@ -99,9 +105,10 @@ def main() -> None:
     ap.add_argument("--tours", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--rule", default="adaptive")
+    ap.add_argument("--policy", default="uncertainty", help="the question policy: uncertainty or check")
     args = ap.parse_args()
     print(describe())
-    print(f"{args.tours} tours from seed {args.seed}, {args.visits} visits; rule {args.rule}")
+    print(f"{args.tours} tours from seed {args.seed}, {args.visits} visits; rule {args.rule}, policy {args.policy}")
     print("| way | truth | noise | accuracy | fall | big | all correct | median questions | bins | s |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for way in args.ways:
@@ -110,7 +117,8 @@ def main() -> None:
             truth = load(name)
             for noise in args.noise:
                 t0 = time.perf_counter()
-                runs = [tour(truth, seed=args.seed + t, noise=noise, visits=args.visits, rule=args.rule)
+                runs = [tour(truth, seed=args.seed + t, noise=noise, visits=args.visits, rule=args.rule,
+                             policy_name=args.policy)
                         for t in range(args.tours)]
                 points = [x for r in runs for x in r[0]]
                 curve = [statistics.fmean(r[1][i] for r in runs) for i in range(len(runs[0][1]))]
