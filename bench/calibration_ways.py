@@ -39,6 +39,7 @@ from machine import describe  # noqa: E402
 from norm_calibration import diagram, shortfall  # noqa: E402
 
 import knowledge.estimator as estimator  # noqa: E402
+import knowledge.incremental as incremental  # noqa: E402
 import knowledge.rules as rules  # noqa: E402
 from agent.evaluate import score_decisions  # noqa: E402
 from agent.thresholds import default_thresholds, policy_thresholds  # noqa: E402
@@ -66,6 +67,7 @@ def use(way: str) -> None:
     error, strength, cautious = WAYS[way]
     rules.AdaptiveRule.__init__.__defaults__ = (error, strength, True)
     estimator.cautious = cautious or _SHIPPED
+    incremental.cautious = estimator.cautious  # the incremental refit imports it by name
 
 
 _SHIPPED = estimator.cautious
