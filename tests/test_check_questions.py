@@ -43,27 +43,24 @@ def test_the_check_posterior_reads_agreement_and_disagreement() -> None:
     assert prior == pytest.approx(share([]))
 
 
-def _tour(noise: float, seed: int, policy_name: str = "check") -> tuple[NormKB, object, list]:
+def _tour(noise: float, seed: int) -> tuple[NormKB, CheckPolicy]:
+    """A 2-visit tour of paper_contexts under `check`, the oracle wrong with probability `noise`."""
     truth = TruthTable.load(SCENARIOS / "truth" / "paper_contexts.yaml")
     order = [c for c in truth.contexts for _ in range(2)]
     random.Random(seed).shuffle(order)
     kb = NormKB()
-    policy = make_policy(policy_name, seed=seed)
+    policy = make_policy("check", seed=seed)
+    assert isinstance(policy, CheckPolicy)
     human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
-    places = []
     for k, context in enumerate(order):
         human.set_scene(context)
         kb.add_context(context)
-        before = {(c, a, op) for c in kb.read.contexts for a in kb.read.actions for op in ("P", "O")
-                  if kb.read.has_evidence(c, a, op)}
-        pairs = ask_norms(human, kb, context, policy, budget=3, location=f"{context}-{k}", source="oracle")
-        places.append((context, pairs, before))
-    return kb, policy, places
+        ask_norms(human, kb, context, policy, budget=3, location=f"{context}-{k}", source="oracle")
+    return kb, policy
 
 
 def test_a_truthful_person_is_checked_a_few_times_then_asked_as_by_uncertainty() -> None:
-    kb, policy, places = _tour(0.0, seed=3)
-    assert isinstance(policy, CheckPolicy)
+    kb, policy = _tour(0.0, seed=3)
     assert 1 <= policy.checks("oracle") <= 4
     assert not policy.is_new(kb, "oracle")  # settled: no more checks this session
     # settled, it asks what `uncertainty` asks, repeat or not
