@@ -22,6 +22,7 @@ from .channels import (
     make_channel,
     say_via,
 )
+from .checks import CheckPolicy  # registers the `check` policy (dialogue/checks.py)
 from .labels import find_near_duplicate, normalise_label
 from .policies import (
     DEFAULT_POLICY,
@@ -39,7 +40,8 @@ from .transcript import Transcript, read_transcript, replay
 from .truth import TruthTable, TruthTableError
 
 __all__ = [
-    "CHANNELS", "DEFAULT_POLICY", "PERSON_CHANNELS", "HINT", "OPERATORS", "POLICIES", "Channel", "DialogueError",
+    "CHANNELS", "DEFAULT_POLICY", "PERSON_CHANNELS", "HINT", "OPERATORS", "POLICIES", "Channel", "CheckPolicy",
+    "DialogueError",
     "OracleChannel", "Question", "QuestionPolicy", "RandomPolicy", "Reply", "SceneTurn",
     "ScriptedChannel", "ScriptedPolicy", "SessionEnded", "SpeechChannel", "TerminalChannel", "Topic", "Transcript",
     "TruthTable", "TruthTableError", "UncertaintyPolicy", "action_phrase", "ask_norms", "ask_via",

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 from normbot.errors import DialogueError
 
-from .policies import UncertaintyPolicy, _asked_at
+from .policies import POLICIES, UncertaintyPolicy, _asked_at
 from .questions import Question
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -214,5 +214,9 @@ class CheckPolicy:
                     best = (info, index, Question(context, action, operator))
         return None if best is None else best[2]
 
+
+# registered by name here (checks.py builds on policies.py, never the reverse); the package
+# (dialogue/__init__.py) imports this module, so `make_policy("check")` finds it
+POLICIES["check"] = CheckPolicy
 
 __all__ = ["CheckPolicy", "CheckPosterior", "GRID"]

@@ -389,10 +389,3 @@ def make_policy(name: str = DEFAULT_POLICY, seed: int = 0, **kwargs: Any) -> Que
         return cls(seed=seed, **kwargs)
     except TypeError as exc:
         raise DialogueError(f"policy {name!r}: {exc}") from exc
-
-
-# The `check` policy (dialogue/checks.py, issue 28): `uncertainty` plus check questions while a
-# person is new. Imported last: checks.py builds on UncertaintyPolicy above.
-from .checks import CheckPolicy  # noqa: E402
-
-POLICIES["check"] = CheckPolicy
