@@ -7,7 +7,7 @@ Each (context, action) pair is blocked / allowed / required. The prior (neutral)
 Bernoulli(0.5) and O | P ~ Bernoulli(0.25), the means of the adaptive rule's own Beta priors;
 `--known-rates`: the table's own shares instead (the share of permitted pairs, of obligatory ones
 among them). The error rate is known exactly (the oracle's `--noise`), and every answer is right
-or wrong about what it claims (estimator._TRUE_IN, the model the adaptive rule's EM fits), so the
+or wrong about what it claims (estimator.TRUE_IN, the model the adaptive rule's EM fits), so the
 posterior of each pair is exact. The tours are those of `eval questions` (agent/evaluate.py: the
 same order of locations from the seed, the same oracle seed, three questions per location, no
 norm family asked twice at one location). The questions are chosen greedily by the expected

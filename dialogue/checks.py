@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any, Sequence
 
+from knowledge.estimator import TRUE_IN, answer_error
 from normbot.errors import DialogueError
 
 from .policies import POLICIES, UncertaintyPolicy, _asked_at
@@ -44,8 +45,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: Grid points over e in (0, 0.5): the check posterior (module docstring).
 GRID = 64
-#: Which states each answer claims (estimator._TRUE_IN): blocked, allowed, required.
-_TRUE_IN = {"P": (False, True, True), "F": (True, False, False), "O": (False, False, True)}
 
 
 class CheckPosterior:
@@ -74,9 +73,9 @@ class CheckPosterior:
             if who == source and own is None:
                 right, wrong = log_right, log_wrong
             else:
-                e = min(max(est.error(who) if own is None else (1.0 - own) / 2.0, 1e-12), 1 - 1e-12)
+                e = answer_error(est, who, own)
                 right, wrong = math.log1p(-e), math.log(e)
-            for s, holds in enumerate(_TRUE_IN[op]):
+            for s, holds in enumerate(TRUE_IN[op]):
                 out[s] = out[s] + count * (right if holds == answer else wrong)
         return out, n
 
@@ -99,7 +98,7 @@ class CheckPosterior:
         ll, _ = self.pair_loglik(tally, est, pair, source)
         states = np.exp(ll - ll.max(axis=0))
         states /= states.sum(axis=0)
-        holds = np.array(_TRUE_IN[operator], dtype=float)[:, None]
+        holds = np.array(TRUE_IN[operator], dtype=float)[:, None]
         p_yes = (states * (holds * (1 - self.e) + (1 - holds) * self.e)).sum(axis=0)
         p_yes = np.clip(p_yes, 1e-12, 1 - 1e-12)
         entropy = lambda p: -(p * np.log(p) + (1 - p) * np.log(1 - p))  # noqa: E731
@@ -140,16 +139,20 @@ class CheckPolicy:
 
     def is_new(self, kb: "NormKB", source: str | None) -> bool:
         """Whether `source` is still new (module docstring); settles it for the session once not."""
+        return self._new_weights(kb, source) is not None
+
+    def _new_weights(self, kb: "NormKB", source: str | None) -> Any:
+        """`source`'s check posterior while they are new, else None (`is_new`)."""
         if source is None or source in self._known:
-            return False
+            return None
         if self._checks.get(source, 0) >= self.max_checks:
             self._settle(source)
-            return False
+            return None
         w = self.weights(kb, source)
         if self._posterior.careless_share(w, self.careless) < self.doubt or self._posterior.sd(w) < self.narrow:
             self._settle(source)
-            return False
-        return True
+            return None
+        return w
 
     def weights(self, kb: "NormKB", source: str) -> Any:
         """The check posterior of `source`'s e over `CheckPosterior.e`."""
@@ -172,11 +175,12 @@ class CheckPolicy:
         source = self.inner.source if self.inner.source is not None else est.latest_source
         pick = self.inner.next_question(kb, context, asked=asked, planned=planned)
         question = pick
-        if self._place[1] < self.per_place and self.is_new(kb, source):
+        w = self._new_weights(kb, source) if self._place[1] < self.per_place else None
+        if w is not None:
             assert source is not None
             repeat = pick is not None and kb.read.has_evidence(context, pick.action, pick.operator)
             if not repeat:
-                question = self._check(kb, context, asked, source) or pick
+                question = self._check(kb, context, asked, source, w) or pick
             if question is not None and kb.read.has_evidence(context, question.action, question.operator):
                 self._checks[source] = self._checks.get(source, 0) + 1
                 self._place = (context, self._place[1] + 1)
@@ -186,11 +190,12 @@ class CheckPolicy:
                 pairs.append((context, question.action))
         return question
 
-    def _check(self, kb: "NormKB", context: str, asked: Sequence[Question], source: str) -> Question | None:
-        """The repeat of an answered norm of `context` most informative about e, or None."""
+    def _check(self, kb: "NormKB", context: str, asked: Sequence[Question], source: str,
+               w: Any) -> Question | None:
+        """The repeat of an answered norm of `context` most informative about e (under the check
+        posterior `w`), or None."""
         done = _asked_at(asked, context)
         tally, est = kb.read.tally(), kb.read.estimates()
-        w = self.weights(kb, source)
         best: tuple[float, int, Question] | None = None
         for index, action in enumerate(kb.read.actions):
             ops = tally.pairs.get((context, action))

@@ -21,7 +21,8 @@ from .tally import NormKey, Tally
 
 #: Pair states: blocked (not P), allowed (P, not O), required (P and O).
 STATES: tuple[str, ...] = ("blocked", "allowed", "required")
-_TRUE_IN = {"P": (False, True, True), "F": (True, False, False), "O": (False, False, True)}
+#: Which states each answer claims true, in STATES' order: "yes" to P claims allowed or required.
+TRUE_IN = {"P": (False, True, True), "F": (True, False, False), "O": (False, False, True)}
 MIN_ERROR = 1e-6  # an estimate never reaches 0: a source is never infallible by inference
 MAX_ERROR = 1.0 - MIN_ERROR  # nor 1 (a source wrong more often than right is one that answers the opposite)
 #: The prior share of sources who answer the opposite of what holds (who hear "forbidden" for
@@ -176,6 +177,13 @@ def _fixed_error(reliability: float) -> float:
     return (1.0 - reliability) / 2.0
 
 
+def answer_error(est: Estimates, source: str, own: float | None) -> float:
+    """The error rate one recorded answer is weighed at: its source's estimate, or (an answer
+    given with its own reliability) that reliability's, kept off 0 and 1 for the logs."""
+    e = est.error(source) if own is None else _fixed_error(own)
+    return min(max(e, 1e-12), 1 - 1e-12)
+
+
 def _numpy() -> Any:
     import numpy  # imported when first used: `import knowledge` stays light
 
@@ -200,7 +208,7 @@ class Problem:
                 src.append(index[source] if own is None else -1)
                 fixed.append(_fixed_error(own) if own is not None else 0.5)
                 n.append(count)
-                match.append([holds == answer for holds in _TRUE_IN[op]])
+                match.append([holds == answer for holds in TRUE_IN[op]])
         self.pairs = len(pairs)
         self.pair_of = np.array(pair_of, dtype=np.int64)
         self.src = np.array(src, dtype=np.int64)
@@ -360,7 +368,7 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     """Every source's error rate and the base rates, by EM (reliability.py's docstring).
 
     The E-step is over each (context, action) pair's three states, blocked, allowed and required
-    (`_TRUE_IN`), so an answer is judged on what it claims and nothing else: a wrong "yes, that is
+    (`TRUE_IN`), so an answer is judged on what it claims and nothing else: a wrong "yes, that is
     obligatory" about a forbidden action says nothing about its permission, though its vote counts
     for P in the intervals (an O that holds implies P).
 
@@ -431,9 +439,9 @@ def state_posterior(tally: Tally, est: Estimates, context: str, action: str) -> 
     rp, ro = est.rate("P", (context, action)), est.rate("O", (context, action))
     logp = [math.log(1 - rp), math.log(rp) + math.log(1 - ro), math.log(rp) + math.log(ro)]
     for (op, answer, source, own), count in tally.pairs.get((context, action), {}).items():
-        e = min(max(est.error(source) if own is None else _fixed_error(own), 1e-12), 1 - 1e-12)
+        e = answer_error(est, source, own)
         right, wrong = math.log(1 - e), math.log(e)
-        for i, holds in enumerate(_TRUE_IN[op]):
+        for i, holds in enumerate(TRUE_IN[op]):
             logp[i] += count * (right if holds == answer else wrong)
     top = max(logp)
     ps = [math.exp(x - top) for x in logp]
@@ -443,5 +451,5 @@ def state_posterior(tally: Tally, est: Estimates, context: str, action: str) -> 
 
 def answer_likelihood(operator: str, answer: bool, error: float) -> tuple[float, float, float]:
     """P(this answer | blocked, allowed, required) for a source wrong with probability `error`."""
-    return tuple((1.0 - error) if holds == answer else error for holds in _TRUE_IN[operator])  # type: ignore[return-value]
+    return tuple((1.0 - error) if holds == answer else error for holds in TRUE_IN[operator])  # type: ignore[return-value]
 
