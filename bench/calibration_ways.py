@@ -27,6 +27,7 @@ all correct and their median questions to all correct, and the bins.
 from __future__ import annotations
 
 import argparse
+import math
 import random
 import statistics
 import sys
@@ -40,7 +41,9 @@ from norm_calibration import diagram, shortfall  # noqa: E402
 
 import knowledge.estimator as estimator  # noqa: E402
 import knowledge.incremental as incremental  # noqa: E402
+import knowledge.reliability as rel  # noqa: E402
 import knowledge.rules as rules  # noqa: E402
+from knowledge.ds import VACUOUS, Interval, fill  # noqa: E402
 from agent.evaluate import score_decisions  # noqa: E402
 from agent.thresholds import default_thresholds, policy_thresholds  # noqa: E402
 from dialogue import ask_norms, make_channel, make_policy  # noqa: E402
@@ -55,22 +58,170 @@ def _cautious(k: float = 1.0, upper: float = 0.0, fewer: float = 0.0, prior_erro
     return cautious
 
 
-#: way -> (error prior, prior strength, cautious)
+def _ratio(e: float) -> float:
+    """log((1 - e) / e): the log likelihood ratio one answer of a source wrong with probability
+    e carries; 0 from e = 0.5 on (a source no better than a coin, or a contrary one, says nothing)."""
+    if e >= 0.5:
+        return 0.0
+    return math.inf if e <= 0.0 else math.log((1.0 - e) / e)
+
+
+def _sigmoid(x: float) -> float:
+    if x == math.inf:
+        return 1.0
+    if x == -math.inf:
+        return 0.0
+    return 1.0 / (1.0 + math.exp(-x)) if x >= 0 else math.exp(x) / (1.0 + math.exp(x))
+
+
+def posterior_interval(z: float = 1.0, temper_o: bool = False):
+    """The `posterior` ways: a norm's interval from its posterior odds, e over +- z posterior sd.
+
+    For each source the net answers (yes - no) carry net * log((1 - e) / e); Bel is the posterior
+    with every source's e at the end of its box [e - z sd, e + z sd] that weakens the yeses and
+    strengthens the noes, Pl the other end (so e's uncertainty widens the interval). An answer with
+    a reliability r of its own: e = (1 - r) / (2 - r), the error whose DS weight is r. Told is told:
+    the base rate (logit rho, leave one out) is added only where it pushes the way the answers lean
+    (temper_o: an O "yes" may also be tempered by a low rho_O, never below 0.5); at a tie it may
+    fill either way but the acting bound stays at most 0.5 (a tie is never acted on); all "yes"
+    keeps Pl 1, all "no" Bel 0 (nothing said against them); packs fill what is left (ds.fill).
+    """
+    def norm_interval(key, tally, est, *, base_rate=True, extra=None):
+        votes = tally.votes.get(key)
+        if extra:
+            merged = {k: list(v) for k, v in (votes or {}).items()}
+            for k, (y, n) in extra.items():
+                counts = merged.setdefault(k, [0, 0])
+                counts[0] += y
+                counts[1] += n
+            votes = merged
+        given = tally.given.get(key, ())
+        if not votes and not given:
+            return None
+        packs = None
+        for g in given:
+            packs = g if packs is None else rel.combine(packs, g)
+        if not votes:
+            return packs
+        lo = hi = 0.0
+        sure_yes = sure_no = False
+        yes_only = all(n == 0 for _, n in votes.values())
+        no_only = all(y == 0 for y, _ in votes.values())
+        strength = est.prior.strength
+        for (source, own), (y, n) in votes.items():
+            net = y - n
+            if net == 0:
+                continue
+            if own is None:
+                e = est.error(source)
+                s_est = est.sources.get(source)
+                informed = getattr(est, "informed", None)
+                answers = (0.0 if s_est is None or not s_est.estimated
+                           else informed.get(source, 0) if informed is not None
+                           else estimator.judged(e, s_est.contradicted, est.prior))
+                sd = (e * (1.0 - e) / (strength + answers + 1.0)) ** 0.5
+                e_weak, e_strong = min(0.5, e + z * sd), max(1e-9, e - z * sd)
+            else:
+                e_weak = e_strong = (1.0 - own) / (2.0 - own)
+            weak, strong = _ratio(e_weak), _ratio(e_strong)
+            if net > 0:
+                if weak == math.inf:
+                    sure_yes = True
+                else:
+                    lo += net * weak
+                    hi += net * strong
+            else:
+                if weak == math.inf:
+                    sure_no = True
+                else:
+                    lo += net * strong
+                    hi += net * weak
+        if sure_yes and sure_no:
+            return VACUOUS
+        if sure_yes:
+            lo = hi = math.inf
+        elif sure_no:
+            lo = hi = -math.inf
+        side = rel.lean(votes)
+        bel, pl = _sigmoid(lo), _sigmoid(hi)
+        if base_rate and not (sure_yes or sure_no):
+            rho = min(max(est.rate(key[2], leave_out=key[:2]), 1e-9), 1 - 1e-9)
+            b = math.log(rho / (1.0 - rho))
+            if side == 0:
+                bel, pl = min(_sigmoid(lo + b), max(bel, 0.5)), _sigmoid(hi + b)
+            elif (b > 0) == (side > 0):
+                bel, pl = _sigmoid(lo + b), _sigmoid(hi + b)
+            elif temper_o and key[2] == "O" and side > 0:
+                bel, pl = max(_sigmoid(lo + b), min(bel, 0.5)), max(_sigmoid(hi + b), min(pl, 0.5))
+        if yes_only:
+            pl = 1.0
+        if no_only:
+            bel = 0.0
+        iv = Interval.trusted(min(bel, pl), max(bel, pl))
+        if packs is not None:
+            iv = fill(iv, packs, side)
+        return iv
+    return norm_interval
+
+
+def _informed_estimate(tally, prior=estimator.Prior(), *, start=None, **kw):
+    """The shipped EM, its estimates marked with each source's informative answers: those on a
+    pair that has more than one answer (`informed` ways). A lone answer says nothing of whether
+    it is wrong, yet counts in the n that e's posterior sd shrinks with (estimator.judged)."""
+    out = _SHIPPED_ESTIMATE(tally, prior, start=start, **kw)
+    est = out[0] if kw.get("keep") else out
+    n: dict[str, int] = {}
+    for counts in tally.pairs.values():
+        if sum(counts.values()) < 2:
+            continue
+        for (op, answer, source, own), count in counts.items():
+            if own is None and answer is not None:
+                n[source] = n.get(source, 0) + count
+    object.__setattr__(est, "informed", n)  # for this bench only (Estimates is frozen)
+    return out
+
+
+def _informed_reliability(self, source):
+    """Estimates.reliability with e's sd over the informative answers only (`_informed_estimate`)."""
+    informed = getattr(self, "informed", None)
+    if informed is None:
+        return _SHIPPED_RELIABILITY(self, source)
+    est = self.sources.get(source) if source is not None else None
+    n = informed.get(source, 0) if est is not None and est.estimated else 0
+    return estimator.weight(estimator.cautious(self.error(source), n, self.prior.strength))
+
+
+_SHIPPED_ESTIMATE = rel.estimate
+_SHIPPED_RELIABILITY = estimator.Estimates.reliability
+
+#: way -> (error prior, prior strength, cautious[, norm_interval[, informed]])
 WAYS = {"now": (0.1, 10.0, None), "2sd": (0.1, 10.0, _cautious(k=2.0)), "weak4": (0.1, 4.0, None),
         "weak4-0.75sd": (0.1, 4.0, _cautious(k=0.75)), "prior0.2": (0.2, 10.0, None),
         "upper": (0.1, 10.0, _cautious(upper=1.0)), "fewer": (0.1, 10.0, _cautious(fewer=2.0)),
-        "mean": (0.1, 10.0, _cautious(k=0.0)), "half": (0.1, 10.0, _cautious(k=0.5))}
+        "mean": (0.1, 10.0, _cautious(k=0.0)), "half": (0.1, 10.0, _cautious(k=0.5)),
+        "posterior": (0.1, 10.0, None, posterior_interval(1.0)),
+        "posterior-point": (0.1, 10.0, None, posterior_interval(0.0)),
+        "posterior-2sd": (0.1, 10.0, None, posterior_interval(2.0)),
+        "posterior-o": (0.1, 10.0, None, posterior_interval(1.0, temper_o=True)),
+        "informed": (0.1, 10.0, None, None, True),
+        "informed-post": (0.1, 10.0, None, posterior_interval(1.0), True),
+        "informed-post-2sd": (0.1, 10.0, None, posterior_interval(2.0), True)}
 
 
 def use(way: str) -> None:
     """Put `way` in place for this process (WAYS)."""
-    error, strength, cautious = WAYS[way]
+    error, strength, cautious, *more = WAYS[way]
+    interval, informed = (more + [None, False])[:2]
     rules.AdaptiveRule.__init__.__defaults__ = (error, strength, True)
     estimator.cautious = cautious or _SHIPPED
     incremental.cautious = estimator.cautious  # the incremental refit imports it by name
+    rel.norm_interval = interval or _SHIPPED_INTERVAL  # rel.intervals and the rule call it by name
+    rel.estimate = _informed_estimate if informed else _SHIPPED_ESTIMATE  # the rules call rel.estimate
+    estimator.Estimates.reliability = _informed_reliability if informed else _SHIPPED_RELIABILITY
 
 
 _SHIPPED = estimator.cautious
+_SHIPPED_INTERVAL = rel.norm_interval
 
 
 def tour(truth, *, seed: int, noise: float, visits: int, rule: str,
@@ -94,7 +245,8 @@ def tour(truth, *, seed: int, noise: float, visits: int, rule: str,
         for action in truth.actions(context):
             p, o = kb.read.primary_intervals(context, action)
             tp, to = truth.answer(context, action, "P"), truth.answer(context, action, "O")
-            points += [(b, r) for b, r in ((p.bel, tp), (1 - p.pl, not tp), (o.bel, to), (1 - o.pl, not to)) if b >= 0.5]
+            points += [(b, r, act) for b, r, act in ((p.bel, tp, True), (1 - p.pl, not tp, False), (o.bel, to, True),
+                                                     (1 - o.pl, not to, False)) if b >= 0.5]
     return points, acc, next((asked[i] for i, x in enumerate(acc) if x >= 1 - 1e-12), None)
 
 
@@ -111,8 +263,8 @@ def main() -> None:
     args = ap.parse_args()
     print(describe())
     print(f"{args.tours} tours from seed {args.seed}, {args.visits} visits; rule {args.rule}, policy {args.policy}")
-    print("| way | truth | noise | accuracy | fall | big | all correct | median questions | bins | s |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| way | truth | noise | accuracy | fall | big | act big | all correct | median questions | bins | s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for way in args.ways:
         use(way)
         for name in args.truth:
@@ -126,11 +278,12 @@ def main() -> None:
                 curve = [statistics.fmean(r[1][i] for r in runs) for i in range(len(runs[0][1]))]
                 fall = max((curve[i] - curve[i + 1] for i in range(len(curve) - 1)), default=0.0)
                 reached = [r[2] for r in runs if r[2] is not None]
-                rows = diagram(points)
+                rows = diagram([(b, r) for b, r, _ in points])
+                act = diagram([(b, r) for b, r, a in points if a])
                 cells = "; ".join(f"{r['belief']:.2f} -> {r['right']:.3f} ({r['n']})" for r in rows)
                 median = statistics.median(reached) if reached else "-"
                 print(f"| {way} | {name} | {noise:g} | {statistics.fmean(r[1][-1] for r in runs):.3f} | {fall:.3f} | "
-                      f"{shortfall(rows, share=0.05):.3f} | {len(reached)}/{len(runs)} | {median} | {cells} | "
+                      f"{shortfall(rows, share=0.05):.3f} | {shortfall(act, share=0.05):.3f} | {len(reached)}/{len(runs)} | {median} | {cells} | "
                       f"{time.perf_counter() - t0:.0f} |", flush=True)
 
 
