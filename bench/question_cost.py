@@ -7,10 +7,11 @@ For each rule and size: a KB of `--contexts` contexts, three answered norms each
 (`uncertainty`) picks the next question in one context and the answer is added, as in a
 session. Prints the median CPU time of one pick-and-answer.
 
-A refitting rule (`adaptive`, the default) weighs the policy's what-ifs with the estimates held
-since the last refit, so the pick costs the same at any size. A folding rule (`paper`,
-`dempster`) keeps no estimates: the policy's reading of them (`kb.read.estimates()`) runs the EM
-over every pair again after each answer, so its pick grows with the contexts (docs/BENCHMARKS.md).
+Every rule holds the sources' estimates since the last refit (a place's end): a refitting rule
+(`adaptive`, the default) weighs the policy's what-ifs with them, a folding rule (`paper`,
+`dempster`) only reports them, and the policy reads them for the person's error rate. So the pick
+costs the same at any size. (Until the round of 2026-12-24, a folding rule refitted them on
+every reading after an answer, and its pick grew with the contexts: docs/BENCHMARKS.md.)
 """
 
 from __future__ import annotations

@@ -194,8 +194,8 @@ class NormKB:
         adaptive rule's EM, warm from the last estimates) and recompute every norm under them.
         Between refits an answer is weighed with the estimates held from the last one, so one
         more "no" never raises a norm's Bel or Pl. `dialogue.ask_norms` refits after each
-        location's questions; a merge, `with_rule` and save do too. Nothing under a rule that
-        does not refit."""
+        location's questions; a merge, `with_rule` and save do too. Under a rule that does not
+        refit (`paper`, `dempster`) only the estimates it reports are refitted, and no norm moves."""
         if self.view.refit():
             self.read.invalidate()
 

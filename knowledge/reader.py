@@ -172,8 +172,9 @@ class KBReader:
         return self._kb.view.tally
 
     def estimates(self) -> rel.Estimates:
-        """Every source's estimated error rate and the base rates: under `adaptive`, those held
-        since the last `refit`; under `paper` and `dempster`, the default prior's fit (reported only)."""
+        """Every source's estimated error rate and the base rates, those held since the last
+        `refit`: under `adaptive` the answers are weighed with them; under `paper` and `dempster`
+        they are the default prior's fit, reported (and read by the question policy) only."""
         return self._kb.view.estimates()
 
     def sources(self) -> dict[str, rel.SourceEstimate]:

@@ -81,10 +81,11 @@ class NormView:
         self.tally = Tally()
         self.norms: dict[NormKey, Interval] = {}  # every primary norm with evidence
         self.folds: dict[PairKey, dict[str, Fold]] = {}
-        self.held: rel.Estimates | None = None  # a refitting rule's estimates, held until `refit`
+        # the sources' estimates, held until `refit`: a refitting rule weighs answers with them; a
+        # folding rule only reports them (and the question policy reads them)
+        self.held: rel.Estimates | None = None
         self.fitted = False  # whether `held` was fitted to the tally as it is (no record since)
-        self._reported: rel.Estimates | None = None  # a folding rule's (for the report), until new evidence
-        self._stats: FitStats | None = None  # a refitting rule's last full fit's statistics (incremental.py)
+        self._stats: FitStats | None = None  # the last full fit's statistics (incremental.py)
         self._changed: set[PairKey] = set()  # the pairs changed since they were last folded into `_stats`
         #: how many full fits `refit` has done (the rest were incremental): bench/refit_cost.py counts them
         self.full_fits = 0
@@ -113,7 +114,6 @@ class NormView:
                 self._pack(ev)
             self.fitted = False
             self._changed.add(pair)
-            self._reported = None
             self._implied.pop(pair, None)
             self._update(pair)
         return apply
@@ -230,49 +230,48 @@ class NormView:
 
     # -- estimates --------------------------------------------------------------------------------
     def weights(self) -> rel.Estimates:
-        """A refitting rule's held estimates: those of the last refit (stored in the snapshot),
-        a fit of all the evidence the first time (a KB that starts empty: the prior's)."""
+        """The held estimates: those of the last refit (stored in the snapshot), a fit of all the
+        evidence the first time (a KB that starts empty: the prior's). A refitting rule weighs
+        answers with them; a folding rule reports them."""
         if self.held is None:
             self.held = self.rule.estimate(self.tally)
             self.fitted = True
         return self.held
 
     def refit(self) -> bool:
-        """Re-estimate the sources and base rates, warm from the held estimates, and recompute
-        every norm under them; False (nothing done) under a rule that does not refit.
+        """Re-estimate the sources and base rates, warm from the held estimates; under a refitting
+        rule recompute every norm under them too (True). A folding rule's norms do not depend on
+        the estimates (False): it refits only the estimates it reports and the question policy
+        reads, so that reading them after an answer costs nothing (flat in history) and they are
+        those of the last place's end, as under a refitting rule.
 
         Incremental (incremental.py): when one EM iteration from the held estimates, with only the
         pairs changed since the last full fit redone, moves no rate by more than `MOVE`, the held
         estimates stay (every norm already is what they give: a new answer's pair is recomputed
         as it comes in), so a place costs its changed pairs, not the KB."""
-        if not self.rule.refits:
-            return False
+        refits = self.rule.refits
         if self.fitted and self.held is not None:  # a fit of these very counts is what it would give
-            if self._stats is None:
+            if self._stats is None and refits:
                 self.norms.update(self.rule.refit(self.tally, self.held))
-            return True
+            return refits
         if self._stats is not None and self.held is not None:
             moved = self._stats.step(self.tally, self._changed)
             self._changed = set()
             if moved is not None and moved[0] <= MOVE:
                 self.held = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
                 self.fitted = True
-                return True
+                return refits
         held, kept = self.rule.estimate(self.tally, start=self.held, keep=True)
         self.held, self._stats, self._changed = held, FitStats(kept, held), set()
         self.full_fits += 1
         self.fitted = True
-        self.norms.update(self.rule.refit(self.tally, self.held))
-        return True
+        if refits:
+            self.norms.update(self.rule.refit(self.tally, self.held))
+        return refits
 
     def estimates(self) -> rel.Estimates:
-        """The held estimates (a refitting rule), or the documented prior's fit of all answers
-        (a folding rule: reported, not used), kept until new evidence comes."""
-        if self.rule.refits:
-            return self.weights()
-        if self._reported is None:
-            self._reported = self.rule.estimate(self.tally)
-        return self._reported
+        """The held estimates (`weights`): under a folding rule reported, not used for a norm."""
+        return self.weights()
 
     def sources(self) -> dict[str, rel.SourceEstimate]:
         """{source: its estimate}: the answer counts as they are now, the error as estimated (a

@@ -196,3 +196,39 @@ def test_a_place_in_a_large_kb_refits_only_its_changed_pairs(monkeypatch):
                    for k, iv in want.items()) <= 1e-3
     assert len(full) < 6  # the estimates moved too little for most places to need a full fit
     assert kb.read.estimates().latest_source == "ann"
+
+
+@pytest.mark.parametrize("rule", ["dempster", "paper"])
+def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monkeypatch):
+    """A folding rule reports estimates (and the question policy reads them) but weighs no norm
+    with them. They are held from one place's end to the next as a refitting rule's are, so the
+    next question costs the same at any size of KB (bench/question_cost.py): no EM runs while a
+    place's answers come in, a place's end refits incrementally, and the snapshot holds them, so
+    a load fits nothing. Its norms are the folds' whatever the estimates."""
+    from dialogue import ScriptedChannel, UncertaintyPolicy, ask_norms
+    from knowledge import rules
+
+    kb = NormKB(rule)
+    rng, truth = random.Random(5), world(5)
+    for place in range(30):
+        visit(kb, rng, truth, [0.05, 0.2], place)
+    norms = dict(kb.view.norms)
+    tally = kb.read.tally()
+    held = kb.read.estimates()
+    ref = estimate(tally)
+    assert abs(held.error("person1") - ref.error("person1")) < 0.01  # the place-by-place fit is the batch fit's
+
+    fits = []
+    real = rules.rel.estimate
+    monkeypatch.setattr(rules.rel, "estimate", lambda *args, **kw: fits.append(1) or real(*args, **kw))
+    channel = ScriptedChannel(["yes", "no", "yes"])
+    ask_norms(channel, kb, "kitchen", UncertaintyPolicy(), budget=3, location="kitchen-new")
+    assert len(fits) <= 1  # at most the place's end, never one per question
+    assert all(kb.view.norms[k] == iv for k, iv in norms.items() if k[0] != "kitchen")  # norms: the folds'
+    kb.save(tmp_path / "kb.yaml")
+    fits.clear()
+    back = NormKB.load(tmp_path / "kb.yaml")
+    got = back.read.estimates()
+    assert fits == []  # the snapshot held them
+    assert got.error("person1") == pytest.approx(kb.read.estimates().error("person1"))
+    assert back.view.norms == kb.view.norms and back.verify() == []
