@@ -4,15 +4,24 @@
                                      [--truth paper_contexts random8] [--noise 0 0.1 0.2 0.3]
                                      [--tours 10] [--seed 0] [--rule adaptive] [--policy check]
 
-Each way replaces, for the run only, the adaptive rule's prior or `estimator.cautious` (the
-error rate the weight of an answer is taken at); nothing is changed in the shipped code:
+Each way replaces, for the run only, the adaptive rule's prior, `estimator.cautious` (the
+error rate the weight of an answer is taken at), or `reliability.norm_interval` (how a norm's
+interval is made); nothing is changed in the shipped code:
 
 - now: e one posterior sd above its estimate, prior 1 in 10 worth 10 answers (shipped);
 - 2sd: two sd above;  weak4: the prior worth 4 answers;  weak4-0.75sd: worth 4, 0.75 sd (one
   answer of a new person weighs 0.75, as now 0.765);  prior0.2: the prior 1 in 5 worth 10;
 - upper: one sd plus (e - 0.1) once e passes the prior's 0.1 (the prior's pull added back);
 - fewer: the sd over n (0.1 / e)^2 answers once e passes 0.1 (fewer answers judged the person);
-- mean: the weight at e's estimate itself (no sd);  half: half an sd above it.
+- mean: the weight at e's estimate itself (no sd);  half: half an sd above it;
+- posterior, posterior-1.5sd, posterior-2sd, posterior-point (round 38): a norm's interval from
+  its posterior odds instead of discounted Dempster (`posterior_interval`): each source's net
+  answers carry log((1 - e) / e), e taken at the end of [e - z sd, e + z sd] that weakens the
+  interval (z = 1, 1.5, 2, 0), the base rate's logit added only on the side the answers lean to;
+  posterior-o: the same, a "yes, obligatory" also tempered by a low rho_O (never below 0.5);
+- o-post, o-post-1.5sd: P as shipped, O by posterior-o;
+- informed, informed-post, informed-post-2sd: e's sd taken over the informative answers only
+  (those on a pair with more than one answer), with the shipped intervals or `posterior`.
 
 `--policy check` asks with the check policy (dialogue/checks.py) instead of `uncertainty`: a
 person found careless early, so the way the weights offset a lagging estimate can be less wide.
@@ -20,7 +29,8 @@ person found careless early, so the way the weights offset a lagging estimate ca
 Over the tours of `eval questions` (agent/evaluate.py: the same order, oracle and policy) one
 line per table and noise: the final accuracy (an uncertain decision is wrong), the largest fall
 of the mean accuracy curve, the largest shortfall of the reliability diagram over the bins
-holding 5% of the beliefs or more (bench/norm_calibration.py's beliefs, both sides), the tours
+holding 5% of the beliefs or more (bench/norm_calibration.py's beliefs, both sides; `act big`:
+the same over the beliefs acted on, Bel(P) and Bel(O), bins holding 5% of those), the tours
 all correct and their median questions to all correct, and the bins.
 """
 
@@ -164,6 +174,18 @@ def posterior_interval(z: float = 1.0, temper_o: bool = False):
     return norm_interval
 
 
+def obligations_by_posterior(z: float = 1.0):
+    """The `o-post` way: P as shipped (discounted Dempster), O by `posterior_interval` with a
+    "yes, obligatory" tempered by a low rho_O (never below 0.5): the lone O "yes" where
+    obligations are rare, the acting side's largest shortfall by kind."""
+    post = posterior_interval(z, temper_o=True)
+
+    def norm_interval(key, tally, est, *, base_rate=True, extra=None):
+        fn = post if key[2] == "O" else _SHIPPED_INTERVAL
+        return fn(key, tally, est, base_rate=base_rate, extra=extra)
+    return norm_interval
+
+
 def _informed_estimate(tally, prior=estimator.Prior(), *, start=None, **kw):
     """The shipped EM, its estimates marked with each source's informative answers: those on a
     pair that has more than one answer (`informed` ways). A lone answer says nothing of whether
@@ -202,8 +224,11 @@ WAYS = {"now": (0.1, 10.0, None), "2sd": (0.1, 10.0, _cautious(k=2.0)), "weak4":
         "posterior": (0.1, 10.0, None, posterior_interval(1.0)),
         "posterior-point": (0.1, 10.0, None, posterior_interval(0.0)),
         "posterior-2sd": (0.1, 10.0, None, posterior_interval(2.0)),
+        "posterior-1.5sd": (0.1, 10.0, None, posterior_interval(1.5)),
         "posterior-o": (0.1, 10.0, None, posterior_interval(1.0, temper_o=True)),
         "informed": (0.1, 10.0, None, None, True),
+        "o-post": (0.1, 10.0, None, obligations_by_posterior(1.0)),
+        "o-post-1.5sd": (0.1, 10.0, None, obligations_by_posterior(1.5)),
         "informed-post": (0.1, 10.0, None, posterior_interval(1.0), True),
         "informed-post-2sd": (0.1, 10.0, None, posterior_interval(2.0), True)}
 

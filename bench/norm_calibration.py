@@ -4,6 +4,7 @@
     python bench/norm_calibration.py [--truth paper_contexts ... random8] [--noise 0 0.1 0.2 0.3]
                                      [--visits 4] [--tours 30] [--seeds 0] [--rule adaptive]
                                      [--plot docs/images/norm_calibration.png] [--json OUT]
+                                     [--way NAME]  (one of bench/calibration_ways.py's, for the run)
 
 The tours of `eval questions` (agent/evaluate.py: the same order, oracle and policy). After each
 location, every norm of the context just visited that has evidence gives four beliefs, each with
@@ -116,9 +117,14 @@ def main() -> None:
     ap.add_argument("--json", type=Path, metavar="OUT")
     ap.add_argument("--split", action="store_true", help="a row per side too: beliefs acted on, refrained on")
     ap.add_argument("--kinds", action="store_true", help="a row per kind of belief (event, answers yes/no) too")
+    ap.add_argument("--way", default=None, help="put one of bench/calibration_ways.py's ways in place for the run")
     args = ap.parse_args()
+    if args.way:
+        from calibration_ways import use  # imports this module: only when asked
+
+        use(args.way)
     print(describe())
-    print(f"rule {args.rule}, policy {args.policy}; {args.tours} tours from each seed of {args.seeds}; beliefs >= 0.5 after every location")
+    print(f"way {args.way or 'shipped'}; rule {args.rule}, policy {args.policy}; {args.tours} tours from each seed of {args.seeds}; beliefs >= 0.5 after every location")
     print("| truth | noise | visits | beliefs | bins: mean belief -> share right (n) | short | big |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     results = []
