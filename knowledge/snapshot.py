@@ -65,7 +65,9 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
     folds = [SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O"))))
              for (c, a), per in view.folds.items() for name, f in per.items()]
     packs = [to_row(ev) for ev in view.packs.values()]
-    est = view.held
+    # a refitting rule's save refits, so its estimates fit the counts stored; a folding rule's
+    # report is stored where it fits them (a place's end refitted it), else fitted on first reading
+    est = view.held if read.rule.refits or view.fitted else None
     posterior = []
     if est is not None:
         for (c, a, op), p in est.posterior.items():

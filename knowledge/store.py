@@ -136,7 +136,8 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
                 warnings.warn(f"{path}: its evidence log was {before} (the KB was copied or renamed without its "
                               f"log); it has one of its own now, {kb.log.file.name}, with all {len(kb)} records "
                               f"({before.name} is left as it was)", NormbotWarning, stacklevel=3)
-        kb.refit()  # the snapshot holds the estimates its answers give
+        if kb.rule.refits:
+            kb.refit()  # the snapshot holds the estimates its answers give
         text = dumps(kb_to_dict(kb.read))
         remove_stale_temps(path)
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:

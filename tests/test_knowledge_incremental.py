@@ -232,3 +232,9 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
     assert fits == []  # the snapshot held them
     assert got.error("person1") == pytest.approx(kb.read.estimates().error("person1"))
     assert back.view.norms == kb.view.norms and back.verify() == []
+    fits.clear()
+    back.add_answer("office", "walk", "P", True, source="person0")  # `normbot kb answer`: load, answer, save
+    back.save(tmp_path / "kb.yaml")
+    assert fits == []  # a folding rule's save fits nothing (its norms do not need the estimates)
+    assert NormKB.load(tmp_path / "kb.yaml").read.estimates().error("person1") == pytest.approx(
+        estimate(back.read.tally()).error("person1"), abs=0.01)  # unsaved, so fitted on first reading
