@@ -9,7 +9,10 @@ about one context (mostly ones already known, one in five new) from one of the t
 followed by `kb.refit()` as `ask_norms` runs it. Prints, per size, the full refit's CPU seconds (process time: the machine is shared, so wall time says more about the neighbours) and
 the place refits' median, 90th percentile and largest, with how many of them were full refits
 (incremental.py: when one EM step from the held estimates moves a rate by more than MOVE), and
-the largest distance of any interval from a full batch fit of the same answers at the end.
+the largest distance of any interval from a full batch fit of the same answers at the end. Then
+the KB is saved and loaded again and one more place follows: its refit's CPU seconds (after a
+load the statistics are rebuilt from the stored estimates, incremental.held_stats), and whether
+it was a full refit.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import argparse
 import random
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -54,8 +58,8 @@ def main() -> None:
     args = ap.parse_args()
     print(describe())
     print("| answers | pairs | full refit CPU s | place refit CPU s: median (p90, max) | full refits among the places | "
-          "largest interval distance from a batch fit |")
-    print("| --- | --- | --- | --- | --- | --- |")
+          "largest interval distance from a batch fit | first place refit after a load CPU s |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     names = list(PEOPLE)
     for n in args.answers:
         rng, truth = random.Random(n), {}
@@ -81,9 +85,22 @@ def main() -> None:
         ref = estimate(kb.read.tally(), kb.rule.prior)
         want = intervals(kb.read.tally(), ref, base_rate=kb.rule.base_rate)
         dist = max(max(abs(kb.view.norms[k].bel - iv.bel), abs(kb.view.norms[k].pl - iv.pl)) for k, iv in want.items())
+        with tempfile.TemporaryDirectory() as tmp:
+            kb.save(Path(tmp) / "kb.yaml")
+            back = NormKB.load(Path(tmp) / "kb.yaml")
+            back.write_ahead(Path(tmp) / "kb.yaml")
+            c = f"ctx{rng.randrange(contexts)}"
+            for a in rng.sample(PEPPER_ACTIONS, 3):
+                ask(back, rng, truth, c, a, names[0], i)
+                i += 1
+            t0 = time.process_time()
+            back.refit()
+            loaded = time.process_time() - t0
+            kind = "full" if back.view.full_fits else "incremental"
         q = sorted(times)
         print(f"| {n:,} | {len(kb.read.tally().pairs):,} | {full:.2f} | {statistics.median(q):.3f} "
-              f"({q[int(0.9 * (len(q) - 1))]:.3f}, {q[-1]:.3f}) | {fulls} of {len(q)} | {dist:.1e} |", flush=True)
+              f"({q[int(0.9 * (len(q) - 1))]:.3f}, {q[-1]:.3f}) | {fulls} of {len(q)} | {dist:.1e} | "
+              f"{loaded:.3f} ({kind}) |", flush=True)
 
 
 if __name__ == "__main__":

@@ -20,8 +20,10 @@ wrong answers, the pair's log likelihood), and their sums per source and overall
 
 So the drift is bounded: the held estimates are never further than one EM step of `MOVE` from a
 fixed point of all the answers, and a KB small enough for one place to move them (every test
-size) refits fully as before. The statistics are not saved: the first refit after a load is a
-full one. Restarts (estimator.estimate) run with the full refits only.
+size) refits fully as before. The statistics are not saved: they are rebuilt from the held
+estimates the snapshot stores (`held_stats`, one E-step over every pair, what a load costs
+anyway), so the first refit after a load is incremental too where a place moves the estimates
+too little. Restarts (estimator.estimate) run with the full refits only.
 """
 
 from __future__ import annotations
@@ -132,4 +134,15 @@ class FitStats:
         self.loglik += sign * logz
 
 
-__all__ = ["MOVE", "FitStats"]
+def held_stats(tally: Tally, est: Estimates) -> "FitStats | None":
+    """The statistics a full fit ending at `est` would have kept, from the held estimates alone
+    (after a load): every pair's E-step under them. None where a source that answered has no
+    estimate in `est` (a new person: a full refit is needed)."""
+    sources = sorted(tally.claims)
+    if any(s not in est.sources or not est.sources[s].estimated for s in sources):
+        return None
+    pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
+    return FitStats((Problem(tally, sources, pairs), sources, pairs), est)
+
+
+__all__ = ["MOVE", "FitStats", "held_stats"]

@@ -25,7 +25,7 @@ from . import deontic
 from . import reliability as rel
 from .deontic import OPERATORS, PRIMARY
 from .ds import VACUOUS, Interval, fill
-from .incremental import MOVE, FitStats
+from .incremental import MOVE, FitStats, held_stats
 from .rows import Evidence
 from .rules import CombinationRule
 from .tally import NormKey, PairKey, Tally
@@ -254,6 +254,8 @@ class NormView:
             if self._stats is None and refits:
                 self.norms.update(self.rule.refit(self.tally, self.held))
             return refits
+        if self._stats is None and self.held is not None:  # after a load: the held estimates' statistics
+            self._stats, self._changed = held_stats(self.tally, self.held), set()
         if self._stats is not None and self.held is not None:
             moved = self._stats.step(self.tally, self._changed)
             self._changed = set()

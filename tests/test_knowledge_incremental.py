@@ -238,3 +238,37 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
     assert fits == []  # a folding rule's save fits nothing (its norms do not need the estimates)
     assert NormKB.load(tmp_path / "kb.yaml").read.estimates().error("person1") == pytest.approx(
         estimate(back.read.tally()).error("person1"), abs=0.01)  # unsaved, so fitted on first reading
+
+
+def test_the_first_place_after_a_load_refits_incrementally_too(tmp_path):
+    """The statistics are not saved but rebuilt from the snapshot's estimates (held_stats), so the
+    first refit after a load costs one E-step, not a full EM (bench/refit_cost.py: 0.36 s against
+    1.53 s at 100,000 answers), and gives what the KB that never stopped gives."""
+    from knowledge import PEPPER_ACTIONS
+
+    rng = random.Random(11)
+    kb = NormKB("adaptive")
+    truth = {}
+    for i in range(6000):
+        c, a = f"ctx{rng.randrange(300)}", rng.choice(PEPPER_ACTIONS)
+        p = truth.setdefault((c, a), rng.random() < 0.7)
+        who = ("ann", "bob")[i % 2]
+        kb.add_answer(c, a, "P", p if rng.random() >= (0.05, 0.2)[i % 2] else not p, source=who)
+    kb.refit()
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    back.write_ahead(path)
+    c = f"ctx{rng.randrange(300)}"
+    for a in rng.sample(PEPPER_ACTIONS, 3):
+        for one in (kb, back):
+            one.add_answer(c, a, "P", truth.get((c, a), True), source="ann", location=f"{c}-new", evidence_id=f"new-{a}")
+    fulls = kb.view.full_fits
+    kb.refit()
+    back.refit()
+    assert kb.view.full_fits == fulls and back.view.full_fits == 0  # both incremental
+    assert back.read.estimates().error("bob") == kb.read.estimates().error("bob")
+    assert set(back.view.norms) == set(kb.view.norms)
+    assert max(max(abs(back.view.norms[k].bel - iv.bel), abs(back.view.norms[k].pl - iv.pl))
+               for k, iv in kb.view.norms.items()) <= 1e-12
+    assert back.view.check() == [] and back.verify() == []
