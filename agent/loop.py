@@ -137,6 +137,11 @@ class Agent:
         self.model, self.extractor = model, extractor
         # a model that keeps places by id, and doubts a name that contradicts what it sees
         self._places: LearnsPlaces | None = model if isinstance(model, LearnsPlaces) else None
+        from perception.corrections import LabelRecord
+
+        # what the robot has seen of the person's scene answers this session: once a label is taken
+        # back, it doubts more (issue 32, round 38)
+        self.label_record = LabelRecord()
         self._model_unsaved = True  # a fitted model is written at the first save, then after each place it learns
         self.config = config or AgentConfig()
         self.state = state
@@ -374,16 +379,36 @@ class Agent:
     def _doubt(self, visit: Visit, label: str | None, X: np.ndarray, *, guess: bool = False) -> str | None:
         """A name the person gave that contradicts strong visual evidence, or (`guess`, with
         `config.guess_margin`) a "yes" to the robot's own guess that was a near thing, is asked
-        about once more (dialogue.doubt_label); the label to learn."""
+        about once more (dialogue.doubt_label); a name given after a "no" to it is doubted as any
+        name (NAME_ROUNDS in all). Once the person has taken a label back this session
+        (`label_record`, perception.corrections.LabelRecord) the guess margin widens and a label
+        insisted on is asked about once more; an honest person never is. The label to learn."""
         if label is None or not self.config.doubt or self._places is None:
             return label
-        why = self._places.doubt(X, label, guess_margin=(self.config.guess_margin or None) if guess else None)
-        if why is None:
-            return label
-        self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
-                         distance=why.distance, threshold=why.threshold)
-        return doubt_label(self.channel, label, why.looks_like, self.kb.read.contexts, transcript=self.transcript,
-                           location=visit.id, guess=guess)
+        from perception.corrections import NAME_ROUNDS
+
+        record = self.label_record
+        for _ in range(NAME_ROUNDS):
+            margin = record.guess_margin(self.config.guess_margin or None) if guess else None
+            if guess and margin is None:
+                return label
+            why = self._places.doubt(X, label, guess_margin=margin)
+            if why is None:
+                return label
+            self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
+                             distance=why.distance, threshold=why.threshold)
+            told = label
+            for _ in range(record.asks()):
+                record.answers += 1
+                told = doubt_label(self.channel, label, why.looks_like, self.kb.read.contexts,
+                                   transcript=self.transcript, location=visit.id, guess=guess)
+                if told != label:
+                    break
+            if told == label:
+                return label
+            record.taken_back += 1
+            label, guess = told, False
+        return label
 
     def _decide(self, belief: dict[str, float]) -> dict[str, Decision]:
         cfg = self.config

@@ -24,6 +24,39 @@ from .rehearsal import init_linear, train_softmax
 
 DOUBT_FACTOR = 1.0  # a label is doubted when its class lies farther than D from the clip (measured: docs/BENCHMARKS.md)
 ASIDE_GATE = 1.3  # `eval scenes --label-noise` and the agent: a place farther than this x D from its class waits
+# Once the person has taken a label back (LabelRecord.wary), a "yes" to the robot's guess is doubted
+# within this x D of unknown (not GUESS_MARGIN's 0.15): the guesses between 0.7 and 0.85 D are wrong
+# 17 % to 32 % of the time, those nearer than 0.7 D under 8 % (docs/BENCHMARKS.md, issue 32 round 38)
+WARY_MARGIN = 0.3
+WARY_ASKS = 2  # once wary, a doubted label the person insists on is asked about once more ("Are you sure?")
+NAME_ROUNDS = 3  # names doubted per place at most: a name given after a "no" to a doubt is doubted as any name
+
+
+@dataclass
+class LabelRecord:
+    """The robot's record of its person's scene answers (issue 32, round 38): how many it heard
+    and how many labels the person took back (a "no" to a doubt question). An honest person never
+    takes one back (a doubt is only raised about a label they gave, and they confirm it), so the
+    record of an honest person stays clean and the robot asks them what it always asked; once a
+    label has been taken back the person is known to slip (`wary`), and the robot doubts more: a
+    "yes" to a guess within WARY_MARGIN x D of unknown, and a label insisted on, once more
+    (WARY_ASKS). The record outlives a place and a tour: it is what the robot knows of the person."""
+
+    answers: int = 0
+    taken_back: int = 0
+
+    @property
+    def wary(self) -> bool:
+        """Whether the person has been seen to slip (the estimate of their slip rate is not 0)."""
+        return self.taken_back > 0
+
+    def guess_margin(self, margin: float | None) -> float | None:
+        """The guess margin to doubt a "yes" with: `margin` (None: never), widened once wary."""
+        return max(margin, WARY_MARGIN) if (margin and self.wary) else margin
+
+    def asks(self) -> int:
+        """How many times a doubted label is asked about at most (the person insisting)."""
+        return WARY_ASKS if self.wary else 1
 
 
 @dataclass(frozen=True)

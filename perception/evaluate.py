@@ -42,12 +42,14 @@ import numpy as np
 from normbot.errors import PerceptionError
 
 from .cbclpr import CBCLPR, UNKNOWN
+from .corrections import NAME_ROUNDS, LabelRecord
 from .diagnostics import ceiling_look, open_set_diagnostics
 from .extractors import DEFAULT_EXTRACTOR, DEFAULT_FEATURES  # light: torch is imported when one is built
 from .rehearsal import softmax, train_softmax
 from .sources import PanSource, list_images, read_image
 
 HELDOUT_PER_CATEGORY = 5
+RECORDS = ("run", "tour", "none")  # EvalConfig.record
 
 
 @dataclass
@@ -75,8 +77,12 @@ class EvalConfig:
     label_noise: float | None = None  # a person wrong at this rate (perception/noisy.py); None: always right
     doubt: bool = False  # ask once more when a name contradicts what the robot sees (issue 32, item 1)
     doubt_factor: float | None = None  # its threshold, x D (None: perception.corrections.DOUBT_FACTOR)
-    doubt_rounds: int = 1  # names doubted per place at most
+    doubt_rounds: int = NAME_ROUNDS  # names doubted per place at most (a name after a "no" to a doubt is one more)
+    # with doubt, the robot's record of the person (perception.corrections.LabelRecord): "run", one
+    # over every tour (the robot knows its person); "tour", a fresh one each tour; "none", never wary
+    record: str = "run"
     guess_margin: float | None = None  # with doubt, a "yes" to a near-thing guess too (CBCLPR.doubt; None: never)
+    trace: bool = False  # with a label noise: every place's labelling in the figures' `trace` (bench/label_noise.py)
 
 
 def load_categories(data_dir: str | Path) -> dict[str, list[Path]]:
@@ -208,6 +214,8 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
     """Run the tours and return the figures (see the module docstring for the protocol). A
     `cache` given is used (and kept) instead of one made from `cfg.cache_dir`: runs in one
     process then read each photo's features from disk once."""
+    if cfg.record not in RECORDS:
+        raise PerceptionError(f"record must be one of {', '.join(RECORDS)}, got {cfg.record!r}")
     cats = load_categories(cfg.data_dir)
     if not 1 <= cfg.categories <= len(cats):
         raise PerceptionError(f"--categories {cfg.categories}: {cfg.data_dir} has {len(cats)} categories")
@@ -255,7 +263,8 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         if not 0.0 <= (cfg.label_noise or 0.0) <= 1.0:
             raise PerceptionError(f"--label-noise must be within [0, 1], got {cfg.label_noise}")
         person = FalliblePerson(cfg.label_noise or 0.0, seed=cfg.seed, doubt=cfg.doubt, doubt_factor=cfg.doubt_factor,
-                                doubt_rounds=cfg.doubt_rounds, guess_margin=cfg.guess_margin)
+                                doubt_rounds=cfg.doubt_rounds, guess_margin=cfg.guess_margin,
+                                record=LabelRecord() if cfg.doubt and cfg.record != "none" else None)
     names = sorted(cats)
     new_hits: list[bool] = []
     known_hits: list[bool] = []
@@ -266,6 +275,7 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
     D_values = []
     trials: list[tuple[bool, float, bool]] = []  # (revisit, nearest distance, nearest class right)
     looked: list[int] = []  # photos looked at per place
+    trace: list[dict[str, Any]] = []  # with cfg.trace: how each place was labelled and learned
     try:
         for tour in range(cfg.tours):
             chosen = [names[i] for i in rng.choice(len(names), cfg.categories, replace=False)]
@@ -279,6 +289,8 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
             order = rng.permutation(len(locations))
             bar.set_description(f"tour {tour + 1}/{cfg.tours}: places (features, predict, learn)")
             model = CBCLPR(extractor=extractor.name, seed=cfg.seed + tour, **cfg.model_params)
+            if person is not None and person.record is not None and cfg.record == "tour":
+                person.record = LabelRecord()  # a new robot that has not met the person
             seen: set[str] = set()
             tour_X, tour_y = [], []
             for i in order:
@@ -310,6 +322,11 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
                 model.learn_many(X, told, place=f"{tour}-{i}")
                 if person is not None:
                     person.learned(told, label, model.last_aside_)
+                    if cfg.trace:
+                        trace.append({"tour": tour, "place": int(i), "category": label, "revisit": label in seen,
+                                      "prediction": pred, "right": pred == truth, "told": told,
+                                      "ratio": _ratio(ev.distance, ev.threshold), "gap": _ratio(ev.runner_up - ev.distance, ev.threshold),
+                                      "aside": bool(model.last_aside_), **person.last})
                 seen.add(label)
                 tour_X.append(X)
                 tour_y += [label] * len(X)
@@ -356,9 +373,16 @@ def evaluate_scenes(cfg: EvalConfig, extractor: Any | None = None, progress: Cal
         "open_set_diagnostics": open_set_diagnostics(trials),
         "data_dir": str(cfg.data_dir),
         **({} if person is None else {"label_noise": cfg.label_noise or 0.0, "doubt": cfg.doubt,
+                                      "record": cfg.record if person.record is not None else "none",
                                       "aside_gate": cfg.model_params.get("aside_gate"),
-                                      "labelling": person.tally.figures()}),
+                                      "labelling": person.tally.figures(),
+                                      **({"trace": trace} if cfg.trace else {})}),
     }
+
+
+def _ratio(d: float, D: float) -> float | None:
+    """d / D for the trace (None before anything is learned, or with one class for a runner-up)."""
+    return d / D if np.isfinite(d) and np.isfinite(D) and D > 0 else None
 
 
 def _one_more(cache: FeatureCache, X: np.ndarray, photos: list[Path], shown: int, first: int) -> tuple[np.ndarray, int]:

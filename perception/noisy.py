@@ -17,6 +17,7 @@ from typing import Any, Hashable
 
 import numpy as np
 
+from .corrections import NAME_ROUNDS, LabelRecord
 from .looking import UNKNOWN
 
 
@@ -61,12 +62,16 @@ class FalliblePerson:
     seed: int = 0
     doubt: bool = False
     doubt_factor: float | None = None  # None: CBCLPR.doubt's default (perception/corrections.py)
-    doubt_rounds: int = 1  # names doubted per place at most (a name given after a "no" is one more)
+    doubt_rounds: int = NAME_ROUNDS  # names doubted per place at most (a name given after a "no" is one more)
     guess_margin: float | None = None  # with `doubt`, a "yes" to a near-thing guess is doubted too (CBCLPR.doubt)
+    # with `doubt`: the robot's record of this person (LabelRecord), kept over every place and tour of
+    # a run; once the person has taken a label back, the robot doubts more. None: never wary
+    record: LabelRecord | None = None
     tally: Tally = field(default_factory=Tally)
 
     def __post_init__(self) -> None:
         self._rng = np.random.default_rng([abs(int(self.seed)), 32])
+        self.last: dict[str, Any] = {}  # how the last place's label came about (`eval scenes` trace)
 
     def _slips(self) -> bool:
         return bool(self.p > 0 and self._rng.random() < self.p)
@@ -84,16 +89,20 @@ class FalliblePerson:
         the same slips at the same place."""
         if key:
             self._rng = np.random.default_rng([abs(int(self.seed)), 32, *key])
+        record = self.record if self.record is not None else LabelRecord()  # None: a record never kept
+        wary = record.wary
         known = list(getattr(model, "classes_", []))
         self.tally.places += 1
         named = True
         near = False
-        if prediction != UNKNOWN and self.doubt and self.guess_margin:
-            near = model.doubt(X, prediction, guess_margin=self.guess_margin) is not None
+        margin = record.guess_margin(self.guess_margin)
+        if prediction != UNKNOWN and self.doubt and margin:
+            near = model.doubt(X, prediction, guess_margin=margin) is not None
             self.tally.guesses += 1
             self.tally.guesses_wrong += prediction != truth
             self.tally.near_guesses += near
             self.tally.near_guesses_wrong += near and prediction != truth
+        record.answers += 1
         if prediction != UNKNOWN:  # "I think this is a P. Am I right?"
             yes = (prediction == truth) != self._slips()
             if yes:
@@ -104,34 +113,39 @@ class FalliblePerson:
             label = self._name(truth, known)
         wrong_first = label != truth
         self.tally.wrong_labels += wrong_first
-        rounds = self.doubt_rounds if self.doubt and named and model.is_fitted else 0
-        if not named and near:
-            # a "yes" to a near-thing guess: "This does not look like the P I know. Is it really the P?"
-            self.tally.doubts += 1
-            self.tally.extra_questions += 1
-            self.tally.doubts_of_right_labels += label == truth
-            really = (label == truth) != self._slips()
-            if not really:  # "Then what is this place?" (a name after a doubt is not doubted again)
-                self.tally.extra_questions += 1
-                label = self._name(truth, known, exclude=(label,))
+        # the first answer: "yes" / "no" to the guess (then a name), or a name for an unknown place
+        self.last = {"answer": "name" if prediction == UNKNOWN else ("yes" if not named else "no"),
+                     "first": label, "near": near, "doubts": [], "wary": wary}
+        rounds = self.doubt_rounds if self.doubt and model.is_fitted else 0
         refused: tuple[Hashable, ...] = ()
-        for _ in range(rounds):
-            why = model.doubt(X, label) if self.doubt_factor is None else model.doubt(X, label, factor=self.doubt_factor)
-            if why is None:
-                break
-            # "This looks like the X I know. Is it really the L?"
-            self.tally.doubts += 1
-            self.tally.extra_questions += 1
-            self.tally.doubts_of_right_labels += label == truth
-            really = (label == truth) != self._slips()
+        guess = not named and near  # a "yes" to a near-thing guess is doubted first
+        while rounds > 0 and (guess or named):
+            rounds -= 1  # the guess doubt is one round too: with 1, the name after its "no" is not doubted
+            if not guess:
+                why = model.doubt(X, label) if self.doubt_factor is None else model.doubt(X, label, factor=self.doubt_factor)
+                if why is None:
+                    break
+            for _ in range(record.asks()):
+                # "This looks like the X I know. Is it really the L?" (once wary, then "Are you sure?")
+                self.tally.doubts += 1
+                self.tally.extra_questions += 1
+                self.tally.doubts_of_right_labels += label == truth
+                record.answers += 1
+                really = (label == truth) != self._slips()
+                self.last["doubts"].append(("guess" if guess else "name", label, really))
+                if not really:
+                    break
             if really:
                 break
-            # "Then what is this place?"
+            # "Then what is this place?" (a name, doubted as any name)
+            record.taken_back += 1
             self.tally.extra_questions += 1
             refused += (label,)
             label = self._name(truth, known, exclude=refused)
+            guess, named = False, True
         if wrong_first and label == truth:
             self.tally.caught_by_doubt += 1
+        self.last["final"] = label
         return label
 
     def learned(self, label: Hashable, truth: Hashable, aside: bool) -> None:
@@ -143,3 +157,41 @@ class FalliblePerson:
                 self.tally.wrong_learned += 1
         elif aside:
             self.tally.right_kept_aside += 1
+
+
+def _path(place: dict[str, Any]) -> str:
+    """How a place's label came to be wrong (its trace of `FalliblePerson.last`)."""
+    doubts = place.get("doubts", [])
+    if place["answer"] == "yes":
+        start = "a slip's yes to a wrong guess"
+    else:
+        start = "a wrong name" + (" after a no to the guess" if place["answer"] == "no" else " (place said unknown)")
+    if not doubts:
+        return start + ", not doubted"
+    if all(really for _, _, really in doubts):
+        return start + ", doubted, the person insisted"
+    return start + ", taken back, then a wrong name again"
+
+
+def revisit_losses(clean: list[dict[str, Any]], noisy: list[dict[str, Any]]) -> dict[str, int]:
+    """Why revisits right with an honest person are wrong with a fallible one (and the reverse):
+    the two traces (`EvalConfig.trace`) of the same tours, same seed, are paired place by place and
+    each changed revisit is put down to how its category's first visit was labelled. Keys:
+    "lost: ..." / "gained: ..."; values: revisits."""
+    honest = {(p["tour"], p["place"]): p for p in clean}
+    first = {(p["tour"], p["category"]): p for p in noisy if not p["revisit"]}
+    out: dict[str, int] = {}
+    for p in noisy:
+        q = honest.get((p["tour"], p["place"]))
+        if not p["revisit"] or q is None or q["right"] == p["right"]:
+            continue
+        f = first[(p["tour"], p["category"])]
+        if f["final"] != f["category"]:
+            why = "first visit " + ("kept aside" if f["aside"] else "learned") + " wrong: " + _path(f)
+        elif f["aside"]:
+            why = "first visit right but kept aside"
+        else:
+            why = "first visit right: other places' wrong labels"
+        key = ("gained: " if p["right"] else "lost: ") + why
+        out[key] = out.get(key, 0) + 1
+    return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
