@@ -63,3 +63,21 @@ def test_the_cli_runs_without_and_with_on_the_same_tours(generated, monkeypatch,
         assert {"new_category_accuracy", "known_category_accuracy", "extra_questions_per_place",
                 "caught_by_doubt", "wrong_labels"} <= set(figures)
     assert main(["eval", "scenes", base["data_dir"], "--label-noise", "2"]) == 2
+
+
+def test_the_cli_keeps_a_record_of_the_person_unless_told_not_to(generated, monkeypatch, capsys) -> None:  # noqa: F811
+    """`--label-record`: run (the default: one record over the tours), tour or none; checked first."""
+    import json
+
+    import perception.extractors as extractors
+    from agent.cli import main
+
+    base, ext = generated
+    monkeypatch.setattr(extractors, "make_extractor", lambda *a, **k: ext)
+    for extra, kind in (([], "run"), (["--label-record", "none"], "none"), (["--label-record", "tour"], "tour")):
+        assert main(["eval", "scenes", base["data_dir"], "--tours", "1", "--label-noise", "0.3", *extra]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["label_record"] == kind and out["with_doubt_and_aside"]["record"] == kind
+        assert out["without"]["record"] == "none"  # no doubt, no record
+    assert main(["eval", "scenes", base["data_dir"], "--label-record", "tour"]) == 2
+    assert "--label-record goes with --label-noise" in capsys.readouterr().err

@@ -83,6 +83,11 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
                    help="with --label-noise: the run with the doubt also doubts a 'yes' to the robot's own guess when "
                         "the guess was a near thing (its class farther than (1 - M) x D from the clip), as the agent "
                         f"does (None: the agent's default, {GUESS_MARGIN:g}, perception.model.GUESS_MARGIN; 0: names only)")
+    p.add_argument("--label-record", default="run", choices=("run", "tour", "none"),
+                   help="with --label-noise: the robot's record of the person in the run with the doubt (a label taken "
+                        "back makes it doubt more: a wider guess margin, a label insisted on asked once more, as the "
+                        "agent does): run, kept over every tour (the robot knows its person); tour, a fresh one each "
+                        "tour; none, never wary (docs/perception.md)")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the figures to this JSON file")
     p.add_argument("--cache-dir", default=None, metavar="DIR",
                    help="keep every photo's frame features in DIR (keyed by the photo's bytes and the "
@@ -94,6 +99,7 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
 
 def run_scenes(args: argparse.Namespace) -> int:
     """Run the evaluation; print the figures as JSON (and write --json OUT)."""
+    from dataclasses import replace
     from pathlib import Path
 
     from normbot.fileio import atomic_write, check_writable
@@ -128,9 +134,11 @@ def run_scenes(args: argparse.Namespace) -> int:
 
     if args.guess_margin is not None and args.label_noise is None:
         raise NormbotError("--guess-margin goes with --label-noise P (the run with the doubt question)")
+    if args.label_record != "run" and args.label_noise is None:
+        raise NormbotError("--label-record goes with --label-noise P (the run with the doubt question)")
     if args.label_noise is not None:
-        result = _with_and_without(cfg, args.label_noise, args.aside_gate, no_progress if args.quiet else None,
-                                   guess_margin=args.guess_margin)
+        result = _with_and_without(replace(cfg, record=args.label_record), args.label_noise, args.aside_gate,
+                                   no_progress if args.quiet else None, guess_margin=args.guess_margin)
     else:
         result = evaluate_scenes(cfg, progress=no_progress) if args.quiet else evaluate_scenes(cfg)
     text = json.dumps(result, indent=2, allow_nan=False)
@@ -169,7 +177,7 @@ def _with_and_without(cfg: "object", noise: float, gate: float | None, progress:
                                      model_params={**cfg.model_params, "aside_gate": gate}), cache=cache, **kw)
     keys = ("new_category_accuracy", "known_category_accuracy")
     return {
-        "label_noise": noise, "aside_gate": gate, "guess_margin": guess_margin,
+        "label_noise": noise, "aside_gate": gate, "guess_margin": guess_margin, "label_record": cfg.record,
         "summary": {name: {**{k: r[k] for k in keys}, **r["labelling"]} for name, r in
                     (("without", plain), ("with_doubt_and_aside", robust))},
         "without": plain, "with_doubt_and_aside": robust,
