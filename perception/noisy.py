@@ -7,7 +7,11 @@ a wrong guess, a "no" to a right one, or a wrong name, drawn from the other clas
 knows (the mistakes a person makes: the name of another room of the house). With `doubt`, a name
 that contradicts what the robot sees (`CBCLPR.doubt`) is asked about once more ("This looks like
 the bathroom I know. Is it really the kitchen?"), an answer as fallible as the others; a "no"
-asks for the name once more. `Tally` counts the extra questions and the wrong labels caught.
+asks for the name once more, and that name is doubted as any name. With a `record`
+(perception.corrections.LabelRecord, the robot's record of the person), a person who has taken
+a label back is doubted more, as the agent does. `Tally` counts the extra questions and the
+wrong labels caught; `last` says how the last place's label came about, and `revisit_losses`
+puts each revisit an honest run got right and a fallible one wrong down to its first visit.
 """
 
 from __future__ import annotations
@@ -96,8 +100,11 @@ class FalliblePerson:
         named = True
         near = False
         margin = record.guess_margin(self.guess_margin)
+        strong = True  # the evidence against the label: a name beyond D, a near-thing guess
         if prediction != UNKNOWN and self.doubt and margin:
             near = model.doubt(X, prediction, guess_margin=margin) is not None
+            if near and margin != self.guess_margin:  # doubted by the widened margin: by the guess margin too?
+                strong = model.doubt(X, prediction, guess_margin=self.guess_margin) is not None
             self.tally.guesses += 1
             self.tally.guesses_wrong += prediction != truth
             self.tally.near_guesses += near
@@ -125,7 +132,7 @@ class FalliblePerson:
                 why = model.doubt(X, label) if self.doubt_factor is None else model.doubt(X, label, factor=self.doubt_factor)
                 if why is None:
                     break
-            for _ in range(record.asks()):
+            for _ in range(record.asks(strong or not guess)):
                 # "This looks like the X I know. Is it really the L?" (once wary, then "Are you sure?")
                 self.tally.doubts += 1
                 self.tally.extra_questions += 1
