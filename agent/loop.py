@@ -397,11 +397,8 @@ class Agent:
                 return label
             self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
                              distance=why.distance, threshold=why.threshold)
-            # asked twice once wary where the evidence is strong: a name, or a guess within the guess margin
-            strong = not guess or margin == self.config.guess_margin or \
-                self._places.doubt(X, label, guess_margin=self.config.guess_margin) is not None
             told = label
-            for _ in range(record.asks(strong)):
+            for _ in range(record.asks()):
                 record.answers += 1
                 told = doubt_label(self.channel, label, why.looks_like, self.kb.read.contexts,
                                    transcript=self.transcript, location=visit.id, guess=guess)

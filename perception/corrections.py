@@ -28,9 +28,7 @@ ASIDE_GATE = 1.3  # `eval scenes --label-noise` and the agent: a place farther t
 # within this x D of unknown (not GUESS_MARGIN's 0.15): the guesses between 0.7 and 0.85 D are wrong
 # 17 % to 32 % of the time, those nearer than 0.7 D under 8 % (docs/BENCHMARKS.md, issue 32 round 38)
 WARY_MARGIN = 0.3
-# once wary, a label the person insists on against strong evidence (a name beyond D, a near-thing guess)
-# is asked about once more ("Are you sure?"); a "yes" to a guess in the widened band is asked once
-WARY_ASKS = 2
+WARY_ASKS = 2  # once wary, a doubted label the person insists on is asked about once more ("Are you sure?")
 NAME_ROUNDS = 3  # names doubted per place at most: a name given after a "no" to a doubt is doubted as any name
 
 
@@ -41,8 +39,8 @@ class LabelRecord:
     takes one back (a doubt is only raised about a label they gave, and they confirm it), so the
     record of an honest person stays clean and the robot asks them what it always asked; once a
     label has been taken back the person is known to slip (`wary`), and the robot doubts more: a
-    "yes" to a guess within WARY_MARGIN x D of unknown, and a label insisted on against strong
-    evidence, once more (WARY_ASKS). The record outlives a place and a tour: it is what the robot knows of the person."""
+    "yes" to a guess within WARY_MARGIN x D of unknown, and a label insisted on, once more
+    (WARY_ASKS). The record outlives a place and a tour: it is what the robot knows of the person."""
 
     answers: int = 0
     taken_back: int = 0
@@ -56,14 +54,10 @@ class LabelRecord:
         """The guess margin to doubt a "yes" with: `margin` (None: never), widened once wary."""
         return max(margin, WARY_MARGIN) if (margin and self.wary) else margin
 
-    def asks(self, strong: bool = True) -> int:
+    def asks(self) -> int:
         """How many times a doubted label is asked about at most (the person insisting): once,
-        or WARY_ASKS once wary where the evidence against it is `strong` (a name beyond D, a guess
-        within the guess margin itself), not a guess doubted only by the widened margin: a guess
-        there is wrong about 1 time in 4 (17 % to 32 %), and after a "yes" to it and a "yes" to
-        the doubt from a person wrong 1 time in 5 it is wrong about 2 times in 100 (odds 1/3 x
-        1/4 x 1/4), where a third question would catch little (docs/perception.md)."""
-        return WARY_ASKS if self.wary and strong else 1
+        or WARY_ASKS once wary, until the person says "no" or has said "yes" that often."""
+        return WARY_ASKS if self.wary else 1
 
 
 @dataclass(frozen=True)

@@ -100,11 +100,8 @@ class FalliblePerson:
         named = True
         near = False
         margin = record.guess_margin(self.guess_margin)
-        strong = True  # the evidence against the label: a name beyond D, a near-thing guess
         if prediction != UNKNOWN and self.doubt and margin:
             near = model.doubt(X, prediction, guess_margin=margin) is not None
-            if near and margin != self.guess_margin:  # doubted by the widened margin: by the guess margin too?
-                strong = model.doubt(X, prediction, guess_margin=self.guess_margin) is not None
             self.tally.guesses += 1
             self.tally.guesses_wrong += prediction != truth
             self.tally.near_guesses += near
@@ -132,7 +129,7 @@ class FalliblePerson:
                 why = model.doubt(X, label) if self.doubt_factor is None else model.doubt(X, label, factor=self.doubt_factor)
                 if why is None:
                     break
-            for _ in range(record.asks(strong or not guess)):
+            for _ in range(record.asks()):
                 # "This looks like the X I know. Is it really the L?" (once wary, then "Are you sure?")
                 self.tally.doubts += 1
                 self.tally.extra_questions += 1

@@ -44,10 +44,10 @@ def test_a_slips_yes_to_a_wrong_guess_at_0_8_d_is_caught_once_the_person_took_a_
     t = person.tally
     assert (t.doubts, t.caught_by_doubt, t.extra_questions) == (1, 1, 2)
     assert person.record is not None and person.record.taken_back == 2 and person.record.answers == 5 + 2
-    # a "yes, it is" there is asked once, not twice: the guess is only in the widened band
+    # a slip's "yes, it is" there is asked once more, and the second answer is right
     person = scripted(FalliblePerson(0.2, doubt=True, guess_margin=GUESS_MARGIN, record=LabelRecord(5, 1)),
-                      [True, True])
-    assert person.label(model, probe, "a", "c") == "a" and person.tally.doubts == 1
+                      [True, True, False, False])
+    assert person.label(model, probe, "a", "c") == "c" and person.tally.doubts == 2
 
 
 def test_once_wary_a_label_insisted_on_is_asked_about_once_more() -> None:
@@ -153,12 +153,12 @@ def test_the_agent_keeps_the_record_and_doubts_more_once_a_label_was_taken_back(
     # a clean record: a "yes" to the guess at 0.8 D stands, no question more
     label, asked, record = agent_at(0.8, ["yes"], LabelRecord())
     assert label == "a" and not any("really" in q for q in asked)
-    # the person took a label back before: the same "yes" is doubted (once: the guess is only in
-    # the widened band), and a "yes" to a near-thing guess is asked about twice
-    label, asked, record = agent_at(0.8, ["yes", "yes"], LabelRecord(4, 1))
-    assert label == "a" and sum("really" in q for q in asked) == 1 and record.answers == 5
-    label, asked, record = agent_at(0.9, ["yes", "yes", "yes"], LabelRecord(4, 1))
+    # the person took a label back before: the same "yes" is doubted, and asked about twice
+    label, asked, record = agent_at(0.8, ["yes", "yes", "yes"], LabelRecord(4, 1))
     assert label == "a" and sum("really" in q for q in asked) == 2 and record.answers == 6
+    # a "no" at the second ask takes the label back
+    label, asked, record = agent_at(0.9, ["yes", "yes", "no", "c", "yes"], LabelRecord(4, 1))
+    assert label == "c" and record.taken_back == 2
     # a near-thing guess's doubt taken back ("no", then "c"): the record counts it
     label, asked, record = agent_at(0.9, ["yes", "no", "c", "yes"], LabelRecord())
     assert label == "c" and record.taken_back == 1 and record.wary
