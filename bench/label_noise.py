@@ -2,10 +2,13 @@
 question and the aside gate, on photo folders (the features cached by `--cache-dir`).
 
     python bench/label_noise.py DATA_DIR [DATA_DIR ...] --cache-dir DIR [--tours 20] [--seeds 0 1]
-        [--noise 0 0.1 0.2] [--gates 1.3] [--doubts 1.0] [--guess-margins 0 0.15]
+        [--noise 0 0.1 0.2] [--gates 1.3] [--doubts 1.0] [--guess-margins 0 0.15] [--records run tour none]
+        [--rounds 3] [--breakdown]
 
 Prints, per data folder and label noise, new- and known-place accuracy without and with items 1
-and 3, the extra questions per place, and the wrong labels caught (perception/noisy.py). The
+and 3, the extra questions per place, and the wrong labels caught (perception/noisy.py); with
+`--breakdown`, why each revisit changed against the same seed's noise 0 (the round-38 analysis;
+`--rounds 1 --records none` is the doubt before round 38). The
 forgetting check is off (it measures nothing the labels change here): open-set figures only.
 """
 
