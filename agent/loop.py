@@ -363,6 +363,7 @@ class Agent:
             pred = None if report.prediction in (None, UNKNOWN) else report.prediction
             report.label = confirm_scene(self.channel, pred, self.kb.read.contexts, transcript=self.transcript,
                                          location=visit.id)
+            self.label_record.answers += 1
             if X is not None and (report.label != pred or self.config.guess_margin):
                 report.label = self._doubt(visit, report.label, X, guess=report.label == pred)
         if report.label is not None and self._places is not None:  # a name corrected since: its class's

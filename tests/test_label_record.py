@@ -155,7 +155,7 @@ def test_the_agent_keeps_the_record_and_doubts_more_once_a_label_was_taken_back(
     assert label == "a" and not any("really" in q for q in asked)
     # the person took a label back before: the same "yes" is doubted, and asked about twice
     label, asked, record = agent_at(0.8, ["yes", "yes", "yes"], LabelRecord(4, 1))
-    assert label == "a" and sum("really" in q for q in asked) == 2 and record.answers == 6
+    assert label == "a" and sum("really" in q for q in asked) == 2 and record.answers == 4 + 3
     # a "no" at the second ask takes the label back
     label, asked, record = agent_at(0.9, ["yes", "yes", "no", "c", "yes"], LabelRecord(4, 1))
     assert label == "c" and record.taken_back == 2
