@@ -26,7 +26,7 @@ DOUBT_FACTOR = 1.0  # a label is doubted when its class lies farther than D from
 ASIDE_GATE = 1.3  # `eval scenes --label-noise` and the agent: a place farther than this x D from its class waits
 # Once the person has taken a label back (LabelRecord.wary), a "yes" to the robot's guess is doubted
 # within this x D of unknown (not GUESS_MARGIN's 0.15): the guesses between 0.7 and 0.85 D are wrong
-# 17 % to 32 % of the time, those nearer than 0.7 D under 8 % (docs/BENCHMARKS.md, issue 32 round 38)
+# 17 % to 32 % of the time, those nearer than 0.7 D 6 % (docs/BENCHMARKS.md, issue 32 round 38)
 WARY_MARGIN = 0.3
 WARY_ASKS = 2  # once wary, a doubted label the person insists on is asked about once more ("Are you sure?")
 NAME_ROUNDS = 3  # names doubted per place at most: a name given after a "no" to a doubt is doubted as any name
