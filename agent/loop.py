@@ -137,11 +137,6 @@ class Agent:
         self.model, self.extractor = model, extractor
         # a model that keeps places by id, and doubts a name that contradicts what it sees
         self._places: LearnsPlaces | None = model if isinstance(model, LearnsPlaces) else None
-        from perception.corrections import LabelRecord
-
-        # what the robot has seen of the person's scene answers this session: once a label is taken
-        # back, it doubts more (issue 32, round 38)
-        self.label_record = LabelRecord()
         self._model_unsaved = True  # a fitted model is written at the first save, then after each place it learns
         self.config = config or AgentConfig()
         self.state = state
@@ -151,6 +146,11 @@ class Agent:
         # the one it stopped in once its label was confirmed and its clip learned, and every place
         # finished with this state folder; read from the folder once, written back at each save
         self.progress = state.read_progress() if state else Progress()
+        from perception.corrections import LabelRecord
+
+        # what the robot has seen of the person's scene answers (kept in the state folder's
+        # session.json): once a label is taken back, it doubts more (issue 32, round 38)
+        self.label_record = LabelRecord(self.progress.label_answers, self.progress.labels_taken_back)
         # the ids of the tour under way: session.json keeps only those (None: every id), so it
         # does not grow with the places of earlier tours, nor with a live session's (set())
         self.tour = tour
@@ -381,8 +381,8 @@ class Agent:
         """A name the person gave that contradicts strong visual evidence, or (`guess`, with
         `config.guess_margin`) a "yes" to the robot's own guess that was a near thing, is asked
         about once more (dialogue.doubt_label); a name given after a "no" to it is doubted as any
-        name (NAME_ROUNDS in all). Once the person has taken a label back this session
-        (`label_record`, perception.corrections.LabelRecord) the guess margin widens and a label
+        name (NAME_ROUNDS in all). Once the person has taken a label back (`label_record`,
+        perception.corrections.LabelRecord, kept in the state folder from session to session) the guess margin widens and a label
         insisted on is asked about once more; an honest person never is. The label to learn."""
         if label is None or not self.config.doubt or self._places is None:
             return label
@@ -457,6 +457,8 @@ class Agent:
             self._model_unsaved = False
         if self.tour is not None:
             self.progress.done = [d for d in self.progress.done if d in self.tour]
+        self.progress.label_answers, self.progress.labels_taken_back = \
+            self.label_record.answers, self.label_record.taken_back
         self.state.write_progress(self.progress)
 
     def stop(self, close_events: bool = False) -> None:

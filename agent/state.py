@@ -311,7 +311,12 @@ class StateDir:
             if log is not None and not (isinstance(log, list) and len(log) == 2 and isinstance(log[1], int)
                                         and (log[0] is None or isinstance(log[0], str))):
                 raise ValueError("'in_progress.log' must be [log file name, byte offset]")
-            return Progress(list(done), in_progress, places)
+            record = data.get("label_record", {"answers": 0, "taken_back": 0})  # older files: none kept
+            if not (isinstance(record, dict) and all(
+                    isinstance(record.get(k), int) and not isinstance(record.get(k), bool) and record[k] >= 0
+                    for k in ("answers", "taken_back"))):
+                raise ValueError("'label_record' must be {answers, taken_back}, counts")
+            return Progress(list(done), in_progress, places, record["answers"], record["taken_back"])
         except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:
             raise NormbotError(f"{self.session}: unreadable session progress ({exc}); delete it to start over") from exc
 
@@ -322,16 +327,19 @@ class StateDir:
 
     def write_progress(self, progress: Progress) -> None:
         """Record `progress` in session.json (atomically: a killed save leaves the one before)."""
-        self.mark_done(progress.done, progress.in_progress, places=progress.places)
+        self.mark_done(progress.done, progress.in_progress, places=progress.places,
+                       label_record={"answers": progress.label_answers, "taken_back": progress.labels_taken_back})
 
     def mark_done(self, done: list[str], in_progress: dict[str, Any] | None = None, *,
-                  places: int | None = None) -> None:
+                  places: int | None = None, label_record: dict[str, int] | None = None) -> None:
         """Record the finished locations (of the tour under way), how many places this folder has
-        seen in all, and the one under way (its id, confirmed label, and where the KB's evidence
-        log stood then)."""
+        seen in all, the one under way (its id, confirmed label, and where the KB's evidence
+        log stood then), and the robot's record of the person's scene answers (issue 32; written
+        once the person has taken a label back: an honest person's file is as it was)."""
+        kept = {"label_record": label_record} if label_record and label_record.get("taken_back") else {}
         with atomic_write(self.session) as fh:
             json.dump({"schema_version": 1, "done": done, "places": len(done) if places is None else places,
-                       "in_progress": in_progress}, fh, indent=1)
+                       "in_progress": in_progress, **kept}, fh, indent=1)
 
 
 @dataclass
@@ -345,6 +353,10 @@ class Progress:
     done: list[str] = field(default_factory=list)
     in_progress: dict[str, Any] | None = None
     places: int = 0
+    # the robot's record of the person's scene answers (perception.corrections.LabelRecord): kept
+    # from session to session, so a person known to slip stays known (issue 32, round 38)
+    label_answers: int = 0
+    labels_taken_back: int = 0
 
     def finish(self, place: str) -> None:
         """`place` is done: one more place in all, none under way."""

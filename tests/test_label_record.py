@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from normbot.errors import PerceptionError
+from normbot.errors import NormbotError, PerceptionError
 from perception.corrections import WARY_ASKS, WARY_MARGIN, LabelRecord
 from perception.model import GUESS_MARGIN
 from perception.noisy import FalliblePerson, revisit_losses
@@ -162,3 +162,34 @@ def test_the_agent_keeps_the_record_and_doubts_more_once_a_label_was_taken_back(
     # a near-thing guess's doubt taken back ("no", then "c"): the record counts it
     label, asked, record = agent_at(0.9, ["yes", "no", "c", "yes"], LabelRecord())
     assert label == "c" and record.taken_back == 1 and record.wary
+
+
+def test_the_record_is_kept_in_the_state_folder_from_session_to_session(tmp_path) -> None:
+    """A person known to slip stays known: session.json keeps the record; older files start clean."""
+    import json
+
+    from agent.loop import Agent, AgentConfig, Visit
+    from agent.robots.sim import SimRobot
+    from agent.state import StateDir
+    from dialogue import ScriptedChannel, make_policy
+    from knowledge import NormKB
+
+    model, probe = model_and_probe(0.9)
+    with StateDir(tmp_path / "s") as state:
+        agent = Agent(SimRobot(), ScriptedChannel(["yes", "no", "c", "yes"]), NormKB(), make_policy("random", seed=1),
+                      model=model, config=AgentConfig(budget=0, ask_uncertain=False), state=state)
+        assert not agent.label_record.wary
+        agent.visit(Visit("05-room", features=probe))  # the near-thing guess's doubt: taken back
+        assert agent.label_record.taken_back == 1
+    saved = json.loads((tmp_path / "s" / "session.json").read_text())
+    assert saved["label_record"] == {"answers": 2, "taken_back": 1}
+    with StateDir(tmp_path / "s") as state:
+        agent = Agent(SimRobot(), ScriptedChannel([]), NormKB(), make_policy("random", seed=1), model=model,
+                      config=AgentConfig(budget=0), state=state)
+        assert agent.label_record.wary and agent.label_record.answers == 2
+        saved.pop("label_record")  # a session.json of before round 38
+        (tmp_path / "s" / "session.json").write_text(json.dumps(saved))
+        assert state.read_progress().labels_taken_back == 0
+        (tmp_path / "s" / "session.json").write_text(json.dumps({**saved, "label_record": {"answers": -1}}))
+        with pytest.raises(NormbotError, match="label_record"):
+            state.read_progress()
