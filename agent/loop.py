@@ -146,6 +146,11 @@ class Agent:
         # the one it stopped in once its label was confirmed and its clip learned, and every place
         # finished with this state folder; read from the folder once, written back at each save
         self.progress = state.read_progress() if state else Progress()
+        from perception.corrections import LabelRecord
+
+        # what the robot has seen of the person's scene answers (kept in the state folder's
+        # session.json): once a label is taken back, it doubts more (issue 32, round 38)
+        self.label_record = LabelRecord(self.progress.label_answers, self.progress.labels_taken_back)
         # the ids of the tour under way: session.json keeps only those (None: every id), so it
         # does not grow with the places of earlier tours, nor with a live session's (set())
         self.tour = tour
@@ -358,6 +363,7 @@ class Agent:
             pred = None if report.prediction in (None, UNKNOWN) else report.prediction
             report.label = confirm_scene(self.channel, pred, self.kb.read.contexts, transcript=self.transcript,
                                          location=visit.id)
+            self.label_record.answers += 1
             if X is not None and (report.label != pred or self.config.guess_margin):
                 report.label = self._doubt(visit, report.label, X, guess=report.label == pred)
         if report.label is not None and self._places is not None:  # a name corrected since: its class's
@@ -374,16 +380,36 @@ class Agent:
     def _doubt(self, visit: Visit, label: str | None, X: np.ndarray, *, guess: bool = False) -> str | None:
         """A name the person gave that contradicts strong visual evidence, or (`guess`, with
         `config.guess_margin`) a "yes" to the robot's own guess that was a near thing, is asked
-        about once more (dialogue.doubt_label); the label to learn."""
+        about once more (dialogue.doubt_label); a name given after a "no" to it is doubted as any
+        name (NAME_ROUNDS in all). Once the person has taken a label back (`label_record`,
+        perception.corrections.LabelRecord, kept in the state folder from session to session) the guess margin widens and a label
+        insisted on is asked about once more; an honest person never is. The label to learn."""
         if label is None or not self.config.doubt or self._places is None:
             return label
-        why = self._places.doubt(X, label, guess_margin=(self.config.guess_margin or None) if guess else None)
-        if why is None:
-            return label
-        self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
-                         distance=why.distance, threshold=why.threshold)
-        return doubt_label(self.channel, label, why.looks_like, self.kb.read.contexts, transcript=self.transcript,
-                           location=visit.id, guess=guess)
+        from perception.corrections import NAME_ROUNDS
+
+        record = self.label_record
+        for _ in range(NAME_ROUNDS):
+            margin = record.guess_margin(self.config.guess_margin or None) if guess else None
+            if guess and margin is None:
+                return label
+            why = self._places.doubt(X, label, guess_margin=margin)
+            if why is None:
+                return label
+            self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
+                             distance=why.distance, threshold=why.threshold)
+            told = label
+            for _ in range(record.asks()):
+                record.answers += 1
+                told = doubt_label(self.channel, label, why.looks_like, self.kb.read.contexts,
+                                   transcript=self.transcript, location=visit.id, guess=guess)
+                if told != label:
+                    break
+            if told == label:
+                return label
+            record.taken_back += 1
+            label, guess = told, False
+        return label
 
     def _decide(self, belief: dict[str, float]) -> dict[str, Decision]:
         cfg = self.config
@@ -431,6 +457,8 @@ class Agent:
             self._model_unsaved = False
         if self.tour is not None:
             self.progress.done = [d for d in self.progress.done if d in self.tour]
+        self.progress.label_answers, self.progress.labels_taken_back = \
+            self.label_record.answers, self.label_record.taken_back
         self.state.write_progress(self.progress)
 
     def stop(self, close_events: bool = False) -> None:
