@@ -65,9 +65,10 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
     folds = [SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O"))))
              for (c, a), per in view.folds.items() for name, f in per.items()]
     packs = [to_row(ev) for ev in view.packs.values()]
-    # a refitting rule's save refits, so its estimates fit the counts stored; a folding rule's
-    # report is stored where it fits them (a place's end refitted it), else fitted on first reading
-    est = view.held if read.rule.refits or view.fitted else None
+    # a refitting rule's save refits, so its estimates fit the counts stored; a folding rule's are
+    # a report, not stored (a snapshot is a function of the evidence: a merge of a KB with itself
+    # is the same file), and fitted once on the first reading after a load
+    est = view.held if read.rule.refits else None
     posterior = []
     if est is not None:
         for (c, a, op), p in est.posterior.items():

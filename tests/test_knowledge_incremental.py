@@ -203,8 +203,10 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
     """A folding rule reports estimates (and the question policy reads them) but weighs no norm
     with them. They are held from one place's end to the next as a refitting rule's are, so the
     next question costs the same at any size of KB (bench/question_cost.py): no EM runs while a
-    place's answers come in, a place's end refits incrementally, and the snapshot holds them, so
-    a load fits nothing. Its norms are the folds' whatever the estimates."""
+    place's answers come in, and a place's end refits incrementally. The snapshot does not hold
+    them (a folding rule's snapshot is a function of its evidence), so after a load the first
+    reading fits them once, and the next questions fit nothing. Its norms are the folds' whatever
+    the estimates, and a save fits nothing."""
     from dialogue import ScriptedChannel, UncertaintyPolicy, ask_norms
     from knowledge import rules
 
@@ -228,16 +230,17 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
     kb.save(tmp_path / "kb.yaml")
     fits.clear()
     back = NormKB.load(tmp_path / "kb.yaml")
-    got = back.read.estimates()
-    assert fits == []  # the snapshot held them
-    assert got.error("person1") == pytest.approx(kb.read.estimates().error("person1"))
-    assert back.view.norms == kb.view.norms and back.verify() == []
+    assert fits == []  # a load fits nothing
+    back.write_ahead(tmp_path / "kb.yaml")
+    ask_norms(ScriptedChannel(["no", "yes", "yes"]), back, "office", UncertaintyPolicy(), budget=3, location="office-new")
+    assert len(fits) <= 2  # the first reading after the load, and at most the place's end
+    assert back.read.estimates().error("person1") == pytest.approx(kb.read.estimates().error("person1"), abs=0.01)
     fits.clear()
     back.add_answer("office", "walk", "P", True, source="person0")  # `normbot kb answer`: load, answer, save
     back.save(tmp_path / "kb.yaml")
     assert fits == []  # a folding rule's save fits nothing (its norms do not need the estimates)
-    assert NormKB.load(tmp_path / "kb.yaml").read.estimates().error("person1") == pytest.approx(
-        estimate(back.read.tally()).error("person1"), abs=0.01)  # unsaved, so fitted on first reading
+    again = NormKB.load(tmp_path / "kb.yaml")
+    assert again.view.norms == back.view.norms and again.verify() == []
 
 
 def test_the_first_place_after_a_load_refits_incrementally_too(tmp_path):
