@@ -211,7 +211,9 @@ def test_a_robot_that_falls_mid_sweep_ends_the_run_with_exit_3_and_the_answers_k
     assert fell.returncode == 3, fell.stderr
     errors = [line for line in fell.stderr.splitlines() if line.startswith("normbot: error:")]
     assert len(errors) == 1 and "Pepper fell" in errors[0] and "saved in" in errors[0]
-    assert "Pepper fell (robotHasFallen): the session stops here" in fell.stdout
+    # NAOqi raises robotHasFallen and ALMotion/RobotIsFallen together; over qi the two signals'
+    # callbacks may arrive in either order, and the first one names the stop (found flaky in CI)
+    assert re.search(r"Pepper fell \((robotHasFallen|ALMotion/RobotIsFallen)\): the session stops here", fell.stdout)
     fall_at = next(e["n"] for e in log if e["method"] == "fall")
     said_after = [e["args"]["text"] for e in log if e["method"] == "say" and e["n"] > fall_at]
     assert said_after == []  # nothing about a sweep that did not happen
