@@ -97,20 +97,7 @@ def posterior_interval(z: float = 1.0, temper_o: bool = False):
     keeps Pl 1, all "no" Bel 0 (nothing said against them); packs fill what is left (ds.fill).
     """
     def norm_interval(key, tally, est, *, base_rate=True, extra=None):
-        votes = tally.votes.get(key)
-        if extra:
-            merged = {k: list(v) for k, v in (votes or {}).items()}
-            for k, (y, n) in extra.items():
-                counts = merged.setdefault(k, [0, 0])
-                counts[0] += y
-                counts[1] += n
-            votes = merged
-        given = tally.given.get(key, ())
-        if not votes and not given:
-            return None
-        packs = None
-        for g in given:
-            packs = g if packs is None else rel.combine(packs, g)
+        votes, packs = rel.norm_evidence(key, tally, extra)
         if not votes:
             return packs
         lo = hi = 0.0

@@ -102,6 +102,24 @@ def lean(votes: dict[SourceKey, Sequence[int]] | None) -> int:
     return (net > 0) - (net < 0)
 
 
+def norm_evidence(key: NormKey, tally: Tally, extra: dict[SourceKey, Sequence[int]] | None = None
+                  ) -> tuple[dict[SourceKey, Sequence[int]] | None, Interval | None]:
+    """One primary norm's own answers as votes per source (`extra`'s hypothetical votes added)
+    and its norm-pack entries' interval (Dempster's rule among them); None for what it lacks."""
+    votes = tally.votes.get(key)
+    if extra:
+        merged = {k: list(v) for k, v in (votes or {}).items()}
+        for k, (y, n) in extra.items():
+            counts = merged.setdefault(k, [0, 0])
+            counts[0] += y
+            counts[1] += n
+        votes = merged
+    packs = None
+    for g in tally.given.get(key, ()):
+        packs = g if packs is None else combine(packs, g)
+    return votes or None, packs
+
+
 def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool = True,
                   extra: dict[SourceKey, Sequence[int]] | None = None) -> Interval | None:
     """The interval of one primary norm, or None when no evidence bears on it.
@@ -111,20 +129,7 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
     with no answers keeps its packs' interval (Dempster's rule among them). `extra` adds
     hypothetical answers (votes) to the norm's own, for a what-if.
     """
-    votes = tally.votes.get(key)
-    if extra:
-        merged = {k: list(v) for k, v in (votes or {}).items()}
-        for k, (y, n) in extra.items():
-            counts = merged.setdefault(k, [0, 0])
-            counts[0] += y
-            counts[1] += n
-        votes = merged
-    given = tally.given.get(key, ())
-    if not votes and not given:
-        return None
-    packs = None
-    for g in given:
-        packs = g if packs is None else combine(packs, g)
+    votes, packs = norm_evidence(key, tally, extra)
     if not votes:
         return packs
     iv, side = fuse(votes, est), lean(votes)
@@ -146,4 +151,4 @@ def intervals(tally: Tally, est: Estimates, *, base_rate: bool = True) -> dict[N
 
 
 __all__ = ["Estimates", "Prior", "STATES", "SourceEstimate", "Tally", "answer_likelihood", "combine", "estimate",
-           "fuse", "intervals", "lean", "norm_interval", "state_posterior", "weight"]
+           "fuse", "intervals", "lean", "norm_evidence", "norm_interval", "state_posterior", "weight"]
