@@ -221,6 +221,14 @@ class Problem:
         self.answers = np.array([tally.answers[s] - tally.fixed[s] for s in sources], dtype=float)
 
 
+def whole_problem(tally: Tally) -> tuple[Problem, list[str], list[tuple[str, str]]]:
+    """Every answered pair's answers as one problem: (the problem, its sources, its pairs), each
+    in sorted order (what `estimate` fits and incremental.FitStats keeps)."""
+    sources = sorted(tally.claims)
+    pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
+    return Problem(tally, sources, pairs), sources, pairs
+
+
 def _kind_order(item: tuple) -> tuple:
     (op, answer, source, own), _ = item
     return (op, answer, source, -1.0 if own is None else own)
@@ -391,9 +399,7 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     Deterministic: the same answers and start give the same estimates however they were added.
     `keep`: return (estimates, (the problem, its sources, its pairs)) for incremental.FitStats.
     """
-    sources = sorted(tally.claims)
-    pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
-    problem = Problem(tally, sources, pairs)
+    problem, sources, pairs = whole_problem(tally)
     asked_o = problem.asked_o.tolist()
 
     found: list[tuple] = []  # the fixed points reached so far: a restart that joins one stops there

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from typing import Any, Iterable
 
-from .estimator import Estimates, Problem, Prior, cautious, e_step, log_prior, weight, m_error
+from .estimator import Estimates, Problem, Prior, cautious, e_step, log_prior, weight, m_error, whole_problem
 from .tally import PairKey, Tally
 
 #: The largest move of an error rate or base rate, in one EM iteration from the held estimates,
@@ -138,11 +138,9 @@ def held_stats(tally: Tally, est: Estimates) -> "FitStats | None":
     """The statistics a full fit ending at `est` would have kept, from the held estimates alone
     (after a load): every pair's E-step under them. None where a source that answered has no
     estimate in `est` (a new person: a full refit is needed)."""
-    sources = sorted(tally.claims)
-    if any(s not in est.sources or not est.sources[s].estimated for s in sources):
+    if any(s not in est.sources or not est.sources[s].estimated for s in tally.claims):
         return None
-    pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
-    return FitStats((Problem(tally, sources, pairs), sources, pairs), est)
+    return FitStats(whole_problem(tally), est)
 
 
 __all__ = ["MOVE", "FitStats", "held_stats"]
