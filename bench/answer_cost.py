@@ -13,7 +13,12 @@ For each size: a KB of N answers from 3 sources (wrong 5%, 10%, 20% of the time)
   prior and from the held estimates);
 - save: the new records' log already on disk, the snapshot written atomically (a place's end);
 - `kb show`: load and render the norm table and the sources, as the command prints them;
-- `kb validate`: load, read the whole evidence log and recompute every norm from it.
+- `kb validate`: load, read the whole evidence log and recompute every norm from it;
+- open: what a session's start-up and every `normbot kb` edit do, the load and its consistency
+  check (store.check_consistent): of the snapshot as saved (its seal holds: a sample of its
+  norms recomputed) and of the same snapshot with its seal line removed (as if edited by hand:
+  every norm recomputed, as every load did before the seal);
+- `kb answer`: `normbot kb answer` in a fresh process (Python's start-up included), median of 3.
 
 Prints one Markdown row per size and the machine.
 """
@@ -23,12 +28,14 @@ from __future__ import annotations
 import argparse
 import random
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+ROOT = Path(__file__).resolve().parent.parent
 from machine import describe  # noqa: E402
 
 from knowledge import PEPPER_ACTIONS, NormKB  # noqa: E402
@@ -62,8 +69,8 @@ def main() -> None:
     args = ap.parse_args()
     print(describe())
     print("| answers | build s | load s | first answer after load ms | one answer ms: median (p90) | refit s | "
-          "save s | kb show s | kb validate s | snapshot MB | log MB |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "save s | kb show s | kb validate s | open s: as saved (edited) | kb answer s | snapshot MB | log MB |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for n in args.answers:
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "kb.yaml"
@@ -101,11 +108,27 @@ def main() -> None:
             again = NormKB.load(path)
             check_consistent(again, path, full=True)
             validate = time.perf_counter() - t0
+            opened = []
+            for edited in (False, True):
+                if edited:  # the seal line removed: a snapshot changed since its save
+                    text_of = path.read_text()
+                    path.write_text(text_of[:text_of.rindex("# sha256 ")])
+                t0 = time.perf_counter()
+                check_consistent(NormKB.load(path), path)
+                opened.append(time.perf_counter() - t0)
+            NormKB.load(path).save(path)  # sealed again
+            cli = []
+            for k in range(3):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "agent.cli", "kb", "answer", str(path), "ctx1", "walk", "yes",
+                                "--source", "ann"], check=True, capture_output=True, cwd=ROOT)
+                cli.append(time.perf_counter() - t0)
             sizes = [p.stat().st_size / 1e6 for p in files(path)]
             times.sort()
             p90 = times[int(0.9 * (len(times) - 1))]
             print(f"| {n:,} | {built:.1f} | {load:.2f} | {first * 1e3:.1f} | {statistics.median(times) * 1e3:.1f} "
-                  f"({p90 * 1e3:.1f}) | {refit:.2f} | {save:.2f} | {show:.2f} | {validate:.2f} | {sizes[0]:.1f} | "
+                  f"({p90 * 1e3:.1f}) | {refit:.2f} | {save:.2f} | {show:.2f} | {validate:.2f} | {opened[0]:.2f} ({opened[1]:.2f}) | "
+                  f"{statistics.median(cli):.2f} | {sizes[0]:.1f} | "
                   f"{sum(sizes[1:]):.1f} |", flush=True)
             assert text
 

@@ -111,6 +111,32 @@ def dumps(data: dict[str, Any]) -> str:
     return text + "".join(_block(k, data[k]) for k in BLOCKS)
 
 
+#: The last line a save writes: the SHA-256 of every line above it (`seal`). A file that still
+#: ends with its own seal is as a save wrote it, so its norms are the ones its counts gave when
+#: written, and a load checks a sample of them (`NormView.check`'s `sample`), not every one; a
+#: file edited by hand or by another program since (a YAML comment: other readers ignore it) is
+#: checked norm by norm, as every file was before.
+SEAL = "# sha256 "
+
+
+def seal(text: str) -> str:
+    """`text` with its seal as the last line."""
+    import hashlib
+
+    return f"{text}{SEAL}{hashlib.sha256(text.encode('utf-8')).hexdigest()}\n"
+
+
+def sealed(text: str) -> bool:
+    """Whether `text` ends with the seal of everything above it (as `seal` wrote it)."""
+    import hashlib
+
+    body, sep, last = text[:-1].rpartition("\n")
+    if not text.endswith("\n") or not last.startswith(SEAL):
+        return False
+    body += sep
+    return last[len(SEAL):] == hashlib.sha256(body.encode("utf-8")).hexdigest()
+
+
 def kb_from_dict(data: Any, path: str | Path, cls: Any) -> Any:
     """Rebuild a KB (an instance of `cls`) from its snapshot, validating every field: every key
     of KB_KEYS present, no other. Its log is bound, not read."""
@@ -297,4 +323,5 @@ def _read_estimates(chk: Checker, est: Any, tally: Tally, lines: list[str], cont
                          logpost)
 
 
-__all__ = ["BLOCKS", "KB_KEYS", "KIND", "SCHEMA_VERSION", "dumps", "kb_from_dict", "kb_to_dict", "restore_view"]
+__all__ = ["BLOCKS", "KB_KEYS", "KIND", "SCHEMA_VERSION", "SEAL", "dumps", "kb_from_dict", "kb_to_dict", "restore_view",
+           "seal", "sealed"]

@@ -24,6 +24,7 @@ Layout::
     folds: |        # context|action|fold|P|O, each "bel,pl" or "-" (view.FOLDS)
     packs: |        # the pack entries, as evidence rows (rows.py)
     posterior: |    # context|action|P(permitted)|P(required) or "-": the held estimates' last E-step
+    # sha256 <hex>  # the seal (snapshot.SEAL): a snapshot as saved is checked on a sample of its norms
 
 Saving appends the records not yet in the log (a KB that writes ahead has none), then writes
 the snapshot atomically, under the file's lock: its cost is the snapshot's, not the history's.
@@ -44,12 +45,12 @@ from typing import Iterable, Iterator, Protocol
 
 from normbot.errors import KnowledgeBaseError, KnowledgeBaseFileError, NormbotWarning, SchemaVersionError
 from normbot.datafile import read_data
-from normbot.fileio import atomic_write, file_lock, remove_stale_temps
+from normbot.fileio import atomic_write, file_lock, read_text, remove_stale_temps
 
 from .evidence import EvidenceLog, fsync_dir, log_name
 from .reader import KBReader
 from .rows import Evidence
-from .snapshot import KIND, SCHEMA_VERSION, dumps, kb_from_dict, kb_to_dict
+from .snapshot import KIND, SCHEMA_VERSION, dumps, kb_from_dict, kb_to_dict, seal, sealed
 
 
 class Stored(Protocol):
@@ -138,7 +139,7 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
                               f"({before.name} is left as it was)", NormbotWarning, stacklevel=3)
         if kb.rule.refits:
             kb.refit()  # the snapshot holds the estimates its answers give
-        text = dumps(kb_to_dict(kb.read))
+        text = seal(dumps(kb_to_dict(kb.read)))
         remove_stale_temps(path)
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:
             fh.write(text)
@@ -206,7 +207,9 @@ def load_kb(path: str | Path, cls: "type[Stored]") -> Stored:
                                      f"{orphans(path)[0].name} is beside it (the snapshot was deleted or moved): "
                                      f"`normbot kb repair {path}` rebuilds it from the log")
     try:
-        kb = _from_data(read_data(path, "knowledge base", KnowledgeBaseFileError), path, cls)
+        text = read_text(path, "knowledge base", KnowledgeBaseFileError)
+        kb = _from_data(read_data(path, "knowledge base", KnowledgeBaseFileError, text=text), path, cls)
+        kb.read.view.sealed = sealed(text)  # as a save wrote it: `check_consistent` samples its norms
     except SchemaVersionError:
         raise
     except KnowledgeBaseError as exc:
@@ -243,10 +246,19 @@ def _from_data(data: object, path: Path, cls: "type[Stored]") -> Stored:
     return kb
 
 
+#: How many stored norms `check_consistent` recomputes in a snapshot that ends with its own seal
+#: (snapshot.SEAL: as a save wrote it): enough to catch a snapshot written by a build whose
+#: intervals differ (every norm with answers moves then), at a cost that does not grow with the KB.
+SAMPLE = 64
+
+
 def check_consistent(kb: Stored, path: str | Path, *, full: bool = False) -> None:
     """Raise KnowledgeBaseError unless every stored norm is what the KB's counts give (its
-    snapshot agrees with itself), and with `full`, what the evidence log gives (`verify`)."""
-    problems = kb.verify() if full else kb.read.view.check()
+    snapshot agrees with itself), and with `full`, what the evidence log gives (`verify`). A
+    snapshot that ends with its own seal is checked on `SAMPLE` norms spread over it; one edited
+    since (by hand, or by another program) on every norm."""
+    view = kb.read.view
+    problems = kb.verify() if full else view.check(sample=SAMPLE if view.sealed else None)
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise KnowledgeBaseError(f"{path}: {problems[0]}{more}; the evidence is the source of truth: "
@@ -276,5 +288,5 @@ def files(path: str | Path) -> list[Path]:
     return [p for p in [path] + sorted(_logs_of(path)) if p.exists()]
 
 
-__all__ = ["KIND", "SCHEMA_VERSION", "check_consistent", "dumps", "edit_kb", "files", "kb_from_dict", "kb_to_dict",
+__all__ = ["KIND", "SAMPLE", "SCHEMA_VERSION", "check_consistent", "dumps", "edit_kb", "files", "kb_from_dict", "kb_to_dict",
            "load_kb", "save_kb", "track", "write_ahead"]

@@ -85,6 +85,7 @@ class NormView:
         # folding rule only reports them (and the question policy reads them)
         self.held: rel.Estimates | None = None
         self.fitted = False  # whether `held` was fitted to the tally as it is (no record since)
+        self.sealed = False  # loaded from a snapshot that ends with its own seal (store.check_consistent)
         self._stats: FitStats | None = None  # the last full fit's statistics (incremental.py)
         self._changed: set[PairKey] = set()  # the pairs changed since they were last folded into `_stats`
         #: how many full fits `refit` has done (the rest were incremental): bench/refit_cost.py counts them
@@ -288,11 +289,15 @@ class NormView:
                                         known is not None and known.estimated)
         return out
 
-    def check(self) -> list[str]:
+    def check(self, sample: int | None = None) -> list[str]:
         """Where a stored norm is not what the view's own counts and folds give (a snapshot edited
-        by hand, or damaged): one pass over the pairs, no history read."""
+        by hand, or damaged): one pass over the pairs, no history read; with `sample`, only that
+        many norms, spread evenly over them (store.check_consistent, for a sealed snapshot)."""
         problems = []
-        for key, stored in self.norms.items():
+        items = list(self.norms.items())
+        if sample is not None and len(items) > sample:
+            items = items[:: -(-len(items) // sample)]
+        for key, stored in items:
             want = self._interval(key)
             if want is None or not stored.isclose(want, 1e-6):
                 c, a, op = key

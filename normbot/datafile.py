@@ -31,15 +31,16 @@ _BLOCK_LINE = re.compile(r"^(\w+) line (\d+)")
 
 
 def read_data(path: str | os.PathLike[str], what: str, error: type[NormbotError] = DataFileError, *,
-              fmt: str = "yaml") -> Any:
+              fmt: str = "yaml", text: str | None = None) -> Any:
     """The parsed content of a YAML file (`fmt="yaml"`: safe, strict, no aliases; see fileio) or a
     JSON file (`fmt="json"`), every failure to read or parse raised as `error` naming the file and
-    the line. The format is the caller's, not the file name's: a KB named kb.json is still YAML."""
+    the line. The format is the caller's, not the file name's: a KB named kb.json is still YAML.
+    `text` (YAML only): the file's text, already read, parsed instead of reading it again."""
     path = Path(path)
     if fmt not in ("yaml", "json"):
         raise ValueError(f"fmt must be 'yaml' or 'json', got {fmt!r}")
     if fmt == "yaml":
-        return read_yaml(path, what, error)
+        return read_yaml(path, what, error, text=text)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:

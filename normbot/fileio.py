@@ -65,21 +65,28 @@ def _refuse_aliases(text: str, loader: type, path: Path, what: str, error: type[
                         "files do not use them; write the values out in full")
 
 
-def read_yaml(path: Path, what: str, error: type[NormbotError] = NormbotError) -> Any:
-    """The YAML document in `path` (safe loader only, the C one when present), or `error` saying
-    what is wrong: no such file, a folder, unreadable, malformed YAML with its line and column,
-    a duplicate key, an anchor or alias (refused: an alias bomb would take gigabytes), or
-    nesting too deep. `what` names the kind of file in the messages ("knowledge base", ...)."""
-    import yaml  # here, not at import: the rest of this module needs only the standard library
-
+def read_text(path: Path, what: str, error: type[NormbotError] = NormbotError) -> str:
+    """The text of `path` (UTF-8), or `error` saying what is wrong: no such file, a folder, unreadable."""
     if path.is_dir():
         raise error(f"{path}: is a directory, not a {what} file")
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise error(f"{path}: no such {what} file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"{path}: cannot read {what} file: {exc}") from exc
+
+
+def read_yaml(path: Path, what: str, error: type[NormbotError] = NormbotError, *, text: str | None = None) -> Any:
+    """The YAML document in `path` (safe loader only, the C one when present), or `error` saying
+    what is wrong: no such file, a folder, unreadable, malformed YAML with its line and column,
+    a duplicate key, an anchor or alias (refused: an alias bomb would take gigabytes), or
+    nesting too deep. `what` names the kind of file in the messages ("knowledge base", ...).
+    `text`: the file's text, already read (`read_text`), parsed instead of reading it again."""
+    import yaml  # here, not at import: the rest of this module needs only the standard library
+
+    if text is None:
+        text = read_text(path, what, error)
     loader = _strict_loader()
     try:
         _refuse_aliases(text, loader, path, what, error)

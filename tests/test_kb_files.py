@@ -242,7 +242,8 @@ def test_repair_rebuilds_a_damaged_snapshot_from_its_log_and_keeps_the_damaged_f
     for eid in IDS:
         kb.add_answer("reading_room", "talkLoudly", "P", False, evidence_id=eid)
     kb.save(path)
-    damaged = path.read_bytes()[:-40]
+    whole = path.read_bytes()
+    damaged = whole[:whole.rindex(b"# sha256 ")][:-40]  # the last 40 bytes before the seal (and the seal) lost
     path.write_bytes(damaged)
     assert main(["kb", "show", str(path)]) == 2
     assert "kb repair" in capsys.readouterr().err

@@ -145,6 +145,67 @@ def test_verify_recomputes_norms_from_evidence(tmp_path):
     assert sample_kb().verify() == []
 
 
+def _big_kb(path, contexts):
+    kb = NormKB("dempster")
+    for i in range(contexts):
+        for j, action in enumerate(("walk", "watch", "listen")):
+            kb.add_answer(f"room{i}", action, "P", (i + j) % 3 != 0, source=("ann", "bob")[i % 2], evidence_id=f"e{i}-{j}")
+    kb.save(path)
+    return path
+
+
+def _norm_lines(text, change):
+    """`text` with every line of its norms block passed through `change(fields) -> fields`."""
+    out, inside = [], False
+    for line in text.splitlines(keepends=True):
+        if not line.startswith(" "):
+            inside = line.startswith("norms:")
+        elif inside:
+            fields = line.strip().split("|")
+            line = "  " + "|".join(change(fields)) + "\n"
+        out.append(line)
+    return "".join(out)
+
+
+def test_a_snapshot_as_saved_is_checked_on_a_sample_and_an_edited_one_on_every_norm(tmp_path, monkeypatch):
+    """The seal (knowledge/snapshot.py SEAL): a load of a snapshot that ends with its own seal
+    recomputes `SAMPLE` norms, whatever the KB holds (flat in history: 30 and 600 contexts cost
+    the same); one edited since, by hand, every norm, and a wrong one is refused; one sealed by a
+    build whose intervals differ is refused on the sample."""
+    from knowledge import store
+    from knowledge.snapshot import SEAL, seal, sealed
+    from knowledge.view import NormView
+
+    calls = []
+    original = NormView._interval
+    monkeypatch.setattr(NormView, "_interval", lambda self, key, *a, **k: calls.append(key) or original(self, key, *a, **k))
+    for contexts in (30, 600):
+        path = _big_kb(tmp_path / f"kb{contexts}.yaml", contexts)
+        text = path.read_text()
+        assert text.splitlines()[-1].startswith(SEAL) and sealed(text)
+        kb = NormKB.load(path)
+        calls.clear()
+        store.check_consistent(kb, path)
+        assert kb.view.sealed and 0 < len(calls) <= store.SAMPLE  # not 3 x contexts
+    body = text[: text.rindex(SEAL)]
+    # edited by hand: the seal no longer holds, every norm is recomputed, the wrong one is found
+    edited = _norm_lines(body, lambda f: f[:3] + ["0.0", "0.01"] if f[:2] == ["room1", "walk"] else f) + text[len(body):]
+    assert edited != text and not sealed(edited)
+    path.write_text(edited)
+    kb = NormKB.load(path)
+    calls.clear()
+    with pytest.raises(KnowledgeBaseError, match=r"norm room1/walk/P: stored \[0.0, 0.01\].*kb repair"):
+        store.check_consistent(kb, path)
+    assert not kb.view.sealed and len(calls) >= 3 * 600
+    # sealed by a build whose intervals differ (every norm's belief 0.9 of this build's): refused on the sample
+    path.write_text(seal(_norm_lines(body, lambda f: f[:3] + [repr(float(f[3]) * 0.9), f[4]])))
+    kb = NormKB.load(path)
+    calls.clear()
+    with pytest.raises(KnowledgeBaseError, match="its counts give"):
+        store.check_consistent(kb, path)
+    assert kb.view.sealed and len(calls) <= store.SAMPLE
+
+
 def test_wrong_schema_is_its_own_error(tmp_path):
     path = corrupt(tmp_path, lambda d: d.update(schema_version=3))
     with pytest.raises(SchemaVersionError):
