@@ -23,9 +23,10 @@ from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
-from dialogue import Question, ScriptedPolicy, Transcript, ask_norms, confirm_scene, doubt_label, say_via
+from dialogue import Question, ScriptedPolicy, Transcript, ask_norms, confirm_scene, say_via
 from dialogue.channels import Channel, TakesVoice
 from dialogue.policies import QuestionPolicy
+from dialogue.session import ask_doubt
 from knowledge import NormKB
 from knowledge.names import check_name
 from normbot.errors import NormbotError
@@ -380,36 +381,30 @@ class Agent:
     def _doubt(self, visit: Visit, label: str | None, X: np.ndarray, *, guess: bool = False) -> str | None:
         """A name the person gave that contradicts strong visual evidence, or (`guess`, with
         `config.guess_margin`) a "yes" to the robot's own guess that was a near thing, is asked
-        about once more (dialogue.doubt_label); a name given after a "no" to it is doubted as any
+        about once more (dialogue.ask_doubt); a name given after a "no" to it is doubted as any
         name (NAME_ROUNDS in all). Once the person has taken a label back (`label_record`,
         perception.corrections.LabelRecord, kept in the state folder from session to session) the guess margin widens and a label
-        insisted on is asked about once more; an honest person never is. The label to learn."""
+        insisted on is asked about once more; an honest person never is. The label to learn.
+        The policy is `perception.corrections.doubt_loop`, which the simulated person of `eval
+        scenes --label-noise` runs too (perception/noisy.py): what is measured is what is asked."""
         if label is None or not self.config.doubt or self._places is None:
             return label
-        from perception.corrections import NAME_ROUNDS
+        from perception.corrections import doubt_loop
 
-        record = self.label_record
-        for _ in range(NAME_ROUNDS):
-            margin = record.guess_margin(self.config.guess_margin or None) if guess else None
-            if guess and margin is None:
-                return label
-            why = self._places.doubt(X, label, guess_margin=margin)
-            if why is None:
-                return label
-            self.events.emit("doubted", id=visit.id, label=label, looks_like=why.looks_like,
+        places = self._places
+
+        def doubted(told: Any, why: Any) -> None:
+            self.events.emit("doubted", id=visit.id, label=told, looks_like=why.looks_like,
                              distance=why.distance, threshold=why.threshold)
-            told = label
-            for _ in range(record.asks()):
-                record.answers += 1
-                told = doubt_label(self.channel, label, why.looks_like, self.kb.read.contexts,
-                                   transcript=self.transcript, location=visit.id, guess=guess)
-                if told != label:
-                    break
-            if told == label:
-                return label
-            record.taken_back += 1
-            label, guess = told, False
-        return label
+
+        def ask(told: Any, why: Any, guess: bool) -> str | None:
+            return ask_doubt(self.channel, told, why.looks_like, self.kb.read.contexts,
+                             transcript=self.transcript, location=visit.id, guess=guess)
+
+        # the one doubt policy, the simulated person's of `eval scenes --label-noise` too
+        return str(doubt_loop(label, guess=guess, record=self.label_record,
+                              doubt_of=lambda told, margin: places.doubt(X, told, guess_margin=margin),
+                              ask=ask, guess_margin=self.config.guess_margin, on_doubted=doubted))
 
     def _decide(self, belief: dict[str, float]) -> dict[str, Decision]:
         cfg = self.config

@@ -106,12 +106,33 @@ def doubt_label(
     "yes" to the robot's own near-thing guess); the label to learn. "Yes" (or "I don't know": the
     person's word stands) keeps `label`; "no" asks for the name again, as `confirm_scene` does
     after a "no" (read back, "did you mean"), and is not doubted again: one extra question, two
-    when the person takes the name back."""
+    when the person takes the name back. (`ask_doubt` tells a "no" from a "yes" even when the
+    name then given is `label` again: the agent's doubt policy uses it.)"""
+    told = ask_doubt(channel, label, looks_like, known_labels, transcript=transcript, location=location,
+                     max_tries=max_tries, guess=guess)
+    return label if told is None else told
+
+
+def ask_doubt(
+    channel: Channel,
+    label: str,
+    looks_like: str | None,
+    known_labels: Iterable[str],
+    *,
+    transcript: Transcript | None = None,
+    location: str | None = None,
+    max_tries: int = 3,
+    guess: bool = False,
+) -> str | None:
+    """The doubt question of `doubt_label`, asked once: None when the person stands by `label`
+    ("yes", or "I don't know"), else the name they give after their "no" (asked, read back and
+    "did you mean" as after a "no" to a guess), which may be `label` again: a label taken back
+    all the same (perception.corrections.doubt_loop, LabelRecord)."""
     reply = ask_yes_no(channel, doubt_text(label, looks_like, guess=guess), about=SceneTurn("doubt", label),
                        transcript=transcript, location=location, max_tries=max_tries)
     if reply is not Reply.NO:
         _confirmed(transcript, label, channel)  # on disk before the page is told "recorded"
-        return label
+        return None
     known = [normalise_label(k) for k in known_labels]
     return _name(channel, NAME_AFTER_NO, known, transcript=transcript, location=location, max_tries=max_tries)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Hashable
+from typing import Any, Callable, Hashable
 
 import numpy as np
 
@@ -58,6 +58,48 @@ class LabelRecord:
         """How many times a doubted label is asked about at most (the person insisting): once,
         or WARY_ASKS once wary, until the person says "no" or has said "yes" that often."""
         return WARY_ASKS if self.wary else 1
+
+
+def doubt_loop(label: Hashable, *, guess: bool, record: LabelRecord,
+               doubt_of: Callable[[Hashable, float | None], "LabelDoubt | None"],
+               ask: Callable[[Hashable, "LabelDoubt", bool], Hashable | None],
+               guess_margin: float | None, rounds: int = NAME_ROUNDS,
+               on_doubted: Callable[[Hashable, "LabelDoubt"], None] | None = None) -> Hashable:
+    """The label-doubt policy (issue 32), the one loop the agent (`Agent._doubt`, a person asked
+    through `dialogue.ask_doubt`) and the simulated person of `eval scenes --label-noise`
+    (`FalliblePerson.label`) both run: the label to learn.
+
+    `label` is what the person's scene answer gave; `guess`: it was a "yes" to the robot's own
+    guess, doubted only when a near thing (within `record.guess_margin(guess_margin)` x D of
+    unknown; None or 0: a "yes" stands); a name is doubted when it contradicts the clip.
+    `doubt_of(label, margin)` is the model's verdict (`CBCLPR.doubt`: margin None for a name);
+    `ask(label, why, guess)` asks the doubt question once: None when the person stands by the
+    label ("yes", or "I don't know": told is told), else the name they give after their "no"
+    (perhaps the same one). A doubted label is asked about `record.asks()` times at most (twice
+    once wary); a "no" is a label taken back (`record.taken_back`), and the name then given is
+    doubted as any name, `rounds` doubts (NAME_ROUNDS) a place in all, the guess's counted.
+    `record.answers` counts each doubt question; `on_doubted(label, why)` is told each doubt
+    before it is asked (the agent's "doubted" event)."""
+    for _ in range(rounds):
+        margin = record.guess_margin(guess_margin or None) if guess else None
+        if guess and margin is None:
+            return label
+        why = doubt_of(label, margin)
+        if why is None:
+            return label
+        if on_doubted is not None:
+            on_doubted(label, why)
+        told: Hashable | None = None
+        for _ in range(record.asks()):
+            record.answers += 1
+            told = ask(label, why, guess)
+            if told is not None:
+                break
+        if told is None:  # insisted on, every time asked
+            return label
+        record.taken_back += 1
+        label, guess = told, False
+    return label
 
 
 @dataclass(frozen=True)

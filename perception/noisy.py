@@ -21,6 +21,7 @@ from typing import Any, Hashable
 
 import numpy as np
 
+from . import corrections
 from .corrections import NAME_ROUNDS, LabelRecord
 from .looking import UNKNOWN
 
@@ -121,32 +122,30 @@ class FalliblePerson:
         self.last = {"answer": "name" if prediction == UNKNOWN else ("yes" if not named else "no"),
                      "first": label, "near": near, "doubts": [], "wary": wary}
         rounds = self.doubt_rounds if self.doubt and model.is_fitted else 0
-        refused: tuple[Hashable, ...] = ()
-        guess = not named and near  # a "yes" to a near-thing guess is doubted first
-        while rounds > 0 and (guess or named):
-            rounds -= 1  # the guess doubt is one round too: with 1, the name after its "no" is not doubted
-            if not guess:
-                why = model.doubt(X, label) if self.doubt_factor is None else model.doubt(X, label, factor=self.doubt_factor)
-                if why is None:
-                    break
-            for _ in range(record.asks()):
-                # "This looks like the X I know. Is it really the L?" (once wary, then "Are you sure?")
-                self.tally.doubts += 1
-                self.tally.extra_questions += 1
-                self.tally.doubts_of_right_labels += label == truth
-                record.answers += 1
-                really = (label == truth) != self._slips()
-                self.last["doubts"].append(("guess" if guess else "name", label, really))
-                if not really:
-                    break
-            if really:
-                break
-            # "Then what is this place?" (a name, doubted as any name)
-            record.taken_back += 1
+        refused: list[Hashable] = []  # the labels the person said "no" to here
+
+        def doubt_of(told: Hashable, m: float | None) -> Any:
+            if m is not None:  # the robot's own guess (its near-thing check, as measured above)
+                return model.doubt(X, told, guess_margin=m)
+            return model.doubt(X, told) if self.doubt_factor is None else model.doubt(X, told, factor=self.doubt_factor)
+
+        def ask(told: Hashable, why: Any, guess: bool) -> Hashable | None:
+            # "This looks like the X I know. Is it really the L?" (once wary, asked once more)
+            self.tally.doubts += 1
             self.tally.extra_questions += 1
-            refused += (label,)
-            label = self._name(truth, known, exclude=refused)
-            guess, named = False, True
+            self.tally.doubts_of_right_labels += told == truth
+            really = (told == truth) != self._slips()
+            self.last["doubts"].append(("guess" if guess else "name", told, really))
+            if really:
+                return None
+            # "Then what is this place?" (a name, doubted as any name)
+            self.tally.extra_questions += 1
+            refused.append(told)
+            return self._name(truth, known, exclude=tuple(refused))
+
+        # the one doubt policy, the agent's too (perception.corrections.doubt_loop)
+        label = corrections.doubt_loop(label, guess=not named, record=record, doubt_of=doubt_of, ask=ask,
+                                       guess_margin=self.guess_margin, rounds=rounds)
         if wrong_first and label == truth:
             self.tally.caught_by_doubt += 1
         self.last["final"] = label
