@@ -38,7 +38,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds (photos, order, model, the person's slips)")
     ap.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.1, 0.2])
     ap.add_argument("--gates", type=float, nargs="+", default=[1.3], help="aside gates to try (x D)")
-    ap.add_argument("--doubts", type=float, nargs="+", default=[1.3], help="doubt factors to try (x D)")
+    ap.add_argument("--doubts", type=float, nargs="+", default=[1.3], help="doubt factors to try (x D; the agent's is DOUBT_FACTOR, 1.0)")
     ap.add_argument("--without-noise", type=float, nargs="*", default=None,
                     help="the label noises to run the variant without items 1 and 3 at (default: every --noise)")
     ap.add_argument("--json", default=None)

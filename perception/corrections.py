@@ -1,5 +1,6 @@
 """Taking back a wrong name: `forget`, `rename`, `alias`, `undo` and `rebuild` of CBCL-PR, and the
-doubt a label raises when it contradicts what the robot sees (issue 32).
+doubt a label raises when it contradicts what the robot sees (issue 32): `doubt_loop`, the one
+policy the agent and the simulated person of `eval scenes --label-noise` both run (issue 39).
 
 A mixin of `CBCLPR` (perception/cbclpr.py), kept apart so the corrections read in one place. Each
 correction appends a record to the model's ledger (perception/increments.py) and rebuilds the

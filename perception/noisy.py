@@ -9,7 +9,8 @@ that contradicts what the robot sees (`CBCLPR.doubt`) is asked about once more (
 the bathroom I know. Is it really the kitchen?"), an answer as fallible as the others; a "no"
 asks for the name once more, and that name is doubted as any name. With a `record`
 (perception.corrections.LabelRecord, the robot's record of the person), a person who has taken
-a label back is doubted more, as the agent does. `Tally` counts the extra questions and the
+a label back is doubted more, as the agent does: the doubt is the agent's own loop
+(perception.corrections.doubt_loop), this person only answering its questions. `Tally` counts the extra questions and the
 wrong labels caught; `last` says how the last place's label came about, and `revisit_losses`
 puts each revisit an honest run got right and a fallible one wrong down to its first visit.
 """
