@@ -23,10 +23,10 @@ from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
-from dialogue import Question, ScriptedPolicy, Transcript, ask_norms, confirm_scene, say_via
+from dialogue import Question, ScriptedPolicy, Transcript, ask_norms, say_via
 from dialogue.channels import Channel, TakesVoice
 from dialogue.policies import QuestionPolicy
-from dialogue.session import ask_doubt
+from dialogue.session import ask_doubt, confirm_scene_answer
 from knowledge import NormKB
 from knowledge.names import check_name
 from normbot.errors import NormbotError
@@ -362,11 +362,12 @@ class Agent:
             report.label = visit.label
         elif visit.confirm:
             pred = None if report.prediction in (None, UNKNOWN) else report.prediction
-            report.label = confirm_scene(self.channel, pred, self.kb.read.contexts, transcript=self.transcript,
-                                         location=visit.id)
+            # `yes`: a "yes" to the guess, not a name (even the guess's own, after a "no")
+            report.label, yes = confirm_scene_answer(self.channel, pred, self.kb.read.contexts,
+                                                     transcript=self.transcript, location=visit.id)
             self.label_record.answers += 1
-            if X is not None and (report.label != pred or self.config.guess_margin):
-                report.label = self._doubt(visit, report.label, X, guess=report.label == pred)
+            if X is not None and (not yes or self.config.guess_margin):
+                report.label = self._doubt(visit, report.label, X, guess=yes)
         if report.label is not None and self._places is not None:  # a name corrected since: its class's
             report.label = str(self._places.canonical(report.label))
         if report.label is not None:

@@ -77,6 +77,22 @@ def confirm_scene(
     and, for a new label close to a known one, first asks "Did you mean bathroom?". A "no" to the
     read-back asks for the name again, `max_tries` rounds in all; then SessionEnded.
     """
+    return confirm_scene_answer(channel, prediction, known_labels, transcript=transcript, location=location,
+                                max_tries=max_tries)[0]
+
+
+def confirm_scene_answer(
+    channel: Channel,
+    prediction: str | None,
+    known_labels: Iterable[str],
+    *,
+    transcript: Transcript | None = None,
+    location: str | None = None,
+    max_tries: int = 3,
+) -> tuple[str, bool]:
+    """`confirm_scene`, and whether the label is a "yes" to the prediction (not a name, even one
+    equal to the prediction given after a "no"): the doubt policy doubts a "yes" to its own guess
+    otherwise than a name (perception.corrections.doubt_loop)."""
     known = [normalise_label(k) for k in known_labels]
     if prediction is not None:
         predicted = normalise_label(prediction)
@@ -84,11 +100,11 @@ def confirm_scene(
                            transcript=transcript, location=location, max_tries=max_tries)
         if reply is Reply.YES:
             _confirmed(transcript, predicted, channel)
-            return predicted
+            return predicted, True
         first = NAME_AFTER_NO
     else:
         first = NAME_UNKNOWN
-    return _name(channel, first, known, transcript=transcript, location=location, max_tries=max_tries)
+    return _name(channel, first, known, transcript=transcript, location=location, max_tries=max_tries), False
 
 
 def doubt_label(

@@ -94,6 +94,7 @@ CASES = [
     (0.9, (0, 0), None, YES, [], "a"),  # the guess doubt off: a "yes" stands
     (0.8, (0, 0), GUESS_MARGIN, YES, [], "a"),  # beyond the guess margin: not doubted
     (0.8, (4, 1), GUESS_MARGIN, YES, ["b", YES, YES], "b"),  # wary: the wider margin; the name "b" doubted in turn
+    (0.9, (0, 0), GUESS_MARGIN, "a", [], "a"),  # "no" to the guess, then its own name: a name, within D
     (0.5, (0, 0), GUESS_MARGIN, "b", ["a"], "a"),  # a wrong name after a "no" to the guess, taken back
     (0.5, (0, 0), GUESS_MARGIN, "b", [YES], "b"),  # ... insisted on: told is told
     (0.5, (0, 0), GUESS_MARGIN, "b", ["b", YES, YES], "b"),  # "no", then the same name: taken back all the same
