@@ -10,9 +10,10 @@ the bathroom I know. Is it really the kitchen?"), an answer as fallible as the o
 asks for the name once more, and that name is doubted as any name. With a `record`
 (perception.corrections.LabelRecord, the robot's record of the person), a person who has taken
 a label back is doubted more, as the agent does: the doubt is the agent's own loop
-(perception.corrections.doubt_loop), this person only answering its questions. `Tally` counts the extra questions and the
-wrong labels caught; `last` says how the last place's label came about, and `revisit_losses`
-puts each revisit an honest run got right and a fallible one wrong down to its first visit.
+(perception.corrections.doubt_loop), this person only answering its questions. `Tally` counts
+the extra questions and the wrong labels caught; `last` says how the last place's label came
+about, and `revisit_losses` puts each revisit an honest run got right and a fallible one wrong
+down to its first visit.
 """
 
 from __future__ import annotations
