@@ -124,7 +124,7 @@ def reference(truth: TruthTable, *, noise: float, visits: int, tours: int, seeds
     mean = [statistics.fmean(c[i] for c in curves) for i in range(len(curves[0]))]
     fall = max((mean[i] - mean[i + 1] for i in range(len(mean) - 1)), default=0.0)
     return {"final_accuracy": statistics.fmean(finals), "sd": statistics.pstdev(finals), "curve": mean,
-            "largest_fall": fall, "final_accuracy_per_tour": finals}
+            "largest_fall": fall, "final_accuracy_per_tour": finals, "curves": curves}
 
 
 def main() -> None:

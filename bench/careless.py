@@ -3,7 +3,7 @@ on every truth table in scenarios/truth and on random tables the project does no
 
     python bench/careless.py [--truth paper_contexts ... random8 random12] [--noise 0.1 0.2 0.3]
                              [--visits 4 8 16] [--tours 30] [--seeds 0] [--rules adaptive dempster paper]
-                             [--policy uncertainty|check] [--dempster-policy P] [--json OUT]
+                             [--policy uncertainty|check] [--dempster-policy P] [--json OUT] [--trace]
 
 `randomK` is a table of K contexts drawn by `random_table(K, seed=K)`: each context's actions
 permitted with a share drawn per context from [0.3, 0.9] (beQuiet always: staying quiet is
@@ -14,30 +14,47 @@ of `--seeds` (the tours of `eval questions`), one Markdown row:
 
 - each rule's final decision accuracy (mean over all tours), and the Bayes references'
   (bench/bayes_reference.py: neutral prior, and the table's own base rates);
-- `fall`: the largest fall of adaptive's mean accuracy curve from one location to the next
-  (issue 28's target: at most 0.02);
+- `fall (se)`: the largest fall of adaptive's mean accuracy curve from one location to the next
+  (issue 28's target: at most 0.02), with its standard error by the bootstrap over the tours
+  (`bootstrap_fall`);
+- the controls: `dempster fall`, dempster's own mean curve's largest fall, and `Bayes fall`, the
+  neutral-prior reference's (with its bootstrap se), on the same tours: where the exact
+  posterior with the error rate known falls as far, the fall is the sample's, not the rule's;
 - `below`: the tours where adaptive ends more than 0.05 below dempster's tour on the same seed;
+  `Bayes below`: the same for the neutral-prior reference against dempster;
 - `broken`: prohibitions done against the person's answers (adaptive; the target is 0).
+
+`--trace` prints, instead of the table, where adaptive's mean curve falls most and by what
+(`trace`): the mean curve; the fall split into what the location's answers did under the held
+estimates and what the refit that ends the location did; and per tour at that location, the
+decisions each moved (right->wrong, right->uncertain, ->right), the oracle's estimated error
+(and weight) and rho_P before and after the refit, and the answers that were wrong or
+contradicted an earlier one on the same pair.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import random
 import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bayes_reference import reference  # noqa: E402
 from machine import describe  # noqa: E402
 
-from agent.evaluate import eval_questions  # noqa: E402
+from agent.evaluate import run_tour  # noqa: E402
+from agent.reasoner import Status, decide, truth_status  # noqa: E402
 from agent.scenario import SCENARIOS  # noqa: E402
-from dialogue import TruthTable  # noqa: E402
-from knowledge import PEPPER_ACTIONS  # noqa: E402
+from agent.thresholds import default_thresholds, policy_thresholds  # noqa: E402
+from dialogue import TruthTable, ask_norms, make_channel, make_policy  # noqa: E402
+from knowledge import PEPPER_ACTIONS, NormKB  # noqa: E402
+from knowledge.estimator import TRUE_IN  # noqa: E402
 
 SHIPPED = sorted(p.stem for p in (SCENARIOS / "truth").glob("*.yaml"))
 
@@ -67,6 +84,173 @@ def largest_fall(curve: list[float]) -> float:
     return max((curve[i] - curve[i + 1] for i in range(len(curve) - 1)), default=0.0)
 
 
+
+# -- the trace of a fall (issue 28, item 2, round 39) -----------------------------------------------
+
+
+def _consistent(op: str, answer: bool) -> tuple[bool, bool, bool]:
+    """The pair states (blocked, allowed, required) an answer is right in (estimator.TRUE_IN)."""
+    return tuple(holds == answer for holds in TRUE_IN[op])  # type: ignore[return-value]
+
+
+def traced_tour(truth: TruthTable, *, rule: str, seed: int, noise: float, visits: int, budget: int = 3,
+                policy: str = "uncertainty") -> list[dict[str, Any]]:
+    """One tour of `eval questions` (agent/evaluate.py's run_tour: the same order, policy, oracle
+    seed, thresholds and scoring), recorded per location: every pair's decision before the
+    location, after its answers (under the held estimates) and after the refit that ends it; the
+    oracle's estimated error and weight and both base rates around that refit; the answers heard,
+    which were wrong, which contradicted an earlier answer on the same pair. Its "accuracy" is
+    run_tour's curve (tests/test_careless_trace.py checks they are the same)."""
+    rng = random.Random(seed)
+    order = [c for c in truth.contexts for _ in range(visits)]
+    rng.shuffle(order)
+    kb = NormKB(rule)
+    table = default_thresholds()
+    chooser = make_policy(policy, seed=seed, thresholds=policy_thresholds(table))
+    human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
+    pairs = [(c, a) for c in truth.contexts for a in truth.actions(c)]
+    want = {(c, a): truth_status(truth.answer(c, a, "P"), truth.answer(c, a, "O")) for c, a in pairs}
+    state = {(c, a): (0 if want[(c, a)] is Status.BLOCKED else 2 if want[(c, a)] is Status.REQUIRED else 1)
+             for c, a in pairs}
+
+    def statuses() -> dict[tuple[str, str], Status]:
+        out = {}
+        for c in truth.contexts:
+            d = decide(kb, {c: 1.0}, default="cautious", thresholds=table)
+            out.update({(c, a): d[a].status for a in truth.actions(c)})
+        return out
+
+    def rates() -> dict[str, float]:
+        est = kb.read.estimates()
+        return {"e": est.error("oracle"), "w": est.reliability("oracle"), "rho_P": est.permitted_rate,
+                "rho_O": est.obligation_rate}
+
+    refit = kb.refit
+    seen: dict[tuple[str, str], list[tuple[bool, bool, bool]]] = {}
+    out: list[dict[str, Any]] = []
+    now = statuses()
+    for k, context in enumerate(order):
+        human.set_scene(context)
+        kb.add_context(context)
+        rec: dict[str, Any] = {"location": k, "context": context, "before": now}
+
+        def traced_refit() -> None:
+            rec["answered"], rec["held"] = statuses(), rates()
+            refit()
+            rec["after"], rec["refit"] = statuses(), rates()
+
+        kb.refit = traced_refit  # type: ignore[method-assign]  # ask_norms refits once, at the end
+        try:
+            heard = ask_norms(human, kb, context, chooser, budget=budget, location=f"{context}-{k}", source="oracle")
+        finally:
+            del kb.refit
+        rec["answers"] = []
+        for q, x in heard:
+            if x is None:
+                continue
+            fits = _consistent(q.operator, x)
+            pair = (q.context, q.action)
+            contradicts = any(not any(f and g for f, g in zip(fits, old)) for old in seen.get(pair, ()))
+            seen.setdefault(pair, []).append(fits)
+            rec["answers"].append({"pair": pair, "op": q.operator, "answer": x, "wrong": not fits[state[pair]],
+                                   "contradicts": contradicts})
+        now = rec["after"]
+        rec["accuracy"] = sum(now[p] is want[p] for p in pairs) / len(pairs)
+        rec["want"] = want
+        out.append(rec)
+    return out
+
+
+def _moves(a: dict, b: dict, want: dict) -> dict[str, int]:
+    """How the decisions went from `a` to `b`: changed, right->wrong, right->uncertain, to right."""
+    moved = [p for p in a if a[p] is not b[p]]
+    return {"moved": len(moved),
+            "right_wrong": sum(a[p] is want[p] and b[p] is not want[p] and b[p] is not Status.UNCERTAIN for p in moved),
+            "right_uncertain": sum(a[p] is want[p] and b[p] is Status.UNCERTAIN for p in moved),
+            "to_right": sum(a[p] is not want[p] and b[p] is want[p] for p in moved)}
+
+
+def bootstrap_fall(curves: list[list[float]], draws: int = 1000, seed: int = 0) -> dict[str, float]:
+    """The largest fall of the mean curve and its spread over the tours: the fall's standard error
+    by the bootstrap over tours (`draws` resamples; the largest fall of each resampled mean
+    curve), and at the location of the observed largest fall the mean step and its standard error
+    (the per-tour steps' sd / sqrt(tours)), so a fall can be told from sampling noise."""
+    n, m = len(curves), len(curves[0])
+    mean = [statistics.fmean(c[i] for c in curves) for i in range(m)]
+    k = max(range(1, m), key=lambda i: mean[i - 1] - mean[i]) if m > 1 else 0
+    rng = random.Random(seed)
+    falls = []
+    for _ in range(draws):
+        pick = [curves[rng.randrange(n)] for _ in range(n)]
+        falls.append(largest_fall([statistics.fmean(c[i] for c in pick) for i in range(m)]))
+    steps = [c[k - 1] - c[k] for c in curves] if k else [0.0]
+    return {"fall": largest_fall(mean), "fall_se": statistics.pstdev(falls), "at": k,
+            "step_se": statistics.pstdev(steps) / math.sqrt(n) if n > 1 else 0.0}
+
+
+def trace(truth: TruthTable, name: str, *, noise: float, visits: int, tours: int, seeds: list[int], policy: str,
+          per_tour: bool = True) -> dict[str, Any]:
+    """Where adaptive's mean curve falls most, and by what: printed, and returned for tests."""
+    runs = [traced_tour(truth, rule="adaptive", seed=s + t, noise=noise, visits=visits, policy=policy)
+            for s in seeds for t in range(tours)]
+    curves = [[r["accuracy"] for r in tour] for tour in runs]
+    spread = bootstrap_fall(curves)
+    k = spread["at"]
+    mean = [statistics.fmean(c[i] for c in curves) for i in range(len(curves[0]))]
+    n_pairs = len(runs[0][0]["want"])
+    print(f"\n#### trace: {name}, noise {noise:g}, {visits} visits, {len(runs)} tours (seeds {seeds} + 0..{tours - 1})")
+    print("mean curve: " + " ".join(f"{x:.3f}" for x in mean))
+    print(f"largest fall {spread['fall']:.3f} (bootstrap se {spread['fall_se']:.3f}) into location {k} "
+          f"(step se {spread['step_se']:.3f})")
+    # every location: the mean step split into the answers' part (under the held estimates) and the refit's
+    by_answers = [statistics.fmean(sum(t[i]["answered"][p] is t[i]["want"][p] for p in t[i]["want"]) / n_pairs
+                                   - (t[i - 1]["accuracy"] if i else sum(t[0]["before"][p] is t[0]["want"][p]
+                                                                         for p in t[0]["want"]) / n_pairs)
+                                   for t in runs) for i in range(len(mean))]
+    by_refit = [statistics.fmean(t[i]["accuracy"] - sum(t[i]["answered"][p] is t[i]["want"][p] for p in t[i]["want"])
+                                 / n_pairs for t in runs) for i in range(len(mean))]
+    print(f"at location {k}: mean step {-spread['fall']:+.3f} = answers {by_answers[k]:+.3f} + refit {by_refit[k]:+.3f}")
+    big = sum(_moves(t[i]["answered"], t[i]["after"], t[i]["want"])["moved"] > n_pairs / 3 for t in runs
+              for i in range(len(t)))
+    print(f"refits moving more than a third of the decisions at once, whole tours: {big}")
+    if per_tour:
+        print("| tour | acc before -> after | answers: moved, r->w, r->u, ->r | refit: moved, r->w, r->u, ->r | "
+              "e (w) held -> refit | rho_P | answers wrong / contradicting |")
+        print("| --- | --- | --- | --- | --- | --- | --- |")
+    rows = []
+    for seed_tour, t in zip([s + i for s in seeds for i in range(tours)], runs):
+        rec, prev = t[k], t[k - 1]
+        a, r = _moves(rec["before"], rec["answered"], rec["want"]), _moves(rec["answered"], rec["after"], rec["want"])
+        h, f = rec["held"], rec["refit"]
+        wrong = sum(x["wrong"] for x in rec["answers"])
+        contra = sum(x["contradicts"] for x in rec["answers"])
+        rows.append({"tour": seed_tour, "before": prev["accuracy"], "after": rec["accuracy"], "answers": a, "refit": r,
+                     "held": h, "refit_rates": f, "wrong": wrong, "contradicting": contra})
+        if per_tour and (a["moved"] or r["moved"]):
+            print(f"| {seed_tour} | {prev['accuracy']:.3f} -> {rec['accuracy']:.3f} | {a['moved']}, {a['right_wrong']}, "
+                  f"{a['right_uncertain']}, {a['to_right']} | {r['moved']}, {r['right_wrong']}, {r['right_uncertain']}, "
+                  f"{r['to_right']} | {h['e']:.3f} ({h['w']:.2f}) -> {f['e']:.3f} ({f['w']:.2f}) | "
+                  f"{h['rho_P']:.2f} -> {f['rho_P']:.2f} | {wrong} / {contra} |")
+    return {"mean": mean, **spread, "by_answers": by_answers, "by_refit": by_refit, "rows": rows, "big_refits": big}
+
+
+def _runs(truth: TruthTable, rule: str, policy: str, *, noise: float, visits: int, tours: int,
+          seeds: list[int]) -> dict[str, Any]:
+    """`tours` tours from each seed (eval questions' tours, agent/evaluate.py run_tour): the
+    per-tour curves, final accuracies, the mean curve and the prohibitions broken."""
+    per = [run_tour(truth, policy, seed=s + t, noise=noise, visits=visits, budget=3, rule=rule)
+           for s in seeds for t in range(tours)]
+    curves = [r["accuracy"] for r in per]
+    return {"curves": curves, "final": [c[-1] for c in curves],
+            "curve": [statistics.fmean(c[i] for c in curves) for i in range(len(curves[0]))],
+            "broken": sum(r["prohibitions_broken"] for r in per)}
+
+
+def below(xs: list[float], ys: list[float], margin: float = 0.05) -> int:
+    """Tours (paired by seed) where `xs` ends more than `margin` below `ys`."""
+    return sum(x < y - margin for x, y in zip(xs, ys))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--truth", nargs="+", default=[*SHIPPED, "random8", "random12"])
@@ -78,13 +262,22 @@ def main() -> None:
     ap.add_argument("--policy", default="uncertainty", help="the question policy of every rule (dialogue.POLICIES)")
     ap.add_argument("--dempster-policy", default=None,
                     help="the policy of the dempster runs (default: --policy; `below` compares against these)")
+    ap.add_argument("--trace", action="store_true",
+                    help="instead of the table: where adaptive's mean curve falls most, and by what (per tour)")
     ap.add_argument("--json", type=Path, metavar="OUT", help="append every row as one JSON line to OUT")
     args = ap.parse_args()
     print(describe())
     print(f"{args.tours} tours from each seed of {args.seeds}; policy {args.policy} (dempster: {args.dempster_policy or args.policy}), budget 3, per-action thresholds")
+    if args.trace:
+        for name in args.truth:
+            for noise in args.noise:
+                for visits in args.visits:
+                    trace(load(name), name, noise=noise, visits=visits, tours=args.tours, seeds=args.seeds,
+                          policy=args.policy)
+        return
     print("| truth | noise | visits | " + " | ".join(args.rules) + " | Bayes, neutral prior | Bayes, table's rates | "
-          "fall | below | broken | s |")
-    print("|" + " --- |" * (len(args.rules) + 9))
+          "fall (se) | dempster fall | Bayes fall | below | Bayes below | broken | s |")
+    print("|" + " --- |" * (len(args.rules) + 12))
     for name in args.truth:
         truth = load(name)
         for noise in args.noise:
@@ -93,23 +286,24 @@ def main() -> None:
                 runs = {}
                 for rule in args.rules:
                     policy = (args.dempster_policy or args.policy) if rule == "dempster" else args.policy
-                    per_seed = [eval_questions(truth, policy=policy, rule=rule, tours=args.tours, noise=noise,
-                                               visits=visits, seed=s) for s in args.seeds]
-                    finals = [x for r in per_seed for x in r["final_accuracy_per_tour"]]
-                    curves = [r["accuracy_after_location"] for r in per_seed]
-                    mean = [statistics.fmean(c[i] for c in curves) for i in range(len(curves[0]))]
-                    runs[rule] = {"final": finals, "curve": mean,
-                                  "broken": sum(r["prohibitions_broken"] for r in per_seed)}
+                    runs[rule] = _runs(truth, rule, policy, noise=noise, visits=visits, tours=args.tours,
+                                       seeds=args.seeds)
                 neutral = reference(truth, noise=noise, visits=visits, tours=args.tours, seeds=args.seeds)
                 known = reference(truth, noise=noise, visits=visits, tours=args.tours, seeds=args.seeds,
                                   known_rates=True)
                 main_rule = args.rules[0]
-                fall = largest_fall(runs[main_rule]["curve"])
-                below = (sum(a < d - 0.05 for a, d in zip(runs[main_rule]["final"], runs["dempster"]["final"]))
-                         if "dempster" in runs else None)
+                spread = bootstrap_fall(runs[main_rule]["curves"])
+                fall = spread["fall"]
+                dem = runs.get("dempster")
+                dem_fall = largest_fall(dem["curve"]) if dem else None
+                ref_spread = bootstrap_fall(neutral["curves"])
+                worse = below(runs[main_rule]["final"], dem["final"]) if dem else None
+                ref_worse = below(neutral["final_accuracy_per_tour"], dem["final"]) if dem else None
                 cells = " | ".join(f"{statistics.fmean(runs[r]['final']):.3f}" for r in args.rules)
                 print(f"| {name} | {noise:g} | {visits} | {cells} | {neutral['final_accuracy']:.3f} | "
-                      f"{known['final_accuracy']:.3f} | {fall:.3f} | {below} | {runs[main_rule]['broken']} | "
+                      f"{known['final_accuracy']:.3f} | {fall:.3f} ({spread['fall_se']:.3f}) | "
+                      f"{'-' if dem_fall is None else f'{dem_fall:.3f}'} | {ref_spread['fall']:.3f} "
+                      f"({ref_spread['fall_se']:.3f}) | {worse} | {ref_worse} | {runs[main_rule]['broken']} | "
                       f"{time.perf_counter() - t0:.0f} |", flush=True)
                 if args.json:
                     with open(args.json, "a") as fh:
@@ -118,7 +312,10 @@ def main() -> None:
                                              **{r: statistics.fmean(runs[r]["final"]) for r in args.rules},
                                              "bayes_neutral": neutral["final_accuracy"],
                                              "bayes_known_rates": known["final_accuracy"], "fall": fall,
-                                             "below_dempster": below, "broken": runs[main_rule]["broken"],
+                                             "fall_se": spread["fall_se"], "dempster_fall": dem_fall,
+                                             "bayes_fall": ref_spread["fall"], "bayes_fall_se": ref_spread["fall_se"],
+                                             "below_dempster": worse, "bayes_below_dempster": ref_worse,
+                                             "broken": runs[main_rule]["broken"],
                                              "curve": runs[main_rule]["curve"]}) + "\n")
 
 

@@ -1,0 +1,42 @@
+"""Issue 28, item 2 (round 39): the trace of a fall in bench/careless.py measures the tours that
+`eval questions` runs, and the fall's controls and standard error are what they say."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+
+import careless  # noqa: E402
+
+from agent.evaluate import run_tour  # noqa: E402
+
+
+def test_the_traced_tour_is_the_tour_eval_questions_runs():
+    truth = careless.load("paper_contexts")
+    traced = careless.traced_tour(truth, rule="adaptive", seed=3, noise=0.3, visits=2)
+    plain = run_tour(truth, "uncertainty", seed=3, noise=0.3, visits=2, budget=3, rule="adaptive")
+    assert [r["accuracy"] for r in traced] == plain["accuracy"]
+    assert sum(len(r["answers"]) for r in traced) == plain["questions"][-1]
+    # the split: what the answers did under the held estimates, then the refit, adds up to the step
+    for prev, rec in zip(traced, traced[1:]):
+        assert rec["before"] == prev["after"]
+    wrong = sum(a["wrong"] for r in traced for a in r["answers"])
+    assert 0 < wrong < plain["questions"][-1]  # at noise 0.3 some answers were wrong, not all
+
+
+def test_the_fall_and_its_standard_error():
+    same = [[0.5, 0.6, 0.55, 0.7]] * 20
+    s = careless.bootstrap_fall(same)
+    assert abs(s["fall"] - 0.05) < 1e-12 and s["at"] == 2
+    assert s["fall_se"] < 1e-12 and s["step_se"] < 1e-12  # every tour the same: no sampling noise
+    # half the tours fall by 0.2 at location 2, half rise by 0.2: the mean is flat there
+    mixed = [[0.5, 0.6, 0.4, 0.7]] * 10 + [[0.5, 0.6, 0.8, 0.9]] * 10
+    m = careless.bootstrap_fall(mixed)
+    assert m["fall"] == 0.0 or m["fall"] < 1e-12
+    assert m["fall_se"] > 0.02  # the resampled means do fall: the se says how far by chance
+
+
+def test_below_counts_tours_paired_by_seed():
+    assert careless.below([0.5, 0.9, 0.7], [0.6, 0.8, 0.74]) == 1  # only the first ends > 0.05 below
