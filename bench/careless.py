@@ -47,6 +47,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bayes_reference import reference  # noqa: E402
 from machine import describe  # noqa: E402
+from refit_support import support  # noqa: E402
 
 from agent.evaluate import run_tour  # noqa: E402
 from agent.reasoner import Status, decide, truth_status  # noqa: E402
@@ -135,9 +136,13 @@ def traced_tour(truth: TruthTable, *, rule: str, seed: int, noise: float, visits
         rec: dict[str, Any] = {"location": k, "context": context, "before": now}
 
         def traced_refit() -> None:
-            rec["answered"], rec["held"] = statuses(), rates()
+            rec["answered"], rec["held"], old = statuses(), rates(), kb.read.estimates()
             refit()
             rec["after"], rec["refit"] = statuses(), rates()
+            if sum(rec["answered"][p] is not rec["after"][p] for p in pairs) > len(pairs) / 3:
+                # item 2: a refit moving more than a third of the decisions, and how much better
+                # supported it is (log posterior on the same answers) than the fit it replaced
+                rec["gain"] = support(kb, kb.read.estimates()) - support(kb, old)
 
         kb.refit = traced_refit  # type: ignore[method-assign]  # ask_norms refits once, at the end
         try:
@@ -210,9 +215,11 @@ def trace(truth: TruthTable, name: str, *, noise: float, visits: int, tours: int
     by_refit = [statistics.fmean(t[i]["accuracy"] - sum(t[i]["answered"][p] is t[i]["want"][p] for p in t[i]["want"])
                                  / n_pairs for t in runs) for i in range(len(mean))]
     print(f"at location {k}: mean step {-spread['fall']:+.3f} = answers {by_answers[k]:+.3f} + refit {by_refit[k]:+.3f}")
-    big = sum(_moves(t[i]["answered"], t[i]["after"], t[i]["want"])["moved"] > n_pairs / 3 for t in runs
-              for i in range(len(t)))
-    print(f"refits moving more than a third of the decisions at once, whole tours: {big}")
+    gains = sorted(r["gain"] for t in runs for r in t if "gain" in r)
+    big = len(gains)
+    print(f"refits moving more than a third of the decisions at once, whole tours: {big}" + (
+        f"; their gain in log posterior over the fit they replaced: min {gains[0]:.3f}, median "
+        f"{statistics.median(gains):.3f}, max {gains[-1]:.3f}" if gains else ""))
     if per_tour:
         print("| tour | acc before -> after | answers: moved, r->w, r->u, ->r | refit: moved, r->w, r->u, ->r | "
               "e (w) held -> refit | rho_P | answers wrong / contradicting |")
