@@ -1,7 +1,7 @@
 """The exact Bayes reference of issue 28: what a learner that knows the error rate could reach.
 
     python bench/bayes_reference.py [--truth paper_contexts ...] [--noise 0.1 0.2 0.3] [--visits 4 8 16]
-                                    [--tours 30] [--seeds 0 1000 2000] [--known-rates]
+                                    [--tours 30] [--seeds 0 1000 2000] [--known-rates] [--learn-error]
 
 Each (context, action) pair is blocked / allowed / required. The prior (neutral): P ~
 Bernoulli(0.5) and O | P ~ Bernoulli(0.25), the means of the adaptive rule's own Beta priors;
@@ -17,6 +17,10 @@ time, the answer heard before the next is chosen, with the lookahead of the robo
 turn but two can is still worth asking). Decisions are MAP; the accuracy is the share of every
 pair of the table decided as the table says, after every location, as `eval questions` counts it.
 
+`--learn-error` (`learned_tour`): the error rate is not known but learned, from the adaptive
+rule's own prior on it, exactly (on a grid of e): what a learner in the robot's place, deciding
+by MAP, could reach; the gap between the two references is what not knowing e costs.
+
 Prints the machine and one Markdown row per table, noise and visits: the final accuracy (mean
 over the tours of all seeds, sd) and the mean accuracy curve's largest fall from one location to
 the next.
@@ -31,6 +35,7 @@ import random
 import statistics
 import sys
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import describe  # noqa: E402
@@ -116,10 +121,109 @@ def tour(truth: TruthTable, *, seed: int, noise: float, visits: int, budget: int
     return curve
 
 
+#: The grid of error rates the learned-e reference integrates over, and its prior: the adaptive
+#: rule's careful Beta (estimator.Prior: wrong 1 time in 10, worth 10 answers, density
+#: e^1 (1 - e)^9); the oracle never answers the opposite, so the mirror part is left out.
+GRID_POINTS = 200
+
+
+def _error_grid() -> tuple["Any", "Any"]:
+    import numpy as np
+
+    from knowledge.estimator import Prior
+
+    prior = Prior()
+    a, b = prior.error * prior.strength, prior.strength
+    grid = (np.arange(GRID_POINTS) + 0.5) / (2 * GRID_POINTS)  # (0, 0.5): midpoints
+    return grid, a * np.log(grid) + (b - a) * np.log(1 - grid)
+
+
+def learned_tour(truth: TruthTable, *, seed: int, noise: float, visits: int, budget: int = 3,
+                 rates: tuple[float, float] = NEUTRAL) -> list[float]:
+    """`tour`, but the error rate is not known: it is learned with the adaptive rule's own prior on
+    e (`_error_grid`), exactly on a grid of `GRID_POINTS`: p(state_j | D) = sum_e p(e | D)
+    p(state_j | e, D_j), with p(e | D) ~ prior(e) prod_j sum_states prior(state) lik(D_j | state, e)
+    (the pairs are independent given e). Questions: `tour`'s greedy rule on each pair's joint of
+    (e, state), the answer heard before the next is chosen; decisions MAP of p(state_j | D)."""
+    import numpy as np
+
+    rng = random.Random(seed)
+    order = [c for c in truth.contexts for _ in range(visits)]
+    rng.shuffle(order)
+    human = OracleChannel(truth, error_rate=noise, seed=seed + 7919)
+    grid, log_e_prior = _error_grid()
+    right, wrong = np.log(1 - grid), np.log(grid)
+    rp, ro = (min(max(r, 1e-9), 1 - 1e-9) for r in rates)
+    prior = np.array([math.log(1 - rp), math.log(rp) + math.log(1 - ro), math.log(rp) + math.log(ro)])
+    match = {f: np.array(TRUE_IN[f]) for f in TRUE_IN}
+    loglik = {(c, a): np.zeros((GRID_POINTS, 3)) for c in truth.contexts for a in truth.actions(c)}
+    margin = {pair: np.zeros(GRID_POINTS) for pair in loglik}  # log sum_states prior lik, per e
+    total = np.zeros(GRID_POINTS)
+    want = {pair: state_of(truth, *pair) for pair in loglik}
+
+    def e_post() -> "Any":
+        x = log_e_prior + total
+        w = np.exp(x - x.max())
+        return w / w.sum()
+
+    def joint(pair: tuple[str, str], pe: "Any") -> "Any":
+        x = prior[None, :] + loglik[pair]
+        x = np.exp(x - x.max(axis=1, keepdims=True))
+        return pe[:, None] * x / x.sum(axis=1, keepdims=True)  # p(e, state | D), given D_j per e
+
+    def lik(family: str, answer: bool) -> "Any":
+        return np.where(match[family][None, :] == answer, (1 - grid)[:, None], grid[:, None])
+
+    def value(pair: tuple[str, str], family: str, pe: "Any") -> float:
+        j = joint(pair, pe)
+        now = 1.0 - j.sum(axis=0).max()
+        best = -math.inf
+        for depth in (1, 2):
+            expected = 0.0
+            for answers in itertools.product((True, False), repeat=depth):
+                x = j
+                for said in answers:
+                    x = x * lik(family, said)
+                states = x.sum(axis=0)
+                expected += states.sum() - states.max()
+            best = max(best, (now - expected) / depth)
+        return best
+
+    curve = []
+    for context in order:
+        human.set_scene(context)
+        done: set[tuple[str, str]] = set()
+        for _ in range(budget):
+            pe = e_post()
+            scored = [(value((context, a), f, pe), i, j, a, f)
+                      for i, a in enumerate(truth.actions(context)) for j, f in enumerate(("P", "O"))
+                      if (a, f) not in done]
+            if not scored:
+                break
+            _, _, _, action, family = max(scored, key=lambda s: (s[0], -s[1], -s[2]))
+            done.add((action, family))
+            said = human.answer_question(Question(context, action, family)) == "yes"
+            pair = (context, action)
+            loglik[pair] = loglik[pair] + np.where(match[family][None, :] == said, right[:, None], wrong[:, None])
+            x = prior[None, :] + loglik[pair]
+            top = x.max(axis=1)
+            new = top + np.log(np.exp(x - top[:, None]).sum(axis=1))
+            total += new - margin[pair]
+            margin[pair] = new
+        pe = e_post()
+        right_now = sum(int(joint(pair, pe).sum(axis=0).argmax()) == want[pair] for pair in loglik)
+        curve.append(right_now / len(loglik))
+    return curve
+
+
 def reference(truth: TruthTable, *, noise: float, visits: int, tours: int, seeds: list[int],
-              known_rates: bool = False) -> dict[str, object]:
+              known_rates: bool = False, learn_error: bool = False) -> dict[str, object]:
+    """Over `tours` tours from each seed: the final accuracy (mean, sd, per tour), the mean curve,
+    its largest fall and the per-tour curves. `learn_error`: the error rate learned
+    (`learned_tour`), not known."""
     rates = table_rates(truth) if known_rates else NEUTRAL
-    curves = [tour(truth, seed=s + t, noise=noise, visits=visits, rates=rates) for s in seeds for t in range(tours)]
+    run = learned_tour if learn_error else tour
+    curves = [run(truth, seed=s + t, noise=noise, visits=visits, rates=rates) for s in seeds for t in range(tours)]
     finals = [c[-1] for c in curves]
     mean = [statistics.fmean(c[i] for c in curves) for i in range(len(curves[0]))]
     fall = max((mean[i] - mean[i + 1] for i in range(len(mean) - 1)), default=0.0)
@@ -136,10 +240,13 @@ def main() -> None:
     ap.add_argument("--tours", type=int, default=30)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--known-rates", action="store_true", help="the table's own base rates as the prior")
+    ap.add_argument("--learn-error", action="store_true",
+                    help="the error rate learned from the adaptive rule's prior on it (learned_tour), not known")
     args = ap.parse_args()
     print(describe())
     prior = "the table's base rates" if args.known_rates else "neutral prior (P 0.5, O|P 0.25)"
-    print(f"Bayes reference, {prior}, error rate known; {args.tours} tours x seeds {args.seeds}")
+    print(f"Bayes reference, {prior}, error rate {'learned' if args.learn_error else 'known'}; "
+          f"{args.tours} tours x seeds {args.seeds}")
     print("| truth | noise | visits | final accuracy: mean (sd) | largest fall of the mean curve |")
     print("| --- | --- | --- | --- | --- |")
     for name in args.truth:
@@ -148,7 +255,7 @@ def main() -> None:
         for noise in args.noise:
             for visits in args.visits:
                 r = reference(truth, noise=noise, visits=visits, tours=args.tours, seeds=args.seeds,
-                              known_rates=args.known_rates)
+                              known_rates=args.known_rates, learn_error=args.learn_error)
                 print(f"| {path.stem} | {noise:g} | {visits} | {r['final_accuracy']:.3f} ({r['sd']:.3f}) | "
                       f"{r['largest_fall']:.3f} |", flush=True)
 

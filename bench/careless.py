@@ -13,7 +13,9 @@ not the only ones tried. For every table, noise and visits, over `--tours` tours
 of `--seeds` (the tours of `eval questions`), one Markdown row:
 
 - each rule's final decision accuracy (mean over all tours), and the Bayes references'
-  (bench/bayes_reference.py: neutral prior, and the table's own base rates);
+  (bench/bayes_reference.py: neutral prior, and the table's own base rates, the error rate known;
+  `e learned`: neutral prior, the error rate learned from the adaptive rule's own prior on it,
+  exactly on a grid, what a learner in the robot's place could reach);
 - `fall (se)`: the largest fall of adaptive's mean accuracy curve from one location to the next
   (issue 28's target: at most 0.02), with its standard error by the bootstrap over the tours
   (`bootstrap_fall`);
@@ -283,8 +285,8 @@ def main() -> None:
                           policy=args.policy)
         return
     print("| truth | noise | visits | " + " | ".join(args.rules) + " | Bayes, neutral prior | Bayes, table's rates | "
-          "fall (se) | dempster fall | Bayes fall | below | Bayes below | broken | s |")
-    print("|" + " --- |" * (len(args.rules) + 12))
+          "Bayes, e learned | fall (se) | dempster fall | Bayes fall | below | Bayes below | broken | s |")
+    print("|" + " --- |" * (len(args.rules) + 13))
     for name in args.truth:
         truth = load(name)
         for noise in args.noise:
@@ -298,6 +300,8 @@ def main() -> None:
                 neutral = reference(truth, noise=noise, visits=visits, tours=args.tours, seeds=args.seeds)
                 known = reference(truth, noise=noise, visits=visits, tours=args.tours, seeds=args.seeds,
                                   known_rates=True)
+                learned = reference(truth, noise=noise, visits=visits, tours=args.tours, seeds=args.seeds,
+                                    learn_error=True)
                 main_rule = args.rules[0]
                 spread = bootstrap_fall(runs[main_rule]["curves"])
                 fall = spread["fall"]
@@ -308,7 +312,8 @@ def main() -> None:
                 ref_worse = below(neutral["final_accuracy_per_tour"], dem["final"]) if dem else None
                 cells = " | ".join(f"{statistics.fmean(runs[r]['final']):.3f}" for r in args.rules)
                 print(f"| {name} | {noise:g} | {visits} | {cells} | {neutral['final_accuracy']:.3f} | "
-                      f"{known['final_accuracy']:.3f} | {fall:.3f} ({spread['fall_se']:.3f}) | "
+                      f"{known['final_accuracy']:.3f} | {learned['final_accuracy']:.3f} | "
+                      f"{fall:.3f} ({spread['fall_se']:.3f}) | "
                       f"{'-' if dem_fall is None else f'{dem_fall:.3f}'} | {ref_spread['fall']:.3f} "
                       f"({ref_spread['fall_se']:.3f}) | {worse} | {ref_worse} | {runs[main_rule]['broken']} | "
                       f"{time.perf_counter() - t0:.0f} |", flush=True)
@@ -318,7 +323,8 @@ def main() -> None:
                                              "seeds": args.seeds,
                                              **{r: statistics.fmean(runs[r]["final"]) for r in args.rules},
                                              "bayes_neutral": neutral["final_accuracy"],
-                                             "bayes_known_rates": known["final_accuracy"], "fall": fall,
+                                             "bayes_known_rates": known["final_accuracy"],
+                                             "bayes_learned_error": learned["final_accuracy"], "fall": fall,
                                              "fall_se": spread["fall_se"], "dempster_fall": dem_fall,
                                              "bayes_fall": ref_spread["fall"], "bayes_fall_se": ref_spread["fall_se"],
                                              "below_dempster": worse, "bayes_below_dempster": ref_worse,

@@ -40,3 +40,21 @@ def test_the_fall_and_its_standard_error():
 
 def test_below_counts_tours_paired_by_seed():
     assert careless.below([0.5, 0.9, 0.7], [0.6, 0.8, 0.74]) == 1  # only the first ends > 0.05 below
+
+
+def test_the_learned_error_reference_learns_and_is_the_known_one_where_e_is_pinned(monkeypatch):
+    import bayes_reference as br
+    import numpy as np
+
+    truth = careless.load("paper_contexts")
+    # a careful person: all correct by the end, as the known-e reference
+    assert br.learned_tour(truth, seed=0, noise=0.0, visits=4)[-1] == 1.0
+    # the prior on e pinned at the truth (every grid point but one ruled out): the same tour,
+    # questions and decisions as the reference that knows e
+    grid, _ = br._error_grid()
+    at = int(np.argmin(np.abs(grid - 0.2)))
+    pinned = np.full(len(grid), -1e9)
+    pinned[at] = 0.0
+    monkeypatch.setattr(br, "_error_grid", lambda: (grid, pinned))
+    e = float(grid[at])
+    assert br.learned_tour(truth, seed=5, noise=e, visits=2) == br.tour(truth, seed=5, noise=e, visits=2)
