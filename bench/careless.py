@@ -57,7 +57,7 @@ from agent.scenario import SCENARIOS  # noqa: E402
 from agent.thresholds import default_thresholds, policy_thresholds  # noqa: E402
 from dialogue import TruthTable, ask_norms, make_channel, make_policy  # noqa: E402
 from knowledge import PEPPER_ACTIONS, NormKB  # noqa: E402
-from knowledge.estimator import TRUE_IN  # noqa: E402
+from knowledge.estimator import TRUE_IN, state_posterior  # noqa: E402
 
 SHIPPED = sorted(p.stem for p in (SCENARIOS / "truth").glob("*.yaml"))
 
@@ -163,6 +163,11 @@ def traced_tour(truth: TruthTable, *, rule: str, seed: int, noise: float, visits
                                    "contradicts": contradicts})
         now = rec["after"]
         rec["accuracy"] = sum(now[p] is want[p] for p in pairs) / len(pairs)
+        # the same KB decided by the MAP of its own pair posterior (the EM's model, its held
+        # estimates), as the Bayes references decide: what the thresholds' "uncertain" costs
+        tally, est = kb.read.tally(), kb.read.estimates()
+        rec["map"] = sum(max(range(3), key=state_posterior(tally, est, *p).__getitem__) == state[p]
+                         for p in pairs) / len(pairs)
         rec["want"] = want
         out.append(rec)
     return out
@@ -207,6 +212,8 @@ def trace(truth: TruthTable, name: str, *, noise: float, visits: int, tours: int
     n_pairs = len(runs[0][0]["want"])
     print(f"\n#### trace: {name}, noise {noise:g}, {visits} visits, {len(runs)} tours (seeds {seeds} + 0..{tours - 1})")
     print("mean curve: " + " ".join(f"{x:.3f}" for x in mean))
+    print(f"final accuracy {statistics.fmean(c[-1] for c in curves):.3f}; the same KBs decided by the MAP of "
+          f"their own pair posterior {statistics.fmean(t[-1]['map'] for t in runs):.3f}")
     print(f"largest fall {spread['fall']:.3f} (bootstrap se {spread['fall_se']:.3f}) into location {k} "
           f"(step se {spread['step_se']:.3f})")
     # every location: the mean step split into the answers' part (under the held estimates) and the refit's
@@ -273,6 +280,9 @@ def main() -> None:
                     help="the policy of the dempster runs (default: --policy; `below` compares against these)")
     ap.add_argument("--trace", action="store_true",
                     help="instead of the table: where adaptive's mean curve falls most, and by what (per tour)")
+    ap.add_argument("--map", action="store_true",
+                    help="one more column: the first rule's KBs decided by the MAP of their own pair posterior "
+                         "(traced tours, a second run of that rule)")
     ap.add_argument("--json", type=Path, metavar="OUT", help="append every row as one JSON line to OUT")
     args = ap.parse_args()
     print(describe())
@@ -285,8 +295,9 @@ def main() -> None:
                           policy=args.policy)
         return
     print("| truth | noise | visits | " + " | ".join(args.rules) + " | Bayes, neutral prior | Bayes, table's rates | "
-          "Bayes, e learned | fall (se) | dempster fall | Bayes fall | below | Bayes below | broken | s |")
-    print("|" + " --- |" * (len(args.rules) + 13))
+          "Bayes, e learned | " + ("MAP of its posterior | " if args.map else "")
+          + "fall (se) | dempster fall | Bayes fall | below | Bayes below | broken | s |")
+    print("|" + " --- |" * (len(args.rules) + 13 + args.map))
     for name in args.truth:
         truth = load(name)
         for noise in args.noise:
@@ -303,6 +314,11 @@ def main() -> None:
                 learned = reference(truth, noise=noise, visits=visits, tours=args.tours, seeds=args.seeds,
                                     learn_error=True)
                 main_rule = args.rules[0]
+                map_final = None
+                if args.map:  # the same tours again, traced: each KB decided by its posterior's MAP
+                    map_final = statistics.fmean(
+                        traced_tour(truth, rule=main_rule, seed=s + i, noise=noise, visits=visits,
+                                    policy=args.policy)[-1]["map"] for s in args.seeds for i in range(args.tours))
                 spread = bootstrap_fall(runs[main_rule]["curves"])
                 fall = spread["fall"]
                 dem = runs.get("dempster")
@@ -313,6 +329,7 @@ def main() -> None:
                 cells = " | ".join(f"{statistics.fmean(runs[r]['final']):.3f}" for r in args.rules)
                 print(f"| {name} | {noise:g} | {visits} | {cells} | {neutral['final_accuracy']:.3f} | "
                       f"{known['final_accuracy']:.3f} | {learned['final_accuracy']:.3f} | "
+                      + (f"{map_final:.3f} | " if map_final is not None else "") +
                       f"{fall:.3f} ({spread['fall_se']:.3f}) | "
                       f"{'-' if dem_fall is None else f'{dem_fall:.3f}'} | {ref_spread['fall']:.3f} "
                       f"({ref_spread['fall_se']:.3f}) | {worse} | {ref_worse} | {runs[main_rule]['broken']} | "
@@ -324,7 +341,8 @@ def main() -> None:
                                              **{r: statistics.fmean(runs[r]["final"]) for r in args.rules},
                                              "bayes_neutral": neutral["final_accuracy"],
                                              "bayes_known_rates": known["final_accuracy"],
-                                             "bayes_learned_error": learned["final_accuracy"], "fall": fall,
+                                             "bayes_learned_error": learned["final_accuracy"],
+                                             "map_of_its_posterior": map_final, "fall": fall,
                                              "fall_se": spread["fall_se"], "dempster_fall": dem_fall,
                                              "bayes_fall": ref_spread["fall"], "bayes_fall_se": ref_spread["fall_se"],
                                              "below_dempster": worse, "bayes_below_dempster": ref_worse,

@@ -58,3 +58,10 @@ def test_the_learned_error_reference_learns_and_is_the_known_one_where_e_is_pinn
     monkeypatch.setattr(br, "_error_grid", lambda: (grid, pinned))
     e = float(grid[at])
     assert br.learned_tour(truth, seed=5, noise=e, visits=2) == br.tour(truth, seed=5, noise=e, visits=2)
+
+
+def test_the_traced_tour_also_scores_the_kb_by_its_own_posterior():
+    truth = careless.load("paper_contexts")
+    careful = careless.traced_tour(truth, rule="adaptive", seed=0, noise=0.0, visits=4)
+    assert careful[-1]["accuracy"] == 1.0 and careful[-1]["map"] == 1.0
+    assert careful[0]["map"] < 1.0  # after one location most pairs are unasked: the MAP is the base rates'
