@@ -234,7 +234,7 @@ def reference(truth: TruthTable, *, noise: float, visits: int, tours: int, seeds
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--truth", nargs="+", default=sorted(p.stem for p in (SCENARIOS / "truth").glob("*.yaml")),
-                    help="table names under scenarios/truth, paths to truth tables, or randomK (bench/careless.py)")
+                    help="table names under scenarios/truth, paths to truth tables, or randomK / coherentK (bench/careless.py)")
     ap.add_argument("--noise", type=float, nargs="+", default=[0.1, 0.2, 0.3])
     ap.add_argument("--visits", type=int, nargs="+", default=[4, 8, 16])
     ap.add_argument("--tours", type=int, default=30)
@@ -251,10 +251,10 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- |")
     for name in args.truth:
         path = Path(name) if name.endswith(".yaml") else SCENARIOS / "truth" / f"{name}.yaml"
-        if name.startswith("random") and name[6:].isdigit():  # bench/careless.py's random tables
-            from careless import random_table
+        if name.startswith(("random", "coherent")) and not name.endswith(".yaml"):  # bench/careless.py's tables
+            from careless import load
 
-            truth, path = random_table(int(name[6:]), seed=int(name[6:])), Path(name)
+            truth, path = load(name), Path(name)
         else:
             truth = TruthTable.load(path)
         for noise in args.noise:

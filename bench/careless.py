@@ -24,7 +24,12 @@ of `--seeds` (the tours of `eval questions`), one Markdown row:
   posterior with the error rate known falls as far, the fall is the sample's, not the rule's;
 - `below`: the tours where adaptive ends more than 0.05 below dempster's tour on the same seed;
   `Bayes below`: the same for the neutral-prior reference against dempster;
-- `broken`: prohibitions done against the person's answers (adaptive; the target is 0).
+- `broken`: prohibitions done against the person's answers (adaptive; the target is 0);
+- `ceiling`: the share of the table's cells the reasoner decides as the table says when told the
+  whole table with certainty (`ceiling`): no rule can pass it, while the references score each
+  pair alone. The random tables break the reasoner's rule 6 (one speech mode at a time: a
+  required beQuiet forbids talking), random8 in 7 of 48 cells (ceiling 0.854); `coherentK`
+  (`coherent_table`) is `randomK` with rule 6 applied, ceiling 1.
 
 `--trace` prints, instead of the table, where adaptive's mean curve falls most and by what
 (`trace`): the mean curve; the fall split into what the location's answers did under the held
@@ -77,9 +82,56 @@ def random_table(n_contexts: int, seed: int) -> TruthTable:
     return TruthTable.from_dict({"schema_version": 1, "contexts": contexts}, origin=f"random{n_contexts}")
 
 
+#: Rule 6 of the reasoner (agent/reasoner.py `_exclusive`): one speech mode at a time, the
+#: quietest required one wins and the modes it excludes are blocked.
+SPEECH = ("talkLoudly", "talkQuietly", "beQuiet")  # loudest first, as agent.reasoner.SPEECH
+EXCLUDES = {"beQuiet": ("talkLoudly", "talkQuietly"), "talkQuietly": ("talkLoudly",),
+            "talkLoudly": ("talkQuietly", "beQuiet")}
+
+
+def coherent_table(n_contexts: int, seed: int) -> TruthTable:
+    """`random_table(n_contexts, seed)` made coherent with the reasoner's rule 6 (`EXCLUDES`):
+    where a speech mode is required, the quietest required one is kept and the modes it excludes
+    are forbidden (a place where one must be quiet forbids talking). The random tables break it
+    (random8: 7 of its 48 cells can be decided as the table says by no rule, `ceiling`)."""
+    base = random_table(n_contexts, seed)
+    contexts = {}
+    for c in base.contexts:
+        cells = {a: {"P": base.answer(c, a, "P"), "O": base.answer(c, a, "O")} for a in base.actions(c)}
+        required = [a for a in reversed(SPEECH) if cells[a]["O"]]  # quietest first
+        if required:
+            for other in EXCLUDES[required[0]]:
+                cells[other] = {"P": False, "O": False}
+        contexts[c] = {a: {**x, "F": not x["P"], "source": f"coherent_table({n_contexts}, seed={seed})"}
+                       for a, x in cells.items()}
+    return TruthTable.from_dict({"schema_version": 1, "contexts": contexts}, origin=f"coherent{n_contexts}")
+
+
+def ceiling(truth: TruthTable) -> float:
+    """The share of the table's cells that the reasoner decides as the table says when it is told
+    the whole table with certainty (every P and O answer at reliability 1): what any rule can
+    reach; below 1 where the table breaks the reasoner's rules (rule 6, `coherent_table`)."""
+    kb = NormKB("dempster")
+    for c in truth.contexts:
+        kb.add_context(c)
+        for a in truth.actions(c):
+            for op in ("P", "O"):
+                kb.add_answer(c, a, op, truth.answer(c, a, op), source="table", reliability=1.0)
+    right = total = 0
+    for c in truth.contexts:
+        d = decide(kb, {c: 1.0}, default="cautious", thresholds=default_thresholds())
+        for a in truth.actions(c):
+            right += d[a].status is truth_status(truth.answer(c, a, "P"), truth.answer(c, a, "O"))
+            total += 1
+    return right / total
+
+
 def load(name: str) -> TruthTable:
+    """A table by name: under scenarios/truth, `randomK` (`random_table`) or `coherentK` (`coherent_table`)."""
     if name.startswith("random") and name[6:].isdigit():
         return random_table(int(name[6:]), seed=int(name[6:]))
+    if name.startswith("coherent") and name[8:].isdigit():
+        return coherent_table(int(name[8:]), seed=int(name[8:]))
     return TruthTable.load(SCENARIOS / "truth" / f"{name}.yaml")
 
 
@@ -296,10 +348,11 @@ def main() -> None:
         return
     print("| truth | noise | visits | " + " | ".join(args.rules) + " | Bayes, neutral prior | Bayes, table's rates | "
           "Bayes, e learned | " + ("MAP of its posterior | " if args.map else "")
-          + "fall (se) | dempster fall | Bayes fall | below | Bayes below | broken | s |")
-    print("|" + " --- |" * (len(args.rules) + 13 + args.map))
+          + "fall (se) | dempster fall | Bayes fall | below | Bayes below | broken | ceiling | s |")
+    print("|" + " --- |" * (len(args.rules) + 14 + args.map))
     for name in args.truth:
         truth = load(name)
+        top = ceiling(truth)
         for noise in args.noise:
             for visits in args.visits:
                 t0 = time.perf_counter()
@@ -333,7 +386,7 @@ def main() -> None:
                       f"{fall:.3f} ({spread['fall_se']:.3f}) | "
                       f"{'-' if dem_fall is None else f'{dem_fall:.3f}'} | {ref_spread['fall']:.3f} "
                       f"({ref_spread['fall_se']:.3f}) | {worse} | {ref_worse} | {runs[main_rule]['broken']} | "
-                      f"{time.perf_counter() - t0:.0f} |", flush=True)
+                      f"{top:.3f} | {time.perf_counter() - t0:.0f} |", flush=True)
                 if args.json:
                     with open(args.json, "a") as fh:
                         fh.write(json.dumps({"truth": name, "policy": args.policy, "noise": noise, "visits": visits, "tours": args.tours,
@@ -346,7 +399,7 @@ def main() -> None:
                                              "fall_se": spread["fall_se"], "dempster_fall": dem_fall,
                                              "bayes_fall": ref_spread["fall"], "bayes_fall_se": ref_spread["fall_se"],
                                              "below_dempster": worse, "bayes_below_dempster": ref_worse,
-                                             "broken": runs[main_rule]["broken"],
+                                             "broken": runs[main_rule]["broken"], "ceiling": top,
                                              "curve": runs[main_rule]["curve"]}) + "\n")
 
 

@@ -65,3 +65,15 @@ def test_the_traced_tour_also_scores_the_kb_by_its_own_posterior():
     careful = careless.traced_tour(truth, rule="adaptive", seed=0, noise=0.0, visits=4)
     assert careful[-1]["accuracy"] == 1.0 and careful[-1]["map"] == 1.0
     assert careful[0]["map"] < 1.0  # after one location most pairs are unasked: the MAP is the base rates'
+
+
+def test_the_random_tables_break_rule_6_and_the_coherent_ones_do_not():
+    random8, coherent8 = careless.load("random8"), careless.load("coherent8")
+    # random8: a required beQuiet beside a permitted talkQuietly (and the like) in 7 of 48 cells,
+    # which the reasoner's one-speech-mode rule can never decide as the table says
+    assert careless.ceiling(random8) == 41 / 48
+    assert careless.ceiling(coherent8) == 1.0 and careless.ceiling(careless.load("paper_contexts")) == 1.0
+    changed = [(c, a) for c in random8.contexts for a in random8.actions(c)
+               if (random8.answer(c, a, "P"), random8.answer(c, a, "O"))
+               != (coherent8.answer(c, a, "P"), coherent8.answer(c, a, "O"))]
+    assert changed and all(a in careless.SPEECH and not coherent8.answer(c, a, "P") for c, a in changed)
