@@ -92,12 +92,15 @@ EXCLUDES = {"beQuiet": ("talkLoudly", "talkQuietly"), "talkQuietly": ("talkLoudl
 def coherent_table(n_contexts: int, seed: int) -> TruthTable:
     """`random_table(n_contexts, seed)` made coherent with the reasoner's rule 6 (`EXCLUDES`):
     where a speech mode is required, the quietest required one is kept and the modes it excludes
-    are forbidden (a place where one must be quiet forbids talking). The random tables break it
+    are forbidden (a place where one must be quiet forbids talking). beQuiet stays permitted, as
+    in `random_table` (staying quiet is never a breach: the reasoner never refuses it), so a
+    required talkLoudly, which would forbid it, is only permitted. The random tables break rule 6
     (random8: 7 of its 48 cells can be decided as the table says by no rule, `ceiling`)."""
     base = random_table(n_contexts, seed)
     contexts = {}
     for c in base.contexts:
         cells = {a: {"P": base.answer(c, a, "P"), "O": base.answer(c, a, "O")} for a in base.actions(c)}
+        cells["talkLoudly"]["O"] = False
         required = [a for a in reversed(SPEECH) if cells[a]["O"]]  # quietest first
         if required:
             for other in EXCLUDES[required[0]]:

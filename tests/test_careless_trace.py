@@ -76,4 +76,9 @@ def test_the_random_tables_break_rule_6_and_the_coherent_ones_do_not():
     changed = [(c, a) for c in random8.contexts for a in random8.actions(c)
                if (random8.answer(c, a, "P"), random8.answer(c, a, "O"))
                != (coherent8.answer(c, a, "P"), coherent8.answer(c, a, "O"))]
-    assert changed and all(a in careless.SPEECH and not coherent8.answer(c, a, "P") for c, a in changed)
+    assert changed and all(a in careless.SPEECH for c, a in changed)
+    # what changed: a mode excluded by a quieter required one is forbidden, a required talkLoudly
+    # only permitted; beQuiet is never forbidden (the reasoner never refuses it)
+    assert all(not coherent8.answer(c, a, "P") or (a == "talkLoudly" and not coherent8.answer(c, a, "O"))
+               for c, a in changed)
+    assert all(coherent8.answer(c, "beQuiet", "P") for c in coherent8.contexts)
