@@ -159,7 +159,9 @@ class Estimates:
     def obligation_base(self) -> float:
         """The expected number of permitted pairs among those whose obligation was asked: the
         denominator of rho_O's M-step, for its leave-one-out (`rate`)."""
-        return float(sum(self.posterior.get((c, a, "P"), 0.0) for c, a, _ in self.obligations_asked))
+        # fsum: exactly rounded, so the same whatever order the set gives (its order follows the
+        # strings' hashes, which change from one process to the next)
+        return math.fsum(self.posterior.get((c, a, "P"), 0.0) for c, a, _ in self.obligations_asked)
 
     def base_support(self, op: str, leave_out: tuple[str, str] | None = None) -> Interval:
         """The base rate as a simple support function for primary norm `op` (P or O), its rate

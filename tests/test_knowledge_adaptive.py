@@ -509,3 +509,30 @@ def test_beliefs_acted_on_are_right_as_often_as_they_say():
     belief = sum(b for b, _ in acted) / len(acted)
     right = sum(r for _, r in acted) / len(acted)
     assert right >= belief - 0.01, (belief, right)
+
+
+class _Reordered(frozenset):
+    """A frozenset that iterates in a given order: what a set of strings does when the process's
+    hash seed differs (PYTHONHASHSEED)."""
+
+    def __new__(cls, items, order):
+        out = super().__new__(cls, items)
+        out.order = list(order)
+        return out
+
+    def __iter__(self):
+        return iter(self.order)
+
+
+def test_the_obligation_rate_left_out_is_the_same_whatever_order_the_set_gives():
+    # rho_O's leave-one-out sums the asked obligations' P(permitted) over a set: in one process
+    # order the float sum was 0.6000000000000001, in another 0.6, and a tie in the question
+    # policy then broke the other way (a tour of eval questions differed between processes)
+    from knowledge.estimator import Estimates
+
+    keys = [("c", a, "O") for a in ("walk", "watch", "listen")]
+    posterior = {("c", "walk", "P"): 0.1, ("c", "watch", "P"): 0.2, ("c", "listen", "P"): 0.3}
+    bases = {Estimates({}, 0.5, 0.25, Prior(), posterior=posterior,
+                       obligations_asked=_Reordered(keys, order)).obligation_base
+             for order in (keys, keys[::-1], [keys[1], keys[0], keys[2]])}
+    assert bases == {0.6}
