@@ -403,7 +403,11 @@ def main() -> None:
                                              "bayes_fall": ref_spread["fall"], "bayes_fall_se": ref_spread["fall_se"],
                                              "below_dempster": worse, "bayes_below_dempster": ref_worse,
                                              "broken": runs[main_rule]["broken"], "ceiling": top,
-                                             "curve": runs[main_rule]["curve"]}) + "\n")
+                                             "curve": runs[main_rule]["curve"],
+                                             "final_per_tour": {r: runs[r]["final"] for r in args.rules},
+                                             "bayes_neutral_per_tour": neutral["final_accuracy_per_tour"],
+                                             "bayes_learned_error_per_tour": learned["final_accuracy_per_tour"]})
+                             + "\n")
 
 
 if __name__ == "__main__":
