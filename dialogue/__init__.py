@@ -35,7 +35,7 @@ from .policies import (
     plan,
 )
 from .questions import OPERATORS, Question, SceneTurn, Topic, action_phrase
-from .session import ask_norms, confirm_scene, doubt_label
+from .session import ask_doubt, ask_norms, confirm_scene
 from .transcript import Transcript, read_transcript, replay
 from .truth import TruthTable, TruthTableError
 
@@ -45,6 +45,6 @@ __all__ = [
     "OracleChannel", "Question", "QuestionPolicy", "RandomPolicy", "Reply", "SceneTurn",
     "ScriptedChannel", "ScriptedPolicy", "SessionEnded", "SpeechChannel", "TerminalChannel", "Topic", "Transcript",
     "TruthTable", "TruthTableError", "UncertaintyPolicy", "action_phrase", "ask_norms", "ask_via",
-    "ask_yes_no", "confirm_scene", "doubt_label", "find_near_duplicate", "make_channel", "make_policy",
+    "ask_doubt", "ask_yes_no", "confirm_scene", "find_near_duplicate", "make_channel", "make_policy",
     "normalise_label", "parse_reply", "plan", "read_transcript", "replay", "say_via",
 ]

@@ -107,28 +107,6 @@ def confirm_scene_answer(
     return _name(channel, first, known, transcript=transcript, location=location, max_tries=max_tries), False
 
 
-def doubt_label(
-    channel: Channel,
-    label: str,
-    looks_like: str | None,
-    known_labels: Iterable[str],
-    *,
-    transcript: Transcript | None = None,
-    location: str | None = None,
-    max_tries: int = 3,
-    guess: bool = False,
-) -> str:
-    """Ask once more about a name that contradicts what the robot sees (`doubt_text`; `guess`: a
-    "yes" to the robot's own near-thing guess); the label to learn. "Yes" (or "I don't know": the
-    person's word stands) keeps `label`; "no" asks for the name again, as `confirm_scene` does
-    after a "no" (read back, "did you mean"), and is not doubted again: one extra question, two
-    when the person takes the name back. (`ask_doubt` tells a "no" from a "yes" even when the
-    name then given is `label` again: the agent's doubt policy uses it.)"""
-    told = ask_doubt(channel, label, looks_like, known_labels, transcript=transcript, location=location,
-                     max_tries=max_tries, guess=guess)
-    return label if told is None else told
-
-
 def ask_doubt(
     channel: Channel,
     label: str,
@@ -140,10 +118,12 @@ def ask_doubt(
     max_tries: int = 3,
     guess: bool = False,
 ) -> str | None:
-    """The doubt question of `doubt_label`, asked once: None when the person stands by `label`
-    ("yes", or "I don't know"), else the name they give after their "no" (asked, read back and
-    "did you mean" as after a "no" to a guess), which may be `label` again: a label taken back
-    all the same (perception.corrections.doubt_loop, LabelRecord)."""
+    """Ask once more about a label that contradicts what the robot sees (`doubt_text`; `guess`: a
+    "yes" to the robot's own near-thing guess): None when the person stands by `label` ("yes", or
+    "I don't know": the person's word stands), else the name they give after their "no" (asked,
+    read back and "did you mean", as after a "no" to a guess), which may be `label` again: a label
+    taken back all the same. One question, two or more when the person takes the label back; the
+    policy around it (how often, which labels) is perception.corrections.doubt_loop's."""
     reply = ask_yes_no(channel, doubt_text(label, looks_like, guess=guess), about=SceneTurn("doubt", label),
                        transcript=transcript, location=location, max_tries=max_tries)
     if reply is not Reply.NO:

@@ -14,8 +14,8 @@ from perception.noisy import FalliblePerson
 DIM = 16
 
 
-def model_and_probe(ratio: float) -> tuple[CBCLPR, np.ndarray]:
-    """Two learned rooms and a clip of the first whose distance to it is `ratio` x D (D given)."""
+def rooms(ratio: float) -> tuple[CBCLPR, np.ndarray]:
+    """Two learned rooms, "a" and "b", and a clip of "a" whose distance to it is `ratio` x D (D given)."""
     rng = np.random.default_rng(3)
     a, b = rng.normal(size=DIM) * 4.0, rng.normal(size=DIM) * 4.0
     clip_a, clip_b = a + 0.3 * rng.normal(size=(12, DIM)), b + 0.3 * rng.normal(size=(12, DIM))
@@ -23,7 +23,14 @@ def model_and_probe(ratio: float) -> tuple[CBCLPR, np.ndarray]:
     d = CBCLPR(extractor="synthetic", normalization="l2", seed=0, epochs=1).learn_many(clip_a, "a").distance(probe)
     model = CBCLPR(extractor="synthetic", normalization="l2", seed=0, epochs=1, distance_threshold=d / ratio)
     model.learn_many(clip_a, "a").learn_many(clip_b, "b")
-    assert model.predict(probe) == "a" and model.distance(probe) == d
+    assert model.distance(probe) == d
+    return model, probe
+
+
+def model_and_probe(ratio: float) -> tuple[CBCLPR, np.ndarray]:
+    """`rooms`, whose clip the model takes for "a" (`ratio` <= 1)."""
+    model, probe = rooms(ratio)
+    assert model.predict(probe) == "a"
     return model, probe
 
 

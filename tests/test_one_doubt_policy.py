@@ -8,29 +8,15 @@ from __future__ import annotations
 
 from typing import Any, Hashable
 
-import numpy as np
 import pytest
 
-from perception.cbclpr import CBCLPR
 from perception.corrections import LabelRecord
 from perception.looking import UNKNOWN
 from perception.model import GUESS_MARGIN
 from perception.noisy import FalliblePerson
+from test_guess_doubt import rooms as room  # rooms "a" and "b", a clip of "a" at ratio x D
 
-DIM = 16
 YES = "yes"
-
-
-def room(ratio: float) -> tuple[CBCLPR, np.ndarray]:
-    """A model that knows rooms "a" and "b", and a clip of "a" at `ratio` x D from it (tests/test_guess_doubt.py)."""
-    rng = np.random.default_rng(3)
-    a, b = rng.normal(size=DIM) * 4.0, rng.normal(size=DIM) * 4.0
-    clip_a, clip_b = a + 0.3 * rng.normal(size=(12, DIM)), b + 0.3 * rng.normal(size=(12, DIM))
-    probe = a + 0.3 * rng.normal(size=(12, DIM)) + rng.normal(size=DIM) * 1.5
-    d = CBCLPR(extractor="synthetic", normalization="l2", seed=0, epochs=1).learn_many(clip_a, "a").distance(probe)
-    model = CBCLPR(extractor="synthetic", normalization="l2", seed=0, epochs=1, distance_threshold=d / ratio)
-    model.learn_many(clip_a, "a").learn_many(clip_b, "b")
-    return model, probe
 
 
 def agent_run(ratio: float, first: Any, doubts: list[Any], record: LabelRecord, margin: float | None
