@@ -223,6 +223,14 @@ def traced_tour(truth: TruthTable, *, rule: str, seed: int, noise: float, visits
         tally, est = kb.read.tally(), kb.read.estimates()
         rec["map"] = sum(max(range(3), key=state_posterior(tally, est, *p).__getitem__) == state[p]
                          for p in pairs) / len(pairs)
+        # the refraining side by the posterior (a lead for item 2's cliff, decisions re-scored only:
+        # the tour's questions are the thresholds'): an uncertain pair whose own answers lean "not
+        # permitted" is blocked when P(permitted | its answers) < 0.5 (told is told: never against
+        # its own lean); everything else as the thresholds decide
+        view = kb.read.view
+        rec["refrain_by_posterior"] = sum(
+            (Status.BLOCKED if now[p] is Status.UNCERTAIN and view.lean((*p, "P")) == -1
+             and sum(state_posterior(tally, est, *p)[1:]) < 0.5 else now[p]) is want[p] for p in pairs) / len(pairs)
         rec["want"] = want
         out.append(rec)
     return out
@@ -269,6 +277,9 @@ def trace(truth: TruthTable, name: str, *, noise: float, visits: int, tours: int
     print("mean curve: " + " ".join(f"{x:.3f}" for x in mean))
     print(f"final accuracy {statistics.fmean(c[-1] for c in curves):.3f}; the same KBs decided by the MAP of "
           f"their own pair posterior {statistics.fmean(t[-1]['map'] for t in runs):.3f}")
+    refrain = [[r["refrain_by_posterior"] for r in tour] for tour in runs]
+    print(f"refraining by the posterior where the pair's own answers lean no (re-scored): final "
+          f"{statistics.fmean(c[-1] for c in refrain):.3f}, largest fall {bootstrap_fall(refrain)['fall']:.3f}")
     print(f"largest fall {spread['fall']:.3f} (bootstrap se {spread['fall_se']:.3f}) into location {k} "
           f"(step se {spread['step_se']:.3f})")
     # every location: the mean step split into the answers' part (under the held estimates) and the refit's

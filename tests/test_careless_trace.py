@@ -67,6 +67,20 @@ def test_the_traced_tour_also_scores_the_kb_by_its_own_posterior():
     assert careful[0]["map"] < 1.0  # after one location most pairs are unasked: the MAP is the base rates'
 
 
+def test_refraining_by_the_posterior_changes_only_uncertain_pairs_that_lean_no():
+    """The re-scored lead for item 2's cliff: equal to the thresholds' accuracy at noise 0 (a lone
+    "no" is blocked there already), and at noise 0.3 it differs only where the thresholds left a
+    pair uncertain whose own answers lean "no" (so it can be no worse than blocking those)."""
+    truth = careless.load("paper_contexts")
+    careful = careless.traced_tour(truth, rule="adaptive", seed=0, noise=0.0, visits=2)
+    assert [r["refrain_by_posterior"] for r in careful] == [r["accuracy"] for r in careful]
+    noisy = careless.traced_tour(truth, rule="adaptive", seed=4, noise=0.3, visits=3)
+    n = len(noisy[0]["want"])
+    for rec in noisy:
+        uncertain = sum(rec["after"][p] is careless.Status.UNCERTAIN for p in rec["want"])
+        assert abs(rec["refrain_by_posterior"] - rec["accuracy"]) * n <= uncertain + 1e-9
+
+
 def test_the_random_tables_break_rule_6_and_the_coherent_ones_do_not():
     random8, coherent8 = careless.load("random8"), careless.load("coherent8")
     # random8: a required beQuiet beside a permitted talkQuietly (and the like) in 7 of 48 cells,
