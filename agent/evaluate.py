@@ -22,7 +22,7 @@ import random
 import statistics
 from typing import Any, Callable
 
-from dialogue import OracleChannel, TruthTable, ask_norms, make_channel, make_policy
+from dialogue import OracleChannel, TruthTable, ask_norms, make_policy
 from knowledge import NormKB
 from knowledge.rules import DEFAULT_RULE
 
@@ -74,20 +74,32 @@ def score_decisions(kb: NormKB, truth: TruthTable, default: str, thresholds: Any
     return right / total, permitted_right / total
 
 
+#: A tour's person (the oracle) is seeded with the tour's seed plus this, so that its answers'
+#: errors do not follow the draws that shuffled its order.
+ORACLE_SEED = 7919
+
+
+def tour_start(truth: TruthTable, *, seed: int, noise: float, visits: int,
+               skip: str | None = None) -> tuple[list[str], OracleChannel]:
+    """The locations of one tour of `eval questions` (every context `visits` times, shuffled by
+    `seed`; `skip`: one context left out, as `eval transfer` holds it out) and its person (the
+    oracle, wrong with probability `noise`). Every tour of the project's evaluations and benches
+    starts here, so that they meet the same places and the same answers."""
+    order = [c for c in truth.contexts if c != skip for _ in range(visits)]
+    random.Random(seed).shuffle(order)
+    return order, OracleChannel(truth, error_rate=noise, seed=seed + ORACLE_SEED)
+
+
 def run_tour(truth: TruthTable, policy_name: str, *, seed: int, noise: float, visits: int, budget: int,
              default: str = "cautious", rule: str = DEFAULT_RULE, thresholds: Any = None) -> dict[str, Any]:
     """One tour; besides the curves, the prohibitions broken: truly forbidden norms the human said
     "no" to (right or wrong, a P no or an F yes) that the robot would do after a later location
     while their own answers said yes no more often than no (overruled by something other than
     the person: the target is none); and those the person's own later (wrong) answers turned."""
-    rng = random.Random(seed)
-    order = [c for c in truth.contexts for _ in range(visits)]
-    rng.shuffle(order)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
     kb = NormKB(rule)
     table = thresholds if thresholds is not None else default_thresholds()
     policy = make_policy(policy_name, seed=seed, thresholds=policy_thresholds(table))
-    human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
-    assert isinstance(human, OracleChannel)
     forbidden = {(c, a) for c in truth.contexts for a in truth.actions(c) if not truth.answer(c, a, "P")}
     told_no: set[tuple[str, str]] = set()
     broken: set[tuple[str, str]] = set()

@@ -24,17 +24,16 @@ probabilities over the known contexts (`visual`: {held-out: [{known: p}, ...]}, 
 from __future__ import annotations
 
 import copy
-import random
 import statistics
 from typing import Any, Callable, Mapping, Sequence
 
-from dialogue import OracleChannel, TruthTable, ask_norms, make_channel, make_policy
+from dialogue import OracleChannel, TruthTable, ask_norms, make_policy
 from dialogue.answers import ask_yes_no
 from knowledge import NormKB
 from knowledge.prior import EVIDENCE_KINDS, Priors
 from knowledge.rules import DEFAULT_RULE
 
-from .evaluate import net_yes
+from .evaluate import net_yes, tour_start
 from .reasoner import Status, decide, truth_status
 from .thresholds import default_thresholds, policy_thresholds
 
@@ -81,13 +80,9 @@ def _changed_by_prior(kb: NormKB, truth: TruthTable, held: str, table: Any, defa
 def learn_others(truth: TruthTable, held: str, *, seed: int, noise: float, visits: int, budget: int,
                  rule: str, policy: str, table: Any) -> tuple[NormKB, OracleChannel]:
     """A KB that learned every context but `held` from a random tour of answers."""
-    rng = random.Random(seed)
-    order = [c for c in truth.contexts if c != held for _ in range(visits)]
-    rng.shuffle(order)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits, skip=held)
     kb = NormKB(rule)
     pol = make_policy(policy, seed=seed, thresholds=policy_thresholds(table))
-    human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
-    assert isinstance(human, OracleChannel)
     for k, context in enumerate(order):
         human.set_scene(context)
         kb.add_context(context)

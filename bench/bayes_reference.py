@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
-import random
 import statistics
 import sys
 from pathlib import Path
@@ -40,8 +39,9 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import describe  # noqa: E402
 
+from agent.evaluate import tour_start  # noqa: E402
 from agent.scenario import SCENARIOS  # noqa: E402
-from dialogue import OracleChannel, Question, TruthTable  # noqa: E402
+from dialogue import Question, TruthTable  # noqa: E402
 
 STATES = ("blocked", "allowed", "required")
 TRUE_IN = {"P": (False, True, True), "O": (False, False, True)}
@@ -93,10 +93,7 @@ def value(logp: list[float], family: str, error: float) -> float:
 def tour(truth: TruthTable, *, seed: int, noise: float, visits: int, budget: int = 3,
          rates: tuple[float, float] = NEUTRAL) -> list[float]:
     """One tour of `eval questions` (same order, same oracle seed): the MAP accuracy after each location."""
-    rng = random.Random(seed)
-    order = [c for c in truth.contexts for _ in range(visits)]
-    rng.shuffle(order)
-    human = OracleChannel(truth, error_rate=noise, seed=seed + 7919)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
     error = min(max(noise, 1e-9), 1 - 1e-9)
     rp, ro = (min(max(r, 1e-9), 1 - 1e-9) for r in rates)
     prior = [math.log(1 - rp), math.log(rp) + math.log(1 - ro), math.log(rp) + math.log(ro)]
@@ -147,10 +144,7 @@ def learned_tour(truth: TruthTable, *, seed: int, noise: float, visits: int, bud
     (e, state), the answer heard before the next is chosen; decisions MAP of p(state_j | D)."""
     import numpy as np
 
-    rng = random.Random(seed)
-    order = [c for c in truth.contexts for _ in range(visits)]
-    rng.shuffle(order)
-    human = OracleChannel(truth, error_rate=noise, seed=seed + 7919)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
     grid, log_e_prior = _error_grid()
     right, wrong = np.log(1 - grid), np.log(grid)
     rp, ro = (min(max(r, 1e-9), 1 - 1e-9) for r in rates)

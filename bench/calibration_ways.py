@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import random
 import statistics
 import sys
 import time
@@ -54,9 +53,9 @@ import knowledge.incremental as incremental  # noqa: E402
 import knowledge.reliability as rel  # noqa: E402
 import knowledge.rules as rules  # noqa: E402
 from knowledge.ds import VACUOUS, Interval, fill  # noqa: E402
-from agent.evaluate import score_decisions  # noqa: E402
+from agent.evaluate import score_decisions, tour_start  # noqa: E402
 from agent.thresholds import default_thresholds, policy_thresholds  # noqa: E402
-from dialogue import ask_norms, make_channel, make_policy  # noqa: E402
+from dialogue import ask_norms, make_policy  # noqa: E402
 from knowledge import NormKB  # noqa: E402
 
 
@@ -240,13 +239,10 @@ def tour(truth, *, seed: int, noise: float, visits: int, rule: str,
          policy_name: str = "uncertainty") -> tuple[list, list[float], int | None]:
     """(beliefs as bench/norm_calibration.py takes them, the accuracy after each location, the
     questions to all correct or None) of one tour of `eval questions`."""
-    rng = random.Random(seed)
-    order = [c for c in truth.contexts for _ in range(visits)]
-    rng.shuffle(order)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
     kb = NormKB(rule)
     table = default_thresholds()
     policy = make_policy(policy_name, seed=seed, thresholds=policy_thresholds(table))
-    human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
     points, acc, asked, total = [], [], [], 0
     for k, context in enumerate(order):
         human.set_scene(context)

@@ -56,11 +56,11 @@ from bayes_reference import reference  # noqa: E402
 from machine import describe  # noqa: E402
 from refit_support import support  # noqa: E402
 
-from agent.evaluate import run_tour  # noqa: E402
+from agent.evaluate import run_tour, tour_start  # noqa: E402
 from agent.reasoner import Status, decide, truth_status  # noqa: E402
 from agent.scenario import SCENARIOS  # noqa: E402
 from agent.thresholds import default_thresholds, policy_thresholds  # noqa: E402
-from dialogue import TruthTable, ask_norms, make_channel, make_policy  # noqa: E402
+from dialogue import TruthTable, ask_norms, make_policy  # noqa: E402
 from knowledge import PEPPER_ACTIONS, NormKB  # noqa: E402
 from knowledge.estimator import TRUE_IN, state_posterior  # noqa: E402
 
@@ -159,13 +159,10 @@ def traced_tour(truth: TruthTable, *, rule: str, seed: int, noise: float, visits
     oracle's estimated error and weight and both base rates around that refit; the answers heard,
     which were wrong, which contradicted an earlier answer on the same pair. Its "accuracy" is
     run_tour's curve (tests/test_careless_trace.py checks they are the same)."""
-    rng = random.Random(seed)
-    order = [c for c in truth.contexts for _ in range(visits)]
-    rng.shuffle(order)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
     kb = NormKB(rule)
     table = default_thresholds()
     chooser = make_policy(policy, seed=seed, thresholds=policy_thresholds(table))
-    human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
     pairs = [(c, a) for c in truth.contexts for a in truth.actions(c)]
     want = {(c, a): truth_status(truth.answer(c, a, "P"), truth.answer(c, a, "O")) for c, a in pairs}
     state = {(c, a): (0 if want[(c, a)] is Status.BLOCKED else 2 if want[(c, a)] is Status.REQUIRED else 1)

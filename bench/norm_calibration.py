@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import random
 import sys
 from pathlib import Path
 
@@ -38,8 +37,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from careless import SHIPPED, load  # noqa: E402
 from machine import describe  # noqa: E402
 
+from agent.evaluate import tour_start  # noqa: E402
 from agent.thresholds import default_thresholds, policy_thresholds  # noqa: E402
-from dialogue import ask_norms, make_channel, make_policy  # noqa: E402
+from dialogue import ask_norms, make_policy  # noqa: E402
 from knowledge import NormKB  # noqa: E402
 
 BINS = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0 + 1e-9]
@@ -64,12 +64,9 @@ def beliefs(truth, rule: str, *, seed: int, noise: float, visits: int,
             sides: bool = False, policy_name: str = "uncertainty") -> list[tuple[float, bool]] | list[tuple[float, bool, str, str]]:
     """(belief, right) pairs of one tour (module docstring); `sides`: (belief, right, "act" or
     "refrain", the kind of belief: `--kinds`)."""
-    rng = random.Random(seed)
-    order = [c for c in truth.contexts for _ in range(visits)]
-    rng.shuffle(order)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
     kb = NormKB(rule)
     policy = make_policy(policy_name, seed=seed, thresholds=policy_thresholds(default_thresholds()))
-    human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
     out = []
     for k, context in enumerate(order):
         human.set_scene(context)

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import random
 import statistics
 import sys
 import time
@@ -37,8 +36,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import describe  # noqa: E402
 
+from agent.evaluate import tour_start  # noqa: E402
 from agent.reasoner import decide, truth_status  # noqa: E402
-from dialogue import OracleChannel, TruthTable, ask_norms, make_policy  # noqa: E402
+from dialogue import TruthTable, ask_norms, make_policy  # noqa: E402
 from knowledge import NormKB  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -67,13 +67,10 @@ def net_yes(kb: NormKB, context: str, action: str) -> int:
 
 def tour(truth: TruthTable, *, seed: int, noise: float, visits: int, rule: object, budget: int = 3,
          thresholds: object = None) -> dict:
-    rng = random.Random(seed)
-    order = [c for c in truth.contexts for _ in range(visits)]
-    rng.shuffle(order)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
     kb = NormKB(rule)
     policy = make_policy("uncertainty", seed=seed, **POLICY)
     lines = {} if thresholds is None else {"thresholds": thresholds}
-    human = OracleChannel(truth, error_rate=noise, seed=seed + 7919)
     forbidden = {(c, a) for c in truth.contexts for a in truth.actions(c) if not truth.answer(c, a, "P")}
     told_no: set[tuple[str, str]] = set()
     broken: set[tuple[str, str]] = set()

@@ -4,12 +4,11 @@ one is checked a few times and then asked as by `uncertainty`."""
 
 from __future__ import annotations
 
-import random
-
 import pytest
 
+from agent.evaluate import tour_start
 from agent.scenario import SCENARIOS
-from dialogue import POLICIES, DialogueError, TruthTable, ask_norms, make_channel, make_policy
+from dialogue import POLICIES, DialogueError, TruthTable, ask_norms, make_policy
 from dialogue.checks import CheckPolicy, CheckPosterior
 from dialogue.policies import UncertaintyPolicy
 from knowledge import NormKB
@@ -46,12 +45,10 @@ def test_the_check_posterior_reads_agreement_and_disagreement() -> None:
 def _tour(noise: float, seed: int) -> tuple[NormKB, CheckPolicy]:
     """A 2-visit tour of paper_contexts under `check`, the oracle wrong with probability `noise`."""
     truth = TruthTable.load(SCENARIOS / "truth" / "paper_contexts.yaml")
-    order = [c for c in truth.contexts for _ in range(2)]
-    random.Random(seed).shuffle(order)
+    order, human = tour_start(truth, seed=seed, noise=noise, visits=2)
     kb = NormKB()
     policy = make_policy("check", seed=seed)
     assert isinstance(policy, CheckPolicy)
-    human = make_channel("oracle", truth, error_rate=noise, seed=seed + 7919)
     for k, context in enumerate(order):
         human.set_scene(context)
         kb.add_context(context)
