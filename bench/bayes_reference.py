@@ -90,32 +90,47 @@ def value(logp: list[float], family: str, error: float) -> float:
     return best
 
 
-def tour(truth: TruthTable, *, seed: int, noise: float, visits: int, budget: int = 3,
-         rates: tuple[float, float] = NEUTRAL) -> list[float]:
-    """One tour of `eval questions` (same order, same oracle seed): the MAP accuracy after each location."""
+def questions_tour(truth: TruthTable, *, seed: int, noise: float, visits: int, budget: int,
+                   value: "Any", heard: "Any", decided: "Any") -> list[float]:
+    """The references' tour of `eval questions` (same order, same oracle seed): at each location
+    `budget` questions, each the (action, family) of the largest `value(pair, family)` (ties: the
+    first action, P before O), its answer given to `heard(pair, family, said)`; after the location,
+    the share of pairs whose `decided(pair)` state (0 blocked, 1 allowed, 2 required) is the table's."""
     order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
-    error = min(max(noise, 1e-9), 1 - 1e-9)
-    rp, ro = (min(max(r, 1e-9), 1 - 1e-9) for r in rates)
-    prior = [math.log(1 - rp), math.log(rp) + math.log(1 - ro), math.log(rp) + math.log(ro)]
-    logp = {(c, a): list(prior) for c in truth.contexts for a in truth.actions(c)}
-    want = {pair: state_of(truth, *pair) for pair in logp}
+    pairs = [(c, a) for c in truth.contexts for a in truth.actions(c)]
+    want = {pair: state_of(truth, *pair) for pair in pairs}
     curve = []
     for context in order:
         human.set_scene(context)
         done: set[tuple[str, str]] = set()
         for _ in range(budget):
-            scored = [(value(logp[(context, a)], f, error), i, j, a, f)
+            scored = [(value((context, a), f), i, j, a, f)
                       for i, a in enumerate(truth.actions(context)) for j, f in enumerate(("P", "O"))
                       if (a, f) not in done]
             if not scored:
                 break
             _, _, _, action, family = max(scored, key=lambda s: (s[0], -s[1], -s[2]))
             done.add((action, family))
-            said = human.answer_question(Question(context, action, family)) == "yes"
-            logp[(context, action)] = updated(logp[(context, action)], family, said, error)
-        right = sum(max(range(3), key=lambda k: logp[pair][k]) == want[pair] for pair in logp)
-        curve.append(right / len(logp))
+            heard((context, action), family, human.answer_question(Question(context, action, family)) == "yes")
+        curve.append(sum(decided(pair) == want[pair] for pair in pairs) / len(pairs))
     return curve
+
+
+def tour(truth: TruthTable, *, seed: int, noise: float, visits: int, budget: int = 3,
+         rates: tuple[float, float] = NEUTRAL) -> list[float]:
+    """One tour of `eval questions` (`questions_tour`), the error rate known: the MAP accuracy
+    after each location."""
+    error = min(max(noise, 1e-9), 1 - 1e-9)
+    rp, ro = (min(max(r, 1e-9), 1 - 1e-9) for r in rates)
+    prior = [math.log(1 - rp), math.log(rp) + math.log(1 - ro), math.log(rp) + math.log(ro)]
+    logp = {(c, a): list(prior) for c in truth.contexts for a in truth.actions(c)}
+
+    def heard(pair: tuple[str, str], family: str, said: bool) -> None:
+        logp[pair] = updated(logp[pair], family, said, error)
+
+    return questions_tour(truth, seed=seed, noise=noise, visits=visits, budget=budget,
+                          value=lambda pair, family: value(logp[pair], family, error), heard=heard,
+                          decided=lambda pair: max(range(3), key=lambda k: logp[pair][k]))
 
 
 #: The grid of error rates the learned-e reference integrates over, and its prior: the adaptive
@@ -144,7 +159,6 @@ def learned_tour(truth: TruthTable, *, seed: int, noise: float, visits: int, bud
     (e, state), the answer heard before the next is chosen; decisions MAP of p(state_j | D)."""
     import numpy as np
 
-    order, human = tour_start(truth, seed=seed, noise=noise, visits=visits)
     grid, log_e_prior = _error_grid()
     right, wrong = np.log(1 - grid), np.log(grid)
     rp, ro = (min(max(r, 1e-9), 1 - 1e-9) for r in rates)
@@ -153,7 +167,6 @@ def learned_tour(truth: TruthTable, *, seed: int, noise: float, visits: int, bud
     loglik = {(c, a): np.zeros((GRID_POINTS, 3)) for c in truth.contexts for a in truth.actions(c)}
     margin = {pair: np.zeros(GRID_POINTS) for pair in loglik}  # log sum_states prior lik, per e
     total = np.zeros(GRID_POINTS)
-    want = {pair: state_of(truth, *pair) for pair in loglik}
 
     def e_post() -> "Any":
         x = log_e_prior + total
@@ -183,31 +196,18 @@ def learned_tour(truth: TruthTable, *, seed: int, noise: float, visits: int, bud
             best = max(best, (now - expected) / depth)
         return best
 
-    curve = []
-    for context in order:
-        human.set_scene(context)
-        done: set[tuple[str, str]] = set()
-        for _ in range(budget):
-            pe = e_post()
-            scored = [(value((context, a), f, pe), i, j, a, f)
-                      for i, a in enumerate(truth.actions(context)) for j, f in enumerate(("P", "O"))
-                      if (a, f) not in done]
-            if not scored:
-                break
-            _, _, _, action, family = max(scored, key=lambda s: (s[0], -s[1], -s[2]))
-            done.add((action, family))
-            said = human.answer_question(Question(context, action, family)) == "yes"
-            pair = (context, action)
-            loglik[pair] = loglik[pair] + np.where(match[family][None, :] == said, right[:, None], wrong[:, None])
-            x = prior[None, :] + loglik[pair]
-            top = x.max(axis=1)
-            new = top + np.log(np.exp(x - top[:, None]).sum(axis=1))
-            total += new - margin[pair]
-            margin[pair] = new
-        pe = e_post()
-        right_now = sum(int(joint(pair, pe).sum(axis=0).argmax()) == want[pair] for pair in loglik)
-        curve.append(right_now / len(loglik))
-    return curve
+    def heard(pair: tuple[str, str], family: str, said: bool) -> None:
+        nonlocal total
+        loglik[pair] = loglik[pair] + np.where(match[family][None, :] == said, right[:, None], wrong[:, None])
+        x = prior[None, :] + loglik[pair]
+        top = x.max(axis=1)
+        new = top + np.log(np.exp(x - top[:, None]).sum(axis=1))
+        total = total + new - margin[pair]
+        margin[pair] = new
+
+    return questions_tour(truth, seed=seed, noise=noise, visits=visits, budget=budget,
+                          value=lambda pair, family: value(pair, family, e_post()), heard=heard,
+                          decided=lambda pair: int(joint(pair, e_post()).sum(axis=0).argmax()))
 
 
 def reference(truth: TruthTable, *, noise: float, visits: int, tours: int, seeds: list[int],
