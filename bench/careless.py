@@ -218,8 +218,8 @@ def traced_tour(truth: TruthTable, *, rule: str, seed: int, noise: float, visits
         # the same KB decided by the MAP of its own pair posterior (the EM's model, its held
         # estimates), as the Bayes references decide: what the thresholds' "uncertain" costs
         tally, est = kb.read.tally(), kb.read.estimates()
-        rec["map"] = sum(max(range(3), key=state_posterior(tally, est, *p).__getitem__) == state[p]
-                         for p in pairs) / len(pairs)
+        post = {p: state_posterior(tally, est, *p) for p in pairs}
+        rec["map"] = sum(max(range(3), key=post[p].__getitem__) == state[p] for p in pairs) / len(pairs)
         # the refraining side by the posterior (a lead for item 2's cliff, decisions re-scored only:
         # the tour's questions are the thresholds'): an uncertain pair whose own answers lean "not
         # permitted" is blocked when P(permitted | its answers) < 0.5 (told is told: never against
@@ -227,7 +227,7 @@ def traced_tour(truth: TruthTable, *, rule: str, seed: int, noise: float, visits
         view = kb.read.view
         rec["refrain_by_posterior"] = sum(
             (Status.BLOCKED if now[p] is Status.UNCERTAIN and view.lean((*p, "P")) == -1
-             and sum(state_posterior(tally, est, *p)[1:]) < 0.5 else now[p]) is want[p] for p in pairs) / len(pairs)
+             and sum(post[p][1:]) < 0.5 else now[p]) is want[p] for p in pairs) / len(pairs)
         rec["want"] = want
         out.append(rec)
     return out
