@@ -1,4 +1,4 @@
-"""Issue 28, item 2 (round 39): the trace of a fall in bench/careless.py measures the tours that
+"""Issue 28, item 2 (round 39): the trace of a fall (bench/careless_trace.py) measures the tours that
 `eval questions` runs, and the fall's controls and standard error are what they say."""
 
 from __future__ import annotations
@@ -9,13 +9,14 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 
 import careless  # noqa: E402
+import careless_trace  # noqa: E402
 
 from agent.evaluate import run_tour  # noqa: E402
 
 
 def test_the_traced_tour_is_the_tour_eval_questions_runs():
     truth = careless.load("paper_contexts")
-    traced = careless.traced_tour(truth, rule="adaptive", seed=3, noise=0.3, visits=2)
+    traced = careless_trace.traced_tour(truth, rule="adaptive", seed=3, noise=0.3, visits=2)
     plain = run_tour(truth, "uncertainty", seed=3, noise=0.3, visits=2, budget=3, rule="adaptive")
     assert [r["accuracy"] for r in traced] == plain["accuracy"]
     assert sum(len(r["answers"]) for r in traced) == plain["questions"][-1]
@@ -28,12 +29,12 @@ def test_the_traced_tour_is_the_tour_eval_questions_runs():
 
 def test_the_fall_and_its_standard_error():
     same = [[0.5, 0.6, 0.55, 0.7]] * 20
-    s = careless.bootstrap_fall(same)
+    s = careless_trace.bootstrap_fall(same)
     assert abs(s["fall"] - 0.05) < 1e-12 and s["at"] == 2
     assert s["fall_se"] < 1e-12 and s["step_se"] < 1e-12  # every tour the same: no sampling noise
     # half the tours fall by 0.2 at location 2, half rise by 0.2: the mean is flat there
     mixed = [[0.5, 0.6, 0.4, 0.7]] * 10 + [[0.5, 0.6, 0.8, 0.9]] * 10
-    m = careless.bootstrap_fall(mixed)
+    m = careless_trace.bootstrap_fall(mixed)
     assert m["fall"] == 0.0 or m["fall"] < 1e-12
     assert m["fall_se"] > 0.02  # the resampled means do fall: the se says how far by chance
 
@@ -62,7 +63,7 @@ def test_the_learned_error_reference_learns_and_is_the_known_one_where_e_is_pinn
 
 def test_the_traced_tour_also_scores_the_kb_by_its_own_posterior():
     truth = careless.load("paper_contexts")
-    careful = careless.traced_tour(truth, rule="adaptive", seed=0, noise=0.0, visits=4)
+    careful = careless_trace.traced_tour(truth, rule="adaptive", seed=0, noise=0.0, visits=4)
     assert careful[-1]["accuracy"] == 1.0 and careful[-1]["map"] == 1.0
     assert careful[0]["map"] < 1.0  # after one location most pairs are unasked: the MAP is the base rates'
 
@@ -72,12 +73,12 @@ def test_refraining_by_the_posterior_changes_only_uncertain_pairs_that_lean_no()
     "no" is blocked there already), and at noise 0.3 it differs only where the thresholds left a
     pair uncertain whose own answers lean "no" (so it can be no worse than blocking those)."""
     truth = careless.load("paper_contexts")
-    careful = careless.traced_tour(truth, rule="adaptive", seed=0, noise=0.0, visits=2)
+    careful = careless_trace.traced_tour(truth, rule="adaptive", seed=0, noise=0.0, visits=2)
     assert [r["refrain_by_posterior"] for r in careful] == [r["accuracy"] for r in careful]
-    noisy = careless.traced_tour(truth, rule="adaptive", seed=4, noise=0.3, visits=3)
+    noisy = careless_trace.traced_tour(truth, rule="adaptive", seed=4, noise=0.3, visits=3)
     n = len(noisy[0]["want"])
     for rec in noisy:
-        uncertain = sum(rec["after"][p] is careless.Status.UNCERTAIN for p in rec["want"])
+        uncertain = sum(rec["after"][p] is careless_trace.Status.UNCERTAIN for p in rec["want"])
         assert abs(rec["refrain_by_posterior"] - rec["accuracy"]) * n <= uncertain + 1e-9
 
 
