@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from agent.commands import plural
+
 
 def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
@@ -40,8 +42,8 @@ def _run(args: argparse.Namespace) -> int:
     q, qp = result["questions_to_all_correct"], result["questions_to_all_permissions_correct"]
     fmt = lambda s: (f"median {s['median']:g}, mean {s['mean']:.1f} questions (reached in {s['reached']:.0%} of tours)"  # noqa: E731
                      if s["median"] is not None else "never reached")
-    print(f"policy {args.policy}, rule {args.rule}, noise {args.noise:g}, {args.tours} tours of {result['locations']} "
-          f"locations ({len(truth.contexts)} contexts x {args.visits} visits, budget {args.budget})")
+    print(f"policy {args.policy}, rule {args.rule}, noise {args.noise:g}, {plural(args.tours, 'tour')} of {result['locations']} "
+          f"locations ({len(truth.contexts)} contexts x {plural(args.visits, 'visit')}, budget {args.budget})")
     curve = " ".join(f"{x:.2f}" for x in result["accuracy_after_location"])
     print(f"decision accuracy after each location: {curve}")
     s = result["final_accuracy_spread"]

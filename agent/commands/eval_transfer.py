@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from agent.commands import plural
+
 
 def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
@@ -37,7 +39,7 @@ def _run(args: argparse.Namespace) -> int:
                       progress=lambda k: bar.update(1))
     bar.close()
     b, a, q = r["accuracy_before_first_question"], r["accuracy_after_question"], r["questions_to_all_correct_median"]
-    print(f"{truth.origin}: leave one context out, {len(truth.contexts)} contexts x {args.tours} tours, noise "
+    print(f"{truth.origin}: leave one context out, {len(truth.contexts)} contexts x {plural(args.tours, 'tour')}, noise "
           f"{args.noise:g}, rule {args.rule}, evidence {','.join(kinds)}{' (photos)' if visual else ''}")
     print(f"accuracy in the new place before its first question: prior {b['prior']:.3f}, none {b['none']:.3f}")
     for arm in ("prior", "none"):
@@ -60,7 +62,7 @@ def _run(args: argparse.Namespace) -> int:
     from agent.plots import plot_transfer
 
     write_outputs(args, r, plot_transfer, title=f"{Path(truth.origin).stem}: a new place, noise {args.noise:g}, "
-                  f"{args.tours} tours x {len(truth.contexts)} held-out contexts")
+                  f"{plural(args.tours, 'tour')} x {len(truth.contexts)} held-out contexts")
     return 0
 
 

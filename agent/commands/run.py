@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agent.commands import plural
 from agent.robots.qi_link import QI_TIMEOUT_S
 from perception.model import GUESS_MARGIN
 from perception.types import CLIP_S
@@ -85,10 +86,6 @@ def _sim_source(where: str, fps: float, photos: int | None = None, max_photos: i
     finally:
         getattr(frames, "close", lambda: None)()
     return looks if looks is not None and len(looks) > 1 else source
-
-
-def _plural(n: int, word: str) -> str:
-    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def _pepper_options(args: argparse.Namespace) -> Any:
@@ -242,7 +239,7 @@ def _session(args: argparse.Namespace, built: Any, behaviour: list, tours: list 
     if tours is None and not shown and piped:
         stops += ("; input is not a terminal: the first place is where Pepper stands, and each later "
                   "place takes an empty line first")
-    print(f"normbot: session in {state.path} ({_plural(agent.places, 'location')} done before); "
+    print(f"normbot: session in {state.path} ({plural(agent.places, 'location')} done before); "
           f"{stops}; everything is saved.")
     if tours is not None:
         places, end = photo_tour(tours, sources or {}, behaviour), "finished"

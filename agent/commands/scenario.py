@@ -8,6 +8,8 @@ import json
 import sys
 from pathlib import Path
 
+from agent.commands import plural
+
 
 def _run(args: argparse.Namespace) -> int:
     from agent.report import EchoChannel, TerminalPrinter, print_table
@@ -30,15 +32,11 @@ def _run(args: argparse.Namespace) -> int:
             print_table(result.kb, out)
         skipped = f", {len(result.skipped)} done in an earlier run and skipped" if result.skipped else ""
         print(f"\nscenario {sc.name}: {'PASSED' if result.passed else 'FAILED'} "
-              f"({_plural(len(result.reports), 'location')}{skipped}, "
-              f"{_plural(len(result.failures), 'failed expectation')})")
+              f"({plural(len(result.reports), 'location')}{skipped}, "
+              f"{plural(len(result.failures), 'failed expectation')})")
         for f in result.failures:
             print(f"  - {f}")
     return 0 if result.passed else 1
-
-
-def _plural(n: int, word: str) -> str:
-    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
