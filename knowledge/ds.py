@@ -178,16 +178,23 @@ def fill(own: Interval, prior: Interval, lean: int = 0) -> Interval:
     """`own`'s masses, with `prior` speaking only for what `own` leaves open ("told is told").
 
     The prior's masses share out own's ignorance m(Theta), and only on the side own leans to:
-    m(A) gains m(Theta) m_prior(A) when own leans to A or is even, m(not A) gains m(Theta)
-    m_prior(not A) when own leans to not A or is even. `lean` (+1 yes, -1 no, 0 even) breaks a
-    tie of the masses (within `_TIE`) (e.g. answers of a source judged worthless, [0, 1], that all said no).
+    m(A) gains m(Theta) m_prior(A) when own leans to A, m(not A) gains m(Theta) m_prior(not A)
+    when own leans to not A or is even. `lean` (+1 yes, -1 no, 0 even) breaks a tie of the
+    masses (within `_TIE`) (e.g. answers of a source judged worthless, [0, 1], that all said no).
     So the result lies inside `own`, on own's side of 0.5 whenever own is: a prior drawn from
-    other contexts can sharpen what a norm's own answers say, never turn it round.
+    other contexts can sharpen what a norm's own answers say, never turn it round. A is the side
+    the robot acts on (permitted, obligatory): where own is even (a person said yes and no as
+    often), a prior may only make the robot refrain, never act, for acting where the action may
+    be forbidden needs more certainty than refraining, and a "no" is never outweighed by what
+    other places suggest (issue 28, item 3: such a tie filled towards "permitted" was a
+    prohibition done against the person's answers).
 
     >>> fill(Interval(0.0, 0.2), Interval(0.9, 1.0)).rounded()   # a "no" against a permissive base rate
     (0.0, 0.2)
-    >>> fill(Interval(0.4, 0.6), Interval(0.9, 1.0)).rounded()   # a tie leans the way the prior goes
-    (0.58, 0.6)
+    >>> fill(Interval(0.4, 0.6), Interval(0.9, 1.0)).rounded()   # a tie: a permissive prior cannot make it an act
+    (0.4, 0.6)
+    >>> fill(Interval(0.4, 0.6), Interval(0.0, 0.1)).rounded()   # a tie: a restrictive one may make it a refusal
+    (0.4, 0.42)
     """
     a, b = own[0], 1.0 - own[1]
     theta = own[1] - own[0]
@@ -200,10 +207,11 @@ def fill(own: Interval, prior: Interval, lean: int = 0) -> Interval:
 
 def _shares(w: float, lean: int) -> tuple[float, float]:
     """How much of the prior's A and not-A masses `fill` lets in, for masses apart by w ties:
-    only A's beyond +1, only not-A's beyond -1, at a tie what `lean` says (both when it is 0),
-    and in between the straight line, so a difference smaller than a tie moves the result by as
-    little (fits of the same answers a hair apart give intervals a hair apart)."""
-    at_a, at_b = (1.0, 1.0) if lean == 0 else (1.0, 0.0) if lean > 0 else (0.0, 1.0)
+    only A's beyond +1, only not-A's beyond -1, at a tie what `lean` says (not-A's when it is 0:
+    an even tie is never made an act), and in between the straight line, so a difference smaller
+    than a tie moves the result by as little (fits of the same answers a hair apart give
+    intervals a hair apart)."""
+    at_a, at_b = (1.0, 0.0) if lean > 0 else (0.0, 1.0)
     if w >= 1.0:
         return 1.0, 0.0
     if w <= -1.0:

@@ -46,9 +46,10 @@ Told is told (`norm_interval`, ds.fill). What other contexts suggest is no evide
 one that could outweigh a person's direct answer: the base rate (rho_P, the share of norms that
 permit; rho_O, the share of asked obligations that hold; each taken over the *other* norms, leave
 one out) and a norm's pack entries only fill the ignorance m(Theta) that its own answers leave,
-and only on the side those answers lean to (either side on a tie). The base rate is a simple
-support "permitted" of weight 2 rho_P - 1 (or "forbidden", 1 - 2 rho_P, when rho_P < 1/2) and
-"not obligatory" of weight 1 - 2 rho_O. So a yes-no tie leans the way most norms go, one "yes,
+and only on the side those answers lean to (on a tie, the refraining side only: ds.fill). The
+base rate is a simple support "permitted" of weight 2 rho_P - 1 (or "forbidden", 1 - 2 rho_P,
+when rho_P < 1/2) and "not obligatory" of weight 1 - 2 rho_O. So a yes-no tie stays a tie where
+most norms permit (a refusal where most forbid), one "yes,
 that is obligatory" where obligations are rare stays short of belief when its source is
 doubtful, and a "no" in a household that permits nearly everything stays a "no": [0, 0.19] from
 a source wrong 1 time in 10, however many "yes" answers came from other rooms. A norm never

@@ -7,7 +7,8 @@ an is_a parent), for every rule in RULES:
   its sources are estimated at least as reliable as the documented prior (wrong 1 time in 10);
   all "yes" is never blocked by its interval, and ALLOWED under the same condition;
 - one more "no" never raises the norm's Bel(P) or Pl(P), one more "yes" never lowers them;
-- answers about other contexts never carry a norm across 0.5 against its own unanimous answers;
+- answers about other contexts never carry a norm across 0.5 against its own unanimous answers,
+  and never make a norm its person answered yes and no as often an act (issue 28);
 - all of it also where the target is a new context with a prior from the contexts it resembles
   (knowledge/prior.py: any first look over the other contexts, its name, the answers so far),
   discounted per action by how often it would have been right on the known contexts
@@ -178,6 +179,56 @@ def test_a_measured_prior_is_never_certain_never_requires_and_acts_only_past_all
             assert d.status is not Status.REQUIRED, d.reason
         if d.status is Status.ALLOWED and d.prior:
             assert d.p.bel >= table.for_action(action).allow_bel - 1e-12, d.reason
+
+
+# a person who said yes and no as often about the target (one source, its estimated reliability)
+even_votes = st.integers(1, 3).flatmap(lambda k: st.tuples(
+    st.lists(st.sampled_from((("P", True), ("F", False), ("O", True))), min_size=k, max_size=k),
+    st.lists(st.sampled_from((("P", False), ("F", True))), min_size=k, max_size=k), st.randoms(use_true_random=False)))
+# a household that permits nearly everything (a high base rate), with other answers and packs among them
+said_yes = answer.map(lambda a: (a[0], a[1], "P", True, a[4]))
+permissive = st.lists(st.one_of(said_yes, said_yes, said_yes, said_yes, answer, pack), min_size=20, max_size=60)
+
+
+@SETTINGS
+@given(st.sampled_from(sorted(r for r in RULES if r != "paper")), st.one_of(history, permissive), even_votes,
+       st.booleans(), st.booleans(), looks)
+def test_a_norm_told_yes_and_no_as_often_is_never_made_an_act_by_other_places(rule, before, votes, merged, parent,
+                                                                              look):
+    """Issue 28, item 3: a yes-no tie in a household that permits everything else was filled
+    towards "permitted" by the base rate, and the robot walked where the person had said no
+    (permissive_household, noise 0.3, 8 visits, tour 27: Bel(P) 0.62 >= walk's 0.6). What other
+    places suggest (the base rate, packs, an is_a parent, a new place's prior) may make an even
+    tie a refusal, never an act. (`paper` is left out: its first answer sets the norm, so
+    "yes, no" is [0.5, 1] by its own order, with nothing pooled.)"""
+    yes, no, rnd = votes
+    said = [(*TARGET, op, ans, "ann") for op, ans in yes + no]
+    rnd.shuffle(said)
+    kb = build(rule, before + said, split=len(before) // 2 if merged else None, parent=parent and not merged,
+               look=look)
+    for refit in (False, True):
+        if refit:
+            kb.refit()
+        for thresholds in (None, UNIFORM):
+            d = decide(kb, {TARGET[0]: 1.0}, thresholds=thresholds)[TARGET[1]]
+            assert d.status not in (Status.ALLOWED, Status.REQUIRED) and not d.permitted, d.reason
+        assert target_p(kb).bel < 0.5
+
+
+def test_the_permissive_households_tie_stays_a_tie():
+    """The tour of the issue's item 3 in small: 60 "yes" about other rooms, then the person says
+    yes and, later, no to walking in the laundry room (a person wrong 3 times in 10 said one of
+    them): the robot does not walk there on the strength of the other rooms."""
+    kb = NormKB("adaptive")
+    for i in range(60):
+        kb.add_answer(f"room{i % 12}", PEPPER_ACTIONS[i % 6], "P", True)
+    kb.add_answer("laundry_room", "walk", "P", True)
+    kb.add_answer("laundry_room", "walk", "P", False)
+    kb.refit()
+    p = kb.read.interval("laundry_room", "walk", "P")
+    d = decide(kb, {"laundry_room": 1.0})["walk"]
+    assert kb.read.estimates().permitted_rate > 0.9 and p.bel < 0.5 < p.pl
+    assert d.status is Status.UNCERTAIN and not d.permitted, d.reason
 
 
 # few contexts, so that the sources' answers elsewhere and on the target meet often (refits move them)
