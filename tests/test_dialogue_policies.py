@@ -146,8 +146,10 @@ def test_a_surprising_answer_is_confirmed_the_more_the_human_errs() -> None:
     assert careless.read.sources()["human"].error > 2 * careful.read.sources()["human"].error
     score = lambda kb: dict((q.action, s) for s, q in UncertaintyPolicy(operators=("P", "F")).scores(kb, C))["walk"]  # noqa: E731
     # told is told: the careful human's "no" already blocks walking ([0, 0.2]), and is still worth
-    # confirming where everything else is permitted; the more the human errs, the more so
-    assert score(careless) > 1.2 * score(careful) > 0.1
+    # confirming where everything else is permitted; the more the human errs, the more so (1.20x
+    # while a yes-no tie was filled towards "permitted" and one "yes" could allow walking; a tie
+    # is now never made an act, so it takes two: 0.145 against 0.121, 1.197x)
+    assert score(careless) > 1.15 * score(careful) > 0.1
     others = [s for s, q in UncertaintyPolicy(operators=("P", "F")).scores(careful, C) if q.action != "walk"]
     assert max(others) < score(careful) / 10  # the expected answers are hardly worth confirming
 
