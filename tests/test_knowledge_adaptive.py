@@ -87,7 +87,7 @@ def test_agreement_narrows_the_interval(answers, context, action, value, k, sour
 @given(st.lists(st.booleans(), min_size=1, max_size=15), answers_st)
 def test_a_reliable_majority_wins(votes, elsewhere):
     """One source's answers on a norm: the side with more answers gets more mass, with the base rate
-    on or off (told is told: the base rate only breaks a tie)."""
+    on or off (told is told: the base rate only breaks a tie, and only towards refraining)."""
     others = [x for x in elsewhere if x[0] != "hall"]
     for base_rate in (False, True):
         kb = build(others, rule={"name": "adaptive", "base_rate": base_rate})
