@@ -24,7 +24,7 @@ from typing import Any, Iterable
 import yaml
 
 from .errors import DataFileError, NormbotError, SchemaVersionError, schema_version_error
-from .fileio import read_yaml
+from .fileio import read_text, read_yaml
 
 _STEP = re.compile(r"\.?([^.\[\]\s]+)|\[(\d+)\]")
 _BLOCK_LINE = re.compile(r"^(\w+) line (\d+)")
@@ -35,20 +35,14 @@ def read_data(path: str | os.PathLike[str], what: str, error: type[NormbotError]
     """The parsed content of a YAML file (`fmt="yaml"`: safe, strict, no aliases; see fileio) or a
     JSON file (`fmt="json"`), every failure to read or parse raised as `error` naming the file and
     the line. The format is the caller's, not the file name's: a KB named kb.json is still YAML.
-    `text` (YAML only): the file's text, already read, parsed instead of reading it again."""
+    `text`: the file's text, already read (`fileio.read_text`), parsed instead of reading it again."""
     path = Path(path)
     if fmt not in ("yaml", "json"):
         raise ValueError(f"fmt must be 'yaml' or 'json', got {fmt!r}")
     if fmt == "yaml":
         return read_yaml(path, what, error, text=text)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise error(f"{path}: no such {what} file") from None
-    except IsADirectoryError:
-        raise error(f"{path}: is a directory, not a {what} file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"{path}: cannot read the {what} file ({exc})") from None
+    if text is None:
+        text = read_text(path, what, error)
     try:
         return json.loads(text)
     except ValueError as exc:
