@@ -1,0 +1,65 @@
+"""A full refit computes every norm's interval over arrays (reliability.intervals); a new answer
+computes its norm's one by one (reliability.norm_interval). Both must give the very same floats,
+or a norm would differ by the last bit according to the way the KB was built (a snapshot is a
+function of the evidence, and `store.check_consistent` compares stored norms with recomputed ones).
+"""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+import knowledge.reliability as rel
+from knowledge import NormKB
+from knowledge.ds import Interval
+from knowledge.rows import Evidence
+
+ACTIONS = ("talkLoudly", "talkQuietly", "beQuiet", "listen", "watch", "walk")
+T = "2026-01-01T00:00:00+00:00"
+
+
+def one_by_one(tally: rel.Tally, est: rel.Estimates, base_rate: bool) -> dict:
+    out = {}
+    for key in (*tally.votes, *(k for k in tally.given if k not in tally.votes)):
+        iv = rel.norm_interval(key, tally, est, base_rate=base_rate)
+        if iv is not None:
+            out[key] = iv
+    return out
+
+
+def random_kb(seed: int) -> NormKB:
+    """Answers of three people of random error rates (one no better than a coin) about random
+    pairs, some recorded with a reliability of their own (certain ones among them, which can
+    contradict each other totally), every operator, and a few norm-pack entries."""
+    rng = random.Random(seed)
+    kb = NormKB("adaptive")
+    people = {"ann": rng.random() * 0.3, "bob": rng.random() * 0.5, "cat": 0.4 + rng.random() * 0.6}
+    contexts = [f"place{i}" for i in range(rng.choice((12, 40, 120)))]
+    truth: dict = {}
+    for i in range(rng.choice((400, 1500))):
+        c, a = rng.choice(contexts), rng.choice(ACTIONS)
+        p = truth.setdefault((c, a), rng.random() < 0.7)
+        op = rng.choice("PPFO")
+        right = {"P": p, "F": not p, "O": p and (c, a) in truth and hash((c, a, seed)) % 4 == 0}[op]
+        who = rng.choice(list(people))
+        said = right if rng.random() >= people[who] else not right
+        own = rng.choice((None,) * 12 + (1.0, 0.9, 0.6))
+        kb.add_answer(c, a, op, said, source=who, reliability=own, evidence_id=f"e{i}", location="l", time=T)
+    for j in range(rng.randrange(6)):
+        c, a = rng.choice(contexts), rng.choice(ACTIONS)
+        kb.add_evidence(Evidence(f"pack{j}", c, a, "P", None, "pack", None, T, None,
+                                 Interval(0.7, 1.0) if rng.random() < 0.5 else Interval(0.0, 0.2)))
+    kb.refit()
+    return kb
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_arrays_give_every_norm_the_very_floats_of_one_by_one(seed):
+    kb = random_kb(seed)
+    tally, est = kb.read.tally(), kb.read.estimates()
+    assert sum(1 for k in tally.votes if k not in tally.given) >= rel._ARRAYS_FROM  # the arrays' path runs
+    for base_rate in (True, False):
+        fast, slow = rel.intervals(tally, est, base_rate=base_rate), one_by_one(tally, est, base_rate)
+        assert list(fast.items()) == list(slow.items())  # the same keys in the same order, the same bits
+        assert all(type(iv) is Interval for iv in fast.values())
