@@ -113,7 +113,8 @@ def explain(kb: object, tour: int, accuracy: float) -> None:
     """Why the second person is trusted in this tour: the pairs both answered (each one's
     answers: P+ is "yes, permitted", O- "no, not obligatory"), the answers that contradict the
     same person's other answers on a pair, and EM from a start that trusts each person."""
-    from knowledge.estimator import Problem, _em
+    from knowledge.estimator import _em
+    from knowledge.problem import Problem
 
     tally = kb.read.tally()  # type: ignore[attr-defined]
     prior = kb.rule.prior  # type: ignore[attr-defined]

@@ -25,7 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import describe  # noqa: E402
 
 from knowledge import PEPPER_ACTIONS, NormKB  # noqa: E402
-from knowledge.estimator import Estimates, Problem, e_step, log_prior  # noqa: E402
+from knowledge.estimator import Estimates, log_prior  # noqa: E402
+from knowledge.problem import Problem, e_step  # noqa: E402
 
 
 def support(kb: NormKB, est: Estimates) -> float:

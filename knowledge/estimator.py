@@ -17,12 +17,11 @@ from typing import Any, NamedTuple
 from normbot.errors import KnowledgeBaseError
 
 from .ds import Interval
+from .problem import TRUE_IN, Problem, _fixed_error, _numpy, e_step, whole_problem
 from .tally import NormKey, Tally
 
 #: Pair states: blocked (not P), allowed (P, not O), required (P and O).
 STATES: tuple[str, ...] = ("blocked", "allowed", "required")
-#: Which states each answer claims true, in STATES' order: "yes" to P claims allowed or required.
-TRUE_IN = {"P": (False, True, True), "F": (True, False, False), "O": (False, False, True)}
 MIN_ERROR = 1e-6  # an estimate never reaches 0: a source is never infallible by inference
 MAX_ERROR = 1.0 - MIN_ERROR  # nor 1 (a source wrong more often than right is one that answers the opposite)
 #: The prior share of sources who answer the opposite of what holds (who hear "forbidden" for
@@ -175,91 +174,11 @@ class Estimates:
                 "prior": {"error": self.prior.error, "strength": self.prior.strength}}
 
 
-def _fixed_error(reliability: float) -> float:
-    return (1.0 - reliability) / 2.0
-
-
 def answer_error(est: Estimates, source: str, own: float | None) -> float:
     """The error rate one recorded answer is weighed at: its source's estimate, or (an answer
     given with its own reliability) that reliability's, kept off 0 and 1 for the logs."""
     e = est.error(source) if own is None else _fixed_error(own)
     return min(max(e, 1e-12), 1 - 1e-12)
-
-
-def _numpy() -> Any:
-    import numpy  # imported when first used: `import knowledge` stays light
-
-    return numpy
-
-
-class Problem:
-    """The answers as arrays, built once per `estimate`: one entry per (pair, kind of answer)."""
-
-    #: numpy, imported when first used (a property, not a field, so that a KB holding a Problem
-    #: in its refit statistics can still be copied: copy.deepcopy cannot copy a module)
-    np = property(lambda self: _numpy())
-
-    def __init__(self, tally: Tally, sources: list[str], pairs: list[tuple[str, str]]) -> None:
-        import numpy as np  # imported here: `import knowledge` stays light
-
-        index = {s: i for i, s in enumerate(sources)}
-        pair_of, src, fixed, n, match = [], [], [], [], []
-        for p, pair in enumerate(pairs):
-            for (op, answer, source, own), count in sorted(tally.pairs[pair].items(), key=_kind_order):
-                pair_of.append(p)
-                src.append(index[source] if own is None else -1)
-                fixed.append(_fixed_error(own) if own is not None else 0.5)
-                n.append(count)
-                match.append([holds == answer for holds in TRUE_IN[op]])
-        self.pairs = len(pairs)
-        self.pair_of = np.array(pair_of, dtype=np.int64)
-        self.src = np.array(src, dtype=np.int64)
-        self.n = np.array(n, dtype=float)
-        self.match = np.array(match, dtype=bool).reshape(-1, 3)
-        e = np.clip(np.array(fixed, dtype=float), 1e-12, 1 - 1e-12)
-        self.fixed_logs = np.log(1 - e), np.log(e)
-        self.estimated = self.src >= 0
-        self.asked_o = np.array([(c, a, "O") in tally.obligations_asked for c, a in pairs], dtype=bool)
-        self.answers = np.array([tally.answers[s] - tally.fixed[s] for s in sources], dtype=float)
-
-
-def whole_problem(tally: Tally) -> tuple[Problem, list[str], list[tuple[str, str]]]:
-    """Every answered pair's answers as one problem: (the problem, its sources, its pairs), each
-    in sorted order (what `estimate` fits and incremental.FitStats keeps)."""
-    sources = sorted(tally.claims)
-    pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
-    return Problem(tally, sources, pairs), sources, pairs
-
-
-def _kind_order(item: tuple) -> tuple:
-    (op, answer, source, own), _ = item
-    return (op, answer, source, -1.0 if own is None else own)
-
-
-def e_step(problem: Problem, error: "Any", rp: float, ro: float) -> tuple:
-    """One E-step under error rates `error` (an array, in the problem's source order) and the
-    base rates: (pi, each pair's three state posteriors; each entry's expected wrong answers;
-    each pair's log likelihood, its states summed out). A few array operations over the entries."""
-    np = problem.np
-    est, src, n, match = problem.estimated, problem.src, problem.n, problem.match
-    right_fixed, bad_fixed = problem.fixed_logs
-    n_pairs = problem.pairs
-    e = np.clip(error, 1e-12, 1 - 1e-12)
-    has = len(e) > 0
-    src_i = np.where(est, src, 0)
-    right = np.where(est, np.log(1 - e)[src_i] if has else 0.0, right_fixed)
-    bad = np.where(est, np.log(e)[src_i] if has else 0.0, bad_fixed)
-    contrib = n[:, None] * np.where(match, right[:, None], bad[:, None])
-    x = np.empty((n_pairs, 3))
-    lp = (math.log(1.0 - rp), math.log(rp) + math.log(1.0 - ro), math.log(rp) + math.log(ro))
-    for k in range(3):
-        x[:, k] = lp[k] + np.bincount(problem.pair_of, weights=contrib[:, k], minlength=n_pairs)
-    top = x.max(axis=1)
-    w = np.exp(x - top[:, None])
-    z = w.sum(axis=1)
-    pi = w / z[:, None]
-    miss = (pi[problem.pair_of] * ~match).sum(axis=1) * n
-    return pi, miss, top + np.log(z)
 
 
 def _log_error_prior(prior: Prior, e: "Any") -> "Any":
@@ -374,7 +293,8 @@ def _starts(sources: list[str], first: dict[str, float], prior: Prior) -> list[d
 
 
 def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" = None, max_iterations: int = 200,
-             tol: float = 1e-7, keep: bool = False) -> Any:
+             tol: float = 1e-7, keep: bool = False, problem: "tuple[Problem, list[str], list[tuple[str, str]]] | None" = None
+             ) -> Any:
     """Every source's error rate and the base rates, by EM (reliability.py's docstring).
 
     The E-step is over each (context, action) pair's three states, blocked, allowed and required
@@ -399,9 +319,10 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
     start: a robot keeps the basin it was in where that fits the answers better than any fit from
     the prior, and is never worse off than a batch fit (tests/test_knowledge_incremental.py).
     Deterministic: the same answers and start give the same estimates however they were added.
-    `keep`: return (estimates, (the problem, its sources, its pairs)) for incremental.FitStats.
+    `keep`: return (estimates, (the problem, its sources, its pairs)) for incremental.FitStats;
+    `problem`: that triple for `tally` as `whole_problem` gives it, already built (FitStats.whole).
     """
-    problem, sources, pairs = whole_problem(tally)
+    problem, sources, pairs = problem or whole_problem(tally)
     asked_o = problem.asked_o.tolist()
 
     found: list[tuple] = []  # the fixed points reached so far: a restart that joins one stops there

@@ -16,7 +16,11 @@ wrong answers, the pair's log likelihood), and their sums per source and overall
    pair did not change keeps its interval, exactly the interval the held estimates give (the
    changed pairs' were recomputed as their answers came in, under the same estimates);
 3. otherwise, or when a source has no statistics yet (a new person), a full refit (from the
-   prior, its restarts and the held estimates, as before) and new statistics.
+   prior, its restarts and the held estimates, as before) and new statistics. Its problem, the
+   answers as arrays, is put together from the last full fit's and the changed pairs' (`whole`:
+   the same arrays, without reading every pair's counts again), and every norm's interval is
+   computed over arrays (reliability.intervals): 0.4-0.6 s at 100,000 answers, against 2.1 s
+   one pair and one norm at a time (docs/BENCHMARKS.md).
 
 So the drift is bounded: the held estimates are never further than one EM step of `MOVE` from a
 fixed point of all the answers, and a KB small enough for one place to move them (every test
@@ -28,9 +32,11 @@ too little. Restarts (estimator.estimate) run with the full refits only.
 
 from __future__ import annotations
 
+import heapq
 from typing import Any, Iterable
 
-from .estimator import Estimates, Problem, Prior, cautious, e_step, log_prior, weight, m_error, whole_problem
+from .estimator import Estimates, Prior, cautious, log_prior, weight, m_error
+from .problem import Problem, e_step, whole_problem
 from .tally import PairKey, Tally
 
 #: The largest move of an error rate or base rate, in one EM iteration from the held estimates,
@@ -56,9 +62,10 @@ class FitStats:
         # number of answers, not only with the rate)
         self.weights = np.array([est.reliability(s) for s in sources], dtype=float)
         pi, miss, logz = e_step(problem, self.error, *self.rates)
-        bounds = np.searchsorted(problem.pair_of, np.arange(len(pairs) + 1))
-        self._base = (problem, pi, miss, logz, bounds)
+        self._base = (problem, pi, miss, logz, problem.bounds)
+        self._pairs = pairs
         self._index = {pair: i for i, pair in enumerate(pairs)}
+        self._fresh: dict[PairKey, tuple[Problem, int]] = {}  # a changed pair's entries as `step` last built them
         self._overlay: dict[PairKey, tuple[Any, float, float, float, float]] = {}
         est_mask = problem.estimated
         self.wrong = (np.bincount(problem.src[est_mask], weights=miss[est_mask], minlength=len(sources))
@@ -98,8 +105,9 @@ class FitStats:
         if todo:
             problem = Problem(tally, self.sources, todo)
             pi, miss, logz = e_step(problem, self.error, *self.rates)
-            bounds = np.searchsorted(problem.pair_of, np.arange(len(todo) + 1))
+            bounds = problem.bounds
             for i, pair in enumerate(todo):
+                self._fresh[pair] = (problem, i)
                 old = self._old(pair)
                 if old is not None:
                     self._add(old, -1.0)
@@ -123,6 +131,29 @@ class FitStats:
                    float(np.abs(error - self.error).max()) if self.sources else 0.0,
                    float(np.abs(weights - self.weights).max()) if self.sources else 0.0)
         return move, self.loglik + log_prior(prior, self.error, *self.rates)
+
+    def whole(self, tally: Tally) -> tuple[Problem, list[str], list[PairKey]] | None:
+        """`tally`'s whole problem (problem.whole_problem), the very arrays, put together from the
+        last full fit's and the changed pairs' as `step` built them: a full refit after a place
+        then reads no counts but the changed pairs'. None where the sources changed (a new
+        person) or a pair changed since the last `step`."""
+        if sorted(tally.claims) != self.sources:
+            return None
+        new = sorted(p for p in self._fresh if p not in self._index)
+        pairs = list(heapq.merge(self._pairs, new))
+        if len(pairs) != sum(1 for counts in tally.pairs.values() if counts):
+            return None
+        base = self._base[0]
+        parts: list[tuple[Problem, int, int]] = []
+        for pair in pairs:
+            fresh = self._fresh.get(pair)
+            part = (fresh[0], fresh[1], fresh[1] + 1) if fresh is not None else (base, self._index[pair], self._index[pair] + 1)
+            last = parts[-1] if parts else None
+            if last is not None and last[0] is part[0] and last[2] == part[1]:
+                parts[-1] = (last[0], last[1], part[2])  # a run of one problem's pairs: one slice
+            else:
+                parts.append(part)
+        return Problem.joined(parts, tally, self.sources), list(self.sources), pairs
 
     def _add(self, part: tuple[Any, float, float, float, float], sign: float) -> None:
         wrong, perm, req_asked, perm_asked, logz = part

@@ -55,9 +55,11 @@ class CombinationRule(Protocol):
     def combine(self, current: Interval | None, given: Interval) -> Interval:
         """Fold a given interval (a norm pack's belief) into the current one."""
 
-    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None, keep: bool = False) -> Any:
+    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None, keep: bool = False,
+                 problem: Any = None) -> Any:
         """Every source's reliability and the base rates, from the answers; `start`: the last
-        ones, to warm-start from; `keep`: (estimates, the EM's problem) for incremental.FitStats."""
+        ones, to warm-start from; `keep`: (estimates, the EM's problem) for incremental.FitStats;
+        `problem`: that problem, already built (estimator.estimate)."""
 
     def refit(self, tally: rel.Tally, estimates: rel.Estimates) -> dict[NormKey, Interval]:
         """Every primary norm's interval under these estimates (a folding rule: none)."""
@@ -79,8 +81,9 @@ class FoldingRule:
     refits = False
     base_rate = False
 
-    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None, keep: bool = False) -> Any:
-        return rel.estimate(tally, start=start, keep=keep)
+    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None, keep: bool = False,
+                 problem: Any = None) -> Any:
+        return rel.estimate(tally, start=start, keep=keep, problem=problem)
 
     def refit(self, tally: rel.Tally, estimates: rel.Estimates) -> dict[NormKey, Interval]:
         return {}
@@ -164,9 +167,10 @@ class AdaptiveRule:
     def combine(self, current: Interval | None, given: Interval) -> Interval:
         return given if current is None else rel.combine(current, given)
 
-    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None, keep: bool = False) -> Any:
+    def estimate(self, tally: rel.Tally, start: rel.Estimates | None = None, keep: bool = False,
+                 problem: Any = None) -> Any:
         """Every source's reliability and the base rates, from the answers (EM, estimator.py)."""
-        return rel.estimate(tally, self.prior, start=start, keep=keep)
+        return rel.estimate(tally, self.prior, start=start, keep=keep, problem=problem)
 
     def refit(self, tally: rel.Tally, estimates: rel.Estimates) -> dict[NormKey, Interval]:
         """Every primary norm's interval under these estimates."""

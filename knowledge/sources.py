@@ -108,7 +108,8 @@ def error_intervals(kb: KBReader) -> dict[str, tuple[float, float]]:
     pair of sources (up to `_FULL_HESSIAN` rates; beyond, each rate's own curvature, which
     leaves out how the rates covary): for `kb show`, not the robot's refit. A source not
     estimated: its error_interval."""
-    from .estimator import MAX_ERROR, MIN_ERROR, Problem, e_step, log_prior
+    from .estimator import MAX_ERROR, MIN_ERROR, log_prior
+    from .problem import Problem, e_step
 
     est, tally = kb.estimates(), kb.tally()
     sources = sorted(s for s in tally.claims if s in est.sources and est.sources[s].estimated)

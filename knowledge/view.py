@@ -264,7 +264,8 @@ class NormView:
                 self.held = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
                 self.fitted = True
                 return refits
-        held, kept = self.rule.estimate(self.tally, start=self.held, keep=True)
+        whole = self._stats.whole(self.tally) if self._stats is not None else None
+        held, kept = self.rule.estimate(self.tally, start=self.held, keep=True, problem=whole)
         self.held, self._stats, self._changed = held, FitStats(kept, held), set()
         self.full_fits += 1
         self.fitted = True

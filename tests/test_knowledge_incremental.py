@@ -275,3 +275,54 @@ def test_the_first_place_after_a_load_refits_incrementally_too(tmp_path):
     assert max(max(abs(back.view.norms[k].bel - iv.bel), abs(back.view.norms[k].pl - iv.pl))
                for k, iv in kb.view.norms.items()) <= 1e-12
     assert back.view.check() == [] and back.verify() == []
+
+
+def test_a_full_refit_after_places_reads_only_the_changed_pairs_counts(monkeypatch):
+    """A full refit after a place (its step moved the estimates too much) fits the problem that
+    `FitStats.whole` puts together from the last full fit's arrays and the changed pairs' as the
+    step built them: the very arrays `whole_problem` builds from every count, so the very
+    estimates, place after place, with new pairs, obligations, answers of a reliability of their
+    own and a new person (who has no statistics: a problem built afresh)."""
+    import numpy as np
+
+    from knowledge import PEPPER_ACTIONS
+    from knowledge import estimator
+
+    rng = random.Random(5)
+    kb = NormKB("adaptive")
+    contexts = [f"ctx{i}" for i in range(25)]
+    built = []
+    real = estimator.whole_problem
+    monkeypatch.setattr(estimator, "whole_problem", lambda tally: built.append(1) or real(tally))
+    joined = full = new_person = 0
+    for place in range(40):
+        c = rng.choice(contexts) if rng.random() < 0.8 else f"new{place}"
+        who = "cat" if place == 30 else rng.choice(("ann", "bob"))
+        for a in rng.sample(PEPPER_ACTIONS, 3):
+            kb.add_answer(c, a, rng.choice("PPFO"), rng.random() < 0.7, source=who,
+                          reliability=None if who == "cat" else rng.choice((None,) * 5 + (0.9,)),
+                          location=f"{c}-{place}")
+        view, whole = kb.view, None
+        if view._stats is not None:
+            view._stats.step(view.tally, view._changed)
+            view._changed = set()
+            whole = view._stats.whole(view.tally)
+            if set(view.tally.claims) != set(view._stats.sources):
+                assert whole is None  # a new person: no statistics of theirs to join
+                new_person += 1
+            else:
+                assert whole is not None
+                ref, sources, pairs = real(view.tally)
+                assert (whole[1], whole[2]) == (sources, pairs)
+                got = whole[0]
+                for field in ("pair_of", "src", "fixed", "n", "match", "estimated", "asked_o", "answers",
+                              "bounds"):
+                    assert np.array_equal(getattr(got, field), getattr(ref, field)), field
+                assert all(np.array_equal(x, y) for x, y in zip(got.fixed_logs, ref.fixed_logs))
+                joined += 1
+        before, fits = len(built), view.full_fits
+        kb.refit()
+        if whole is not None and view.full_fits > fits:
+            assert len(built) == before  # the full refit took the joined problem
+            full += 1
+    assert joined >= 30 and full >= 10 and new_person >= 1

@@ -17,7 +17,8 @@ import pytest
 from knowledge import NormKB
 from knowledge import estimator as est_mod
 from knowledge.incremental import MOVE, FitStats
-from knowledge.estimator import MAX_ERROR, Problem, Prior, e_step, estimate, log_prior, m_error
+from knowledge.estimator import MAX_ERROR, Prior, estimate, log_prior, m_error
+from knowledge.problem import Problem, e_step
 from knowledge.sources import disagreements, error_interval
 from knowledge.tally import Tally
 

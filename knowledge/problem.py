@@ -1,0 +1,145 @@
+"""The answers as arrays (the EM's problem, estimator.py) and one E-step over them.
+
+A `Problem` holds one entry per (pair, kind of answer): which pair, which source (or a reliability
+of its own), how many, and in which of the three states (estimator.STATES) the answer holds. It
+is built once per full fit from the tally's counts (`whole_problem`), or put together from the last
+full fit's and the changed pairs' (`Problem.joined`, incremental.FitStats.whole). `e_step` is a
+few array operations over the entries: no Python loop over the pairs.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cached_property
+from typing import Any
+
+from .tally import Tally
+
+#: Which states each answer claims true, in estimator.STATES' order: "yes" to P claims allowed or required.
+TRUE_IN = {"P": (False, True, True), "F": (True, False, False), "O": (False, False, True)}
+
+
+def _fixed_error(reliability: float) -> float:
+    return (1.0 - reliability) / 2.0
+
+
+def _numpy() -> Any:
+    import numpy  # imported when first used: `import knowledge` stays light
+
+    return numpy
+
+
+class Problem:
+    """The answers as arrays, built once per `estimate`: one entry per (pair, kind of answer)."""
+
+    #: numpy, imported when first used (a property, not a field, so that a KB holding a Problem
+    #: in its refit statistics can still be copied: copy.deepcopy cannot copy a module)
+    np = property(lambda self: _numpy())
+
+    def __init__(self, tally: Tally, sources: list[str], pairs: list[tuple[str, str]]) -> None:
+        import numpy as np  # imported here: `import knowledge` stays light
+
+        index = {s: i for i, s in enumerate(sources)}
+        pair_of, src, fixed, n, match = [], [], [], [], []
+        for p, pair in enumerate(pairs):
+            for (op, answer, source, own), count in sorted(tally.pairs[pair].items(), key=_kind_order):
+                pair_of.append(p)
+                src.append(index[source] if own is None else -1)
+                fixed.append(_fixed_error(own) if own is not None else 0.5)
+                n.append(count)
+                match.append([holds == answer for holds in TRUE_IN[op]])
+        self._finish(len(pairs), np.array(pair_of, dtype=np.int64), np.array(src, dtype=np.int64),
+                     np.array(fixed, dtype=float), np.array(n, dtype=float), np.array(match, dtype=bool).reshape(-1, 3),
+                     np.array([(c, a, "O") in tally.obligations_asked for c, a in pairs], dtype=bool), tally, sources)
+
+    def _finish(self, pairs: int, pair_of: Any, src: Any, fixed: Any, n: Any, match: Any, asked_o: Any,
+                tally: Tally, sources: list[str]) -> None:
+        np = self.np
+        self.pairs, self.pair_of, self.src, self.fixed, self.n, self.match = pairs, pair_of, src, fixed, n, match
+        e = np.clip(fixed, 1e-12, 1 - 1e-12)
+        self.fixed_logs = np.log(1 - e), np.log(e)
+        self.estimated = self.src >= 0
+        self.asked_o = asked_o
+        self.answers = np.array([tally.answers[s] - tally.fixed[s] for s in sources], dtype=float)
+
+    @classmethod
+    def joined(cls, parts: list[tuple["Problem", int, int]], tally: Tally, sources: list[str]) -> "Problem":
+        """The problem whose pairs are those of `parts` in order, each part (problem, first pair,
+        end pair) a run of another problem's pairs over the same `sources`: the very arrays a
+        `Problem` of those pairs built afresh holds (each pair's entries are its own), at the
+        cost of copying arrays, not of reading the tally's counts (incremental.FitStats.whole)."""
+        np = _numpy()
+        out = cls.__new__(cls)
+        cuts = []
+        for problem, first, end in parts:
+            bounds = problem.bounds
+            cuts.append((problem, int(bounds[first]), int(bounds[end]), first, end))
+        sizes = np.array([end - first for *_, first, end in cuts], dtype=np.int64)
+        offsets = np.concatenate(([0], np.cumsum(sizes)[:-1])) if cuts else np.zeros(0, dtype=np.int64)
+        pair_of = np.concatenate([p.pair_of[lo:hi] - first + off for (p, lo, hi, first, _), off in zip(cuts, offsets)]
+                                 or [np.zeros(0, dtype=np.int64)])
+
+        def cat(field: str, empty: Any) -> Any:
+            return np.concatenate([getattr(p, field)[lo:hi] for p, lo, hi, _, _ in cuts] or [empty])
+
+        asked_o = np.concatenate([p.asked_o[first:end] for p, _, _, first, end in cuts] or [np.zeros(0, dtype=bool)])
+        out._finish(int(sizes.sum()), pair_of, cat("src", np.zeros(0, dtype=np.int64)), cat("fixed", np.zeros(0)),
+                    cat("n", np.zeros(0)), cat("match", np.zeros((0, 3), dtype=bool)), asked_o, tally, sources)
+        return out
+
+    @cached_property
+    def columns(self) -> tuple[Any, Any, Any]:
+        """What `e_step` reads per state as contiguous columns: whether each entry's answer holds
+        in it, 1.0 where it does not (the entry is wrong there), and each entry's source index (0
+        for an answer of a reliability of its own)."""
+        np = self.np
+        return (np.ascontiguousarray(self.match.T), np.ascontiguousarray((~self.match).T).astype(float),
+                np.where(self.estimated, self.src, 0))
+
+    @cached_property
+    def bounds(self) -> Any:
+        """Where each pair's entries start (and the last ends): pair i's are [bounds[i], bounds[i + 1])."""
+        return self.np.searchsorted(self.pair_of, self.np.arange(self.pairs + 1))
+
+
+def whole_problem(tally: Tally) -> tuple[Problem, list[str], list[tuple[str, str]]]:
+    """Every answered pair's answers as one problem: (the problem, its sources, its pairs), each
+    in sorted order (what `estimate` fits and incremental.FitStats keeps)."""
+    sources = sorted(tally.claims)
+    pairs = sorted(pair for pair, counts in tally.pairs.items() if counts)
+    return Problem(tally, sources, pairs), sources, pairs
+
+
+def _kind_order(item: tuple) -> tuple:
+    (op, answer, source, own), _ = item
+    return (op, answer, source, -1.0 if own is None else own)
+
+
+def e_step(problem: Problem, error: "Any", rp: float, ro: float) -> tuple:
+    """One E-step under error rates `error` (an array, in the problem's source order) and the
+    base rates: (pi, each pair's three state posteriors; each entry's expected wrong answers;
+    each pair's log likelihood, its states summed out). A few array operations over the entries."""
+    np = problem.np
+    match, wrong_in, src_i = problem.columns
+    est, n = problem.estimated, problem.n
+    right_fixed, bad_fixed = problem.fixed_logs
+    n_pairs = problem.pairs
+    e = np.clip(error, 1e-12, 1 - 1e-12)
+    has = len(e) > 0
+    right = np.where(est, np.log(1 - e)[src_i] if has else 0.0, right_fixed)
+    bad = np.where(est, np.log(e)[src_i] if has else 0.0, bad_fixed)
+    lp = (math.log(1.0 - rp), math.log(rp) + math.log(1.0 - ro), math.log(rp) + math.log(ro))
+    # per state a contiguous column (each sum and maximum over the three states taken left to
+    # right, as a reduction over them would: the same floats, in half the time)
+    x = [lp[k] + np.bincount(problem.pair_of, weights=n * np.where(match[k], right, bad), minlength=n_pairs)
+         for k in range(3)]
+    top = np.maximum(np.maximum(x[0], x[1]), x[2])
+    w = [np.exp(xk - top) for xk in x]
+    z = w[0] + w[1] + w[2]
+    pi = [wk / z for wk in w]
+    at = problem.pair_of
+    miss = (pi[0][at] * wrong_in[0] + pi[1][at] * wrong_in[1] + pi[2][at] * wrong_in[2]) * n
+    return np.stack(pi, axis=1), miss, top + np.log(z)
+
+
+__all__ = ["TRUE_IN", "Problem", "e_step", "whole_problem"]
