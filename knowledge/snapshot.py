@@ -5,6 +5,7 @@ emitter: a snapshot of 30,000 pairs then loads in well under a second.
 
 from __future__ import annotations
 
+import weakref
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -48,6 +49,22 @@ def _estimates(est: rel.Estimates | None) -> dict[str, Any] | None:
             "sources": {s: [e.error, e.contradicted, e.estimated] for s, e in est.sources.items()}}
 
 
+class _Lines:
+    """One view's snapshot lines as its last save rendered them, per key with the value they were
+    rendered from: a norm's interval and a pair's posteriors (the very objects: a place's refit
+    replaces only its own pairs', a full refit every one) and a pair's answer counts (equal
+    counts). A save after a place renders the place's pairs, and copies the rest: rendering every
+    float of 30,000 pairs again was most of a save's cost (docs/BENCHMARKS.md, round 41)."""
+
+    def __init__(self) -> None:
+        self.norms: dict[tuple, tuple[Any, str]] = {}
+        self.answers: dict[tuple, tuple[tuple, list[str]]] = {}
+        self.posterior: dict[tuple, tuple[Any, Any, str]] = {}
+
+
+_LINES: "weakref.WeakKeyDictionary[Any, _Lines]" = weakref.WeakKeyDictionary()
+
+
 def kb_to_dict(read: KBReader) -> dict[str, Any]:
     """The KB's snapshot as plain data (the YAML document), from its read side (`read.read`)."""
     view, tally = read.view, read.view.tally
@@ -59,9 +76,28 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
             out = names[name] = escape(name)
         return out
 
-    norms = [f"{n(c)}{SEP}{n(a)}{SEP}{op}{SEP}{iv[0]!r}{SEP}{iv[1]!r}" for (c, a, op), iv in view.norms.items()]
-    answers = [SEP.join((n(c), n(a), op, ANSWER_TEXT[ans], n(src), NONE if own is None else repr(own), str(k)))
-               for (c, a), (op, ans, src, own), k in tally.kinds()]
+    cache = _LINES.get(view)
+    if cache is None:
+        cache = _LINES[view] = _Lines()
+    fresh = _Lines()  # what this save rendered or reused: keys gone from the view leave the cache
+    norms = []
+    for key, iv in view.norms.items():
+        hit = cache.norms.get(key)
+        if hit is None or hit[0] is not iv:
+            c, a, op = key
+            hit = (iv, f"{n(c)}{SEP}{n(a)}{SEP}{op}{SEP}{iv[0]!r}{SEP}{iv[1]!r}")
+        fresh.norms[key] = hit
+        norms.append(hit[1])
+    answers = []
+    for pair, counts in tally.pairs.items():
+        kinds = tuple(counts.items())
+        got = cache.answers.get(pair)
+        if got is None or got[0] != kinds:
+            c, a = pair
+            got = (kinds, [SEP.join((n(c), n(a), op, ANSWER_TEXT[ans], n(src), NONE if own is None else repr(own), str(k)))
+                           for (op, ans, src, own), k in kinds])
+        fresh.answers[pair] = got
+        answers.extend(got[1])
     folds = [SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O"))))
              for (c, a), per in view.folds.items() for name, f in per.items()]
     packs = [to_row(ev) for ev in view.packs.values()]
@@ -74,7 +110,12 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
         for (c, a, op), p in est.posterior.items():
             if op == "P":
                 o = est.posterior.get((c, a, "O"))
-                posterior.append(SEP.join((n(c), n(a), repr(p), NONE if o is None else repr(o))))
+                line = cache.posterior.get((c, a))
+                if line is None or line[0] is not p or line[1] is not o:
+                    line = (p, o, SEP.join((n(c), n(a), repr(p), NONE if o is None else repr(o))))
+                fresh.posterior[(c, a)] = line
+                posterior.append(line[2])
+    _LINES[view] = fresh
     log = read.log
     assert log.file is not None
     blocks = {"norms": norms, "answers": answers, "folds": folds, "packs": packs, "posterior": posterior}
@@ -91,7 +132,7 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
         "latest_source": tally.latest_source,
         "counts": {k: len(v) for k, v in blocks.items()},  # catches a file cut at a line end
         "actions": {a: read.action_description(a) for a in read.actions},
-        **{k: "".join(line + "\n" for line in v) for k, v in blocks.items()},
+        **{k: "\n".join(v) + "\n" if v else "" for k, v in blocks.items()},
     }
 
 

@@ -44,6 +44,57 @@ def test_save_load_save_is_byte_identical(tmp_path):
     assert log_lines(a)[0].startswith("e1|library|talkQuietly|P|no|human|library-1|2026-01-01")
 
 
+@pytest.mark.parametrize("rule", ["adaptive", "dempster", "paper"])
+def test_a_save_writes_what_a_first_save_of_the_same_kb_writes(tmp_path, rule):
+    """A save renders only the lines whose value changed since the last (snapshot._Lines): place
+    after place, with full and incremental refits, a new person, packs, a merge and a forgotten
+    place, each snapshot is the very text a first save of the KB as it is writes."""
+    import random
+
+    from knowledge import PEPPER_ACTIONS, snapshot
+    from knowledge.operations import merge
+
+    rng = random.Random(3)
+    kb, path = NormKB(rule), tmp_path / "kb.yaml"
+    contexts = [f"room {i}" for i in range(12)] + ["hall|way", "café"]
+
+    def check() -> None:
+        kb.save(path)
+        snapshot._LINES.pop(kb.read.view, None)  # what a first save of this KB renders
+        assert path.read_text() == snapshot.seal(snapshot.dumps(snapshot.kb_to_dict(kb.read)))
+
+    for place in range(30):
+        c = rng.choice(contexts)
+        who = "cat" if place >= 20 else rng.choice(("ann", "bob"))
+        for a in rng.sample(PEPPER_ACTIONS, 3):
+            kb.add_answer(c, a, rng.choice("PPFO"), rng.random() < 0.7, source=who,
+                          reliability=rng.choice((None,) * 4 + (0.9,)), location=f"{c}-{place}")
+        kb.refit()
+        kb.save(path)  # the cache filled: the next save reuses most lines
+        if place % 3 == 0:
+            check()
+    other = NormKB(rule)
+    other.add_answer("room 1", "walk", "P", False, source="dan", location="room 1-99")
+    kb = merge(kb, other)
+    kb.save(path)
+    kb.add_answer("room 2", "walk", "O", True, source="dan", location="room 2-100")
+    kb.refit()
+    check()
+    from knowledge.ds import Interval
+    from knowledge.rows import Evidence
+
+    kb.add_evidence(Evidence("pack-1", "room 3", "listen", "P", None, "pack", None, "2026-01-01T00:00:00+00:00", None,
+                             Interval(0.8, 1.0)))
+    kb.refit()
+    check()
+    kb.corrections.forget_place("room 2-100")  # its answers leave the counts
+    kb.refit()
+    check()
+    kb.corrections.rename_context("room 4", "study")
+    kb.refit()
+    check()
+
+
 def test_evidence_kept_so_rules_can_be_swapped(tmp_path):
     sample_kb().save(tmp_path / "kb.yaml")
     d = with_rule(NormKB.load(tmp_path / "kb.yaml"), "dempster")
