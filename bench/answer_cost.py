@@ -11,7 +11,11 @@ For each size: a KB of N answers from 3 sources (wrong 5%, 10%, 20% of the time)
   changed, median and 90th percentile over `--repeat` answers;
 - refit: `kb.refit()`, which a session runs once per place (EM over the pairs' counts, from the
   prior and from the held estimates);
-- save: the new records' log already on disk, the snapshot written atomically (a place's end);
+- save: the new records' log already on disk, the snapshot written atomically (the first save
+  after a load: every line rendered);
+- place save: the save after the next place's three answers and its refit, as a session saves
+  after each place (the lines of the pairs the place left as they were are the last save's:
+  snapshot.kb_to_dict), median of 5 places;
 - `kb show`: load and render the norm table and the sources, as the command prints them;
 - `kb validate`: load, read the whole evidence log and recompute every norm from it;
 - open: what a session's start-up and every `normbot kb` edit do, the load and its consistency
@@ -69,8 +73,8 @@ def main() -> None:
     args = ap.parse_args()
     print(describe())
     print("| answers | build s | load s | first answer after load ms | one answer ms: median (p90) | refit s | "
-          "save s | kb show s | kb validate s | open s: as saved (edited) | kb answer s | snapshot MB | log MB |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "save s | place save s | kb show s | kb validate s | open s: as saved (edited) | kb answer s | snapshot MB | log MB |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for n in args.answers:
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "kb.yaml"
@@ -100,6 +104,15 @@ def main() -> None:
             t0 = time.perf_counter()
             kb.save(path)
             save = time.perf_counter() - t0
+            places = []
+            for place in range(5):
+                c = f"ctx{rng.randrange(args.contexts)}"
+                for a in rng.sample(PEPPER_ACTIONS, 3):
+                    kb.add_answer(c, a, "P", rng.random() < 0.8, source=rng.choice(list(PEOPLE)))
+                kb.refit()
+                t0 = time.perf_counter()
+                kb.save(path)
+                places.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             shown = NormKB.load(path)
             text = render_text(shown.read, "P") + render_sources(shown.read)
@@ -127,7 +140,7 @@ def main() -> None:
             times.sort()
             p90 = times[int(0.9 * (len(times) - 1))]
             print(f"| {n:,} | {built:.1f} | {load:.2f} | {first * 1e3:.1f} | {statistics.median(times) * 1e3:.1f} "
-                  f"({p90 * 1e3:.1f}) | {refit:.2f} | {save:.2f} | {show:.2f} | {validate:.2f} | {opened[0]:.2f} ({opened[1]:.2f}) | "
+                  f"({p90 * 1e3:.1f}) | {refit:.2f} | {save:.2f} | {statistics.median(places):.2f} | {show:.2f} | {validate:.2f} | {opened[0]:.2f} ({opened[1]:.2f}) | "
                   f"{statistics.median(cli):.2f} | {sizes[0]:.1f} | "
                   f"{sum(sizes[1:]):.1f} |", flush=True)
             assert text
