@@ -5,7 +5,10 @@ emitter: a snapshot of 30,000 pairs then loads in well under a second.
 
 from __future__ import annotations
 
+import gc
+import math
 import weakref
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -206,7 +209,8 @@ def kb_from_dict(data: Any, path: str | Path, cls: Any) -> Any:
                            "truncated or edited; restore it from a copy")
         blocks[key] = lines
     read = kb.read
-    restore_view(chk, read, data, blocks)
+    with _gc_paused():
+        restore_view(chk, read, data, blocks)
     log = data["log"]
     if not (isinstance(log, dict) and set(log) == {"file", "records", "bytes"} and isinstance(log["file"], str)
             and all(isinstance(log[k], int) and not isinstance(log[k], bool) and log[k] >= 0 for k in ("records", "bytes"))
@@ -223,6 +227,21 @@ def kb_from_dict(data: Any, path: str | Path, cls: Any) -> Any:
                        f"`normbot kb repair {path}` rebuilds the snapshot from what the log holds")
     read.log.bind(file, path, log["bytes"], log["records"])
     return kb
+
+
+@contextmanager
+def _gc_paused() -> Iterator[None]:
+    """The cyclic garbage collector off while a snapshot's lines become the view (and back on as
+    it was): the view's counts and intervals are hundreds of thousands of new containers with no
+    cycle among them, and each collection while they are made went through all that were made
+    before (a third of a load of 30,000 pairs)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def _at_line_end(file: Path, offset: int) -> bool:
@@ -244,21 +263,37 @@ def _name(chk: Checker, text: str, known: Any, where: str, what: str) -> str:
     return name
 
 
-def _pair(chk: Checker, c: str, a: str, contexts: Any, actions: Any, where: str) -> tuple[str, str]:
-    """A line's context and action, each known to the KB (unescaped)."""
-    return (_name(chk, c, contexts, f"{where} field 'context'", "context"),
-            _name(chk, a, actions, f"{where} field 'action'", "action"))
-
-
 def _rows(chk: Checker, blocks: dict[str, list[str]], block: str, layout: str, contexts: Any,
-          actions: Any) -> Iterator[list[str]]:
-    """Each line of a block as [where, context, action, the other fields], its field count, context
-    and action checked."""
+          actions: Any) -> Iterator[list[Any]]:
+    """Each line of a block as [its line number, context, action, the other fields], its field
+    count, context and action checked (each name once: a context has many lines). The line's
+    place in the file ("norms line 7") is written only for an error."""
     n = layout.count(SEP) + 1
+    names: dict[tuple[str, bool], str] = {}
     for i, line in enumerate(blocks[block]):
-        where = f"{block} line {i + 1}"
-        c, a, *rest = _fields(chk, line, n, where, layout)
-        yield [where, *_pair(chk, c, a, contexts, actions, where), *rest]
+        fields = line.split(SEP)
+        if len(fields) != n:
+            _fields(chk, line, n, f"{block} line {i + 1}", layout)  # raises
+        c, a = fields[0], fields[1]
+        cc, aa = names.get((c, True)), names.get((a, False))
+        if cc is None:
+            cc = names[(c, True)] = _name(chk, c, contexts, f"{block} line {i + 1} field 'context'", "context")
+        if aa is None:
+            aa = names[(a, False)] = _name(chk, a, actions, f"{block} line {i + 1} field 'action'", "action")
+        fields[0], fields[1] = cc, aa
+        fields.insert(0, i + 1)
+        yield fields
+
+
+def _num(chk: Checker, text: str, block: str, line: int, field: str) -> float:
+    """A field's number in [0, 1] (`_unit`, its error message written only for an error)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if 0.0 <= value <= 1.0:  # NaN and the infinities fail it, as parse_unit's finite check
+        return value
+    return _unit(chk, text, f"{block} line {line} field '{field}'")  # raises
 
 
 def _unit(chk: Checker, text: str, where: str) -> float:
@@ -290,22 +325,25 @@ def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
     """Fill a new KB's norm view (`read.view`) from the snapshot's blocks, every field checked."""
     view, tally = read.view, read.view.tally
     contexts, actions = set(read.contexts), set(read.actions)
-    for where, c, a, op, bel, pl in _rows(chk, blocks, "norms", "context|action|operator|bel|pl", contexts, actions):
+    trusted = Interval.trusted
+    for no, c, a, op, bel, pl in _rows(chk, blocks, "norms", "context|action|operator|bel|pl", contexts, actions):
         if op not in PRIMARY:
-            raise chk.fail(f"{where} field 'operator'", f"expected P or O (F is read from P), got {op!r}")
-        b, p = _unit(chk, bel, f"{where} field 'bel'"), _unit(chk, pl, f"{where} field 'pl'")
+            raise chk.fail(f"norms line {no} field 'operator'", f"expected P or O (F is read from P), got {op!r}")
+        b, p = _num(chk, bel, "norms", no, "bel"), _num(chk, pl, "norms", no, "pl")
         if b > p:
-            raise chk.fail(where, f"interval needs bel <= pl, got [{b}, {p}]")
-        view.norms[(c, a, op)] = Interval(b, p)
-    for where, c, a, op, ans, src, own, k in _rows(chk, blocks, "answers",
-                                                   "context|action|operator|answer|source|reliability|count",
-                                                   contexts, actions):
+            raise chk.fail(f"norms line {no}", f"interval needs bel <= pl, got [{b}, {p}]")
+        view.norms[(c, a, op)] = trusted(b, p)  # checked: 0 <= b <= p <= 1
+    for no, c, a, op, ans, src, own, k in _rows(chk, blocks, "answers",
+                                                "context|action|operator|answer|source|reliability|count",
+                                                contexts, actions):
         if op not in OPERATORS or ans not in ("yes", "no") or not k.isdigit() or int(k) < 1 or not src:
             got = SEP.join((c, a, op, ans, src, own, k))
-            raise chk.fail(where, f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {got!r}")
-        r = None if own == NONE else _unit(chk, own, f"{where} field 'reliability'")
+            raise chk.fail(f"answers line {no}",
+                           f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {got!r}")
+        r = None if own == NONE else _num(chk, own, "answers", no, "reliability")
         tally.count((c, a), (op, ANSWERS[ans], unescape(src), r), int(k))
-    for where, c, a, name, p_iv, o_iv in _rows(chk, blocks, "folds", "context|action|fold|P|O", contexts, actions):
+    for no, c, a, name, p_iv, o_iv in _rows(chk, blocks, "folds", "context|action|fold|P|O", contexts, actions):
+        where = f"folds line {no}"
         if name not in FOLDS:
             raise chk.fail(f"{where} field 'fold'", f"expected one of {', '.join(FOLDS)}, got {name!r}")
         fold = {op: iv for op, iv in (("P", _interval(chk, p_iv, where)), ("O", _interval(chk, o_iv, where))) if iv}
@@ -355,10 +393,10 @@ def _read_estimates(chk: Checker, est: Any, tally: Tally, lines: list[str], cont
         sources[s] = rel.SourceEstimate(s, tally.answers[s], tally.unknown[s], e, rel.weight(e),  # reported only: Estimates.reliability weighs
                                         float(value[1]), tally.fixed[s], value[2])
     posterior: dict[tuple[str, str, str], float] = {}
-    for where, c, a, pp, po in _rows(chk, {"posterior": lines}, "posterior", "context|action|P|O", contexts, actions):
-        posterior[(c, a, "P")] = _unit(chk, pp, f"{where} field 'P'")
+    for no, c, a, pp, po in _rows(chk, {"posterior": lines}, "posterior", "context|action|P|O", contexts, actions):
+        posterior[(c, a, "P")] = _num(chk, pp, "posterior", no, "P")
         if po != NONE:
-            posterior[(c, a, "O")] = _unit(chk, po, f"{where} field 'O'")
+            posterior[(c, a, "O")] = _num(chk, po, "posterior", no, "O")
     o_keys = frozenset(k for k in posterior if k[2] == "O")
     return rel.Estimates(sources, rates[0], rates[1], prior, iterations, tally.latest_source, posterior, o_keys, n_p,
                          logpost)

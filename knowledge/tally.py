@@ -65,6 +65,8 @@ class Tally:
 
     def count(self, pair: PairKey, kind: Kind, n: int = 1) -> None:
         """Count `n` yes/no answers of one kind (operator, answer, source, own reliability) on a pair."""
+        # (each count as `get(key, 0) + n`: a Counter's `+=` on a new key goes through a Python
+        # `__missing__`, and a load counts every kind anew)
         c, a = pair
         operator, answer, source, own = kind
         key: SourceKey = (source, own)
@@ -80,19 +82,18 @@ class Tally:
         kinds = self.pairs.get(pair)
         if kinds is None:
             kinds = self.pairs[pair] = Counter()
-        kinds[kind] += n
-        self.answers[source] += n
+        kinds[kind] = kinds.get(kind, 0) + n
+        self.answers[source] = self.answers.get(source, 0) + n
         if operator == "O":
             self.obligations_asked.add((c, a, "O"))
         if own is not None:
-            self.fixed[source] += n
+            self.fixed[source] = self.fixed.get(source, 0) + n
             return
-        primary = deontic.primary_of(operator)
-        claim = answer if operator != "F" else not answer
+        claim_key = ((c, a, "P" if operator == "F" else operator), answer if operator != "F" else not answer)
         claims = self.claims.get(source)
         if claims is None:
             claims = self.claims[source] = Counter()
-        claims[((c, a, primary), claim)] += n
+        claims[claim_key] = claims.get(claim_key, 0) + n
 
     def net(self, key: NormKey) -> int:
         """How many more answers said yes than no about one primary norm (deontic rules applied)."""
