@@ -136,7 +136,9 @@ class FitStats:
         """`tally`'s whole problem (problem.whole_problem), the very arrays, put together from the
         last full fit's and the changed pairs' as `step` built them: a full refit after a place
         then reads no counts but the changed pairs'. None where the sources changed (a new
-        person) or a pair changed since the last `step`."""
+        person). Call it right after a `step` over every pair changed since the last one (as
+        NormView.refit does): a pair changed since that step is not seen (its entries are the
+        step's)."""
         if sorted(tally.claims) != self.sources:
             return None
         new = sorted(p for p in self._fresh if p not in self._index)

@@ -195,8 +195,10 @@ def _plain_intervals(keys: list[NormKey], tally: Tally, est: Estimates, base_rat
     bel, pl = np.where(vacuous, 0.0, bel), np.where(vacuous, 1.0, pl)
     side = np.sign(np.array(net_of))
     if base_rate:
-        pa, pb = _base_supports(np, keys, est)
-        bel, pl = _fill(np, bel, pl, pa, pb, side)
+        supports = _base_supports(np, keys, est)
+        if supports is None:  # estimates no fit gives (a file edited by hand): the scalar path says what is wrong
+            return [norm_interval(key, tally, est, base_rate=base_rate) for key in keys]  # type: ignore[misc]
+        bel, pl = _fill(np, bel, pl, *supports, side)
     if np.any(bel > pl):  # as the scalar path, which raises in Interval: never by construction
         return [norm_interval(key, tally, est, base_rate=base_rate) for key in keys]  # type: ignore[misc]
     trusted = Interval.trusted
@@ -212,9 +214,10 @@ def _from_masses(np: Any, m_a: Any, m_not_a: Any) -> tuple[Any, Any]:
     return np.where(close, mid, bel), np.where(close, mid, pl)
 
 
-def _base_supports(np: Any, keys: list[NormKey], est: Estimates) -> tuple[Any, Any]:
+def _base_supports(np: Any, keys: list[NormKey], est: Estimates) -> tuple[Any, Any] | None:
     """Each norm's base rate (`Estimates.base_support`, its own norm left out) as its masses
-    (m(A), m(not A)) over arrays."""
+    (m(A), m(not A)) over arrays; None where a rate left one out is not in [0, 1] (estimates
+    that no fit gives, where `base_support` raises)."""
     rho = np.empty(len(keys))
     post = est.posterior
     for op in ("P", "O"):
@@ -229,7 +232,8 @@ def _base_supports(np: Any, keys: list[NormKey], est: Estimates) -> tuple[Any, A
         if op == "P":
             n = est.permission_norms
             total = rate * (a + b + n) - a
-            out = (a + total - p) / (a + b + n - 1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out = (a + total - p) / np.float64(a + b + n - 1)
         else:
             permitted = np.array([post.get((*keys[i][:2], "P"), np.nan) for i in idx])
             permitted = np.where(np.isnan(permitted), p, permitted)
@@ -238,6 +242,8 @@ def _base_supports(np: Any, keys: list[NormKey], est: Estimates) -> tuple[Any, A
             with np.errstate(divide="ignore", invalid="ignore"):
                 out = np.minimum(np.maximum((a + total - p) / (a + b + base - permitted), 0.0), 1.0)
         rho[idx] = np.where(left, out, rate)
+    if not np.all((rho >= 0.0) & (rho <= 1.0)):  # NaN fails it too
+        return None
     # Interval.simple_support(True, 2 rho - 1) or (False, 1 - 2 rho): masses (m(A), m(not A))
     high = rho >= 0.5
     pa = np.where(high, 2 * rho - 1, 0.0)

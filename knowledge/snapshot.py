@@ -336,7 +336,7 @@ def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
     for no, c, a, op, ans, src, own, k in _rows(chk, blocks, "answers",
                                                 "context|action|operator|answer|source|reliability|count",
                                                 contexts, actions):
-        if op not in OPERATORS or ans not in ("yes", "no") or not k.isdigit() or int(k) < 1 or not src:
+        if op not in OPERATORS or ans not in ("yes", "no") or not (k.isascii() and k.isdigit()) or int(k) < 1 or not src:
             got = SEP.join((c, a, op, ans, src, own, k))
             raise chk.fail(f"answers line {no}",
                            f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {got!r}")
@@ -357,6 +357,8 @@ def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
             raise chk.fail(where, f"not an evidence row ({exc})") from None
         if ev.given is None or ev.context not in contexts or ev.action not in actions:
             raise chk.fail(where, f"expected a pack entry about a known context and action, got {line!r}")
+        if ev.reliability is not None and not 0.0 <= ev.reliability <= 1.0:
+            raise chk.fail(f"{where} field 'reliability'", f"must be a finite number in [0, 1], got {ev.reliability!r}")
         view.add_pack(ev)
     unknown = data["unknown"] or {}
     if not isinstance(unknown, dict) or not all(isinstance(v, int) and v >= 0 for v in unknown.values()):

@@ -63,3 +63,18 @@ def test_the_arrays_give_every_norm_the_very_floats_of_one_by_one(seed):
         fast, slow = rel.intervals(tally, est, base_rate=base_rate), one_by_one(tally, est, base_rate)
         assert list(fast.items()) == list(slow.items())  # the same keys in the same order, the same bits
         assert all(type(iv) is Interval for iv in fast.values())
+
+
+def test_estimates_no_fit_gives_fail_as_one_by_one_does():
+    """A rate edited into a snapshot by hand can make a norm's base rate, left one out, pass 1:
+    the arrays then take the one-by-one path, which says so (found in review)."""
+    from dataclasses import replace
+
+    tally = rel.Tally()
+    for i in range(70):
+        tally.count((f"c{i}", "walk"), ("P", i % 3 != 0, "ann", None))
+    est = replace(rel.estimate(tally), permitted_rate=1.0)
+    with pytest.raises(ValueError, match="support weight must be in"):
+        rel.norm_interval(("c0", "walk", "P"), tally, est)
+    with pytest.raises(ValueError, match="support weight must be in"):
+        rel.intervals(tally, est)

@@ -401,6 +401,28 @@ def test_malformed_sections_are_clear_errors(tmp_path):
         NormKB().load_pack(pack)
 
 
+def test_a_count_or_a_pack_reliability_out_of_range_is_a_clear_error(tmp_path):
+    """Found in review: a count written as a digit that is not ASCII ("²" passes str.isdigit) and
+    a pack entry of reliability 1.5 raised a bare ValueError at load, not the file's error."""
+    path = tmp_path / "kb.yaml"
+    kb = sample_kb()
+    from knowledge.ds import Interval
+    from knowledge.rows import Evidence
+
+    kb.add_evidence(Evidence("pack-1", "library", "listen", "P", None, "pack", None, "2026-01-01T00:00:00+00:00",
+                             0.9, Interval(0.8, 1.0)))
+    kb.save(path)
+    good = yaml.safe_load(path.read_text())
+    for key, old, new, message in [("answers", "|1\n", "|\u00b2\n", "answers line 1: expected an operator"),
+                                   ("packs", "|0.9\n", "|1.5\n", "packs line 1 field 'reliability'")]:
+        data = dict(good)
+        assert old in data[key]
+        data[key] = data[key].replace(old, new, 1)
+        path.write_text(yaml.safe_dump(data))
+        with pytest.raises(KnowledgeBaseError, match=message):
+            NormKB.load(path)
+
+
 def test_names_that_are_not_text_are_refused():
     with pytest.raises(KnowledgeBaseError, match="not valid text"):
         NormKB().add_answer("\udcff", "walk", "P", True)
