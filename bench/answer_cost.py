@@ -22,7 +22,9 @@ For each size: a KB of N answers from 3 sources (wrong 5%, 10%, 20% of the time)
   check (store.check_consistent): of the snapshot as saved (its seal holds: a sample of its
   norms recomputed) and of the same snapshot with its seal line removed (as if edited by hand:
   every norm recomputed, as every load did before the seal);
-- `kb answer`: `normbot kb answer` in a fresh process (Python's start-up included), median of 3.
+- `kb answer`: `normbot kb answer` in a fresh process (Python's start-up included), median of 3;
+- fresh open: the open (load and consistency check) in a fresh process, timed inside it (what a
+  session's start-up pays for its KB), median of 3.
 
 Prints one Markdown row per size and the machine.
 """
@@ -48,6 +50,10 @@ from knowledge.store import check_consistent, files  # noqa: E402
 from knowledge.table import render_text  # noqa: E402
 
 PEOPLE = {"ann": 0.05, "bob": 0.10, "cat": 0.20}
+#: A fresh process's open of a KB (load and consistency check), timed inside it.
+_FRESH_OPEN = ("import sys, time\nfrom knowledge import NormKB\nfrom knowledge.store import check_consistent\n"
+               "t = time.perf_counter()\ncheck_consistent(NormKB.load(sys.argv[1]), sys.argv[1])\n"
+               "print(time.perf_counter() - t)")
 
 
 def build(n_answers: int, n_contexts: int, seed: int = 0) -> NormKB:
@@ -74,7 +80,7 @@ def main() -> None:
     print(describe())
     print("| answers | build s | load s | first answer after load ms | one answer ms: median (p90) | refit s | "
           "save s | place save s | kb show s | kb validate s | open s: as saved (edited) | kb answer s | snapshot MB | log MB |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for n in args.answers:
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "kb.yaml"
@@ -136,12 +142,17 @@ def main() -> None:
                 subprocess.run([sys.executable, "-m", "agent.cli", "kb", "answer", str(path), "ctx1", "walk", "yes",
                                 "--source", "ann"], check=True, capture_output=True, cwd=ROOT)
                 cli.append(time.perf_counter() - t0)
+            fresh = []
+            for k in range(3):
+                out = subprocess.run([sys.executable, "-c", _FRESH_OPEN, str(path)], check=True, capture_output=True,
+                                     text=True, cwd=ROOT)
+                fresh.append(float(out.stdout))
             sizes = [p.stat().st_size / 1e6 for p in files(path)]
             times.sort()
             p90 = times[int(0.9 * (len(times) - 1))]
             print(f"| {n:,} | {built:.1f} | {load:.2f} | {first * 1e3:.1f} | {statistics.median(times) * 1e3:.1f} "
                   f"({p90 * 1e3:.1f}) | {refit:.2f} | {save:.2f} | {statistics.median(places):.2f} | {show:.2f} | {validate:.2f} | {opened[0]:.2f} ({opened[1]:.2f}) | "
-                  f"{statistics.median(cli):.2f} | {sizes[0]:.1f} | "
+                  f"{statistics.median(cli):.2f} | {statistics.median(fresh):.2f} | {sizes[0]:.1f} | "
                   f"{sum(sizes[1:]):.1f} |", flush=True)
             assert text
 

@@ -1,6 +1,6 @@
 """What the refit after a place costs as the KB grows (issue 30, item 6), under the default `adaptive` rule.
 
-    python bench/refit_cost.py [--answers 1000 10000 100000 300000] [--contexts 1666] [--places 40]
+    python bench/refit_cost.py [--answers 1000 10000 100000 300000] [--contexts 1666] [--places 40] [--plot FILE.png]
 
 For each size: a KB of N answers from three people (wrong 5%, 10%, 20% of the time) over
 `--contexts` contexts (their six actions, P, F and O questions; 80% of the norms permitted, 20% of
@@ -12,7 +12,7 @@ the place refits' median, 90th percentile and largest, with how many of them wer
 the largest distance of any interval from a full batch fit of the same answers at the end. Then
 the KB is saved and loaded again and one more place follows: its refit's CPU seconds (after a
 load the statistics are rebuilt from the stored estimates, incremental.held_stats), and whether
-it was a full refit.
+it was a full refit. `--plot`: the curve of those CPU seconds against the answers (log-log).
 """
 
 from __future__ import annotations
@@ -55,7 +55,9 @@ def main() -> None:
     ap.add_argument("--answers", type=int, nargs="+", default=[1000, 10000, 100000, 300000])
     ap.add_argument("--contexts", type=int, default=1666)
     ap.add_argument("--places", type=int, default=40)
+    ap.add_argument("--plot", metavar="FILE.png", help="plot the refit's cost against the answers")
     args = ap.parse_args()
+    rows = []
     print(describe())
     print("| answers | pairs | full refit CPU s | place refit CPU s: median (p90, max) | full refits among the places | "
           "largest interval distance from a batch fit | first place refit after a load CPU s |")
@@ -101,6 +103,36 @@ def main() -> None:
         print(f"| {n:,} | {len(kb.read.tally().pairs):,} | {full:.2f} | {statistics.median(q):.3f} "
               f"({q[int(0.9 * (len(q) - 1))]:.3f}, {q[-1]:.3f}) | {fulls} of {len(q)} | {dist:.1e} | "
               f"{loaded:.3f} ({kind}) |", flush=True)
+        rows.append((n, full, statistics.median(q), q[int(0.9 * (len(q) - 1))], q[-1], loaded))
+    if args.plot:
+        plot(rows, args.plot)
+
+
+def plot(rows: list[tuple[int, float, float, float, float, float]], out: str) -> None:
+    """The refit's CPU seconds against the answers: a full refit, a place's (median, 90th
+    percentile, largest) and the first place's after a load, with issue 30's 0.3 s."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = [r[0] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i, (label, style) in enumerate((("full refit", "o-"), ("a place's refit, median", "s-"),
+                                         ("a place's refit, 90th percentile", "^--"), ("a place's refit, largest", "v:"),
+                                         ("first place after a load", "d-.")), start=1):
+        ax.plot(n, [max(r[i], 1e-4) for r in rows], style, label=label)
+    ax.axhline(0.3, color="grey", lw=0.8)
+    ax.text(n[-1], 0.27, "issue 30: at most 0.3 s per place", fontsize=8, color="grey", ha="right", va="top")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("answers in the KB")
+    ax.set_ylabel("CPU seconds")
+    ax.set_title("The refit after a place as the KB grows (bench/refit_cost.py)")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"plot: {out}")
 
 
 if __name__ == "__main__":
