@@ -17,6 +17,9 @@ from .tally import Tally
 
 #: Which states each answer claims true, in estimator.STATES' order: "yes" to P claims allowed or required.
 TRUE_IN = {"P": (False, True, True), "F": (True, False, False), "O": (False, False, True)}
+#: In which states an answer (operator, yes or no) holds: TRUE_IN read for the answer given.
+_MATCH = {(op, answer): tuple(holds == answer for holds in states) for op, states in TRUE_IN.items()
+          for answer in (True, False)}
 
 
 def _fixed_error(reliability: float) -> float:
@@ -41,13 +44,19 @@ class Problem:
 
         index = {s: i for i, s in enumerate(sources)}
         pair_of, src, fixed, n, match = [], [], [], [], []
+        counts_of = tally.pairs
         for p, pair in enumerate(pairs):
-            for (op, answer, source, own), count in sorted(tally.pairs[pair].items(), key=_kind_order):
+            items = counts_of[pair].items()
+            for (op, answer, source, own), count in sorted(items, key=_kind_order) if len(items) > 1 else items:
                 pair_of.append(p)
-                src.append(index[source] if own is None else -1)
-                fixed.append(_fixed_error(own) if own is not None else 0.5)
+                if own is None:
+                    src.append(index[source])
+                    fixed.append(0.5)
+                else:
+                    src.append(-1)
+                    fixed.append(_fixed_error(own))
                 n.append(count)
-                match.append([holds == answer for holds in TRUE_IN[op]])
+                match.append(_MATCH[op, answer])
         self._finish(len(pairs), np.array(pair_of, dtype=np.int64), np.array(src, dtype=np.int64),
                      np.array(fixed, dtype=float), np.array(n, dtype=float), np.array(match, dtype=bool).reshape(-1, 3),
                      np.array([(c, a, "O") in tally.obligations_asked for c, a in pairs], dtype=bool), tally, sources)
