@@ -144,7 +144,7 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
 def intervals(tally: Tally, est: Estimates, *, base_rate: bool = True) -> dict[NormKey, Interval]:
     """Every primary norm with evidence, keyed (context, action, P or O): `norm_interval` of each,
     to the last bit, computed over arrays for the norms answered and with no pack entry (a full
-    refit's every norm: 20,000 of them in 0.1 s, against 1 s one by one), one by one for the rest."""
+    refit's every norm: 20,000 of them in 0.26 s, against 0.98 s one by one), one by one for the rest."""
     plain = [key for key in tally.votes if key not in tally.given]
     if len(plain) < _ARRAYS_FROM or norm_interval is not _NORM_INTERVAL:  # (a bench may swap the rule of one norm in)
         plain = []
@@ -164,7 +164,7 @@ _ARRAYS_FROM = 64
 def _plain_intervals(keys: list[NormKey], tally: Tally, est: Estimates, base_rate: bool) -> list[Interval]:
     """`norm_interval` of norms with answers and no pack entry, over arrays, each operation the
     one `fuse`, `fill`, `Estimates.rate` and `_shares` do on one norm, in the same order, so each
-    result is the very float the scalar path gives (tests/test_knowledge_reliability.py)."""
+    result is the very float the scalar path gives (tests/test_knowledge_intervals.py)."""
     if not keys:
         return []
     import numpy as np  # imported here: `import knowledge` stays light
