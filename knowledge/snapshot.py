@@ -53,11 +53,12 @@ def _estimates(est: rel.Estimates | None) -> dict[str, Any] | None:
 
 
 class _Lines:
-    """One view's snapshot lines as its last save rendered them, per key with the value they were
-    rendered from: a norm's interval and a pair's posteriors (the very objects: a place's refit
-    replaces only its own pairs', a full refit every one) and a pair's answer counts (equal
-    counts). A save after a place renders the place's pairs, and copies the rest: rendering every
-    float of 30,000 pairs again was most of a save's cost (docs/BENCHMARKS.md, round 41)."""
+    """One view's snapshot lines as its last save rendered them (or a load read them from a file
+    as a save wrote it), per key with the value they were rendered from: a norm's interval, a
+    pair's posteriors, a pair's answer counts. A save copies a line whose value is the same, and
+    renders the others: after a place, that place's pairs (a full refit: every norm and
+    posterior, whose values move). Rendering every float of 30,000 pairs again was most of a
+    save's cost (docs/BENCHMARKS.md, round 41)."""
 
     def __init__(self) -> None:
         self.norms: dict[tuple, tuple[Any, str]] = {}
@@ -66,6 +67,21 @@ class _Lines:
 
 
 _LINES: "weakref.WeakKeyDictionary[Any, _Lines]" = weakref.WeakKeyDictionary()
+
+
+def _alike(x: float | None, y: float | None) -> bool:
+    """Whether two numbers (or None) are written alike by `repr`: the same value, and a zero of
+    the same sign (0.0 == -0.0, but they are written apart)."""
+    if x is y:
+        return True
+    if x is None or y is None or x != y:
+        return False
+    return x != 0.0 or math.copysign(1.0, x) == math.copysign(1.0, y)
+
+
+def _alike_interval(x: Interval, y: Interval) -> bool:
+    """`_alike` of both bounds (the common case: the very object, or both bounds non-zero)."""
+    return x is y or (_alike(x[0], y[0]) and _alike(x[1], y[1]))
 
 
 def kb_to_dict(read: KBReader) -> dict[str, Any]:
@@ -86,7 +102,7 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
     norms = []
     for key, iv in view.norms.items():
         hit = cache.norms.get(key)
-        if hit is None or hit[0] is not iv:
+        if hit is None or not _alike_interval(hit[0], iv):
             c, a, op = key
             hit = (iv, f"{n(c)}{SEP}{n(a)}{SEP}{op}{SEP}{iv[0]!r}{SEP}{iv[1]!r}")
         fresh.norms[key] = hit
@@ -114,7 +130,7 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
             if op == "P":
                 o = est.posterior.get((c, a, "O"))
                 line = cache.posterior.get((c, a))
-                if line is None or line[0] is not p or line[1] is not o:
+                if line is None or not (_alike(line[0], p) and _alike(line[1], o)):
                     line = (p, o, SEP.join((n(c), n(a), repr(p), NONE if o is None else repr(o))))
                 fresh.posterior[(c, a)] = line
                 posterior.append(line[2])
@@ -181,9 +197,11 @@ def sealed(text: str) -> bool:
     return last[len(SEAL):] == hashlib.sha256(body.encode("utf-8")).hexdigest()
 
 
-def kb_from_dict(data: Any, path: str | Path, cls: Any) -> Any:
+def kb_from_dict(data: Any, path: str | Path, cls: Any, *, keep_lines: bool = False) -> Any:
     """Rebuild a KB (an instance of `cls`) from its snapshot, validating every field: every key
-    of KB_KEYS present, no other. Its log is bound, not read."""
+    of KB_KEYS present, no other. Its log is bound, not read. `keep_lines`: the snapshot is as a
+    save wrote it (its seal holds), so its lines are the ones a save of the view renders, and the
+    next save copies those whose value is unchanged (`_Lines`), as after a save."""
     path = Path(path)
     chk = Checker(path)
     data = chk.schema(data, KIND, (SCHEMA_VERSION,))
@@ -210,7 +228,9 @@ def kb_from_dict(data: Any, path: str | Path, cls: Any) -> Any:
         blocks[key] = lines
     read = kb.read
     with _gc_paused():
-        restore_view(chk, read, data, blocks)
+        lines = restore_view(chk, read, data, blocks)
+    if keep_lines:
+        _LINES[read.view] = lines
     log = data["log"]
     if not (isinstance(log, dict) and set(log) == {"file", "records", "bytes"} and isinstance(log["file"], str)
             and all(isinstance(log[k], int) and not isinstance(log[k], bool) and log[k] >= 0 for k in ("records", "bytes"))
@@ -321,9 +341,12 @@ def _fields(chk: Checker, line: str, n: int, where: str, layout: str) -> list[st
     return fields
 
 
-def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dict[str, list[str]]) -> None:
-    """Fill a new KB's norm view (`read.view`) from the snapshot's blocks, every field checked."""
+def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dict[str, list[str]]) -> _Lines:
+    """Fill a new KB's norm view (`read.view`) from the snapshot's blocks, every field checked;
+    returns the lines read, each with the value it gave (`_Lines`: a save's, where the file is as
+    a save wrote it)."""
     view, tally = read.view, read.view.tally
+    lines = _Lines()
     contexts, actions = set(read.contexts), set(read.actions)
     trusted = Interval.trusted
     for no, c, a, op, bel, pl in _rows(chk, blocks, "norms", "context|action|operator|bel|pl", contexts, actions):
@@ -332,7 +355,9 @@ def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
         b, p = _num(chk, bel, "norms", no, "bel"), _num(chk, pl, "norms", no, "pl")
         if b > p:
             raise chk.fail(f"norms line {no}", f"interval needs bel <= pl, got [{b}, {p}]")
-        view.norms[(c, a, op)] = trusted(b, p)  # checked: 0 <= b <= p <= 1
+        iv = view.norms[(c, a, op)] = trusted(b, p)  # checked: 0 <= b <= p <= 1
+        lines.norms[(c, a, op)] = (iv, blocks["norms"][no - 1])
+    answer_lines: dict[tuple[str, str], list[str]] = {}
     for no, c, a, op, ans, src, own, k in _rows(chk, blocks, "answers",
                                                 "context|action|operator|answer|source|reliability|count",
                                                 contexts, actions):
@@ -342,6 +367,9 @@ def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
                            f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {got!r}")
         r = None if own == NONE else _num(chk, own, "answers", no, "reliability")
         tally.count((c, a), (op, ANSWERS[ans], unescape(src), r), int(k))
+        answer_lines.setdefault((c, a), []).append(blocks["answers"][no - 1])
+    for pair, raw in answer_lines.items():
+        lines.answers[pair] = (tuple(tally.pairs[pair].items()), raw)
     for no, c, a, name, p_iv, o_iv in _rows(chk, blocks, "folds", "context|action|fold|P|O", contexts, actions):
         where = f"folds line {no}"
         if name not in FOLDS:
@@ -369,12 +397,13 @@ def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
     if latest is not None and not isinstance(latest, str):
         raise chk.fail("latest_source", f"expected a source name or null, got {latest!r}")
     tally.latest_source = latest
-    view.held = _read_estimates(chk, data["estimates"], tally, blocks["posterior"], contexts, actions)
+    view.held = _read_estimates(chk, data["estimates"], tally, blocks["posterior"], contexts, actions, lines)
     view.fitted = view.held is not None  # a save refits, so they fit the counts it stored (a log's tail then unfits them)
+    return lines
 
 
 def _read_estimates(chk: Checker, est: Any, tally: Tally, lines: list[str], contexts: set[str],
-                    actions: set[str]) -> rel.Estimates | None:
+                    actions: set[str], kept: _Lines) -> rel.Estimates | None:
     if est is None:
         if lines:
             raise chk.fail("posterior", "holds lines but the file has no estimates")
@@ -396,9 +425,11 @@ def _read_estimates(chk: Checker, est: Any, tally: Tally, lines: list[str], cont
                                         float(value[1]), tally.fixed[s], value[2])
     posterior: dict[tuple[str, str, str], float] = {}
     for no, c, a, pp, po in _rows(chk, {"posterior": lines}, "posterior", "context|action|P|O", contexts, actions):
-        posterior[(c, a, "P")] = _num(chk, pp, "posterior", no, "P")
+        p = posterior[(c, a, "P")] = _num(chk, pp, "posterior", no, "P")
+        o = None
         if po != NONE:
-            posterior[(c, a, "O")] = _num(chk, po, "posterior", no, "O")
+            o = posterior[(c, a, "O")] = _num(chk, po, "posterior", no, "O")
+        kept.posterior[(c, a)] = (p, o, lines[no - 1])
     o_keys = frozenset(k for k in posterior if k[2] == "O")
     return rel.Estimates(sources, rates[0], rates[1], prior, iterations, tally.latest_source, posterior, o_keys, n_p,
                          logpost)

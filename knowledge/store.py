@@ -208,8 +208,10 @@ def load_kb(path: str | Path, cls: "type[Stored]") -> Stored:
                                      f"`normbot kb repair {path}` rebuilds it from the log")
     try:
         text = read_text(path, "knowledge base", KnowledgeBaseFileError)
-        kb = _from_data(read_data(path, "knowledge base", KnowledgeBaseFileError, text=text), path, cls)
-        kb.read.view.sealed = sealed(text)  # as a save wrote it: `check_consistent` samples its norms
+        as_saved = sealed(text)  # as a save wrote it: `check_consistent` samples its norms, a save copies its lines
+        kb = _from_data(read_data(path, "knowledge base", KnowledgeBaseFileError, text=text), path, cls,
+                        keep_lines=as_saved)
+        kb.read.view.sealed = as_saved
     except SchemaVersionError:
         raise
     except KnowledgeBaseError as exc:
@@ -231,14 +233,15 @@ def _plain(exc: Exception) -> str:
     return re.sub(r"[;,] restore (it|the log|the KB) from a copy\b", "", str(exc))
 
 
-def _from_data(data: object, path: Path, cls: "type[Stored]") -> Stored:
-    """The KB a file's YAML data gives: schema 1 (legacy.py) or the snapshot and its log's tail."""
+def _from_data(data: object, path: Path, cls: "type[Stored]", keep_lines: bool = False) -> Stored:
+    """The KB a file's YAML data gives: schema 1 (legacy.py) or the snapshot and its log's tail
+    (`keep_lines`: snapshot.kb_from_dict's)."""
     if isinstance(data, dict) and data.get("schema_version") == 1:
         from .legacy import load_v1
 
         kb = load_v1(data, path, cls)
     else:
-        kb = kb_from_dict(data, path, cls)
+        kb = kb_from_dict(data, path, cls, keep_lines=keep_lines)
         try:
             kb.take_in(kb.log.read_new())
         except KnowledgeBaseError as exc:

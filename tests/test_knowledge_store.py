@@ -93,6 +93,26 @@ def test_a_save_writes_what_a_first_save_of_the_same_kb_writes(tmp_path, rule):
     kb.corrections.rename_context("room 4", "study")
     kb.refit()
     check()
+    kb.save(path)
+    kb = NormKB.load(path)  # as saved: the next save copies the lines read
+    for a in PEPPER_ACTIONS[:3]:
+        kb.add_answer("study", a, "P", True, source="ann", location="study-200")
+    kb.refit()
+    check()
+    kb.save(path)
+    text = path.read_text()
+    edited = text.replace("|1\n", "|01\n", 1)  # a count of 1 written otherwise: the seal no longer holds
+    assert edited != text
+    path.write_text(edited)
+    kb = NormKB.load(path)
+    kb.add_answer("study", "walk", "O", False, source="ann", location="study-201")
+    kb.refit()
+    check()  # a file edited since its save: every line rendered afresh ("1"), none copied
+    assert "|01\n" not in path.read_text()
+    key, iv = next((k, v) for k, v in kb.view.norms.items() if v[0] == 0.0)
+    kb.view.norms[key] = type(iv).trusted(-0.0, iv[1])  # equal to the line's value, but written apart
+    check()
+    assert "|-0.0|" in path.read_text()
 
 
 def test_evidence_kept_so_rules_can_be_swapped(tmp_path):
