@@ -46,7 +46,7 @@ def test_save_load_save_is_byte_identical(tmp_path):
 
 @pytest.mark.parametrize("rule", ["adaptive", "dempster", "paper"])
 def test_a_save_writes_what_a_first_save_of_the_same_kb_writes(tmp_path, rule):
-    """A save renders only the lines whose value changed since the last (snapshot._Lines): place
+    """A save renders only the lines whose value changed since the last (snapshot_view.Lines): place
     after place, with full and incremental refits, a new person, packs, a merge and a forgotten
     place, each snapshot is the very text a first save of the KB as it is writes."""
     import random
