@@ -11,8 +11,8 @@ For each size: a KB of N answers from 3 sources (wrong 5%, 10%, 20% of the time)
   changed, median and 90th percentile over `--repeat` answers;
 - refit: `kb.refit()`, which a session runs once per place (EM over the pairs' counts, from the
   prior and from the held estimates);
-- save: the new records' log already on disk, the snapshot written atomically (the first save
-  after a load: every line rendered);
+- save: after the `--repeat` answers and the refit, the new records' log already on disk, the
+  snapshot written atomically (the KB was saved once since its load, by `write_ahead`);
 - place save: the save after the next place's three answers and its refit, as a session saves
   after each place (the lines of the pairs the place left as they were are the last save's:
   snapshot.kb_to_dict), median of 5 places;
