@@ -62,7 +62,7 @@ class FitStats:
         # number of answers, not only with the rate)
         self.weights = np.array([est.reliability(s) for s in sources], dtype=float)
         pi, miss, logz = e_step(problem, self.error, *self.rates)
-        self._base = (problem, pi, miss, logz, problem.bounds)
+        self._base = (problem, pi, miss, logz)
         self._pairs = pairs
         self._index = {pair: i for i, pair in enumerate(pairs)}
         self._fresh: dict[PairKey, tuple[Problem, int]] = {}  # a changed pair's entries as `step` last built them
@@ -85,7 +85,11 @@ class FitStats:
         i = self._index.get(pair)
         if i is None:
             return None
-        problem, pi, miss, logz, bounds = self._base
+        return self._part(*self._base, i)
+
+    def _part(self, problem: Problem, pi: Any, miss: Any, logz: Any, i: int) -> tuple[Any, float, float, float, float]:
+        """Pair i of `problem`'s part of the sums (`_old`), from its E-step (pi, miss, logz)."""
+        bounds = problem.bounds
         lo, hi = int(bounds[i]), int(bounds[i + 1])
         est_mask = problem.estimated[lo:hi]
         wrong = self.np.bincount(problem.src[lo:hi][est_mask], weights=miss[lo:hi][est_mask],
@@ -105,7 +109,6 @@ class FitStats:
         if todo:
             problem = Problem(tally, self.sources, todo)
             pi, miss, logz = e_step(problem, self.error, *self.rates)
-            bounds = problem.bounds
             for i, pair in enumerate(todo):
                 self._fresh[pair] = (problem, i)
                 old = self._old(pair)
@@ -113,12 +116,7 @@ class FitStats:
                     self._add(old, -1.0)
                 else:
                     self.pairs += 1
-                lo, hi = int(bounds[i]), int(bounds[i + 1])
-                mask = problem.estimated[lo:hi]
-                wrong = np.bincount(problem.src[lo:hi][mask], weights=miss[lo:hi][mask], minlength=len(self.sources))
-                asked = bool(problem.asked_o[i])
-                perm = float(pi[i, 1] + pi[i, 2])
-                new = (wrong, perm, float(pi[i, 2]) if asked else 0.0, perm if asked else 0.0, float(logz[i]))
+                new = self._part(problem, pi, miss, logz, i)
                 self._overlay[pair] = new
                 self._add(new, 1.0)
         prior = self.prior

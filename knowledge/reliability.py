@@ -194,12 +194,12 @@ def _plain_intervals(keys: list[NormKey], tally: Tally, est: Estimates, base_rat
     bel, pl = _from_masses(np, (1.0 - q_yes) * q_no / z, (1.0 - q_no) * q_yes / z)
     bel, pl = np.where(vacuous, 0.0, bel), np.where(vacuous, 1.0, pl)
     side = np.sign(np.array(net_of))
-    if base_rate:
-        supports = _base_supports(np, keys, est)
-        if supports is None:  # estimates no fit gives (a file edited by hand): the scalar path says what is wrong
-            return [norm_interval(key, tally, est, base_rate=base_rate) for key in keys]  # type: ignore[misc]
+    supports = _base_supports(np, keys, est) if base_rate else None
+    if supports is not None:
         bel, pl = _fill(np, bel, pl, *supports, side)
-    if np.any(bel > pl):  # as the scalar path, which raises in Interval: never by construction
+    # estimates no fit gives (a rate edited into a file by hand), or bel > pl (never by
+    # construction): the scalar path, which raises where it must and says what is wrong
+    if (base_rate and supports is None) or np.any(bel > pl):
         return [norm_interval(key, tally, est, base_rate=base_rate) for key in keys]  # type: ignore[misc]
     trusted = Interval.trusted
     return [trusted(b, p) for b, p in zip(bel.tolist(), pl.tolist())]

@@ -55,9 +55,7 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
             out = names[name] = escape(name)
         return out
 
-    cache = _LINES.get(view)
-    if cache is None:
-        cache = _LINES[view] = Lines()
+    cache = _LINES.get(view) or Lines()
     fresh = Lines()  # what this save rendered or reused: keys gone from the view leave the cache
     norms = []
     for key, iv in view.norms.items():

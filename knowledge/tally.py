@@ -89,7 +89,7 @@ class Tally:
         if own is not None:
             self.fixed[source] = self.fixed.get(source, 0) + n
             return
-        claim_key = ((c, a, "P" if operator == "F" else operator), answer if operator != "F" else not answer)
+        claim_key = ((c, a, deontic.primary_of(operator)), answer if operator != "F" else not answer)
         claims = self.claims.get(source)
         if claims is None:
             claims = self.claims[source] = Counter()
