@@ -346,10 +346,13 @@ def estimate(tally: Tally, prior: Prior = Prior(), *, start: "Estimates | None" 
             best = warm
     error, rp, ro, post, logpost, iterations, expected_wrong = best
     posterior: dict[NormKey, float] = {}
-    for (c, a_), pi, asked in zip(pairs, post.tolist(), asked_o):
-        posterior[(c, a_, "P")] = min(1.0, pi[1] + pi[2])  # a sum of floats may pass 1 by an ulp
+    np = problem.np
+    permitted = np.minimum(1.0, post[:, 1] + post[:, 2]).tolist()  # a sum of floats may pass 1 by an ulp
+    required = np.minimum(1.0, post[:, 2]).tolist()
+    for (c, a_), p_, o_, asked in zip(pairs, permitted, required, asked_o):
+        posterior[(c, a_, "P")] = p_
         if asked:
-            posterior[(c, a_, "O")] = min(1.0, pi[2])
+            posterior[(c, a_, "O")] = o_
     out = {}
     for s in sorted(set(tally.answers) | set(tally.unknown)):
         e = error.get(s, prior.error)

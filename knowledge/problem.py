@@ -97,13 +97,30 @@ class Problem:
         return out
 
     @cached_property
-    def columns(self) -> tuple[Any, Any, Any]:
-        """What `e_step` reads per state as contiguous columns: whether each entry's answer holds
-        in it, 1.0 where it does not (the entry is wrong there), and each entry's source index (0
-        for an answer of a reliability of its own)."""
+    def codes(self) -> tuple[Any, Any, Any, Any, Any, Any]:
+        """What `e_step` reads, made once per problem (each E-step's floats are those of the plain
+        formula, `n * (log(1 - e) if the answer holds else log(e))` per entry and state, but read
+        from a table of a few values instead of computed entry by entry):
+
+        code: (3, entries) each entry's place in the E-step's table of logs per state, 2 slot + 1
+          where its answer holds in the state (slot: its source, or after the sources, its own
+          reliability among `own_logs`');
+        own_logs: (log(1 - e), log(e)) of each distinct own error rate;
+        wrong: each distinct pattern of the states in which an entry's answer is wrong, as floats
+          (1.0 where wrong), and pattern: each entry's, as its row of `wrong`;
+        at: the entry's place in the (patterns, pairs) table of expected wrongness, row * pairs + pair;
+        sources: how many sources have slots."""
         np = self.np
-        return (np.ascontiguousarray(self.match.T), np.ascontiguousarray((~self.match).T).astype(float),
-                np.where(self.estimated, self.src, 0))
+        sources = len(self.answers)
+        own_errors, own_slot = np.unique(np.clip(self.fixed[~self.estimated], 1e-12, 1 - 1e-12), return_inverse=True)
+        slot = self.src.copy()
+        slot[~self.estimated] = sources + own_slot.reshape(-1)
+        code = np.ascontiguousarray((2 * slot[:, None] + self.match).T)
+        wrong_bits = (~self.match) @ np.array([1, 2, 4])
+        patterns, pattern = np.unique(wrong_bits, return_inverse=True)
+        wrong = [tuple(float(bits >> k & 1) for k in range(3)) for bits in patterns.tolist()]
+        at = pattern.reshape(-1) * self.pairs + self.pair_of
+        return code, (np.log(1 - own_errors), np.log(own_errors)), wrong, at, sources, pattern
 
     @cached_property
     def bounds(self) -> Any:
@@ -127,27 +144,27 @@ def _kind_order(item: tuple) -> tuple:
 def e_step(problem: Problem, error: "Any", rp: float, ro: float) -> tuple:
     """One E-step under error rates `error` (an array, in the problem's source order) and the
     base rates: (pi, each pair's three state posteriors; each entry's expected wrong answers;
-    each pair's log likelihood, its states summed out). A few array operations over the entries."""
+    each pair's log likelihood, its states summed out). A few array operations over the entries
+    (`Problem.codes`): no Python loop over the pairs."""
     np = problem.np
-    match, wrong_in, src_i = problem.columns
-    est, n = problem.estimated, problem.n
-    right_fixed, bad_fixed = problem.fixed_logs
-    n_pairs = problem.pairs
+    code, (right_own, bad_own), wrong, at, sources, _ = problem.codes
+    n, n_pairs = problem.n, problem.pairs
     e = np.clip(error, 1e-12, 1 - 1e-12)
-    has = len(e) > 0
-    right = np.where(est, np.log(1 - e)[src_i] if has else 0.0, right_fixed)
-    bad = np.where(est, np.log(e)[src_i] if has else 0.0, bad_fixed)
+    logs = np.empty(2 * (sources + len(right_own)))  # per slot: log(e), log(1 - e)
+    logs[0:2 * sources:2], logs[1:2 * sources:2] = np.log(e), np.log(1 - e)
+    logs[2 * sources::2], logs[2 * sources + 1::2] = bad_own, right_own
     lp = (math.log(1.0 - rp), math.log(rp) + math.log(1.0 - ro), math.log(rp) + math.log(ro))
     # per state a contiguous column (each sum and maximum over the three states taken left to
     # right, as a reduction over them would: the same floats, in half the time)
-    x = [lp[k] + np.bincount(problem.pair_of, weights=n * np.where(match[k], right, bad), minlength=n_pairs)
-         for k in range(3)]
+    x = [lp[k] + np.bincount(problem.pair_of, weights=n * logs[code[k]], minlength=n_pairs) for k in range(3)]
     top = np.maximum(np.maximum(x[0], x[1]), x[2])
     w = [np.exp(xk - top) for xk in x]
     z = w[0] + w[1] + w[2]
     pi = [wk / z for wk in w]
-    at = problem.pair_of
-    miss = (pi[0][at] * wrong_in[0] + pi[1][at] * wrong_in[1] + pi[2][at] * wrong_in[2]) * n
+    # an entry's expected wrongness, sum over the states where it is wrong of pi, per pattern of
+    # those states as pi0 w0 + pi1 w1 + pi2 w2 (w 0 or 1) was summed, then read per entry
+    table = np.stack([pi[0] * w0 + pi[1] * w1 + pi[2] * w2 for w0, w1, w2 in wrong]) if wrong else np.zeros((0, n_pairs))
+    miss = table.reshape(-1)[at] * n
     return np.stack(pi, axis=1), miss, top + np.log(z)
 
 
