@@ -65,6 +65,7 @@ Nothing here depends on the order of the answers: the same evidence gives the sa
 from __future__ import annotations
 
 
+from itertools import chain, repeat
 from typing import Any, Sequence
 
 from normbot.errors import TotalConflictError
@@ -149,6 +150,8 @@ def intervals(tally: Tally, est: Estimates, *, base_rate: bool = True) -> dict[N
     if len(plain) < _ARRAYS_FROM or norm_interval is not _NORM_INTERVAL:  # (a bench may swap the rule of one norm in)
         plain = []
     fast = dict(zip(plain, _plain_intervals(plain, tally, est, base_rate)))
+    if not tally.given and len(fast) == len(tally.votes) and None not in fast.values():
+        return fast  # every norm computed over arrays, in the tally's order: the dict below
     out = {}
     for key in (*tally.votes, *(k for k in tally.given if k not in tally.votes)):
         iv = fast.get(key) or norm_interval(key, tally, est, base_rate=base_rate)
@@ -169,40 +172,41 @@ def _plain_intervals(keys: list[NormKey], tally: Tally, est: Estimates, base_rat
         return []
     import numpy as np  # imported here: `import knowledge` stays light
 
-    weights: dict[SourceKey, float] = {}
-    q_yes_of, q_no_of, net_of = [], [], []
-    for key in keys:  # `fuse`'s products, as it takes them (a loop of floats: faster than arrays here)
-        q_yes = q_no = 1.0
-        net = 0
-        for skey, (y, n) in tally.votes[key].items():
-            q = weights.get(skey)
-            if q is None:
-                source, own = skey
-                q = weights[skey] = 1.0 - (est.reliability(source) if own is None else own)
-            if y:
-                q_yes *= q ** y
-            if n:
-                q_no *= q ** n
-            net += y - n
-        q_yes_of.append(q_yes)
-        q_no_of.append(q_no)
-        net_of.append(net)
-    q_yes, q_no = np.array(q_yes_of), np.array(q_no_of)
+    # `fuse`'s products, as it takes them: each norm's terms q ** y in its votes' order, multiplied
+    # left to right (a product of a reduceat is, and 1.0 * x is x: the scalar loop's floats)
+    rows_of, row = tally.rows, tally.vote_row
+    rows = [rows_of.get(key) or row(key) for key in keys]
+    sizes = np.fromiter(map(len, rows), dtype=np.int64, count=len(rows))
+    if not sizes.all():  # a norm without votes (never made by `Tally.count`): one by one
+        return [norm_interval(key, tally, est, base_rate=base_rate) for key in keys]  # type: ignore[misc]
+    flat = np.fromiter(chain.from_iterable(rows), dtype=np.int64, count=int(sizes.sum())).reshape(-1, 3)
+    starts = np.concatenate(([0], np.cumsum(sizes // 3)[:-1]))
+    q_of = np.array([1.0 - (est.reliability(source) if own is None else own) for source, own in tally.source_ids])
+    q = q_of[flat[:, 0]]
+    q_yes = np.multiply.reduceat(np.power(q, flat[:, 1].astype(float)), starts)
+    q_no = np.multiply.reduceat(np.power(q, flat[:, 2].astype(float)), starts)
+    net = np.add.reduceat(flat[:, 1] - flat[:, 2], starts)
     z = q_yes + q_no - q_yes * q_no
     vacuous = z <= 1e-300
     z = np.where(vacuous, 1.0, z)
     bel, pl = _from_masses(np, (1.0 - q_yes) * q_no / z, (1.0 - q_no) * q_yes / z)
     bel, pl = np.where(vacuous, 0.0, bel), np.where(vacuous, 1.0, pl)
-    side = np.sign(np.array(net_of))
-    supports = _base_supports(np, keys, est) if base_rate else None
+    side = np.sign(net)
+    supports = None
+    if base_rate:  # what each norm's base rate left one out reads from the posteriors
+        post, asked, nan = est.posterior, est.obligations_asked, float("nan")
+        is_p = np.fromiter((key[2] == "P" for key in keys), dtype=bool, count=len(keys))
+        own = np.array([post.get(key, nan) if key[2] == "P" or key in asked else nan for key in keys])
+        permitted = np.array([nan if key[2] == "P" else post.get((key[0], key[1], "P"), nan) for key in keys])
+        supports = _base_supports(np, is_p, own, permitted, est)
     if supports is not None:
         bel, pl = _fill(np, bel, pl, *supports, side)
     # estimates no fit gives (a rate edited into a file by hand), or bel > pl (never by
     # construction): the scalar path, which raises where it must and says what is wrong
     if (base_rate and supports is None) or np.any(bel > pl):
         return [norm_interval(key, tally, est, base_rate=base_rate) for key in keys]  # type: ignore[misc]
-    trusted = Interval.trusted
-    return [trusted(b, p) for b, p in zip(bel.tolist(), pl.tolist())]
+    # Interval.trusted of each (its tuple.__new__, mapped without a Python call per norm)
+    return list(map(tuple.__new__, repeat(Interval, len(keys)), zip(bel.tolist(), pl.tolist())))
 
 
 def _from_masses(np: Any, m_a: Any, m_not_a: Any) -> tuple[Any, Any]:
@@ -214,34 +218,26 @@ def _from_masses(np: Any, m_a: Any, m_not_a: Any) -> tuple[Any, Any]:
     return np.where(close, mid, bel), np.where(close, mid, pl)
 
 
-def _base_supports(np: Any, keys: list[NormKey], est: Estimates) -> tuple[Any, Any] | None:
+def _base_supports(np: Any, is_p: Any, p: Any, permitted: Any, est: Estimates) -> tuple[Any, Any] | None:
     """Each norm's base rate (`Estimates.base_support`, its own norm left out) as its masses
-    (m(A), m(not A)) over arrays; None where a rate left one out is not in [0, 1] (estimates
-    that no fit gives, where `base_support` raises)."""
-    rho = np.empty(len(keys))
-    post = est.posterior
-    for op in ("P", "O"):
-        idx = [i for i, key in enumerate(keys) if key[2] == op]
-        if not idx:
-            continue
-        rate = est.permitted_rate if op == "P" else est.obligation_rate
-        a, b = est.prior.permitted if op == "P" else est.prior.obligatory
-        asked = est.obligations_asked
-        p = np.array([post.get(keys[i], np.nan) if op == "P" or keys[i] in asked else np.nan for i in idx])
-        left = ~np.isnan(p)
-        if op == "P":
-            n = est.permission_norms
-            total = rate * (a + b + n) - a
-            with np.errstate(divide="ignore", invalid="ignore"):
-                out = (a + total - p) / np.float64(a + b + n - 1)
-        else:
-            permitted = np.array([post.get((*keys[i][:2], "P"), np.nan) for i in idx])
-            permitted = np.where(np.isnan(permitted), p, permitted)
-            base = est.obligation_base if left.any() else 0.0
-            total = rate * (a + b + base) - a
-            with np.errstate(divide="ignore", invalid="ignore"):
-                out = np.minimum(np.maximum((a + total - p) / (a + b + base - permitted), 0.0), 1.0)
-        rho[idx] = np.where(left, out, rate)
+    (m(A), m(not A)) over arrays: `is_p`, whether the norm is a P (else an O); `p`, its
+    posterior (NaN where `Estimates.rate` leaves nothing out); `permitted`, an O's pair's P
+    posterior (NaN where none). None where a rate left one out is not in [0, 1] (estimates that
+    no fit gives, where `base_support` raises). Both formulas are taken over every norm, each
+    kept where it applies: the same floats, element by element."""
+    left = ~np.isnan(p)
+    (a, b), rate = est.prior.permitted, est.permitted_rate
+    n = est.permission_norms
+    total = rate * (a + b + n) - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rho_p = np.where(left, (a + total - p) / np.float64(a + b + n - 1), rate)
+    (a, b), rate = est.prior.obligatory, est.obligation_rate
+    permitted = np.where(np.isnan(permitted), p, permitted)
+    base = est.obligation_base if (left & ~is_p).any() else 0.0
+    total = rate * (a + b + base) - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rho_o = np.where(left, np.minimum(np.maximum((a + total - p) / (a + b + base - permitted), 0.0), 1.0), rate)
+    rho = np.where(is_p, rho_p, rho_o)
     if not np.all((rho >= 0.0) & (rho <= 1.0)):  # NaN fails it too
         return None
     # Interval.simple_support(True, 2 rho - 1) or (False, 1 - 2 rho): masses (m(A), m(not A))

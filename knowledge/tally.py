@@ -42,6 +42,12 @@ class Tally:
     unknown: Counter = field(default_factory=Counter)
     fixed: Counter = field(default_factory=Counter)
     latest_source: str | None = None
+    #: each norm's votes as one flat tuple (source id, yes, no, source id, yes, no, ...) in the
+    #: votes' order, made when first read (`vote_row`) and dropped when the norm's votes change
+    #: (`count`): what reliability.intervals reads at a full refit, instead of walking every
+    #: norm's votes again; `source_ids` numbers the (source, own reliability) keys
+    rows: dict[NormKey, tuple[int, ...]] = field(default_factory=dict, compare=False, repr=False)
+    source_ids: dict[SourceKey, int] = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(cls, evidence: Iterable["Evidence"]) -> "Tally":
@@ -70,8 +76,10 @@ class Tally:
         c, a = pair
         operator, answer, source, own = kind
         key: SourceKey = (source, own)
-        votes = self.votes
+        votes, rows = self.votes, self.rows
         for op, polarity in deontic.implications(operator, answer):
+            if rows:
+                rows.pop((c, a, op), None)
             per = votes.get((c, a, op))
             if per is None:
                 per = votes[(c, a, op)] = {}
@@ -94,6 +102,19 @@ class Tally:
         if claims is None:
             claims = self.claims[source] = Counter()
         claims[claim_key] = claims.get(claim_key, 0) + n
+
+    def vote_row(self, key: NormKey) -> tuple[int, ...]:
+        """One norm's votes as a flat tuple (source id, yes, no, ...), in the votes' order (`rows`)."""
+        row = self.rows.get(key)
+        if row is None:
+            ids, flat = self.source_ids, []
+            for skey, (y, n) in self.votes[key].items():
+                i = ids.get(skey)
+                if i is None:
+                    i = ids[skey] = len(ids)
+                flat += (i, y, n)
+            row = self.rows[key] = tuple(flat)
+        return row
 
     def net(self, key: NormKey) -> int:
         """How many more answers said yes than no about one primary norm (deontic rules applied)."""

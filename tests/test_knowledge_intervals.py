@@ -78,3 +78,27 @@ def test_estimates_no_fit_gives_fail_as_one_by_one_does():
         rel.norm_interval(("c0", "walk", "P"), tally, est)
     with pytest.raises(ValueError, match="support weight must be in"):
         rel.intervals(tally, est)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_norm_answered_again_is_read_afresh_by_the_arrays(seed):
+    """The arrays read each norm's votes from a row the tally keeps (Tally.vote_row) and drops
+    when the norm's votes change: after more answers on norms already read (a new person's
+    among them, and some of a reliability of their own), the arrays still give one by one's floats."""
+    kb = random_kb(seed)
+    tally = kb.read.tally()
+    rel.intervals(tally, kb.read.estimates())
+    read = set(tally.rows)
+    assert read  # the rows were made
+    rng = random.Random(seed)
+    norms = sorted(k for k in tally.votes if k not in tally.given)
+    for i in range(150):
+        c, a, op = rng.choice(norms)
+        kb.add_answer(c, a, rng.choice("PFO") if op == "P" else "O", rng.random() < 0.5,
+                      source=rng.choice(("ann", "bob", "dan")), reliability=rng.choice((None, None, 0.8)),
+                      evidence_id=f"again{i}", location="l", time=T)
+    assert read - set(kb.read.tally().rows)  # the new answers dropped their norms' rows
+    kb.refit()
+    tally, est = kb.read.tally(), kb.read.estimates()
+    for base_rate in (True, False):
+        assert list(rel.intervals(tally, est, base_rate=base_rate).items()) == list(one_by_one(tally, est, base_rate).items())
