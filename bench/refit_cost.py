@@ -12,12 +12,15 @@ the place refits' median, 90th percentile and largest, with how many of them wer
 the largest distance of any interval from a full batch fit of the same answers at the end. Then
 the KB is saved and loaded again and one more place follows: its refit's CPU seconds (after a
 load the statistics are rebuilt from the stored estimates, incremental.held_stats), and whether
-it was a full refit. `--plot`: the curve of those CPU seconds against the answers (log-log).
+it was a full refit. And what Python's cyclic garbage collector took of the place refits: its
+full (generation 2) passes that ran inside one, and their CPU seconds (a pass walks every object
+the process holds, so it lands in whichever call happens to allocate when it is due). `--plot`: the curve of those CPU seconds against the answers (log-log).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import random
 import statistics
 import sys
@@ -60,8 +63,11 @@ def main() -> None:
     rows = []
     print(describe())
     print("| answers | pairs | full refit CPU s | place refit CPU s: median (p90, max) | full refits among the places | "
-          "largest interval distance from a batch fit | first place refit after a load CPU s |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+          "largest interval distance from a batch fit | first place refit after a load CPU s | "
+          "collector passes in the place refits (CPU s) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    collector = Collector()
+    gc.callbacks.append(collector)
     names = list(PEOPLE)
     for n in args.answers:
         rng, truth = random.Random(n), {}
@@ -81,7 +87,8 @@ def main() -> None:
                 i += 1
             before = kb.view.full_fits
             t0 = time.process_time()
-            kb.refit()
+            with collector:
+                kb.refit()
             times.append(time.process_time() - t0)
             fulls += kb.view.full_fits > before
         ref = estimate(kb.read.tally(), kb.rule.prior)
@@ -102,10 +109,34 @@ def main() -> None:
         q = sorted(times)
         print(f"| {n:,} | {len(kb.read.tally().pairs):,} | {full:.2f} | {statistics.median(q):.3f} "
               f"({q[int(0.9 * (len(q) - 1))]:.3f}, {q[-1]:.3f}) | {fulls} of {len(q)} | {dist:.1e} | "
-              f"{loaded:.3f} ({kind}) |", flush=True)
+              f"{loaded:.3f} ({kind}) | {collector.passes} ({collector.seconds:.3f}) |", flush=True)
+        collector.passes, collector.seconds = 0, 0.0
         rows.append((n, full, statistics.median(q), q[int(0.9 * (len(q) - 1))], q[-1], loaded))
     if args.plot:
         plot(rows, args.plot)
+
+
+class Collector:
+    """Counts the collector's full passes (generation 2) that run inside a `with` block, and their
+    CPU seconds (a gc.callbacks hook)."""
+
+    def __init__(self) -> None:
+        self.passes, self.seconds, self.inside, self.started = 0, 0.0, False, 0.0
+
+    def __enter__(self) -> None:
+        self.inside = True
+
+    def __exit__(self, *exc: object) -> None:
+        self.inside = False
+
+    def __call__(self, phase: str, info: dict) -> None:
+        if not self.inside or info["generation"] != 2:
+            return
+        if phase == "start":
+            self.started = time.process_time()
+        else:
+            self.passes += 1
+            self.seconds += time.process_time() - self.started
 
 
 def plot(rows: list[tuple[int, float, float, float, float, float]], out: str) -> None:

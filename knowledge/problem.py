@@ -65,8 +65,6 @@ class Problem:
                 tally: Tally, sources: list[str]) -> None:
         np = self.np
         self.pairs, self.pair_of, self.src, self.fixed, self.n, self.match = pairs, pair_of, src, fixed, n, match
-        e = np.clip(fixed, 1e-12, 1 - 1e-12)
-        self.fixed_logs = np.log(1 - e), np.log(e)
         self.estimated = self.src >= 0
         self.asked_o = asked_o
         self.answers = np.array([tally.answers[s] - tally.fixed[s] for s in sources], dtype=float)
@@ -97,30 +95,38 @@ class Problem:
         return out
 
     @cached_property
-    def codes(self) -> tuple[Any, Any, Any, Any, Any, Any]:
-        """What `e_step` reads, made once per problem (each E-step's floats are those of the plain
-        formula, `n * (log(1 - e) if the answer holds else log(e))` per entry and state, but read
-        from a table of a few values instead of computed entry by entry):
+    def fixed_logs(self) -> tuple[Any, Any]:
+        """Each entry's log(1 - e) and log(e) for its own error rate (0.5 for an estimated source's
+        entry): the plain formula's (tests), which `codes` reads per distinct rate instead."""
+        e = self.np.clip(self.fixed, 1e-12, 1 - 1e-12)
+        return self.np.log(1 - e), self.np.log(e)
 
-        code: (3, entries) each entry's place in the E-step's table of logs per state, 2 slot + 1
-          where its answer holds in the state (slot: its source, or after the sources, its own
-          reliability among `own_logs`');
-        own_logs: (log(1 - e), log(e)) of each distinct own error rate;
-        wrong: each distinct pattern of the states in which an entry's answer is wrong, as floats
-          (1.0 where wrong), and pattern: each entry's, as its row of `wrong`;
-        at: the entry's place in the (patterns, pairs) table of expected wrongness, row * pairs + pair;
-        sources: how many sources have slots."""
+    @cached_property
+    def codes(self) -> tuple[Any, tuple[Any, Any], list[tuple[float, float, float]], Any, int]:
+        """What `e_step` reads, made once per problem. Its floats are those of the plain formula,
+        n (log(1 - e) if the answer holds in the state, else log(e)) per entry and state, and an
+        entry's expected wrongness, the sum of pi over the states where it is wrong, but each is
+        read from a small table instead of computed entry by entry:
+
+        code: (3, entries), each entry's place per state in the E-step's table of logs, 2 slot + 1
+          where its answer holds in the state, 2 slot where not (slot: its source's index, or
+          after the sources its own error rate's among the distinct ones);
+        own_logs: (log(1 - e), log(e)) of each distinct own error rate, in slot order;
+        wrong: each distinct pattern of the states where an entry's answer is wrong (1.0 where
+          wrong, 0.0 where right), one row each of the E-step's table of wrongness;
+        at: each entry's place in that (patterns, pairs) table, flattened: its pattern's row times
+          the pairs, plus its pair;
+        sources: how many sources have a slot."""
         np = self.np
         sources = len(self.answers)
         own_errors, own_slot = np.unique(np.clip(self.fixed[~self.estimated], 1e-12, 1 - 1e-12), return_inverse=True)
         slot = self.src.copy()
         slot[~self.estimated] = sources + own_slot.reshape(-1)
         code = np.ascontiguousarray((2 * slot[:, None] + self.match).T)
-        wrong_bits = (~self.match) @ np.array([1, 2, 4])
-        patterns, pattern = np.unique(wrong_bits, return_inverse=True)
+        patterns, pattern = np.unique((~self.match) @ np.array([1, 2, 4]), return_inverse=True)
         wrong = [tuple(float(bits >> k & 1) for k in range(3)) for bits in patterns.tolist()]
         at = pattern.reshape(-1) * self.pairs + self.pair_of
-        return code, (np.log(1 - own_errors), np.log(own_errors)), wrong, at, sources, pattern
+        return code, (np.log(1 - own_errors), np.log(own_errors)), wrong, at, sources  # type: ignore[return-value]
 
     @cached_property
     def bounds(self) -> Any:
@@ -147,7 +153,7 @@ def e_step(problem: Problem, error: "Any", rp: float, ro: float) -> tuple:
     each pair's log likelihood, its states summed out). A few array operations over the entries
     (`Problem.codes`): no Python loop over the pairs."""
     np = problem.np
-    code, (right_own, bad_own), wrong, at, sources, _ = problem.codes
+    code, (right_own, bad_own), wrong, at, sources = problem.codes
     n, n_pairs = problem.n, problem.pairs
     e = np.clip(error, 1e-12, 1 - 1e-12)
     logs = np.empty(2 * (sources + len(right_own)))  # per slot: log(e), log(1 - e)

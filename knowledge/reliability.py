@@ -145,7 +145,9 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
 def intervals(tally: Tally, est: Estimates, *, base_rate: bool = True) -> dict[NormKey, Interval]:
     """Every primary norm with evidence, keyed (context, action, P or O): `norm_interval` of each,
     to the last bit, computed over arrays for the norms answered and with no pack entry (a full
-    refit's every norm: 20,000 of them in 0.26 s, against 0.98 s one by one), one by one for the rest."""
+    refit's every norm: 20,000 of them in 0.07 s, against 0.98 s one by one; 0.12 s where the
+    tally's rows of votes are made first, after a load), one by one for the rest. It makes the
+    rows it reads (Tally.vote_row): a read that writes to the tally's cache."""
     plain = [key for key in tally.votes if key not in tally.given]
     if len(plain) < _ARRAYS_FROM or norm_interval is not _NORM_INTERVAL:  # (a bench may swap the rule of one norm in)
         plain = []
@@ -173,7 +175,9 @@ def _plain_intervals(keys: list[NormKey], tally: Tally, est: Estimates, base_rat
     import numpy as np  # imported here: `import knowledge` stays light
 
     # `fuse`'s products, as it takes them: each norm's terms q ** y in its votes' order, multiplied
-    # left to right (a product of a reduceat is, and 1.0 * x is x: the scalar loop's floats)
+    # left to right (numpy's multiply.reduceat does: only its add sums pairwise; and 1.0 * x is x,
+    # so a term q ** 0 = 1.0 is the scalar loop's skipped one). Each q ** y is Python's, computed
+    # once per distinct (source, count): numpy's power may be another pow (SVML on AVX-512 CPUs)
     rows_of, row = tally.rows, tally.vote_row
     rows = [rows_of.get(key) or row(key) for key in keys]
     sizes = np.fromiter(map(len, rows), dtype=np.int64, count=len(rows))
@@ -181,10 +185,12 @@ def _plain_intervals(keys: list[NormKey], tally: Tally, est: Estimates, base_rat
         return [norm_interval(key, tally, est, base_rate=base_rate) for key in keys]  # type: ignore[misc]
     flat = np.fromiter(chain.from_iterable(rows), dtype=np.int64, count=int(sizes.sum())).reshape(-1, 3)
     starts = np.concatenate(([0], np.cumsum(sizes // 3)[:-1]))
-    q_of = np.array([1.0 - (est.reliability(source) if own is None else own) for source, own in tally.source_ids])
-    q = q_of[flat[:, 0]]
-    q_yes = np.multiply.reduceat(np.power(q, flat[:, 1].astype(float)), starts)
-    q_no = np.multiply.reduceat(np.power(q, flat[:, 2].astype(float)), starts)
+    q_of = [1.0 - (est.reliability(source) if own is None else own) for source, own in tally.source_ids]
+    width = int(flat[:, 1:].max()) + 1
+    terms, at = np.unique(flat[:, :1] * width + flat[:, 1:], return_inverse=True)
+    powers = np.array([q_of[t // width] ** (t % width) for t in terms.tolist()])[at.reshape(-1)].reshape(-1, 2)
+    q_yes = np.multiply.reduceat(powers[:, 0], starts)
+    q_no = np.multiply.reduceat(powers[:, 1], starts)
     net = np.add.reduceat(flat[:, 1] - flat[:, 2], starts)
     z = q_yes + q_no - q_yes * q_no
     vacuous = z <= 1e-300

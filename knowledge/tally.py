@@ -107,13 +107,13 @@ class Tally:
         """One norm's votes as a flat tuple (source id, yes, no, ...), in the votes' order (`rows`)."""
         row = self.rows.get(key)
         if row is None:
-            ids, flat = self.source_ids, []
+            ids, row = self.source_ids, ()
             for skey, (y, n) in self.votes[key].items():
                 i = ids.get(skey)
                 if i is None:
                     i = ids[skey] = len(ids)
-                flat += (i, y, n)
-            row = self.rows[key] = tuple(flat)
+                row += (i, y, n)
+            self.rows[key] = row
         return row
 
     def net(self, key: NormKey) -> int:
