@@ -240,7 +240,6 @@ def _em(problem: Problem, sources: list[str], prior: Prior, start: dict[str, flo
     np = problem.np
     error = np.array([start[s] for s in sources], dtype=float)
     rp, ro = rates or (prior.permitted[0] / sum(prior.permitted), prior.obligatory[0] / sum(prior.obligatory))
-    est, src = problem.estimated, problem.src
     n_pairs = problem.pairs
     pi = np.zeros((n_pairs, 3))
     wrong = np.zeros(len(sources))
@@ -249,7 +248,7 @@ def _em(problem: Problem, sources: list[str], prior: Prior, start: dict[str, flo
     for iterations in range(1, max_iterations + 1):
         pi, miss, logz = e_step(problem, error, rp, ro)
         loglik = float(logz.sum())
-        wrong = np.bincount(src[est], weights=miss[est], minlength=len(sources)) if len(sources) else wrong
+        wrong = problem.wrong_per_source(miss) if len(sources) else wrong
         new_error = m_error(prior, wrong, problem.answers, error)
         new_rp = (prior.permitted[0] + float((pi[:, 1] + pi[:, 2]).sum())) / (sum(prior.permitted) + n_pairs)
         # rho_O is P(required | permitted): over the pairs where an obligation was asked, the

@@ -67,9 +67,7 @@ class FitStats:
         self._index = {pair: i for i, pair in enumerate(pairs)}
         self._fresh: dict[PairKey, tuple[Problem, int]] = {}  # a changed pair's entries as `step` last built them
         self._overlay: dict[PairKey, tuple[Any, float, float, float, float]] = {}
-        est_mask = problem.estimated
-        self.wrong = (np.bincount(problem.src[est_mask], weights=miss[est_mask], minlength=len(sources))
-                      if sources else np.zeros(0))
+        self.wrong = problem.wrong_per_source(miss) if sources else np.zeros(0)
         asked = problem.asked_o
         self.permitted = float((pi[:, 1] + pi[:, 2]).sum())
         self.pairs = len(pairs)

@@ -84,6 +84,7 @@ def test_the_e_step_is_the_model_s(seed):
     assert np.allclose(logz, want_logz, rtol=1e-12, atol=1e-9)
     est = problem.estimated
     wrong = np.bincount(problem.src[est], weights=miss[est], minlength=len(sources))
+    assert np.array_equal(problem.wrong_per_source(miss), wrong)  # the sum over each source's entries, in order
     assert np.allclose(wrong, want_wrong, rtol=1e-12, atol=1e-9)
 
 
