@@ -19,8 +19,9 @@ wrong answers, the pair's log likelihood), and their sums per source and overall
    prior, its restarts and the held estimates, as before) and new statistics. Its problem, the
    answers as arrays, is put together from the last full fit's and the changed pairs' (`whole`:
    the same arrays, without reading every pair's counts again), and every norm's interval is
-   computed over arrays (reliability.intervals): 0.29 to 0.34 s at 100,000 answers, against
-   1.47 s one pair and one norm at a time (docs/BENCHMARKS.md, rounds 41 and 42).
+   computed over arrays (reliability.intervals): 0.26 s at 100,000 answers (0.29-0.34 s in a
+   slower hour), against 1.47 s one pair and one norm at a time (docs/BENCHMARKS.md, rounds 41
+   and 42).
 
 So the drift is bounded: the held estimates are never further than one EM step of `MOVE` from a
 fixed point of all the answers, and a KB small enough for one place to move them (every test
