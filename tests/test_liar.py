@@ -103,6 +103,23 @@ def test_the_liar_of_a_lost_tour_is_found(tour, names):
     assert honest.reliability > 0.7 and liar.reliability == 0.0
 
 
+@pytest.mark.parametrize("tour", [36, 82])
+def test_the_liar_of_a_lost_tour_is_found_in_a_large_kb(tour):
+    """The same answers over 70 copies of the contexts (2,100 pairs). The fit from the prior
+    trusts the liar (judged wrong 0.001 of the time) and judges the honest person wrong only 0.225
+    (tour 36) or 0.122 (tour 82) of the time: no one looks doubtful, yet only the restarts find the
+    honest person. A rule that ran them only where someone looks doubtful (tried in round 42, to
+    make a large KB's refit cheaper) fails here."""
+    base, tally = tally_of(text(tour)), Tally()
+    for copy in range(70):
+        for (context, action), kinds in base.pairs.items():
+            for kind, n in kinds.items():
+                tally.count((f"{context}{copy}", action), kind, n)
+    assert len(tally.pairs) >= 2000
+    est = estimate(tally)
+    assert est.error("honest") < 0.1 and est.error("liar") > 0.9, (est.error("honest"), est.error("liar"))
+
+
 @pytest.mark.parametrize("tour", sorted(TOURS))
 def test_the_kept_fit_is_a_mode_of_the_posterior_it_reports(tour):
     """No liar flag: the fit is a fixed point of EM under the documented prior (the careful Beta
