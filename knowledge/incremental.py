@@ -89,10 +89,7 @@ class FitStats:
     def _part(self, problem: Problem, pi: Any, miss: Any, logz: Any, i: int) -> tuple[Any, float, float, float, float]:
         """Pair i of `problem`'s part of the sums (`_old`), from its E-step (pi, miss, logz)."""
         bounds = problem.bounds
-        lo, hi = int(bounds[i]), int(bounds[i + 1])
-        est_mask = problem.estimated[lo:hi]
-        wrong = self.np.bincount(problem.src[lo:hi][est_mask], weights=miss[lo:hi][est_mask],
-                                 minlength=len(self.sources))
+        wrong = problem.wrong_per_source(miss, slice(int(bounds[i]), int(bounds[i + 1])))
         asked = bool(problem.asked_o[i])
         perm = float(pi[i, 1] + pi[i, 2])
         return wrong, perm, float(pi[i, 2]) if asked else 0.0, perm if asked else 0.0, float(logz[i])

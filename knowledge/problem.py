@@ -128,12 +128,13 @@ class Problem:
         at = pattern.reshape(-1) * self.pairs + self.pair_of
         return code, (np.log(1 - own_errors), np.log(own_errors)), wrong, at, sources  # type: ignore[return-value]
 
-    def wrong_per_source(self, miss: Any) -> Any:
-        """Each source's expected wrong answers from an E-step's `miss`: the sum over its own
-        entries, in their order (one bincount, the answers of their own reliability in a last bin)."""
+    def wrong_per_source(self, miss: Any, entries: slice = slice(None)) -> Any:
+        """Each source's expected wrong answers from an E-step's `miss`, over `entries` (all, or
+        one pair's: `bounds`): the sum over its own entries, in their order (one bincount, the
+        answers of their own reliability in a last bin)."""
         np = self.np
         sources = len(self.answers)
-        return np.bincount(self.source_bins, weights=miss, minlength=sources + 1)[:sources]
+        return np.bincount(self.source_bins[entries], weights=miss[entries], minlength=sources + 1)[:sources]
 
     @cached_property
     def source_bins(self) -> Any:
