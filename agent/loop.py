@@ -421,7 +421,10 @@ class Agent:
     # -- saving ---------------------------------------------------------------------------------
     #: The saves of a session: after a place's label and clip are learned (a resume starts there),
     #: once its decisions are made (its answers are durable before the robot acts), once it is
-    #: done, and when the session stops.
+    #: done, and when the session stops. The KB writes ahead (every answer is on its log, fsynced,
+    #: before the robot goes on), so a place's saves write its snapshot only when due
+    #: (knowledge/store.py `when_due`: in a large KB most places write none); the session's last
+    #: save writes it whole.
     SAVES = ("learned", "decided", "visited", "stopped")
 
     def _save(self, step: str) -> None:
@@ -429,15 +432,16 @@ class Agent:
         if self.state is None:
             return
         try:
-            self._write()
+            self._write(when_due=step != "stopped")
         except Exception as exc:
             exc.add_note(f"(while saving after the step {step!r} of location {self._current})")
             raise
 
-    def _write(self) -> None:
+    def _write(self, when_due: bool = False) -> None:
         assert self.state is not None
         self.state.hold()  # again, if a stop gave the folder back and the session goes on
-        taken = self.kb.save(self.state.kb)  # another writer's new answers are merged, not overwritten
+        # another writer's new answers are merged, not overwritten
+        taken = self.kb.save(self.state.kb, when_due=when_due)
         if taken:
             self.notify(f"{self.state.kb} was changed by another writer meanwhile: took in its {taken} new "
                         f"evidence record{'s' if taken != 1 else ''} before saving")

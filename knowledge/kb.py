@@ -66,6 +66,8 @@ class NormKB:
         self.view = NormView(self.rule)
         #: store.py's record of the KB files this KB read or wrote: path -> the file's state then
         self.disk: dict[str, tuple[int, ...] | None] = {}
+        #: and the snapshot it last read or wrote at each path (store.py, a save `when_due`)
+        self.snapshots: dict[str, tuple[int, tuple[object, ...], object]] = {}
         #: the actions, contexts and `is_a` edges (`vocabulary`: a copy of that one's)
         self.vocabulary = vocabulary.copy() if vocabulary is not None else Vocabulary()
         #: a new context's prior from the contexts it resembles (knowledge/prior.py); None: no priors
@@ -241,13 +243,15 @@ class NormKB:
                 f"actions={len(self.vocabulary.actions)}, evidence={len(self)})")
 
     # -- persistence (store.py) -------------------------------------------------------------------
-    def save(self, path: "str | Path") -> int:
+    def save(self, path: "str | Path", *, when_due: bool = False) -> int:
         """Write the KB to `path` (store.py): the records not yet in its evidence log appended,
         then the snapshot, atomically, under a lock against concurrent writers. What another
-        writer added meanwhile is taken in first (returns how many records came in that way)."""
+        writer added meanwhile is taken in first (returns how many records came in that way).
+        `when_due`: the snapshot only when due (store.SNAPSHOT_EVERY records since the last, or a
+        change the records cannot give back); the records are on the log either way."""
         from .store import save_kb
 
-        return save_kb(self, path)
+        return save_kb(self, path, when_due=when_due)
 
     def write_ahead(self, path: "str | Path") -> None:
         """From now on, append every new evidence record to the evidence log of the KB file

@@ -28,6 +28,16 @@ Layout::
 
 Saving appends the records not yet in the log (a KB that writes ahead has none), then writes
 the snapshot atomically, under the file's lock: its cost is the snapshot's, not the history's.
+A save `when_due` (a session's save after each step of a place) writes the snapshot only when it
+is due: when the log holds `SNAPSHOT_EVERY` records past the snapshot's mark, or the KB changed in
+a way its records cannot give back (a context with no answer yet, an action, an `is_a` edge, the
+rule), or a refit re-estimated the sources (a load would weigh the tail's answers with the old
+estimates), or another writer replaced the file. Otherwise its records are on the log, fsynced,
+and a load reads them from the tail and weighs them as the robot did: nothing is lost, and a
+place's save costs what its records cost, not the snapshot (a whole snapshot is 5 MB at 100,000
+answers over 5,000 contexts). In a small KB every refit re-estimates, so nearly every place
+writes it (a small snapshot); in a large one a place's answers seldom move the estimates
+(incremental.MOVE), and its snapshot is written once in many places.
 A save first takes in what another writer appended to the log; if another writer replaced the
 snapshot (another log), its evidence is merged in (`NormKB.absorb`, each id once) and a new log
 is written, or the save is refused: it never overwrites another writer's answers. Schema 1 files
@@ -41,7 +51,7 @@ import os
 import re
 import warnings
 from pathlib import Path
-from typing import Iterable, Iterator, Protocol
+from typing import Any, Iterable, Iterator, Protocol
 
 from normbot.errors import KnowledgeBaseError, KnowledgeBaseFileError, NormbotWarning, SchemaVersionError
 from normbot.datafile import read_data
@@ -51,6 +61,7 @@ from .evidence import EvidenceLog, fsync_dir, log_name
 from .reader import KBReader
 from .rows import Evidence
 from .snapshot import KIND, SCHEMA_VERSION, dumps, kb_from_dict, kb_to_dict, seal, sealed
+from .snapshot_view import gc_paused
 
 
 class Stored(Protocol):
@@ -61,6 +72,9 @@ class Stored(Protocol):
     read: KBReader
     log: EvidenceLog
     disk: dict[str, tuple[int, ...] | None]
+    #: path -> (the log's records at the snapshot's mark, `head` then): the snapshot this KB last
+    #: read or wrote there, for a save `when_due`
+    snapshots: dict[str, tuple[int, tuple[object, ...], object]]
 
     def take_in(self, records: Iterable[Evidence]) -> int: ...
 
@@ -109,7 +123,20 @@ def _logs_of(path: Path) -> list[Path]:
     return [path.parent / n for n in names if n.startswith(path.name + ".") and n.endswith(".log")]
 
 
-def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = False) -> int:
+#: How many records the evidence log may hold past the snapshot's mark before a save `when_due`
+#: writes the snapshot: what a load reads from the log's tail at most (0.1-0.2 s), whatever the
+#: size of the KB; at three answers a place, the snapshot is written once in some 300 places.
+SNAPSHOT_EVERY = 1000
+
+
+def head(kb: Stored) -> tuple[object, ...]:
+    """What the snapshot holds that the log's records cannot give back, as a value to compare: the
+    rule and its parameters, and the vocabulary (which one, and its count of changes)."""
+    vocabulary = kb.vocabulary  # type: ignore[attr-defined]
+    return (repr(kb.rule.to_dict()), kb.inherit_reliability, vocabulary.serial, vocabulary.edits)  # type: ignore[attr-defined]
+
+
+def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = False, when_due: bool = False) -> int:
     """Save atomically (temp file beside, fsync, os.replace), holding the file's lock; returns how
     many records another writer had added that came in first (0 as a rule). Temporary files that a
     killed save left beside `path` are removed (every writer of a KB holds its lock, so none of
@@ -117,7 +144,11 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
     records. Any other log is left as it is: a save never removes a record it did not write again.
 
     Refused, writing nothing, where `path` is absent but a log of it is there (its snapshot was
-    deleted or moved: `normbot kb repair` rebuilds it from that log instead), unless `adopt` (the repair)."""
+    deleted or moved: `normbot kb repair` rebuilds it from that log instead), unless `adopt` (the repair).
+
+    `when_due`: the records are appended (and another writer's taken in) as always, but the
+    snapshot is written only when it is due (the module docstring): a session's save after each
+    step of a place, whose cost then does not grow with the KB."""
     path = Path(path)
     key = os.path.abspath(path)
     added = 0
@@ -125,9 +156,11 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
         if not adopt:
             _refuse_orphans(kb, path)
         replaced = [kb.log.file, *kb.log.superseded]
-        if key in kb.disk and path.exists() and _stamp(path) != kb.disk[key]:
+        ours = key in kb.disk and path.exists() and _stamp(path) == kb.disk[key]  # no other writer replaced it
+        if key in kb.disk and path.exists() and not ours:
             added += _take_in(kb, path, replaced)  # another writer saved here since: take in what it holds
-        if bound_to(kb, path):
+        bound = bound_to(kb, path)
+        if bound:
             added += kb.take_in(kb.log.read_new(set_aside=True))  # what another writer appended since
             kb.log.flush()
         else:  # a first save here, a copy, or merged evidence: a log of its own with every record
@@ -139,11 +172,14 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
                               f"({before.name} is left as it was)", NormbotWarning, stacklevel=3)
         if kb.rule.refits:
             kb.refit()  # the snapshot holds the estimates its answers give
+        if when_due and ours and bound and not kb.log.superseded and not _due(kb, key):
+            return added  # every record is on the log (flushed above): a load reads them from its tail
         text = seal(dumps(kb_to_dict(kb.read)))
         remove_stale_temps(path)
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:
             fh.write(text)
         kb.disk[key] = _stamp(path)
+        kb.snapshots[key] = (len(kb.log), head(kb), kb.read.view.held)
         kb.log.superseded = []
         current = kb.log.file
         for old in replaced + [path.with_name(path.name + ".journal")]:  # schema 1's journal too
@@ -152,6 +188,29 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
                     old.unlink()
         fsync_dir(path.parent)
     return added
+
+
+def _due(kb: Stored, key: str) -> bool:
+    """Whether a save `when_due` must write the snapshot at `key`: none known (never written
+    here, or read without its seal: edited since its save), `SNAPSHOT_EVERY` records past its
+    mark, a change its log cannot give back (`head`), or held estimates other than the
+    snapshot's (a full refit since: a load would weigh the tail's answers with the old ones, and
+    `kb show` would show them)."""
+    last = kb.snapshots.get(key)
+    return (last is None or len(kb.log) - last[0] >= SNAPSHOT_EVERY or last[1] != head(kb)
+            or not _same_estimates(last[2], kb.read.view.held))
+
+
+def _same_estimates(a: Any, b: Any) -> bool:
+    """Whether two held estimates are one fit's: the incremental refit keeps a fit's estimates as
+    a copy (`dataclasses.replace`: the last answer's source and the log posterior new) that
+    shares the fit's sources, posterior and rates, which are all that weigh an answer."""
+    if a is b:
+        return True
+    return (a is not None and b is not None and a.sources is b.sources and a.posterior is b.posterior
+            and a.permitted_rate == b.permitted_rate and a.obligation_rate == b.obligation_rate
+            and a.obligations_asked is b.obligations_asked and a.permission_norms == b.permission_norms
+            and a.prior == b.prior)
 
 
 def _log_of(path: Path, file: Path) -> bool:
@@ -191,8 +250,9 @@ def _take_in(kb: Stored, path: Path, replaced: list["Path | None"]) -> int:
 
 def write_ahead(kb: Stored, path: str | Path) -> None:
     """Make `kb` the KB of `path` (saved there now) whose every new record is appended to the
-    log, fsynced, before `add_evidence` returns."""
-    save_kb(kb, path)
+    log, fsynced, before `add_evidence` returns. A KB just loaded from `path` is saved when due:
+    its snapshot as saved is already there, so a session's start-up does not write it again."""
+    save_kb(kb, path, when_due=True)
     kb.log.durable = True
 
 
@@ -209,8 +269,8 @@ def load_kb(path: str | Path, cls: "type[Stored]") -> Stored:
     try:
         text = read_text(path, "knowledge base", KnowledgeBaseFileError)
         as_saved = sealed(text)  # as a save wrote it: `check_consistent` samples its norms, a save copies its lines
-        kb = _from_data(read_data(path, "knowledge base", KnowledgeBaseFileError, text=text), path, cls,
-                        keep_lines=as_saved)
+        data = read_data(path, "knowledge base", KnowledgeBaseFileError, text=text)
+        kb = _from_data(data, path, cls, keep_lines=as_saved, remember=os.path.abspath(path) if as_saved else None)
         kb.read.view.sealed = as_saved
     except SchemaVersionError:
         raise
@@ -233,17 +293,24 @@ def _plain(exc: Exception) -> str:
     return re.sub(r"[;,] restore (it|the log|the KB) from a copy\b", "", str(exc))
 
 
-def _from_data(data: object, path: Path, cls: "type[Stored]", keep_lines: bool = False) -> Stored:
+def _from_data(data: object, path: Path, cls: "type[Stored]", keep_lines: bool = False,
+               remember: str | None = None) -> Stored:
     """The KB a file's YAML data gives: schema 1 (legacy.py) or the snapshot and its log's tail
-    (`keep_lines`: snapshot.kb_from_dict's)."""
+    (`keep_lines`: snapshot.kb_from_dict's). `remember`: record the snapshot as the one at that
+    path (for a save `when_due`), as it was before the tail came in: a tail that brings what the
+    records alone cannot give back (a correction rebuilds the vocabulary, a new context) or a
+    first fit makes the next save write it."""
     if isinstance(data, dict) and data.get("schema_version") == 1:
         from .legacy import load_v1
 
         kb = load_v1(data, path, cls)
     else:
         kb = kb_from_dict(data, path, cls, keep_lines=keep_lines)
+        if remember is not None:
+            kb.snapshots[remember] = (data["log"]["records"], head(kb), kb.read.view.held)  # type: ignore[index]
         try:
-            kb.take_in(kb.log.read_new())
+            with gc_paused():  # the tail's records are new containers, as the view's are (snapshot_view)
+                kb.take_in(kb.log.read_new())
         except KnowledgeBaseError as exc:
             raise KnowledgeBaseFileError(f"{path}: {exc}") from exc
     return kb
@@ -291,5 +358,5 @@ def files(path: str | Path) -> list[Path]:
     return [p for p in [path] + sorted(_logs_of(path)) if p.exists()]
 
 
-__all__ = ["KIND", "SAMPLE", "SCHEMA_VERSION", "check_consistent", "dumps", "edit_kb", "files", "kb_from_dict", "kb_to_dict",
+__all__ = ["KIND", "SAMPLE", "SCHEMA_VERSION", "SNAPSHOT_EVERY", "head", "check_consistent", "dumps", "edit_kb", "files", "kb_from_dict", "kb_to_dict",
            "load_kb", "save_kb", "track", "write_ahead"]

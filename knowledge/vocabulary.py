@@ -3,9 +3,14 @@ hierarchy (a context inherits its parent's norms where it has none of its own)."
 
 from __future__ import annotations
 
+from itertools import count
+
 from normbot.errors import KnowledgeBaseError
 
 from .names import check_name
+
+
+_SERIALS = count()
 
 
 class Vocabulary:
@@ -15,15 +20,23 @@ class Vocabulary:
         self.actions: dict[str, str] = {}
         self.contexts: dict[str, None] = {}
         self.parents: dict[str, str] = {}  # child -> parent
+        #: how many changes this vocabulary has had (store.py: a save writes the snapshot after one,
+        #: for the evidence log cannot give back a context with no answer, an action or an edge)
+        self.edits = 0
+        self.serial = next(_SERIALS)  # which vocabulary this is (an id that is never reused)
 
     def add_action(self, name: str, description: str = "") -> None:
         check_name("an action name", name)
-        self.actions[name] = description or self.actions.get(name, "")
+        new = description or self.actions.get(name, "")
+        if self.actions.get(name) != new:
+            self.actions[name] = new
+            self.edits += 1
 
     def add_context(self, name: str) -> None:
         if name not in self.contexts:
             check_name("a context name", name)
             self.contexts[name] = None
+            self.edits += 1
 
     def set_parent(self, context: str, parent: str) -> None:
         """`context` is_a `parent`; a cycle is refused."""
@@ -34,7 +47,9 @@ class Vocabulary:
             if node == context:
                 raise KnowledgeBaseError(f"{context} is_a {parent} would make a cycle in the hierarchy")
             node = self.parents.get(node)
-        self.parents[context] = parent
+        if self.parents.get(context) != parent:
+            self.parents[context] = parent
+            self.edits += 1
 
     def check_action(self, action: str) -> str:
         if action not in self.actions:

@@ -1,0 +1,228 @@
+"""A save `when_due` (knowledge/store.py): a session's save after each step of a place appends its
+records to the evidence log and writes the snapshot only when it is due, so a place's save does
+not grow with the KB; nothing is lost, for a load reads the records past the snapshot's mark.
+
+Most tests here hold the held estimates still (`kept`: the incremental refit keeps every fit, as
+in a large KB, where a place's answers move no rate by `incremental.MOVE`): a refit that
+re-estimates makes the snapshot due (`test_a_refit_that_re_estimates_writes_the_snapshot`)."""
+
+import os
+
+import pytest
+
+from agent.behaviour import parse_behaviour
+from agent.loop import Agent, AgentConfig, Visit
+from agent.robots.sim import SimRobot
+from agent.state import StateDir
+from dialogue import ScriptedChannel, ScriptedPolicy
+from knowledge import NormKB, store
+from knowledge.store import check_consistent
+
+
+def stamp(path):
+    st = os.stat(path)
+    return st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def records(kb):
+    return sorted((e.id, e.context, e.action, e.operator, e.answer, e.source) for e in kb.read.evidence)
+
+
+@pytest.fixture
+def kept(monkeypatch):
+    """Every refit keeps the held estimates (knowledge/view.py reads `MOVE` at each refit)."""
+    import knowledge.view
+
+    monkeypatch.setattr(knowledge.view, "MOVE", 1.0)
+
+
+def written_ahead(tmp_path, rule="adaptive", contexts=("library", "office")):
+    """A KB saved at `path` and writing ahead, with ann's first answer (a source first heard
+    always re-estimates: a refit keeps the estimates only of sources it has fitted)."""
+    path = tmp_path / "kb.yaml"
+    kb = NormKB(rule)
+    for c in contexts:
+        kb.add_context(c)
+    kb.add_answer(contexts[0], "beQuiet", "P", True, source="ann", location=f"{contexts[0]}-0")
+    kb.write_ahead(path)
+    return kb, path
+
+
+@pytest.mark.parametrize("rule", ["adaptive", "dempster", "paper"])
+def test_a_save_when_due_keeps_the_snapshot_and_a_load_has_every_answer(tmp_path, rule, kept):
+    kb, path = written_ahead(tmp_path, rule)
+    before = stamp(path)
+    for i, (c, a, x) in enumerate([("library", "talkLoudly", False), ("library", "walk", True),
+                                   ("office", "watch", True), ("office", "watch", False)]):
+        kb.add_answer(c, a, "P", x, source="ann", location=f"{c}-{i}")
+        kb.save(path, when_due=True)
+    assert stamp(path) == before  # the snapshot was not written again
+    back = NormKB.load(path)  # its records come from the log's tail
+    check_consistent(back, path, full=True)
+    assert records(back) == records(kb) and len(back) == 5
+    for c, a in [("library", "talkLoudly"), ("library", "walk"), ("office", "watch")]:
+        assert back.read.votes(c, a, "P") == kb.read.votes(c, a, "P")
+    assert back.read.table() == kb.read.table()  # the tail weighed with the estimates the robot holds
+    kb.save(path)  # a save without `when_due` writes it
+    assert stamp(path) != before
+    assert NormKB.load(path).read.table() == kb.read.table()
+
+
+def test_the_snapshot_is_written_once_the_log_holds_enough_past_its_mark(tmp_path, monkeypatch, kept):
+    monkeypatch.setattr(store, "SNAPSHOT_EVERY", 5)
+    kb, path = written_ahead(tmp_path)
+    writes, last = 0, stamp(path)
+    for i in range(12):
+        kb.add_answer("library", "walk", "P", i % 3 != 0, source="ann", location=f"library-{i}")
+        kb.save(path, when_due=True)
+        if stamp(path) != last:
+            writes, last = writes + 1, stamp(path)
+            assert kb.snapshots[os.path.abspath(path)][0] == len(kb) == i + 2
+    assert writes == 2  # at the 5th and the 10th record past the mark
+    back = NormKB.load(path)
+    assert records(back) == records(kb)
+
+
+@pytest.mark.parametrize("change", ["a new context", "an is_a edge", "an action"])
+def test_a_change_the_log_cannot_give_back_is_written_at_once(tmp_path, change, kept):
+    kb, path = written_ahead(tmp_path)
+    kb.add_answer("library", "walk", "P", True, source="ann")
+    kb.save(path, when_due=True)
+    before = stamp(path)
+    if change == "a new context":
+        kb.add_context("kitchen")  # no answer names it yet
+    elif change == "an is_a edge":
+        kb.add_context("reading_room", is_a="library")
+    else:
+        kb.add_action("dance", "move to music")
+    kb.save(path, when_due=True)
+    assert stamp(path) != before
+    back = NormKB.load(path)
+    assert back.read.contexts == kb.read.contexts and back.read.hierarchy == kb.read.hierarchy
+    assert back.read.actions == kb.read.actions
+    after = stamp(path)
+    kb.save(path, when_due=True)  # nothing new since: not written again
+    assert stamp(path) == after
+
+
+def test_a_known_context_added_again_is_no_change(tmp_path, kept):
+    kb, path = written_ahead(tmp_path)
+    before = stamp(path)
+    kb.add_context("library")
+    kb.add_action("walk", kb.read.action_description("walk"))
+    kb.save(path, when_due=True)
+    assert stamp(path) == before
+
+
+def test_another_writers_answers_are_taken_in_and_a_replaced_snapshot_is_merged(tmp_path, kept):
+    kb, path = written_ahead(tmp_path)
+    kb.add_answer("library", "walk", "P", True, source="ann")
+    kb.save(path, when_due=True)
+    with NormKB.edit(path) as other:  # another writer: appends to the log and saves the snapshot
+        other.add_answer("office", "listen", "P", False, source="bob")
+    theirs = stamp(path)
+    kb.add_answer("library", "watch", "P", True, source="ann")  # bob's answer comes in first, from the log
+    assert kb.read.votes("office", "listen", "P") == (0, 1)
+    kb.save(path, when_due=True)
+    assert stamp(path) != theirs  # their snapshot was taken in, then this one written over it
+    assert kb.disk[os.path.abspath(path)] == store._stamp(path)
+    back = NormKB.load(path)
+    assert records(back) == records(kb) and len(back) == 4 and "office" in back.read.contexts
+
+
+def test_a_session_writes_the_snapshot_only_for_a_new_place_and_at_its_end(tmp_path, kept):
+    """The loop's saves after each step: a place in a known context writes no snapshot; after
+    every place a load has every answer; the session's stop writes it whole."""
+    state = StateDir(tmp_path / "state")
+    kb = state.load_kb("adaptive")  # as a session opens it: saved at once, then writing ahead
+    steps = [("library", "talkQuietly"), ("library", "walk"), ("office", "listen"), ("library", "watch"),
+             ("office", "walk"), ("library", "listen")]
+    agent = Agent(SimRobot(), ScriptedChannel(["yes", "no"] * len(steps)), kb,
+                  ScriptedPolicy([(a, "P") for _, a in steps]), config=AgentConfig(budget=1, ask_uncertain=False),
+                  state=state)
+    stamps = [stamp(state.kb)]
+    for i, (context, _) in enumerate(steps):
+        report = agent.visit(Visit(f"{context}-{i}", label=context, behaviour=parse_behaviour([{"listen": 1}])))
+        assert len(report.questions) == 1
+        stamps.append(stamp(state.kb))
+        back = NormKB.load(state.kb)
+        assert records(back) == records(agent.kb)  # nothing the robot took is only in memory
+        assert back.read.table() == agent.kb.read.table()  # and the norms are the robot's
+    rewritten = [i for i in range(len(steps)) if stamps[i + 1] != stamps[i]]
+    assert rewritten == [0, 2]  # the library's and the office's first visits (a new context each)
+    agent.stop()
+    assert stamp(state.kb) != stamps[-1]
+    back = NormKB.load(state.kb)
+    check_consistent(back, state.kb, full=True)
+    assert back.read.table() == agent.kb.read.table()
+
+
+def test_a_start_up_writes_no_snapshot_unless_it_was_edited(tmp_path, kept):
+    """`write_ahead` on a KB just loaded from its file (a session's start-up) is a save when due:
+    a snapshot as saved stays as it is; one edited since (its seal gone) is written, sealed."""
+    kb, path = written_ahead(tmp_path)
+    kb.add_answer("library", "walk", "P", True, source="ann")
+    kb.save(path)
+    before = stamp(path)
+    again = NormKB.load(path)
+    again.write_ahead(path)
+    assert stamp(path) == before
+    again.add_answer("office", "walk", "P", False, source="ann")  # written ahead: on the log at once
+    assert records(NormKB.load(path)) == records(again)
+    text = path.read_text()
+    path.write_text(text[:text.rindex("# sha256 ")])  # as if edited by hand: no seal
+    edited = stamp(path)
+    NormKB.load(path).write_ahead(path)
+    assert stamp(path) != edited and "# sha256 " in path.read_text()
+
+
+def test_a_refit_that_re_estimates_writes_the_snapshot(tmp_path):
+    """A small KB re-estimates its sources at each refit (the rates move by more than MOVE): its
+    snapshot is then due, so a load weighs the tail with the estimates the robot holds, and
+    `kb show` shows the norms the robot acts on."""
+    kb, path = written_ahead(tmp_path)
+    for i in range(6):
+        before, held = stamp(path), kb.view.held
+        kb.add_answer("library", "walk", "P", i % 2 == 0, source="ann", location=f"library-{i}")
+        kb.add_answer("library", "walk", "P", True, source="bob", location=f"library-{i}")
+        kb.save(path, when_due=True)  # refits
+        assert (stamp(path) != before) == (not store._same_estimates(held, kb.view.held))
+        back = NormKB.load(path)
+        assert back.read.table() == kb.read.table()
+        assert back.read.sources() == kb.read.sources()
+
+
+def test_a_kb_renamed_without_its_log_keeps_every_answer(tmp_path, kept):
+    """Renamed alone, the snapshot still finds its old log; the start-up writes a log of its own
+    and a snapshot that names it, so later saves when due lose nothing (a crash after them)."""
+    old = tmp_path / "office.yaml"
+    kb = NormKB("adaptive")
+    kb.add_context("library")
+    kb.add_answer("library", "walk", "P", True, source="ann")
+    kb.save(old)
+    path = tmp_path / "kb.yaml"
+    os.rename(old, path)  # office.yaml.<id>.log stays as it is
+    with pytest.warns(Warning, match="has one of its own now"):
+        s = NormKB.load(path)
+        s.write_ahead(path)
+    s.add_answer("library", "walk", "P", False, source="ann")
+    s.add_answer("library", "listen", "P", True, source="ann")
+    s.save(path, when_due=True)
+    back = NormKB.load(path)  # a crash now: no save at the end
+    assert back.log.file == s.log.file and records(back) == records(s) and len(back) == 3
+
+
+def test_a_correction_in_the_logs_tail_makes_the_start_up_write_the_snapshot(tmp_path, kept):
+    """A correction read back from the tail rebuilds the view from the whole log: the start-up
+    writes the snapshot then, so that later loads do not rebuild again."""
+    kb, path = written_ahead(tmp_path)
+    kb.add_answer("library", "walk", "P", True, source="ann", location="library-1")
+    kb.add_answer("office", "walk", "P", False, source="ann", location="office-1")
+    kb.save(path, when_due=True)
+    kb.corrections.forget_place("office-1")  # on the log at once; then a crash: no save
+    before = stamp(path)
+    again = NormKB.load(path)
+    assert again.read.votes("office", "walk", "P") == (0, 0)
+    again.write_ahead(path)
+    assert stamp(path) != before
+    assert NormKB.load(path).snapshots[os.path.abspath(path)][0] == len(again)
