@@ -10,6 +10,7 @@ from typing import Any, Protocol, TypeVar
 
 from normbot.errors import KnowledgeBaseError
 
+from . import corrections as cx
 from .deontic import OPERATORS
 from .names import MAX_NAME, check_record
 from .rows import ANSWERS, NONE, from_row
@@ -130,6 +131,7 @@ def _verify_counts(read: KBReader) -> list[str]:
     packs: list = []
     seen: set[str] = set()
     latest = None
+    corrected = False
     for i, row in enumerate(read.log.rows()):
         fields = row.split("|")
         if len(fields) == 9 and "%" not in row and row.isprintable():
@@ -161,6 +163,9 @@ def _verify_counts(read: KBReader) -> list[str]:
                 raise KnowledgeBaseError("duplicate evidence id")
             seen.add(ev.id)
             check_record(ev)
+            if cx.is_correction(ev):  # its "action" is its kind
+                corrected = True
+                continue
             read.vocabulary.check_action(ev.action)
         except KnowledgeBaseError as exc:
             raise KnowledgeBaseError(f"{read.log.file or 'evidence'}: record {i + 1} (id {ev.id}): {exc}") from exc
@@ -172,6 +177,8 @@ def _verify_counts(read: KBReader) -> list[str]:
             unknown[ev.source] += 1
         else:
             kinds[(ev.context, ev.action, ev.operator, ev.answer, ev.source, ev.reliability)] += 1
+    if corrected:  # every record checked above; the view counts the corrected history (corrections.py)
+        kinds, unknown, packs, latest = _counts(cx.effective(read.log.records()))
     stored = Counter({(c, a, op, answer, source, own): n for (c, a), (op, answer, source, own), n in tally.kinds()})
     problems = []
     if stored != kinds:
@@ -182,6 +189,25 @@ def _verify_counts(read: KBReader) -> list[str]:
     if list(read.view.packs.values()) != packs:
         problems.append("the norm-pack entries differ from what the evidence log holds")
     return problems + read.view.check()
+
+
+def _counts(records: list) -> tuple[Counter, Counter, list, str | None]:
+    """What the view counts of `records` (each checked already): the answers by kind, the
+    "don't know"s per source, the pack entries, and the latest source."""
+    kinds: Counter = Counter()
+    unknown: Counter = Counter()
+    packs: list = []
+    latest = None
+    for ev in records:
+        if ev.given is not None:
+            packs.append(ev)
+            continue
+        latest = ev.source
+        if ev.answer is None:
+            unknown[ev.source] += 1
+        else:
+            kinds[(ev.context, ev.action, ev.operator, ev.answer, ev.source, ev.reliability)] += 1
+    return kinds, unknown, packs, latest
 
 
 __all__ = ["Writable", "empty_like", "load_pack", "merge", "verify", "with_rule"]

@@ -144,3 +144,24 @@ def test_a_snapshot_repaired_from_the_log_keeps_the_corrections(tmp_path) -> Non
     fixed = NormKB()
     answer(fixed, [(p, "living_room" if c == "lounge" else c, *rest) for p, c, *rest in HISTORY if p != "02-bathroom"])
     same(NormKB.load(path), fixed)
+
+
+def test_a_kb_with_corrections_passes_its_full_check(tmp_path, rule) -> None:
+    """`normbot kb validate` (check_consistent full=True: every record checked and counted again)
+    counts the corrected history, as the view does; a correction record's kind is no action."""
+    from knowledge.store import check_consistent
+
+    path = tmp_path / "kb.yaml"
+    kb = NormKB(rule)
+    answer(kb, HISTORY)
+    kb.corrections.forget_place("02-bathroom")
+    made = kb.corrections.alias_context("lounge", "living_room")
+    kb.corrections.rename_context("kitchen", "kitchenette")
+    kb.corrections.undo(made.id)
+    kb.save(path)
+    back = NormKB.load(path)
+    check_consistent(back, path, full=True)
+    assert back.verify() == []
+    back.add_answer("kitchenette", "walk", "P", True, source="human", location="07-kitchen")  # answers after them
+    back.save(path)
+    check_consistent(NormKB.load(path), path, full=True)
