@@ -19,3 +19,8 @@ def describe() -> str:
         pass
     return (f"machine: {cpu or 'unknown cpu'}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
             f"Python {sys.version.split()[0]}")
+
+
+def header(*columns: str) -> str:
+    """A Markdown table's first two lines, for the columns named."""
+    return "| " + " | ".join(columns) + " |\n|" + " --- |" * len(columns)

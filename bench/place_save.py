@@ -34,7 +34,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from answer_cost import PEOPLE, build  # noqa: E402
-from machine import describe  # noqa: E402
+from machine import describe, header  # noqa: E402
 
 from knowledge import PEPPER_ACTIONS, NormKB  # noqa: E402
 from knowledge.store import SNAPSHOT_EVERY  # noqa: E402
@@ -81,15 +81,13 @@ def main() -> None:
     args = ap.parse_args()
     print(describe())
     print(f"{args.places} places of three answers about known contexts; SNAPSHOT_EVERY = {SNAPSHOT_EVERY}")
-    print("| answers | place save, full: median s | place save, when due: median s (largest) | snapshots written "
-          "when due | load s, no tail | load s, tail of SNAPSHOT_EVERY - 1 records |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print(header("answers", "place save, full: median s", "place save, when due: median s (largest)",
+                 "snapshots written when due", "load s, no tail", "load s, tail of SNAPSHOT_EVERY - 1 records"))
     for n in args.answers:
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "kb.yaml"
             print(f"building {n:,} answers ...", file=sys.stderr, flush=True)
-            kb = build(n, args.contexts)
-            kb.save(path)
+            build(n, args.contexts).save(path)
             kb = NormKB.load(path)
             kb.write_ahead(path)  # as a session opens it
             rng = random.Random(1)

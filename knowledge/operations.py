@@ -169,16 +169,13 @@ def _verify_counts(read: KBReader) -> list[str]:
             read.vocabulary.check_action(ev.action)
         except KnowledgeBaseError as exc:
             raise KnowledgeBaseError(f"{read.log.file or 'evidence'}: record {i + 1} (id {ev.id}): {exc}") from exc
-        if ev.given is not None:
-            packs.append(ev)
-            continue
-        latest = ev.source
-        if ev.answer is None:
-            unknown[ev.source] += 1
-        else:
-            kinds[(ev.context, ev.action, ev.operator, ev.answer, ev.source, ev.reliability)] += 1
+        if _count(ev, kinds, unknown, packs):
+            latest = ev.source
     if corrected:  # every record checked above; the view counts the corrected history (corrections.py)
-        kinds, unknown, packs, latest = _counts(cx.effective(read.log.records()))
+        kinds, unknown, packs, latest = Counter(), Counter(), [], None
+        for ev in cx.effective(read.log.records()):
+            if _count(ev, kinds, unknown, packs):
+                latest = ev.source
     stored = Counter({(c, a, op, answer, source, own): n for (c, a), (op, answer, source, own), n in tally.kinds()})
     problems = []
     if stored != kinds:
@@ -191,23 +188,17 @@ def _verify_counts(read: KBReader) -> list[str]:
     return problems + read.view.check()
 
 
-def _counts(records: list) -> tuple[Counter, Counter, list, str | None]:
-    """What the view counts of `records` (each checked already): the answers by kind, the
-    "don't know"s per source, the pack entries, and the latest source."""
-    kinds: Counter = Counter()
-    unknown: Counter = Counter()
-    packs: list = []
-    latest = None
-    for ev in records:
-        if ev.given is not None:
-            packs.append(ev)
-            continue
-        latest = ev.source
-        if ev.answer is None:
-            unknown[ev.source] += 1
-        else:
-            kinds[(ev.context, ev.action, ev.operator, ev.answer, ev.source, ev.reliability)] += 1
-    return kinds, unknown, packs, latest
+def _count(ev: Evidence, kinds: Counter, unknown: Counter, packs: list) -> bool:
+    """Count one checked record as the view does: an answer by its kind, a "don't know" per
+    source, a pack entry in `packs`; whether it was an answer (its source the latest then)."""
+    if ev.given is not None:
+        packs.append(ev)
+        return False
+    if ev.answer is None:
+        unknown[ev.source] += 1
+    else:
+        kinds[(ev.context, ev.action, ev.operator, ev.answer, ev.source, ev.reliability)] += 1
+    return True
 
 
 __all__ = ["Writable", "empty_like", "load_pack", "merge", "verify", "with_rule"]
