@@ -72,8 +72,8 @@ class Stored(Protocol):
     read: KBReader
     log: EvidenceLog
     disk: dict[str, tuple[int, ...] | None]
-    #: path -> (the log's records at the snapshot's mark, `head` then): the snapshot this KB last
-    #: read or wrote there, for a save `when_due`
+    #: path -> (the log's records at the snapshot's mark, `head` then, the held estimates then):
+    #: the snapshot this KB last read or wrote there, for a save `when_due`
     snapshots: dict[str, tuple[int, tuple[object, ...], object]]
 
     def take_in(self, records: Iterable[Evidence]) -> int: ...
@@ -148,7 +148,8 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
 
     `when_due`: the records are appended (and another writer's taken in) as always, but the
     snapshot is written only when it is due (the module docstring): a session's save after each
-    step of a place, whose cost then does not grow with the KB."""
+    step of a place, which then costs its records, not the KB, unless the place's refit
+    re-estimated the people."""
     path = Path(path)
     key = os.path.abspath(path)
     added = 0
