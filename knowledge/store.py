@@ -132,8 +132,8 @@ SNAPSHOT_EVERY = 1000
 def head(kb: Stored) -> tuple[object, ...]:
     """What the snapshot holds that the log's records cannot give back, as a value to compare: the
     rule and its parameters, and the vocabulary (which one, and its count of changes)."""
-    vocabulary = kb.vocabulary  # type: ignore[attr-defined]
-    return (repr(kb.rule.to_dict()), kb.inherit_reliability, vocabulary.serial, vocabulary.edits)  # type: ignore[attr-defined]
+    read = kb.read
+    return (repr(read.rule.to_dict()), read.inherit_reliability, read.vocabulary.serial, read.vocabulary.edits)
 
 
 def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = False, when_due: bool = False) -> int:
