@@ -157,8 +157,9 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
         if not adopt:
             _refuse_orphans(kb, path)
         replaced = [kb.log.file, *kb.log.superseded]
-        ours = key in kb.disk and path.exists() and _stamp(path) == kb.disk[key]  # no other writer replaced it
-        if key in kb.disk and path.exists() and not ours:
+        now = _stamp(path)
+        ours = key in kb.disk and now is not None and now == kb.disk[key]  # no other writer replaced it
+        if key in kb.disk and now is not None and not ours:
             added += _take_in(kb, path, replaced)  # another writer saved here since: take in what it holds
         bound = bound_to(kb, path)
         if bound:
