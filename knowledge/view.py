@@ -252,7 +252,9 @@ class NormView:
         as it comes in), so a place costs its changed pairs, not the KB."""
         refits = self.rule.refits
         if self.fitted and self.held is not None:  # a fit of these very counts is what it would give
-            if self._stats is None and refits:
+            # every norm is what the held estimates give: computed under them as it came in, or
+            # (a snapshot as a save wrote it, no record since) stored so by the save that refitted
+            if self._stats is None and refits and not self.sealed:
                 self.norms.update(self.rule.refit(self.tally, self.held))
             return refits
         if self._stats is None and self.held is not None:  # after a load: the held estimates' statistics

@@ -226,3 +226,32 @@ def test_a_correction_in_the_logs_tail_makes_the_start_up_write_the_snapshot(tmp
     again.write_ahead(path)
     assert stamp(path) != before
     assert NormKB.load(path).snapshots[os.path.abspath(path)][0] == len(again)
+
+
+def test_a_start_up_recomputes_no_norm_of_a_snapshot_as_saved(tmp_path, monkeypatch):
+    """A session's start-up (a load, then `write_ahead`) on a snapshot as a save wrote it, with no
+    record past its mark, recomputes none of its norms: the save that wrote them refitted, so
+    every norm is what the held estimates give (store.check_consistent samples them). It used to
+    recompute every one (0.3 s at 100,000 answers, bench/kb_startup.py). The first place after
+    it still gives every norm the KB that never stopped has."""
+    kb = NormKB("adaptive")
+    for i, c in enumerate(("library", "office", "hall")):
+        for j, a in enumerate(("talkLoudly", "walk", "watch")):
+            kb.add_answer(c, a, "P", (i + j) % 3 != 0, source="ann", location=f"{c}-0")
+            kb.add_answer(c, a, "O", (i + j) % 4 == 0, source="bob", location=f"{c}-0")
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    check_consistent(back, path)
+    assert back.read.view.sealed
+    calls = []
+    rule = back.read.view.rule
+    shipped = type(rule).refit
+    monkeypatch.setattr(type(rule), "refit", lambda self, *a, **k: calls.append(1) or shipped(self, *a, **k))
+    back.write_ahead(path)
+    assert calls == [] and back.read.view.norms == kb.read.view.norms
+    monkeypatch.setattr(type(rule), "refit", shipped)
+    for k in (kb, back):
+        k.add_answer("hall", "listen", "O", True, source="ann", location="hall-1")
+        k.refit()
+    assert back.read.view.norms == kb.read.view.norms
