@@ -30,7 +30,8 @@ from agent.reasoner import Status, Thresholds, decide
 from agent.thresholds import ThresholdsError, ThresholdTable, default_thresholds
 from knowledge import PEPPER_ACTIONS, RULES, Evidence, Interval, NormKB, TotalConflictError
 from knowledge.prior import Priors
-from knowledge.reliability import Prior
+import knowledge.reliability as rel
+from knowledge.reliability import TEMPER, Prior
 from knowledge.operations import merge
 
 CONTEXTS = tuple(f"room{i}" for i in range(8))
@@ -329,3 +330,49 @@ def test_a_doubtful_no_against_a_certain_pack_is_still_not_acted_on(rule, tmp_pa
     for thresholds in (None, UNIFORM):
         d = decide(kb, {TARGET[0]: 1.0}, thresholds=thresholds)[TARGET[1]]
         assert d.status not in (Status.ALLOWED, Status.REQUIRED) and not d.permitted, d.reason
+
+
+@settings(SETTINGS, max_examples=300)
+@given(rules, st.lists(st.one_of(near, pack, st.tuples(st.just(TARGET[0]), st.just(TARGET[1]), st.just("O"),
+                                                          st.booleans(), st.sampled_from(SOURCES), own_r)), max_size=60),
+       st.booleans(), st.sampled_from(SOURCES), own_r)
+def test_one_more_obligation_answer_moves_its_norm_only_its_way(rule, items, yes, source, r):
+    """Issue 28: the obligation base rate tempers a norm whose answers lean "obligatory"
+    (reliability.temper), by a weight that shrinks as the answers near a tie; one more "no"
+    still never raises Bel(O) or Pl(O), and one more "yes" never lowers Bel(O)."""
+    kb = build(rule, items)
+    if items and len(items) % 3 == 0:
+        kb.refit()
+    before = kb.read.interval(*TARGET, "O")
+    kb.add_answer(*TARGET, "O", yes, source=source, reliability=r)
+    after = kb.read.interval(*TARGET, "O")
+    if yes:
+        assert after.bel >= before.bel - 1e-12, (before, after)
+    else:
+        assert after.bel <= before.bel + 1e-12 and after.pl <= before.pl + 1e-12, (before, after)
+
+
+@SETTINGS
+@given(rules, history, st.lists(st.tuples(st.booleans(), st.sampled_from(SOURCES), own_r), min_size=1, max_size=4),
+       st.booleans())
+def test_the_obligation_base_rate_never_turns_a_norms_answers(rule, before, votes, refit):
+    """Told is told for obligations too: where a norm's own answers, fused, lean "obligatory"
+    (or "not"), other places' base rate may temper it (issue 28) but never make it lean the
+    other way: it takes at most half the weight that would make the answers a tie."""
+    kb = build(rule, before)
+    for yes, source, r in votes:
+        kb.add_answer(*TARGET, "O", yes, source=source, reliability=r)
+    if refit:
+        kb.refit()
+    iv = kb.read.interval(*TARGET, "O")
+    if not kb.rule.refits:
+        return  # paper and dempster fold without the base rate
+    tally, est = kb.read.tally(), kb.read.estimates()
+    own = rel.fuse(tally.votes[(*TARGET, "O")], est)
+    if (*TARGET, "O") in tally.given:
+        return  # pack entries fill as before (ds.fill)
+    a, c, side = own.bel, 1.0 - own.pl, rel.lean(tally.votes[(*TARGET, "O")])
+    if a > c and side > 0:  # (a tie or more "no" answers, weighed less: the fill as ever, ds.fill)
+        assert iv.bel - (1.0 - iv.pl) >= (a - c) * (1 - TEMPER) - 1e-9, (own, iv)
+    elif a < c and side < 0:
+        assert 1.0 - iv.pl > iv.bel, (own, iv)
