@@ -20,11 +20,9 @@ interval is made); nothing is changed in the shipped code:
   interval (z = 1, 1.5, 2, 0), the base rate's logit added only on the side the answers lean to;
   posterior-o: the same, a "yes, obligatory" also tempered by a low rho_O (never below 0.5);
 - o-post, o-post-1.5sd: P as shipped, O by posterior-o;
-- o-base (round 43): as shipped then, a "yes, obligatory" combined by Dempster's rule with the
-  obligation base rate's "not obligatory", its weight capped at half of what would make a tie
-  (`obligations_by_base_rate` then). Shipped in round 44 (knowledge.reliability.temper, where the
-  answers' masses lean "obligatory"), so `o-base` is now `now`, and `untempered` is the rule
-  before round 44 (TEMPER 0);
+- o-base (rounds 43 and 44): as shipped, then answers that lean "obligatory" combined by
+  Dempster's rule with the obligation base rate's "not obligatory", its weight capped at half of
+  what would make a tie (`obligations_by_base_rate`);
 - informed, informed-post, informed-post-2sd: e's sd taken over the informative answers only
   (those on a pair with more than one answer), with the shipped intervals or `posterior`.
 
@@ -177,6 +175,39 @@ def obligations_by_posterior(z: float = 1.0):
     return norm_interval
 
 
+def obligations_by_base_rate(share: float = 0.5):
+    """The `o-base` way (round 43): the shipped interval, then a norm's "yes, obligatory" combined
+    by Dempster's rule with the obligation base rate's "not obligatory" (weight 1 - 2 rho_O, its
+    own norm left out), that weight capped at `share` of the one that would make the norm a tie
+    (b* = (m(O) - m(not O)) / (m(O) + m(Theta))): the base rate lowers the belief the robot acts
+    on, never outweighs the answers (the lean stays). Only where the answers, weighed, lean
+    "obligatory" (m(O) > m(not O); round 43 took the lean by count, and then a weightless "no"
+    after one "yes" made a tie and raised Bel(O)); P norms and norms with pack entries as shipped.
+    Round 44 shipped this in knowledge/reliability.py, measured it (docs/BENCHMARKS.md "Round
+    44") and took it out again: it costs noise 0 on paper_contexts."""
+
+    def norm_interval(key, tally, est, *, base_rate=True, extra=None):
+        iv = _SHIPPED_INTERVAL(key, tally, est, base_rate=base_rate, extra=extra)
+        if iv is None or key[2] != "O" or not base_rate:
+            return iv
+        votes, packs = rel.norm_evidence(key, tally, extra)
+        if not votes or packs is not None:
+            return iv
+        own = rel.fuse(votes, est)
+        a, c, theta = own.bel, 1.0 - own.pl, own.pl - own.bel
+        if a <= c:  # the answers, weighed, do not lean "obligatory" (round 44: their count did, in 43)
+            return iv
+        b = 1.0 - est.base_support("O", leave_out=key[:2]).pl  # m(not O) of the base support
+        b = min(b, share * (a - c) / (a + theta))
+        if b <= 0.0:
+            return iv
+        k = a * b
+        m_o, m_not = a * (1 - b) / (1 - k), (c + theta * b) / (1 - k)
+        pl = min(1.0 - m_not, iv.pl)
+        return Interval.trusted(min(m_o, iv.bel, pl), pl)
+    return norm_interval
+
+
 def _informed_estimate(tally, prior=estimator.Prior(), *, start=None, **kw):
     """The shipped EM, its estimates marked with each source's informative answers: those on a
     pair that has more than one answer (`informed` ways). A lone answer says nothing of whether
@@ -220,8 +251,7 @@ WAYS = {"now": (0.1, 10.0, None), "2sd": (0.1, 10.0, _cautious(k=2.0)), "weak4":
         "informed": (0.1, 10.0, None, None, True),
         "o-post": (0.1, 10.0, None, obligations_by_posterior(1.0)),
         "o-post-1.5sd": (0.1, 10.0, None, obligations_by_posterior(1.5)),
-        "o-base": (0.1, 10.0, None),  # round 43's way, shipped in round 44 (reliability.temper): `now`
-        "untempered": (0.1, 10.0, None),  # the rule before round 44: no `temper` (use() sets TEMPER 0)
+        "o-base": (0.1, 10.0, None, obligations_by_base_rate(0.5)),
         "informed-post": (0.1, 10.0, None, posterior_interval(1.0), True),
         "informed-post-2sd": (0.1, 10.0, None, posterior_interval(2.0), True)}
 
@@ -235,13 +265,11 @@ def use(way: str) -> None:
     incremental.cautious = estimator.cautious  # the incremental refit imports it by name
     rel.norm_interval = interval or _SHIPPED_INTERVAL  # rel.intervals and the rule call it by name
     rel.estimate = _informed_estimate if informed else _SHIPPED_ESTIMATE  # the rules call rel.estimate
-    rel.TEMPER = 0.0 if way == "untempered" else _SHIPPED_TEMPER  # temper and the arrays read it by name
     estimator.Estimates.reliability = _informed_reliability if informed else _SHIPPED_RELIABILITY
 
 
 _SHIPPED = estimator.cautious
 _SHIPPED_INTERVAL = rel.norm_interval
-_SHIPPED_TEMPER = rel.TEMPER
 
 
 def tour(truth, *, seed: int, noise: float, visits: int, rule: str,

@@ -54,10 +54,7 @@ that is obligatory" where obligations are rare stays short of belief when its so
 doubtful, and a "no" in a household that permits nearly everything stays a "no": [0, 0.19] from
 a source wrong 1 time in 10, however many "yes" answers came from other rooms. A norm never
 asked stays [0, 1]; one known only from a pack keeps the packs' interval (Dempster's rule, Yager's
-where they conflict totally). One exception weighs against the answers, on the side the robot
-acts on only: answers that lean "obligatory" are combined with the base rate's "not obligatory"
-at most at half the weight that would make them a tie (`temper`): one "yes, you must" where
-obligations are rare is right about half the time, so it no longer reaches `require_bel` alone.
+where they conflict totally).
 
 The estimates are held (`NormKB.refit`): an answer is weighed with the reliabilities and base
 rates of the last refit, so one more "no" never raises a norm's Bel or Pl; the agent refits after
@@ -130,8 +127,7 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
     """The interval of one primary norm, or None when no evidence bears on it.
 
     Told is told (ds.fill): the norm's own answers, fused, decide it; its norm-pack entries and
-    then the base rate fill only what the answers leave open, on the side they lean to, and an
-    obligation's answers that lean "obligatory" are tempered by its base rate (`temper`). A norm
+    then the base rate fill only what the answers leave open, on the side they lean to. A norm
     with no answers keeps its packs' interval (Dempster's rule among them). `extra` adds
     hypothetical answers (votes) to the norm's own, for a what-if.
     """
@@ -142,39 +138,8 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
     if packs is not None:
         iv = fill(iv, packs, side)
     if base_rate:
-        base = est.base_support(key[2], leave_out=key[:2])
-        own, iv = iv, fill(iv, base, side)
-        if key[2] == "O" and packs is None:
-            iv = temper(own, iv, 1.0 - base.pl)
+        iv = fill(iv, est.base_support(key[2], leave_out=key[:2]), side)
     return iv
-
-
-#: How much of the weight that would make a norm's answers a tie the obligation base rate's "not
-#: obligatory" may have against them (`temper`): half, so the answers still lean their way.
-TEMPER = 0.5
-
-
-def temper(own: Interval, iv: Interval, b: float) -> Interval:
-    """A norm whose answers, weighed, lean "obligatory" (fused: `own`, m(O) > m(not O); `iv` as
-    the fills left it) combined by Dempster's rule with the obligation base rate's "not
-    obligatory" of weight `b` = 1 - 2 rho_O (its own norm left out), that weight capped at TEMPER
-    times the one that would make the norm a tie (t = (m(O) - m(not O)) / (m(O) + m(Theta))): the
-    answers still lean their way, by at least half as much.
-    Where obligations are rare (rho_O about 0.1), one "yes" from a person wrong 1 time in 10 is
-    right about half the time, yet its weight alone (0.85-0.92) was past `require_bel` (issue 28,
-    docs/knowledge.md "Obligations where they are rare"). Certain answers keep [1, 1]; rho_O >= 1/2
-    (b = 0) changes nothing. One more "no" never raises the result's Bel, nor one more "yes"
-    lowers it (tests/test_norm_safety.py)."""
-    a, c = own.bel, 1.0 - own.pl
-    if a <= c:  # the answers, weighed, do not lean "obligatory"
-        return iv
-    theta = own.pl - own.bel
-    b = min(b, TEMPER * ((a - c) / (a + theta)))
-    if b <= 0.0:
-        return iv
-    k = 1.0 - a * b
-    pl = min(1.0 - (c + theta * b) / k, iv.pl)
-    return Interval.trusted(min(a * (1.0 - b) / k, iv.bel, pl), pl)
 
 
 def intervals(tally: Tally, est: Estimates, *, base_rate: bool = True) -> dict[NormKey, Interval]:
@@ -241,17 +206,7 @@ def _plain_intervals(keys: list[NormKey], tally: Tally, est: Estimates, base_rat
         permitted = np.array([nan if key[2] == "P" else post.get((key[0], key[1], "P"), nan) for key in keys])
         supports = _base_supports(np, is_p, own, permitted, est)
     if supports is not None:
-        a, c, theta = bel, 1.0 - pl, pl - bel  # the answers' own masses, before the fills
         bel, pl = _fill(np, bel, pl, *supports, side)
-        lean_o = ~is_p & (a > c)
-        if lean_o.any():  # `temper`, each operation as it does it
-            with np.errstate(divide="ignore", invalid="ignore"):
-                b = np.minimum(supports[1], TEMPER * ((a - c) / (a + theta)))
-                k = 1.0 - a * b
-                t_pl = np.minimum(1.0 - (c + theta * b) / k, pl)
-                t_bel = np.minimum(np.minimum(a * (1.0 - b) / k, bel), t_pl)
-            lean_o &= b > 0.0
-            bel, pl = np.where(lean_o, t_bel, bel), np.where(lean_o, t_pl, pl)
     # estimates no fit gives (a rate edited into a file by hand), or bel > pl (never by
     # construction): the scalar path, which raises where it must and says what is wrong
     if (base_rate and supports is None) or np.any(bel > pl):
@@ -317,6 +272,5 @@ def _fill(np: Any, bel: Any, pl: Any, pa: Any, pb: Any, lean: Any) -> tuple[Any,
 _NORM_INTERVAL = norm_interval
 
 
-__all__ = ["Estimates", "Prior", "STATES", "SourceEstimate", "TEMPER", "Tally", "answer_likelihood", "combine",
-           "estimate", "fuse", "intervals", "lean", "norm_evidence", "norm_interval", "state_posterior",
-           "temper", "weight"]
+__all__ = ["Estimates", "Prior", "STATES", "SourceEstimate", "Tally", "answer_likelihood", "combine", "estimate",
+           "fuse", "intervals", "lean", "norm_evidence", "norm_interval", "state_posterior", "weight"]

@@ -254,10 +254,8 @@ def test_contradictions_through_the_deontic_rules_count():
 
 def test_a_rare_obligation_is_decided_by_its_own_answers_the_base_rate_breaking_only_a_tie():
     """Told is told: where 1 asked obligation in 25 holds, a person's "yes, you must" is still
-    the answer about this norm: it leans "obligatory". The base rate weighs against it with at
-    most half the weight that would make a tie (reliability.temper; issue 28: one such "yes"
-    from a person wrong 1 time in 10 is right about half the time), so the robot does not act
-    on it alone (require_bel 0.85); it only settles what the answers leave even."""
+    the answer about this norm (the reasoner's require_bel decides when it is sure enough to
+    act on); the base rate only settles what the answers leave even."""
     kb = NormKB("adaptive")
     for k, c in enumerate(("hall", "yard", "shed", "attic")):
         for i, a in enumerate(PEPPER_ACTIONS):
@@ -268,10 +266,7 @@ def test_a_rare_obligation_is_decided_by_its_own_answers_the_base_rate_breaking_
     r = kb.read.sources()["human"].reliability
     assert 0.05 < kb.read.sources()["human"].error < 0.15
     kb.add_answer("library", "beQuiet", "O", True)
-    one = kb.read.interval("library", "beQuiet", "O")
-    half = r * (1 - r / 2) / (1 - r * r / 2)  # Dempster's rule with "not obligatory" at half the answer's weight
-    assert one.bel == pytest.approx(half) and one.bel < 0.85 <= r  # tempered, at most half its weight
-    assert one.bel > 1.0 - one.pl  # and still leaning the way the person said
+    assert kb.read.interval("library", "beQuiet", "O").isclose((r, 1.0))  # the answer, not the base rate
     kb.add_answer("library", "beQuiet", "O", False)
     tie = kb.read.interval("library", "beQuiet", "O")
     assert tie.bel + tie.pl < 1.0  # a yes-no tie leans the way obligations go: not obligatory

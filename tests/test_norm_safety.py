@@ -31,7 +31,7 @@ from agent.thresholds import ThresholdsError, ThresholdTable, default_thresholds
 from knowledge import PEPPER_ACTIONS, RULES, Evidence, Interval, NormKB, TotalConflictError
 from knowledge.prior import Priors
 import knowledge.reliability as rel
-from knowledge.reliability import TEMPER, Prior
+from knowledge.reliability import Prior
 from knowledge.operations import merge
 
 CONTEXTS = tuple(f"room{i}" for i in range(8))
@@ -337,9 +337,9 @@ def test_a_doubtful_no_against_a_certain_pack_is_still_not_acted_on(rule, tmp_pa
                                                           st.booleans(), st.sampled_from(SOURCES), own_r)), max_size=60),
        st.booleans(), st.sampled_from(SOURCES), own_r)
 def test_one_more_obligation_answer_moves_its_norm_only_its_way(rule, items, yes, source, r):
-    """Issue 28: the obligation base rate tempers a norm whose answers lean "obligatory"
-    (reliability.temper), by a weight that shrinks as the answers near a tie; one more "no"
-    still never raises Bel(O) or Pl(O), and one more "yes" never lowers Bel(O)."""
+    """One more "no" about an obligation never raises its Bel(O) or Pl(O), and one more "yes"
+    never lowers its Bel(O) (the P properties above, for O; round 44's tempering by the base rate,
+    measured in bench/calibration_ways.py `o-base`, keeps them too)."""
     kb = build(rule, items)
     if items and len(items) % 3 == 0:
         kb.refit()
@@ -357,8 +357,7 @@ def test_one_more_obligation_answer_moves_its_norm_only_its_way(rule, items, yes
        st.booleans())
 def test_the_obligation_base_rate_never_turns_a_norms_answers(rule, before, votes, refit):
     """Told is told for obligations too: where a norm's own answers, fused, lean "obligatory"
-    (or "not"), other places' base rate may temper it (issue 28) but never make it lean the
-    other way: it takes at most half the weight that would make the answers a tie."""
+    (or "not"), other places' base rate never makes it lean less that way."""
     kb = build(rule, before)
     for yes, source, r in votes:
         kb.add_answer(*TARGET, "O", yes, source=source, reliability=r)
@@ -373,6 +372,6 @@ def test_the_obligation_base_rate_never_turns_a_norms_answers(rule, before, vote
         return  # pack entries fill as before (ds.fill)
     a, c, side = own.bel, 1.0 - own.pl, rel.lean(tally.votes[(*TARGET, "O")])
     if a > c and side > 0:  # (a tie or more "no" answers, weighed less: the fill as ever, ds.fill)
-        assert iv.bel - (1.0 - iv.pl) >= (a - c) * (1 - TEMPER) - 1e-9, (own, iv)
+        assert iv.bel - (1.0 - iv.pl) >= (a - c) - 1e-9, (own, iv)
     elif a < c and side < 0:
-        assert 1.0 - iv.pl > iv.bel, (own, iv)
+        assert (1.0 - iv.pl) - iv.bel >= (c - a) - 1e-9, (own, iv)
