@@ -3,7 +3,8 @@
 
     python bench/norm_calibration.py [--truth paper_contexts ... random8] [--noise 0 0.1 0.2 0.3]
                                      [--visits 4] [--tours 30] [--seeds 0] [--rule adaptive]
-                                     [--plot docs/images/norm_calibration.png] [--json OUT]
+                                     [--plot docs/images/norm_calibration.png] [--plot-side all|act|refrain]
+                                     [--json OUT]
                                      [--way NAME]  (one of bench/calibration_ways.py's, for the run)
 
 The tours of `eval questions` (agent/evaluate.py: the same order, oracle and policy). After each
@@ -111,6 +112,8 @@ def main() -> None:
     ap.add_argument("--rule", default="adaptive")
     ap.add_argument("--policy", default="uncertainty", help="the question policy (dialogue.POLICIES): uncertainty, check")
     ap.add_argument("--plot", type=Path, metavar="OUT.png")
+    ap.add_argument("--plot-side", choices=("all", "act", "refrain"), default="all",
+                    help="the beliefs the plot draws: all, those acted on (Bel(P), Bel(O)) or refrained on")
     ap.add_argument("--json", type=Path, metavar="OUT")
     ap.add_argument("--split", action="store_true", help="a row per side too: beliefs acted on, refrained on")
     ap.add_argument("--kinds", action="store_true", help="a row per kind of belief (event, answers yes/no) too")
@@ -168,8 +171,9 @@ def main() -> None:
         for ax, name in zip(axes[0], names):
             ax.plot([0.5, 1], [0.5, 1], color="grey", lw=0.8, ls="--")
             for r in (r for r in results if r["truth"] == name):
-                xs = [b["belief"] for b in r["bins"]]
-                ys = [b["right"] for b in r["bins"]]
+                bins = r["bins" if args.plot_side == "all" else args.plot_side]
+                xs = [b["belief"] for b in bins]
+                ys = [b["right"] for b in bins]
                 ax.plot(xs, ys, marker="o", ms=3, label=f"noise {r['noise']:g}, {r['visits']} visits")
             ax.set_title(name, fontsize=9)
             ax.set_xlabel("belief")
@@ -177,8 +181,9 @@ def main() -> None:
             ax.set_ylim(0.3, 1.0)
         axes[0][0].set_ylabel("share right")
         axes[0][-1].legend(fontsize=6, loc="lower right")
-        fig.suptitle(f"{args.rule}: reliability diagram ({args.tours} tours, on or above the line: calibrated)",
-                     fontsize=9)
+        side = {"all": "every belief", "act": "the beliefs acted on", "refrain": "the beliefs refrained on"}[args.plot_side]
+        fig.suptitle(f"{args.rule} ({args.way or 'shipped'}): reliability diagram of {side} ({args.tours} tours, "
+                     "on or above the line: calibrated)", fontsize=9)
         fig.tight_layout()
         args.plot.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(args.plot, dpi=110)
