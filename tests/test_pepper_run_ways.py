@@ -210,9 +210,12 @@ def test_a_robot_that_falls_mid_sweep_ends_the_run_with_exit_3_and_the_answers_k
         gain = server._served[SimPepperServer.SERVICES.index("ALTextToSpeech")].getVolume()
     assert fell.returncode == 3, fell.stderr
     errors = [line for line in fell.stderr.splitlines() if line.startswith("normbot: error:")]
-    assert len(errors) == 1 and "Pepper fell" in errors[0] and "saved in" in errors[0]
-    # NAOqi raises robotHasFallen and ALMotion/RobotIsFallen together; over qi the two signals'
-    # callbacks may arrive in either order, and the first one names the stop (found flaky in CI)
+    # NAOqi raises robotHasFallen, ALMotion/RobotIsFallen and Autonomous Life's safeguard together;
+    # over qi their callbacks may arrive in any order (found flaky in CI, twice). A fall's own event
+    # names the stop even after the safeguard (test_a_fall_names_the_stop_whatever_the_order), but
+    # the run may have stopped on the safeguard before it came: one error line, either way
+    assert len(errors) == 1 and "saved in" in errors[0], fell.stderr
+    assert "Pepper fell" in errors[0] or "Autonomous Life's safeguard (pushed, fell" in errors[0], errors
     assert re.search(r"Pepper fell \((robotHasFallen|ALMotion/RobotIsFallen)\): the session stops here", fell.stdout)
     fall_at = next(e["n"] for e in log if e["method"] == "fall")
     said_after = [e["args"]["text"] for e in log if e["method"] == "say" and e["n"] > fall_at]
@@ -220,3 +223,32 @@ def test_a_robot_that_falls_mid_sweep_ends_the_run_with_exit_3_and_the_answers_k
     saved = NormKB.load(tmp_path / "s" / "kb.yaml")
     assert [e.context for e in saved.read.evidence] == ["bedroom"] * 3
     assert gain == 1.0 and not (tmp_path / "s" / "robot.json").exists()  # put back as it was found
+
+
+@pytest.mark.parametrize("order", [("robotHasFallen", "ALMotion/RobotIsFallen", "AutonomousLife/State"),
+                                   ("AutonomousLife/State", "ALMotion/RobotIsFallen", "robotHasFallen"),
+                                   ("AutonomousLife/State", "robotHasFallen", "ALMotion/RobotIsFallen")])
+def test_a_fall_names_the_stop_whatever_the_order(order: tuple[str, ...]) -> None:
+    """A fall's events and the safeguard it causes, in the orders qi may deliver them: the stop is
+    named a fall, by the first fall event, and said once per name it gets."""
+    from agent.robots.pepper_safety import SafetyWatch
+
+    class Robot:
+        def __init__(self) -> None:
+            self.said: list[str] = []
+
+        def record(self, action: str, **fields: Any) -> None:
+            pass
+
+        def notify(self, line: str) -> None:
+            self.said.append(line)
+
+    robot = Robot()
+    watch = SafetyWatch(robot)  # type: ignore[arg-type]
+    values = {"robotHasFallen": True, "ALMotion/RobotIsFallen": True, "AutonomousLife/State": "safeguard"}
+    for key in order:
+        watch._on(key)(values[key])
+    first_fall = next(k for k in order if k != "AutonomousLife/State")
+    assert watch.reason is not None and watch.reason.startswith(f"Pepper fell ({first_fall})")
+    assert robot.said[-1] == f"Pepper fell ({first_fall}): the session stops here"
+    assert len(robot.said) == (2 if order[0] == "AutonomousLife/State" else 1)

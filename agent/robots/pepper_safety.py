@@ -115,12 +115,19 @@ STOP_EVENTS: dict[str, tuple[Callable[[Any], bool], str, str]] = {
 }
 
 
+#: The events of a fall itself. NAOqi raises them with Autonomous Life's safeguard, and over qi
+#: their callbacks may come in any order: one that comes after the safeguard names the cause.
+FALLS = ("robotHasFallen", "ALMotion/RobotIsFallen")
+
+
 class SafetyWatch:
-    """Listens to STOP_EVENTS for a session; `reason` is the first that stopped it (or None)."""
+    """Listens to STOP_EVENTS for a session; `reason` is the first that stopped it (or None),
+    except that a fall's own event that comes after the safeguard it caused names the stop."""
 
     def __init__(self, robot: PepperClient) -> None:
         self.robot = robot
         self.reason: str | None = None
+        self.key: str | None = None  # the event `reason` came from
         self._links: list[tuple[Any, Any, str]] = []
         self._lock = threading.Lock()
 
@@ -137,9 +144,9 @@ class SafetyWatch:
             if not stops(value):
                 return
             with self._lock:
-                first = self.reason is None
+                first = self.reason is None or (self.key == "AutonomousLife/State" and key in FALLS)
                 if first:
-                    self.reason = f"{why} ({key}); everything it was told is saved: {todo}"
+                    self.reason, self.key = f"{why} ({key}); everything it was told is saved: {todo}", key
             self.robot.record("safety", event=key, value=repr(value))
             if first:
                 self.robot.notify(f"{why} ({key}): the session stops here")
