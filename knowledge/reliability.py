@@ -271,6 +271,13 @@ def _fill(np: Any, bel: Any, pl: Any, pa: Any, pb: Any, lean: Any) -> tuple[Any,
 
 _NORM_INTERVAL = norm_interval
 
+#: The version of the arithmetic that gives a stored norm its value: this module's, ds.fill's and
+#: estimator.weight's and cautious's. Bump it with any change that gives some norm another value:
+#: a snapshot sealed under another version (snapshot.INTERVALS_LINE) is then checked norm by norm
+#: at its load, not on a sample that might miss the norms the change moved, and its first refit
+#: recomputes every norm (a start-up on a snapshot sealed under this version recomputes none).
+INTERVALS = 1
 
-__all__ = ["Estimates", "Prior", "STATES", "SourceEstimate", "Tally", "answer_likelihood", "combine", "estimate",
+
+__all__ = ["Estimates", "INTERVALS", "Prior", "STATES", "SourceEstimate", "Tally", "answer_likelihood", "combine", "estimate",
            "fuse", "intervals", "lean", "norm_evidence", "norm_interval", "state_posterior", "weight"]

@@ -137,22 +137,31 @@ def dumps(data: dict[str, Any]) -> str:
 SEAL = "# sha256 "
 
 
+#: The line above the seal: the version of the code that computes the norms
+#: (`reliability.INTERVALS`). A snapshot sealed under another version is not "as saved" for this
+#: build: its load checks every norm, not a sample, and its first refit recomputes them all.
+INTERVALS_LINE = f"# normbot intervals {rel.INTERVALS}\n"
+
+
 def seal(text: str) -> str:
-    """`text` with its seal as the last line."""
+    """`text` with the intervals' version line and its seal (the SHA-256 of every line above it,
+    that one included) as the last two lines."""
     import hashlib
 
+    text += INTERVALS_LINE
     return f"{text}{SEAL}{hashlib.sha256(text.encode('utf-8')).hexdigest()}\n"
 
 
 def sealed(text: str) -> bool:
-    """Whether `text` ends with the seal of everything above it (as `seal` wrote it)."""
+    """Whether `text` ends with the seal of everything above it (as `seal` wrote it) under this
+    build's intervals' version."""
     import hashlib
 
     body, sep, last = text[:-1].rpartition("\n")
     if not text.endswith("\n") or not last.startswith(SEAL):
         return False
     body += sep
-    return last[len(SEAL):] == hashlib.sha256(body.encode("utf-8")).hexdigest()
+    return body.endswith(INTERVALS_LINE) and last[len(SEAL):] == hashlib.sha256(body.encode("utf-8")).hexdigest()
 
 
 def kb_from_dict(data: Any, path: str | Path, cls: Any, *, keep_lines: bool = False) -> Any:
@@ -219,5 +228,5 @@ def _at_line_end(file: Path, offset: int) -> bool:
 
 
 
-__all__ = ["BLOCKS", "KB_KEYS", "KIND", "SCHEMA_VERSION", "SEAL", "dumps", "kb_from_dict", "kb_to_dict", "restore_view",
+__all__ = ["BLOCKS", "INTERVALS_LINE", "KB_KEYS", "KIND", "SCHEMA_VERSION", "SEAL", "dumps", "kb_from_dict", "kb_to_dict", "restore_view",
            "seal", "sealed"]

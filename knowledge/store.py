@@ -24,7 +24,9 @@ Layout::
     folds: |        # context|action|fold|P|O, each "bel,pl" or "-" (view.FOLDS)
     packs: |        # the pack entries, as evidence rows (rows.py)
     posterior: |    # context|action|P(permitted)|P(required) or "-": the held estimates' last E-step
-    # sha256 <hex>  # the seal (snapshot.SEAL): a snapshot as saved is checked on a sample of its norms
+    # normbot intervals 1   # the version of the code that computes norms (reliability.INTERVALS)
+    # sha256 <hex>  # the seal (snapshot.SEAL): a snapshot as saved, under this build's intervals'
+                    # version, is checked on a sample of its norms (else on every one)
 
 Saving appends the records not yet in the log (a KB that writes ahead has none), then writes
 the snapshot atomically, under the file's lock: its cost is the snapshot's, not the history's.

@@ -224,7 +224,8 @@ def test_a_kb_cut_at_any_line_end_is_refused_and_never_rewritten(tmp_path, capsy
     the cut KB (here `normbot demo --state`) refuses it without rewriting it."""
     lines = kb_text(tmp_path).splitlines(keepends=True)
     assert lines[-1].startswith("# sha256 ")  # the seal: cut off alone, the rest is a whole KB (checked norm by norm)
-    for k in range(1, len(lines) - 1):
+    assert lines[-2].startswith("# normbot intervals ")  # and the intervals' version line above it
+    for k in range(1, len(lines) - 2):
         cut = tmp_path / f"cut-{k}.yaml"
         cut.write_text("".join(lines[:k]))
         assert main(["kb", "validate", str(cut)]) == 2, f"a KB cut after {k} lines passed validation"

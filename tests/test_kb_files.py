@@ -279,9 +279,12 @@ def test_a_retried_answer_with_its_id_counts_once(tmp_path, capsys):
 
 # -- processes: two writers, and kills mid-write ----------------------------------------------------
 WRITER = """
-import signal, sys
+import os, signal, sys
 from agent.cli import main
-signal.signal(signal.SIGTERM, lambda *a: sys.exit(143))  # between two commands; inside one, main's own
+# between two commands; inside one, main's own. os._exit, not sys.exit: the signal may come while
+# a weakref callback runs (a KB collected after its command), where a SystemExit is only printed
+# ("Exception ignored in ...") and lost; between two commands nothing is left to finish
+signal.signal(signal.SIGTERM, lambda *a: os._exit(143))
 kb, tag, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
 for i in range(n):
     eid = f"{tag}{i}"

@@ -255,3 +255,39 @@ def test_a_start_up_recomputes_no_norm_of_a_snapshot_as_saved(tmp_path, monkeypa
         k.add_answer("hall", "listen", "O", True, source="ann", location="hall-1")
         k.refit()
     assert back.read.view.norms == kb.read.view.norms
+
+
+def test_a_snapshot_sealed_under_other_intervals_is_checked_and_recomputed_whole(tmp_path, monkeypatch):
+    """A snapshot sealed by a build whose norms' arithmetic was another version
+    (reliability.INTERVALS, the line above the seal) is not taken as saved: its load checks every
+    norm, not a sample that might miss the few a change moved, and its start-up recomputes every
+    norm and writes the snapshot again, sealed under this build's version."""
+    import hashlib
+
+    from knowledge import snapshot
+    from knowledge.view import NormView
+
+    kb = NormKB("adaptive")
+    for i, c in enumerate(("library", "office")):
+        for a in ("talkLoudly", "walk", "watch"):
+            kb.add_answer(c, a, "P", i == 0, source="ann", location=f"{c}-0")
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    text = path.read_text()
+    assert text.splitlines()[-2] == snapshot.INTERVALS_LINE.strip()
+    body = text[: text.rindex(snapshot.SEAL)].replace(snapshot.INTERVALS_LINE, "# normbot intervals 0\n")
+    path.write_text(f"{body}{snapshot.SEAL}{hashlib.sha256(body.encode('utf-8')).hexdigest()}\n")
+    calls = []
+    original = NormView._interval
+    monkeypatch.setattr(NormView, "_interval", lambda self, key, *a, **k: calls.append(key) or original(self, key, *a, **k))
+    back = NormKB.load(path)
+    check_consistent(back, path)
+    assert not back.read.view.sealed and len(calls) == len(kb.read.view.norms)  # every norm checked
+    recomputed = []
+    rule = back.read.view.rule
+    shipped = type(rule).refit
+    monkeypatch.setattr(type(rule), "refit", lambda self, *a, **k: recomputed.append(1) or shipped(self, *a, **k))
+    back.write_ahead(path)
+    assert recomputed and snapshot.sealed(path.read_text())  # recomputed, and written again under this version
+    assert back.read.view.norms == kb.read.view.norms
+
