@@ -252,3 +252,35 @@ def test_a_fall_names_the_stop_whatever_the_order(order: tuple[str, ...]) -> Non
     assert watch.reason is not None and watch.reason.startswith(f"Pepper fell ({first_fall})")
     assert robot.said[-1] == f"Pepper fell ({first_fall}): the session stops here"
     assert len(robot.said) == (2 if order[0] == "AutonomousLife/State" else 1)
+
+
+def test_the_last_stop_notice_names_the_stop_when_the_callbacks_overlap() -> None:
+    """qi runs each callback on a thread of its own: the safeguard's may still be writing to the
+    session's log (`record`) when the fall's comes. The notices are said in the order the reason
+    changed, so the last one names the stop the run ends with."""
+    import time
+
+    from agent.robots.pepper_safety import SafetyWatch
+
+    class Robot:
+        def __init__(self) -> None:
+            self.said: list[str] = []
+
+        def record(self, action: str, **fields: Any) -> None:
+            if fields["event"] == "AutonomousLife/State":
+                time.sleep(0.2)  # a slow write on the safeguard's thread
+
+        def notify(self, line: str) -> None:
+            self.said.append(line)
+
+    robot = Robot()
+    watch = SafetyWatch(robot)  # type: ignore[arg-type]
+    safeguard = threading.Thread(target=watch._on("AutonomousLife/State"), args=("safeguard",))
+    fall = threading.Thread(target=watch._on("robotHasFallen"), args=(True,))
+    safeguard.start()
+    time.sleep(0.05)
+    fall.start()
+    safeguard.join()
+    fall.join()
+    assert watch.reason is not None and watch.reason.startswith("Pepper fell (robotHasFallen)")
+    assert robot.said[-1] == "Pepper fell (robotHasFallen): the session stops here" and len(robot.said) == 2

@@ -143,13 +143,11 @@ class SafetyWatch:
         def handler(value: Any) -> None:
             if not stops(value):
                 return
-            with self._lock:
-                first = self.reason is None or (self.key == "AutonomousLife/State" and key in FALLS)
-                if first:
+            with self._lock:  # the notice too, so that the last one said names the reason held
+                if self.reason is None or (self.key == "AutonomousLife/State" and key in FALLS):
                     self.reason, self.key = f"{why} ({key}); everything it was told is saved: {todo}", key
+                    self.robot.notify(f"{why} ({key}): the session stops here")  # a line printed: takes no lock
             self.robot.record("safety", event=key, value=repr(value))
-            if first:
-                self.robot.notify(f"{why} ({key}): the session stops here")
         return handler
 
     def check(self) -> None:
