@@ -276,6 +276,8 @@ _NORM_INTERVAL = norm_interval
 #: a snapshot sealed under another version (snapshot.INTERVALS_LINE) is then checked norm by norm
 #: at its load, not on a sample that might miss the norms the change moved, and its first refit
 #: recomputes every norm (a start-up on a snapshot sealed under this version recomputes none).
+#: tests/test_knowledge_intervals.py pins it to a digest of fixed histories' norms, so a change
+#: that moves a norm and leaves this as it is fails there.
 INTERVALS = 1
 
 
