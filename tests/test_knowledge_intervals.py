@@ -39,9 +39,9 @@ def random_kb(seed: int) -> NormKB:
     truth: dict = {}
     for i in range(rng.choice((400, 1500))):
         c, a = rng.choice(contexts), rng.choice(ACTIONS)
-        p = truth.setdefault((c, a), rng.random() < 0.7)
+        p, o = truth.setdefault((c, a), (rng.random() < 0.7, rng.random() < 0.25))  # no `hash`: the same KB in every process
         op = rng.choice("PPFO")
-        right = {"P": p, "F": not p, "O": p and (c, a) in truth and hash((c, a, seed)) % 4 == 0}[op]
+        right = {"P": p, "F": not p, "O": p and o}[op]
         who = rng.choice(list(people))
         said = right if rng.random() >= people[who] else not right
         own = rng.choice((None,) * 12 + (1.0, 0.9, 0.6))
@@ -104,33 +104,8 @@ def test_a_norm_answered_again_is_read_afresh_by_the_arrays(seed):
         assert list(rel.intervals(tally, est, base_rate=base_rate).items()) == list(one_by_one(tally, est, base_rate).items())
 
 
-#: reliability.INTERVALS -> the digest of every norm of `fixed_kb(0..2)`, each to 6 decimals.
-INTERVALS_DIGEST = {1: "e4b70127becab218bf0d2443566c454a34692e819b6579ebc3a1c8b6511382fd"}
-
-
-def fixed_kb(seed: int) -> NormKB:
-    """600 answers of three people (wrong 5%, 20% and 35% of the time) about 30 places, some with
-    a reliability of their own, refitted every 100 answers, and a pack entry: the same KB in
-    every process (no `hash`: its strings' values change from one process to the next)."""
-    rng = random.Random(seed)
-    kb = NormKB("adaptive")
-    people = {"ann": 0.05, "bob": 0.2, "cat": 0.35}
-    contexts = [f"place{i}" for i in range(30)]
-    truth = {(c, a): (rng.random() < 0.7, rng.random() < 0.2) for c in contexts for a in ACTIONS}
-    for i in range(600):
-        c, a = rng.choice(contexts), rng.choice(ACTIONS)
-        p, o = truth[(c, a)]
-        op = rng.choice("PPFO")
-        right = {"P": p, "F": not p, "O": p and o}[op]
-        who = rng.choice(sorted(people))
-        said = right if rng.random() >= people[who] else not right
-        own = rng.choice((None,) * 12 + (1.0, 0.9, 0.6))
-        kb.add_answer(c, a, op, said, source=who, reliability=own, evidence_id=f"e{i}", location="l", time=T)
-        if i % 100 == 99:
-            kb.refit()
-    kb.add_evidence(Evidence("pack0", "place3", "walk", "P", None, "pack", None, T, None, Interval(0.7, 1.0)))
-    kb.refit()
-    return kb
+#: reliability.INTERVALS -> the digest of every norm of `random_kb(0..2)`, each to 6 decimals.
+INTERVALS_DIGEST = {1: "442c83938efdd39a2a7540554227bd671852125fb3fd585d0807448d39462eb7"}
 
 
 def test_a_change_to_the_norms_arithmetic_comes_with_a_new_intervals_version():
@@ -144,7 +119,7 @@ def test_a_change_to_the_norms_arithmetic_comes_with_a_new_intervals_version():
 
     h = hashlib.sha256()
     for seed in range(3):
-        for key, iv in sorted(fixed_kb(seed).read.view.norms.items()):
+        for key, iv in sorted(random_kb(seed).read.view.norms.items()):
             h.update(f"{key}|{iv[0]:.6f}|{iv[1]:.6f}\n".encode())
     assert INTERVALS_DIGEST.get(rel.INTERVALS) == h.hexdigest(), (
         f"the norms' arithmetic changed (digest {h.hexdigest()}): bump knowledge.reliability.INTERVALS "

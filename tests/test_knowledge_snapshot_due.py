@@ -228,6 +228,15 @@ def test_a_correction_in_the_logs_tail_makes_the_start_up_write_the_snapshot(tmp
     assert NormKB.load(path).snapshots[os.path.abspath(path)][0] == len(again)
 
 
+def norms_recomputed(monkeypatch, kb) -> list:
+    """A list that gets an entry each time `kb`'s rule recomputes every norm (`rule.refit`)."""
+    calls: list = []
+    cls = type(kb.read.view.rule)
+    shipped = cls.refit
+    monkeypatch.setattr(cls, "refit", lambda self, *a, **k: calls.append(1) or shipped(self, *a, **k))
+    return calls
+
+
 def test_a_start_up_recomputes_no_norm_of_a_snapshot_as_saved(tmp_path, monkeypatch):
     """A session's start-up (a load, then `write_ahead`) on a snapshot as a save wrote it, with no
     record past its mark, recomputes none of its norms: the save that wrote them refitted, so
@@ -244,13 +253,10 @@ def test_a_start_up_recomputes_no_norm_of_a_snapshot_as_saved(tmp_path, monkeypa
     back = NormKB.load(path)
     check_consistent(back, path)
     assert back.read.view.sealed
-    calls = []
-    rule = back.read.view.rule
-    shipped = type(rule).refit
-    monkeypatch.setattr(type(rule), "refit", lambda self, *a, **k: calls.append(1) or shipped(self, *a, **k))
-    back.write_ahead(path)
+    with monkeypatch.context() as patch:
+        calls = norms_recomputed(patch, back)
+        back.write_ahead(path)
     assert calls == [] and back.read.view.norms == kb.read.view.norms
-    monkeypatch.setattr(type(rule), "refit", shipped)
     for k in (kb, back):
         k.add_answer("hall", "listen", "O", True, source="ann", location="hall-1")
         k.refit()
@@ -283,10 +289,7 @@ def test_a_snapshot_sealed_under_other_intervals_is_checked_and_recomputed_whole
     back = NormKB.load(path)
     check_consistent(back, path)
     assert not back.read.view.sealed and len(calls) == len(kb.read.view.norms)  # every norm checked
-    recomputed = []
-    rule = back.read.view.rule
-    shipped = type(rule).refit
-    monkeypatch.setattr(type(rule), "refit", lambda self, *a, **k: recomputed.append(1) or shipped(self, *a, **k))
+    recomputed = norms_recomputed(monkeypatch, back)
     back.write_ahead(path)
     assert recomputed and snapshot.sealed(path.read_text())  # recomputed, and written again under this version
     assert back.read.view.norms == kb.read.view.norms
