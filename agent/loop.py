@@ -26,8 +26,8 @@ import numpy as np
 from dialogue import Question, ScriptedPolicy, Transcript, ask_norms, say_via
 from dialogue.channels import Channel, TakesVoice
 from dialogue.policies import QuestionPolicy
-from dialogue.session import ask_doubt, confirm_scene_answer
-from dialogue.transcript import settled_label
+from dialogue.session import Replaying, ask_doubt, confirm_scene_answer
+from dialogue.transcript import naming_so_far, settled_label
 from knowledge import NormKB
 from knowledge.names import check_name
 from normbot.errors import NormbotError
@@ -147,6 +147,9 @@ class Agent:
         # a place's name confirmed just before a crash, before the place was learned (the page
         # had its 200): the resumed place takes it instead of asking again (`_confirm`)
         self._settled = settled_label(self.transcript.path) if self.transcript.path is not None else None
+        # or a place's naming begun and not finished (a "no" to the guess taken, the name not yet
+        # given): the resumed place is given back those answers (dialogue.Replaying)
+        self._naming = naming_so_far(self.transcript.path) if self.transcript.path is not None else None
         # the session's progress (agent.state.Progress): the locations a previous run finished,
         # the one it stopped in once its label was confirmed and its clip learned, and every place
         # finished with this state folder; read from the folder once, written back at each save
@@ -363,6 +366,10 @@ class Agent:
 
     def _confirm(self, visit: Visit, report: VisitReport, X: np.ndarray | None = None) -> str | None:
         settled, self._settled = self._settled, None  # only the first place seen may be the one it names
+        naming, self._naming = self._naming, None
+        channel = self.channel
+        if naming is not None and naming[0] == visit.id and visit.id not in self.progress.done:
+            channel = Replaying(self.channel, naming[1], self.transcript)
         if visit.label is not None:
             report.label = visit.label
         elif visit.confirm and settled is not None and settled[0] == visit.id and visit.id not in self.progress.done:
@@ -372,11 +379,13 @@ class Agent:
         elif visit.confirm:
             pred = None if report.prediction in (None, UNKNOWN) else report.prediction
             # `yes`: a "yes" to the guess, not a name (even the guess's own, after a "no")
-            report.label, yes = confirm_scene_answer(self.channel, pred, self.kb.read.contexts,
+            report.label, yes = confirm_scene_answer(channel, pred, self.kb.read.contexts,
                                                      transcript=self.transcript, location=visit.id)
             self.label_record.answers += 1
             if X is not None and (not yes or self.config.guess_margin):
-                report.label = self._doubt(visit, report.label, X, guess=yes)
+                report.label = self._doubt(visit, report.label, X, guess=yes, channel=channel)
+            if isinstance(channel, Replaying) and channel.replayed:
+                self.events.emit("naming_resumed", id=visit.id, replayed=channel.replayed)
         if report.label is not None and self._places is not None:  # a name corrected since: its class's
             report.label = str(self._places.canonical(report.label))
         if report.label is not None:
@@ -388,7 +397,8 @@ class Agent:
             self.events.emit("label", id=visit.id, label=report.label, new=report.new_category)
         return report.label
 
-    def _doubt(self, visit: Visit, label: str | None, X: np.ndarray, *, guess: bool = False) -> str | None:
+    def _doubt(self, visit: Visit, label: str | None, X: np.ndarray, *, guess: bool = False,
+               channel: Channel | None = None) -> str | None:
         """A name the person gave that contradicts strong visual evidence, or (`guess`, with
         `config.guess_margin`) a "yes" to the robot's own guess that was a near thing, is asked
         about once more (dialogue.ask_doubt); a name given after a "no" to it is doubted as any
@@ -408,7 +418,7 @@ class Agent:
                              distance=why.distance, threshold=why.threshold)
 
         def ask(told: Any, why: Any, guess: bool) -> str | None:
-            return ask_doubt(self.channel, told, why.looks_like, self.kb.read.contexts,
+            return ask_doubt(channel or self.channel, told, why.looks_like, self.kb.read.contexts,
                              transcript=self.transcript, location=visit.id, guess=guess)
 
         # the one doubt policy, the simulated person's of `eval scenes --label-noise` too

@@ -21,6 +21,7 @@ from .questions import (
     NAME_UNKNOWN,
     Question,
     SceneTurn,
+    Topic,
     confirm_text,
     did_you_mean_text,
     read_back_text,
@@ -101,6 +102,7 @@ def confirm_scene_answer(
         if reply is Reply.YES:
             _confirmed(transcript, predicted, channel)
             return predicted, True
+        _durable(channel, transcript)  # the "no" is on disk before the robot asks for the name
         first = NAME_AFTER_NO
     else:
         first = NAME_UNKNOWN
@@ -129,6 +131,7 @@ def ask_doubt(
     if reply is not Reply.NO:
         _confirmed(transcript, label, channel)  # on disk before the page is told "recorded"
         return None
+    _durable(channel, transcript)
     known = [normalise_label(k) for k in known_labels]
     return _name(channel, NAME_AFTER_NO, known, transcript=transcript, location=location, max_tries=max_tries)
 
@@ -147,11 +150,13 @@ def _name(channel: Channel, first: str, known: list[str], *, transcript: Transcr
             if reply is Reply.YES:
                 _confirmed(transcript, near, channel)
                 return near
+            _durable(channel, transcript)
         reply = ask_yes_no(channel, read_back_text(label), about=SceneTurn("read_back", label),
                            transcript=transcript, location=location, max_tries=max_tries)
         if reply is Reply.YES:
             _confirmed(transcript, label, channel)
             return label
+        _durable(channel, transcript)
     raise SessionEnded(f"the place's name was not confirmed after {max_tries} rounds")
 
 
@@ -164,7 +169,9 @@ def _confirmed(transcript: Transcript | None, label: str, channel: Channel | Non
 
 def _durable(channel: Channel, transcript: Transcript | None) -> None:
     """fsync the transcript's last turn; where it is now on disk, tell a channel that records
-    answers (the page then gets "recorded" for that reply, and only then)."""
+    answers (the page then gets "recorded" for that reply, and only then). Every answer of a
+    place's naming is, before the robot asks its next question: a resumed session replays them
+    (`Replaying`)."""
     if transcript is not None and transcript.sync() and isinstance(channel, RecordsAnswers):
         channel.recorded()
 
@@ -175,6 +182,43 @@ class RecordsAnswers(Protocol):
 
     def recorded(self) -> None:
         """The last answer taken is recorded."""
+
+
+class Replaying:
+    """A channel that gives back the replies a stopped session had taken in a place's unfinished
+    naming (`transcript.naming_so_far`: its guess answered "no", a name, a read-back), in order,
+    while the robot asks the very questions it asked then; from the first question that differs
+    (or once they are used up) it asks the person, through `inner`. So a session killed after a
+    "no" to its guess asks for the name, not about the guess again (durable before
+    acknowledged). A replayed turn goes into the transcript again, marked `"replayed": true`."""
+
+    def __init__(self, inner: Channel, taken: Sequence[tuple[str, str]], transcript: Transcript | None = None) -> None:
+        self.inner, self.transcript = inner, transcript
+        self.taken = list(taken)
+        self.replayed = 0  # the replies given back
+        self._live = False  # the last reply was the person's, not a replayed one
+
+    def say(self, text: str) -> None:
+        self.inner.say(text)
+
+    def ask(self, text: str) -> str:
+        return self.ask_about(text, None)
+
+    def ask_about(self, text: str, about: Topic | None) -> str:
+        if self.taken and self.taken[0][0] == text:
+            reply = self.taken.pop(0)[1]
+            self.replayed += 1
+            self._live = False
+            if self.transcript is not None:
+                self.transcript.replaying()
+            return reply
+        self.taken.clear()  # the dialogue went another way: the person answers from here on
+        self._live = True
+        return ask_via(self.inner, text, about)
+
+    def recorded(self) -> None:
+        if self._live and isinstance(self.inner, RecordsAnswers):
+            self.inner.recorded()
 
 
 def ask_norms(

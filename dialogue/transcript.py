@@ -11,7 +11,9 @@ being written). Fields of a turn:
   understood and asked again) and `understood` (false when the answer was given up on);
 - the human turn that settled a norm answer: `source`, `reliability` and the knowledge base's
   `evidence_id` and `evidence_time` (set with `Transcript.annotate_last`);
-- a confirmed scene label: `label` (canonical).
+- a confirmed scene label: `label` (canonical);
+- `replayed`: true on a place's naming turns that a resumed session gave back from the
+  stopped one's (`naming_so_far`, dialogue.Replaying) instead of asking the person again.
 
 `replay` adds the norm answers of a transcript to a NormKB, in order, with their locations,
 sources and evidence ids, so the KB's intervals can be rebuilt and each traced back to turns.
@@ -58,6 +60,7 @@ class Transcript:
         self.clock = clock
         self.turns: list[dict[str, Any]] = []  # every turn (in memory only) or the last (with a file)
         self._fh: IO[str] | None = None
+        self._replayed = False  # the next human turn is a replayed one (`replaying`)
         if self.path is not None:  # appended to, never read: a resumed session's start-up reads no history
             if self.path.is_dir():
                 raise DialogueError(f"{self.path}: is a directory; give a transcript file path")
@@ -77,6 +80,8 @@ class Transcript:
         elif isinstance(about, SceneTurn):
             turn["scene"] = {"step": about.step, "label": about.label}
         turn.update(fields)
+        if speaker == "human" and self._replayed:
+            turn["replayed"], self._replayed = True, False
         if self.path is not None:  # the file holds them all: memory keeps the last, whatever the session's length
             self.turns.clear()
         self.turns.append(turn)
@@ -101,6 +106,14 @@ class Transcript:
             raise DialogueError("annotate_last on an empty transcript")
         self.turns[-1].update(fields)
         self._write({"annotates": "last", **fields})
+
+    def replaying(self) -> None:
+        """The robot's question just recorded was answered from a stopped session's turns
+        (dialogue.Replaying), not asked again: it, and the reply recorded next, get `"replayed":
+        true`."""
+        if self.turns:
+            self.annotate_last(replayed=True)
+        self._replayed = True
 
     def _write(self, obj: dict[str, Any]) -> None:
         if self._fh is None:
@@ -175,12 +188,10 @@ def read_transcript(path: str | os.PathLike[str], *, strict: bool = False) -> li
 TAIL_BYTES = 64 * 1024
 
 
-def settled_label(path: str | os.PathLike[str]) -> tuple[str, str] | None:
-    """(location, label) where the transcript ends with the person's confirmation of a place's
-    name (its last human turn confirmed that label), else None. A session killed after that
-    "yes" was taken (the page got its 200) and before the place was learned resumes with it
-    instead of asking for the name again (agent.loop; found in review). Reads only the file's
-    last TAIL_BYTES, whatever its length."""
+def _tail_turns(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The turns in the last TAIL_BYTES of a transcript, with their `annotates` lines applied: a
+    cut first line and a truncated last one (a crash mid-write) are left out. Reads only the
+    file's end, whatever its length; [] when there is no file."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
@@ -189,11 +200,9 @@ def settled_label(path: str | os.PathLike[str]) -> tuple[str, str] | None:
             fh.seek(max(0, size - TAIL_BYTES))
             tail = fh.read().decode("utf-8", errors="replace")
     except OSError:
-        return None
-    lines = tail.splitlines()[1 if size > TAIL_BYTES else 0:]  # the first may be cut
-    last: dict[str, Any] | None = None  # the last human turn
-    turn: dict[str, Any] | None = None  # the last turn, which an `annotates` line applies to
-    for line in lines:
+        return []
+    turns: list[dict[str, Any]] = []
+    for line in tail.splitlines()[1 if size > TAIL_BYTES else 0:]:  # the first may be cut
         try:
             obj = json.loads(line)
         except json.JSONDecodeError:
@@ -201,15 +210,50 @@ def settled_label(path: str | os.PathLike[str]) -> tuple[str, str] | None:
         if not isinstance(obj, dict):
             continue
         if "annotates" in obj:
-            if obj.get("annotates") == "last" and turn is not None:
-                turn.update({k: v for k, v in obj.items() if k != "annotates"})
+            if obj.get("annotates") == "last" and turns:
+                turns[-1].update({k: v for k, v in obj.items() if k != "annotates"})
             continue
-        turn = obj
-        if obj.get("speaker") == "human":
-            last = obj
+        turns.append(obj)
+    return turns
+
+
+def settled_label(path: str | os.PathLike[str]) -> tuple[str, str] | None:
+    """(location, label) where the transcript ends with the person's confirmation of a place's
+    name (its last human turn confirmed that label), else None. A session killed after that
+    "yes" was taken (the page got its 200) and before the place was learned resumes with it
+    instead of asking for the name again (agent.loop; found in review). Reads only the file's
+    last TAIL_BYTES, whatever its length."""
+    human = [t for t in _tail_turns(path) if t.get("speaker") == "human"]
+    last = human[-1] if human else None
     if last is None or not last.get("confirmed") or not last.get("location") or not isinstance(last.get("label"), str):
         return None
     return str(last["location"]), str(last["label"])
+
+
+def naming_so_far(path: str | os.PathLike[str]) -> tuple[str, list[tuple[str, str]]] | None:
+    """The naming a stopped session had begun and not finished: (its location, [(what the robot
+    asked, what the person replied), ...] in order), where the transcript ends with one
+    location's scene turns (its guess, a name, a read-back, a doubt), the last answered not a
+    confirmation of the name (that is `settled_label`'s); else None. A session killed after the
+    person's "no" to the robot's guess (the robot had asked for the name, which acknowledges the
+    "no") resumes from there instead of asking about its guess again (agent.loop `_confirm`,
+    dialogue.Replaying). Turns a resume replayed are left out (they copy earlier ones). Reads
+    only the file's last TAIL_BYTES."""
+    turns = _tail_turns(path)
+    location = turns[-1].get("location") if turns else None
+    if not isinstance(location, str) or not location:
+        return None
+    start = len(turns)
+    while start > 0 and turns[start - 1].get("location") == location and "scene" in turns[start - 1]:
+        start -= 1
+    naming = [t for t in turns[start:] if not t.get("replayed")]  # a resume's copies of earlier turns
+    human = [t for t in naming if t.get("speaker") == "human"]
+    if not human or human[-1].get("confirmed"):
+        return None  # nothing answered, or it ends with a name settled (`settled_label`'s)
+    pairs = [(str(asked.get("text", "")), str(reply.get("text", "")))
+             for asked, reply in zip(naming, naming[1:])
+             if asked.get("speaker") == "robot" and reply.get("speaker") == "human"]
+    return location, pairs
 
 
 def norm_answers(turns: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:

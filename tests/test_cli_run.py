@@ -151,3 +151,33 @@ def test_a_name_confirmed_just_before_a_crash_is_not_asked_again(tmp_path):
     assert "What is it called?" not in second.stdout and "So this is a kitchen" not in second.stdout
     saved = NormKB.load(state / "kb.yaml")
     assert [e.context for e in saved.read.evidence if e.answer is not None] == ["kitchen"] * 3
+
+
+def test_a_no_to_the_guess_taken_before_a_crash_is_not_asked_again(tmp_path):
+    """Durable before acknowledged: the person said "no" to the robot's guess and the robot asked
+    for the name (which acknowledges the "no"; the page got its 200), then the session stopped.
+    The resumed session asked about its guess again. It now gives the "no" back from the
+    transcript (dialogue.Replaying) and asks for the name; the replayed turns are marked."""
+    from dialogue.transcript import read_transcript
+    from knowledge import NormKB
+
+    tour = tmp_path / "tour"
+    photos(tour / "a_kitchen", 1)
+    photos(tour / "b_kitchen", 1)  # looks like the first: the robot guesses "kitchen"
+    state = tmp_path / "session"
+    args = ("--robot", "sim", "--images", tour, "--state", state, "--clip", "2", "--policy", "random")
+    first = run(*args, stdin="kitchen\nyes\nyes\nyes\nyes\nno\n")  # the input ends after the "no"
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.count("I think this is a kitchen. Am I right?") == 1, first.stdout
+    assert "What is this place called?" in first.stdout
+    second = run(*args, stdin="pantry\nyes\nyes\nyes\nyes\n")
+    assert second.returncode == 0, second.stderr
+    assert "Am I right?" not in second.stdout, second.stdout
+    assert "What is this place called?" in second.stdout and "So this is a pantry, right?" in second.stdout
+    turns = [t for t in read_transcript(state / "transcript.jsonl") if t.get("location") == "02-b_kitchen"]
+    guesses = [t for t in turns if t.get("scene", {}).get("step") == "confirm"]
+    assert [(t["speaker"], t.get("replayed", False)) for t in guesses] == [
+        ("robot", False), ("human", False), ("robot", True), ("human", True)]
+    saved = NormKB.load(state / "kb.yaml")
+    assert "pantry" in saved.read.contexts
+    assert json.loads((state / "session.json").read_text())["done"] == ["01-a_kitchen", "02-b_kitchen"]

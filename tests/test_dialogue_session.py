@@ -188,3 +188,45 @@ def test_a_resumed_transcript_annotates_the_right_turns(tmp_path) -> None:
     ids = [t["evidence_id"] for t in turns if t.get("speaker") == "human"]
     assert ids == [ev.id for ev in kb.read.evidence]  # each answer carries its own evidence id
     assert len(replay(path, kb)) == len(kb)  # replaying into the same KB adds nothing
+
+
+def test_an_unfinished_naming_is_given_back_to_a_resumed_session_twice_over(tmp_path: Path) -> None:
+    """A "no" to the guess and a name given, each then cut off by a crash: the next session gets
+    them back (dialogue.Replaying), the person is asked only what was never answered, and a
+    second resume is given back the first resume's live answers too (the replayed copies are
+    left out of `naming_so_far`)."""
+    from dialogue.session import Replaying
+    from dialogue.transcript import naming_so_far
+
+    path = tmp_path / "transcript.jsonl"
+    with Transcript(path) as tr:  # the first run: "no" to the guess, then killed at the name
+        with pytest.raises(SessionEnded):
+            confirm_scene(ScriptedChannel(["no"]), "kitchen", ["kitchen"], transcript=tr, location="02-b")
+    location, taken = naming_so_far(path)
+    assert location == "02-b" and taken == [("I think this is a kitchen. Am I right?", "no")]
+    person = ScriptedChannel(["Pantry"])  # the second run: the name given, killed at its read-back
+    with Transcript(path) as tr, pytest.raises(SessionEnded):
+        confirm_scene(Replaying(person, taken, tr), "kitchen", ["kitchen"], transcript=tr, location="02-b")
+    assert person.asked == ["What is this place called?", "So this is a pantry, right?"]
+    location, taken = naming_so_far(path)
+    assert taken == [("I think this is a kitchen. Am I right?", "no"), ("What is this place called?", "Pantry")]
+    person = ScriptedChannel(["yes"])  # the third: only the read-back is asked
+    with Transcript(path) as tr:
+        assert confirm_scene(Replaying(person, taken, tr), "kitchen", ["kitchen"], transcript=tr,
+                             location="02-b") == "pantry"
+    assert person.asked == ["So this is a pantry, right?"]
+    assert naming_so_far(path) is None  # it ends confirmed: settled_label's
+    replayed = [t for t in read_transcript(path) if t.get("replayed")]
+    assert [t["text"] for t in replayed] == ["I think this is a kitchen. Am I right?", "no"] * 2 + [
+        "What is this place called?", "Pantry"]
+
+
+def test_a_replay_that_meets_another_question_asks_the_person() -> None:
+    """The robot looks again on resuming and may guess otherwise: from the first question that is
+    not the one answered then, the person is asked (nothing is given back out of place)."""
+    from dialogue.session import Replaying
+
+    person = ScriptedChannel(["no", "hall", "yes"])
+    channel = Replaying(person, [("I think this is a kitchen. Am I right?", "no")])
+    assert confirm_scene(channel, "bedroom", ["kitchen", "bedroom"]) == "hall"
+    assert person.asked[0] == "I think this is a bedroom. Am I right?" and channel.replayed == 0

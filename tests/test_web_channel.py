@@ -513,3 +513,30 @@ def test_recorded_is_sent_only_for_what_is_on_disk_and_a_name_is_on_disk_when_gi
     q3 = open_question(web, not_id=q2["id"])
     assert post(web, q3["id"], "yes").status_code == 200  # the read-back's yes: its confirmation on disk too
     assert asking.join() == "hall"
+
+
+def test_a_no_in_a_places_naming_is_on_disk_before_the_next_question(web: WebParts, tmp_path) -> None:
+    """Durable before acknowledged: the "no" to the robot's guess (and to a read-back) got a 202
+    and reached the disk unsynced, yet the robot went on to ask for the name, which acknowledges
+    it; a resumed session replays it (dialogue.Replaying), so it must be on disk first."""
+    from dialogue import Transcript
+    from dialogue.session import confirm_scene
+
+    transcript = Transcript(tmp_path / "transcript.jsonl")
+    asking = Asking(confirm_scene, web, "kitchen", [], transcript=transcript, location="01-hall")
+    q1 = open_question(web)
+    assert q1["text"] == "I think this is a kitchen. Am I right?"
+    no = post(web, q1["id"], "no")
+    assert no.status_code == 200 and no.json()["recorded"] is True, no.text
+    on_disk = [json.loads(line) for line in (tmp_path / "transcript.jsonl").read_text().splitlines()]
+    assert any(t.get("speaker") == "human" and t.get("answer") == "no" for t in on_disk)
+    q2 = open_question(web, not_id=q1["id"])
+    assert post(web, q2["id"], "hall").status_code == 200
+    q3 = open_question(web, not_id=q2["id"])
+    back = post(web, q3["id"], "no")  # the read-back: misheard
+    assert back.status_code == 200 and back.json()["recorded"] is True, back.text
+    q4 = open_question(web, not_id=q3["id"])
+    assert post(web, q4["id"], "lobby").status_code == 200
+    q5 = open_question(web, not_id=q4["id"])
+    assert post(web, q5["id"], "yes").status_code == 200
+    assert asking.join() == "lobby"
