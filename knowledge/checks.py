@@ -12,6 +12,7 @@ from normbot.errors import KnowledgeBaseError, KnowledgeBaseFileError
 from .deontic import OPERATORS
 from .ds import Interval
 from .names import INHERIT_RELIABILITY
+from .vocabulary import Vocabulary
 
 
 class Checker(Fields):
@@ -47,21 +48,21 @@ class Checker(Fields):
 def read_vocabulary(chk: Checker, data: dict[str, Any], cls: Any) -> Any:
     """A new, empty KB (an instance of `cls`) with a file's rule, actions, contexts and hierarchy."""
     reliability = chk.prob(data.get("inherit_reliability", INHERIT_RELIABILITY), "inherit_reliability")
-    try:
-        kb = cls(data.get("rule", "paper"), actions=[], inherit_reliability=reliability)
-    except KnowledgeBaseError as exc:
-        raise chk.fail("rule", str(exc)) from exc
+    vocabulary = Vocabulary()
     actions = data.get("actions") or {}
     if not isinstance(actions, dict):
         raise chk.fail("actions", "expected a mapping action -> description")
     for name, desc in actions.items():
-        kb.add_action(chk.text(name, f"actions[{name!r}]"), desc if isinstance(desc, str) else "")
+        try:
+            vocabulary.add_action(chk.text(name, f"actions[{name!r}]"), desc if isinstance(desc, str) else "")
+        except KnowledgeBaseError as exc:
+            raise chk.fail(f"actions[{name!r}]", str(exc)) from exc
     contexts = data.get("contexts") or []
     if not isinstance(contexts, list):
         raise chk.fail("contexts", "expected a list of context names")
     for i, name in enumerate(contexts):
         try:
-            kb.add_context(chk.text(name, f"contexts[{i}]"))
+            vocabulary.add_context(chk.text(name, f"contexts[{i}]"))
         except KnowledgeBaseError as exc:
             raise chk.fail(f"contexts[{i}]", str(exc)) from exc
     is_a = data.get("is_a") or {}
@@ -69,10 +70,18 @@ def read_vocabulary(chk: Checker, data: dict[str, Any], cls: Any) -> Any:
         raise chk.fail("is_a", "expected a mapping child -> parent context")
     for child, parent in is_a.items():
         try:
-            kb.add_context(chk.text(child, "is_a"), is_a=chk.text(parent, f"is_a.{child}"))
+            vocabulary.set_parent(chk.text(child, "is_a"), chk.text(parent, f"is_a.{child}"))
         except KnowledgeBaseError as exc:
             raise chk.fail(f"is_a.{child}", str(exc)) from exc
-    return kb
+    told = data.get("is_a_told")
+    if told is not None:  # the edges as told, where a rename moved some (Vocabulary.correct)
+        if not isinstance(told, dict):
+            raise chk.fail("is_a_told", "expected a mapping child -> parent context")
+        vocabulary.told = {chk.text(c, "is_a_told"): chk.text(p, f"is_a_told.{c}") for c, p in told.items()}
+    try:
+        return cls(data.get("rule", "paper"), actions=[], inherit_reliability=reliability, vocabulary=vocabulary)
+    except KnowledgeBaseError as exc:
+        raise chk.fail("rule", str(exc)) from exc
 
 
 __all__ = ["Checker", "read_vocabulary"]

@@ -107,6 +107,14 @@ def corrections(records: Iterable[Evidence]) -> list[dict[str, Any]]:
             for ev in records if is_correction(ev)]
 
 
+def renames(records: list[Evidence]) -> list[tuple[str, str]]:
+    """(old, new) of every rename and alias that holds, in the order they were made: what the
+    `is_a` edges told are corrected by (Vocabulary.correct)."""
+    held = holding(records)
+    return [(ev.context, str(ev.location)) for ev in records
+            if is_correction(ev) and held[ev.id] and ev.action in ("rename", "alias")]
+
+
 def corrected_away(records: list[Evidence]) -> set[str]:
     """The context names a rename or alias that holds took away (no context of the corrected
     history, unless an `is_a` edge names them): what `NormKB`'s rebuild leaves out."""

@@ -21,9 +21,12 @@ from .snapshot_view import LINES as _LINES, Lines, alike, alike_interval, gc_pau
 SCHEMA_VERSION = 2
 KIND = "normbot-kb"
 #: Every top-level key of a schema 2 KB file: all are written, all are required (a file cut short
-#: at a line end lacks the last ones), and no other is accepted.
+#: at a line end lacks the last ones), and no other is accepted but OPTIONAL_KEYS.
 KB_KEYS = ("schema_version", "kind", "rule", "inherit_reliability", "contexts", "is_a", "log", "estimates",
            "unknown", "latest_source", "counts", "actions", "norms", "answers", "folds", "packs", "posterior")
+#: Written only where there is something to write: `is_a_told`, the `is_a` edges as told where a
+#: rename that holds moved some (vocabulary.Vocabulary.correct; `is_a` has them as corrected).
+OPTIONAL_KEYS = ("is_a_told",)
 BLOCKS = ("norms", "answers", "folds", "packs", "posterior")
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
@@ -103,6 +106,7 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
         "inherit_reliability": read.inherit_reliability,
         "contexts": read.contexts,
         "is_a": read.hierarchy,
+        **({"is_a_told": dict(read.vocabulary.told)} if read.vocabulary.told is not None else {}),
         "log": {"file": log.file.name, "records": len(log), "bytes": log.size},
         "estimates": _estimates(est),
         "unknown": dict(tally.unknown),
@@ -176,7 +180,7 @@ def kb_from_dict(data: Any, path: str | Path, cls: Any, *, keep_lines: bool = Fa
     if missing:
         raise chk.fail("top level", f"missing {', '.join(missing)}: the file is cut short or was not written by "
                        "normbot; restore it from a copy")
-    unknown = [str(k) for k in data if k not in KB_KEYS]
+    unknown = [str(k) for k in data if k not in KB_KEYS and k not in OPTIONAL_KEYS]
     if unknown:
         raise chk.fail("top level", f"unknown key(s) {', '.join(unknown)}; a KB file has only {', '.join(KB_KEYS)}")
     kb = read_vocabulary(chk, data, cls)

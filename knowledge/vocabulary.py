@@ -19,7 +19,10 @@ class Vocabulary:
     def __init__(self) -> None:
         self.actions: dict[str, str] = {}
         self.contexts: dict[str, None] = {}
-        self.parents: dict[str, str] = {}  # child -> parent
+        self.parents: dict[str, str] = {}  # child -> parent, as the KB reasons with them
+        #: the edges as they were told, where a rename or alias that holds has moved some of
+        #: them (`correct`); None while they are `parents` themselves
+        self.told: dict[str, str] | None = None
         #: how many changes this vocabulary has had (store.py: a save writes the snapshot after one,
         #: for the evidence log cannot give back a context with no answer, an action or an edge)
         self.edits = 0
@@ -50,6 +53,42 @@ class Vocabulary:
         if self.parents.get(context) != parent:
             self.parents[context] = parent
             self.edits += 1
+        if self.told is not None and self.told.get(context) != parent:
+            self.told[context] = parent
+            self.edits += 1
+
+    def correct(self, renames: list[tuple[str, str]]) -> None:
+        """The edges as told with `renames` applied, in order ((old, new) of the renames and
+        aliases that hold, corrections.renames): after `kb rename kitchen cookroom` the edge
+        "kitchen is_a room" is cookroom's, as if it had always been called so, and an undo gives
+        it back to kitchen (the edges told are kept, `told`). Where two names become one, the
+        edge of the name kept wins; an edge that would join a name to itself or make a cycle is
+        left out."""
+        told = self.told if self.told is not None else dict(self.parents)
+
+        def renamed(name: str) -> str:
+            for old, new in renames:
+                if name == old:
+                    name = new
+            return name
+
+        parents: dict[str, str] = {}
+        kept = sorted(told.items(), key=lambda edge: renamed(edge[0]) != edge[0])  # the names kept first
+        for child, parent in kept:
+            c, p = renamed(child), renamed(parent)
+            if c == p or c in parents:
+                continue
+            node: str | None = p
+            while node is not None and node != c:
+                node = parents.get(node)
+            if node is None:
+                parents[c] = p
+        for name in (*parents, *parents.values()):
+            self.add_context(name)
+        if parents != self.parents:
+            self.parents = parents
+            self.edits += 1
+        self.told = None if parents == told else told
 
     def check_action(self, action: str) -> str:
         if action not in self.actions:
@@ -74,10 +113,15 @@ class Vocabulary:
             self.add_context(c)
         for c, p in other.parents.items():
             self.set_parent(c, p)
+        if other.told is not None:  # the edges it was told, before its renames moved them
+            self.told = dict(self.told if self.told is not None else self.parents)
+            for c, p in other.told.items():
+                self.told.setdefault(c, p)
 
     def copy(self) -> "Vocabulary":
         out = Vocabulary()
         out.actions, out.contexts, out.parents = dict(self.actions), dict(self.contexts), dict(self.parents)
+        out.told = None if self.told is None else dict(self.told)
         return out
 
 

@@ -165,3 +165,42 @@ def test_a_kb_with_corrections_passes_its_full_check(tmp_path, rule) -> None:
     back.add_answer("kitchenette", "walk", "P", True, source="human", location="07-kitchen")  # answers after them
     back.save(path)
     check_consistent(NormKB.load(path), path, full=True)
+
+
+def test_a_renamed_context_keeps_its_is_a_edge_and_the_old_name_goes(tmp_path, rule) -> None:
+    """Found in review: after `kb rename kitchen cookroom` a kitchen told "is_a room" stayed a
+    context under its old name, inheriting the room's walk ([0.8, 1]: `kb show` said the robot may
+    walk there, where the person had said no), and cookroom lost the edge. The edges as told are
+    kept, the corrected ones used; an undo gives the edge back to kitchen; both survive a save."""
+    path = tmp_path / "kb.yaml"
+    kb = NormKB(rule)
+    kb.write_ahead(path)
+    kb.add_context("kitchen", is_a="room")
+    answer(kb, [("01-k", "kitchen", "walk", "P", False, "human"), ("02-r", "room", "walk", "P", True, "human"),
+                ("02-r", "room", "listen", "P", True, "human")])
+    rename = kb.corrections.rename_context("kitchen", "cookroom")
+    assert "kitchen" not in kb.read.contexts and kb.read.hierarchy == {"cookroom": "room"}
+    assert kb.read.interval("cookroom", "walk").pl < 0.5  # the person's no, under its new name
+    assert kb.read.norm("cookroom", "listen").inherited_from == "room"
+    kb.save(path)
+    back = NormKB.load(path)
+    assert back.read.hierarchy == {"cookroom": "room"} and "kitchen" not in back.read.contexts
+    back.corrections.undo(rename.id)
+    assert back.read.hierarchy == {"kitchen": "room"} and "cookroom" not in back.read.contexts
+    assert back.read.interval("kitchen", "walk").pl < 0.5
+    back.save(path)
+    assert "is_a_told" not in path.read_text()  # nothing moved: the edges are as told again
+
+
+def test_an_alias_keeps_the_edge_of_the_name_kept_and_never_joins_a_name_to_itself() -> None:
+    kb = NormKB()
+    kb.add_context("lounge", is_a="home")
+    kb.add_context("living_room", is_a="house")
+    kb.add_context("den", is_a="living_room")
+    answer(kb, [("01", "lounge", "walk", "P", True, "human"), ("02", "living_room", "walk", "P", True, "human"),
+                ("03", "den", "walk", "P", False, "human")])
+    kb.corrections.alias_context("lounge", "living_room")
+    assert kb.read.hierarchy == {"living_room": "house", "den": "living_room"}
+    kb.corrections.alias_context("den", "living_room")  # a child joined to its own parent: no self-edge
+    assert kb.read.hierarchy == {"living_room": "house"}
+    assert "den" not in kb.read.contexts and "lounge" not in kb.read.contexts
