@@ -247,13 +247,17 @@ class Agent:
         resumed = self.progress.in_progress
         if not resumed or resumed.get("id") != visit_id:
             return None
-        label = report.label = resumed["label"]
+        told = resumed["label"]
+        # a name corrected since (`kb rename`, `kb alias` while the place was under way): its
+        # answers from here on go where the scene model keeps the place (found in review)
+        label = str(self._places.canonical(told)) if self._places is not None else told
+        report.label = label
         report.belief = {label: 1.0}
         self.events.emit("resumed", id=visit_id, label=label)
         mark = resumed.get("log")  # where the KB's evidence ended when the label was learned
         records = self.kb.read.since((mark[0], mark[1])) if isinstance(mark, list) and len(mark) == 2 else self.kb.read.evidence
-        earlier = [Question(e.context, e.action, e.operator) for e in records
-                   if e.location == visit_id and e.context == label]
+        earlier = [Question(label, e.action, e.operator) for e in records
+                   if e.location == visit_id and e.context in (told, label)]
         return label, earlier
 
     def _see(self, visit: Visit, report: VisitReport) -> str | None:

@@ -118,7 +118,10 @@ def _perception(sc: Scenario, options: AgentOptions) -> None:
         sources = {loc.visit.id: PanSource(loc.photos, seed=k) for k, loc in enumerate(sc.locations) if loc.photos}
         options.robot_options = {"source": sources or None}
     if p.get("features"):
-        clips = np.load(sc.path.parent / p["features"], allow_pickle=False)
+        try:
+            clips = np.load(sc.path.parent / p["features"], allow_pickle=False)
+        except (OSError, ValueError) as exc:  # absent since the check, or not an .npz of clips
+            raise ScenarioError(f"{sc.path}: perception.features: cannot read {p['features']}: {exc}") from exc
         for loc in sc.locations:
             if isinstance(loc.visit.features, str):
                 if loc.visit.features not in clips:

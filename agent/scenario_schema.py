@@ -33,6 +33,7 @@ from knowledge import PEPPER_ACTIONS
 from knowledge.rows import ANSWER_TEXT
 from normbot.datafile import Fields, read_data
 from normbot.errors import NormbotError, ScenarioError
+from perception.looking import UNKNOWN
 from perception.types import CLIP_S
 
 from .behaviour import parse_behaviour
@@ -236,6 +237,16 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     locations = [_location(path, i, raw) for i, raw in enumerate(raw_locations)]
     if not locations:
         raise _fail(path, "locations", "a scenario needs at least one location")
+    clips = [(i, loc.visit.features) for i, loc in enumerate(locations) if isinstance(loc.visit.features, str)]
+    if clips and not perception.get("features"):
+        i, clip = clips[0]
+        raise _fail(path, f"locations[{i}] ({locations[i].visit.id}).features",
+                    f"the clip {clip!r} needs a clips file: add perception: {{features: FILE.npz}}")
+    if perception.get("features"):
+        _kind(path, "perception.features", perception["features"], str, "a file of clips (.npz)")
+        if not (path.parent / perception["features"]).is_file():
+            raise _fail(path, "perception.features", f"no file {path.parent / perception['features']} "
+                        "(a path relative to the scenario file)")
     ids = [loc.visit.id for loc in locations]
     if len(set(ids)) != len(ids):
         raise _fail(path, "locations", f"location ids must be unique, got {ids}")
@@ -252,6 +263,8 @@ def _location(path: Path, i: int, raw: Any) -> Location:
     sources = [k for k in ("label", "features", "belief", "photos") if k in raw]
     if len(sources) > 1 and sources != ["label", "features"]:
         raise _fail(path, where, f"give one of label, features, belief, photos; got {sources}")
+    if not sources:
+        raise _fail(path, where, "how does the robot know where it is? give one of label, features, belief, photos")
     questions, answers = [], []
     for j, q in enumerate(_kind(path, f"{where}.questions", raw.get("questions") or [], list, "a list")):
         if not isinstance(q, dict) or not isinstance(q.get("action"), str) or "answer" not in q:
@@ -291,6 +304,9 @@ def _location(path: Path, i: int, raw: Any) -> Location:
     label = raw.get("label")
     if label is not None:
         _kind(path, f"{where}.label", label, str, "a context name")
+        if label == UNKNOWN:
+            raise _fail(path, f"{where}.label", "'unknown' is what the robot calls a place it does not know, no "
+                        "place's name; for a place it does not know give belief: {unknown: 1.0}")
     visit = Visit(id=str(raw["id"]), label=label, features=features, belief=belief,
                   confirm=bool(raw.get("confirm", True)), truth=truth or label,
                   behaviour=parse_behaviour(raw.get("behaviour"), f"{where}.behaviour", path=path))

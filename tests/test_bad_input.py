@@ -160,6 +160,17 @@ CORPUS: list[tuple[str, str, Callable[[Path], bytes], str]] = [
      "settings.thresholds"),
     ("scenario with a broken truth table", "scenario",
      lambda t: (VALID["scenario"] + "human: {oracle: no-such-truth.yaml}\n").encode(), "no such truth table file"),
+    # found in review: these ran the tour's first places, then failed with a traceback (exit 1)
+    ("scenario clip without a clips file", "scenario",
+     lambda t: VALID["scenario"].replace("  label: kitchen\n", "  features: kitchen/0\n").encode(),
+     "needs a clips file"),
+    ("scenario clips file that is not there", "scenario",
+     lambda t: (VALID["scenario"].replace("  label: kitchen\n", "  features: kitchen/0\n")
+                + "perception: {features: data/nosuch.npz}\n").encode(), "perception.features: no file"),
+    ("scenario place labelled unknown", "scenario",
+     lambda t: VALID["scenario"].replace("label: kitchen", "label: unknown").encode(), "what the robot calls a place"),
+    ("scenario location the robot cannot perceive", "scenario",
+     lambda t: VALID["scenario"].replace("  label: kitchen\n", "").encode(), "give one of label, features"),
     # truth tables
     ("truth table with F == P", "truth", lambda t: VALID["truth"].replace("F: false", "F: true").encode(), "negation"),
     # behaviours

@@ -78,3 +78,16 @@ def test_a_correction_that_concerns_nothing_is_refused_with_the_reason(folder, c
     assert main(["forget", "99-garage", "--state", str(folder)]) == 2
     err = capsys.readouterr().err
     assert "nothing to forget 99-garage" in err and "no answers at place" in err and "no place '99-garage'" in err
+
+
+def test_kb_show_says_the_table_is_of_a_corrected_history(folder, capsys) -> None:
+    """Found in review: after a forget or a rename, `kb show`'s table changed and nothing said
+    why. It now names the corrections that hold and the command that lists them; a KB without
+    any says nothing of them."""
+    assert main(["kb", "show", str(folder / "kb.yaml")]) == 0
+    assert "corrections:" not in capsys.readouterr().out
+    run(capsys, "kb", "rename", "lounge", "den", "--state", str(folder))
+    assert main(["kb", "show", str(folder / "kb.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "corrections: 1 made, 1 holding (the last: rename lounge -> den)" in out
+    assert f"normbot kb corrections --state {folder}" in out

@@ -181,3 +181,33 @@ def test_a_no_to_the_guess_taken_before_a_crash_is_not_asked_again(tmp_path):
     saved = NormKB.load(state / "kb.yaml")
     assert "pantry" in saved.read.contexts
     assert json.loads((state / "session.json").read_text())["done"] == ["01-a_kitchen", "02-b_kitchen"]
+
+
+def test_a_place_under_way_follows_a_rename_and_cannot_be_forgotten(tmp_path):
+    """Found in review: a place stopped in after its name was confirmed, then `kb rename` of that
+    name: the resumed session asked the rest of its questions under the old name, which came back
+    as a second context beside the new one. And `normbot forget` of that place left the resume
+    asking there, under the budget of the answers it withdrew: refused now until it is done."""
+    from knowledge import NormKB
+
+    tour = tmp_path / "tour"
+    photos(tour / "a_kitchen", 1)
+    state = tmp_path / "session"
+    args = ("--robot", "sim", "--images", tour, "--state", state, "--clip", "2", "--policy", "random")
+    first = run(*args, stdin="cookroom\nyes\nyes\n")  # named, one answer, then the input ends
+    assert first.returncode == 0, first.stderr
+    assert json.loads((state / "session.json").read_text())["in_progress"]["label"] == "cookroom"
+    refused = subprocess.run([sys.executable, "-m", "agent.cli", "forget", "01-a_kitchen", "--state", state],
+                             capture_output=True, text=True)
+    assert refused.returncode == 2 and "still under way" in refused.stderr, refused.stderr
+    renamed = subprocess.run([sys.executable, "-m", "agent.cli", "kb", "rename", "cookroom", "kitchen", "--state", state],
+                             capture_output=True, text=True)
+    assert renamed.returncode == 0, renamed.stderr
+    second = run(*args, stdin="yes\nno\n")
+    assert second.returncode == 0, second.stderr
+    kb = NormKB.load(state / "kb.yaml")
+    assert kb.read.contexts == ["kitchen"]
+    assert len([e for e in kb.read.evidence if e.answer is not None]) == 3
+    refused = subprocess.run([sys.executable, "-m", "agent.cli", "kb", "rename", "kitchen", "Unknown", "--state", state],
+                             capture_output=True, text=True)
+    assert refused.returncode == 2 and "a place it does not know" in refused.stderr, refused.stderr

@@ -27,14 +27,17 @@ def _folder(args: argparse.Namespace) -> Any:
 
 
 def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: Callable[[Any, str], Any],
-           what: str) -> int:
-    """Run one correction on the folder's KB and model (either may be absent or not concerned)."""
+           what: str, check: Callable[[Any], None] | None = None) -> int:
+    """Run one correction on the folder's KB and model (either may be absent or not concerned);
+    `check(state)` first, the folder locked, may refuse it."""
     from knowledge import KnowledgeBaseError, NormKB
     from knowledge.corrections import correction
     from normbot.errors import PerceptionError
     from perception.cbclpr import CBCLPR
 
     with _folder(args) as state:
+        if check is not None:
+            check(state)
         done: dict[str, Any] = {"correction": None, "kb": None, "model": None}
         refusals = []
         if state.kb.exists():
@@ -70,23 +73,24 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
 
 
 def forget(args: argparse.Namespace) -> int:
-    """`normbot forget PLACE`: withdraw the place's answers and its scene increment."""
+    """`normbot forget PLACE`: withdraw the place's answers and its scene increment. Refused for
+    the place a stopped session is still in (its name confirmed, its questions not all asked):
+    the resumed session would go on asking there, under the budget of the answers withdrawn
+    (found in review)."""
+    def not_under_way(state: Any) -> None:
+        if (state.read_progress().in_progress or {}).get("id") == args.place:
+            raise NormbotError(f"{args.place} is the place the session in {args.state} stopped in, still under way: "
+                               "run the session again to finish it, then forget it")
+
     return _apply(args, lambda kb: kb.corrections.forget_place(args.place),
-                  lambda m, ref: m.forget(args.place, ref=ref), f"forget {args.place}")
+                  lambda m, ref: m.forget(args.place, ref=ref), f"forget {args.place}", check=not_under_way)
 
 
 def _label(kind: str, text: str) -> str:
-    """A context as the robot's dialogue writes it ("Living Room" -> "living_room"), as `kb answer` does."""
-    from dialogue.labels import normalise_label
-    from knowledge import KnowledgeBaseError
-    from knowledge.names import check_name
-    from normbot.errors import DialogueError
+    """A context as the robot's dialogue writes it, as `kb answer` takes it."""
+    from agent.commands.kb import _label as context_label
 
-    check_name(kind, text)
-    try:
-        return normalise_label(text)
-    except DialogueError:
-        raise KnowledgeBaseError(f"{kind} {text!r} has no letters or digits; give a name like 'kitchen'") from None
+    return context_label(kind, text)
 
 
 def rename(args: argparse.Namespace) -> int:

@@ -5,22 +5,31 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 
 
 
 def _label(kind: str, text: str) -> str:
     """A context as the robot's dialogue writes it ("Dining Room" -> "dining_room"); control and
-    invisible characters and overlong names are refused, not silently dropped."""
+    invisible characters and overlong names are refused, not silently dropped, and so is
+    "unknown" (perception.looking.UNKNOWN: what the robot calls a place it does not know; found
+    in review, `kb rename kitchen unknown` broke every later session)."""
     from dialogue.labels import normalise_label
     from knowledge.names import check_name
     from normbot.errors import DialogueError, KnowledgeBaseError
 
+    from perception.looking import UNKNOWN
+
     check_name(kind, text)
     try:
-        return normalise_label(text)
+        label = normalise_label(text)
     except DialogueError:
         raise KnowledgeBaseError(f"{kind} {text!r} has no letters or digits; give a name like 'kitchen'") from None
+    if label == UNKNOWN:  # what the robot calls a place of no learned kind: its answers would never be used
+        raise KnowledgeBaseError(f"{kind} {text!r} is what the robot calls a place it does not know; "
+                                 "give the place's name")
+    return label
 
 
 def _answer(args: argparse.Namespace) -> int:
@@ -93,7 +102,34 @@ def _show(args: argparse.Namespace) -> int:
         from knowledge.sources import render_sources
 
         print("\n" + render_sources(kb.read, "markdown" if args.markdown else "text"))
+    if not args.json:
+        said = _corrections_said(kb, Path(args.kb))
+        if said:
+            print("\n" + said)
     return 0
+
+
+def _corrections_said(kb: Any, path: Path) -> str:
+    """A line saying the table is of a corrected history, where it is (found in review: after a
+    forget or a rename the table changed and nothing said why), with the command that lists the
+    corrections. The log's bytes are looked through for a correction record first (its id begins
+    "cx-"): only a log that holds one is read as records."""
+    log = kb.read.log.file
+    try:
+        data = log.read_bytes() if log is not None else b""
+    except OSError:
+        return ""
+    if not (data.startswith(b"cx-") or b"\ncx-" in data):
+        return ""
+    made = kb.corrections.made()
+    if not made:
+        return ""
+    holding = [c for c in made if c["holds"] and c["kind"] != "undo"]
+    kinds = ", ".join(f"{c['kind']} {c['subject']}" + (f" -> {c['target']}" if c.get("target") else "")
+                      for c in holding[-3:])
+    more = f" (the last: {kinds})" if holding else ""
+    return (f"corrections: {len(made)} made, {len(holding)} holding{more}; the table is of the corrected history. "
+            f"`normbot kb corrections --state {path.parent}` lists them, `normbot kb undo ID` takes one back")
 
 
 def _validate(args: argparse.Namespace) -> int:
