@@ -22,6 +22,7 @@ See docs/scenarios.md for the format. In short::
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 from dataclasses import dataclass, field
@@ -117,6 +118,12 @@ def _config(path: Path, settings: dict[str, Any]) -> AgentConfig:
         if key in settings and (not isinstance(settings[key], (int, float)) or not settings[key] > 0):
             raise _fail(path, f"settings.{key}", f"expected a number > 0, got {settings[key]!r}")
     thresholds = _kind(path, "settings.thresholds", settings.get("thresholds") or {}, dict, "a mapping")
+    keys = ("block_pl", "allow_bel", "require_bel", "min_weight")
+    unknown = [str(k) for k in thresholds if k not in keys]
+    if unknown:
+        near = difflib.get_close_matches(unknown[0], keys, n=1)
+        hint = f"; did you mean {near[0]}?" if near else ""
+        raise _fail(path, "settings.thresholds", f"unknown key(s) {', '.join(unknown)}{hint} (keys: {', '.join(keys)})")
     try:  # a scenario that sets thresholds sets them for every action; else the per-action defaults
         t = Thresholds(**thresholds) if thresholds else default_thresholds()
     except (TypeError, ValueError) as exc:

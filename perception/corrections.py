@@ -192,7 +192,8 @@ class Corrections:
             raise PerceptionError(f"no correction number {n} in the scene model's history "
                                   f"(corrections: {[c['n'] for c in self.corrections()]})")
         if not active(records)[n]:
-            raise PerceptionError(f"correction {n} is already undone")
+            ref = records[n].get("ref")  # the id the person knows it by, where it has one
+            raise PerceptionError(f"correction {ref or n} is already undone")
         self._correct({"kind": "undo", "of": n}, ref)
 
     def _correct(self, record: dict[str, Any], ref: str | None) -> None:

@@ -158,6 +158,9 @@ CORPUS: list[tuple[str, str, Callable[[Path], bytes], str]] = [
     ("scenario setting out of range", "scenario",
      lambda t: VALID["scenario"].replace("{budget: 1}", "{budget: 1, thresholds: {block_pl: .nan}}").encode(),
      "settings.thresholds"),
+    ("scenario threshold key misspelt", "scenario",
+     lambda t: VALID["scenario"].replace("{budget: 1}", "{budget: 1, thresholds: {blok_pl: 0.5}}").encode(),
+     "did you mean block_pl?"),
     ("scenario with a broken truth table", "scenario",
      lambda t: (VALID["scenario"] + "human: {oracle: no-such-truth.yaml}\n").encode(), "no such truth table file"),
     # found in review: these ran the tour's first places, then failed with a traceback (exit 1)

@@ -91,3 +91,16 @@ def test_kb_show_says_the_table_is_of_a_corrected_history(folder, capsys) -> Non
     out = capsys.readouterr().out
     assert "corrections: 1 made, 1 holding (the last: rename lounge -> den)" in out
     assert f"normbot kb corrections --state {folder}" in out
+
+
+def test_the_corrections_are_listed_while_a_session_holds_the_folder(folder, capsys) -> None:
+    """`kb corrections` only reads: a running session's lock does not refuse it (a correction,
+    which writes, is refused)."""
+    from agent.state import StateDir
+
+    run(capsys, "kb", "rename", "lounge", "den", "--state", str(folder))
+    with StateDir(folder):  # a session runs there
+        listed = run(capsys, "kb", "corrections", "--state", str(folder))
+        assert [c["kind"] for c in listed] == ["rename"]
+        assert main(["kb", "rename", "den", "lounge", "--state", str(folder)]) == 2
+        assert "in use" in capsys.readouterr().err

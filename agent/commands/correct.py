@@ -17,13 +17,13 @@ from typing import Any, Callable
 from normbot.errors import NormbotError
 
 
-def _folder(args: argparse.Namespace) -> Any:
+def _folder(args: argparse.Namespace, *, lock: bool = True) -> Any:
     from agent.state import StateDir
 
     path = Path(args.state)
     if not path.is_dir():
         raise NormbotError(f"{path}: no such state folder; give the --state folder of the sessions to correct")
-    return StateDir(path)
+    return StateDir(path, lock=lock)
 
 
 def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: Callable[[Any, str], Any],
@@ -122,7 +122,7 @@ def corrections(args: argparse.Namespace) -> int:
     from knowledge import NormKB
     from perception.cbclpr import CBCLPR
 
-    with _folder(args) as state:
+    with _folder(args, lock=False) as state:  # it only reads: also while a session runs there
         kb = NormKB.load(state.kb).corrections.made() if state.kb.exists() else []
         model = CBCLPR.load(state.model).corrections() if state.model.exists() else []
     rows: dict[str, dict[str, Any]] = {c["id"]: {**c, "in": ["norms"]} for c in kb}
