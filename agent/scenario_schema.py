@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from dialogue import TruthTable, parse_reply
+from dialogue import Question, TruthTable, parse_reply
 from knowledge import PEPPER_ACTIONS
 from knowledge.rows import ANSWER_TEXT
 from normbot.datafile import Fields, read_data
@@ -281,7 +281,8 @@ def _location(path: Path, i: int, raw: Any) -> Location:
         _operator(path, f"{where}.questions[{j}].operator", q.get("operator", "P"))
         questions.append((q["action"], q.get("operator", "P")))
         answer = _answer_text(q["answer"])
-        if parse_reply(answer) is None:  # the robot would ask again and run out of scripted replies
+        if parse_reply(answer, Question(str(raw["id"]), q["action"], q.get("operator", "P"))) is None:
+            # the robot would ask again and run out of scripted replies
             raise _fail(path, f"{where}.questions[{j}].answer",
                         f"{q['answer']!r} is not an answer the robot understands; use yes, no or unknown")
         answers.append(answer)

@@ -92,6 +92,8 @@ def normalise_label(text: str) -> str:
                 break
     if not parts:
         raise DialogueError(f"scene label {text!r} has no letters or digits; type a name like 'kitchen'")
+    if any(tuple(parts) == filler for filler in _LEADING_FILLERS):  # "the", "it is": no name (found in review)
+        raise DialogueError(f"scene label {text!r} is no name; type a name like 'kitchen'")
     parts[-1] = singular(parts[-1])
     return "_".join(parts)
 

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Iterable, Protocol, Sequence, runtime_checkabl
 
 from normbot.errors import DialogueError, SessionEnded
 
-from .answers import Reply, ask_yes_no, parse_reply
+from .answers import Reply, ask_yes_no, is_an_answer
 from .channels import Channel, ask_via
 from .labels import doubt_text, find_near_duplicate, normalise_label
 from .policies import QuestionPolicy
@@ -47,7 +47,7 @@ def _ask_label(channel: Channel, text: str, *, transcript: Transcript | None, lo
             transcript.robot(prompt, about=about, location=location)
         reply = ask_via(channel, prompt, about)
         label: str | None = None
-        if parse_reply(reply) is None:  # "yes", "no", "I don't know" are not names
+        if not is_an_answer(reply):  # "yes", "no", "I don't know" are not names; "No-smoking room" is one
             try:
                 label = normalise_label(reply)
             except DialogueError:

@@ -219,22 +219,26 @@ def _tail_turns(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
 
 def settled_label(path: str | os.PathLike[str]) -> tuple[str, str] | None:
     """(location, label) where the transcript ends with the person's confirmation of a place's
-    name (its last human turn confirmed that label), else None. A session killed after that
+    name (its last human turn confirmed that label, and the robot asked nothing more about the
+    name: a doubt asked and not answered is `naming_so_far`'s, found in review), else None. A session killed after that
     "yes" was taken (the page got its 200) and before the place was learned resumes with it
     instead of asking for the name again (agent.loop; found in review). Reads only the file's
     last TAIL_BYTES, whatever its length."""
-    human = [t for t in _tail_turns(path) if t.get("speaker") == "human"]
-    last = human[-1] if human else None
+    turns = _tail_turns(path)
+    human = [i for i, t in enumerate(turns) if t.get("speaker") == "human"]
+    last = turns[human[-1]] if human else None
     if last is None or not last.get("confirmed") or not last.get("location") or not isinstance(last.get("label"), str):
         return None
+    if any("scene" in t and t.get("location") == last["location"] for t in turns[human[-1] + 1:]):
+        return None  # the robot asked about the name again (a doubt) and had no answer: `naming_so_far`'s
     return str(last["location"]), str(last["label"])
 
 
 def naming_so_far(path: str | os.PathLike[str]) -> tuple[str, list[tuple[str, str]]] | None:
     """The naming a stopped session had begun and not finished: (its location, [(what the robot
     asked, what the person replied), ...] in order), where the transcript ends with one
-    location's scene turns (its guess, a name, a read-back, a doubt), the last answered not a
-    confirmation of the name (that is `settled_label`'s); else None. A session killed after the
+    location's scene turns (its guess, a name, a read-back, a doubt), not with a confirmation of
+    the name (that is `settled_label`'s; a doubt asked after one is this one's); else None. A session killed after the
     person's "no" to the robot's guess (the robot had asked for the name, which acknowledges the
     "no") resumes from there instead of asking about its guess again (agent.loop `_confirm`,
     dialogue.Replaying). Turns a resume replayed are left out (they copy earlier ones). Reads
@@ -248,7 +252,7 @@ def naming_so_far(path: str | os.PathLike[str]) -> tuple[str, list[tuple[str, st
         start -= 1
     naming = [t for t in turns[start:] if not t.get("replayed")]  # a resume's copies of earlier turns
     human = [t for t in naming if t.get("speaker") == "human"]
-    if not human or human[-1].get("confirmed"):
+    if not human or (human[-1].get("confirmed") and naming[-1] is human[-1]):
         return None  # nothing answered, or it ends with a name settled (`settled_label`'s)
     pairs = [(str(asked.get("text", "")), str(reply.get("text", "")))
              for asked, reply in zip(naming, naming[1:])

@@ -137,3 +137,65 @@ def test_polite_phrases_that_start_with_no(text, reply) -> None:
     from dialogue import parse_reply
 
     assert parse_reply(text).value == reply
+
+
+FORBIDDEN = Question("kitchen", "talkLoudly", "F")
+REQUIRED = Question("kitchen", "beQuiet", "O")
+ALLOWED = Question("kitchen", "walk", "P")
+
+
+@pytest.mark.parametrize("text, p, f, o", [
+    ("not allowed", "no", "yes", "no"),
+    ("you can't", "no", "yes", "no"),
+    ("Please don't.", "no", "yes", "no"),
+    ("go ahead", "yes", "no", None),  # says nothing of having to
+    ("No problem", "yes", "no", None),
+    ("why not", "yes", "no", None),
+    ("yes you can", "yes", None, None),  # "yes" (forbidden) and "you can" (allowed): asked again
+    ("no, you can't", "no", None, "no"),
+    ("nope, not allowed", "no", None, "no"),
+    ("yes", "yes", "yes", "yes"),
+    ("no", "no", "no", "no"),
+])
+def test_a_reply_about_permission_is_read_against_the_question(text, p, f, o) -> None:
+    """Found in review: "not allowed" to "Is it forbidden to talk loudly here?" was stored as
+    "no" (not forbidden: permitted), and "go ahead" to "Do I have to ...?" as an obligation."""
+    got = [parse_reply(text, q) for q in (ALLOWED, FORBIDDEN, REQUIRED)]
+    assert [r.value if r is not None else None for r in got] == [p, f, o]
+    assert parse_reply(text) is parse_reply(text, ALLOWED)  # a scene turn reads them as about permission
+
+
+def test_not_allowed_to_a_forbidden_question_is_stored_as_forbidden(tmp_path) -> None:
+    from dialogue.session import ask_norms
+    from dialogue.policies import ScriptedPolicy
+    from knowledge import NormKB
+
+    kb = NormKB()
+    asked = ask_norms(ScriptedChannel(["not allowed"]), kb, "kitchen", ScriptedPolicy([FORBIDDEN]), budget=1)
+    assert asked == [(FORBIDDEN, True)]
+    assert kb.read.interval("kitchen", "talkLoudly", "P").pl < 0.5
+
+
+@pytest.mark.parametrize("text", ["N/A", "n/a", "no one cares", "Nobody minds"])
+def test_a_reply_that_is_no_answer_is_not_taken_as_no(text) -> None:
+    assert parse_reply(text) in (None, Reply.UNKNOWN)
+
+
+def test_a_long_reply_is_read_in_one_pass() -> None:
+    import time
+
+    t0 = time.perf_counter()
+    assert parse_reply("yes " + "a " * 100_000) is None  # more than MAX_WORDS words: no answer
+    assert parse_reply("yes " + "a " * 50) is Reply.YES
+    assert time.perf_counter() - t0 < 1.0  # was 18 s: every word copied the rest of the reply
+
+
+def test_a_name_that_begins_with_an_answer_word_is_a_name() -> None:
+    """Found in review: "No-smoking room", "Next room", "Right wing" could never be given."""
+    from dialogue.session import confirm_scene
+
+    for name, label in [("No-smoking room", "no_smoking_room"), ("Next room", "next_room"), ("Right wing", "right_wing"),
+                        ("K room", "k_room")]:
+        assert confirm_scene(ScriptedChannel([name, "yes"]), None, []) == label
+    channel = ScriptedChannel(["no", "Kitchen", "yes"])  # a lone "no" is still no name
+    assert confirm_scene(channel, None, []) == "kitchen"

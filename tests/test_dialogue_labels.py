@@ -59,8 +59,13 @@ def test_normalise_label_is_idempotent(text: str) -> None:
     assert once == once.casefold() and " " not in once
 
 
-def test_a_lone_filler_word_is_kept() -> None:
-    assert normalise_label("the") == "the"  # fillers are dropped only when a word remains
+def test_a_lone_filler_word_is_no_name() -> None:
+    """Fillers are dropped where a word remains ("the kitchen"); alone they are no name (found
+    in review: "The" became a context, read back as "So this is a the, right?")."""
+    for text in ("the", "The", "a", "it is", "It's"):
+        with pytest.raises(DialogueError, match="is no name"):
+            normalise_label(text)
+    assert normalise_label("the kitchen") == "kitchen" and normalise_label("Room A") == "room_a"
 
 
 def test_singular_rules() -> None:

@@ -230,3 +230,29 @@ def test_a_replay_that_meets_another_question_asks_the_person() -> None:
     channel = Replaying(person, [("I think this is a kitchen. Am I right?", "no")])
     assert confirm_scene(channel, "bedroom", ["kitchen", "bedroom"]) == "hall"
     assert person.asked[0] == "I think this is a bedroom. Am I right?" and channel.replayed == 0
+
+
+def test_a_doubt_asked_and_not_answered_is_asked_again_on_resuming(tmp_path: Path) -> None:
+    """Found in review: the name confirmed, then "Is it really the kitchen?" (a doubt) cut off by
+    the end of input: the resumed session took the confirmed name (`settled_label`), never asked
+    the doubt, and learned the place under a name the person had not stood by. The doubt is
+    asked again; the name's turns are given back."""
+    from dialogue.session import Replaying, ask_doubt
+    from dialogue.transcript import naming_so_far, settled_label
+
+    path = tmp_path / "transcript.jsonl"
+    with Transcript(path) as tr:
+        assert confirm_scene(ScriptedChannel(["kitchen", "yes"]), None, [], transcript=tr, location="02-b") == "kitchen"
+        assert settled_label(path) == ("02-b", "kitchen")
+        with pytest.raises(SessionEnded):
+            ask_doubt(ScriptedChannel([]), "kitchen", "bathroom", ["kitchen", "bathroom"], transcript=tr, location="02-b")
+    assert settled_label(path) is None
+    location, taken = naming_so_far(path)
+    assert location == "02-b" and [reply for _, reply in taken] == ["kitchen", "yes"]
+    person = ScriptedChannel(["no", "bathroom", "yes"])
+    with Transcript(path) as tr:
+        channel = Replaying(person, taken, tr)
+        assert confirm_scene(channel, None, [], transcript=tr, location="02-b") == "kitchen"
+        assert ask_doubt(channel, "kitchen", "bathroom", ["kitchen", "bathroom"], transcript=tr,
+                         location="02-b") == "bathroom"
+    assert person.asked[0] == "This looks like the bathroom I know. Is it really the kitchen?"
