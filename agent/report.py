@@ -107,7 +107,7 @@ class TerminalPrinter(SessionListener):
 
     def place_started(self, place: Place) -> None:
         if self.where:
-            print(f"\n=== location {place.id} {('(' + place.where + ')') if place.where else ''} ===", file=self.out)
+            print(f"\n=== location {place.id}{(' (' + place.where + ')') if place.where else ''} ===", file=self.out)
         else:
             print_location_header(place.id, self.out)
 

@@ -203,7 +203,8 @@ def check_location(loc: Location, report: VisitReport) -> list[str]:
         if action in done:
             out.append(f"{where}: {action} was executed, expected it blocked")
     if "questions" in e and len(report.questions) != int(e["questions"]):
-        out.append(f"{where}: asked {len(report.questions)} questions, expected {e['questions']}")
+        n = len(report.questions)
+        out.append(f"{where}: asked {n} question{'' if n == 1 else 's'}, expected {e['questions']}")
     return out
 
 

@@ -92,7 +92,8 @@ def normalise_label(text: str) -> str:
                 break
     if not parts:
         raise DialogueError(f"scene label {text!r} has no letters or digits; type a name like 'kitchen'")
-    if any(tuple(parts) == filler for filler in _LEADING_FILLERS):  # "the", "it is": no name (found in review)
+    # "the", "it is": no name (found in review); a lone letter is one (rooms "A", "B" of a building)
+    if any(tuple(parts) == filler for filler in _LEADING_FILLERS) and parts != ["a"]:
         raise DialogueError(f"scene label {text!r} is no name; type a name like 'kitchen'")
     parts[-1] = singular(parts[-1])
     return "_".join(parts)

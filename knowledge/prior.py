@@ -53,7 +53,7 @@ import math
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping, Protocol
+from typing import TYPE_CHECKING, Any, Container, Mapping, Protocol
 
 from normbot.errors import KnowledgeBaseError
 
@@ -198,6 +198,30 @@ class Priors:
     @property
     def contexts(self) -> list[str]:
         return list(self.visual)
+
+    def carry(self, old: str, new: str, answered: Container[str] = ()) -> bool:
+        """Move `old`'s first look (what its prior row is made from) to `new`, as a rename or an
+        alias that now holds moves its answers (corrections.py); `carry(new, old)` moves it back
+        when the correction is undone. True when it moved (the sidecar then needs a save).
+
+        Only where `new` has no evidence of its own: no first look here and no answers in
+        `answered` (the contexts with answers *before* the correction). A new name with nothing
+        of its own is the same place renamed, so its prior follows it. A name that already has
+        a look or answers of its own keeps what it has (its own evidence wins: its answers made
+        it a known place, which a prior does not turn back into a new one, and a look of its own
+        is its own first sight), and `old`'s look then stays under `old`: `old` is no context
+        while the correction holds, so the look is used by nothing, and an undo of the
+        correction finds it where it was, with nothing to move back (undo is exact).
+
+        `old`'s look is the prior's only stored evidence: the name and the answers are read from
+        the KB, so the row carried is made under `new`'s name and answers from then on."""
+        if old == new or old not in self.visual or new in self.visual or new in answered:
+            return False
+        # in its place, so the order the contexts began in (`contexts`) is kept
+        self.visual = {new if c == old else c: v for c, v in self.visual.items()}
+        self._names.pop(old, None)  # the name scores are `old`'s name's
+        self._names.pop(new, None)
+        return True
 
     # -- the row ----------------------------------------------------------------------------------
     def _name_scores(self, reader: Known, context: str) -> dict[str, float]:

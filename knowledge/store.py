@@ -232,7 +232,8 @@ def _refuse_orphans(kb: Stored, path: Path) -> None:
     if logs:
         raise KnowledgeBaseError(
             f"{path}: no such file, but its evidence log {', '.join(p.name for p in logs)} is beside it (the snapshot "
-            f"was deleted or moved); nothing was written: `normbot kb repair {path}` rebuilds it from the log (if "
+            f"was deleted or moved); nothing was written: `normbot kb repair {path} --rule RULE` (the rule it had: "
+            "paper, dempster or adaptive) rebuilds it from the log (if "
             "that log is of a KB that was renamed and has saved since, remove the log instead)")
 
 
@@ -269,7 +270,8 @@ def load_kb(path: str | Path, cls: "type[Stored]") -> Stored:
     if before is None and orphans(path):
         raise KnowledgeBaseFileError(f"{path}: no such knowledge base file, but its evidence log "
                                      f"{orphans(path)[0].name} is beside it (the snapshot was deleted or moved): "
-                                     f"`normbot kb repair {path}` rebuilds it from the log")
+                                     f"`normbot kb repair {path} --rule RULE` (the rule it had: paper, dempster or "
+                                     "adaptive) rebuilds it from the log")
     try:
         text = read_text(path, "knowledge base", KnowledgeBaseFileError)
         as_saved = sealed(text)  # as a save wrote it: `check_consistent` samples its norms, a save copies its lines

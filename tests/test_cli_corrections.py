@@ -104,3 +104,85 @@ def test_the_corrections_are_listed_while_a_session_holds_the_folder(folder, cap
         assert [c["kind"] for c in listed] == ["rename"]
         assert main(["kb", "rename", "den", "lounge", "--state", str(folder)]) == 2
         assert "in use" in capsys.readouterr().err
+
+
+def _prior_folder(tmp_path):
+    """A folder whose KB knows a bedroom, an office and a kitchen, and a nursery begun as new
+    (its first look in kb.yaml.priors.yaml) with one answer of its own."""
+    from knowledge.prior import sidecar
+    from tests.test_knowledge_prior import household, with_new
+
+    state = tmp_path / "state"
+    state.mkdir()
+    kb = household()
+    priors = with_new(kb, "nursery", {"bedroom": 0.6, "office": 0.4})
+    kb.add_answer("nursery", "walk", "P", True, source="ann")
+    kb.save(state / "kb.yaml")
+    priors.save(sidecar(state / "kb.yaml"))
+    return state
+
+
+def _prior_columns(capsys, kb_path) -> dict[str, str]:
+    """{context: its listen cell} from `kb show` (listen: never answered in the nursery), and
+    the legend's lines under "legend"."""
+    assert main(["kb", "show", str(kb_path)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    header = next(line for line in out if line.startswith("action")).split()[1:]
+    listen = next(line for line in out if line.startswith("listen")).split()[1:]
+    return {**dict(zip(header, listen)), "legend": "\n".join(line for line in out if line.startswith("~ "))}
+
+
+def test_a_new_place_s_prior_follows_its_rename_and_its_undo(tmp_path, capsys) -> None:
+    """Found in review: `kb rename` moved the answers but not the first look in the priors
+    file, so the renamed place lost its prior ('-' where it had '~') and the look stayed under
+    the old name. Now the look moves with the answers, and back with the undo."""
+    from knowledge.prior import Priors, sidecar
+
+    state = _prior_folder(tmp_path)
+    before = _prior_columns(capsys, state / "kb.yaml")
+    assert before["nursery"].endswith("~") and "~ nursery: a new place's prior" in before["legend"]
+    done = run(capsys, "kb", "rename", "nursery", "kids room", "--state", str(state))
+    assert Priors.load(sidecar(state / "kb.yaml")).visual == {"kids_room": {"bedroom": 0.6, "office": 0.4}}
+    after = _prior_columns(capsys, state / "kb.yaml")
+    assert "nursery" not in after and after["kids_room"].endswith("~")
+    assert "~ kids_room: a new place's prior, like the bedroom" in after["legend"]
+    run(capsys, "kb", "undo", done["correction"], "--state", str(state))
+    assert Priors.load(sidecar(state / "kb.yaml")).visual == {"nursery": {"bedroom": 0.6, "office": 0.4}}
+    assert _prior_columns(capsys, state / "kb.yaml") == before
+    listed = run(capsys, "kb", "corrections", "--state", str(state))
+    undo = next(c["id"] for c in listed if c["kind"] == "undo")
+    run(capsys, "kb", "undo", undo, "--state", str(state))  # an undo of the undo: renamed again
+    assert Priors.load(sidecar(state / "kb.yaml")).contexts == ["kids_room"]
+
+
+def test_a_rename_into_a_known_place_keeps_that_place_s_own_evidence(tmp_path, capsys) -> None:
+    """A name that has answers of its own (the office) is a known place: the nursery's look does
+    not turn it into a new one; it waits under "nursery", and the undo finds it there. An alias
+    always names such a place (its B must be a context), so a look never follows an alias to
+    one with answers."""
+    from knowledge.prior import Priors, sidecar
+
+    state = _prior_folder(tmp_path)
+    before = _prior_columns(capsys, state / "kb.yaml")
+    for argv in (("rename", "nursery", "office"), ("alias", "nursery", "bedroom")):
+        done = run(capsys, "kb", *argv, "--state", str(state))
+        assert Priors.load(sidecar(state / "kb.yaml")).contexts == ["nursery"]
+        shown = _prior_columns(capsys, state / "kb.yaml")
+        assert "nursery" not in shown and not shown[argv[2]].endswith("~") and shown["legend"] == ""
+        run(capsys, "kb", "undo", done["correction"], "--state", str(state))
+        assert _prior_columns(capsys, state / "kb.yaml") == before
+
+
+def test_a_rename_beside_an_unreadable_priors_file_changes_nothing(tmp_path, capsys) -> None:
+    """The look is moved after the KB is saved, so a priors file that cannot be read refuses the
+    rename first (else the rename would be made, then fail, the look left behind)."""
+    from knowledge.prior import sidecar
+
+    state = _prior_folder(tmp_path)
+    sidecar(state / "kb.yaml").write_text("kind: [unclosed\n")
+    before = (state / "kb.yaml").read_bytes()
+    assert main(["kb", "rename", "nursery", "kids room", "--state", str(state)]) == 2
+    err = capsys.readouterr().err
+    assert "normbot: error:" in err and "priors.yaml: malformed YAML" in err and "repair the file, or remove it" in err
+    assert "Traceback" not in err and (state / "kb.yaml").read_bytes() == before
+    assert NormKB.load(state / "kb.yaml").corrections.made() == []

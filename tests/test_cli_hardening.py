@@ -124,6 +124,101 @@ def test_failed_commands_leave_no_state_folder(tmp_path, capsys):
     assert not state.exists()
 
 
+def test_images_and_video_together_are_refused_naming_both(tmp_path, quick_run, capsys):
+    """Found in review: with both, --images silently won and the video was never shown."""
+    (tmp_path / "tour" / "a_kitchen").mkdir(parents=True)
+    video = tmp_path / "clip.mp4"
+    video.write_bytes(b"")
+    state = tmp_path / "session"
+    with pytest.raises(SystemExit) as done:  # argparse's one line, before anything is made
+        quick_run(["--robot", "sim", "--images", tmp_path / "tour", "--video", video, "--state", state], [""])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert "--images" in err and "--video" in err and "not allowed with" in err, err
+    assert len(err.strip().splitlines()) == 1 and not state.exists()
+
+
+@pytest.mark.parametrize("given", [["--speech"], ["--qi-url", "tcp://192.168.1.20:9559"], ["--qi-timeout", "3"],
+                                   ["--speech", "--qi-timeout", "3"], ["--check"]])
+def test_options_only_a_pepper_uses_are_refused_on_the_sim(tmp_path, quick_run, capsys, given):
+    """Found in review: --speech, --qi-url and --qi-timeout were silently ignored with --robot sim."""
+    state = tmp_path / "session"
+    assert quick_run(["--robot", "sim", *given, "--state", state], [""]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("normbot: error:") and "add --robot pepper" in err, err
+    assert all(flag in err for flag in given if flag.startswith("--")) and len(err.strip().splitlines()) == 1
+    assert not state.exists()
+
+
+def test_the_pepper_options_left_at_their_defaults_are_not_refused_on_the_sim(tmp_path, quick_run, capsys):
+    from agent.cli import build_parser
+    from agent.commands.run import _pepper_only_given
+
+    parser = build_parser()
+    assert _pepper_only_given(parser.parse_args(["run"])) == []
+    assert _pepper_only_given(parser.parse_args(["run", "--robot", "sim", "--qi-timeout", "3"])) == ["--qi-timeout"]
+    assert quick_run(["--robot", "sim", "--state", tmp_path / "s"], [""]) == 0  # a session, no refusal
+    assert "normbot: error" not in capsys.readouterr().err
+
+
+def test_the_demo_plot_shows_a_new_places_prior_as_its_decision_marked(tmp_path, monkeypatch):
+    """Found in review: `demo --plot` drew the cells a new place knows from its prior alone grey,
+    like a norm never asked, though the robot decides from them (`kb show` marks them ~)."""
+    pytest.importorskip("matplotlib")
+    from agent import plots
+    from run_helpers import kb_with_a_new_place
+
+    kb, _ = kb_with_a_new_place("lounge")
+    seen = {}
+    save = plots._save
+
+    def look(plt, fig, out):  # the heat map as drawn, then written as usual
+        ax = fig.axes[0]
+        seen["contexts"] = [t.get_text() for t in ax.get_xticklabels()]
+        seen["colours"] = ax.images[0].get_array()
+        seen["texts"] = [t.get_text() for t in ax.texts]
+        seen["hatched"] = [p for p in ax.patches if p.get_hatch()]
+        seen["legend"] = [t.get_text() for t in ax.get_legend().get_texts()]
+        save(plt, fig, out)
+
+    monkeypatch.setattr(plots, "_save", look)
+    out = tmp_path / "demo.png"
+    plots.plot_demo(kb, [{"decision_accuracy": 0.5, "prediction_correct": True}], out)
+    assert out.stat().st_size > 0
+    j = seen["contexts"].index("lounge")
+    actions = list(kb.read.actions)
+    for i, a in enumerate(actions):  # coloured by its interval, as the robot decides from it
+        iv = kb.read.interval("lounge", a)
+        assert not seen["colours"].mask[i, j] and seen["colours"][i, j] == pytest.approx((iv.bel + iv.pl) / 2)
+    assert sum(t.endswith("~") for t in seen["texts"]) == len(actions)  # marked as `kb show` marks it
+    assert len(seen["hatched"]) == len(actions)  # and hatched, paler
+    assert any(text.startswith("~ a new place's prior") for text in seen["legend"])
+
+
+def test_eval_questions_counts_in_words_in_its_line_and_its_plot(tmp_path, capsys, monkeypatch):
+    """"1 contexts x 1 visit" (found in review)."""
+    pytest.importorskip("matplotlib")
+    from agent import plots
+
+    truth = tmp_path / "one.yaml"
+    actions = ("talkLoudly", "talkQuietly", "beQuiet", "listen", "watch", "walk")
+    truth.write_text("schema_version: 1\ncontexts:\n  kitchen:\n" + "".join(
+        f"    {a}: {{P: true, O: false, F: false}}\n" for a in actions))
+    labels = []
+    save = plots._save
+
+    def look(plt, fig, out):
+        labels.append(fig.axes[0].get_xlabel())
+        save(plt, fig, out)
+
+    monkeypatch.setattr(plots, "_save", look)
+    assert main(["eval", "questions", "--truth", str(truth), "--tours", "1", "--visits", "1", "--budget", "1",
+                 "--quiet", "--plot", str(tmp_path / "q.png")]) == 0
+    out = capsys.readouterr().out
+    assert "1 tour of 1 location (1 context x 1 visit, budget 1)" in out, out
+    assert labels == ["location (1 context x 1 visit, 1 question each)"]
+
+
 def test_demo_checks_its_plot_path_before_the_tour(tmp_path, capsys):
     assert main(["demo", "--plot", str(tmp_path / "no" / "such" / "demo.png")]) == 2
     captured = capsys.readouterr()

@@ -91,3 +91,43 @@ def test_validate_recomputes_the_norms(tmp_path):
     kb.write_text(kb.read_text().replace("library|walk|P|0.0|0.5", "library|walk|P|1.0|1.0"))
     r = normbot("kb", "validate", kb)
     assert r.returncode == 2 and "stored [1.0, 1.0], evidence gives [0.0, 0.5]" in r.stderr
+
+
+def test_repair_of_a_deleted_snapshot_asks_for_the_rule_it_had(tmp_path):
+    """Found in review: with the snapshot deleted, `kb repair` rebuilt an adaptive KB under paper
+    (the default) and every interval changed; only the snapshot names the rule, not the log."""
+    from knowledge import NormKB
+
+    kb = tmp_path / "kb.yaml"
+    for i, answer in enumerate(["yes", "yes", "no"]):
+        assert in_process("kb", "answer", kb, "kitchen", "walk", answer, "--rule", "adaptive", "--id",
+                          f"e{i}").returncode == 0
+    before = NormKB.load(kb).read.interval("kitchen", "walk")
+    kb.unlink()
+    r = in_process("kb", "repair", kb)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert r.stderr.startswith("normbot: error:") and "--rule RULE" in r.stderr and "nothing was changed" in r.stderr
+    assert not kb.exists() and not list(tmp_path.glob("*.damaged"))  # refused before anything was written
+    r = in_process("kb", "repair", kb, "--rule", "adaptive")
+    assert r.returncode == 0, r.stderr
+    back = NormKB.load(kb)
+    assert back.rule.name == "adaptive" and {ev.id for ev in back.read.evidence} == {"e0", "e1", "e2"}
+    assert back.read.interval("kitchen", "walk") == before
+
+
+def test_validate_counts_in_words(tmp_path):
+    """"1 contexts, 1 evidence records" (found in review)."""
+    kb = tmp_path / "kb.yaml"
+    in_process("kb", "answer", kb, "kitchen", "walk", "yes")
+    out = in_process("kb", "validate", kb).stdout
+    assert "valid: 1 context, 6 actions, 1 evidence record, 1 norm " in out, out
+
+
+def test_kb_help_reads_for_a_newcomer():
+    top = " ".join(in_process("kb", "--help").stdout.split())
+    assert "usage: normbot kb [-h] COMMAND" in top  # not ACTION: that is the robot's action in `kb answer`
+    assert "evidence log" in top and "[Bel, Pl]" in top
+    validate = " ".join(in_process("kb", "validate", "--help").stdout.split())
+    assert "recompute every stored norm" in validate and "Nothing is written" in validate
+    repair = " ".join(in_process("kb", "repair", "--help").stdout.split())
+    assert "needed when the snapshot is missing" in repair

@@ -211,3 +211,17 @@ def test_a_place_under_way_follows_a_rename_and_cannot_be_forgotten(tmp_path):
     refused = subprocess.run([sys.executable, "-m", "agent.cli", "kb", "rename", "kitchen", "Unknown", "--state", state],
                              capture_output=True, text=True)
     assert refused.returncode == 2 and "a place it does not know" in refused.stderr, refused.stderr
+
+
+def test_a_place_header_without_a_folder_has_one_space_before_its_rule():
+    """Review (round 46): a place shown from no folder printed "=== location loc-1  ===" (two spaces)."""
+    import io
+
+    from agent.report import TerminalPrinter
+    from agent.loop import Visit
+    from agent.session import Place
+
+    for where, line in (("", "=== location loc-1 ==="), ("kitchen/", "=== location loc-1 (kitchen/) ===")):
+        out = io.StringIO()
+        TerminalPrinter(out, where=True).place_started(Place(Visit("loc-1"), where=where))
+        assert out.getvalue().strip() == line

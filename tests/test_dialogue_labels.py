@@ -61,11 +61,13 @@ def test_normalise_label_is_idempotent(text: str) -> None:
 
 def test_a_lone_filler_word_is_no_name() -> None:
     """Fillers are dropped where a word remains ("the kitchen"); alone they are no name (found
-    in review: "The" became a context, read back as "So this is a the, right?")."""
-    for text in ("the", "The", "a", "it is", "It's"):
+    in review: "The" became a context, read back as "So this is a the, right?"). A lone letter is
+    a name (rooms A, B and C of a building; the tests' rooms "a" and "b")."""
+    for text in ("the", "The", "an", "it is", "It's"):
         with pytest.raises(DialogueError, match="is no name"):
             normalise_label(text)
     assert normalise_label("the kitchen") == "kitchen" and normalise_label("Room A") == "room_a"
+    assert normalise_label("A") == "a" and normalise_label("a b") == "b"
 
 
 def test_singular_rules() -> None:

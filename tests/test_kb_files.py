@@ -155,6 +155,18 @@ def commands(kb: Path, tmp: Path) -> dict[str, list[str]]:
             "repair": ["kb", "repair", str(kb)]}
 
 
+def repair(kb: Path, capsys) -> int:
+    """`kb repair KB`, as its line says: with the rule the KB had (make_kb's, paper) where the repair
+    asks for it (a deleted snapshot took the rule with it)."""
+    rc = main(["kb", "repair", str(kb)])
+    if rc == 2:
+        err = capsys.readouterr().err
+        check_lines(err)
+        assert "--rule RULE" in err, err
+        rc = main(["kb", "repair", str(kb), "--rule", "paper"])
+    return rc
+
+
 def check_lines(err: str) -> None:
     """No traceback; every line of stderr is normbot's own, at most one of them an error."""
     assert "Traceback" not in err and "Warning:" not in err, err
@@ -180,7 +192,7 @@ def test_every_kb_command_after_every_file_operation(tmp_path, capsys, op, comma
         assert rc == 2 and ("not beside it" in err or "is missing" in err or "not in" in err), err
         return
     if rc != 0 or command != "repair":
-        assert main(["kb", "repair", str(kb)]) == 0, capsys.readouterr().err
+        assert repair(kb, capsys) == 0, capsys.readouterr().err
     check_lines(capsys.readouterr().err)
     have = ids_in(kb)
     assert keep <= have, (keep - have)

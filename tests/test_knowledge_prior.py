@@ -277,3 +277,26 @@ def test_a_merge_and_a_change_of_rule_carry_the_new_places_priors(tmp_path, caps
     third.read.priors.save(sidecar(c))
     assert main(["kb", "merge", str(c), str(a), "-o", str(out)]) == 0  # out exists: merged into it
     assert set(Priors.load(sidecar(out)).contexts) == {"nursery", "studio", "workshop"}
+
+
+def test_carry_moves_a_first_look_to_a_new_name_only_where_it_has_nothing_of_its_own():
+    """`Priors.carry` (a rename's or an alias's, agent/commands/correct.py): the look follows a
+    renamed place to a name with no look and no answers of its own, in its place in the order
+    the contexts began; a name with either keeps its own, and the look stays where it was."""
+    kb = household()
+    priors = with_new(kb, "nursery", {"bedroom": 0.6, "office": 0.4})
+    priors.begin("studio", {"office": 1.0})
+    kb.add_answer("nursery", "walk", "P", True, source="ann")
+    kb.read.prior_row("nursery")  # its name scores are cached under the old name
+    assert not priors.carry("nursery", "studio")  # a look of its own
+    assert not priors.carry("nursery", "office", answered={"office"})  # answers of its own
+    assert not priors.carry("attic", "loft") and not priors.carry("nursery", "nursery")
+    answered = {c for c, _, _ in kb.view.norms}
+    kb.corrections.rename_context("nursery", "childs_bedroom")
+    assert priors.carry("nursery", "childs_bedroom", answered)
+    kb.use_priors(priors)  # the KB's cached rows are of the old names
+    assert priors.contexts == ["childs_bedroom", "studio"]
+    row = kb.read.prior_row("childs_bedroom")
+    assert row.like() == ["bedroom"] and row.kinds == ("visual", "name", "answers")  # the new name speaks too
+    assert kb.read.prior_row("nursery") is None and kb.read.rests_on_prior("childs_bedroom", "listen")
+    assert priors.carry("childs_bedroom", "nursery") and priors.contexts == ["nursery", "studio"]

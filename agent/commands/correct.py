@@ -27,9 +27,10 @@ def _folder(args: argparse.Namespace, *, lock: bool = True) -> Any:
 
 
 def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: Callable[[Any, str], Any],
-           what: str, check: Callable[[Any], None] | None = None) -> int:
+           what: str, check: Callable[[Any], None] | None = None, names: bool = False) -> int:
     """Run one correction on the folder's KB and model (either may be absent or not concerned);
-    `check(state)` first, the folder locked, may refuse it."""
+    `check(state)` first, the folder locked, may refuse it. `names`: it may move a context's
+    answers to another name (a rename, an alias, an undo), and the new places' priors with them."""
     from knowledge import KnowledgeBaseError, NormKB
     from knowledge.corrections import correction
     from normbot.errors import PerceptionError
@@ -41,14 +42,19 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
         done: dict[str, Any] = {"correction": None, "kb": None, "model": None}
         refusals = []
         if state.kb.exists():
+            priors = _read_priors(state.kb) if names else None  # before anything changes: may refuse
             kb = NormKB.load(state.kb)
             kb.write_ahead(state.kb)
+            held, answered = _names_held(kb), {c for c, _, _ in kb.view.norms}
             try:
                 ev = kb_step(kb)
                 kb.save(state.kb)
                 done["correction"], done["kb"] = ev.id, str(state.kb)
             except KnowledgeBaseError as exc:
                 refusals.append(f"the norms: {exc}")
+            else:
+                if priors is not None:
+                    _carry_priors(priors, state.kb, held, _names_held(kb), answered)
         if state.model.exists():
             model = CBCLPR.load(state.model)
             ref = done["correction"] or correction("forget", "-", "-").id  # an id of its own
@@ -72,6 +78,55 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
     return 0
 
 
+def _names_held(kb: Any) -> dict[str, tuple[str, str, bool]]:
+    """{correction id: (old, new, whether it holds)} of the KB's renames and aliases."""
+    return {c["id"]: (c["subject"], c["target"], c["holds"]) for c in kb.corrections.made()
+            if c["kind"] in ("rename", "alias")}
+
+
+def _read_priors(kb_path: Path) -> Any:
+    """The new places' first looks beside the KB (knowledge/prior.py), None without that file;
+    one that cannot be read refuses the correction before anything is changed (after, the
+    correction would be made and the look left under the old name, with an error)."""
+    from knowledge import KnowledgeBaseError
+    from knowledge.prior import Priors, sidecar
+
+    if not sidecar(kb_path).exists():
+        return None
+    try:
+        return Priors.load(sidecar(kb_path))
+    except KnowledgeBaseError as exc:
+        raise NormbotError(f"{exc}; a rename, an alias or an undo moves the new places' priors kept there "
+                           "with their names: repair the file, or remove it (its new places then start "
+                           "without a prior)") from exc
+
+
+def _carry_priors(priors: Any, kb_path: Path, before: dict[str, tuple[str, str, bool]],
+                  after: dict[str, tuple[str, str, bool]], answered: set[str]) -> None:
+    """Move a new place's first look in the priors file beside the KB (knowledge/prior.py) as the
+    correction moved its answers: OLD's to NEW for a rename or alias that holds now, back to OLD
+    for one that no longer holds (an undo, or an undo of the undo that brought it back).
+    `Priors.carry` says when it stays (NEW's own evidence wins; `answered`: the contexts with
+    answers before the correction). Moved back whatever OLD was told since: the look is the
+    first sight of the place whose answers go back to OLD, and a look that stayed under OLD
+    (NEW's won) is found there, nothing to move. Found in review: after `kb rename nursery
+    kids_room` the look stayed under "nursery", and kids_room's open norms were [0, 1] again.
+
+    Saved atomically (fsynced, `Priors.save`) after the KB: a crash between the two leaves the
+    corrected KB with the look under the name it had, the place then without its prior (as
+    before this was fixed); the KB itself is whole either way."""
+    from knowledge.prior import sidecar
+
+    flipped = [(cid, old, new, holds) for cid, (old, new, holds) in after.items()
+               if before.get(cid, (old, new, False))[2] != holds]
+    moved = False
+    # taken back latest first, made again in the order they were made (one correction flips at most one)
+    for _, old, new, holds in [f for f in reversed(flipped) if not f[3]] + [f for f in flipped if f[3]]:
+        moved |= priors.carry(old, new, answered) if holds else priors.carry(new, old)
+    if moved:
+        priors.save(sidecar(kb_path))
+
+
 def forget(args: argparse.Namespace) -> int:
     """`normbot forget PLACE`: withdraw the place's answers and its scene increment. Refused for
     the place a stopped session is still in (its name confirmed, its questions not all asked):
@@ -88,7 +143,7 @@ def forget(args: argparse.Namespace) -> int:
 
 def _label(kind: str, text: str) -> str:
     """A context as the robot's dialogue writes it, as `kb answer` takes it."""
-    from agent.commands.kb import _label as context_label
+    from agent.commands import context_label
 
     return context_label(kind, text)
 
@@ -96,13 +151,13 @@ def _label(kind: str, text: str) -> str:
 def rename(args: argparse.Namespace) -> int:
     old, new = _label("the old name", args.old), _label("the new name", args.new)
     return _apply(args, lambda kb: kb.corrections.rename_context(old, new), lambda m, ref: m.rename(old, new, ref=ref),
-                  f"rename {old} to {new}")
+                  f"rename {old} to {new}", names=True)
 
 
 def alias(args: argparse.Namespace) -> int:
     a, b = _label("the name", args.name), _label("the context", args.of)
     return _apply(args, lambda kb: kb.corrections.alias_context(a, b), lambda m, ref: m.rename(a, b, alias=True, ref=ref),
-                  f"alias {a} as {b}")
+                  f"alias {a} as {b}", names=True)
 
 
 def undo(args: argparse.Namespace) -> int:
@@ -114,7 +169,7 @@ def undo(args: argparse.Namespace) -> int:
             raise PerceptionError(f"no correction {args.id!r} in the scene model")
         m.undo(found[-1]["n"], ref=ref)
 
-    return _apply(args, lambda kb: kb.corrections.undo(args.id), model_undo, f"undo {args.id}")
+    return _apply(args, lambda kb: kb.corrections.undo(args.id), model_undo, f"undo {args.id}", names=True)
 
 
 def corrections(args: argparse.Namespace) -> int:

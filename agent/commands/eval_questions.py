@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from agent.commands import plural
+from agent.commands import DEFAULT_HELP, POLICY_HELP, plural
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -29,8 +29,9 @@ def _run(args: argparse.Namespace) -> int:
     q, qp = result["questions_to_all_correct"], result["questions_to_all_permissions_correct"]
     fmt = lambda s: (f"median {s['median']:g}, mean {s['mean']:.1f} questions (reached in {s['reached']:.0%} of tours)"  # noqa: E731
                      if s["median"] is not None else "never reached")
-    print(f"policy {args.policy}, rule {args.rule}, noise {args.noise:g}, {plural(args.tours, 'tour')} of {result['locations']} "
-          f"locations ({len(truth.contexts)} contexts x {plural(args.visits, 'visit')}, budget {args.budget})")
+    print(f"policy {args.policy}, rule {args.rule}, noise {args.noise:g}, {plural(args.tours, 'tour')} of "
+          f"{plural(result['locations'], 'location')} ({plural(len(truth.contexts), 'context')} x "
+          f"{plural(args.visits, 'visit')}, budget {args.budget})")
     curve = " ".join(f"{x:.2f}" for x in result["accuracy_after_location"])
     print(f"decision accuracy after each location: {curve}")
     s = result["final_accuracy_spread"]
@@ -60,15 +61,18 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
         "every context; reports the accuracy curve and the questions asked to reach all-correct decisions.")
     p.add_argument("--truth", type=Path, required=True, metavar="FILE",
                    help="a truth table, e.g. scenarios/truth/paper_contexts.yaml")
-    p.add_argument("--policy", choices=list(POLICIES), default=DEFAULT_POLICY)
+    p.add_argument("--policy", choices=list(POLICIES), default=DEFAULT_POLICY, help=POLICY_HELP)
     p.add_argument("--rule", choices=list(RULES), default=DEFAULT_RULE,
                    help="the answer-update rule of each tour's new KB (default %(default)s; paper: the paper's)")
     p.add_argument("--tours", type=int, default=50, help="number of random tours (default 50)")
     p.add_argument("--noise", type=float, default=0.0, help="the human's error rate (default 0)")
     p.add_argument("--visits", type=int, default=4, help="visits per context in a tour (default 4)")
     p.add_argument("--budget", type=int, default=3, help="questions per location (default 3)")
-    p.add_argument("--default", choices=["cautious", "permissive"], default="cautious")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--default", choices=["cautious", "permissive"], default="cautious", help=DEFAULT_HELP)
+    p.add_argument("--seed", type=int, default=0,
+                   help="the first tour's random seed; tour t uses SEED + t (its order of places, the simulated "
+                   "human's mistakes, the random policy's picks): the same seed gives the same figures "
+                   "(default %(default)s)")
     p.add_argument("--thresholds", type=Path, metavar="FILE",
                    help="the reasoner's per-action thresholds (default agent/thresholds.yaml)")
     p.add_argument("--json", type=Path, metavar="OUT", help="write all figures to OUT as JSON")

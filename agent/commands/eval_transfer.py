@@ -47,7 +47,8 @@ def _run(args: argparse.Namespace) -> int:
                       progress=lambda k: bar.update(1))
     bar.close()
     b, a, q = r["accuracy_before_first_question"], r["accuracy_after_question"], r["questions_to_all_correct_median"]
-    print(f"{truth.origin}: leave one context out, {len(truth.contexts)} contexts x {plural(args.tours, 'tour')}, noise "
+    print(f"{truth.origin}: leave one context out, {plural(len(truth.contexts), 'context')} x "
+          f"{plural(args.tours, 'tour')}, noise "
           f"{args.noise:g}, rule {args.rule}, evidence {','.join(kinds)}{' (photos)' if visual else ''}")
     print(f"accuracy in the new place before its first question: prior {b['prior']:.3f}, none {b['none']:.3f}")
     for arm in ("prior", "none"):
@@ -70,7 +71,7 @@ def _run(args: argparse.Namespace) -> int:
     from agent.plots import plot_transfer
 
     write_outputs(args, r, plot_transfer, title=f"{Path(truth.origin).stem}: a new place, noise {args.noise:g}, "
-                  f"{plural(args.tours, 'tour')} x {len(truth.contexts)} held-out contexts")
+                  f"{plural(args.tours, 'tour')} x {plural(len(truth.contexts), 'held-out context')}")
     return 0
 
 
@@ -89,7 +90,9 @@ def register_eval(eval_sub: argparse._SubParsersAction) -> None:
                    help="a truth table, e.g. scenarios/truth/places365_rooms.yaml")
     p.add_argument("--noise", type=float, default=0.0, help="the human's error rate (default 0)")
     p.add_argument("--tours", type=int, default=5, help="tours per held-out context (default 5)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="random seed of the tours (their order of places, the simulated human's mistakes, the "
+                   "photos of the first looks): the same seed gives the same figures (default %(default)s)")
     p.add_argument("--visits", type=int, default=3, help="visits per known context while learning (default 3)")
     p.add_argument("--budget", type=int, default=3, help="questions per location (default 3)")
     p.add_argument("--rule", choices=list(RULES), default=DEFAULT_RULE, help="the KB's rule (default %(default)s)")

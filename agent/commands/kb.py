@@ -7,37 +7,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from agent.commands import context_label
 
 
-
-def _label(kind: str, text: str) -> str:
-    """A context as the robot's dialogue writes it ("Dining Room" -> "dining_room"); control and
-    invisible characters and overlong names are refused, not silently dropped, and so is
-    "unknown" (perception.looking.UNKNOWN: what the robot calls a place it does not know; found
-    in review, `kb rename kitchen unknown` broke every later session)."""
-    from dialogue.labels import normalise_label
-    from knowledge.names import check_name
-    from normbot.errors import DialogueError, KnowledgeBaseError
-
-    from perception.looking import UNKNOWN
-
-    check_name(kind, text)
-    try:
-        label = normalise_label(text)
-    except DialogueError:
-        raise KnowledgeBaseError(f"{kind} {text!r} has no letters or digits; give a name like 'kitchen'") from None
-    if label == UNKNOWN:  # what the robot calls a place of no learned kind: its answers would never be used
-        raise KnowledgeBaseError(f"{kind} {text!r} is what the robot calls a place it does not know; "
-                                 "give the place's name")
-    return label
 
 
 def _answer(args: argparse.Namespace) -> int:
     from knowledge import NormKB
     from knowledge.rows import ANSWERS
 
-    context = _label("the context", args.context)
-    parent = _label("the --is-a context", args.is_a) if args.is_a else None
+    context = context_label("the context", args.context)
+    parent = context_label("the --is-a context", args.is_a) if args.is_a else None
     if args.id is not None:
         from knowledge.names import check_name
 
@@ -150,15 +130,33 @@ def _validate(args: argparse.Namespace) -> int:
                                  f"{damaged_name(kb.log.file).name} and takes the whole records among them")
     check_consistent(kb, args.kb, full=True)  # every interval recomputed from the evidence log
     stored = sum(1 for c in kb.read.contexts for a in kb.read.actions for op in ("P", "O") if kb.read.has_evidence(c, a, op))
-    print(f"{args.kb}: valid: {len(kb.read.contexts)} contexts, {len(kb.read.actions)} actions, "
-          f"{len(kb)} evidence records, {stored} norms (P and O; F is read from P), all consistent with the evidence")
+    from agent.commands import plural
+
+    print(f"{args.kb}: valid: {plural(len(kb.read.contexts), 'context')}, {plural(len(kb.read.actions), 'action')}, "
+          f"{plural(len(kb), 'evidence record')}, {plural(stored, 'norm')} (P and O; F is read from P), all "
+          "consistent with the evidence")
     return 0
 
 
 def _repair(args: argparse.Namespace) -> int:
+    """Rebuild KB from its log. A snapshot that is gone takes its rule with it (the evidence log
+    holds answers, not the rule they were combined under), so without --rule the repair is
+    refused rather than rebuilt under `paper` by default (found in review: a deleted adaptive
+    session KB came back as paper, every interval changed, and only a parenthesis said so)."""
     from knowledge import NormKB
     from knowledge.repair import repair_kb
+    from knowledge.store import orphans
 
+    if args.rule is None and orphans(args.kb):  # no snapshot, its log beside it: nothing says the rule
+        from knowledge.rules import DEFAULT_RULE, RULES
+        from normbot.errors import KnowledgeBaseError
+
+        raise KnowledgeBaseError(
+            f"{args.kb}: the snapshot is missing, and the rule its answers were combined under is written only "
+            f"there, not in its evidence log {orphans(args.kb)[0].name}: nothing was changed; give the rule it had: "
+            f"`normbot kb repair {args.kb} --rule RULE`, RULE one of {', '.join(RULES)} (a KB made by "
+            f"`normbot run` or `normbot demo` is {DEFAULT_RULE} unless --rule said otherwise; one begun by "
+            "`normbot kb answer`, paper)")
     print(repair_kb(args.kb, NormKB, rule=args.rule).describe())
     return 0
 
@@ -203,9 +201,9 @@ def _pack(args: argparse.Namespace) -> int:
     from normbot.errors import KnowledgeBaseError
 
     for i, entry in enumerate(read_pack(args.pack)):  # the places as the robot names them
-        if _label("the context", entry.context) != entry.context:
+        if context_label("the context", entry.context) != entry.context:
             raise KnowledgeBaseError(f"{args.pack}: norms[{i}] field 'context': {entry.context!r} is named "
-                                     f"{_label('the context', entry.context)!r} by the robot (as `kb answer` and "
+                                     f"{context_label('the context', entry.context)!r} by the robot (as `kb answer` and "
                                      "the sessions write it); write that, or the norm never reaches the place")
     with NormKB.edit(args.kb) as kb:
         added = kb.load_pack(args.pack)
@@ -217,8 +215,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     from knowledge.rules import RULES
 
     kb = sub.add_parser("kb", help="inspect and edit a norm knowledge base (YAML)",
-                        description="Norms are Dempster-Shafer intervals D_C^[bel,pl] A kept in a YAML file.")
-    kb_sub = kb.add_subparsers(dest="kb_command", metavar="ACTION")
+                        description="A knowledge base (KB) holds the norms the robot learned: for each context "
+                        "(a kind of place) and action, a Dempster-Shafer interval [Bel, Pl] of 'ACTION is permitted "
+                        "(P) / obligatory (O) there', the paper's D_C^[bel,pl] A. It is two files: the snapshot KB "
+                        "(YAML; a session's is STATE_DIR/kb.yaml) and its evidence log KB.<id>.log beside it, every "
+                        "answer given, the source of truth. `normbot kb COMMAND --help` explains each command.")
+    kb_sub = kb.add_subparsers(dest="kb_command", metavar="COMMAND")  # not ACTION: that is a robot's action here
     kb.set_defaults(func=lambda a: kb.print_help() or 2)
 
     p = kb_sub.add_parser("answer", help="append one yes/no/unknown answer (creates KB if absent)",
@@ -260,7 +262,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                      help='{"CONTEXT": {"ACTION": [bel, pl]}} for the asked norms only')
     p.set_defaults(func=_show)
 
-    p = kb_sub.add_parser("validate", help="check a KB file; exit 2 with the problem if invalid")
+    p = kb_sub.add_parser("validate", help="check a KB file; exit 2 with the problem if invalid",
+                          description="Read KB and its evidence log (KB.<id>.log) as a session would, every field "
+                          "checked, and recompute every stored norm from the log's records. Exit 0 with a count of "
+                          "the contexts, actions, records and norms when all of it agrees; else exit 2 with the "
+                          "first problem, where it is and what to do (often `normbot kb repair KB`). Nothing is "
+                          "written.")
     p.add_argument("kb", type=Path, metavar="KB")
     p.set_defaults(func=_validate)
 
@@ -271,7 +278,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                           "are not records as LOG.damaged. A KB that is sound is left as it is.")
     p.add_argument("kb", type=Path, metavar="KB")
     p.add_argument("--rule", choices=list(RULES),
-                   help="the rule to rebuild under (default: the one the damaged snapshot names, else paper)")
+                   help="the rule to rebuild under (default: the one the damaged snapshot names, else paper); "
+                   "needed when the snapshot is missing: the evidence log does not say the rule")
     p.set_defaults(func=_repair)
 
     p = kb_sub.add_parser("merge", help="combine two KBs' evidence (each evidence id once)")

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agent.commands import plural
+from agent.commands import DEFAULT_HELP, POLICY_HELP, plural
 from agent.robots.qi_link import QI_TIMEOUT_S
 from perception.model import GUESS_MARGIN
 from perception.types import CLIP_S
@@ -18,6 +18,8 @@ from perception.types import CLIP_S
 
 #: Where --channel web serves the page unless told otherwise: this machine only.
 WEB_HOST, WEB_PORT = "127.0.0.1", 8080
+#: Where --robot pepper connects unless told otherwise: NAOqi 2.5 on this machine (a sim-pepper).
+QI_URL = "tcp://127.0.0.1:9559"
 #: The documented per-action decision thresholds (agent/thresholds.py reads them).
 DEFAULT_THRESHOLDS = Path(__file__).resolve().parent.parent / "thresholds.yaml"
 DEFAULT_BEHAVIOUR = [{"speak": "Hello! I am Pepper."}, {"listen": 3}, {"watch": 2}, {"walk": [0.5, 0.0, 0.0]}]
@@ -112,6 +114,23 @@ def _pepper_options(args: argparse.Namespace) -> Any:
                          keep=Path(args.state) / "robot.json")
 
 
+#: The options only a real Pepper uses, each with its default: one given (not left at its default)
+#: with another robot is refused, so that nobody believes it did something (found in review:
+#: `--robot sim --speech` silently took typed answers). --check's refusal is the same.
+PEPPER_ONLY = {"--check": False, "--qi-url": QI_URL, "--qi-user": None, "--qi-timeout": QI_TIMEOUT_S,
+               "--autonomous-life": None, "--speech": False}
+
+
+def _pepper_only_given(args: argparse.Namespace) -> list[str]:
+    """The Pepper-only options set on this command line (to a value other than its default)."""
+    return [flag for flag, default in PEPPER_ONLY.items() if getattr(args, flag[2:].replace("-", "_")) != default]
+
+
+def _listed(items: list[str]) -> str:
+    """"a", "a and b", "a, b and c"."""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
 def _check(args: argparse.Namespace) -> int:
     """`normbot run --robot pepper --check`: connect, read what a session needs, report, exit."""
     from agent.robots.pepper import PepperRobot
@@ -138,10 +157,14 @@ def _run(args: argparse.Namespace) -> int:
     from knowledge.names import clean_name
     from normbot.errors import PerceptionError
 
-    if args.robot != "pepper" and (args.check or args.qi_user or args.autonomous_life):
-        print("normbot: error: --check, --qi-user and --autonomous-life are for a Pepper: add --robot pepper",
-              file=sys.stderr)
-        return 2
+    if args.robot != "pepper":
+        given = _pepper_only_given(args)
+        if given:  # the simulated robot has no NAOqi link and no speech recogniser: they would change nothing
+            one = len(given) == 1
+            print(f"normbot: error: {_listed(given)} {'is' if one else 'are'} for a real Pepper only (the simulated "
+                  "robot has no NAOqi link and no speech recogniser): add --robot pepper, or leave "
+                  f"{'it' if one else 'them'} out", file=sys.stderr)
+            return 2
     if args.guess_margin is not None and not 0.0 <= args.guess_margin < 1.0:
         print(f"normbot: error: --guess-margin must be within [0, 1) (0: never), got {args.guess_margin:g}",
               file=sys.stderr)
@@ -345,7 +368,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "rest, a low battery, a hot motor; everything is saved; run again to resume), "
                        "130 Ctrl-C (saved too). On a real Pepper run --check first (docs/pepper.md).")
     p.add_argument("--robot", choices=list(ROBOTS), default="sim", help="sim (photos/video) or pepper (NAOqi)")
-    p.add_argument("--qi-url", default="tcp://127.0.0.1:9559",
+    p.add_argument("--qi-url", default=QI_URL,
                    help="Pepper's NAOqi URL (default %(default)s): tcp://IP:9559 for NAOqi 2.5, which normbot "
                    "is tested on; NAOqi 2.9 (the Android tablet) refuses that and takes tcps://IP:9503 with "
                    "--qi-user")
@@ -377,16 +400,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "but the loopback needs the session's token, printed in the page's address)")
     p.add_argument("--web-port", type=int, default=WEB_PORT, metavar="PORT",
                    help="web: the port (default %(default)s; 0 picks a free one)")
-    p.add_argument("--images", type=Path, metavar="DIR",
-                   help="sim: a folder whose sub-folders are the places to visit, in order (else you are asked)")
-    p.add_argument("--video", type=Path, metavar="FILE", help="sim: one video file as the only place")
+    tour = p.add_mutually_exclusive_group()  # one tour: both given is refused (exit 2), not one silently dropped
+    tour.add_argument("--images", type=Path, metavar="DIR",
+                      help="sim: a folder whose sub-folders are the places to visit, in order (else you are asked); "
+                      "not with --video")
+    tour.add_argument("--video", type=Path, metavar="FILE",
+                      help="sim: one video file as the only place; not with --images")
     p.add_argument("--state", type=Path, default=Path("normbot-session"), metavar="DIR",
                    help="where the session is saved and resumed from (default %(default)s)")
     p.add_argument("--behaviour", type=Path, metavar="FILE", help="a YAML list of steps to do at each place")
-    p.add_argument("--policy", choices=list(POLICIES), default=DEFAULT_POLICY)
+    p.add_argument("--policy", choices=list(POLICIES), default=DEFAULT_POLICY, help=POLICY_HELP)
     p.add_argument("--budget", type=int, default=3, help="questions per place (default 3)")
-    p.add_argument("--default", choices=["cautious", "permissive"], default="cautious",
-                   help="what to do with an action whose norm is unknown (default cautious: don't)")
+    p.add_argument("--default", choices=["cautious", "permissive"], default="cautious", help=DEFAULT_HELP)
     p.add_argument("--guess-margin", type=float, default=None, metavar="M",
                    help="ask once more after a 'yes' to the robot's own guess when the guess was a near thing (its "
                    f"class farther than (1 - M) x the unknown-place threshold): catches a slip's 'yes' at a new kind "
@@ -422,5 +447,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-photos", type=int, default=None, metavar="M",
                    help="photo tours: a second look when unsure; while the clip's evidence is ambiguous the "
                         "robot looks at one more of the place's photos, up to M (docs/perception.md)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="random seed of the random policy's picks and of the scene model: the same seed, photos "
+                   "and answers give the same session (default %(default)s)")
     p.set_defaults(func=_run)

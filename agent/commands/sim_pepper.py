@@ -99,8 +99,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     obstacle = robot.add_mutually_exclusive_group()
     obstacle.add_argument("--obstacle", type=float, default=1.0, metavar="M",
                           help="an obstacle M metres ahead of each moveTo: a longer walk stops "
-                          "there and moveTo returns False (default %(default)s)")
-    obstacle.add_argument("--no-obstacle", action="store_true", help="moveTo always arrives")
+                          "there; moveTo returns nothing (void, as on NAOqi 2.5) and ALMemory raises "
+                          "ALMotion/MoveFailed [\"Safety\", 1, position] (default %(default)s)")
+    obstacle.add_argument("--no-obstacle", action="store_true",
+                          help="no obstacle: moveTo arrives (unless a fall, a safeguard, rest, hot "
+                          "wheels or the open hatch refuses it)")
     robot.add_argument("--tts-language", default="English", metavar="LANG",
                        help="the voice's language at start (default %(default)s; a real robot's is "
                        "often Japanese or French)")

@@ -10,9 +10,10 @@ answering (a dead Wi-Fi link: the socket stays open, nothing comes back).
 
 They fail the way the robot does: a second setVocabulary without removeAllContext raises
 NuanceContext's "modifiable_grammar" error; at most six camera subscribers per name, kept when
-the client goes away; moveTo returns False when an obstacle stops it. The state they share (the
-head, the stiffness, Autonomous Life, basic awareness) is one `Body`, so that no service holds
-another (qi must be able to free each of them when the session closes).
+the client goes away; an obstacle stops a moveTo, which returns nothing (void, as NAOqi's does)
+while ALMemory raises "ALMotion/MoveFailed" (naoqi_motion.py). The state they share (the head,
+the stiffness, Autonomous Life, basic awareness) is one `Body`, so that no service holds another
+(qi must be able to free each of them when the session closes).
 """
 
 from __future__ import annotations
