@@ -142,12 +142,42 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
     votes, packs = norm_evidence(key, tally, extra)
     if not votes:
         return packs
-    iv, side = fuse(votes, est), lean(votes)
+    own = fuse(votes, est)
+    iv, side = own, lean(votes)
     if packs is not None:
         iv = fill(iv, packs, side)
     if base_rate:
         iv = fill(iv, est.base_support(key[2], leave_out=key[:2]), side)
+        if key[2] == "O":
+            iv = temper(iv, own, est.rate("O", key[:2]))
     return iv
+
+
+#: The least share of an obligation's Bel(O) that `temper` leaves it.
+KEEP = 0.5
+
+
+def temper(iv: Interval, own: Interval, rho: float) -> Interval:
+    """An obligation's Bel(O) held to the posterior of O under the obligation base rate `rho`
+    (round 46): p = rho L / (rho L + 1 - rho), L = Pl(O) / Pl(not O) of the norm's own fused
+    answers (`own`), their likelihood ratio (the module docstring). Without it a lone "yes, you
+    must" from a person judged wrong 1 time in 10 was believed at 0.87 and acted on (require_bel
+    0.85) where obligations are rare, and was right 0 to 77% of the time by table
+    (bench/norm_calibration.py --kinds, `O 1/0`; docs/knowledge.md): a belief that did not mean
+    what it said. Told is told still: only Bel(O) moves, and only down; Pl(O), the belief against,
+    is as before (a "no" is never touched), and Bel(O) keeps at least `KEEP` of itself, so a
+    lone "yes" still leans its way (tests/test_norm_safety.py). Each of p and Bel moves with the
+    answers' way, so one more "yes" never lowers the result and one more "no" never raises it.
+    Doing what one must is acting, and acting needs more certainty than refraining. A permission
+    is not tempered: a reliable person's "yes, you may" is acted on whatever other places permit
+    (tests/test_norm_safety.py, `check_yes`), and its beliefs are right as often as they say
+    already (`P 1/0`: 0.91 said, 0.98 right at noise 0.1 on paper_contexts)."""
+    odds = rho * own[1]
+    den = odds + (1.0 - rho) * (1.0 - own[0])
+    if den <= 0.0:  # a certain "yes" where no obligation holds: the answer is all there is
+        return iv
+    bel = max(odds / den, KEEP * iv[0])
+    return iv if bel >= iv[0] else Interval.trusted(bel, iv[1])
 
 
 def intervals(tally: Tally, est: Estimates, *, base_rate: bool = True) -> dict[NormKey, Interval]:
@@ -214,7 +244,9 @@ def _plain_intervals(keys: list[NormKey], tally: Tally, est: Estimates, base_rat
         permitted = np.array([nan if key[2] == "P" else post.get((key[0], key[1], "P"), nan) for key in keys])
         supports = _base_supports(np, is_p, own, permitted, est)
     if supports is not None:
-        bel, pl = _fill(np, bel, pl, *supports, side)
+        own_bel, own_pl = bel, pl
+        bel, pl = _fill(np, bel, pl, *supports[:2], side)
+        bel = np.where(is_p, bel, _temper(np, bel, own_bel, own_pl, supports[2]))
     # estimates no fit gives (a rate edited into a file by hand), or bel > pl (never by
     # construction): the scalar path, which raises where it must and says what is wrong
     if (base_rate and supports is None) or np.any(bel > pl):
@@ -232,9 +264,9 @@ def _from_masses(np: Any, m_a: Any, m_not_a: Any) -> tuple[Any, Any]:
     return np.where(close, mid, bel), np.where(close, mid, pl)
 
 
-def _base_supports(np: Any, is_p: Any, p: Any, permitted: Any, est: Estimates) -> tuple[Any, Any] | None:
+def _base_supports(np: Any, is_p: Any, p: Any, permitted: Any, est: Estimates) -> tuple[Any, Any, Any] | None:
     """Each norm's base rate (`Estimates.base_support`, its own norm left out) as its masses
-    (m(A), m(not A)) over arrays: `is_p`, whether the norm is a P (else an O); `p`, its
+    (m(A), m(not A)) over arrays, and the rate itself (for `temper`): `is_p`, whether the norm is a P (else an O); `p`, its
     posterior (NaN where `Estimates.rate` leaves nothing out); `permitted`, an O's pair's P
     posterior (NaN where none). None where a rate left one out is not in [0, 1] (estimates that
     no fit gives, where `base_support` raises). Both formulas are taken over every norm, each
@@ -258,7 +290,17 @@ def _base_supports(np: Any, is_p: Any, p: Any, permitted: Any, est: Estimates) -
     high = rho >= 0.5
     pa = np.where(high, 2 * rho - 1, 0.0)
     pb = 1.0 - np.where(high, 1.0, 1.0 - (1 - 2 * rho))
-    return pa, pb
+    return pa, pb, rho
+
+
+def _temper(np: Any, bel: Any, own_bel: Any, own_pl: Any, rho: Any) -> Any:
+    """`temper` over arrays: the tempered Bel(A) of each norm (Pl is as filled)."""
+    odds = rho * own_pl
+    den = odds + (1.0 - rho) * (1.0 - own_bel)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tempered = np.maximum(odds / np.where(den > 0.0, den, 1.0), KEEP * bel)
+    moves = (den > 0.0) & (tempered < bel)
+    return np.where(moves, tempered, bel)
 
 
 def _fill(np: Any, bel: Any, pl: Any, pa: Any, pb: Any, lean: Any) -> tuple[Any, Any]:
@@ -286,8 +328,8 @@ _NORM_INTERVAL = norm_interval
 #: recomputes every norm (a start-up on a snapshot sealed under this version recomputes none).
 #: tests/test_knowledge_intervals.py pins it to a digest of fixed histories' norms, so a change
 #: that moves a norm and leaves this as it is fails there.
-INTERVALS = 2  # 2: `dempster` from the counts, in no order (round 45; rules.DempsterRule.from_votes)
+INTERVALS = 3  # 3: the acting side's belief held to the base rate's posterior (round 46, `temper`); 2: `dempster` from the counts (round 45)
 
 
 __all__ = ["Estimates", "INTERVALS", "Prior", "STATES", "SourceEstimate", "Tally", "answer_likelihood", "combine", "estimate",
-           "fuse", "intervals", "lean", "norm_evidence", "norm_interval", "state_posterior", "votes_with", "weight"]
+           "fuse", "intervals", "lean", "norm_evidence", "norm_interval", "state_posterior", "temper", "votes_with", "weight"]

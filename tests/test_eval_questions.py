@@ -22,7 +22,9 @@ def test_a_tour_has_one_point_per_location_and_accuracy_grows():
 def test_uncertainty_beats_random_at_noise_0_and_0_1():
     kw = dict(tours=10, visits=4, budget=3, seed=0)  # seeds 0-2: uncertainty 0.87-0.89 vs random 0.74-0.76 at noise 0.1
     u0, r0 = eval_questions(TRUTH, policy="uncertainty", **kw), eval_questions(TRUTH, policy="random", **kw)
-    assert u0["questions_to_all_correct"]["reached"] == 1.0
+    # 9 of 10 tours all correct within 4 visits (10 of 10 before round 46: a lone "yes, you must"
+    # is now held to what it is worth where obligations are rare, and waits for a second "yes")
+    assert u0["questions_to_all_correct"]["reached"] >= 0.9 and u0["final_accuracy"] >= 0.99
     assert r0["questions_to_all_correct"]["reached"] == 0.0  # random asks only P: it cannot learn O
     assert u0["final_accuracy"] > r0["final_accuracy"]
     u1 = eval_questions(TRUTH, policy="uncertainty", noise=0.1, **kw)

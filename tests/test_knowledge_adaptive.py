@@ -12,6 +12,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
+import knowledge.reliability as rel
+
 from kb_files import saved
 from knowledge import OPERATORS, PEPPER_ACTIONS, Interval, NormKB, make_rule
 from knowledge.reliability import Prior, Tally, estimate, fuse
@@ -252,10 +254,12 @@ def test_contradictions_through_the_deontic_rules_count():
     assert kb.read.sources()["human"].error > 0.3
 
 
-def test_a_rare_obligation_is_decided_by_its_own_answers_the_base_rate_breaking_only_a_tie():
-    """Told is told: where 1 asked obligation in 25 holds, a person's "yes, you must" is still
-    the answer about this norm (the reasoner's require_bel decides when it is sure enough to
-    act on); the base rate only settles what the answers leave even."""
+def test_a_rare_obligation_leans_its_answers_way_held_to_what_it_is_worth():
+    """Told is told: where 1 asked obligation in 25 holds, a person's "yes, you must" still leans
+    the norm its way (nothing is believed against it), but its belief is held to the base rate's
+    posterior (reliability.temper; such a "yes" is right about half the time, not 9 in 10), so
+    one answer is not acted on as an obligation; a second "yes" is worth more than one; the base
+    rate settles what the answers leave even."""
     kb = NormKB("adaptive")
     for k, c in enumerate(("hall", "yard", "shed", "attic")):
         for i, a in enumerate(PEPPER_ACTIONS):
@@ -266,12 +270,20 @@ def test_a_rare_obligation_is_decided_by_its_own_answers_the_base_rate_breaking_
     r = kb.read.sources()["human"].reliability
     assert 0.05 < kb.read.sources()["human"].error < 0.15
     kb.add_answer("library", "beQuiet", "O", True)
-    assert kb.read.interval("library", "beQuiet", "O").isclose((r, 1.0))  # the answer, not the base rate
+    one = kb.read.interval("library", "beQuiet", "O")
+    assert one.pl == 1.0 and rel.KEEP * r - 1e-9 <= one.bel < min(r, 0.85)  # leans yes, short of require_bel
+    est = kb.read.estimates()
+    rho, e = est.rate("O", ("library", "beQuiet")), 1.0 - r  # 1 - w = e / (1 - e): L = 1 / (1 - w)
+    posterior = rho / (rho + (1.0 - rho) * e)
+    assert one.bel == pytest.approx(max(posterior, rel.KEEP * r))
     kb.add_answer("library", "beQuiet", "O", False)
     tie = kb.read.interval("library", "beQuiet", "O")
     assert tie.bel + tie.pl < 1.0  # a yes-no tie leans the way obligations go: not obligatory
     kb.add_answer("library", "beQuiet", "O", True)
-    assert kb.read.interval("library", "beQuiet", "O").bel > 0.5 > tie.bel
+    two_one = kb.read.interval("library", "beQuiet", "O")
+    assert two_one.bel > 1.0 - two_one.pl and two_one.bel > tie.bel  # 2 yes, 1 no: leans yes again
+    kb.add_answer("library", "beQuiet", "O", True)
+    assert kb.read.interval("library", "beQuiet", "O").bel > two_one.bel
 
 
 def test_answers_with_their_own_reliability_keep_it():

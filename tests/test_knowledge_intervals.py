@@ -107,7 +107,9 @@ def test_a_norm_answered_again_is_read_afresh_by_the_arrays(seed):
 #: reliability.INTERVALS -> the digest of every norm of `random_kb(0..2)`, each to 6 decimals.
 INTERVALS_DIGEST = {1: "442c83938efdd39a2a7540554227bd671852125fb3fd585d0807448d39462eb7",
                     # 2: `dempster` from the counts (round 45); these adaptive norms did not move
-                    2: "442c83938efdd39a2a7540554227bd671852125fb3fd585d0807448d39462eb7"}
+                    2: "442c83938efdd39a2a7540554227bd671852125fb3fd585d0807448d39462eb7",
+                    # 3: an obligation's belief held to the base rate's posterior (round 46, reliability.temper)
+                    3: "04778b597d7458fabff82224132f45048f8fc7922c14579bf9870b85d05bbe86"}
 
 
 def test_a_change_to_the_norms_arithmetic_comes_with_a_new_intervals_version():

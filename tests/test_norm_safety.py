@@ -356,8 +356,11 @@ def test_one_more_obligation_answer_moves_its_norm_only_its_way(rule, items, yes
 @given(rules, history, st.lists(st.tuples(st.booleans(), st.sampled_from(SOURCES), own_r), min_size=1, max_size=4),
        st.booleans())
 def test_the_obligation_base_rate_never_turns_a_norms_answers(rule, before, votes, refit):
-    """Told is told for obligations too: where a norm's own answers, fused, lean "obligatory"
-    (or "not"), other places' base rate never makes it lean less that way."""
+    """Told is told for obligations too: where a norm's own answers, fused, lean "not
+    obligatory", other places' base rate never makes them lean less that way; where they lean
+    "obligatory", it never adds belief against them, and holds their belief down
+    (reliability.temper: where obligations are rare a lone "yes, you must" is right less often
+    than its flat odds say) to no less than KEEP of it."""
     kb = build(rule, before)
     for yes, source, r in votes:
         kb.add_answer(*TARGET, "O", yes, source=source, reliability=r)
@@ -372,7 +375,7 @@ def test_the_obligation_base_rate_never_turns_a_norms_answers(rule, before, vote
         return  # pack entries fill as before (ds.fill)
     a, c, side = own.bel, 1.0 - own.pl, rel.lean(tally.votes[(*TARGET, "O")])
     if a > c and side > 0:  # (a tie or more "no" answers, weighed less: the fill as ever, ds.fill)
-        assert iv.bel - (1.0 - iv.pl) >= (a - c) - 1e-9, (own, iv)
+        assert 1.0 - iv.pl <= c + 1e-9 and iv.bel >= rel.KEEP * a - 1e-9, (own, iv)
     elif a < c and side < 0:
         assert (1.0 - iv.pl) - iv.bel >= (c - a) - 1e-9, (own, iv)
 
