@@ -48,12 +48,12 @@ class Repair:
         if self.aside:
             return (f"{self.path}: its snapshot is sound; {self.aside} bytes at the end of its evidence log that were "
                     f"not records were kept aside in {self.log.name if self.log else '-'}.damaged (the whole records "
-                    f"among them were taken: {self.records} records now)")
+                    f"among them were taken: {self.records} record{'' if self.records == 1 else 's'} now)")
         if not self.repaired:
             return f"{self.path}: nothing to repair: its snapshot and its evidence log ({self.log.name if self.log else '-'}, " \
-                   f"{self.records} records) agree"
-        got = ", ".join(self.settings) if self.settings else "none (the rule is --rule's, or paper)"
-        out = (f"{self.path}: rebuilt from its evidence log {self.log.name if self.log else '-'} ({self.records} records; "
+                   f"{self.records} record{'' if self.records == 1 else 's'}) agree"
+        got = ", ".join(self.settings) if self.settings else "none (the rule is --rule's)"
+        out = (f"{self.path}: rebuilt from its evidence log {self.log.name if self.log else '-'} ({self.records} record{'' if self.records == 1 else 's'}; "
                f"{self.reason}); read back from the old snapshot: {got}")
         if self.kept is not None:
             out += f"; the old snapshot is kept as {self.kept.name}"
@@ -175,6 +175,14 @@ def repair_kb(path: str | Path, cls: Any, *, rule: str | None = None) -> Repair:
         if isinstance(head.get("log"), dict) and isinstance(head["log"].get("records"), int):
             old_count = head["log"]["records"]
         kb, out.settings = _vocabulary(path, head, cls, rule)
+        if rule is None and "rule" not in out.settings:  # rebuilt under paper's default it would change every norm
+            from .rules import RULES
+
+            raise KnowledgeBaseError(
+                f"{path}: the rule its answers were combined under could not be read back from the "
+                f"{'damaged snapshot' if path.exists() else 'snapshot, which is missing'} (the evidence log holds "
+                f"answers, not the rule): nothing was changed; give the rule it had: `normbot kb repair {path} "
+                f"--rule RULE`, RULE one of {', '.join(RULES)}")
         kb.log.bind(log, path, 0, 0)
         seen: set[str] = set()
         records = []

@@ -115,6 +115,27 @@ def test_repair_of_a_deleted_snapshot_asks_for_the_rule_it_had(tmp_path):
     assert back.read.interval("kitchen", "walk") == before
 
 
+def test_repair_of_a_snapshot_whose_rule_is_damaged_asks_for_the_rule_it_had(tmp_path):
+    """The same with the snapshot damaged where it names the rule: it was rebuilt under paper, the
+    report saying only "read back: none (the rule is --rule's, or paper)" (round 46)."""
+    from knowledge import NormKB
+
+    kb = tmp_path / "kb.yaml"
+    for i, answer in enumerate(["yes", "no"]):
+        assert in_process("kb", "answer", kb, "kitchen", "walk", answer, "--rule", "adaptive", "--id",
+                          f"e{i}").returncode == 0
+    before = NormKB.load(kb).read.interval("kitchen", "walk")
+    damaged = kb.read_text().replace("rule: {name: adaptive", "rule: {name: [adaptive", 1)
+    kb.write_text(damaged)
+    r = in_process("kb", "repair", kb)
+    assert r.returncode == 2 and "could not be read back" in r.stderr and "--rule RULE" in r.stderr, r.stderr
+    assert kb.read_text() == damaged and not list(tmp_path.glob("*.damaged"))  # nothing was changed
+    r = in_process("kb", "repair", kb, "--rule", "adaptive")
+    assert r.returncode == 0 and "2 records" in r.stdout, r.stderr
+    back = NormKB.load(kb)
+    assert back.rule.name == "adaptive" and back.read.interval("kitchen", "walk") == before
+
+
 def test_validate_counts_in_words(tmp_path):
     """"1 contexts, 1 evidence records" (found in review)."""
     kb = tmp_path / "kb.yaml"

@@ -140,7 +140,7 @@ def test_a_snapshot_repaired_from_the_log_keeps_the_corrections(tmp_path) -> Non
     kb.corrections.alias_context("lounge", "living_room")
     kb.save(path)
     path.unlink()  # the snapshot lost: rebuilt from the evidence log
-    repair_kb(path, NormKB)
+    repair_kb(path, NormKB, rule=kb.rule.name)  # the rule went with the snapshot: given back
     fixed = NormKB()
     answer(fixed, [(p, "living_room" if c == "lounge" else c, *rest) for p, c, *rest in HISTORY if p != "02-bathroom"])
     same(NormKB.load(path), fixed)
