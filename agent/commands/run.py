@@ -100,10 +100,10 @@ def _pepper_options(args: argparse.Namespace) -> Any:
             import getpass
 
             password = getpass.getpass(f"NAOqi password for {args.qi_user} at {args.qi_url}: ")
-    ask = None
-    if args.autonomous_life is None and sys.stdin.isatty():
-        def ask(question: str) -> bool:
-            return input(f"normbot: {question} [y/N] ").strip().lower() in ("y", "yes")
+    def at_the_terminal(question: str) -> bool:
+        return input(f"normbot: {question} [y/N] ").strip().lower() in ("y", "yes")
+
+    ask = at_the_terminal if args.autonomous_life is None and sys.stdin.isatty() else None
     from agent.robots import PepperOptions
 
     return PepperOptions(qi_url=args.qi_url, call_timeout_s=args.qi_timeout, autonomous_life=args.autonomous_life,
