@@ -49,10 +49,12 @@ one out) and a norm's pack entries only fill the ignorance m(Theta) that its own
 and only on the side those answers lean to (on a tie, the refraining side only: ds.fill). The
 base rate is a simple support "permitted" of weight 2 rho_P - 1 (or "forbidden", 1 - 2 rho_P,
 when rho_P < 1/2) and "not obligatory" of weight 1 - 2 rho_O. So a yes-no tie stays a tie where
-most norms permit (a refusal where most forbid), one "yes,
-that is obligatory" where obligations are rare stays short of belief when its source is
-doubtful, and a "no" in a household that permits nearly everything stays a "no": [0, 0.19] from
-a source wrong 1 time in 10, however many "yes" answers came from other rooms. A norm never
+most norms permit (a refusal where most forbid), and a "no" in a
+household that permits nearly everything stays a "no": [0, 0.19] from a source wrong 1 time in
+10, however many "yes" answers came from other rooms. One thing the base rate does to an
+answer's own side: an obligation's Bel(O) is held to its posterior under rho_O (`temper`, round
+46), for where obligations are rare a lone "yes, that is obligatory" is right far less often
+than its weight says; it only lowers Bel(O), by at most half, and adds nothing against it. A norm never
 asked stays [0, 1]; one known only from a pack keeps the packs' interval (Dempster's rule, Yager's
 where they conflict totally).
 
