@@ -27,7 +27,7 @@ from dialogue import Question, ScriptedPolicy, Transcript, ask_norms, say_via
 from dialogue.channels import Channel, TakesVoice
 from dialogue.policies import QuestionPolicy
 from dialogue.session import Replaying, ask_doubt, confirm_scene_answer
-from dialogue.transcript import naming_so_far, settled_label
+from dialogue.transcript import naming_doubts, naming_so_far, settled_label
 from knowledge import NormKB
 from knowledge.names import check_name
 from normbot.errors import NormbotError
@@ -147,6 +147,8 @@ class Agent:
         # a place's name confirmed just before a crash, before the place was learned (the page
         # had its 200): the resumed place takes it instead of asking again (`_confirm`)
         self._settled = settled_label(self.transcript.path) if self.transcript.path is not None else None
+        # and the doubts answered in that naming (asked, taken back): the label record's (`_confirm`)
+        self._settled_doubts = naming_doubts(self.transcript.path) if self._settled is not None else (0, 0)
         # or a place's naming begun and not finished (a "no" to the guess taken, the name not yet
         # given): the resumed place is given back those answers (dialogue.Replaying)
         self._naming = naming_so_far(self.transcript.path) if self.transcript.path is not None else None
@@ -378,7 +380,9 @@ class Agent:
             report.label = visit.label
         elif visit.confirm and settled is not None and settled[0] == visit.id and visit.id not in self.progress.done:
             report.label = settled[1]  # told before the crash: not asked again, not doubted again
-            self.label_record.answers += 1  # the answer that told it (the record is saved with the place)
+            asked, taken_back = self._settled_doubts  # the doubts it answered then (the record is saved with the place)
+            self.label_record.answers += 1 + asked  # the answer that told it, and each doubt question
+            self.label_record.taken_back += taken_back
             self.events.emit("label_resumed", id=visit.id, label=report.label)
         elif visit.confirm:
             pred = None if report.prediction in (None, UNKNOWN) else report.prediction

@@ -58,6 +58,7 @@ def _ask_label(channel: Channel, text: str, *, transcript: Transcript | None, lo
             _durable(channel, transcript)  # the name is on disk when it is given, not at its confirmation
             return label
         prompt = f"{NAME_HINT} {text}"
+    _gave_up(transcript)
     raise SessionEnded(f"no usable place name after {max_tries} tries")
 
 
@@ -157,7 +158,17 @@ def _name(channel: Channel, first: str, known: list[str], *, transcript: Transcr
             _confirmed(transcript, label, channel)
             return label
         _durable(channel, transcript)
+    _gave_up(transcript)
     raise SessionEnded(f"the place's name was not confirmed after {max_tries} rounds")
+
+
+def _gave_up(transcript: Transcript | None) -> None:
+    """Mark the naming's last answer as the one the robot gave up on: a resumed session asks
+    for the place's name afresh instead of replaying the naming (`naming_so_far`), which would
+    give up again at once, every run (found in review, round 46)."""
+    if transcript is not None and transcript.turns:
+        transcript.annotate_last(gave_up=True)
+        transcript.sync()
 
 
 def _confirmed(transcript: Transcript | None, label: str, channel: Channel | None = None) -> None:

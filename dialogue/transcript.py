@@ -12,6 +12,8 @@ being written). Fields of a turn:
 - the human turn that settled a norm answer: `source`, `reliability` and the knowledge base's
   `evidence_id` and `evidence_time` (set with `Transcript.annotate_last`);
 - a confirmed scene label: `label` (canonical);
+- `gave_up`: true on the last answer of a place's naming that the robot gave up on (no name
+  confirmed in its rounds): a resumed session asks for the name afresh, it does not replay it;
 - `replayed`: true on a place's naming turns that a resumed session gave back from the
   stopped one's (`naming_so_far`, dialogue.Replaying) instead of asking the person again.
 
@@ -61,9 +63,11 @@ class Transcript:
         self.turns: list[dict[str, Any]] = []  # every turn (in memory only) or the last (with a file)
         self._fh: IO[str] | None = None
         self._replayed = False  # the next human turn is a replayed one (`replaying`)
+        self._created = False  # the file is new: its first `sync` syncs its folder too
         if self.path is not None:  # appended to, never read: a resumed session's start-up reads no history
             if self.path.is_dir():
                 raise DialogueError(f"{self.path}: is a directory; give a transcript file path")
+            self._created = not self.path.exists()
             try:
                 self._fh = open(self.path, "a", encoding="utf-8")
             except OSError as exc:
@@ -130,6 +134,12 @@ class Transcript:
             return False
         self._fh.flush()
         os.fsync(self._fh.fileno())
+        if self._created:  # a new file's name, too, survives a power cut (found in review, round 46)
+            from normbot.fileio import fsync_dir
+
+            assert self.path is not None
+            fsync_dir(self.path.parent if str(self.path.parent) else Path("."))
+            self._created = False
         return True
 
     def close(self) -> None:
@@ -250,14 +260,34 @@ def naming_so_far(path: str | os.PathLike[str]) -> tuple[str, list[tuple[str, st
     start = len(turns)
     while start > 0 and turns[start - 1].get("location") == location and "scene" in turns[start - 1]:
         start -= 1
+    given_up = [i for i in range(start, len(turns)) if turns[i].get("gave_up")]
+    start = given_up[-1] + 1 if given_up else start  # a naming given up on is over: from the one after it
     naming = [t for t in turns[start:] if not t.get("replayed")]  # a resume's copies of earlier turns
     human = [t for t in naming if t.get("speaker") == "human"]
     if not human or (human[-1].get("confirmed") and naming[-1] is human[-1]):
-        return None  # nothing answered, or it ends with a name settled (`settled_label`'s)
+        return None  # nothing answered (or given up on), or it ends with a name settled (`settled_label`'s)
     pairs = [(str(asked.get("text", "")), str(reply.get("text", "")))
              for asked, reply in zip(naming, naming[1:])
              if asked.get("speaker") == "robot" and reply.get("speaker") == "human"]
     return location, pairs
+
+
+def naming_doubts(path: str | os.PathLike[str]) -> tuple[int, int]:
+    """(doubt questions answered, labels taken back: those answered "no") in the naming the
+    transcript's last answer ends (`settled_label`'s), a resume's replayed copies left out. A session killed after a place's
+    name was confirmed and before the place was learned resumes with `settled_label`, asking
+    nothing: the robot's record of the person (perception.corrections.LabelRecord) takes these
+    from here, or a "no" to a doubt, acknowledged (the page had its 200), was lost, and the
+    robot did not become wary (found in review, round 46). Reads only the last TAIL_BYTES."""
+    turns = _tail_turns(path)
+    end = max((i + 1 for i, t in enumerate(turns) if t.get("speaker") == "human"), default=0)  # the last answer
+    location = turns[end - 1].get("location") if end else None
+    start = end
+    while start > 0 and location and turns[start - 1].get("location") == location and "scene" in turns[start - 1]:
+        start -= 1
+    doubts = [t for t in turns[start:end] if t.get("speaker") == "human" and not t.get("replayed")
+              and (t.get("scene") or {}).get("step") == "doubt" and t.get("answer") in ANSWER_OF]
+    return len(doubts), sum(1 for t in doubts if t.get("answer") == "no")
 
 
 def norm_answers(turns: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -26,6 +26,7 @@ hot path (one more answer, one more location) never does.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import warnings
 from pathlib import Path
@@ -302,7 +303,8 @@ class EvidenceLog:
                     raise KnowledgeBaseError(f"{self._file}: another writer appended records this KB has not "
                                              "taken in; the answer was not taken")
                 os.ftruncate(fd, self._size)
-            os.write(fd, data)
+            if os.write(fd, data) != len(data):  # a full disk writes part of it, and says so only thus
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
             os.fsync(fd)
         except OSError as exc:
             with contextlib.suppress(OSError):

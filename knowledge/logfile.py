@@ -11,6 +11,7 @@ import uuid
 from pathlib import Path
 
 from normbot.errors import KnowledgeBaseError
+from normbot.fileio import fsync_dir
 
 from .rows import Evidence, from_row
 
@@ -19,18 +20,6 @@ def log_name(kb_path: str | os.PathLike[str], log_id: str | None = None) -> Path
     """The log file of the KB file `kb_path`: `NAME.<log id>.log` beside it (a new id if none)."""
     p = Path(kb_path)
     return p.with_name(f"{p.name}.{log_id or uuid.uuid4().hex[:12]}.log")
-
-
-def fsync_dir(folder: Path) -> None:
-    """Make a file's creation, rename or removal in `folder` survive a power cut."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:  # pragma: no cover - a platform without directory fds
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def parse_tail(data: bytes) -> tuple[list[Evidence], int]:

@@ -2,7 +2,8 @@
 and the one YAML reader every data file goes through.
 
 `atomic_write` writes a temporary file beside the target, flushes and fsyncs it, then
-`os.replace`s it over the target: a crash leaves either the old file or the new one, never half.
+`os.replace`s it over the target and fsyncs the folder: a crash leaves either the old file or the
+new one, never half, and once it returns a power cut does not bring the old one back.
 """
 
 from __future__ import annotations
@@ -133,14 +134,28 @@ def remove_stale_temps(path: str | os.PathLike[str]) -> list[Path]:
     return removed
 
 
+def fsync_dir(folder: Path) -> None:
+    """Make a file's creation, rename or removal in `folder` survive a power cut."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover - a platform without directory fds
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 @contextlib.contextmanager
 def atomic_write(
     path: str | os.PathLike[str], mode: str = "w", error: type[NormbotError] = NormbotError
 ) -> Iterator[IO]:
     """Yield a file object whose content replaces `path` atomically when the block ends.
 
-    If the block raises, the temporary file is removed and `path` is untouched. As in pip, the
-    folder is not fsynced: after a power cut the file is the old one or the new one, never half.
+    If the block raises, the temporary file is removed and `path` is untouched. The folder is
+    fsynced after the rename (pip's does not): what is acknowledged once this returns (a session's
+    progress, a place's prior, the snapshot that a removed old log's records moved into) is the
+    new file after a power cut too, not the old one (found in review, round 46).
     """
     target = Path(path)
     check_writable(target, error)
@@ -164,6 +179,11 @@ def atomic_write(
         if isinstance(exc, OSError):
             raise error(f"{path}: could not save ({exc.strerror or exc}); the old file is unchanged") from exc
         raise
+    try:
+        fsync_dir(target.parent if str(target.parent) else Path("."))
+    except OSError as exc:
+        raise error(f"{path}: saved, but its folder could not be synced to disk ({exc.strerror or exc}); "
+                    "a power cut now may bring the old file back: check the disk") from exc
 
 
 @contextlib.contextmanager

@@ -186,3 +186,37 @@ def test_a_rename_beside_an_unreadable_priors_file_changes_nothing(tmp_path, cap
     assert "normbot: error:" in err and "priors.yaml: malformed YAML" in err and "repair the file, or remove it" in err
     assert "Traceback" not in err and (state / "kb.yaml").read_bytes() == before
     assert NormKB.load(state / "kb.yaml").corrections.made() == []
+
+
+def test_a_correction_killed_between_the_norms_and_the_model_is_finished_under_its_id(folder, capsys) -> None:
+    """`kb rename` SIGKILLed after the KB's save, before the model's (found by the round 46 kill
+    fuzzer): the rename is in the norms only. Run again, it was made in the model under a new id:
+    two corrections listed apart, and `kb undo ID` took back only one. Now the second run makes
+    the model's under the KB's id, and one undo takes back both."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    kill_at_model_save = ("import os, signal, sys\n"
+                          "from perception.cbclpr import CBCLPR\n"
+                          "CBCLPR.save = lambda self, path: os.kill(os.getpid(), signal.SIGKILL)\n"
+                          "from agent.cli import main\n"
+                          "sys.exit(main(sys.argv[1:]))\n")
+    root = Path(__file__).resolve().parents[1]
+    killed = subprocess.run([sys.executable, "-c", kill_at_model_save, "kb", "rename", "lounge", "den",
+                             "--state", str(folder)], cwd=root, capture_output=True, text=True, timeout=120,
+                            env=dict(os.environ, PYTHONPATH=str(root)))
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    assert "den" in NormKB.load(folder / "kb.yaml").read.contexts  # in the norms only
+    assert "lounge" in CBCLPR.load(str(folder / "model.npz")).classes_
+    done = run(capsys, "kb", "rename", "lounge", "den", "--state", str(folder))
+    assert done["kb"] and done["model"] and done["refused"] == []
+    model = CBCLPR.load(str(folder / "model.npz"))
+    assert "den" in model.classes_ and "lounge" not in model.classes_
+    listed = run(capsys, "kb", "corrections", "--state", str(folder))
+    assert [(r["id"], r["kind"], r["in"]) for r in listed] == [(done["correction"], "rename", ["norms", "scene model"])]
+    run(capsys, "kb", "undo", done["correction"], "--state", str(folder))
+    assert "lounge" in CBCLPR.load(str(folder / "model.npz")).classes_
+    assert "lounge" in NormKB.load(folder / "kb.yaml").read.contexts

@@ -258,3 +258,134 @@ def test_the_next_record_after_a_torn_one_starts_on_its_own_line(tmp_path):
     again.add_answer("kitchen", "watch", "P", False, evidence_id="e3")  # the session goes on
     assert log_ids(again) == ["e1", "e3"]  # loads cleanly: no warning, no error
     assert {ev.id for ev in NormKB.load(path).read.evidence} == {"e1", "e3"}
+
+
+# -- found by the kill-point fuzzer of round 46 (a chain of `normbot run`s, each SIGKILLed at a
+# random moment, checked and resumed) and its review of the fsync order --------------------------
+
+#: `normbot run` killed (SIGKILL) when the place named by argv[1] is about to be saved as learned:
+#: its name was confirmed and acknowledged (the page had its 200), the place not yet saved.
+KILL_BEFORE_LEARNED = (
+    "import os, signal, sys\n"
+    "from agent.loop import Agent\n"
+    "save = Agent._save\n"
+    "def _save(self, step):\n"
+    "    if step == 'learned' and self._current == sys.argv[1]:\n"
+    "        os.kill(os.getpid(), signal.SIGKILL)\n"
+    "    save(self, step)\n"
+    "Agent._save = _save\n"
+    "from agent.cli import main\n"
+    "sys.exit(main(sys.argv[2:]))\n")
+
+
+def test_a_no_to_a_doubt_taken_before_a_crash_keeps_the_person_known_to_slip(tmp_path):
+    """The person named the office "kitchen", said "no" to the robot's doubt ("This does not look
+    like the kitchen I know. Is it really the kitchen?"), named it office and confirmed it; the
+    robot was killed before the place was saved. The resumed session took the confirmed name
+    from the transcript, asking nothing (right), but its record of the person lost the label
+    taken back: the robot was no longer wary of them (perception.corrections.LabelRecord)."""
+    pytest.importorskip("cv2")
+    tour = tmp_path / "tour"
+    photos(tour / "a_kitchen", 1)
+    photos(tour / "b_office", 2)
+    state = tmp_path / "s"
+    args = ["run", *EXTRACTOR, "--robot", "sim", "--images", str(tour), "--state", str(state), "--clip", "2",
+            "--policy", "random"]
+    killed = subprocess.run([sys.executable, "-c", KILL_BEFORE_LEARNED, "02-b_office", *args], cwd=ROOT,
+                            input="kitchen\nyes\nyes\nyes\nyes\nkitchen\nyes\nno\noffice\nyes\n",
+                            capture_output=True, text=True, timeout=300)
+    assert killed.returncode == -signal.SIGKILL, killed.stdout + killed.stderr
+    assert "Is it really the kitchen?" in killed.stdout and "So this is an office, right?" in killed.stdout
+    assert "label_record" not in (state / "session.json").read_text()  # killed before it was saved
+    again = subprocess.run([sys.executable, "-m", "agent.cli", *args], cwd=ROOT, input="yes\nyes\nyes\n",
+                           capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert "called?" not in again.stdout and "Is it really" not in again.stdout  # nothing asked again
+    import json
+
+    saved = json.loads((state / "session.json").read_text())
+    assert saved["done"] == ["01-a_kitchen", "02-b_office"]
+    assert saved["label_record"]["taken_back"] == 1
+
+
+def test_a_naming_given_up_on_is_asked_afresh_not_replayed(tmp_path):
+    """Three read-backs answered "no": the robot gives up the place's naming and the session
+    ends. Every later run replayed those answers from the transcript (dialogue.Replaying, meant
+    for a naming a crash cut short) and gave up again at once: the place could never be named."""
+    pytest.importorskip("cv2")
+    tour = tmp_path / "tour"
+    photos(tour / "a_kitchen", 1)
+    state = tmp_path / "s"
+    args = ["run", *EXTRACTOR, "--robot", "sim", "--images", str(tour), "--state", str(state), "--clip", "2",
+            "--policy", "random"]
+    first = subprocess.run([sys.executable, "-m", "agent.cli", *args], cwd=ROOT,
+                           input="kitchen\nno\nkitchen\nno\nkitchen\nno\n", capture_output=True, text=True, timeout=300)
+    assert "not confirmed after 3 rounds" in first.stderr, first.stdout + first.stderr
+    second = subprocess.run([sys.executable, "-m", "agent.cli", *args], cwd=ROOT,
+                            input="pantry\nyes\nyes\nyes\nyes\n", capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr
+    assert "not confirmed" not in second.stderr
+    assert "What is it called?" in second.stdout and "So this is a pantry, right?" in second.stdout
+    assert "pantry" in NormKB.load(state / "kb.yaml").read.contexts
+
+
+def _fsyncs(monkeypatch) -> list[str]:
+    """Record each fsync as 'dir' or 'file', and each os.replace as 'replace', in order."""
+    import stat
+
+    calls: list[str] = []
+    real_fsync, real_replace = os.fsync, os.replace
+
+    def fsync(fd):
+        calls.append("dir" if stat.S_ISDIR(os.fstat(fd).st_mode) else "file")
+        real_fsync(fd)
+
+    def replace(a, b):
+        calls.append("replace")
+        real_replace(a, b)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
+    return calls
+
+
+def test_an_atomic_write_syncs_its_folder_after_the_rename(tmp_path, monkeypatch):
+    """A power cut after `atomic_write` returned brought the old file back: its rename was never
+    synced (session.json's progress, a place's prior, the snapshot before old logs are removed)."""
+    from normbot.fileio import atomic_write
+
+    calls = _fsyncs(monkeypatch)
+    with atomic_write(tmp_path / "session.json") as fh:
+        fh.write("{}")
+    assert calls == ["file", "replace", "dir"]
+
+
+def test_a_new_transcript_s_first_sync_syncs_its_folder(tmp_path, monkeypatch):
+    """The transcript is fsynced when a place's name is given (the page then gets its 200); a new
+    transcript's name was not, so a power cut could take the whole file."""
+    from dialogue.transcript import Transcript
+
+    calls = _fsyncs(monkeypatch)
+    with Transcript(tmp_path / "transcript.jsonl") as t:
+        t.human("kitchen")
+        assert t.sync()
+        t.human("yes")
+        assert t.sync()
+    assert calls == ["file", "dir", "file"]  # the folder once: the file's name is on disk from then on
+
+
+def test_a_record_written_in_part_is_not_taken(tmp_path, monkeypatch):
+    """A full disk makes os.write write part of a record and return its count, no error: the
+    answer was acknowledged, its record torn (and skipped on load as 'never acknowledged')."""
+    path = tmp_path / "kb.yaml"
+    kb = NormKB()
+    kb.write_ahead(path)
+    kb.add_answer("kitchen", "walk", "P", True, evidence_id="e1")
+    real_write = os.write
+    monkeypatch.setattr(os, "write", lambda fd, data: real_write(fd, data[:7]) if b"e2|" in data else real_write(fd, data))
+    with pytest.raises(KnowledgeBaseError, match="nothing was taken"):
+        kb.add_answer("kitchen", "watch", "P", False, evidence_id="e2")
+    monkeypatch.undo()
+    assert log_ids(kb) == ["e1"] and len(kb) == 1  # the part written was cut off again
+    kb.add_answer("kitchen", "watch", "P", False, evidence_id="e3")
+    assert {ev.id for ev in NormKB.load(path).read.evidence} == {"e1", "e3"}

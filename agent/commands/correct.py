@@ -27,10 +27,17 @@ def _folder(args: argparse.Namespace, *, lock: bool = True) -> Any:
 
 
 def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: Callable[[Any, str], Any],
-           what: str, check: Callable[[Any], None] | None = None, names: bool = False) -> int:
+           what: str, check: Callable[[Any], None] | None = None, names: bool = False,
+           intent: tuple[str, str, str | None] | None = None) -> int:
     """Run one correction on the folder's KB and model (either may be absent or not concerned);
     `check(state)` first, the folder locked, may refuse it. `names`: it may move a context's
-    answers to another name (a rename, an alias, an undo), and the new places' priors with them."""
+    answers to another name (a rename, an alias, an undo), and the new places' priors with them.
+
+    `intent`: the correction as the KB lists it (kind, subject, target). The KB is saved before
+    the model: a command killed between the two left the correction made in the norms only. Run
+    again, the norms refuse it (made already), and the model's step is made under that
+    correction's id (`_half_done`), so one `kb undo ID` takes back both (found in review,
+    round 46: it was made under a new id, and the two were listed, and undone, apart)."""
     from knowledge import KnowledgeBaseError, NormKB
     from knowledge.corrections import correction
     from normbot.errors import PerceptionError
@@ -41,6 +48,7 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
             check(state)
         done: dict[str, Any] = {"correction": None, "kb": None, "model": None}
         refusals = []
+        half = None  # a correction made in the norms only, by a command killed before the model's save
         if state.kb.exists():
             priors = _read_priors(state.kb) if names else None  # before anything changes: may refuse
             kb = NormKB.load(state.kb)
@@ -52,16 +60,20 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
                 done["correction"], done["kb"] = ev.id, str(state.kb)
             except KnowledgeBaseError as exc:
                 refusals.append(f"the norms: {exc}")
+                half = _half_done(kb, intent, state.model) if intent is not None else None
             else:
                 if priors is not None:
                     _carry_priors(priors, state.kb, held, _names_held(kb), answered)
         if state.model.exists():
             model = CBCLPR.load(state.model)
-            ref = done["correction"] or correction("forget", "-", "-").id  # an id of its own
+            ref = done["correction"] or half or correction("forget", "-", "-").id  # an id of its own
             try:
                 model_step(model, ref)
                 model.save(str(state.model))
                 done["correction"], done["model"] = ref, str(state.model)
+                if half is not None:  # the norms had it already: made in both now, under one id
+                    refusals.pop()
+                    done["kb"] = str(state.kb)
             except PerceptionError as exc:
                 refusals.append(f"the scene model: {exc}")
         if done["correction"] is None:
@@ -76,6 +88,19 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
         for r in refusals:
             print(f"  not in {r}")
     return 0
+
+
+def _half_done(kb: Any, intent: tuple[str, str, str | None], model_path: Path) -> str | None:
+    """The id of the KB's last correction `intent` (kind, subject, target), where it holds and
+    the scene model has none of that id (its command was killed before the model's save); None
+    otherwise, or without a model."""
+    from perception.cbclpr import CBCLPR
+
+    made = [c for c in kb.corrections.made() if (c["kind"], c["subject"], c.get("target")) == intent and c["holds"]]
+    if not made or not model_path.exists():
+        return None
+    refs = {c.get("ref") for c in CBCLPR.load(str(model_path)).corrections()}
+    return None if made[-1]["id"] in refs else made[-1]["id"]
 
 
 def _names_held(kb: Any) -> dict[str, tuple[str, str, bool]]:
@@ -138,7 +163,8 @@ def forget(args: argparse.Namespace) -> int:
                                "run the session again to finish it, then forget it")
 
     return _apply(args, lambda kb: kb.corrections.forget_place(args.place),
-                  lambda m, ref: m.forget(args.place, ref=ref), f"forget {args.place}", check=not_under_way)
+                  lambda m, ref: m.forget(args.place, ref=ref), f"forget {args.place}", check=not_under_way,
+                  intent=("forget", args.place, None))
 
 
 def _label(kind: str, text: str) -> str:
@@ -151,13 +177,13 @@ def _label(kind: str, text: str) -> str:
 def rename(args: argparse.Namespace) -> int:
     old, new = _label("the old name", args.old), _label("the new name", args.new)
     return _apply(args, lambda kb: kb.corrections.rename_context(old, new), lambda m, ref: m.rename(old, new, ref=ref),
-                  f"rename {old} to {new}", names=True)
+                  f"rename {old} to {new}", names=True, intent=("rename", old, new))
 
 
 def alias(args: argparse.Namespace) -> int:
     a, b = _label("the name", args.name), _label("the context", args.of)
     return _apply(args, lambda kb: kb.corrections.alias_context(a, b), lambda m, ref: m.rename(a, b, alias=True, ref=ref),
-                  f"alias {a} as {b}", names=True)
+                  f"alias {a} as {b}", names=True, intent=("alias", a, b))
 
 
 def undo(args: argparse.Namespace) -> int:
@@ -169,7 +195,8 @@ def undo(args: argparse.Namespace) -> int:
             raise PerceptionError(f"no correction {args.id!r} in the scene model")
         m.undo(found[-1]["n"], ref=ref)
 
-    return _apply(args, lambda kb: kb.corrections.undo(args.id), model_undo, f"undo {args.id}", names=True)
+    return _apply(args, lambda kb: kb.corrections.undo(args.id), model_undo, f"undo {args.id}", names=True,
+                  intent=("undo", args.id, None))
 
 
 def corrections(args: argparse.Namespace) -> int:
