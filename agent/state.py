@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, MutableSequence
 
 from normbot.errors import NormbotError, StateInUseError
-from normbot.fileio import atomic_write, remove_stale_temps
+from normbot.fileio import atomic_write, fsync_dir, remove_stale_temps
 
 if TYPE_CHECKING:
     from knowledge import NormKB
@@ -130,6 +130,8 @@ class StateDir:
         self._created = not self.path.exists()
         try:
             self.path.mkdir(parents=True, exist_ok=True)
+            if self._created:  # the new folder's entry in its parent, or a power cut may take all it will hold
+                fsync_dir(self.path.parent)
         except OSError as exc:
             raise NormbotError(f"{self.path}: cannot create the state folder: {exc}") from exc
         self._token: str | None = None
@@ -280,6 +282,7 @@ class StateDir:
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, path)
+            fsync_dir(self.path)  # the address a phone was given survives a power cut (review, round 46)
         except OSError as exc:
             raise NormbotError(f"{path}: cannot keep the web page's token ({exc.strerror or exc})") from exc
         return token

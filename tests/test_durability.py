@@ -389,3 +389,18 @@ def test_a_record_written_in_part_is_not_taken(tmp_path, monkeypatch):
     assert log_ids(kb) == ["e1"] and len(kb) == 1  # the part written was cut off again
     kb.add_answer("kitchen", "watch", "P", False, evidence_id="e3")
     assert {ev.id for ev in NormKB.load(path).read.evidence} == {"e1", "e3"}
+
+
+def test_a_new_state_folder_and_the_web_token_are_synced_into_their_folders(tmp_path, monkeypatch):
+    """Review (round 46): a new state folder's entry in its parent and the web page's token (the
+    address a phone was given) were renamed or made without their folder fsynced."""
+    from agent.state import StateDir
+
+    calls = _fsyncs(monkeypatch)
+    with StateDir(tmp_path / "new", lock=False) as state:
+        assert calls[:1] == ["dir"]  # the parent, before anything is written in the new folder
+        del calls[:]
+        token = state.web_token()
+        assert calls == ["file", "replace", "dir"]
+        del calls[:]
+        assert state.web_token() == token and calls == []  # read back: nothing written
