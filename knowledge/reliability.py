@@ -150,8 +150,8 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
         iv = fill(iv, packs, side)
     if base_rate:
         iv = fill(iv, est.base_support(key[2], leave_out=key[:2]), side)
-        if key[2] == "O":
-            iv = temper(iv, own, est.rate("O", key[:2]))
+        if key[2] == "O":  # (a pack is not tempered: what the packs alone give is kept)
+            iv = temper(iv, own, est.rate("O", key[:2]), 0.0 if packs is None else packs[0])
     return iv
 
 
@@ -159,7 +159,7 @@ def norm_interval(key: NormKey, tally: Tally, est: Estimates, *, base_rate: bool
 KEEP = 0.5
 
 
-def temper(iv: Interval, own: Interval, rho: float) -> Interval:
+def temper(iv: Interval, own: Interval, rho: float, floor: float = 0.0) -> Interval:
     """An obligation's Bel(O) held to the posterior of O under the obligation base rate `rho`
     (round 46): p = rho L / (rho L + 1 - rho), L = Pl(O) / Pl(not O) of the norm's own fused
     answers (`own`), their likelihood ratio (the module docstring). Without it a lone "yes, you
@@ -173,12 +173,16 @@ def temper(iv: Interval, own: Interval, rho: float) -> Interval:
     Doing what one must is acting, and acting needs more certainty than refraining. A permission
     is not tempered: a reliable person's "yes, you may" is acted on whatever other places permit
     (tests/test_norm_safety.py, `check_yes`), and its beliefs are right as often as they say
-    already (`P 1/0`: 0.91 said, 0.98 right at noise 0.1 on paper_contexts)."""
+    already (`P 1/0`: 0.91 said, 0.98 right at noise 0.1 on paper_contexts). Nor is a norm pack:
+    a norm known only from its packs keeps their interval, so `floor`, the Bel(O) of the norm's
+    packs (0 without), is the least that tempering leaves (review 46b: a pack's obligation
+    [0.95, 1], required, fell to [0.59, 1] when a person agreed, and one more "yes" lowered
+    Bel(O); tests/test_norm_safety.py)."""
     odds = rho * own[1]
     den = odds + (1.0 - rho) * (1.0 - own[0])
     if den <= 0.0:  # a certain "yes" where no obligation holds: the answer is all there is
         return iv
-    bel = max(odds / den, KEEP * iv[0])
+    bel = max(odds / den, KEEP * iv[0], floor)
     return iv if bel >= iv[0] else Interval.trusted(bel, iv[1])
 
 
@@ -296,7 +300,8 @@ def _base_supports(np: Any, is_p: Any, p: Any, permitted: Any, est: Estimates) -
 
 
 def _temper(np: Any, bel: Any, own_bel: Any, own_pl: Any, rho: Any) -> Any:
-    """`temper` over arrays: the tempered Bel(A) of each norm (Pl is as filled)."""
+    """`temper` over arrays: the tempered Bel(A) of each norm (Pl is as filled; these norms have
+    no pack entry, so `temper`'s floor is 0)."""
     odds = rho * own_pl
     den = odds + (1.0 - rho) * (1.0 - own_bel)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -330,7 +335,7 @@ _NORM_INTERVAL = norm_interval
 #: recomputes every norm (a start-up on a snapshot sealed under this version recomputes none).
 #: tests/test_knowledge_intervals.py pins it to a digest of fixed histories' norms, so a change
 #: that moves a norm and leaves this as it is fails there.
-INTERVALS = 3  # 3: the acting side's belief held to the base rate's posterior (round 46, `temper`); 2: `dempster` from the counts (round 45)
+INTERVALS = 4  # 4: `temper` never below the norm's packs' Bel(O) (review 46b); 3: the acting side's belief held to the base rate's posterior (round 46, `temper`); 2: `dempster` from the counts (round 45)
 
 
 __all__ = ["Estimates", "INTERVALS", "Prior", "STATES", "SourceEstimate", "Tally", "answer_likelihood", "combine", "estimate",

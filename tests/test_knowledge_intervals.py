@@ -109,7 +109,10 @@ INTERVALS_DIGEST = {1: "442c83938efdd39a2a7540554227bd671852125fb3fd585d0807448d
                     # 2: `dempster` from the counts (round 45); these adaptive norms did not move
                     2: "442c83938efdd39a2a7540554227bd671852125fb3fd585d0807448d39462eb7",
                     # 3: an obligation's belief held to the base rate's posterior (round 46, reliability.temper)
-                    3: "04778b597d7458fabff82224132f45048f8fc7922c14579bf9870b85d05bbe86"}
+                    3: "04778b597d7458fabff82224132f45048f8fc7922c14579bf9870b85d05bbe86",
+                    # 4: `temper` never below a norm's packs' Bel(O) (review 46b); these histories' packs
+                    # are P entries, which give an obligation no belief: these norms did not move
+                    4: "04778b597d7458fabff82224132f45048f8fc7922c14579bf9870b85d05bbe86"}
 
 
 def test_a_change_to_the_norms_arithmetic_comes_with_a_new_intervals_version():

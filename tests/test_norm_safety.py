@@ -332,14 +332,21 @@ def test_a_doubtful_no_against_a_certain_pack_is_still_not_acted_on(rule, tmp_pa
         assert d.status not in (Status.ALLOWED, Status.REQUIRED) and not d.permitted, d.reason
 
 
+# a norm-pack entry on the target norm itself (`pack` puts one there 1 time in ~160)
+target_pack = st.tuples(st.just(TARGET[0]), st.just(TARGET[1]), st.sampled_from(("P", "O", "F")), st.floats(0, 1),
+                        st.floats(0, 1))
+
+
 @settings(SETTINGS, max_examples=300)
-@given(rules, st.lists(st.one_of(near, pack, st.tuples(st.just(TARGET[0]), st.just(TARGET[1]), st.just("O"),
-                                                          st.booleans(), st.sampled_from(SOURCES), own_r)), max_size=60),
+@given(rules, st.lists(st.one_of(near, pack, target_pack, st.tuples(st.just(TARGET[0]), st.just(TARGET[1]), st.just("O"),
+                                                                       st.booleans(), st.sampled_from(SOURCES), own_r)),
+                       max_size=60),
        st.booleans(), st.sampled_from(SOURCES), own_r)
 def test_one_more_obligation_answer_moves_its_norm_only_its_way(rule, items, yes, source, r):
     """One more "no" about an obligation never raises its Bel(O) or Pl(O), and one more "yes"
     never lowers its Bel(O) (the P properties above, for O; round 44's tempering by the base rate,
-    measured in bench/calibration_ways.py `o-base`, keeps them too)."""
+    measured in bench/calibration_ways.py `o-base`, keeps them too; so does round 46's
+    `reliability.temper`, a norm pack on the target among the items: review 46b)."""
     kb = build(rule, items)
     if items and len(items) % 3 == 0:
         kb.refit()
@@ -350,6 +357,31 @@ def test_one_more_obligation_answer_moves_its_norm_only_its_way(rule, items, yes
         assert after.bel >= before.bel - 1e-12, (before, after)
     else:
         assert after.bel <= before.bel + 1e-12 and after.pl <= before.pl + 1e-12, (before, after)
+
+
+@pytest.mark.parametrize("given", [Interval(0.95, 1.0), Interval(1.0, 1.0), Interval(0.6, 0.9)])
+@pytest.mark.parametrize("r", [None, 0.9, 0.99])
+def test_a_yes_that_agrees_with_a_packs_obligation_never_undoes_it(given, r):
+    """Found in review 46b: a norm pack's obligation alone is not tempered (a norm with no answers
+    keeps its packs' interval), but `reliability.temper` held the pack and a person's agreeing
+    "yes, you must" together to the yes's own posterior: beQuiet in the library, required at
+    [0.95, 1] from the pack, fell to [0.59, 1] and was only allowed once the person agreed. The
+    packs' Bel(O) is a floor of the tempering."""
+    kb = NormKB("adaptive")
+    kb.add_evidence(Evidence("pack-o", "library", "beQuiet", "O", None, "pack", None,
+                             "1970-01-01T00:00:00+00:00", None, given))
+    kb.refit()
+    alone = kb.read.interval("library", "beQuiet", "O")
+    assert alone.isclose(given)
+    was = decide(kb, {"library": 1.0})["beQuiet"].status
+    kb.add_answer("library", "beQuiet", "O", True, reliability=r)
+    for refit in (False, True):
+        if refit:
+            kb.refit()
+        both = kb.read.interval("library", "beQuiet", "O")
+        assert both.bel >= alone.bel - 1e-12 and both.pl >= alone.pl - 1e-12, (alone, both)
+        if was is Status.REQUIRED:
+            assert decide(kb, {"library": 1.0})["beQuiet"].status is Status.REQUIRED
 
 
 @SETTINGS
