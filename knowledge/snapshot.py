@@ -159,13 +159,25 @@ def seal(text: str) -> str:
 def sealed(text: str) -> bool:
     """Whether `text` ends with the seal of everything above it (as `seal` wrote it) under this
     build's intervals' version."""
+    return sealed_version(text) == rel.INTERVALS
+
+
+def sealed_version(text: str) -> int | None:
+    """The intervals' version (`reliability.INTERVALS`) of the build that wrote `text`, where it
+    ends with the seal of everything above it (as `seal` wrote it, by this build or another);
+    None where it does not (edited since, or written before seals)."""
     import hashlib
 
     body, sep, last = text[:-1].rpartition("\n")
     if not text.endswith("\n") or not last.startswith(SEAL):
-        return False
+        return None
     body += sep
-    return body.endswith(INTERVALS_LINE) and last[len(SEAL):] == hashlib.sha256(body.encode("utf-8")).hexdigest()
+    if last[len(SEAL):] != hashlib.sha256(body.encode("utf-8")).hexdigest():
+        return None
+    line = body[:-1].rpartition("\n")[2]
+    head = INTERVALS_LINE[:INTERVALS_LINE.rindex(" ") + 1]  # "# normbot intervals "
+    number = line[len(head):]
+    return int(number) if line.startswith(head) and number.isdigit() else None
 
 
 def kb_from_dict(data: Any, path: str | Path, cls: Any, *, keep_lines: bool = False) -> Any:
@@ -233,4 +245,4 @@ def _at_line_end(file: Path, offset: int) -> bool:
 
 
 __all__ = ["BLOCKS", "INTERVALS_LINE", "KB_KEYS", "KIND", "SCHEMA_VERSION", "SEAL", "dumps", "kb_from_dict", "kb_to_dict", "restore_view",
-           "seal", "sealed"]
+           "seal", "sealed", "sealed_version"]

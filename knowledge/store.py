@@ -24,7 +24,7 @@ Layout::
     folds: |        # context|action|fold|P|O, each "bel,pl" or "-" (view.FOLDS)
     packs: |        # the pack entries, as evidence rows (rows.py)
     posterior: |    # context|action|P(permitted)|P(required) or "-": the held estimates' last E-step
-    # normbot intervals 2   # the version of the code that computes norms (reliability.INTERVALS)
+    # normbot intervals 4   # the version of the code that computes norms (reliability.INTERVALS)
     # sha256 <hex>  # the seal (snapshot.SEAL): a snapshot as saved, under this build's intervals'
                     # version, is checked on a sample of its norms (else on every one)
 
@@ -61,8 +61,9 @@ from normbot.fileio import atomic_write, file_lock, read_text, remove_stale_temp
 
 from .evidence import EvidenceLog, fsync_dir, log_name
 from .reader import KBReader
+from . import reliability as rel
 from .rows import Evidence
-from .snapshot import KIND, SCHEMA_VERSION, dumps, kb_from_dict, kb_to_dict, seal, sealed
+from .snapshot import KIND, SCHEMA_VERSION, dumps, kb_from_dict, kb_to_dict, seal, sealed_version
 from .snapshot_view import gc_paused
 
 
@@ -274,10 +275,13 @@ def load_kb(path: str | Path, cls: "type[Stored]") -> Stored:
                                      "adaptive) rebuilds it from the log")
     try:
         text = read_text(path, "knowledge base", KnowledgeBaseFileError)
-        as_saved = sealed(text)  # as a save wrote it: `check_consistent` samples its norms, a save copies its lines
+        version = sealed_version(text)
+        as_saved = version == rel.INTERVALS  # as a save wrote it: `check_consistent` samples its norms, a save copies its lines
         data = read_data(path, "knowledge base", KnowledgeBaseFileError, text=text)
         kb = _from_data(data, path, cls, keep_lines=as_saved, remember=os.path.abspath(path) if as_saved else None)
         kb.read.view.sealed = as_saved
+        if version is not None and not as_saved:
+            _upgrade(kb, path, version)
     except SchemaVersionError:
         raise
     except KnowledgeBaseError as exc:
@@ -292,6 +296,19 @@ def load_kb(path: str | Path, cls: "type[Stored]") -> Stored:
         raise hinted from exc
     kb.disk[os.path.abspath(path)] = before  # as read (a change meanwhile is merged at save)
     return kb
+
+
+def _upgrade(kb: Stored, path: Path, version: int) -> None:
+    """A snapshot sealed by a build whose norm arithmetic differs (`reliability.INTERVALS`): its
+    counts, estimates and posteriors are as that build saved them, its norms are what that build
+    computed from them, so they are computed again, not taken for damage (found in review, round
+    46: every KB saved before an arithmetic change was refused, "stored [0.75, 1], its counts give
+    [0.54, 1] ... `normbot kb repair`"). Said once per load until the next save writes them."""
+    moved = kb.read.view.recompute()
+    if moved:
+        warnings.warn(f"{path}: saved by a build whose norm arithmetic was version {version} (this one's is "
+                      f"{rel.INTERVALS}); {moved} norm{'' if moved == 1 else 's'} computed again from its answers "
+                      "(the next save writes them)", NormbotWarning, stacklevel=3)
 
 
 def _plain(exc: Exception) -> str:

@@ -297,6 +297,22 @@ class NormView:
                                         known is not None and known.estimated)
         return out
 
+    def recompute(self) -> int:
+        """Every stored norm as this build computes it from the view's counts, folds and held
+        estimates (a snapshot written by a build whose arithmetic differs: reliability.INTERVALS,
+        store.load_kb); how many moved. One pass over the norms, once per upgrade."""
+        moved = 0
+        for key, stored in list(self.norms.items()):
+            want = self._interval(key)
+            if want is None:
+                del self.norms[key]
+            elif want != stored:
+                self.norms[key] = want
+            else:
+                continue
+            moved += 1
+        return moved
+
     def check(self, sample: int | None = None) -> list[str]:
         """Where a stored norm is not what the view's own counts and folds give (a snapshot edited
         by hand, or damaged): one pass over the pairs, no history read; with `sample`, only that

@@ -353,3 +353,53 @@ def test_a_writer_killed_mid_write_loses_no_acknowledged_answer(tmp_path, sig):
     assert set(IDS) | acked <= ids_in(path)
     assert main(["kb", "validate", str(path)]) == 0
     assert not list(tmp_path.glob("*.lock")) or sig == signal.SIGKILL
+
+
+def _as_an_older_build_saved_it(path: Path, old_norm: str, new_norm: str, version: int) -> None:
+    """Rewrite `path` as a build of intervals version `version` would have saved it: one stored
+    norm line as that build computed it, the version line, and a valid seal over it all."""
+    import hashlib
+
+    from knowledge.snapshot import INTERVALS_LINE, SEAL
+
+    text = path.read_text()
+    body = text[: text.index(INTERVALS_LINE)]
+    assert old_norm in body
+    body = body.replace(old_norm, new_norm, 1) + f"# normbot intervals {version}\n"
+    path.write_text(f"{body}{SEAL}{hashlib.sha256(body.encode('utf-8')).hexdigest()}\n")
+
+
+def test_a_kb_saved_by_a_build_whose_arithmetic_differed_is_computed_again_not_refused(tmp_path):
+    """Found in review (round 46): after an arithmetic change (reliability.INTERVALS) every KB saved
+    before it was refused by every command ("stored [0.75, 1], its counts give [0.54, 1] ... kb
+    repair"). Its counts are the truth and its norms only what the older build made of them."""
+    from knowledge import NormKB
+    from knowledge.snapshot import sealed_version
+
+    import knowledge.reliability as rel
+
+    kb_path = tmp_path / "kb.yaml"
+    kb = NormKB("adaptive")
+    kb.add_answer("library", "beQuiet", "O", True)
+    kb.add_answer("office", "walk", "P", True)
+    kb.save(kb_path)
+    now = NormKB.load(kb_path).read.interval("library", "beQuiet", "O")
+    line = next(ln for ln in kb_path.read_text().splitlines() if ln.strip().startswith("library|beQuiet|O|"))
+    older = line.rsplit("|", 2)[0] + "|0.7462144831652384|1.0"
+    _as_an_older_build_saved_it(kb_path, line, older, rel.INTERVALS - 1)
+    assert sealed_version(kb_path.read_text()) == rel.INTERVALS - 1
+    r = subprocess.run([sys.executable, "-m", "agent.cli", "kb", "show", str(kb_path)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "norm arithmetic was version" in r.stderr and "1 norm computed again" in r.stderr
+    assert NormKB.load(kb_path).read.interval("library", "beQuiet", "O") == now
+    r = subprocess.run([sys.executable, "-m", "agent.cli", "kb", "answer", str(kb_path), "office", "listen", "yes"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and sealed_version(kb_path.read_text()) == rel.INTERVALS, r.stderr  # written anew
+    # the same edit with no valid seal (by hand) is still damage, named as such
+    text = kb_path.read_text()
+    line = next(ln for ln in text.splitlines() if ln.strip().startswith("library|beQuiet|O|"))
+    kb_path.write_text(text.replace(line, line.rsplit("|", 2)[0] + "|0.7462144831652384|1.0", 1))
+    r = subprocess.run([sys.executable, "-m", "agent.cli", "kb", "show", str(kb_path)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2 and "kb repair" in r.stderr

@@ -265,9 +265,9 @@ def test_a_start_up_recomputes_no_norm_of_a_snapshot_as_saved(tmp_path, monkeypa
 
 def test_a_snapshot_sealed_under_other_intervals_is_checked_and_recomputed_whole(tmp_path, monkeypatch):
     """A snapshot sealed by a build whose norms' arithmetic was another version
-    (reliability.INTERVALS, the line above the seal) is not taken as saved: its load checks every
-    norm, not a sample that might miss the few a change moved, and its start-up recomputes every
-    norm and writes the snapshot again, sealed under this build's version."""
+    (reliability.INTERVALS, the line above the seal) is not taken as saved: its load computes every
+    norm again and checks every one, not a sample that might miss the few a change moved, and its
+    start-up writes the snapshot again, sealed under this build's version."""
     import hashlib
 
     from knowledge import snapshot
@@ -288,7 +288,9 @@ def test_a_snapshot_sealed_under_other_intervals_is_checked_and_recomputed_whole
     monkeypatch.setattr(NormView, "_interval", lambda self, key, *a, **k: calls.append(key) or original(self, key, *a, **k))
     back = NormKB.load(path)
     check_consistent(back, path)
-    assert not back.read.view.sealed and len(calls) == len(kb.read.view.norms)  # every norm checked
+    # every norm computed again at the load (store._upgrade: the older build's norms are not damage) and checked
+    assert not back.read.view.sealed and len(calls) == 2 * len(kb.read.view.norms)
+    assert set(calls) == set(kb.read.view.norms)
     recomputed = norms_recomputed(monkeypatch, back)
     back.write_ahead(path)
     assert recomputed and snapshot.sealed(path.read_text())  # recomputed, and written again under this version
