@@ -107,6 +107,9 @@ def plain(d: "Decision") -> str:
             return f"I was told I must do it here: {o_yes} of {_answers(o_yes + o_no)}"
         return f"Most likely I must do it here{mixed or ', from what I know of other places'}"
     if d.rule == "allowed-bel":
+        if _own(d) and o_yes > o_no:  # told "must", its belief held short of require_bel (reliability.temper)
+            return (f"I was told I must do it here ({o_yes} of {_answers(o_yes + o_no)}), which I take as allowed "
+                    "until I am surer it is a must")
         if _own(d) and p_yes:
             return f"I was told it is allowed here: {p_yes} of {_answers(p_yes + p_no)}"
         return f"Most likely allowed here{mixed or ', from what I know of other places'}"

@@ -32,6 +32,18 @@ def test_obligation_requires():
     assert d["watch"].reason == "I was told I must do it here: 1 of 1 answer"
 
 
+def test_a_must_held_short_of_acting_on_says_it_was_told_must():
+    """Review (round 46): a "yes, you must" held below require_bel (reliability.temper) read "I was
+    told it is allowed here", hiding the must and why it waits."""
+    from knowledge import NormKB
+
+    kb = NormKB("adaptive")
+    kb.add_answer("library", "beQuiet", "O", True)
+    d = decide(kb, {"library": 1.0})["beQuiet"]
+    assert d.status is Status.ALLOWED and d.o.bel < 0.85
+    assert d.reason == "I was told I must do it here (1 of 1 answer), which I take as allowed until I am surer it is a must"
+
+
 def test_allowed_and_never_learned_under_both_defaults():
     kb = kb_with(("office", "walk", "P", True))
     cautious = decide(kb, {"office": 1.0})
