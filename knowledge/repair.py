@@ -176,13 +176,14 @@ def repair_kb(path: str | Path, cls: Any, *, rule: str | None = None) -> Repair:
             old_count = head["log"]["records"]
         kb, out.settings = _vocabulary(path, head, cls, rule)
         if rule is None and "rule" not in out.settings:  # rebuilt under paper's default it would change every norm
-            from .rules import RULES
+            from .rules import DEFAULT_RULE, RULES
 
             raise KnowledgeBaseError(
                 f"{path}: the rule its answers were combined under could not be read back from the "
                 f"{'damaged snapshot' if path.exists() else 'snapshot, which is missing'} (the evidence log holds "
                 f"answers, not the rule): nothing was changed; give the rule it had: `normbot kb repair {path} "
-                f"--rule RULE`, RULE one of {', '.join(RULES)}")
+                f"--rule RULE`, RULE one of {', '.join(RULES)} (a KB made by `normbot run` or `normbot demo` is "
+                f"{DEFAULT_RULE} unless --rule said otherwise; one begun by `normbot kb answer`, paper)")
         kb.log.bind(log, path, 0, 0)
         seen: set[str] = set()
         records = []
