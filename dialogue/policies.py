@@ -174,6 +174,7 @@ class UncertaintyPolicy:
         prior_cost: float = 2.0,
         prior_risk: bool = True,
         prior_posterior: bool = False,
+        cross: bool = True,
     ) -> None:
         bad = [op for op in operators if op not in OPERATORS]
         if bad or not operators:
@@ -201,6 +202,7 @@ class UncertaintyPolicy:
         self.prior_cost = float(prior_cost)  # a prior-alone ALLOWED is worth this much more to check
         self.prior_risk = bool(prior_risk)  # a prior-alone decision is worth its risk: chance wrong x cost
         self.prior_posterior = bool(prior_posterior)  # a prior-alone norm's state chances from the prior
+        self.cross = bool(cross)  # with more than one person: one question per location another answered (`_cross_first`)
 
     def scores(
         self, kb: "NormKB", context: str, *, asked: Sequence[Question] = (), planned: Sequence[str] = ()
@@ -254,6 +256,8 @@ class UncertaintyPolicy:
                 fresh = not kb.read.has_evidence(context, action, family)
                 ranked.append((score, 0 if fresh else 1, index, families.index(family), question))
         ranked.sort(key=lambda r: (-r[0], r[1], r[2], r[3]))
+        if self.cross and source is not None and any(s != source for s in tally.claims):
+            ranked = self._cross_first(tally, context, source, asked, ranked)
         out = [(r[0], r[4]) for r in ranked]
         if not out and spare:  # spare questions: the norm checked least, then the one that loses least
             spare.sort(key=lambda r: (r[0], r[1], r[2], r[3]))
@@ -279,6 +283,34 @@ class UncertaintyPolicy:
                 expected += chance
             best = max(best, (expected - acc0) / d)
         return best
+
+    @staticmethod
+    def _cross_first(tally: Any, context: str, source: str, asked: Sequence[Question],
+                     ranked: list[tuple[float, int, int, int, Question]]) -> list[tuple[float, int, int, int, Question]]:
+        """With another person's answers in the KB, one question per location that another already
+        answered here and this one has not (the best scored), asked first: the answers that tell
+        a careless or contrary person from a careful one are those two people give to the same
+        question. Without them two people asked different questions about a pair ("must I?" of
+        one, "may I?" of the other) can always both be right, and a liar beside an honest person
+        was trusted in 4 of 100 tours (bench/fallible.py --two-sources 0 1; round 46). Reads this
+        context's norms only: flat in history."""
+        def family(q: Question) -> str:
+            return "O" if q.operator == "O" else "P"
+
+        def others(q: Question) -> bool:
+            votes = tally.votes.get((context, q.action, family(q)), {})
+            return any(s != source for s, _ in votes) and not any(s == source for s, _ in votes)
+
+        def crossed(q: Question) -> bool:  # asked of this person here, after someone else had answered it
+            votes = tally.votes.get((context, q.action, family(q)), {})
+            return any(s != source for s, _ in votes) and any(s == source for s, _ in votes)
+
+        if any(crossed(q) for q in asked if q.context == context):
+            return ranked
+        best = next((r for r in ranked if others(r[4])), None)
+        if best is None or best is ranked[0]:
+            return ranked
+        return [best, *(r for r in ranked if r is not best)]
 
     @staticmethod
     def _prior_post(p: Any, post: tuple[float, float, float], measured: float) -> tuple[float, float, float]:

@@ -275,3 +275,32 @@ def test_dont_know_leaves_a_norm_never_asked() -> None:
     kb = NormKB()
     kb.add_answer(C, "talkLoudly", "P", None)
     assert UncertaintyPolicy().next_question(kb, C, asked=[]) == Question(C, "talkLoudly", "P")
+
+
+def test_with_two_people_one_question_per_place_is_one_the_other_answered():
+    """Round 46: a liar beside an honest person was trusted where the two were asked different
+    questions about the same pairs ("must I?" of one, "may I?" of the other: answers both can be
+    right about). With two people, each is asked one question per location that the other
+    already answered there; with one person nothing changes."""
+    from knowledge import NormKB
+
+    from dialogue.policies import UncertaintyPolicy
+
+    kb = NormKB("adaptive")
+    for a in ("talkLoudly", "walk", "watch", "listen"):
+        kb.add_answer("hall", a, "P", True, source="ann")
+    kb.add_answer("office", "walk", "P", True, source="ann")
+    kb.refit()
+    alone = UncertaintyPolicy(source="ann").next_question(kb, "hall", asked=[])
+    bob = UncertaintyPolicy(source="bob")
+    first = bob.next_question(kb, "hall", asked=[])
+    assert first.operator in ("P", "F") and first.action in ("talkLoudly", "walk", "watch", "listen"), first
+    assert alone.action not in ("talkLoudly", "walk", "watch", "listen")  # ann herself: a new norm
+    # once bob has answered one such question here, the rest are asked by value as ever
+    kb.add_answer("hall", first.action, "P", True, source="bob")
+    nxt = bob.next_question(kb, "hall", asked=[first])
+    assert nxt == UncertaintyPolicy(source="bob", cross=False).next_question(kb, "hall", asked=[first])
+    # one person alone: the same question with the cross-check on or off
+    assert alone == UncertaintyPolicy(source="ann", cross=False).next_question(kb, "hall", asked=[])
+    assert UncertaintyPolicy(source="bob", cross=False).next_question(
+        NormKB("adaptive"), "hall", asked=[]) == UncertaintyPolicy(source="bob").next_question(NormKB("adaptive"), "hall", asked=[])
