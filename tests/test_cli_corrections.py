@@ -220,3 +220,40 @@ def test_a_correction_killed_between_the_norms_and_the_model_is_finished_under_i
     run(capsys, "kb", "undo", done["correction"], "--state", str(folder))
     assert "lounge" in CBCLPR.load(str(folder / "model.npz")).classes_
     assert "lounge" in NormKB.load(folder / "kb.yaml").read.contexts
+
+
+def test_a_rename_killed_before_the_priors_file_is_saved_is_caught_up_by_running_it_again(tmp_path, capsys) -> None:
+    """`kb rename` SIGKILLed at the priors file's save (found in review, round 46): the rename is
+    made (its record on the log the moment it is taken), the look still under the old name, and a
+    re-run was refused as made and left it there for good. Run again, the look follows; and the
+    same for an undo killed so."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from knowledge.prior import Priors, sidecar
+
+    state = _prior_folder(tmp_path)
+    kill = ("import os, signal, sys\nfrom knowledge.prior import Priors\n"
+            "Priors.save = lambda self, *a, **k: os.kill(os.getpid(), signal.SIGKILL)\n"
+            "from agent.cli import main\nsys.exit(main(sys.argv[1:]))\n")
+    root = Path(__file__).resolve().parents[1]
+
+    def killed(*argv: str) -> None:
+        r = subprocess.run([sys.executable, "-c", kill, *argv, "--state", str(state)], cwd=root, capture_output=True,
+                           text=True, timeout=120, env=dict(os.environ, PYTHONPATH=str(root)))
+        assert r.returncode == -signal.SIGKILL, r.stderr
+
+    killed("kb", "rename", "nursery", "kids room")
+    assert Priors.load(sidecar(state / "kb.yaml")).contexts == ["nursery"]  # the look left behind
+    assert main(["kb", "rename", "nursery", "kids room", "--state", str(state)]) == 2  # made already
+    assert "first look moved" in capsys.readouterr().err
+    assert Priors.load(sidecar(state / "kb.yaml")).visual == {"kids_room": {"bedroom": 0.6, "office": 0.4}}
+    assert _prior_columns(capsys, state / "kb.yaml")["kids_room"].endswith("~")
+    made = run(capsys, "kb", "corrections", "--state", str(state))[-1]["id"]
+    killed("kb", "undo", made)
+    assert main(["kb", "undo", made, "--state", str(state)]) == 2  # undone already
+    capsys.readouterr()
+    assert Priors.load(sidecar(state / "kb.yaml")).visual == {"nursery": {"bedroom": 0.6, "office": 0.4}}

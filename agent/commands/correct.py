@@ -61,6 +61,8 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
             except KnowledgeBaseError as exc:
                 refusals.append(f"the norms: {exc}")
                 half = _half_done(kb, intent, state.model) if intent is not None else None
+                if priors is not None and _catch_up_priors(priors, state.kb, kb):
+                    refusals[-1] += " (a new place's first look moved to where that correction puts it)"
             else:
                 if priors is not None:
                     _carry_priors(priors, state.kb, held, _names_held(kb), answered)
@@ -101,6 +103,30 @@ def _half_done(kb: Any, intent: tuple[str, str, str | None], model_path: Path) -
         return None
     refs = {c.get("ref") for c in CBCLPR.load(str(model_path)).corrections()}
     return None if made[-1]["id"] in refs else made[-1]["id"]
+
+
+def _catch_up_priors(priors: Any, kb_path: Path, kb: Any) -> bool:
+    """The first looks put where the KB's renames and aliases, as they hold now, put their
+    places' answers, for a command killed after its correction was logged and before the priors
+    file's save: the correction is made (its record is on the log the moment it is taken) and a
+    re-run is refused as made, so `_carry_priors` never ran (found in review, round 46: the look
+    stayed under the old name for good). In the order made, as `_carry_priors` would have moved
+    them; `answered`, the contexts with answers under their own names (the records keep the
+    name they were given under). True when a look moved (saved then)."""
+    from knowledge.corrections import is_correction
+    from knowledge.prior import sidecar
+
+    answered = {ev.context for ev in kb.read.evidence if not is_correction(ev)}
+    contexts = set(kb.read.contexts)
+    moved = False
+    for old, new, holds in _names_held(kb).values():
+        if holds:
+            moved |= priors.carry(old, new, answered)
+        elif new not in contexts:  # undone, and nothing else keeps the name: the look goes back
+            moved |= priors.carry(new, old)
+    if moved:
+        priors.save(sidecar(kb_path))
+    return moved
 
 
 def _names_held(kb: Any) -> dict[str, tuple[str, str, bool]]:
