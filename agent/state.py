@@ -187,7 +187,8 @@ class StateDir:
         except Timeout as exc:
             raise StateInUseError(f"{self.path}: another process is taking this folder's lock; try again") from exc
         self._token = token
-        for name in ("kb.yaml", "model.npz", "session.json"):  # left by a save that was killed
+        # left by a save that was killed (a new place's priors and the robot record too: review, round 46)
+        for name in ("kb.yaml", "model.npz", "session.json", "kb.yaml.priors.yaml", "robot.json"):
             remove_stale_temps(self.path / name)
         self._finalizer = weakref.finalize(self, _release, self.lock_file, token)
 

@@ -106,6 +106,8 @@ def test_the_event_log_is_strict_json_an_unknown_scene_has_a_null_distance(tmp_p
 def test_opening_a_state_folder_removes_a_killed_saves_temporary_files(tmp_path):
     state = tmp_path / "session"
     state.mkdir()
-    (state / ".session.json.q1w2e3r4.tmp").write_text("{")
+    left = [".session.json.q1w2e3r4.tmp", ".kb.yaml.priors.yaml.a1b2c3d4.tmp", ".robot.json.zz99zz99.tmp"]
+    for name in left:  # a new place's priors and the robot record too (review, round 46)
+        (state / name).write_text("{")
     with StateDir(state):
-        assert not (state / ".session.json.q1w2e3r4.tmp").exists()
+        assert not any((state / name).exists() for name in left)
