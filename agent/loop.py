@@ -27,7 +27,7 @@ from dialogue import Question, ScriptedPolicy, Transcript, ask_norms, say_via
 from dialogue.channels import Channel, TakesVoice
 from dialogue.policies import QuestionPolicy
 from dialogue.session import Replaying, ask_doubt, confirm_scene_answer
-from dialogue.transcript import naming_doubts, naming_so_far, settled_label
+from dialogue.transcript import naming_doubts, naming_so_far, settled_label, tail_turns
 from knowledge import NormKB
 from knowledge.names import check_name
 from normbot.errors import NormbotError
@@ -146,12 +146,14 @@ class Agent:
         self.transcript = transcript if transcript is not None else Transcript(state.transcript if state else None)
         # a place's name confirmed just before a crash, before the place was learned (the page
         # had its 200): the resumed place takes it instead of asking again (`_confirm`)
-        self._settled = settled_label(self.transcript.path) if self.transcript.path is not None else None
+        path = self.transcript.path
+        tail = tail_turns(path) if path is not None else []  # the transcript's end, read once for the three
+        self._settled = settled_label(path, tail) if path is not None else None
         # and the doubts answered in that naming (asked, taken back): the label record's (`_confirm`)
-        self._settled_doubts = naming_doubts(self.transcript.path) if self._settled is not None else (0, 0)
+        self._settled_doubts = naming_doubts(path, tail) if self._settled is not None else (0, 0)
         # or a place's naming begun and not finished (a "no" to the guess taken, the name not yet
         # given): the resumed place is given back those answers (dialogue.Replaying)
-        self._naming = naming_so_far(self.transcript.path) if self.transcript.path is not None else None
+        self._naming = naming_so_far(path, tail) if path is not None else None
         # the session's progress (agent.state.Progress): the locations a previous run finished,
         # the one it stopped in once its label was confirmed and its clip learned, and every place
         # finished with this state folder; read from the folder once, written back at each save

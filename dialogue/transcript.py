@@ -198,10 +198,11 @@ def read_transcript(path: str | os.PathLike[str], *, strict: bool = False) -> li
 TAIL_BYTES = 64 * 1024
 
 
-def _tail_turns(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+def tail_turns(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     """The turns in the last TAIL_BYTES of a transcript, with their `annotates` lines applied: a
     cut first line and a truncated last one (a crash mid-write) are left out. Reads only the
-    file's end, whatever its length; [] when there is no file."""
+    file's end, whatever its length; [] when there is no file. `settled_label`, `naming_so_far`
+    and `naming_doubts` read it, or take it read once (`turns`: a session's start, agent.loop)."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
@@ -227,14 +228,22 @@ def _tail_turns(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     return turns
 
 
-def settled_label(path: str | os.PathLike[str]) -> tuple[str, str] | None:
+def _naming_start(turns: list[dict[str, Any]], end: int, location: Any) -> int:
+    """Where the run of `location`'s scene turns (its naming) that ends at `end` begins."""
+    start = end
+    while start > 0 and turns[start - 1].get("location") == location and "scene" in turns[start - 1]:
+        start -= 1
+    return start
+
+
+def settled_label(path: str | os.PathLike[str], turns: list[dict[str, Any]] | None = None) -> tuple[str, str] | None:
     """(location, label) where the transcript ends with the person's confirmation of a place's
     name (its last human turn confirmed that label, and the robot asked nothing more about the
     name: a doubt asked and not answered is `naming_so_far`'s, found in review), else None. A session killed after that
     "yes" was taken (the page got its 200) and before the place was learned resumes with it
     instead of asking for the name again (agent.loop; found in review). Reads only the file's
     last TAIL_BYTES, whatever its length."""
-    turns = _tail_turns(path)
+    turns = tail_turns(path) if turns is None else turns
     human = [i for i, t in enumerate(turns) if t.get("speaker") == "human"]
     last = turns[human[-1]] if human else None
     if last is None or not last.get("confirmed") or not last.get("location") or not isinstance(last.get("label"), str):
@@ -244,7 +253,8 @@ def settled_label(path: str | os.PathLike[str]) -> tuple[str, str] | None:
     return str(last["location"]), str(last["label"])
 
 
-def naming_so_far(path: str | os.PathLike[str]) -> tuple[str, list[tuple[str, str]]] | None:
+def naming_so_far(path: str | os.PathLike[str], turns: list[dict[str, Any]] | None = None
+                  ) -> tuple[str, list[tuple[str, str]]] | None:
     """The naming a stopped session had begun and not finished: (its location, [(what the robot
     asked, what the person replied), ...] in order), where the transcript ends with one
     location's scene turns (its guess, a name, a read-back, a doubt), not with a confirmation of
@@ -253,13 +263,11 @@ def naming_so_far(path: str | os.PathLike[str]) -> tuple[str, list[tuple[str, st
     "no") resumes from there instead of asking about its guess again (agent.loop `_confirm`,
     dialogue.Replaying). Turns a resume replayed are left out (they copy earlier ones). Reads
     only the file's last TAIL_BYTES."""
-    turns = _tail_turns(path)
+    turns = tail_turns(path) if turns is None else turns
     location = turns[-1].get("location") if turns else None
     if not isinstance(location, str) or not location:
         return None
-    start = len(turns)
-    while start > 0 and turns[start - 1].get("location") == location and "scene" in turns[start - 1]:
-        start -= 1
+    start = _naming_start(turns, len(turns), location)
     given_up = [i for i in range(start, len(turns)) if turns[i].get("gave_up")]
     start = given_up[-1] + 1 if given_up else start  # a naming given up on is over: from the one after it
     naming = [t for t in turns[start:] if not t.get("replayed")]  # a resume's copies of earlier turns
@@ -272,19 +280,17 @@ def naming_so_far(path: str | os.PathLike[str]) -> tuple[str, list[tuple[str, st
     return location, pairs
 
 
-def naming_doubts(path: str | os.PathLike[str]) -> tuple[int, int]:
+def naming_doubts(path: str | os.PathLike[str], turns: list[dict[str, Any]] | None = None) -> tuple[int, int]:
     """(doubt questions answered, labels taken back: those answered "no") in the naming the
     transcript's last answer ends (`settled_label`'s), a resume's replayed copies left out. A session killed after a place's
     name was confirmed and before the place was learned resumes with `settled_label`, asking
     nothing: the robot's record of the person (perception.corrections.LabelRecord) takes these
     from here, or a "no" to a doubt, acknowledged (the page had its 200), was lost, and the
     robot did not become wary (found in review, round 46). Reads only the last TAIL_BYTES."""
-    turns = _tail_turns(path)
+    turns = tail_turns(path) if turns is None else turns
     end = max((i + 1 for i, t in enumerate(turns) if t.get("speaker") == "human"), default=0)  # the last answer
     location = turns[end - 1].get("location") if end else None
-    start = end
-    while start > 0 and location and turns[start - 1].get("location") == location and "scene" in turns[start - 1]:
-        start -= 1
+    start = _naming_start(turns, end, location) if location else end
     doubts = [t for t in turns[start:end] if t.get("speaker") == "human" and not t.get("replayed")
               and (t.get("scene") or {}).get("step") == "doubt" and t.get("answer") in ANSWER_OF]
     return len(doubts), sum(1 for t in doubts if t.get("answer") == "no")
