@@ -36,7 +36,7 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
     `intent`: the correction as the KB lists it (kind, subject, target). The KB is saved before
     the model: a command killed between the two left the correction made in the norms only. Run
     again, the norms refuse it (made already), and the model's step is made under that
-    correction's id (`_half_done`), so one `kb undo ID` takes back both (found in review,
+    correction's id (`_made_last`), so one `kb undo ID` takes back both (found in review,
     round 46: it was made under a new id, and the two were listed, and undone, apart)."""
     from knowledge import KnowledgeBaseError, NormKB
     from knowledge.corrections import correction
@@ -60,7 +60,7 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
                 done["correction"], done["kb"] = ev.id, str(state.kb)
             except KnowledgeBaseError as exc:
                 refusals.append(f"the norms: {exc}")
-                half = _half_done(kb, intent, state.model) if intent is not None else None
+                half = _made_last(kb, intent) if intent is not None else None
                 if priors is not None and _catch_up_priors(priors, state.kb, kb):
                     refusals[-1] += " (a new place's first look moved to where that correction puts it)"
             else:
@@ -68,6 +68,8 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
                     _carry_priors(priors, state.kb, held, _names_held(kb), answered)
         if state.model.exists():
             model = CBCLPR.load(state.model)
+            if half is not None and half in {c.get("ref") for c in model.corrections()}:
+                half = None  # made in the model too: nothing half done
             ref = done["correction"] or half or correction("forget", "-", "-").id  # an id of its own
             try:
                 model_step(model, ref)
@@ -92,17 +94,12 @@ def _apply(args: argparse.Namespace, kb_step: Callable[[Any], Any], model_step: 
     return 0
 
 
-def _half_done(kb: Any, intent: tuple[str, str, str | None], model_path: Path) -> str | None:
-    """The id of the KB's last correction `intent` (kind, subject, target), where it holds and
-    the scene model has none of that id (its command was killed before the model's save); None
-    otherwise, or without a model."""
-    from perception.cbclpr import CBCLPR
-
+def _made_last(kb: Any, intent: tuple[str, str, str | None]) -> str | None:
+    """The id of the KB's last correction `intent` (kind, subject, target) that holds, None if
+    none: where the scene model has none of that id, its command was killed before the model's
+    save, and the model's step is made under it (`_apply`)."""
     made = [c for c in kb.corrections.made() if (c["kind"], c["subject"], c.get("target")) == intent and c["holds"]]
-    if not made or not model_path.exists():
-        return None
-    refs = {c.get("ref") for c in CBCLPR.load(str(model_path)).corrections()}
-    return None if made[-1]["id"] in refs else made[-1]["id"]
+    return made[-1]["id"] if made else None
 
 
 def _catch_up_priors(priors: Any, kb_path: Path, kb: Any) -> bool:
@@ -163,9 +160,9 @@ def _carry_priors(priors: Any, kb_path: Path, before: dict[str, tuple[str, str, 
     (NEW's won) is found there, nothing to move. Found in review: after `kb rename nursery
     kids_room` the look stayed under "nursery", and kids_room's open norms were [0, 1] again.
 
-    Saved atomically (fsynced, `Priors.save`) after the KB: a crash between the two leaves the
-    corrected KB with the look under the name it had, the place then without its prior (as
-    before this was fixed); the KB itself is whole either way."""
+    Saved atomically (fsynced, `Priors.save`) after the correction is logged: a command killed
+    between the two leaves the look under the name it had, until the same command run again
+    catches it up (`_catch_up_priors`); the KB itself is whole either way."""
     from knowledge.prior import sidecar
 
     flipped = [(cid, old, new, holds) for cid, (old, new, holds) in after.items()
