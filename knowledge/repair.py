@@ -180,8 +180,8 @@ def repair_kb(path: str | Path, cls: Any, *, rule: str | None = None) -> Repair:
 
             raise KnowledgeBaseError(
                 f"{path}: the rule its answers were combined under could not be read back from the "
-                f"{'damaged snapshot' if path.exists() else 'snapshot, which is missing'} (the evidence log holds "
-                f"answers, not the rule): nothing was changed; give the rule it had: `normbot kb repair {path} "
+                f"{'damaged snapshot' if path.exists() else 'snapshot, which is missing'} (it is written only there, "
+                f"not in its evidence log {log.name}): nothing was changed; give the rule it had: `normbot kb repair {path} "
                 f"--rule RULE`, RULE one of {', '.join(RULES)} (a KB made by `normbot run` or `normbot demo` is "
                 f"{DEFAULT_RULE} unless --rule said otherwise; one begun by `normbot kb answer`, paper)")
         kb.log.bind(log, path, 0, 0)

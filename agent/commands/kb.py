@@ -145,19 +145,8 @@ def _repair(args: argparse.Namespace) -> int:
     session KB came back as paper, every interval changed, and only a parenthesis said so)."""
     from knowledge import NormKB
     from knowledge.repair import repair_kb
-    from knowledge.store import orphans
 
-    if args.rule is None and orphans(args.kb):  # no snapshot, its log beside it: nothing says the rule
-        from knowledge.rules import DEFAULT_RULE, RULES
-        from normbot.errors import KnowledgeBaseError
-
-        raise KnowledgeBaseError(
-            f"{args.kb}: the snapshot is missing, and the rule its answers were combined under is written only "
-            f"there, not in its evidence log {orphans(args.kb)[0].name}: nothing was changed; give the rule it had: "
-            f"`normbot kb repair {args.kb} --rule RULE`, RULE one of {', '.join(RULES)} (a KB made by "
-            f"`normbot run` or `normbot demo` is {DEFAULT_RULE} unless --rule said otherwise; one begun by "
-            "`normbot kb answer`, paper)")
-    print(repair_kb(args.kb, NormKB, rule=args.rule).describe())
+    print(repair_kb(args.kb, NormKB, rule=args.rule).describe())  # it refuses without --rule where none reads back
     return 0
 
 
