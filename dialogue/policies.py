@@ -90,9 +90,14 @@ class QuestionPolicy(Protocol):
     ) -> Question | None: ...
 
 
+def _family(q: Question) -> str:
+    """A question's norm family: O, or P for a P or F question (P and F are duals)."""
+    return "O" if q.operator == "O" else "P"
+
+
 def _asked_at(asked: Sequence[Question], context: str) -> set[tuple[str, str]]:
     """(action, family) pairs already asked here; F counts as the permission family P."""
-    return {(q.action, "O" if q.operator == "O" else "P") for q in asked if q.context == context}
+    return {(q.action, _family(q)) for q in asked if q.context == context}
 
 
 class RandomPolicy:
@@ -294,20 +299,14 @@ class UncertaintyPolicy:
         one, "may I?" of the other) can always both be right, and a liar beside an honest person
         was trusted in 4 of 100 tours (bench/fallible.py --two-sources 0 1; round 46). Reads this
         context's norms only: flat in history."""
-        def family(q: Question) -> str:
-            return "O" if q.operator == "O" else "P"
+        def answered(q: Question) -> tuple[bool, bool]:
+            """(whether another person answered q's norm here, whether this one did)."""
+            votes = tally.votes.get((context, q.action, _family(q)), {})
+            return any(s != source for s, _ in votes), any(s == source for s, _ in votes)
 
-        def others(q: Question) -> bool:
-            votes = tally.votes.get((context, q.action, family(q)), {})
-            return any(s != source for s, _ in votes) and not any(s == source for s, _ in votes)
-
-        def crossed(q: Question) -> bool:  # asked of this person here, after someone else had answered it
-            votes = tally.votes.get((context, q.action, family(q)), {})
-            return any(s != source for s, _ in votes) and any(s == source for s, _ in votes)
-
-        if any(crossed(q) for q in asked if q.context == context):
-            return ranked
-        best = next((r for r in ranked if others(r[4])), None)
+        if any(answered(q) == (True, True) for q in asked if q.context == context):
+            return ranked  # this person has answered one another had answered, here: done
+        best = next((r for r in ranked if answered(r[4]) == (True, False)), None)
         if best is None or best is ranked[0]:
             return ranked
         return [best, *(r for r in ranked if r is not best)]
