@@ -115,13 +115,6 @@ def renames(records: list[Evidence]) -> list[tuple[str, str]]:
             if is_correction(ev) and held[ev.id] and ev.action in ("rename", "alias")]
 
 
-def corrected_away(records: list[Evidence]) -> set[str]:
-    """The context names a rename or alias that holds took away (no context of the corrected
-    history, unless an `is_a` edge names them): what `NormKB`'s rebuild leaves out."""
-    held = holding(records)
-    return {ev.context for ev in records if is_correction(ev) and held[ev.id] and ev.action in ("rename", "alias")}
-
-
 def undone_names(records: list[Evidence]) -> set[str]:
     """The names only a rename or alias that was undone brought in (its NEW, where no correction
     that holds names it and no record before that correction did): no context of the corrected

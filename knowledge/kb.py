@@ -174,10 +174,12 @@ class NormKB:
         fresh = empty_like(self)
         effective = cx.effective(records)
         told = {ev.context for ev in effective}
-        fresh.vocabulary.correct(cx.renames(records))  # the is_a edges of a renamed context are its new name's
-        # a name corrected away, or one only an undone correction brought in, is no context of the
-        # corrected history (unless an is_a edge, or an answer of its own, names it)
-        for name in cx.corrected_away(records) | (cx.undone_names(records) - told):
+        renames = cx.renames(records)
+        fresh.vocabulary.correct(renames)  # the is_a edges of a renamed context are its new name's
+        # a name corrected away (the old name of a rename or alias that holds), or one only an
+        # undone correction brought in, is no context of the corrected history (unless an is_a
+        # edge, or an answer of its own, names it)
+        for name in {old for old, _ in renames} | (cx.undone_names(records) - told):
             if name not in fresh.vocabulary.parents and name not in fresh.vocabulary.parents.values():
                 fresh.vocabulary.contexts.pop(name, None)
         for ev in effective:
