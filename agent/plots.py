@@ -9,6 +9,7 @@ from typing import Any, Sequence
 from agent.commands import plural
 from knowledge import NormKB
 from knowledge.ds import format_interval
+from knowledge.table import INHERITED, PRIOR
 from normbot.errors import NormbotError
 
 
@@ -84,8 +85,8 @@ def _save(plt: Any, fig: Any, out: str | os.PathLike[str]) -> None:
 #: How the heat map marks a cell the KB has no answer of its own for (knowledge/table.py's marks):
 #: kind -> (the mark after its text, the hatch drawn over it, the legend's words).
 _MARKS = {
-    "prior": ("~", "///", "~ a new place's prior (no answer of its own yet): the robot decides from it"),
-    "inherited": ("*", "...", "* inherited through is_a (no answer of its own), discounted"),
+    "prior": (PRIOR, "///", f"{PRIOR} a new place's prior (no answer of its own yet): the robot decides from it"),
+    "inherited": (INHERITED, "...", f"{INHERITED} inherited through is_a (no answer of its own), discounted"),
 }
 
 
