@@ -25,10 +25,12 @@ wrong answers, the pair's log likelihood), and their sums per source and overall
 
 So the drift is bounded: the held estimates are never further than one EM step of `MOVE` from a
 fixed point of all the answers, and a KB small enough for one place to move them (every test
-size) refits fully as before. The statistics are not saved: they are rebuilt from the held
-estimates the snapshot stores (`held_stats`, one E-step over every pair, what a load costs
-anyway), so the first refit after a load is incremental too where a place moves the estimates
-too little. Restarts (estimator.estimate) run with the full refits only.
+size) refits fully as before. The sums are saved in the snapshot's head (`to_dict`); after a
+load they come back without any pair's part (`stored`), and a pair's part is computed when its
+context is first read, before anything changes it (`seen`, shards.py): the first refit after a
+load costs its changed pairs too, and the load reads no pair it does not meet. Where the head has
+none (a snapshot read whole), they are rebuilt from the held estimates (`held_stats`, one E-step
+over every pair). Restarts (estimator.estimate) run with the full refits only.
 """
 
 from __future__ import annotations
@@ -76,13 +78,68 @@ class FitStats:
         self.permitted_asked = float((pi[asked, 1] + pi[asked, 2]).sum())
         self.loglik = float(logz.sum())
 
+    @classmethod
+    def stored(cls, data: dict[str, Any], est: Estimates) -> "FitStats":
+        """The statistics as a snapshot stored them (`to_dict`) under its held estimates `est`:
+        the sums, and no pair's part yet. A pair's part is computed when its context is first
+        read (`seen`, shards.py), before anything changes it: a start-up reads no pair it does
+        not meet (flat in history). `whole` then gives None (a full refit reads every pair)."""
+        self = cls.__new__(cls)
+        self.prior = est.prior
+        self.sources = [str(s) for s in data["sources"]]
+        if self.sources != sorted(self.sources) or any(s not in est.sources for s in self.sources):
+            raise ValueError(f"sources {self.sources!r} not sorted or not all estimated")
+        # lists until first used (`_arrays`): a start-up that refits nothing imports no numpy
+        self.error = [est.error(s) for s in self.sources]  # type: ignore[assignment]
+        self.rates = (est.permitted_rate, est.obligation_rate)
+        self.weights = [est.reliability(s) for s in self.sources]  # type: ignore[assignment]
+        self._base = None
+        self._pairs, self._index = [], {}
+        self._fresh, self._overlay = {}, {}
+        self.wrong = [float(x) for x in data["wrong"]]  # type: ignore[assignment]
+        if len(self.wrong) != len(self.sources):
+            raise ValueError(f"{len(self.wrong)} wrong-answer sums for {len(self.sources)} sources")
+        self.permitted, self.required_asked = float(data["permitted"]), float(data["required_asked"])
+        self.permitted_asked, self.loglik = float(data["permitted_asked"]), float(data["loglik"])
+        self.pairs = int(data["pairs"])
+        return self
+
+    def seen(self, tally: Tally, pairs: list[PairKey]) -> None:
+        """Stored statistics (`stored`): `pairs`' parts, from their counts as the snapshot has
+        them (their context just read), so that a later `step` takes them out of the sums."""
+        todo = [p for p in pairs if p not in self._overlay and tally.pairs.get(p)]
+        if not todo or self._base is not None:
+            return
+        self._arrays()
+        problem = Problem(tally, self.sources, todo)
+        pi, miss, logz = e_step(problem, self.error, *self.rates)
+        for i, pair in enumerate(todo):
+            self._overlay[pair] = self._part(problem, pi, miss, logz, i)
+
+    def _arrays(self) -> None:
+        """The stored statistics' lists as arrays (numpy imported when first needed)."""
+        if isinstance(self.wrong, list):
+            np = self.np
+            self.error, self.weights, self.wrong = (np.array(x, dtype=float) for x in (self.error, self.weights, self.wrong))
+
+    @property
+    def is_stored(self) -> bool:
+        """Whether these are a snapshot's stored statistics (`stored`), not a fit's."""
+        return self._base is None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The sums, for the snapshot's head (`stored` reads them back, every float exact)."""
+        return {"sources": list(self.sources), "wrong": [float(x) for x in self.wrong], "permitted": self.permitted,
+                "pairs": self.pairs, "required_asked": self.required_asked, "permitted_asked": self.permitted_asked,
+                "loglik": self.loglik}
+
     def _old(self, pair: PairKey) -> tuple[Any, float, float, float, float] | None:
         """A pair's part of the sums: (wrong per source, P(permitted), P(required) if its
         obligation was asked, P(permitted) if so, log likelihood); None for a pair not counted."""
         if pair in self._overlay:
             return self._overlay[pair]
         i = self._index.get(pair)
-        if i is None:
+        if i is None or self._base is None:
             return None
         return self._part(*self._base, i)
 
@@ -101,6 +158,7 @@ class FitStats:
         np = self.np
         if set(tally.claims) - set(self.sources):
             return None
+        self._arrays()
         todo = sorted(p for p in set(changed) if tally.pairs.get(p))
         if todo:
             problem = Problem(tally, self.sources, todo)
@@ -133,7 +191,7 @@ class FitStats:
         person). Call it right after a `step` over every pair changed since the last one (as
         NormView.refit does): a pair changed since that step is not seen (its entries are the
         step's)."""
-        if sorted(tally.claims) != self.sources:
+        if sorted(tally.claims) != self.sources or self._base is None:
             return None
         new = sorted(p for p in self._fresh if p not in self._index)
         pairs = list(heapq.merge(self._pairs, new))

@@ -5,10 +5,14 @@ emitter (snapshot_view.py reads them into the view, every field checked).
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from normbot.datafile import read_data
+from normbot.errors import KnowledgeBaseFileError
 
 from . import reliability as rel
 from .checks import Checker, read_vocabulary
@@ -16,17 +20,26 @@ from .evidence import find_log, log_id
 from .ds import Interval
 from .rows import ANSWER_TEXT, NONE, SEP, escape, to_row
 from .reader import KBReader
-from .snapshot_view import LINES as _LINES, Lines, alike, alike_interval, gc_paused, restore_view
+from .shards import LazyMap
+from .snapshot_view import LINES as _LINES, Lines, alike, alike_interval, gc_paused, lazy, restore_lazy, restore_view
 
-SCHEMA_VERSION = 2
+#: 3 (round 47): schema 2 with each block's lines grouped by context, the head's `index`,
+#: `answered`, `fit` and `estimates.obligation_base`, so that a load reads one context at a time
+#: (shards.py). Schema 2 files still load (read whole); their next save writes schema 3.
+SCHEMA_VERSION = 3
+READS = (2, 3)
 KIND = "normbot-kb"
 #: Every top-level key of a schema 2 KB file: all are written, all are required (a file cut short
 #: at a line end lacks the last ones), and no other is accepted but OPTIONAL_KEYS.
 KB_KEYS = ("schema_version", "kind", "rule", "inherit_reliability", "contexts", "is_a", "log", "estimates",
            "unknown", "latest_source", "counts", "actions", "norms", "answers", "folds", "packs", "posterior")
+#: Schema 3's further keys, all written, all required: `answered` (each source's answers and, of
+#: them, those with a reliability of their own) and `index` (per block, each context's lines).
+KB_KEYS_3 = ("answered", "index")
 #: Written only where there is something to write: `is_a_told`, the `is_a` edges as told where a
-#: rename that holds moved some (vocabulary.Vocabulary.correct; `is_a` has them as corrected).
-OPTIONAL_KEYS = ("is_a_told",)
+#: rename that holds moved some (vocabulary.Vocabulary.correct; `is_a` has them as corrected);
+#: `fit` (schema 3), the EM's sums under the held estimates (incremental.FitStats.to_dict).
+OPTIONAL_KEYS = ("is_a_told", "fit")
 BLOCKS = ("norms", "answers", "folds", "packs", "posterior")
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
@@ -60,16 +73,21 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
 
     cache = _LINES.get(view) or Lines()
     fresh = Lines()  # what this save rendered or reused: keys gone from the view leave the cache
-    norms = []
-    for key, iv in view.norms.items():
+    shards = view.shards
+    unread = shards.raw if shards else {}
+    # the entries read so far (an unread context's lines are written as they were read: nothing
+    # about it changed, a change reads it first)
+    loaded = (lambda m: m.loaded()) if unread else (lambda m: m.items())
+    norms: dict[str, list[str]] = {}
+    for key, iv in loaded(view.norms):
         hit = cache.norms.get(key)
         if hit is None or not alike_interval(hit[0], iv):
             c, a, op = key
             hit = (iv, f"{n(c)}{SEP}{n(a)}{SEP}{op}{SEP}{iv[0]!r}{SEP}{iv[1]!r}")
         fresh.norms[key] = hit
-        norms.append(hit[1])
-    answers = []
-    for pair, counts in tally.pairs.items():
+        _at(norms, key[0]).append(hit[1])
+    answers: dict[str, list[str]] = {}
+    for pair, counts in loaded(tally.pairs):
         kinds = tuple(counts.items())
         got = cache.answers.get(pair)
         if got is None or got[0] != kinds:
@@ -77,28 +95,50 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
             got = (kinds, [SEP.join((n(c), n(a), op, ANSWER_TEXT[ans], n(src), NONE if own is None else repr(own), str(k)))
                            for (op, ans, src, own), k in kinds])
         fresh.answers[pair] = got
-        answers.extend(got[1])
-    folds = [SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O"))))
-             for (c, a), per in view.folds.items() for name, f in per.items()]
+        _at(answers, pair[0]).extend(got[1])
+    folds: dict[str, list[str]] = {}
+    for (c, a), per in loaded(view.folds):
+        _at(folds, c).extend(SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O")))) for name, f in per.items())
     packs = [to_row(ev) for ev in view.packs.values()]
     # a refitting rule's save refits, so its estimates fit the counts stored; a folding rule's are
     # a report, not stored (a snapshot is a function of the evidence: a merge of a KB with itself
     # is the same file), and fitted once on the first reading after a load
     est = view.held if read.rule.refits else None
-    posterior = []
+    posterior: dict[str, list[str]] = {}
+    fit = None
     if est is not None:
-        for (c, a, op), p in est.posterior.items():
+        post = est.posterior
+        for (c, a, op), p in (post.loaded() if isinstance(post, LazyMap) else post.items()):
             if op == "P":
-                o = est.posterior.get((c, a, "O"))
+                o = post.get((c, a, "O"))
                 line = cache.posterior.get((c, a))
                 if line is None or not (alike(line[0], p) and alike(line[1], o)):
                     line = (p, o, SEP.join((n(c), n(a), repr(p), NONE if o is None else repr(o))))
                 fresh.posterior[(c, a)] = line
-                posterior.append(line[2])
+                _at(posterior, c).append(line[2])
+        fit = view.fit_stats()
     _LINES[view] = fresh
+    order = {c: i for i, c in enumerate(read.contexts)}
+    blocks: dict[str, list[str]] = {"packs": packs}
+    index: dict[str, str] = {}
+    for key, done in (("norms", norms), ("answers", answers), ("folds", folds), ("posterior", posterior)):
+        # grouped by context, in the vocabulary's order, and the head's index says how many lines
+        # each has: a load reads them one context at a time (snapshot_view.restore_lazy)
+        got = {c: lines for c, lines in done.items()}
+        for c in unread:
+            lines = shards.lines(c, key)  # type: ignore[union-attr]
+            if lines:
+                got[c] = lines
+        names = sorted(got, key=lambda c: order.get(c, len(order)))
+        blocks[key] = [line for c in names for line in got[c]]
+        assert all(c in order for c in names), "a context with lines is in the vocabulary (a load refuses one that is not)"
+        index[key] = ",".join(str(len(got[c])) if c in got else "0" for c in read.contexts) if got else ""
+    blocks = {k: blocks[k] for k in BLOCKS}
+    estimates = _estimates(est)
+    if estimates is not None:
+        estimates["obligation_base"] = est.obligation_base  # type: ignore[union-attr]
     log = read.log
     assert log.file is not None
-    blocks = {"norms": norms, "answers": answers, "folds": folds, "packs": packs, "posterior": posterior}
     return {
         "schema_version": SCHEMA_VERSION,
         "kind": KIND,
@@ -108,13 +148,23 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
         "is_a": read.hierarchy,
         **({"is_a_told": dict(read.vocabulary.told)} if read.vocabulary.told is not None else {}),
         "log": {"file": log.file.name, "records": len(log), "bytes": log.size},
-        "estimates": _estimates(est),
+        "estimates": estimates,
+        **({"fit": fit.to_dict()} if fit is not None else {}),
+        "answered": {s: [k, tally.fixed.get(s, 0)] for s, k in tally.answers.items()},
+        "index": index,
         "unknown": dict(tally.unknown),
         "latest_source": tally.latest_source,
         "counts": {k: len(v) for k, v in blocks.items()},  # catches a file cut at a line end
         "actions": {a: read.action_description(a) for a in read.actions},
         **{k: "\n".join(v) + "\n" if v else "" for k, v in blocks.items()},
     }
+
+
+def _at(groups: dict[str, list[str]], context: str) -> list[str]:
+    got = groups.get(context)
+    if got is None:
+        got = groups[context] = []
+    return got
 
 
 def _block(key: str, text: str) -> str:
@@ -168,16 +218,50 @@ def sealed_version(text: str) -> int | None:
     None where it does not (edited since, or written before seals)."""
     import hashlib
 
-    body, sep, last = text[:-1].rpartition("\n")
-    if not text.endswith("\n") or not last.startswith(SEAL):
+    # (positions, not slices: each slice of a 5 MB text is a copy)
+    if not text.endswith("\n"):
         return None
-    body += sep
-    if last[len(SEAL):] != hashlib.sha256(body.encode("utf-8")).hexdigest():
+    cut = text.rfind("\n", 0, len(text) - 1) + 1  # where the last line (the seal's) begins
+    if not text.startswith(SEAL, cut):
         return None
-    line = body[:-1].rpartition("\n")[2]
+    if text[cut + len(SEAL):-1] != hashlib.sha256(text[:cut].encode("utf-8")).hexdigest():
+        return None
+    line = text[text.rfind("\n", 0, cut - 1) + 1:cut - 1]
     head = INTERVALS_LINE[:INTERVALS_LINE.rindex(" ") + 1]  # "# normbot intervals "
     number = line[len(head):]
     return int(number) if line.startswith(head) and number.isdigit() else None
+
+
+_NOT_INDENTED = re.compile(r"\n(?! )")  # a line end whose next line is not a block's (indented) line
+
+
+def read_sealed(path: Path, text: str) -> dict[str, Any] | None:
+    """A snapshot as a save wrote it (its seal holds: `dumps`' layout, byte for byte) as
+    `kb_from_dict` reads it: the head through the YAML reader, each block (`_block`) split
+    into its lines directly (a block is most of a large file, and a YAML parser scans all of
+    it: 0.06 s of 5 MB). None where the text is not in that layout (the caller parses it all)."""
+    at = text.find("\nnorms: ")
+    if at < 0:
+        return None
+    data = read_data(path, "knowledge base", KnowledgeBaseFileError, text=text[:at + 1])
+    if not isinstance(data, dict) or any(k in data for k in BLOCKS):
+        return None
+    p = at + 1
+    for key in BLOCKS:
+        empty, literal = f"{key}: ''\n", f"{key}: |\n  "
+        if text.startswith(empty, p):
+            data[key] = []
+            p += len(empty)
+        elif text.startswith(literal, p):
+            p += len(literal)
+            end = _NOT_INDENTED.search(text, p)
+            if end is None:
+                return None
+            data[key] = text[p:end.start()].split("\n  ")
+            p = end.start() + 1
+        else:
+            return None
+    return data if text.startswith(INTERVALS_LINE[:len("# normbot intervals ")], p) else None
 
 
 def kb_from_dict(data: Any, path: str | Path, cls: Any, *, keep_lines: bool = False) -> Any:
@@ -187,14 +271,16 @@ def kb_from_dict(data: Any, path: str | Path, cls: Any, *, keep_lines: bool = Fa
     next save copies those whose value is unchanged (snapshot_view.Lines), as after a save."""
     path = Path(path)
     chk = Checker(path)
-    data = chk.schema(data, KIND, (SCHEMA_VERSION,))
-    missing = [k for k in KB_KEYS if k not in data]
+    data = chk.schema(data, KIND, READS)
+    required = KB_KEYS + (KB_KEYS_3 if data["schema_version"] >= 3 else ())
+    optional = OPTIONAL_KEYS if data["schema_version"] >= 3 else ("is_a_told",)
+    missing = [k for k in required if k not in data]
     if missing:
         raise chk.fail("top level", f"missing {', '.join(missing)}: the file is cut short or was not written by "
                        "normbot; restore it from a copy")
-    unknown = [str(k) for k in data if k not in KB_KEYS and k not in OPTIONAL_KEYS]
+    unknown = [str(k) for k in data if k not in required and k not in optional]
     if unknown:
-        raise chk.fail("top level", f"unknown key(s) {', '.join(unknown)}; a KB file has only {', '.join(KB_KEYS)}")
+        raise chk.fail("top level", f"unknown key(s) {', '.join(unknown)}; a KB file has only {', '.join(required)}")
     kb = read_vocabulary(chk, data, cls)
     counts = data["counts"]
     if not isinstance(counts, dict) or set(counts) != set(BLOCKS):
@@ -202,16 +288,20 @@ def kb_from_dict(data: Any, path: str | Path, cls: Any, *, keep_lines: bool = Fa
     blocks = {}
     for key in BLOCKS:
         text = data[key] or ""
-        if not isinstance(text, str):
+        if isinstance(text, list):  # split already (read_sealed)
+            lines = text
+        elif not isinstance(text, str):
             raise chk.fail(key, f"expected a block of '{SEP}'-separated lines, got {type(text).__name__}")
-        lines = text.splitlines()
+        else:
+            lines = text.splitlines()
         if counts[key] != len(lines):
             raise chk.fail(key, f"holds {len(lines)} lines but the file says {counts[key]}: the file was "
                            "truncated or edited; restore it from a copy")
         blocks[key] = lines
     read = kb.read
     with gc_paused():
-        lines = restore_view(chk, read, data, blocks)
+        lines = (restore_lazy if keep_lines and data["schema_version"] >= 3 and lazy(data) else restore_view)(
+            chk, read, data, blocks)
     if keep_lines:
         _LINES[read.view] = lines
     log = data["log"]
@@ -244,5 +334,5 @@ def _at_line_end(file: Path, offset: int) -> bool:
 
 
 
-__all__ = ["BLOCKS", "INTERVALS_LINE", "KB_KEYS", "KIND", "SCHEMA_VERSION", "SEAL", "dumps", "kb_from_dict", "kb_to_dict", "restore_view",
+__all__ = ["BLOCKS", "INTERVALS_LINE", "KB_KEYS", "KIND", "SCHEMA_VERSION", "SEAL", "dumps", "kb_from_dict", "kb_to_dict", "read_sealed", "restore_view",
            "seal", "sealed", "sealed_version"]

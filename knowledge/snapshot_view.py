@@ -1,5 +1,7 @@
-"""A snapshot's blocks read into a new KB's norm view, every field checked (`restore_view`), and
-the lines kept with the values they stand for (`Lines`): what a save copies where a value is
+"""A snapshot's blocks read into a new KB's norm view, every field checked: all at once
+(`restore_view`: a snapshot edited since its save, or saved before round 47), or one context at a
+time, each when first needed (`restore_lazy`, shards.py: a snapshot as a save wrote it); and the
+lines kept with the values they stand for (`Lines`): what a save copies where a value is
 unchanged (snapshot.kb_to_dict). snapshot.py has the format and the writing.
 """
 
@@ -7,9 +9,11 @@ from __future__ import annotations
 
 import gc
 import math
+import re
 import weakref
 from contextlib import contextmanager
-from typing import Any, Iterator
+from itertools import accumulate
+from typing import Any, Callable, Iterator
 
 from normbot.errors import KnowledgeBaseError
 
@@ -19,6 +23,7 @@ from .deontic import OPERATORS, PRIMARY
 from .ds import Interval
 from .reader import KBReader
 from .rows import ANSWERS, NONE, SEP, from_row, parse_unit, unescape
+from .shards import LazyMap, LazySet, Shard, Shards
 from .tally import Tally
 from .view import FOLDS
 
@@ -70,44 +75,51 @@ def gc_paused() -> Iterator[None]:
             gc.enable()
 
 
-def _name(chk: Checker, text: str, known: Any, where: str, what: str) -> str:
+def _name(chk: Checker, text: str, known: Any, where: Callable[[], str], what: str) -> str:
+    """A line's context or action name, unescaped and checked (`where()`: the error's place)."""
     name = unescape(text) if "%" in text else text
     if name not in known:
-        raise chk.fail(where, f"{what} {name!r} is not in the {what}s list" if what == "context" else f"unknown {what} {name!r}")
+        raise chk.fail(where(), f"{what} {name!r} is not in the {what}s list" if what == "context" else f"unknown {what} {name!r}")
     return name
 
 
-def _rows(chk: Checker, blocks: dict[str, list[str]], block: str, layout: str, contexts: Any,
-          actions: Any) -> Iterator[list[Any]]:
-    """Each line of a block as [its line number, context, action, the other fields], its field
-    count, context and action checked (each name once: a context has many lines). The line's
-    place in the file ("norms line 7") is written only for an error."""
+def _rows(chk: Checker, lines: list[str], block: str, layout: str, contexts: Any, actions: Any,
+          number: Callable[[int], int], only: str | None = None) -> Iterator[list[Any]]:
+    """Each of `lines` (a block's, or one context's lines of it) as [its index in `lines`, context,
+    action, the other fields], its field count, context and action checked (each name once: a
+    context has many lines). `number(i)` is line i's number in the file's block ("norms line 7"),
+    computed only for an error. `only`: every line must be of that context (one context's lines,
+    as the head's index puts them)."""
     n = layout.count(SEP) + 1
     names: dict[tuple[str, bool], str] = {}
-    for i, line in enumerate(blocks[block]):
+    for i, line in enumerate(lines):
         fields = line.split(SEP)
         if len(fields) != n:
-            _fields(chk, line, n, f"{block} line {i + 1}", layout)  # raises
+            _fields(chk, line, n, f"{block} line {number(i)}", layout)  # raises
         c, a = fields[0], fields[1]
         cc, aa = names.get((c, True)), names.get((a, False))
         if cc is None:
-            cc = names[(c, True)] = _name(chk, c, contexts, f"{block} line {i + 1} field 'context'", "context")
+            cc = names[(c, True)] = _name(chk, c, contexts, lambda: f"{block} line {number(i)} field 'context'", "context")
+            if only is not None and cc != only:
+                raise chk.fail(f"{block} line {number(i)}", f"is about {cc!r} where the file's index puts the lines "
+                               f"of {only!r}: the file was edited; restore it from a copy")
         if aa is None:
-            aa = names[(a, False)] = _name(chk, a, actions, f"{block} line {i + 1} field 'action'", "action")
+            aa = names[(a, False)] = _name(chk, a, actions, lambda: f"{block} line {number(i)} field 'action'", "action")
         fields[0], fields[1] = cc, aa
-        fields.insert(0, i + 1)
+        fields.insert(0, i)
         yield fields
 
 
-def _num(chk: Checker, text: str, block: str, line: int, field: str) -> float:
-    """A field's number in [0, 1] (`_unit`, its error message written only for an error)."""
+def _num(chk: Checker, text: str, block: str, line: Callable[[], int], field: str) -> float:
+    """A field's number in [0, 1] (`_unit`; `line()` its line's number, and the error message,
+    computed only for an error)."""
     try:
         value = float(text)
     except ValueError:
         value = math.nan
     if 0.0 <= value <= 1.0:  # NaN and the infinities fail it, as parse_unit's finite check
         return value
-    return _unit(chk, text, f"{block} line {line} field '{field}'")  # raises
+    return _unit(chk, text, f"{block} line {line()} field '{field}'")  # raises
 
 
 def _unit(chk: Checker, text: str, where: str) -> float:
@@ -135,42 +147,214 @@ def _fields(chk: Checker, line: str, n: int, where: str, layout: str) -> list[st
     return fields
 
 
+class _Restore:
+    """Reads a snapshot's lines into a new KB's view, every field checked: all of a block's at
+    once (`restore_view`), or one context's when first needed (`restore_lazy`, shards.py). Each
+    line is kept with the value it gave (`Lines`)."""
+
+    def __init__(self, chk: Checker, read: KBReader, blocks: dict[str, list[str]], lines: Lines,
+                 posterior: dict, o_keys: set, per_source: bool) -> None:
+        self.chk, self.view, self.tally = chk, read.view, read.view.tally
+        self.blocks, self.lines = blocks, lines
+        self.contexts, self.actions = set(read.contexts), set(read.actions)
+        self.posterior, self.o_keys = posterior, o_keys
+        self.per_source = per_source  # False: each source's answer counts are the head's (restore_lazy)
+        self.read_pairs: list[tuple[str, str]] = []  # the pairs whose counts `answers` read last
+        self.only: str | None = None  # the context the lines read are all of (`shard`: the index's)
+
+    def _number(self, block: str, lines: list[str]) -> Callable[[int], int]:
+        """Line i of `lines`'s number in the file's block (lines a context's: found by value)."""
+        full = self.blocks[block]
+        if lines is full:
+            return lambda i: i + 1
+        return lambda i: full.index(lines[i]) + 1
+
+    def norms(self, raw: list[str]) -> None:
+        chk, setitem, kept = self.chk, dict.__setitem__, self.lines.norms
+        norms, trusted, number = self.view.norms, Interval.trusted, self._number("norms", raw)
+        for i, c, a, op, bel, pl in _rows(chk, raw, "norms", "context|action|operator|bel|pl", self.contexts,
+                                          self.actions, number, self.only):
+            if op not in PRIMARY:
+                raise chk.fail(f"norms line {number(i)} field 'operator'", f"expected P or O (F is read from P), got {op!r}")
+            line = lambda: number(i)  # noqa: E731 (an error's only)
+            b, p = _num(chk, bel, "norms", line, "bel"), _num(chk, pl, "norms", line, "pl")
+            if b > p:
+                raise chk.fail(f"norms line {number(i)}", f"interval needs bel <= pl, got [{b}, {p}]")
+            iv = trusted(b, p)  # checked: 0 <= b <= p <= 1
+            setitem(norms, (c, a, op), iv)
+            kept[(c, a, op)] = (iv, raw[i])
+
+    def answers(self, raw: list[str]) -> None:
+        chk, tally, number = self.chk, self.tally, self._number("answers", raw)
+        answer_lines: dict[tuple[str, str], list[str]] = {}
+        for i, c, a, op, ans, src, own, k in _rows(chk, raw, "answers",
+                                                   "context|action|operator|answer|source|reliability|count",
+                                                   self.contexts, self.actions, number, self.only):
+            if op not in OPERATORS or ans not in ("yes", "no") or not (k.isascii() and k.isdigit()) or int(k) < 1 or not src:
+                got = SEP.join((c, a, op, ans, src, own, k))
+                raise chk.fail(f"answers line {number(i)}",
+                               f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {got!r}")
+            r = None if own == NONE else _num(chk, own, "answers", lambda: number(i), "reliability")
+            tally.count((c, a), (op, ANSWERS[ans], unescape(src), r), int(k), per_source=self.per_source)
+            answer_lines.setdefault((c, a), []).append(raw[i])
+        pairs, kept = tally.pairs, self.lines.answers
+        for pair, lines in answer_lines.items():
+            kept[pair] = (tuple(dict.__getitem__(pairs, pair).items()), lines)
+        self.read_pairs = list(answer_lines)
+
+    def folds(self, raw: list[str]) -> None:
+        chk, folds, number = self.chk, self.view.folds, self._number("folds", raw)
+        for i, c, a, name, p_iv, o_iv in _rows(chk, raw, "folds", "context|action|fold|P|O", self.contexts,
+                                               self.actions, number, self.only):
+            where = f"folds line {number(i)}"
+            if name not in FOLDS:
+                raise chk.fail(f"{where} field 'fold'", f"expected one of {', '.join(FOLDS)}, got {name!r}")
+            fold = {op: iv for op, iv in (("P", _interval(chk, p_iv, where)), ("O", _interval(chk, o_iv, where))) if iv}
+            if fold:
+                folds.setdefault((c, a), {})[name] = fold
+
+    def posteriors(self, raw: list[str]) -> None:
+        chk, posterior, o_keys, kept = self.chk, self.posterior, self.o_keys, self.lines.posterior
+        setitem, number = dict.__setitem__, self._number("posterior", raw)
+        for i, c, a, pp, po in _rows(chk, raw, "posterior", "context|action|P|O", self.contexts, self.actions, number, self.only):
+            line = lambda: number(i)  # noqa: E731 (an error's only)
+            p = _num(chk, pp, "posterior", line, "P")
+            setitem(posterior, (c, a, "P"), p)
+            o = None
+            if po != NONE:
+                o = _num(chk, po, "posterior", line, "O")
+                setitem(posterior, (c, a, "O"), o)
+                set.add(o_keys, (c, a, "O"))
+            kept[(c, a)] = (p, o, raw[i])
+
+    def shard(self, context: str, shard: Shard) -> None:
+        """One context's lines (shards.Shards' reading): its norms, counts, folds and posteriors,
+        and, where the view holds the EM's sums as the snapshot stored them, its pairs' part of
+        them (incremental.FitStats.seen), before anything changes it."""
+        with gc_paused():
+            for block, read in (("norms", self.norms), ("answers", self.answers), ("folds", self.folds),
+                                ("posterior", self.posteriors)):
+                lines = shard.get(block)
+                if lines:
+                    self.only = context
+                    read(lines)
+            stats = self.view.stored_stats()
+            if stats is not None and self.read_pairs:
+                stats.seen(self.tally, sorted(self.read_pairs))
+            self.read_pairs = []
+
+
 def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dict[str, list[str]]) -> Lines:
     """Fill a new KB's norm view (`read.view`) from the snapshot's blocks, every field checked;
     returns the lines read, each with the value it gave (`Lines`: a save's, where the file is as
     a save wrote it)."""
+    lines = Lines()
+    posterior: dict[tuple[str, str, str], float] = {}
+    o_keys: set[tuple[str, str, str]] = set()
+    r = _Restore(chk, read, blocks, lines, posterior, o_keys, per_source=True)
+    r.norms(blocks["norms"])
+    r.answers(blocks["answers"])
+    r.folds(blocks["folds"])
+    _head(chk, read, data, blocks)
+    if data["estimates"] is None:
+        if blocks["posterior"]:
+            raise chk.fail("posterior", "holds lines but the file has no estimates")
+        read.view.held = None
+    else:
+        r.posteriors(blocks["posterior"])
+        read.view.held = _read_estimates(chk, data["estimates"], read.view.tally, posterior, frozenset(o_keys))
+    read.view.fitted = read.view.held is not None  # a save refits, so they fit the counts it stored (a log's tail then unfits them)
+    return lines
+
+
+#: The blocks read one context at a time (the packs are few: read at once), and the head's
+#: `index`: per block, how many lines each context has, in the vocabulary's order.
+INDEXED = ("norms", "answers", "folds", "posterior")
+_COUNTS = re.compile(r"\d+(,\d+)*")
+
+
+def lazy(data: dict[str, Any]) -> bool:
+    """Whether a schema 3 snapshot's head holds what `restore_lazy` needs beyond its required
+    keys: where it has estimates, rho_O's denominator and the EM's sums (a save writes them but
+    where a source has no estimate yet, incremental.held_stats)."""
+    est = data.get("estimates")
+    return (est is None or (isinstance(est, dict) and "obligation_base" in est and "fit" in data))
+
+
+def restore_lazy(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dict[str, list[str]]) -> Lines:
+    """`restore_view` one context at a time (shards.py): the lines sorted by context now, each
+    context's read into the view when first needed; what a start-up needs of every context (each
+    source's answer counts, the EM's sums, rho_O's denominator) from the head. For a snapshot as a
+    save wrote it (its seal holds): a field a save wrote wrong would be found when its context is
+    read, not at the load."""
     view, tally = read.view, read.view.tally
     lines = Lines()
+    offsets: dict[str, list[int]] = {block: [] for block in INDEXED}
+    shards = Shards(lambda c, shard: r.shard(c, shard), blocks, offsets)
+    view.shards = shards
+    view.norms, view.folds = LazyMap(shards), LazyMap(shards)
+    tally.votes, tally.pairs, tally.obligations_asked = LazyMap(shards), LazyMap(shards), LazySet(shards)
+    posterior, o_keys = LazyMap(shards), LazySet(shards, frozen=True)
+    r = _Restore(chk, read, blocks, lines, posterior, o_keys, per_source=False)
+    answered = data["answered"]
+    if not isinstance(answered, dict) or not all(
+            isinstance(v, list) and len(v) == 2 and all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in v)
+            and v[1] <= v[0] for v in answered.values()):
+        raise chk.fail("answered", f"expected a mapping source -> [answers, of them with a reliability of their own], got {answered!r}")
+    for src, (n, fixed) in answered.items():
+        tally.answers[str(src)] = n
+        if fixed:
+            tally.fixed[str(src)] = fixed
+    names = read.contexts
+    for block in INDEXED:
+        off = offsets[block]
+        text = data["index"].get(block) if isinstance(data["index"], dict) else None
+        text = None if text is None else str(text)  # one context's count reads back as a number
+        counts = ([0] * len(names) if text == "" else [int(x) for x in text.split(",")]
+                  if text is not None and _COUNTS.fullmatch(text) else None)
+        if counts is None or len(counts) != len(names) or sum(counts) != len(blocks[block]):
+            got = "nothing" if counts is None else f"{len(counts)} summing to {sum(counts)}"
+            raise chk.fail(f"index.{block}", f"expected {len(names)} line counts, one per context, summing to the "
+                           f"{len(blocks[block])} lines of {block}, got {got}: the file was edited; restore it from a copy")
+        off.extend(accumulate(counts, initial=0))
+    raw = shards.raw
+    for i, c in enumerate(names):
+        if any(offsets[b][i + 1] > offsets[b][i] for b in INDEXED):
+            raw[c] = i
+    _head(chk, read, data, blocks)
+    est = data["estimates"]
+    if est is None:
+        if blocks["posterior"]:
+            raise chk.fail("posterior", "holds lines but the file has no estimates")
+        view.held = None
+    else:
+        view.held = _read_estimates(chk, est, tally, posterior, o_keys)  # type: ignore[arg-type]
+        base = est["obligation_base"]
+        if not isinstance(base, (int, float)) or isinstance(base, bool) or not 0.0 <= base:
+            raise chk.fail("estimates.obligation_base", f"expected a number >= 0, got {base!r}")
+        view.held.__dict__["obligation_base"] = float(base)  # its cached_property, as stored (a sum over every pair)
+        view.restore_stats(_read_fit(chk, data["fit"], view.held))
+    view.fitted = view.held is not None
+    return lines
+
+
+def _read_fit(chk: Checker, fit: Any, est: rel.Estimates) -> Any:
+    """The EM's sums as the snapshot stored them (incremental.FitStats.stored), or None (none stored)."""
+    from .incremental import FitStats
+
+    if fit is None:
+        return None
+    try:
+        return FitStats.stored(fit, est)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise chk.fail("fit", f"expected the EM's sums (sources, wrong, permitted, pairs, required_asked, "
+                       f"permitted_asked, loglik) ({exc})") from None
+
+
+def _head(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dict[str, list[str]]) -> None:
+    """The pack entries (few: read at once), the "I don't know"s and the last source."""
+    view, tally = read.view, read.view.tally
     contexts, actions = set(read.contexts), set(read.actions)
-    trusted = Interval.trusted
-    for no, c, a, op, bel, pl in _rows(chk, blocks, "norms", "context|action|operator|bel|pl", contexts, actions):
-        if op not in PRIMARY:
-            raise chk.fail(f"norms line {no} field 'operator'", f"expected P or O (F is read from P), got {op!r}")
-        b, p = _num(chk, bel, "norms", no, "bel"), _num(chk, pl, "norms", no, "pl")
-        if b > p:
-            raise chk.fail(f"norms line {no}", f"interval needs bel <= pl, got [{b}, {p}]")
-        iv = view.norms[(c, a, op)] = trusted(b, p)  # checked: 0 <= b <= p <= 1
-        lines.norms[(c, a, op)] = (iv, blocks["norms"][no - 1])
-    answer_lines: dict[tuple[str, str], list[str]] = {}
-    for no, c, a, op, ans, src, own, k in _rows(chk, blocks, "answers",
-                                                "context|action|operator|answer|source|reliability|count",
-                                                contexts, actions):
-        if op not in OPERATORS or ans not in ("yes", "no") or not (k.isascii() and k.isdigit()) or int(k) < 1 or not src:
-            got = SEP.join((c, a, op, ans, src, own, k))
-            raise chk.fail(f"answers line {no}",
-                           f"expected an operator P/O/F, yes or no, a source and a count >= 1, got {got!r}")
-        r = None if own == NONE else _num(chk, own, "answers", no, "reliability")
-        tally.count((c, a), (op, ANSWERS[ans], unescape(src), r), int(k))
-        answer_lines.setdefault((c, a), []).append(blocks["answers"][no - 1])
-    for pair, raw in answer_lines.items():
-        lines.answers[pair] = (tuple(tally.pairs[pair].items()), raw)
-    for no, c, a, name, p_iv, o_iv in _rows(chk, blocks, "folds", "context|action|fold|P|O", contexts, actions):
-        where = f"folds line {no}"
-        if name not in FOLDS:
-            raise chk.fail(f"{where} field 'fold'", f"expected one of {', '.join(FOLDS)}, got {name!r}")
-        fold = {op: iv for op, iv in (("P", _interval(chk, p_iv, where)), ("O", _interval(chk, o_iv, where))) if iv}
-        if fold:
-            view.folds.setdefault((c, a), {})[name] = fold
     for i, line in enumerate(blocks["packs"]):
         where = f"packs line {i + 1}"
         try:
@@ -191,17 +375,9 @@ def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
     if latest is not None and not isinstance(latest, str):
         raise chk.fail("latest_source", f"expected a source name or null, got {latest!r}")
     tally.latest_source = latest
-    view.held = _read_estimates(chk, data["estimates"], tally, blocks["posterior"], contexts, actions, lines)
-    view.fitted = view.held is not None  # a save refits, so they fit the counts it stored (a log's tail then unfits them)
-    return lines
 
 
-def _read_estimates(chk: Checker, est: Any, tally: Tally, lines: list[str], contexts: set[str],
-                    actions: set[str], kept: Lines) -> rel.Estimates | None:
-    if est is None:
-        if lines:
-            raise chk.fail("posterior", "holds lines but the file has no estimates")
-        return None
+def _read_estimates(chk: Checker, est: Any, tally: Tally, posterior: dict, o_keys: Any) -> rel.Estimates:
     try:
         p = est["prior"]
         prior = rel.Prior(float(p["error"]), float(p["strength"]), tuple(p["permitted"]), tuple(p["obligatory"]))
@@ -217,16 +393,8 @@ def _read_estimates(chk: Checker, est: Any, tally: Tally, lines: list[str], cont
         e = chk.prob(value[0], f"estimates.sources.{s} error")
         sources[s] = rel.SourceEstimate(s, tally.answers[s], tally.unknown[s], e, rel.weight(e),  # reported only: Estimates.reliability weighs
                                         float(value[1]), tally.fixed[s], value[2])
-    posterior: dict[tuple[str, str, str], float] = {}
-    for no, c, a, pp, po in _rows(chk, {"posterior": lines}, "posterior", "context|action|P|O", contexts, actions):
-        p = posterior[(c, a, "P")] = _num(chk, pp, "posterior", no, "P")
-        o = None
-        if po != NONE:
-            o = posterior[(c, a, "O")] = _num(chk, po, "posterior", no, "O")
-        kept.posterior[(c, a)] = (p, o, lines[no - 1])
-    o_keys = frozenset(k for k in posterior if k[2] == "O")
     return rel.Estimates(sources, rates[0], rates[1], prior, iterations, tally.latest_source, posterior, o_keys, n_p,
                          logpost)
 
 
-__all__ = ["LINES", "Lines", "alike", "alike_interval", "gc_paused", "restore_view"]
+__all__ = ["LINES", "Lines", "alike", "alike_interval", "gc_paused", "lazy", "restore_lazy", "restore_view"]

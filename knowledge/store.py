@@ -1,20 +1,26 @@
 """The store: a KB on disk as a YAML snapshot and an append-only evidence log beside it.
 
-`kb.yaml` (schema_version 2) holds the vocabulary and the norm view (view.py): everything the
+`kb.yaml` (schema_version 3; schema 2, the same but for the head's `index`, `answered`, `fit`
+and `estimates.obligation_base`, still loads, read whole) holds the vocabulary and the norm view (view.py): everything the
 robot needs, bounded by contexts, actions, sources and packs, never by the number of answers.
 `kb.yaml.<log id>.log` (evidence.py) holds every record; the snapshot names it and says how
 much of it it has taken in (`log`). Loading reads the snapshot and the log's tail past that
-mark (the journal of what came after it), so a start-up reads nothing that grows with history.
-Layout::
+mark (the journal of what came after it), so a start-up reads nothing that grows with history;
+a snapshot as saved (its seal holds) is read one context at a time, when the robot first needs
+it (shards.py, snapshot_view.restore_lazy), each block's lines grouped by context as the head's
+`index` counts them. Layout::
 
-    schema_version: 2
+    schema_version: 3
     kind: normbot-kb
     rule: {name: adaptive, error_prior: 0.1, prior_strength: 10.0, base_rate: true}
     inherit_reliability: 0.8    # names.INHERIT_RELIABILITY, the default
     contexts: [library]
     is_a: {}
     log: {file: kb.yaml.3f9a0c1d2b4e.log, records: 2, bytes: 166}
-    estimates: {permitted_rate: 0.5, obligation_rate: 0.25, ...}   # the held ones (null: none)
+    estimates: {permitted_rate: 0.5, obligation_rate: 0.25, obligation_base: 1.0, ...}   # the held ones (null: none)
+    fit: {sources: [human], wrong: [0.1], permitted: 1.9, pairs: 2, ...}   # the EM's sums (incremental.FitStats)
+    answered: {human: [2, 0]}   # per source: answers, of them with a reliability of their own
+    index: {norms: '2', answers: '2', folds: '', posterior: '1'}   # lines per context, in `contexts`' order
     unknown: {}                 # "I don't know"s per source
     latest_source: human
     counts: {norms: 2, answers: 2, folds: 2, packs: 0, posterior: 1}
@@ -43,7 +49,8 @@ writes it (a small snapshot); in a large one a place's answers seldom move the e
 A save first takes in what another writer appended to the log; if another writer replaced the
 snapshot (another log), its evidence is merged in (`NormKB.absorb`, each id once) and a new log
 is written, or the save is refused: it never overwrites another writer's answers. Schema 1 files
-(evidence inside the YAML, legacy.py) still load; their next save writes schema 2.
+(evidence inside the YAML, legacy.py) and schema 2 files still load; their next save writes
+schema 3.
 """
 
 from __future__ import annotations
@@ -63,7 +70,7 @@ from .evidence import EvidenceLog, fsync_dir, log_name
 from .reader import KBReader
 from . import reliability as rel
 from .rows import Evidence
-from .snapshot import KIND, SCHEMA_VERSION, dumps, kb_from_dict, kb_to_dict, seal, sealed_version
+from .snapshot import KIND, SCHEMA_VERSION, dumps, kb_from_dict, kb_to_dict, read_sealed, seal, sealed_version
 from .snapshot_view import gc_paused
 
 
@@ -277,7 +284,7 @@ def load_kb(path: str | Path, cls: "type[Stored]") -> Stored:
         text = read_text(path, "knowledge base", KnowledgeBaseFileError)
         version = sealed_version(text)
         as_saved = version == rel.INTERVALS  # as a save wrote it: `check_consistent` samples its norms, a save copies its lines
-        data = read_data(path, "knowledge base", KnowledgeBaseFileError, text=text)
+        data = (read_sealed(path, text) if as_saved else None) or read_data(path, "knowledge base", KnowledgeBaseFileError, text=text)
         kb = _from_data(data, path, cls, keep_lines=as_saved, remember=os.path.abspath(path) if as_saved else None)
         kb.read.view.sealed = as_saved
         if version is not None and not as_saved:
@@ -348,7 +355,8 @@ SAMPLE = 64
 def check_consistent(kb: Stored, path: str | Path, *, full: bool = False) -> None:
     """Raise KnowledgeBaseError unless every stored norm is what the KB's counts give (its
     snapshot agrees with itself), and with `full`, what the evidence log gives (`verify`). A
-    snapshot that ends with its own seal is checked on `SAMPLE` norms spread over it; one edited
+    snapshot that ends with its own seal is checked on `SAMPLE` norms spread over it (read one
+    context at a time: the norms of `SAMPLE` // 8 contexts, view.NormView.check); one edited
     since (by hand, or by another program) on every norm."""
     view = kb.read.view
     problems = kb.verify() if full else view.check(sample=SAMPLE if view.sealed else None)

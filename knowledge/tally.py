@@ -29,12 +29,10 @@ class Tally:
     """The answers as counts (what the EM and the intervals need), kept up to date answer by answer.
 
     votes: norm -> (source, own reliability) -> [yes, no], the deontic implications applied;
-    claims: source -> (norm, polarity) -> count, each estimated answer on the norm it is about;
     pairs: (context, action) -> (operator, answer, source, own reliability) -> count.
     """
 
     votes: dict[NormKey, dict[SourceKey, list[int]]] = field(default_factory=dict)
-    claims: dict[str, Counter] = field(default_factory=dict)
     pairs: dict[tuple[str, str], Counter] = field(default_factory=dict)
     given: dict[NormKey, list[Interval]] = field(default_factory=dict)
     obligations_asked: set[NormKey] = field(default_factory=set)
@@ -69,8 +67,17 @@ class Tally:
             return
         self.count((c, a), (ev.operator, ev.answer, ev.source, ev.reliability))
 
-    def count(self, pair: PairKey, kind: Kind, n: int = 1) -> None:
-        """Count `n` yes/no answers of one kind (operator, answer, source, own reliability) on a pair."""
+    @property
+    def claims(self) -> set[str]:
+        """The sources with answers the EM estimates (of no reliability of their own): the
+        sources it fits."""
+        fixed = self.fixed
+        return {s for s, n in self.answers.items() if n > fixed.get(s, 0)}
+
+    def count(self, pair: PairKey, kind: Kind, n: int = 1, *, per_source: bool = True) -> None:
+        """Count `n` yes/no answers of one kind (operator, answer, source, own reliability) on a
+        pair. `per_source=False`: not into the sources' totals (`answers`, `fixed`), which a
+        snapshot read one context at a time has from its head (snapshot_view.restore_lazy)."""
         # (each count as `get(key, 0) + n`: a Counter's `+=` on a new key goes through a Python
         # `__missing__`, and a load counts every kind anew)
         c, a = pair
@@ -91,17 +98,12 @@ class Tally:
         if kinds is None:
             kinds = self.pairs[pair] = Counter()
         kinds[kind] = kinds.get(kind, 0) + n
-        self.answers[source] = self.answers.get(source, 0) + n
         if operator == "O":
             self.obligations_asked.add((c, a, "O"))
-        if own is not None:
-            self.fixed[source] = self.fixed.get(source, 0) + n
-            return
-        claim_key = ((c, a, deontic.primary_of(operator)), answer if operator != "F" else not answer)
-        claims = self.claims.get(source)
-        if claims is None:
-            claims = self.claims[source] = Counter()
-        claims[claim_key] = claims.get(claim_key, 0) + n
+        if per_source:
+            self.answers[source] = self.answers.get(source, 0) + n
+            if own is not None:
+                self.fixed[source] = self.fixed.get(source, 0) + n
 
     def vote_row(self, key: NormKey) -> tuple[int, ...]:
         """One norm's votes as a flat tuple (source id, yes, no, ...), in the votes' order (`rows`)."""

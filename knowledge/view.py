@@ -13,7 +13,9 @@ number of answers:
 - every primary norm's interval.
 
 So one more answer touches one pair, and the snapshot (store.py) stores the view as it is: a
-load reads no history; `verify` (operations.py) rebuilds one from the log to compare.
+load reads no history, and a snapshot as saved fills the view one context at a time, when a
+context is first asked about (shards.py); `verify` (operations.py) rebuilds one from the log to
+compare.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from . import reliability as rel
 from .deontic import OPERATORS, PRIMARY
 from .ds import VACUOUS, Interval, fill
 from .incremental import MOVE, FitStats, held_stats
+from .shards import Shards
 from .rows import Evidence
 from .rules import CombinationRule
 from .tally import NormKey, PairKey, Tally
@@ -95,6 +98,8 @@ class NormView:
         self._pack_pairs: dict[PairKey, list[Evidence]] = {}
         self._memo: dict[tuple, Interval | None] = {}  # `_refit_interval`'s, for `_memo_est`
         self._memo_est: rel.Estimates | None = None
+        #: a snapshot's contexts not read yet (shards.py; None: the view was filled at once)
+        self.shards: Shards | None = None
 
     # -- evidence ---------------------------------------------------------------------------------
     def prepare(self, ev: Evidence) -> Callable[[], None]:
@@ -268,10 +273,15 @@ class NormView:
             moved = self._stats.step(self.tally, self._changed)
             self._changed = set()
             if moved is not None and moved[0] <= MOVE:
-                self.held = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
+                kept = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
+                if "obligation_base" in self.held.__dict__:  # the same posteriors: the same sum (a
+                    # snapshot read one context at a time has it from its head, not from them all)
+                    kept.__dict__["obligation_base"] = self.held.__dict__["obligation_base"]
+                self.held = kept
                 self.fitted = True
                 return refits
         whole = self._stats.whole(self.tally) if self._stats is not None else None
+        self._drop_stored()  # a full fit reads every pair: no stored part is needed on the way
         held, kept = self.rule.estimate(self.tally, start=self.held, keep=True, problem=whole)
         self.held, self._stats, self._changed = held, FitStats(kept, held), set()
         self.full_fits += 1
@@ -279,6 +289,37 @@ class NormView:
         if refits:
             self.norms.update(self.rule.refit(self.tally, self.held))
         return refits
+
+    def restore_stats(self, stats: FitStats | None) -> None:
+        """The EM's sums as the snapshot stored them (snapshot_view.restore_lazy): each context's
+        pairs' part is computed when it is read (`stored_stats`), until something reads every
+        context (their parts are then not kept: the next refit computes them all at once, as
+        `held_stats`)."""
+        self._stats, self._changed = stats, set()
+        if stats is not None and self.shards is not None:
+            self.shards.on_all = self._drop_stored
+
+    def _drop_stored(self) -> None:
+        if self._stats is not None and self._stats.is_stored:
+            self._stats = None
+
+    def fit_stats(self) -> FitStats | None:
+        """The EM's statistics under the held estimates, for the snapshot's head (`fit`): the last
+        fit's, the changed pairs folded in; made from the held estimates where there are none
+        (`held_stats`, once); None where a source has no estimate (a full refit is due)."""
+        if self.held is None:
+            return None
+        if self._stats is None:
+            self._stats, self._changed = held_stats(self.tally, self.held), set()
+        elif self._changed:
+            self._stats.step(self.tally, self._changed)
+            self._changed = set()
+        return self._stats
+
+    def stored_stats(self) -> FitStats | None:
+        """The snapshot's stored sums while they are the held ones (a full fit replaces them)."""
+        stats = self._stats
+        return stats if stats is not None and stats.is_stored else None
 
     def estimates(self) -> rel.Estimates:
         """The held estimates (`weights`): under a folding rule reported, not used for a norm."""
@@ -316,11 +357,21 @@ class NormView:
     def check(self, sample: int | None = None) -> list[str]:
         """Where a stored norm is not what the view's own counts and folds give (a snapshot edited
         by hand, or damaged): one pass over the pairs, no history read; with `sample`, only that
-        many norms, spread evenly over them (store.check_consistent, for a sealed snapshot)."""
+        many norms, spread evenly over them (store.check_consistent, for a sealed snapshot), or
+        where the snapshot is read one context at a time (shards.py), the norms of `sample` // 8
+        contexts spread evenly over those not read yet, read now."""
         problems = []
-        items = list(self.norms.items())
-        if sample is not None and len(items) > sample:
-            items = items[:: -(-len(items) // sample)]
+        shards = self.shards
+        if sample is not None and shards:  # contexts spread evenly over those not read yet, read now
+            unread = list(shards.raw)
+            picked = set(unread[:: -(-len(unread) // max(1, sample // 8))])
+            for c in picked:
+                shards.need(c)
+            items = [(key, iv) for key, iv in self.norms.loaded() if key[0] in picked]  # type: ignore[attr-defined]
+        else:
+            items = list(self.norms.items())
+            if sample is not None and len(items) > sample:
+                items = items[:: -(-len(items) // sample)]
         for key, stored in items:
             want = self._interval(key)
             if want is None or not stored.isclose(want, 1e-6):

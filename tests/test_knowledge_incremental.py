@@ -244,9 +244,9 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
 
 
 def test_the_first_place_after_a_load_refits_incrementally_too(tmp_path):
-    """The statistics are not saved but rebuilt from the snapshot's estimates (held_stats), so the
-    first refit after a load costs one E-step, not a full EM (bench/refit_cost.py: 0.36 s against
-    1.53 s at 100,000 answers), and gives what the KB that never stopped gives."""
+    """The statistics' sums are saved (incremental.FitStats.stored; a snapshot read whole rebuilds
+    them from its estimates, held_stats), so the first refit after a load costs its changed pairs,
+    not a full EM, and gives what the KB that never stopped gives."""
     from knowledge import PEPPER_ACTIONS
 
     rng = random.Random(11)

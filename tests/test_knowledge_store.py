@@ -39,7 +39,7 @@ def test_save_load_save_is_byte_identical(tmp_path):
     assert again.read.table() == kb.read.table() and again.read.parent("reading_room") == "library"
     assert [e.id for e in again.read.evidence] == ["e1", "e2", "e3", "e4"]
     data = yaml.safe_load(a.read_text())
-    assert data["schema_version"] == 2 and "library|talkQuietly|P|0.0|0.5" in data["norms"].splitlines()
+    assert data["schema_version"] == 3 and "library|talkQuietly|P|0.0|0.5" in data["norms"].splitlines()
     assert data["log"] == {"file": data["log"]["file"], "records": 4, "bytes": len(saved(a)[1])}
     assert log_lines(a)[0].startswith("e1|library|talkQuietly|P|no|human|library-1|2026-01-01")
 
@@ -278,12 +278,39 @@ def test_a_snapshot_as_saved_is_checked_on_a_sample_and_an_edited_one_on_every_n
 
 
 def test_wrong_schema_is_its_own_error(tmp_path):
-    path = corrupt(tmp_path, lambda d: d.update(schema_version=3))
-    with pytest.raises(SchemaVersionError):
+    path = corrupt(tmp_path, lambda d: d.update(schema_version=4))
+    with pytest.raises(SchemaVersionError, match="schema_version is 4, this normbot reads 2 and 3"):
         NormKB.load(path)
 
 
-def test_a_schema_1_file_still_loads_and_its_next_save_writes_schema_2(tmp_path):
+def test_a_schema_2_file_loads_whole_and_its_next_save_writes_schema_3(tmp_path):
+    """A KB saved before round 47 (schema 2: no index, no per-source counts, no EM sums in its
+    head) loads, read whole, with the same norms; its next save writes schema 3, which the next
+    load reads one context at a time."""
+    from knowledge.snapshot import dumps, seal
+
+    kb = NormKB("adaptive")
+    for i in range(40):
+        kb.add_answer(f"room{i % 7}", "walk" if i % 2 else "listen", "O" if i % 5 == 0 else "P", i % 3 != 0,
+                      source=("ann", "bob")[i % 2])
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    data = yaml.safe_load(path.read_text())
+    for key in ("fit", "answered", "index"):
+        data.pop(key)
+    data["estimates"].pop("obligation_base")
+    data["schema_version"] = 2
+    path.write_text(seal(dumps(data)))
+    old = NormKB.load(path)
+    assert old.read.view.shards is None  # read whole
+    assert dict(old.read.view.norms) == dict(kb.read.view.norms) and old.verify() == []
+    old.save(path)
+    assert yaml.safe_load(path.read_text())["schema_version"] == 3
+    new = NormKB.load(path)
+    assert new.read.view.shards is not None and dict(new.read.view.norms) == dict(kb.read.view.norms)
+
+
+def test_a_schema_1_file_still_loads_and_its_next_save_writes_schema_3(tmp_path):
     path = tmp_path / "kb.yaml"
     path.write_text(
         "schema_version: 1\nkind: normbot-kb\nrule: {name: paper, weight: 0.5}\ninherit_reliability: 0.8\n"
@@ -296,7 +323,7 @@ def test_a_schema_1_file_still_loads_and_its_next_save_writes_schema_2(tmp_path)
     kb = NormKB.load(path)
     assert len(kb) == 3 and kb.read.interval("library", "walk").isclose((0.25, 0.75))
     kb.save(path)
-    assert yaml.safe_load(path.read_text())["schema_version"] == 2 and not journal.exists()
+    assert yaml.safe_load(path.read_text())["schema_version"] == 3 and not journal.exists()
     back = NormKB.load(path)
     assert back.read.table() == kb.read.table() and back.verify() == []
 
@@ -305,7 +332,7 @@ def test_truncated_and_malformed_yaml(tmp_path):
     path = tmp_path / "kb.yaml"
     sample_kb().save(path)
     text = path.read_text()
-    path.write_text(text.replace("schema_version: 2", "schema_version: [2"))
+    path.write_text(text.replace("schema_version: 3", "schema_version: [3"))
     with pytest.raises(KnowledgeBaseError, match=r"malformed YAML at line \d+"):
         NormKB.load(path)
     path.write_text(text[: text.index("|talkQuietly|P|0.0|0.5") + 5])  # cut inside a line

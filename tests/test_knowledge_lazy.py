@@ -1,0 +1,271 @@
+"""A sealed snapshot is read one context at a time (knowledge/shards.py; flat in history): a
+start-up reads the head, a sample of contexts for its check, and then only the contexts the robot
+meets. The view it fills is the one an eager load fills, whatever is read in whatever order; a
+save writes what the KB that never stopped writes; the EM's sums come from the head, so the first
+refit after a load reads no pair but the changed ones.
+"""
+
+from __future__ import annotations
+
+import copy
+import pickle
+import random
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from knowledge import NormKB, PEPPER_ACTIONS
+from knowledge import estimator, incremental, problem
+from knowledge.snapshot import INTERVALS_LINE, SEAL, kb_from_dict, read_sealed, seal
+from knowledge.store import check_consistent, files
+from normbot.datafile import read_data
+from normbot.errors import KnowledgeBaseError
+
+RULES = ("paper", "dempster", "adaptive")
+
+
+def history(rule: str, n: int, contexts: int, seed: int, names: tuple[str, ...] = ()) -> NormKB:
+    """A KB of `n` answers from three people over `contexts` contexts, some obligations, some
+    answers of a reliability of their own, and a pack entry."""
+    rng = random.Random(seed)
+    kb = NormKB(rule)
+    pool = [*names, *(f"ctx{i}" for i in range(contexts - len(names)))]
+    truth: dict[tuple[str, str], bool] = {}
+    for i in range(n):
+        c, a = rng.choice(pool), rng.choice(PEPPER_ACTIONS)
+        p = truth.setdefault((c, a), rng.random() < 0.75)
+        who = ("ann", "bob", "cat")[i % 3]
+        op = "O" if rng.random() < 0.15 else "P"
+        said = (p and rng.random() < 0.3) if op == "O" else p
+        if rng.random() < (0.05, 0.15, 0.3)[i % 3]:
+            said = not said
+        try:
+            kb.add_answer(c, a, op, said, source=who, reliability=0.9 if rng.random() < 0.05 else None)
+        except KnowledgeBaseError:  # paper: two certain answers that contradict (told twice)
+            continue
+    kb.read.estimates()
+    return kb
+
+
+def eager(path: Path) -> NormKB:
+    """The KB at `path` read all at once (as a snapshot edited since its save is)."""
+    return kb_from_dict(read_data(path, "knowledge base"), path, NormKB)
+
+
+def same_view(lazy: NormKB, full: NormKB) -> None:
+    a, b = lazy.read.view, full.read.view
+    assert dict(a.norms) == dict(b.norms)
+    assert dict(a.tally.pairs) == dict(b.tally.pairs)
+    assert dict(a.tally.votes) == dict(b.tally.votes)
+    assert set(a.tally.obligations_asked) == set(b.tally.obligations_asked)
+    assert a.tally.answers == b.tally.answers and a.tally.fixed == b.tally.fixed and a.tally.unknown == b.tally.unknown
+    assert dict(a.folds) == dict(b.folds)
+    if b.held is not None:
+        assert dict(a.held.posterior) == dict(b.held.posterior)
+        assert set(a.held.obligations_asked) == set(b.held.obligations_asked)
+        assert a.held.obligation_base == b.held.obligation_base
+
+
+@pytest.mark.parametrize("rule", RULES)
+def test_a_sealed_load_reads_only_the_contexts_asked_about(tmp_path, rule):
+    kb = history(rule, 3000, 200, seed=1)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    shards = back.read.view.shards
+    assert shards is not None and len(shards.raw) >= 190  # read: nothing yet
+    check_consistent(back, path)  # a sample of contexts, spread over them
+    before = len(shards.raw)
+    assert 150 <= before < 200
+    c = next(iter(shards.raw))
+    assert back.read.interval(c, "walk", "P") == kb.read.interval(c, "walk", "P")
+    assert len(shards.raw) == before - 1 and c not in shards.raw
+    same_view(back, eager(path))  # and, read whole, the view an eager load gives
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(rule=st.sampled_from(RULES), seed=st.integers(0, 10_000), order=st.randoms(use_true_random=False))
+def test_any_order_of_reading_gives_the_eager_view(tmp_path, rule, seed, order):
+    """Contexts read in any order, some by lookups, some by answers, then the rest by a whole
+    read: the view of an eager load that took the same answers."""
+    kb = history(rule, 400, 30, seed=seed, names=("child's bedroom", "a|b%c", "kök"))
+    path = tmp_path / f"kb-{seed}-{rule}.yaml"
+    kb.save(path)
+    lazy, full = NormKB.load(path), eager(path)
+    unread = list(lazy.read.view.shards.raw)
+    order.shuffle(unread)
+    for i, c in enumerate(unread[: len(unread) // 2]):
+        if i % 3 == 0:
+            for one in (lazy, full):
+                try:
+                    one.add_answer(c, "watch", "P", True, source="ann", evidence_id=f"x{i}")
+                except KnowledgeBaseError:
+                    pass
+        else:
+            assert lazy.read.interval(c, "talkLoudly", "P") == full.read.interval(c, "talkLoudly", "P")
+    same_view(lazy, full)
+
+
+@pytest.mark.parametrize("rule", RULES)
+def test_a_save_after_a_lazy_load_writes_what_the_kb_that_never_stopped_writes(tmp_path, rule):
+    kb = history(rule, 2000, 150, seed=3)
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    kb.save(a / "kb.yaml")
+    back = NormKB.load(a / "kb.yaml")
+    for one in (kb, back):
+        for act in ("walk", "listen"):
+            one.add_answer("ctx7", act, "P", True, source="bob", evidence_id=f"late-{act}")
+    assert len(back.read.view.shards.raw) > 100  # the save writes the unread contexts' lines as read
+    kb.save(b / "kb.yaml")
+    back.save(a / "kb.yaml")
+
+    def body(path: Path) -> str:
+        text = path.read_text()
+        return text[: text.index(INTERVALS_LINE)].replace(kb.log.file.name if kb.log.file else "", "LOG").replace(
+            back.log.file.name if back.log.file else "", "LOG")
+
+    assert body(a / "kb.yaml") == body(b / "kb.yaml")
+
+
+def test_the_first_refit_after_a_load_reads_no_pair_but_the_changed_ones(tmp_path, monkeypatch):
+    """The EM's sums are in the head (incremental.FitStats.stored): no E-step over every pair
+    (held_stats, whole_problem) at the load or at the first place's refit, and the result is the
+    KB that never stopped's, to the last bit of its estimates."""
+    kb = NormKB("adaptive")
+    rng = random.Random(11)
+    truth: dict[tuple[str, str], bool] = {}
+    for i in range(6000):  # (as tests/test_knowledge_incremental.py's: a place moves no estimate by MOVE)
+        c, a = f"ctx{rng.randrange(300)}", rng.choice(PEPPER_ACTIONS)
+        p = truth.setdefault((c, a), rng.random() < 0.7)
+        kb.add_answer(c, a, "P", p if rng.random() >= (0.05, 0.2)[i % 2] else not p, source=("ann", "bob")[i % 2])
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    back.write_ahead(path)
+
+    def refused(*args, **kwargs):
+        raise AssertionError("a pass over every pair")
+
+    monkeypatch.setattr(incremental, "held_stats", refused)
+    monkeypatch.setattr(problem, "whole_problem", refused)
+    monkeypatch.setattr(estimator, "whole_problem", refused)
+    import knowledge.view as view_module
+    monkeypatch.setattr(view_module, "held_stats", refused)
+    for one in (kb, back):
+        for a in ("walk", "watch", "listen"):
+            one.add_answer("ctx3", a, "P", truth.get(("ctx3", a), True), source="ann", evidence_id=f"new-{a}",
+                           location="ctx3-new")
+    kb.refit()
+    back.refit()
+    assert back.view.full_fits == 0
+    assert back.read.estimates().error("bob") == kb.read.estimates().error("bob")
+    assert back.read.view.held.log_posterior == kb.read.view.held.log_posterior
+    assert len(back.read.view.shards.raw) > 200
+    for a in PEPPER_ACTIONS:
+        assert back.read.interval("ctx3", a, "P") == kb.read.interval("ctx3", a, "P")
+    # an obligation's answer after the refit: its base rate's leave-one-out reads rho_O's
+    # denominator, kept from the head across the refit (a sum over every pair otherwise)
+    unread = len(back.read.view.shards.raw)
+    for one in (kb, back):
+        one.add_answer("ctx4", "walk", "O", True, source="bob", evidence_id="new-o", location="ctx4-new")
+    assert back.read.interval("ctx4", "walk", "O") == kb.read.interval("ctx4", "walk", "O")
+    assert len(back.read.view.shards.raw) >= unread - 1
+
+
+@pytest.mark.parametrize("contexts", [300, 3000])
+def test_a_start_up_and_a_place_read_as_many_contexts_whatever_the_kb_holds(tmp_path, contexts):
+    """Flat in history: the open, its check, one place's answers and decisions read the same
+    handful of contexts at 300 contexts as at 3,000 (the refit after it reads no more where it is
+    incremental, test_the_first_refit_after_a_load_reads_no_pair_but_the_changed_ones; a full
+    one, in a KB small enough for a place to move the estimates, reads them all)."""
+    kb = NormKB("adaptive")
+    rng = random.Random(9)
+    for i in range(contexts * 6):
+        c, a = f"ctx{rng.randrange(contexts)}", rng.choice(PEPPER_ACTIONS)
+        kb.add_answer(c, a, "P", rng.random() < 0.8, source=("ann", "bob", "cat")[i % 3])
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    check_consistent(back, path)
+    back.write_ahead(path)
+    for a in ("walk", "watch", "listen"):
+        back.add_answer("ctx5", a, "P", True, source="ann", location="ctx5-new")
+    for a in PEPPER_ACTIONS:
+        back.read.interval("ctx5", a, "P")
+        back.read.interval("ctx5", a, "O")
+    back.read.sources()
+    read = len({key[0] for key, _ in back.read.view.norms.loaded()})
+    assert read <= 10 and len(back.read.view.shards.raw) >= contexts - 10 - 6
+
+
+def test_a_copy_of_a_lazily_read_kb_is_whole_and_plain(tmp_path):
+    kb = history("adaptive", 1500, 100, seed=8)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    for clone in (copy.deepcopy(back.read.view), pickle.loads(pickle.dumps(back.read.view))):
+        assert type(clone.norms) is dict and type(clone.tally.pairs) is dict
+        assert clone.norms == dict(eager(path).read.view.norms)
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(rule=st.sampled_from(RULES), seed=st.integers(0, 10_000), n=st.integers(0, 300))
+def test_a_sealed_snapshots_blocks_split_as_the_yaml_reader_reads_them(tmp_path, rule, seed, n):
+    kb = history(rule, n, 12, seed=seed, names=("a b", "x%y", "ĉambro", "2", "null", "- dash"))
+    path = tmp_path / f"kb-{rule}-{seed}-{n}.yaml"
+    kb.save(path)
+    text = path.read_text()
+    fast = read_sealed(path, text)
+    slow = read_data(path, "knowledge base")
+    assert fast is not None
+    for key, value in slow.items():
+        if isinstance(value, str) and key in ("norms", "answers", "folds", "packs", "posterior"):
+            assert fast[key] == value.splitlines(), key
+        else:
+            assert fast[key] == value, key
+
+
+def test_an_index_that_does_not_match_its_lines_is_refused(tmp_path):
+    """A file resealed by another program after its index was changed: the context whose lines
+    are not where the index says is refused when it is read, naming the index."""
+    kb = history("adaptive", 600, 20, seed=2)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    text = path.read_text()
+    body = text[: text.index(INTERVALS_LINE)]
+    start = body.index("index: {norms: '") + len("index: {norms: '")
+    counts = body[start: body.index("'", start)].split(",")
+    i = next(k for k, v in enumerate(counts) if int(v) > 1)
+    j = next(k for k, v in enumerate(counts) if k > i and int(v) > 0)
+    counts[i], counts[j] = str(int(counts[i]) - 1), str(int(counts[j]) + 1)
+    body = body[:start] + ",".join(counts) + body[body.index("'", start):]
+    path.write_text(seal(body))
+    assert SEAL in path.read_text()
+    back = NormKB.load(path)
+    with pytest.raises(KnowledgeBaseError, match="index"):
+        back.read.view.norms.items()
+    assert len(files(path)) == 2
+
+
+def test_a_walk_over_every_context_reads_the_rest_at_once(tmp_path):
+    """Something that looks up every context in turn (the page's norm table) reads ONE_BY_ONE of
+    them one at a time, then all the rest at once, dropping the stored sums (the next refit makes
+    them in one E-step over every pair, as for a snapshot read whole); what it reads is the same."""
+    from knowledge import shards as shards_module
+
+    kb = history("adaptive", 4000, 300, seed=6)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    view = back.read.view
+    assert view.stored_stats() is not None
+    limit = shards_module.ONE_BY_ONE
+    names = list(view.shards.raw)
+    for k, c in enumerate(names):
+        assert back.read.interval(c, "walk", "P") == kb.read.interval(c, "walk", "P")
+        if k < limit - 1:
+            assert len(view.shards.raw) == len(names) - k - 1
+    assert not view.shards.raw and view.stored_stats() is None
+    same_view(back, eager(path))
