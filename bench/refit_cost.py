@@ -11,8 +11,9 @@ the place refits' median, 90th percentile and largest, with how many of them wer
 (incremental.py: when one EM step from the held estimates moves a rate by more than MOVE), and
 the largest distance of any interval from a full batch fit of the same answers at the end. Then
 the KB is saved and loaded again and one more place follows: its refit's CPU seconds (after a
-load the statistics are rebuilt from the stored estimates, incremental.held_stats), and whether
-it was a full refit. And what Python's cyclic garbage collector took of the place refits: its
+load the statistics' sums come from the snapshot's head and a changed pair's part from its counts
+as read, incremental.FitStats.stored; a full refit first reads every context of the snapshot,
+shards.py), and whether it was a full refit. And what Python's cyclic garbage collector took of the place refits: its
 full (generation 2) passes that ran inside one, and their CPU seconds (a pass walks every object
 the process holds, so it lands in whichever call happens to allocate when it is due). `--plot`: the curve of those CPU seconds against the answers (log-log).
 """

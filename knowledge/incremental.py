@@ -69,6 +69,7 @@ class FitStats:
         self._pairs = pairs
         self._index = {pair: i for i, pair in enumerate(pairs)}
         self._fresh: dict[PairKey, tuple[Problem, int]] = {}  # a changed pair's entries as `step` last built them
+        self._kinds: dict[PairKey, tuple] = {}  # stored statistics only (`seen`)
         self._overlay: dict[PairKey, tuple[Any, float, float, float, float]] = {}
         self.wrong = problem.wrong_per_source(miss) if sources else np.zeros(0)
         asked = problem.asked_o
@@ -96,6 +97,7 @@ class FitStats:
         self._base = None
         self._pairs, self._index = [], {}
         self._fresh, self._overlay = {}, {}
+        self._kinds: dict[PairKey, tuple] = {}  # pairs' counts as their context was read (`seen`)
         self.wrong = [float(x) for x in data["wrong"]]  # type: ignore[assignment]
         if len(self.wrong) != len(self.sources):
             raise ValueError(f"{len(self.wrong)} wrong-answer sums for {len(self.sources)} sources")
@@ -105,15 +107,27 @@ class FitStats:
         return self
 
     def seen(self, tally: Tally, pairs: list[PairKey]) -> None:
-        """Stored statistics (`stored`): `pairs`' parts, from their counts as the snapshot has
-        them (their context just read), so that a later `step` takes them out of the sums."""
-        todo = [p for p in pairs if p not in self._overlay and tally.pairs.get(p)]
-        if not todo or self._base is not None:
+        """Stored statistics (`stored`): `pairs`' counts as the snapshot has them (their context
+        just read), kept so that a later `step` can take their parts out of the sums; the parts
+        themselves are computed then, for the pairs that changed (most pairs a place reads, its
+        prior's pool, the load's check, never do: no E-step and no numpy for them)."""
+        if self._base is None:
+            counts = tally.pairs
+            for p in pairs:
+                if p not in self._overlay and p not in self._kinds:
+                    self._kinds[p] = tuple(dict.__getitem__(counts, p).items())
+
+    def _take_out(self, pairs: list[PairKey]) -> None:
+        """The parts of `pairs` (changed since their context was read) from their counts as read
+        (`seen`): one E-step over them, under the held estimates, as the fit that stored the sums
+        computed them."""
+        old = {p: self._kinds.pop(p) for p in pairs if p not in self._overlay and p in self._kinds}
+        if not old:
             return
-        self._arrays()
-        problem = Problem(tally, self.sources, todo)
+        as_read = _AsRead(old)
+        problem = Problem(as_read, self.sources, list(old))  # type: ignore[arg-type]
         pi, miss, logz = e_step(problem, self.error, *self.rates)
-        for i, pair in enumerate(todo):
+        for i, pair in enumerate(old):
             self._overlay[pair] = self._part(problem, pi, miss, logz, i)
 
     def _arrays(self) -> None:
@@ -160,6 +174,8 @@ class FitStats:
             return None
         self._arrays()
         todo = sorted(p for p in set(changed) if tally.pairs.get(p))
+        if self._kinds:
+            self._take_out(todo)
         if todo:
             problem = Problem(tally, self.sources, todo)
             pi, miss, logz = e_step(problem, self.error, *self.rates)
@@ -217,6 +233,21 @@ class FitStats:
         self.required_asked += sign * req_asked
         self.permitted_asked += sign * perm_asked
         self.loglik += sign * logz
+
+
+class _AsRead:
+    """What `Problem` reads of a tally, for some pairs' counts as a snapshot had them
+    (FitStats._take_out): their answer kinds, and whether their obligation was asked."""
+
+    def __init__(self, kinds: dict[PairKey, tuple]) -> None:
+        self.pairs = {p: dict(k) for p, k in kinds.items()}
+        self.obligations_asked = {(c, a, "O") for (c, a), k in kinds.items() if any(kind[0] == "O" for kind, _ in k)}
+        self.answers = self.fixed = _Zero()  # the M-step's per-source counts: not read for a part
+
+
+class _Zero(dict):
+    def __missing__(self, key: Any) -> int:
+        return 0
 
 
 def held_stats(tally: Tally, est: Estimates) -> "FitStats | None":
