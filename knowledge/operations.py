@@ -185,6 +185,14 @@ def _verify_counts(read: KBReader) -> list[str]:
     if stored != kinds:
         diff = next(iter((stored - kinds) + (kinds - stored)))
         problems.append(f"the answer counts differ from what the evidence log holds (e.g. {'|'.join(map(str, diff))})")
+    answers, fixed = Counter(), Counter()
+    for (_, _, _, _, source, own), n in kinds.items():
+        answers[source] += n
+        if own is not None:
+            fixed[source] += n
+    if +Counter(tally.answers) != answers or +Counter(tally.fixed) != fixed:
+        # (a snapshot read one context at a time has each source's totals from its head)
+        problems.append("the answer counts per source differ from what the evidence log holds")
     if Counter(tally.unknown) + Counter() != unknown or tally.latest_source != latest:
         problems.append("the don't-know counts or the latest source differ from what the evidence log holds")
     if list(read.view.packs.values()) != packs:

@@ -16,7 +16,10 @@ source's answer counts, the EM's sums (incremental.FitStats.stored) and rho_O's 
 
 from __future__ import annotations
 
+from collections.abc import MutableSet, Set as AbstractSet
 from typing import Any, Callable, Iterable, Iterator
+
+from normbot.errors import KnowledgeBaseError
 
 #: A context's lines, per snapshot block (snapshot.BLOCKS but packs, which are read at once).
 Shard = dict[str, list[str]]
@@ -25,17 +28,21 @@ Shard = dict[str, list[str]]
 #: context (the page's norm table, `kb show`) pays each one's E-step part (incremental.FitStats.seen)
 #: where one E-step over them all costs less.
 ONE_BY_ONE = 256
+#: The key under which a context's reading gets the places of the lines just before and after its
+#: run in each block (block, index): they must be of other contexts, or the head's index cut a
+#: line of it off (snapshot_view._Restore.shard refuses that).
+EDGES = "edges"
 
 
 class Shards:
     """A snapshot's contexts not read yet (`raw`: context -> its place in the vocabulary, in the
     file's order), their lines (each block's, grouped by context: `offsets[block][i]` is where
-    context i's lines begin), and the function that reads one context's into the view
-    (snapshot_view)."""
+    context i's lines begin), and the function that reads one context's into the view, or (None)
+    the lines of all those left (snapshot_view)."""
 
-    __slots__ = ("raw", "blocks", "offsets", "_read", "on_all", "one_by_one")
+    __slots__ = ("raw", "blocks", "offsets", "_read", "on_all", "one_by_one", "broken")
 
-    def __init__(self, read: Callable[[str, Shard], None], blocks: dict[str, list[str]],
+    def __init__(self, read: Callable[[str | None, Shard], None], blocks: dict[str, list[str]],
                  offsets: dict[str, list[int]]) -> None:
         self.raw: dict[str, int] = {}
         self.blocks, self.offsets = blocks, offsets
@@ -43,6 +50,11 @@ class Shards:
         #: called once before every context is read (view.NormView.restore_stats)
         self.on_all: Callable[[], None] | None = None
         self.one_by_one = 0  # contexts read by `need`
+        #: the contexts whose reading failed (a line refused), with the error (None: a reading of
+        #: all those left): part of their lines are in the view, so they stay in `raw`, and every
+        #: later read of one, or of every context, and a save (`intact`), is refused as the first
+        #: read was; nothing may see them part read, nor a save write them so
+        self.broken: dict[str | None, BaseException] = {}
 
     def lines(self, context: str, block: str) -> list[str]:
         """An unread context's lines of one block, as the file has them."""
@@ -56,6 +68,10 @@ class Shards:
         walking them all: `need_all` reads them for less)."""
         if context not in self.raw:
             return
+        if self.broken:
+            exc = self.broken.get(context) or self.broken.get(None)
+            if exc is not None:
+                raise exc.with_traceback(None)
         self.one_by_one += 1
         if self.one_by_one > ONE_BY_ONE:
             self.need_all()
@@ -63,16 +79,56 @@ class Shards:
             self._take(context)
 
     def need_all(self) -> None:
-        """Read every context not read yet, in the file's order."""
-        if self.raw and self.on_all is not None:
+        """Read every context not read yet, in the file's order: their lines at once, one pass
+        per block (the lines' own context fields place them: the index is not needed)."""
+        if not self.raw:
+            return
+        self.intact()
+        if self.on_all is not None:
             self.on_all()
-        while self.raw:
-            self._take(next(iter(self.raw)))
+        left = dict(self.raw)
+        places = list(left.values())
+        self.raw.clear()
+        shard = {}
+        for block, off in self.offsets.items():
+            lines = self.blocks[block]
+            if len(places) == len(off) - 1:  # none read yet: the whole block
+                shard[block] = lines
+            else:
+                shard[block] = [line for i in places for line in lines[off[i]:off[i + 1]]]
+        try:
+            self._read(None, shard)
+        except BaseException as exc:
+            self._failed(None, left, exc)
+            raise
 
     def _take(self, context: str) -> None:
         i = self.raw.pop(context)
-        self._read(context, {block: self.blocks[block][off[i]:off[i + 1]] for block, off in self.offsets.items()
-                             if off[i + 1] > off[i]})
+        shard: Shard = {}
+        edges = []  # the lines just outside the context's run, per block: another context's
+        for block, off in self.offsets.items():
+            lines, lo, hi = self.blocks[block], off[i], off[i + 1]
+            if hi > lo:
+                shard[block] = lines[lo:hi]
+            edges.extend((block, j) for j in (lo - 1, hi) if 0 <= j < len(lines))
+        try:
+            self._read(context, {**shard, EDGES: edges})  # type: ignore[dict-item]
+        except BaseException as exc:
+            self._failed(context, {context: i}, exc)
+            raise
+
+    def _failed(self, context: str | None, unread: dict[str, int], exc: BaseException) -> None:
+        """A reading that raised: its contexts part read, unread again and refused (`broken`)."""
+        self.raw.update(unread)
+        self.broken[context] = exc if isinstance(exc, Exception) else KnowledgeBaseError(
+            f"the reading of {'the snapshot' if context is None else repr(context)}'s lines was interrupted "
+            f"({type(exc).__name__}); load the KB again")
+
+    def intact(self) -> None:
+        """Raise the error of a reading that failed, if one did (`broken`): a read of every
+        context, or a save, of a view with contexts part read is refused as that read was."""
+        if self.broken:
+            raise next(iter(self.broken.values())).with_traceback(None)
 
     def __bool__(self) -> bool:
         return bool(self.raw)
@@ -99,7 +155,7 @@ class LazyMap(dict):
         self._shards = shards
 
     def _one(self, key: Any) -> None:
-        if self._shards.raw:
+        if self._shards.raw and isinstance(key, tuple) and key:  # (another key is of no context: in no map)
             self._shards.need(key[0])
 
     def _all(self) -> None:
@@ -174,6 +230,30 @@ class LazyMap(dict):
         self._all()
         return dict(dict.items(self))
 
+    # (dict's C code for these reads the entries it holds, not through the methods above; and it
+    # copies an empty dict as empty: `m | other` of a map nothing is read of yet was `other`)
+    def __or__(self, other: Any) -> Any:
+        if not isinstance(other, dict):
+            return NotImplemented
+        out = self.copy()
+        out.update(_plain(other))
+        return out
+
+    def __ror__(self, other: Any) -> Any:
+        if not isinstance(other, dict):
+            return NotImplemented
+        out = dict(other)
+        out.update(self.copy())
+        return out
+
+    def __ior__(self, other: Any) -> "LazyMap":
+        self.update(_plain(other))
+        return self
+
+    def __reversed__(self) -> Iterator[Any]:
+        self._all()
+        return dict.__reversed__(self)
+
     def __eq__(self, other: object) -> bool:
         self._all()
         return dict.__eq__(self, _plain(other))
@@ -196,59 +276,108 @@ class LazyMap(dict):
         return dict.items(self)
 
 
-class LazySet(set):
-    """A set of tuples led by a context, filled from `Shards` as `LazyMap` is: membership and
-    `add` read the element's context, anything that sees the whole set reads them all. A copy
-    is a plain set (or frozenset, `frozen`)."""
+class LazySet(MutableSet):
+    """A set of tuples led by a context, filled from `Shards` as `LazyMap` is: membership, `add`
+    and `discard` read the element's context, anything that sees the whole set reads them all. A
+    copy is a plain set (or frozenset, `frozen`).
 
-    __slots__ = ("_shards", "_frozen")
+    Not a `set` subclass: CPython's set code (set(s), frozenset(s), s | t, t - s, a frozenset's
+    ==, another set's ==) reads a set's own entries, not through its methods, and so saw the
+    contexts read so far only. An abstract set's every operation goes through the methods here."""
+
+    __slots__ = ("_shards", "_frozen", "_items")
 
     def __init__(self, shards: Shards, frozen: bool = False) -> None:
-        set.__init__(self)
         self._shards = shards
         self._frozen = frozen
+        self._items: set[Any] = set()
 
     def _all(self) -> None:
         if self._shards.raw:
             self._shards.need_all()
 
-    def __contains__(self, key: Any) -> bool:
-        if self._shards.raw:
+    def _one(self, key: Any) -> None:
+        if self._shards.raw and isinstance(key, tuple) and key:
             self._shards.need(key[0])
-        return set.__contains__(self, key)
+
+    def put(self, key: Any) -> None:
+        """Add an element of the context being read (snapshot_view: nothing more read)."""
+        self._items.add(key)
+
+    def __contains__(self, key: Any) -> bool:
+        self._one(key)
+        return key in self._items
 
     def add(self, key: Any) -> None:
-        if self._shards.raw:
-            self._shards.need(key[0])
-        set.add(self, key)
+        self._one(key)
+        self._items.add(key)
+
+    def discard(self, key: Any) -> None:
+        self._one(key)
+        self._items.discard(key)
 
     def __iter__(self) -> Iterator[Any]:
         self._all()
-        return set.__iter__(self)
+        return iter(self._items)
 
     def __len__(self) -> int:
         self._all()
-        return set.__len__(self)
+        return len(self._items)
+
+    @classmethod
+    def _from_iterable(cls, it: Iterable[Any]) -> set:
+        return set(it)  # what `|`, `&`, `-` and `^` give: a plain set
 
     def __eq__(self, other: object) -> bool:
+        if isinstance(other, LazySet):
+            other = other.copy()
+        elif isinstance(other, AbstractSet) and not isinstance(other, (set, frozenset)):
+            other = set(other)
+        elif not isinstance(other, (set, frozenset)):
+            return NotImplemented
         self._all()
-        return set(set.__iter__(self)) == (set(other) if isinstance(other, LazySet) else other)
+        return self._items == other
 
     def __ne__(self, other: object) -> bool:
-        return not self == other
+        eq = self.__eq__(other)
+        return eq if eq is NotImplemented else not eq
 
     __hash__ = None  # type: ignore[assignment]
 
     def __repr__(self) -> str:
         self._all()
-        return set.__repr__(self)
+        return repr(self._items)
 
     def copy(self) -> set:
         self._all()
-        return set(set.__iter__(self))
+        return set(self._items)
+
+    # a set's methods by name, over every context
+    def union(self, *others: Iterable[Any]) -> set:
+        return self.copy().union(*others)
+
+    def intersection(self, *others: Iterable[Any]) -> set:
+        return self.copy().intersection(*others)
+
+    def difference(self, *others: Iterable[Any]) -> set:
+        return self.copy().difference(*others)
+
+    def symmetric_difference(self, other: Iterable[Any]) -> set:
+        return self.copy().symmetric_difference(other)
+
+    def issubset(self, other: Iterable[Any]) -> bool:
+        return self.copy().issubset(other)
+
+    def issuperset(self, other: Iterable[Any]) -> bool:
+        return self.copy().issuperset(other)
+
+    def update(self, *others: Iterable[Any]) -> None:
+        for other in others:
+            for key in other:
+                self.add(key)
 
     def __reduce_ex__(self, protocol: Any) -> Any:
         return (frozenset if self._frozen else set, (self.copy(),))
 
 
-__all__ = ["LazyMap", "LazySet", "Shard", "Shards"]
+__all__ = ["EDGES", "LazyMap", "LazySet", "ONE_BY_ONE", "Shard", "Shards"]

@@ -74,6 +74,8 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
     cache = _LINES.get(view) or Lines()
     fresh = Lines()  # what this save rendered or reused: keys gone from the view leave the cache
     shards = view.shards
+    if shards is not None:
+        shards.intact()  # a context part read (its reading refused) is not written so
     unread = shards.raw if shards else {}
     # the entries read so far (an unread context's lines are written as they were read: nothing
     # about it changed, a change reads it first)

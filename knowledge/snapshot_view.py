@@ -23,7 +23,7 @@ from .deontic import OPERATORS, PRIMARY
 from .ds import Interval
 from .reader import KBReader
 from .rows import ANSWERS, NONE, SEP, from_row, parse_unit, unescape
-from .shards import LazyMap, LazySet, Shard, Shards
+from .shards import EDGES, LazyMap, LazySet, Shard, Shards
 from .tally import Tally
 from .view import FOLDS
 
@@ -216,6 +216,7 @@ class _Restore:
     def posteriors(self, raw: list[str]) -> None:
         chk, posterior, o_keys, kept = self.chk, self.posterior, self.o_keys, self.lines.posterior
         setitem, number = dict.__setitem__, self._number("posterior", raw)
+        put = LazySet.put if isinstance(o_keys, LazySet) else set.add  # (a reading reads nothing more)
         for i, c, a, pp, po in _rows(chk, raw, "posterior", "context|action|P|O", self.contexts, self.actions, number, self.only):
             line = lambda: number(i)  # noqa: E731 (an error's only)
             p = _num(chk, pp, "posterior", line, "P")
@@ -224,13 +225,24 @@ class _Restore:
             if po != NONE:
                 o = _num(chk, po, "posterior", line, "O")
                 setitem(posterior, (c, a, "O"), o)
-                set.add(o_keys, (c, a, "O"))
+                put(o_keys, (c, a, "O"))
             kept[(c, a)] = (p, o, raw[i])
 
-    def shard(self, context: str, shard: Shard) -> None:
-        """One context's lines (shards.Shards' reading): its norms, counts, folds and posteriors,
-        and, where the view holds the EM's sums as the snapshot stored them, its pairs' part of
-        them (incremental.FitStats.seen), before anything changes it."""
+    def shard(self, context: str | None, shard: Shard) -> None:
+        """One context's lines (shards.Shards' reading; None: every context left, at once): its
+        norms, counts, folds and posteriors, and, where the view holds the EM's sums as the
+        snapshot stored them, its pairs' counts as read (incremental.FitStats.seen), before
+        anything changes them."""
+        # the lines read are kept where the next save looks (`LINES`: the last save's, if one
+        # came since the load), and a failed reading's pairs are not taken for this one's
+        self.lines = LINES.get(self.view) or self.lines
+        self.read_pairs = []
+        for block, j in shard.get(EDGES, ()):  # type: ignore[union-attr]
+            line = self.blocks[block][j]
+            name = line[:line.find(SEP)]
+            if (unescape(name) if "%" in name else name) == context:
+                raise self.chk.fail(f"{block} line {j + 1}", f"is about {context!r} but lies outside the lines the "
+                                    "file's index gives it: the file was edited; restore it from a copy")
         with gc_paused():
             for block, read in (("norms", self.norms), ("answers", self.answers), ("folds", self.folds),
                                 ("posterior", self.posteriors)):

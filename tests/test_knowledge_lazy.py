@@ -228,8 +228,9 @@ def test_a_sealed_snapshots_blocks_split_as_the_yaml_reader_reads_them(tmp_path,
 
 
 def test_an_index_that_does_not_match_its_lines_is_refused(tmp_path):
-    """A file resealed by another program after its index was changed: the context whose lines
-    are not where the index says is refused when it is read, naming the index."""
+    """A file resealed by another program after its index was changed: a context whose lines are
+    not where the index says is refused when it is read alone, naming the index (a line cut off
+    its run, or a line of another context in it)."""
     kb = history("adaptive", 600, 20, seed=2)
     path = tmp_path / "kb.yaml"
     kb.save(path)
@@ -243,10 +244,19 @@ def test_an_index_that_does_not_match_its_lines_is_refused(tmp_path):
     body = body[:start] + ",".join(counts) + body[body.index("'", start):]
     path.write_text(seal(body))
     assert SEAL in path.read_text()
-    back = NormKB.load(path)
-    with pytest.raises(KnowledgeBaseError, match="index"):
-        back.read.view.norms.items()
+    names = back_names = yaml_contexts(path)
+    for name in (names[i], back_names[j]):  # the one cut short, and the one given a line not its own
+        back = NormKB.load(path)
+        with pytest.raises(KnowledgeBaseError, match="index"):
+            back.read.interval(name, "walk", "P")
+    # read whole, the lines place themselves (by their own context field): nothing is lost
+    whole = NormKB.load(path)
+    assert dict(whole.read.view.norms) == dict(kb.read.view.norms)
     assert len(files(path)) == 2
+
+
+def yaml_contexts(path: Path) -> list[str]:
+    return list(read_data(path, "knowledge base")["contexts"])
 
 
 def test_a_walk_over_every_context_reads_the_rest_at_once(tmp_path):
@@ -269,3 +279,161 @@ def test_a_walk_over_every_context_reads_the_rest_at_once(tmp_path):
             assert len(view.shards.raw) == len(names) - k - 1
     assert not view.shards.raw and view.stored_stats() is None
     same_view(back, eager(path))
+
+
+# -- review of round 47's lazy load: what a partly read view must not get wrong -------------------
+
+def _lazy_and_eager(tmp_path: Path, seed: int = 12) -> tuple[NormKB, NormKB, Path]:
+    kb = history("adaptive", 2000, 60, seed=seed)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    return NormKB.load(path), eager(path), path
+
+
+def test_a_partly_read_set_is_whole_to_every_set_operation(tmp_path):
+    """The obligations asked (Tally's, and the held estimates') after one context is read: a set
+    subclass's C paths (set(), frozenset(), |, -, a frozenset's ==, another set's ==) copied the
+    entries read so far and gave a wrong answer without a word."""
+    lazy, full, path = _lazy_and_eager(tmp_path)
+    want = set(full.read.view.tally.obligations_asked)
+    want_held = frozenset(full.read.view.held.obligations_asked)
+    assert len(want) > 5 and len(want_held) > 5
+
+    def fresh():
+        back = NormKB.load(path)
+        back.read.interval(next(iter(back.read.view.shards.raw)), "walk", "P")  # one context read
+        return back.read.view
+
+    assert set(fresh().tally.obligations_asked) == want
+    assert frozenset(fresh().tally.obligations_asked) == want
+    assert set() | fresh().tally.obligations_asked == want
+    assert fresh().tally.obligations_asked | set() == want
+    assert fresh().tally.obligations_asked - set() == want
+    assert want - fresh().tally.obligations_asked == set()
+    assert frozenset(fresh().held.obligations_asked) == want_held
+    assert want_held == fresh().held.obligations_asked
+    a, b = fresh(), fresh()
+    assert a.tally.obligations_asked == b.tally.obligations_asked  # two partly read sets
+    assert a.tally == b.tally  # (a dataclass's ==: its fields')
+    view = fresh()
+    key = sorted(want)[-1]
+    if key[0] in view.shards.raw:
+        view.tally.obligations_asked.discard(key)
+        assert key not in view.tally.obligations_asked  # not brought back by its context's read
+    assert copy.deepcopy(fresh().tally.obligations_asked) == want
+    assert pickle.loads(pickle.dumps(fresh().held)).obligations_asked == want_held
+
+
+def test_a_lazy_maps_union_reversal_and_in_place_union_are_whole(tmp_path):
+    """`m | other` of a map nothing is read of yet was `other` alone (CPython copies an empty dict
+    as empty), `reversed(m)` walked the entries read so far, and `m |= other` wrote past an
+    unread context, which its reading then overwrote with the file's values."""
+    lazy, full, path = _lazy_and_eager(tmp_path)
+    want = dict(full.read.view.norms)
+    assert NormKB.load(path).read.view.norms | {} == want
+    assert {} | NormKB.load(path).read.view.norms == want
+    back = NormKB.load(path)
+    back.read.interval(next(iter(back.read.view.shards.raw)), "walk", "P")
+    assert list(reversed(back.read.view.norms)) == list(reversed(list(back.read.view.norms)))
+    assert len(list(reversed(NormKB.load(path).read.view.norms))) == len(want)
+    back = NormKB.load(path)
+    view = back.read.view
+    key = next(k for k in want if k[0] in view.shards.raw)
+    from knowledge.ds import Interval
+    view.norms |= {key: Interval(0.0, 1.0)}
+    assert view.norms[key] == Interval(0.0, 1.0)
+    assert None not in view.norms and view.norms.get(None) is None and () not in view.norms  # as a dict: no key
+
+
+def _damaged(tmp_path: Path) -> tuple[NormKB, Path, str]:
+    """A snapshot resealed after one norms line of ctx5 was given a bel of 1.5."""
+    kb = history("adaptive", 600, 20, seed=2)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    text = path.read_text()
+    lines = text[: text.index(INTERVALS_LINE)].split("\n")
+    k = next(i for i, line in enumerate(lines) if line.startswith("  ctx5|") and line.count("|") == 4)
+    fields = lines[k].split("|")
+    fields[3] = "1.5"
+    lines[k] = "|".join(fields)
+    path.write_text(seal("\n".join(lines)))
+    return kb, path, path.read_text()
+
+
+def test_a_damaged_context_stays_refused_and_a_save_does_not_launder_it(tmp_path):
+    """A context whose lines are refused when it is read is refused every time after, by a whole
+    read too; and a save is refused, leaving the file as it was: the context was taken out of the
+    unread ones before its reading failed, so the second lookup gave [0, 1] without a word and a
+    save wrote a freshly sealed file without that context's norms."""
+    from normbot.errors import KnowledgeBaseFileError
+
+    kb, path, text = _damaged(tmp_path)
+    back = NormKB.load(path)
+    for _ in range(2):
+        with pytest.raises(KnowledgeBaseFileError, match=r"norms line \d+ field 'bel'.*1\.5"):
+            back.read.interval("ctx5", "listen", "P")
+    with pytest.raises(KnowledgeBaseFileError, match="1.5"):
+        back.read.view.norms.items()
+    with pytest.raises(KnowledgeBaseFileError, match="1.5"):
+        back.save(path)
+    assert path.read_text() == text
+    # the other contexts are read as ever
+    assert back.read.interval("ctx6", "walk", "P") == kb.read.interval("ctx6", "walk", "P")
+
+
+def test_the_lines_of_a_context_read_after_a_save_are_kept_for_the_next(tmp_path):
+    """A save copies the lines of unchanged values (snapshot_view.Lines); a context read after the
+    first save after a load had its lines kept where that save no longer looks, so every later
+    save rendered them again."""
+    from knowledge.snapshot_view import LINES
+
+    kb = history("adaptive", 2000, 150, seed=3)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    back.save(path)
+    c = next(iter(back.read.view.shards.raw))
+    back.read.interval(c, "walk", "P")
+    kept = LINES[back.read.view]
+    assert any(key[0] == c for key in kept.norms) and any(pair[0] == c for pair in kept.answers)
+
+
+def test_a_damaged_snapshot_read_whole_first_stays_refused(tmp_path):
+    """The same where a whole read comes first (every context left read at once): every context
+    it left part read is refused after, and so is a save."""
+    from normbot.errors import KnowledgeBaseFileError
+
+    kb, path, text = _damaged(tmp_path)
+    back = NormKB.load(path)
+    unread = set(back.read.view.shards.raw)
+    with pytest.raises(KnowledgeBaseFileError, match="1.5"):
+        dict(back.read.view.tally.pairs)
+    assert "ctx5" in unread and "ctx5" in back.read.view.shards.raw  # (and what it left part read)
+    with pytest.raises(KnowledgeBaseFileError, match="1.5"):
+        back.read.interval("ctx5", "walk", "P")
+    for c in sorted(back.read.view.shards.raw):
+        if c != "ctx5":  # read right, or refused: never part read
+            try:
+                assert back.read.interval(c, "walk", "P") == kb.read.interval(c, "walk", "P")
+            except KnowledgeBaseFileError as exc:
+                assert "1.5" in str(exc)
+    with pytest.raises(KnowledgeBaseFileError, match="1.5"):
+        back.save(path)
+    assert path.read_text() == text
+
+
+def test_kb_validate_finds_a_head_whose_per_source_counts_are_not_the_logs(tmp_path):
+    """The head's per-source answer counts (what a load one context at a time takes instead of
+    counting the lines) are checked against the evidence log by `verify` (`normbot kb validate`)."""
+    kb = history("adaptive", 300, 10, seed=4)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    text = path.read_text()
+    body = text[: text.index(INTERVALS_LINE)]
+    n = kb.read.tally().answers["ann"]
+    assert f"ann: [{n}, " in body
+    path.write_text(seal(body.replace(f"ann: [{n}, ", f"ann: [{n + 150}, ", 1)))
+    back = NormKB.load(path)
+    assert back.read.tally().answers["ann"] == n + 150
+    assert any("per source" in p for p in back.verify())
+    assert NormKB.load(path).read.view.differences(eager(path).read.view) != []
