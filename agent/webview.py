@@ -27,10 +27,17 @@ from .reasoner import Status, decide
 from .session import OUTCOMES, Place, SessionListener, SessionResult
 
 
+#: Over how many places the learning curve's settled share is taken: the latest first seen (a
+#: share over every place the robot knows would decide every one of them after each place, 0.4 s
+#: at 5,000 places: flat in history). A tour of up to this many places is measured whole.
+SETTLED_PLACES = 50
+
+
 def settled_share(kb: NormKB) -> float:
-    """The share of (context, action) decisions, over every context the KB knows, that are
-    settled: allowed, required or blocked, not uncertain (0.0 before any context is known)."""
-    contexts = list(kb.read.contexts)
+    """The share of (context, action) decisions, over the `SETTLED_PLACES` places the KB first saw
+    last (every one in a KB of no more), that are settled: allowed, required or blocked, not
+    uncertain (0.0 before any context is known)."""
+    contexts = kb.read.contexts[-SETTLED_PLACES:]
     if not contexts or not kb.read.actions:
         return 0.0
     settled = sum(d.status is not Status.UNCERTAIN for c in contexts for d in decide(kb, {c: 1.0}).values())

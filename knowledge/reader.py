@@ -278,12 +278,13 @@ class KBReader:
         return [self.norm(c, a, op) for c in vocabulary.contexts for a in vocabulary.actions for op in ops
                 if (c, a, primary_of(op)) in norms]
 
-    def table(self, operator: str = "P") -> dict[str, dict[str, Interval]]:
-        """{context: {action: interval}} for the norms with evidence, like the paper's Table 2."""
+    def table(self, operator: str = "P", contexts: Sequence[str] | None = None) -> dict[str, dict[str, Interval]]:
+        """{context: {action: interval}} for the norms with evidence, like the paper's Table 2;
+        `contexts`: of those contexts only (the page's bounded table), else of every one."""
         primary = primary_of(check_operator(operator))
         vocabulary, norms = self._kb.vocabulary, self._kb.view.norms
         out: dict[str, dict[str, Interval]] = {}
-        for c in vocabulary.contexts:
+        for c in (vocabulary.contexts if contexts is None else contexts):
             row = {a: self.interval(c, a, operator) for a in vocabulary.actions if (c, a, primary) in norms}
             if row:
                 out[c] = row

@@ -7,7 +7,7 @@ them (discounted), marked `*`; `-` is left for norms neither asked nor inherited
 from __future__ import annotations
 
 import json
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Sequence
 
 from .deontic import check_operator
 from .ds import Interval, format_interval
@@ -20,25 +20,31 @@ INHERITED = "*"
 PRIOR = "~"
 
 
-def prior_table(kb: KBReader, operator: str = "P") -> dict[str, dict[str, Interval]]:
+def prior_table(kb: KBReader, operator: str = "P", contexts: Sequence[str] | None = None) -> dict[str, dict[str, Interval]]:
     """{context: {action: interval}} for the norms of a new context known from its prior alone
-    (knowledge/prior.py: no answer of its own, no ancestor's), as the reasoner reads them."""
+    (knowledge/prior.py: no answer of its own, no ancestor's), as the reasoner reads them;
+    `contexts`: among those only."""
     check_operator(operator)
     out: dict[str, dict[str, Interval]] = {}
-    for c in (kb.priors.contexts if kb.priors is not None else ()):
+    priors = kb.priors
+    if priors is None:
+        return out
+    for c in (priors.contexts if contexts is None else [c for c in contexts if c in priors]):
         for a in kb.actions:
             if kb.rests_on_prior(c, a, operator):
                 out.setdefault(c, {})[a] = kb.interval(c, a, operator)
     return out
 
 
-def inherited_table(kb: KBReader, operator: str = "P") -> dict[str, dict[str, tuple[Interval, str]]]:
+def inherited_table(kb: KBReader, operator: str = "P",
+                    contexts: Sequence[str] | None = None) -> dict[str, dict[str, tuple[Interval, str]]]:
     """{context: {action: (interval, ancestor)}} for the norms a context has no evidence of its
-    own for but inherits through `is_a` (the interval as the reasoner reads it, discounted)."""
+    own for but inherits through `is_a` (the interval as the reasoner reads it, discounted);
+    `contexts`: of those only."""
     check_operator(operator)
-    own = kb.table(operator)
+    own = kb.table(operator, contexts)
     out: dict[str, dict[str, tuple[Interval, str]]] = {}
-    for c in kb.contexts:
+    for c in (kb.contexts if contexts is None else contexts):
         if kb.parent(c) is None:
             continue
         for a in kb.actions:
@@ -50,11 +56,12 @@ def inherited_table(kb: KBReader, operator: str = "P") -> dict[str, dict[str, tu
     return out
 
 
-def table_rows(kb: KBReader, operator: str = "P") -> tuple[list[str], list[list[str]]]:
+def table_rows(kb: KBReader, operator: str = "P", contexts: Sequence[str] | None = None) -> tuple[list[str], list[list[str]]]:
     """Header and rows of cells `[a,b]` (2 decimals), `[a,b]*` where inherited through is_a,
-    `-` where no evidence exists."""
-    table, inherited, prior = kb.table(operator), inherited_table(kb, operator), prior_table(kb, operator)
-    contexts = [c for c in kb.contexts if c in table or c in inherited or c in prior]
+    `-` where no evidence exists; `contexts`: the columns among those only (in that order)."""
+    table, inherited = kb.table(operator, contexts), inherited_table(kb, operator, contexts)
+    prior = prior_table(kb, operator, contexts)
+    contexts = [c for c in (kb.contexts if contexts is None else contexts) if c in table or c in inherited or c in prior]
 
     def cell(c: str, a: str) -> str:
         if a in table.get(c, {}):

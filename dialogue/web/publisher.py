@@ -62,9 +62,11 @@ class PagePublisher:
 
     # -- what the page shows besides the question -------------------------------------------------
     def refresh_table(self) -> None:
-        """Show the KB's norm table as it is now."""
+        """Show the KB's norm table as it is now: the latest places and the one the robot is at
+        (summary.shown_contexts)."""
         if self.kb is not None:
-            self.view.set("table", table_view(self.kb))
+            here = (self.view.get("location") or {}).get("label")
+            self.view.set("table", table_view(self.kb, here if isinstance(here, str) else None))
 
     def show_frame(self, image: Any) -> None:
         """The robot's latest camera frame (H x W x 3 RGB uint8), at the place it is at now."""

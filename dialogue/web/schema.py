@@ -130,11 +130,14 @@ class TableRow(TypedDict):
 
 
 class OperatorTable(TypedDict):
-    """The norm table for one operator: its name, the contexts (columns), the rows."""
+    """The norm table for one operator: its name, the contexts (columns: the latest places and
+    the one the robot is at, summary.shown_contexts), the rows, and how many other places the
+    robot knows (`normbot kb show` lists them)."""
 
     name: str
     contexts: list[str]
     rows: list[TableRow]
+    more: int
 
 
 class TablePart(TypedDict):

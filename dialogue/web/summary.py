@@ -17,17 +17,37 @@ if TYPE_CHECKING:  # pragma: no cover
 TABLE_OPERATORS = (("P", "permitted"), ("O", "obligatory"), ("F", "forbidden"))
 
 
-def table_view(kb: "NormKB") -> TablePart:
+#: How many places the page's norm table shows: the latest ones the robot first saw, and the one
+#: it is at. A table of every place would cost a pass over all of them at every question (1.1 s
+#: at 5,000 places: flat in history), and no phone shows 5,000 columns; `normbot kb show` lists
+#: them all, and the page says how many more there are.
+TABLE_PLACES = 12
+
+
+def shown_contexts(kb: "NormKB", here: str | None = None, most: int = TABLE_PLACES) -> list[str]:
+    """The places the page's table shows: the `most` latest first seen, with `here` (the place the
+    robot is at) among them, in the order they were first seen."""
+    contexts = kb.read.contexts
+    recent = contexts[-most:] if most > 0 else []
+    if here is not None and here not in recent and here in kb.read.vocabulary.contexts:
+        recent = [here, *recent[1:]] if len(recent) >= most else [here, *recent]
+    return recent
+
+
+def table_view(kb: "NormKB", here: str | None = None) -> TablePart:
     """{"operators": {op: {"name", "contexts", "rows": [{"action", "cells": [{"text", "bel", "pl",
-    "inherited", "prior"}]}]}}}: per operator the same header and cells as `normbot kb show
-    --operator OP` (knowledge.table.table_rows), with each cell's numbers for its colour ("-":
-    none, never asked) and, for a cell that rests on a new place's prior alone, where the prior
-    comes from ("like the bedroom and the office"; None otherwise)."""
+    "inherited", "prior"}]}], "more"}}}: per operator the same header and cells as `normbot kb show
+    --operator OP` (knowledge.table.table_rows), for the places `shown_contexts` picks (`more`:
+    how many other places the robot knows), with each cell's numbers for its colour ("-": none,
+    never asked) and, for a cell that rests on a new place's prior alone, where the prior comes
+    from ("like the bedroom and the office"; None otherwise)."""
     from knowledge.table import INHERITED, PRIOR, table_rows
 
     out: dict[str, Any] = {}
+    shown = shown_contexts(kb, here)
+    more = len(kb.read.vocabulary.contexts) - len(shown)
     for op, name in TABLE_OPERATORS:
-        header, rows = table_rows(kb.read, op)
+        header, rows = table_rows(kb.read, op, shown)
         contexts = header[1:]
         grid = []
         for row in rows:
@@ -42,7 +62,7 @@ def table_view(kb: "NormKB") -> TablePart:
                               "inherited": text.endswith(INHERITED),
                               "prior": prior_row.origin() if prior_row is not None else None})
             grid.append({"action": action, "phrase": action_phrase(action), "cells": cells})
-        out[op] = {"name": name, "contexts": contexts, "rows": grid}
+        out[op] = {"name": name, "contexts": contexts, "rows": grid, "more": more}
     return {"operators": out}
 
 

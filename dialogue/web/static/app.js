@@ -358,6 +358,7 @@
       body.appendChild(row);
       table.appendChild(body);
       show($("legend-prior"), false);
+      show($("legend-more"), false);
       return;
     }
     var head = el("thead"), hr = el("tr");
@@ -391,6 +392,10 @@
     legend.textContent = said.length ? "~: a guess for a new place from the places it resembles, until someone " +
       "answers there (" + said.join("; ") + ")." : "";
     show(legend, said.length > 0);
+    /* the table shows the latest places and this one: how many others there are */
+    var more = $("legend-more"), n = t.more || 0;
+    more.textContent = n > 0 ? "The latest places only: I know " + n + " more (normbot kb show lists them all)." : "";
+    show(more, n > 0);
   }
   var SVG = "http://www.w3.org/2000/svg";
   function svg(tag, attrs, text) {
