@@ -67,9 +67,10 @@ SUMMARY_VISITS = 30
 
 def norms_known(kb: NormKB) -> int:
     """How many norms the robot has answers about: (context, action) pairs with an answer of
-    their own, whichever operator it was about (a "no" to "allowed" is one norm, not two). From
-    the norm view's index: no evidence is read back."""
-    return sum(1 for c in kb.read.contexts for a in kb.read.actions if kb.read.has_evidence(c, a, "P") or kb.read.has_evidence(c, a, "O"))
+    their own (or a pack entry), whichever operator it was about (a "no" to "allowed" is one
+    norm, not two). From the counts kept as answers came in (KBReader.known_pairs): a web
+    session's start and end read no place."""
+    return kb.read.known_pairs()
 
 
 class WebView(SessionListener):

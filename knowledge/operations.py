@@ -190,7 +190,8 @@ def _verify_counts(read: KBReader) -> list[str]:
         answers[source] += n
         if own is not None:
             fixed[source] += n
-    if +Counter(tally.answers) != answers or +Counter(tally.fixed) != fixed:
+    if (+Counter(tally.answers) != answers or +Counter(tally.fixed) != fixed
+            or tally.answered_pairs != len({(c, a) for c, a, *_ in kinds})):
         # (a snapshot read one context at a time has each source's totals from its head)
         problems.append("the answer counts per source differ from what the evidence log holds")
     if Counter(tally.unknown) + Counter() != unknown or tally.latest_source != latest:

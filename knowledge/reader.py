@@ -245,6 +245,15 @@ class KBReader:
         return Norm(context, action, operator, interval, tuple(self.evidence_for(context, action, operator)),
                     inherited_from=origin if origin not in (None, context, hierarchy.PRIOR) else None, prior=prior)
 
+    def known_pairs(self) -> int:
+        """How many (context, action) pairs have evidence of their own: a yes/no answer, or a
+        pack entry (those with a norm, `has_evidence` for P or for O). From counts kept as the
+        evidence came in: no context is read (flat in history)."""
+        view = self._kb.view
+        pairs = view.tally.pairs
+        packed = {(ev.context, ev.action) for ev in view.packs.values()}
+        return view.tally.answered_pairs + sum(1 for pair in packed if not pairs.get(pair))
+
     def has_evidence(self, context: str, action: str, operator: str = "P") -> bool:
         """True when some answer bears on this norm here (directly or by the deontic rules)."""
         self._kb.vocabulary.check_action(action)

@@ -34,8 +34,9 @@ KIND = "normbot-kb"
 KB_KEYS = ("schema_version", "kind", "rule", "inherit_reliability", "contexts", "is_a", "log", "estimates",
            "unknown", "latest_source", "counts", "actions", "norms", "answers", "folds", "packs", "posterior")
 #: Schema 3's further keys, all written, all required: `answered` (each source's answers and, of
-#: them, those with a reliability of their own) and `index` (per block, each context's lines).
-KB_KEYS_3 = ("answered", "index")
+#: them, those with a reliability of their own), `pairs` (how many pairs have an answer) and
+#: `index` (per block, each context's lines).
+KB_KEYS_3 = ("answered", "pairs", "index")
 #: Written only where there is something to write: `is_a_told`, the `is_a` edges as told where a
 #: rename that holds moved some (vocabulary.Vocabulary.correct; `is_a` has them as corrected);
 #: `fit` (schema 3), the EM's sums under the held estimates (incremental.FitStats.to_dict).
@@ -153,6 +154,7 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
         "estimates": estimates,
         **({"fit": fit.to_dict()} if fit is not None else {}),
         "answered": {s: [k, tally.fixed.get(s, 0)] for s, k in tally.answers.items()},
+        "pairs": tally.answered_pairs,
         "index": index,
         "unknown": dict(tally.unknown),
         "latest_source": tally.latest_source,

@@ -317,6 +317,10 @@ def restore_lazy(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
         tally.answers[str(src)] = n
         if fixed:
             tally.fixed[str(src)] = fixed
+    pairs = data["pairs"]
+    if not isinstance(pairs, int) or isinstance(pairs, bool) or pairs < 0:
+        raise chk.fail("pairs", f"expected how many pairs have an answer, a count >= 0, got {pairs!r}")
+    tally.answered_pairs = pairs
     names = read.contexts
     for block in INDEXED:
         off = offsets[block]

@@ -20,6 +20,7 @@ it (shards.py, snapshot_view.restore_lazy), each block's lines grouped by contex
     estimates: {permitted_rate: 0.5, obligation_rate: 0.25, obligation_base: 1.0, ...}   # the held ones (null: none)
     fit: {sources: [human], wrong: [0.1], permitted: 1.9, pairs: 2, ...}   # the EM's sums (incremental.FitStats)
     answered: {human: [2, 0]}   # per source: answers, of them with a reliability of their own
+    pairs: 2                    # how many (context, action) pairs have an answer
     index: {norms: '2', answers: '2', folds: '', posterior: '1'}   # lines per context, in `contexts`' order
     unknown: {}                 # "I don't know"s per source
     latest_source: human

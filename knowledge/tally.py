@@ -40,6 +40,9 @@ class Tally:
     unknown: Counter = field(default_factory=Counter)
     fixed: Counter = field(default_factory=Counter)
     latest_source: str | None = None
+    #: how many pairs have a yes/no answer (`pairs`' entries): a snapshot read one context at a
+    #: time has it from its head, so the page's count of the norms known reads no context
+    answered_pairs: int = field(default=0, compare=False)
     #: each norm's votes as one flat tuple (source id, yes, no, source id, yes, no, ...) in the
     #: votes' order, made when first read (`vote_row`) and dropped when the norm's votes change
     #: (`count`): what reliability.intervals reads at a full refit, instead of walking every
@@ -76,8 +79,9 @@ class Tally:
 
     def count(self, pair: PairKey, kind: Kind, n: int = 1, *, per_source: bool = True) -> None:
         """Count `n` yes/no answers of one kind (operator, answer, source, own reliability) on a
-        pair. `per_source=False`: not into the sources' totals (`answers`, `fixed`), which a
-        snapshot read one context at a time has from its head (snapshot_view.restore_lazy)."""
+        pair. `per_source=False`: not into the sources' totals (`answers`, `fixed`) nor the count
+        of pairs answered, which a snapshot read one context at a time has from its head
+        (snapshot_view.restore_lazy)."""
         # (each count as `get(key, 0) + n`: a Counter's `+=` on a new key goes through a Python
         # `__missing__`, and a load counts every kind anew)
         c, a = pair
@@ -97,6 +101,8 @@ class Tally:
         kinds = self.pairs.get(pair)
         if kinds is None:
             kinds = self.pairs[pair] = Counter()
+            if per_source:  # (a context read from a snapshot: its pairs are in the head's count)
+                self.answered_pairs += 1
         kinds[kind] = kinds.get(kind, 0) + n
         if operator == "O":
             self.obligations_asked.add((c, a, "O"))

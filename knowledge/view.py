@@ -390,7 +390,8 @@ class NormView:
                                 f"evidence gives {list(b) if b else 'none'}")
         if dict(self.tally.pairs) != dict(other.tally.pairs) or self.tally.unknown != other.tally.unknown:
             problems.append("the answer counts differ from what the evidence log holds")
-        elif +self.tally.answers != +other.tally.answers or +self.tally.fixed != +other.tally.fixed:
+        elif (+self.tally.answers != +other.tally.answers or +self.tally.fixed != +other.tally.fixed
+              or self.tally.answered_pairs != other.tally.answered_pairs):
             # (a snapshot read one context at a time has each source's totals from its head)
             problems.append("the answer counts per source differ from what the evidence log holds")
         if self.tally.given != other.tally.given:

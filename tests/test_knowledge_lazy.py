@@ -437,3 +437,35 @@ def test_kb_validate_finds_a_head_whose_per_source_counts_are_not_the_logs(tmp_p
     assert back.read.tally().answers["ann"] == n + 150
     assert any("per source" in p for p in back.verify())
     assert NormKB.load(path).read.view.differences(eager(path).read.view) != []
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(rule=st.sampled_from(RULES), seed=st.integers(0, 10_000), n=st.integers(0, 200), packed=st.booleans())
+def test_the_pairs_known_are_counted_as_they_come_and_read_back_from_the_head(tmp_path, rule, seed, n, packed):
+    """`known_pairs` (the page's count of the norms known) is the number of pairs with a norm,
+    before and after a save and a load that reads no context, and after more answers."""
+    kb = history(rule, n, 15, seed=seed)
+    kb.add_answer("ctx1", "walk", "P", None, source="ann")  # a don't-know is no evidence of a norm
+    if packed:
+        pack = tmp_path / f"pack-{rule}-{seed}-{n}.yaml"
+        pack.write_text("schema_version: 1\nkind: normbot-norm-pack\nname: p\nnorms:\n"
+                        "- {context: ctx2, action: watch, operator: P, value: true}\n"
+                        "- {context: packed only, action: walk, operator: F, value: true}\n")
+        kb.load_pack(pack)
+
+    def counted(one: NormKB) -> int:
+        norms = dict(one.read.view.norms)
+        return len({(c, a) for c, a, _ in norms})
+
+    assert kb.read.known_pairs() == counted(kb)
+    path = tmp_path / f"kb-{rule}-{seed}-{n}-{packed}.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    got = back.read.known_pairs()
+    if back.read.view.shards is not None:
+        # nothing read but the contexts of the pack entries (are they answered too?)
+        assert len(back.read.view.shards.raw) >= len({c for c, _, _ in kb.read.view.norms}) - 2 * packed
+    assert got == counted(kb)
+    for one in (kb, back):
+        one.add_answer("a new place", "listen", "P", True, source="bob", evidence_id="late")
+    assert back.read.known_pairs() == counted(back) == counted(kb) == kb.read.known_pairs()

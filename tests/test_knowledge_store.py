@@ -296,7 +296,7 @@ def test_a_schema_2_file_loads_whole_and_its_next_save_writes_schema_3(tmp_path)
     path = tmp_path / "kb.yaml"
     kb.save(path)
     data = yaml.safe_load(path.read_text())
-    for key in ("fit", "answered", "index"):
+    for key in ("fit", "answered", "pairs", "index"):
         data.pop(key)
     data["estimates"].pop("obligation_base")
     data["schema_version"] = 2

@@ -1,6 +1,7 @@
 """The page's costs per place do not grow with the places the robot knows (flat in history): its
 norm table shows the latest places and the one the robot is at, and says how many more there are;
-the learning curve's settled share is taken over the latest SETTLED_PLACES places."""
+the learning curve's settled share is taken over the latest SETTLED_PLACES places; the count of
+the norms known (a web session's start and end) comes from counts kept as answers came in."""
 
 from __future__ import annotations
 
@@ -48,7 +49,7 @@ def test_the_settled_share_is_the_latest_places_share() -> None:
 def test_a_place_on_the_page_reads_as_many_places_whatever_the_kb_holds(tmp_path) -> None:
     """The table and the curve of one place read the same number of places of a KB read one
     context at a time (knowledge/shards.py) at 100 places as at 600."""
-    from agent.webview import SETTLED_PLACES, settled_share
+    from agent.webview import SETTLED_PLACES, norms_known, settled_share
     from dialogue.web.summary import TABLE_PLACES, table_view
 
     for n in (100, 600):
@@ -56,6 +57,8 @@ def test_a_place_on_the_page_reads_as_many_places_whatever_the_kb_holds(tmp_path
         many(n).save(path)
         kb = NormKB.load(path)
         unread = len(kb.read.view.shards.raw)
+        assert norms_known(kb) == 2 * n  # a web session's start and end: no place read
+        assert len(kb.read.view.shards.raw) == unread
         table_view(kb, "room 7")
         settled_share(kb)
         read = unread - len(kb.read.view.shards.raw)
