@@ -159,6 +159,7 @@ class NormKB:
         apply = self.view.prepare(ev)
         self.log.add(ev, logged=logged)
         self.add_context(ev.context)
+        self.vocabulary.named(ev.context)  # the record gives the context back (store.head)
         apply()
         if ev.answer is not None or ev.given is not None:
             self.read.invalidate()  # inheritance: a context's change reaches its descendants

@@ -39,7 +39,7 @@ Saving appends the records not yet in the log (a KB that writes ahead has none),
 the snapshot atomically, under the file's lock: its cost is the snapshot's, not the history's.
 A save `when_due` (a session's save after each step of a place) writes the snapshot only when it
 is due: when the log holds `SNAPSHOT_EVERY` records past the snapshot's mark, or the KB changed in
-a way its records cannot give back (a context with no answer yet, an action, an `is_a` edge, the
+a way its records cannot give back (a context no record names yet, an action, an `is_a` edge, the
 rule), or a refit re-estimated the sources (a load would weigh the tail's answers with the old
 estimates), or another writer replaced the file. Otherwise its records are on the log, fsynced,
 and a load reads them from the tail and weighs them as the robot did: nothing is lost, and a
@@ -142,9 +142,13 @@ SNAPSHOT_EVERY = 1000
 
 def head(kb: Stored) -> tuple[object, ...]:
     """What the snapshot holds that the log's records cannot give back, as a value to compare: the
-    rule and its parameters, and the vocabulary (which one, and its count of changes)."""
+    rule and its parameters, and the vocabulary (which one, its count of changes, and the contexts
+    added that no record names yet, vocabulary.Vocabulary.pending: a new place named by its
+    answers is in their records)."""
     read = kb.read
-    return (repr(read.rule.to_dict()), read.inherit_reliability, read.vocabulary.serial, read.vocabulary.edits)
+    vocabulary = read.vocabulary
+    return (repr(read.rule.to_dict()), read.inherit_reliability, vocabulary.serial, vocabulary.edits,
+            tuple(vocabulary.pending), vocabulary.disordered)
 
 
 def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = False, when_due: bool = False) -> int:
@@ -192,6 +196,7 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
         with atomic_write(path, "w", error=KnowledgeBaseError) as fh:
             fh.write(text)
         kb.disk[key] = _stamp(path)
+        kb.read.vocabulary.settle()  # every context written
         kb.snapshots[key] = (len(kb.log), head(kb), kb.read.view.held)
         kb.log.superseded = []
         current = kb.log.file
@@ -329,8 +334,8 @@ def _from_data(data: object, path: Path, cls: "type[Stored]", keep_lines: bool =
     """The KB a file's YAML data gives: schema 1 (legacy.py) or the snapshot and its log's tail
     (`keep_lines`: snapshot.kb_from_dict's). `remember`: record the snapshot as the one at that
     path (for a save `when_due`), as it was before the tail came in: a tail that brings what the
-    records alone cannot give back (a correction rebuilds the vocabulary, a new context) or a
-    first fit makes the next save write it."""
+    records alone cannot give back (a correction rebuilds the vocabulary) or a first fit makes
+    the next save write it (a new context of the tail is its records': it does not)."""
     if isinstance(data, dict) and data.get("schema_version") == 1:
         from .legacy import load_v1
 

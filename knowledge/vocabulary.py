@@ -27,6 +27,13 @@ class Vocabulary:
         #: for the evidence log cannot give back a context with no answer, an action or an edge)
         self.edits = 0
         self.serial = next(_SERIALS)  # which vocabulary this is (an id that is never reused)
+        #: the contexts added since the vocabulary was last written whole (`settle`) that no
+        #: evidence record has named yet, in the order they came (`named`), and whether a record
+        #: named one out of that order: what the log alone cannot give back (store.head). A new
+        #: place named by its answers is in their records, at its place in the order: a save of
+        #: it writes no snapshot (flat in history: a 5 MB snapshot at every new place)
+        self.pending: list[str] = []
+        self.disordered = False
 
     def add_action(self, name: str, description: str = "") -> None:
         check_name("an action name", name)
@@ -39,7 +46,22 @@ class Vocabulary:
         if name not in self.contexts:
             check_name("a context name", name)
             self.contexts[name] = None
-            self.edits += 1
+            self.pending.append(name)
+
+    def named(self, context: str) -> None:
+        """An evidence record named `context` (kb.py, as it takes the record): no longer pending
+        if it was the first pending (a load from the log's tail adds it at the same place in the
+        order), else the order is one the tail would not give back (`disordered`)."""
+        pending = self.pending
+        if pending:
+            if pending[0] == context:
+                del pending[0]
+            elif context in pending:
+                self.disordered = True
+
+    def settle(self) -> None:
+        """The vocabulary was written whole (a snapshot saved): nothing pending."""
+        self.pending, self.disordered = [], False
 
     def set_parent(self, context: str, parent: str) -> None:
         """`context` is_a `parent`; a cycle is refused."""
@@ -122,6 +144,7 @@ class Vocabulary:
         out = Vocabulary()
         out.actions, out.contexts, out.parents = dict(self.actions), dict(self.contexts), dict(self.parents)
         out.told = None if self.told is None else dict(self.told)
+        out.pending = []  # (a copy is of a vocabulary as read or written: settled)
         return out
 
 

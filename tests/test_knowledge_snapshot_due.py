@@ -131,8 +131,9 @@ def test_another_writers_answers_are_taken_in_and_a_replaced_snapshot_is_merged(
 
 
 def test_a_session_writes_the_snapshot_only_for_a_new_place_and_at_its_end(tmp_path, kept):
-    """The loop's saves after each step: a place in a known context writes no snapshot; after
-    every place a load has every answer; the session's stop writes it whole."""
+    """The loop's saves after each step: a place in a known context, or a new one its answers
+    name, writes no snapshot; after every place a load has every answer; the session's stop
+    writes it whole."""
     state = StateDir(tmp_path / "state")
     kb = state.load_kb("adaptive")  # as a session opens it: saved at once, then writing ahead
     steps = [("library", "talkQuietly"), ("library", "walk"), ("office", "listen"), ("library", "watch"),
@@ -149,7 +150,10 @@ def test_a_session_writes_the_snapshot_only_for_a_new_place_and_at_its_end(tmp_p
         assert records(back) == records(agent.kb)  # nothing the robot took is only in memory
         assert back.read.table() == agent.kb.read.table()  # and the norms are the robot's
     rewritten = [i for i in range(len(steps)) if stamps[i + 1] != stamps[i]]
-    assert rewritten == [0, 2]  # the library's and the office's first visits (a new context each)
+    # the first place (ann first heard: a source new to the fit re-estimates); the office's first
+    # visit is a new context, but its answer's record names it: nothing the log cannot give back
+    assert rewritten == [0]
+    assert NormKB.load(state.kb).read.contexts == agent.kb.read.contexts
     agent.stop()
     assert stamp(state.kb) != stamps[-1]
     back = NormKB.load(state.kb)
@@ -296,3 +300,30 @@ def test_a_snapshot_sealed_under_other_intervals_is_checked_and_recomputed_whole
     assert recomputed and snapshot.sealed(path.read_text())  # recomputed, and written again under this version
     assert back.read.view.norms == kb.read.view.norms
 
+
+
+def test_a_new_context_its_records_name_writes_no_snapshot_one_they_do_not_does(tmp_path, kept):
+    """Flat in history: a new place whose answers' records name it (in the order they came) is
+    given back by the log's tail, so its save when due writes no snapshot (5 MB at 100,000
+    answers); a new context no record names yet, or contexts named out of the order they came
+    in, are written."""
+    kb, path = written_ahead(tmp_path)
+    kb.add_answer("office", "walk", "P", True, source="ann", location="office-1")
+    kb.save(path, when_due=True)
+    before = stamp(path)
+    kb.add_context("kitchen")
+    kb.add_answer("kitchen", "walk", "P", True, source="ann", location="kitchen-1")
+    kb.save(path, when_due=True)
+    assert stamp(path) == before
+    assert NormKB.load(path).read.contexts == kb.read.contexts == ["library", "office", "kitchen"]
+    kb.add_context("hall")  # no answer yet: only the snapshot has it
+    kb.save(path, when_due=True)
+    assert stamp(path) != before and "hall" in NormKB.load(path).read.contexts
+    before = stamp(path)
+    kb.add_context("attic")
+    kb.add_context("cellar")
+    kb.add_answer("cellar", "walk", "P", True, source="ann", location="cellar-1")
+    kb.add_answer("attic", "walk", "P", True, source="ann", location="attic-1")
+    kb.save(path, when_due=True)  # a tail would put the cellar first
+    assert stamp(path) != before
+    assert NormKB.load(path).read.contexts == kb.read.contexts
