@@ -141,6 +141,12 @@ class PriorRow:
                 "per_action": {a: round(r, 4) for (a, op), r in self.per_norm.items() if op == "P"}}
 
 
+#: How many of the known contexts a new context's first look keeps (`Priors.begin`): the most
+#: likely ones. A row's pool takes the `pool_top` (16) the look favours most; a context of the
+#: pool outside the look's top (a recent one the look found unlike) counts as not alike.
+LOOK_TOP = 64
+
+
 @dataclass
 class Priors:
     """The new contexts' resemblance evidence, and the prior rows the KB fills with (module docstring).
@@ -175,12 +181,18 @@ class Priors:
     # -- evidence ---------------------------------------------------------------------------------
     def begin(self, context: str, visual: Mapping[str, float] | None = None) -> None:
         """Record `context` as new, with the scene model's evidence over the known contexts when
-        it was first seen ({context: probability}; other labels, "unknown" included, are ignored)."""
+        it was first seen ({context: probability}; other labels, "unknown" included, are ignored):
+        its `LOOK_TOP` most likely contexts (the scene model gives every known one a probability:
+        kept whole, the looks grew with the square of the places, and the file rewritten at each
+        new place with them)."""
         clean: dict[str, float] = {}
         for c, p in (visual or {}).items():
             p = float(p)
             if c != context and math.isfinite(p) and p > 0.0:
                 clean[str(c)] = p
+        if len(clean) > LOOK_TOP:
+            top = set(sorted(clean, key=lambda c: (-clean[c], c))[:LOOK_TOP])
+            clean = {c: p for c, p in clean.items() if c in top}
         self.visual[context] = clean
 
     def __contains__(self, context: object) -> bool:
@@ -417,24 +429,40 @@ class Priors:
         return out
 
     def save(self, path: "str | Path") -> None:
-        """Write the priors file atomically (`sidecar(kb_path)` names it)."""
-        import yaml
+        """Write the priors file atomically (`sidecar(kb_path)` names it): JSON, which is YAML
+        too (a YAML reader reads it, and files of YAML still load), one context a line; the JSON
+        writer is some 50 times faster than the YAML one (18 s at 1,000 new places, each look
+        whole, round 47)."""
+        import json
 
         from normbot.fileio import atomic_write
 
+        data = self.to_dict()
+        looks = data.pop("contexts")
+        head = json.dumps(data, ensure_ascii=False)[:-1]
+        body = ",\n".join(f"{json.dumps(c, ensure_ascii=False)}: {json.dumps(v, ensure_ascii=False)}" for c, v in looks.items())
         with atomic_write(Path(path)) as fh:
             fh.write("# normbot: the new contexts' first look (knowledge/prior.py)\n")
-            fh.write(yaml.safe_dump(self.to_dict(), sort_keys=False))
+            fh.write(f"{head}, \"contexts\": {{\n{body}\n}}}}\n")
 
     @classmethod
     def load(cls, path: "str | Path", **params: Any) -> "Priors":
-        """Read a priors file; a missing file gives no priors."""
-        from normbot.fileio import read_yaml
+        """Read a priors file (JSON as `save` writes it, or YAML as earlier builds did); a
+        missing file gives no priors."""
+        import json
+
+        from normbot.fileio import read_text, read_yaml
 
         path = Path(path)
         if not path.exists():
             return cls(**params)
-        return cls.from_dict(read_yaml(path, "priors file", KnowledgeBaseError), str(path), **params)
+        text = read_text(path, "priors file", KnowledgeBaseError)
+        body = "\n".join(line for line in text.splitlines() if not line.startswith("#"))
+        try:
+            data = json.loads(body)
+        except ValueError:
+            data = read_yaml(path, "priors file", KnowledgeBaseError, text=text)
+        return cls.from_dict(data, str(path), **params)
 
 
 def sidecar(kb_path: "str | Path") -> Path:
@@ -443,4 +471,4 @@ def sidecar(kb_path: "str | Path") -> Path:
     return p.with_name(p.name + ".priors.yaml")
 
 
-__all__ = ["EVIDENCE_KINDS", "PriorRow", "Priors", "name_match", "name_words", "sidecar"]
+__all__ = ["EVIDENCE_KINDS", "LOOK_TOP", "PriorRow", "Priors", "name_match", "name_words", "sidecar"]

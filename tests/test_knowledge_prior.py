@@ -300,3 +300,28 @@ def test_carry_moves_a_first_look_to_a_new_name_only_where_it_has_nothing_of_its
     assert row.like() == ["bedroom"] and row.kinds == ("visual", "name", "answers")  # the new name speaks too
     assert kb.read.prior_row("nursery") is None and kb.read.rests_on_prior("childs_bedroom", "listen")
     assert priors.carry("childs_bedroom", "nursery") and priors.contexts == ["nursery", "studio"]
+
+
+def test_a_first_look_keeps_its_most_likely_contexts_and_the_file_reads_back(tmp_path):
+    """Flat in history: a first look keeps its LOOK_TOP most likely known contexts (the scene
+    model gives every known one a probability: whole, the looks grew with the square of the
+    places), and the priors file is JSON a YAML reader reads too; a file of YAML, as earlier
+    builds wrote it, still loads."""
+    import yaml
+
+    from knowledge.prior import LOOK_TOP, Priors
+
+    p = Priors()
+    look = {f"room {j}": 1.0 / (j + 1) for j in range(3 * LOOK_TOP)}
+    p.begin("nursery", look)
+    kept = p.visual["nursery"]
+    assert list(kept) == [f"room {j}" for j in range(LOOK_TOP)]  # the most likely, in their order
+    p.begin("small", {"room 0": 0.5, "room 1": 0.25})
+    assert p.visual["small"] == {"room 0": 0.5, "room 1": 0.25}  # a short look: whole
+    path = tmp_path / "kb.yaml.priors.yaml"
+    p.save(path)
+    back = Priors.load(path)
+    assert back.visual == {c: {k: round(v, 6) for k, v in vis.items()} for c, vis in p.visual.items()}
+    assert yaml.safe_load(path.read_text())["contexts"]["small"] == {"room 0": 0.5, "room 1": 0.25}
+    path.write_text("# an earlier build's\n" + yaml.safe_dump(p.to_dict(), sort_keys=False))
+    assert Priors.load(path).visual == back.visual
