@@ -40,7 +40,7 @@ class Shards:
     context i's lines begin), and the function that reads one context's into the view, or (None)
     the lines of all those left (snapshot_view)."""
 
-    __slots__ = ("raw", "blocks", "offsets", "_read", "on_all", "one_by_one", "broken")
+    __slots__ = ("raw", "blocks", "offsets", "_read", "on_all", "one_by_one", "broken", "maps")
 
     def __init__(self, read: Callable[[str | None, Shard], None], blocks: dict[str, list[str]],
                  offsets: dict[str, list[int]]) -> None:
@@ -55,6 +55,9 @@ class Shards:
         #: later read of one, or of every context, and a save (`intact`), is refused as the first
         #: read was; nothing may see them part read, nor a save write them so
         self.broken: dict[str | None, BaseException] = {}
+        #: the maps these contexts fill (`LazyMap` registers itself): once every context is read
+        #: they become `ReadMap`s, plain dicts at C speed (a full refit's passes over them)
+        self.maps: list[LazyMap | ReadMap] = []
 
     def lines(self, context: str, block: str) -> list[str]:
         """An unread context's lines of one block, as the file has them."""
@@ -89,6 +92,7 @@ class Shards:
         left = dict(self.raw)
         places = list(left.values())
         self.raw.clear()
+        self._plain(True)  # nothing left to read on a lookup: the reading itself at dict speed
         shard = {}
         for block, off in self.offsets.items():
             lines = self.blocks[block]
@@ -101,6 +105,11 @@ class Shards:
         except BaseException as exc:
             self._failed(None, left, exc)
             raise
+
+    def _plain(self, plain: bool) -> None:
+        """Every map as a `ReadMap` (all read) or back as a `LazyMap` (a reading that failed)."""
+        for m in self.maps:
+            m.__class__ = ReadMap if plain else LazyMap
 
     def _take(self, context: str) -> None:
         i = self.raw.pop(context)
@@ -116,10 +125,13 @@ class Shards:
         except BaseException as exc:
             self._failed(context, {context: i}, exc)
             raise
+        if not self.raw:
+            self._plain(True)
 
     def _failed(self, context: str | None, unread: dict[str, int], exc: BaseException) -> None:
         """A reading that raised: its contexts part read, unread again and refused (`broken`)."""
         self.raw.update(unread)
+        self._plain(False)
         self.broken[context] = exc if isinstance(exc, Exception) else KnowledgeBaseError(
             f"the reading of {'the snapshot' if context is None else repr(context)}'s lines was interrupted "
             f"({type(exc).__name__}); load the KB again")
@@ -153,6 +165,7 @@ class LazyMap(dict):
     def __init__(self, shards: Shards) -> None:
         dict.__init__(self)
         self._shards = shards
+        shards.maps.append(self)
 
     def _one(self, key: Any) -> None:
         if self._shards.raw and isinstance(key, tuple) and key:  # (another key is of no context: in no map)
@@ -276,6 +289,19 @@ class LazyMap(dict):
         return dict.items(self)
 
 
+class ReadMap(dict):
+    """A `LazyMap` whose contexts are all read (`Shards._plain` sets its class): a dict, its every
+    method dict's own; a copy is a plain dict."""
+
+    __slots__ = ("_shards",)
+
+    def loaded(self) -> Iterable[tuple[Any, Any]]:
+        return dict.items(self)
+
+    def __reduce_ex__(self, protocol: Any) -> Any:
+        return (dict, (dict(self),))
+
+
 class LazySet(MutableSet):
     """A set of tuples led by a context, filled from `Shards` as `LazyMap` is: membership, `add`
     and `discard` read the element's context, anything that sees the whole set reads them all. A
@@ -380,4 +406,4 @@ class LazySet(MutableSet):
         return (frozenset if self._frozen else set, (self.copy(),))
 
 
-__all__ = ["EDGES", "LazyMap", "LazySet", "ONE_BY_ONE", "Shard", "Shards"]
+__all__ = ["EDGES", "LazyMap", "LazySet", "ONE_BY_ONE", "ReadMap", "Shard", "Shards"]

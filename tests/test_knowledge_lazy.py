@@ -278,6 +278,8 @@ def test_a_walk_over_every_context_reads_the_rest_at_once(tmp_path):
         if k < limit - 1:
             assert len(view.shards.raw) == len(names) - k - 1
     assert not view.shards.raw and view.stored_stats() is None
+    # all read: the maps are plain dicts at dict speed (a full refit's passes over them)
+    assert type(view.norms) is shards_module.ReadMap and type(view.tally.pairs) is shards_module.ReadMap
     same_view(back, eager(path))
 
 
