@@ -292,9 +292,9 @@ class NormView:
 
     def restore_stats(self, stats: FitStats | None) -> None:
         """The EM's sums as the snapshot stored them (snapshot_view.restore_lazy): each context's
-        pairs' part is computed when it is read (`stored_stats`), until something reads every
-        context (their parts are then not kept: the next refit computes them all at once, as
-        `held_stats`)."""
+        pairs' counts are kept as it is read, and a pair's part of the sums is computed from them
+        if it changes (incremental.FitStats.seen, _take_out), until something reads every context
+        (then none is kept: the next refit computes every part at once, as `held_stats`)."""
         self._stats, self._changed = stats, set()
         if stats is not None and self.shards is not None:
             self.shards.on_all = self._drop_stored
