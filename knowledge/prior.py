@@ -437,10 +437,19 @@ class Priors:
 
         from normbot.fileio import atomic_write
 
+        def number(p: float) -> str:
+            # JSON writes 1e-06 for 0.000001, which a YAML 1.1 reader (PyYAML) takes for a string:
+            # 1.0e-06 is a float to both
+            text = repr(float(p))
+            return text.replace("e", ".0e", 1) if "e" in text and "." not in text else text
+
+        def look(v: Mapping[str, float]) -> str:
+            return "{" + ", ".join(f"{json.dumps(k, ensure_ascii=False)}: {number(p)}" for k, p in v.items()) + "}"
+
         data = self.to_dict()
         looks = data.pop("contexts")
         head = json.dumps(data, ensure_ascii=False)[:-1]
-        body = ",\n".join(f"{json.dumps(c, ensure_ascii=False)}: {json.dumps(v, ensure_ascii=False)}" for c, v in looks.items())
+        body = ",\n".join(f"{json.dumps(c, ensure_ascii=False)}: {look(v)}" for c, v in looks.items())
         with atomic_write(Path(path)) as fh:
             fh.write("# normbot: the new contexts' first look (knowledge/prior.py)\n")
             fh.write(f"{head}, \"contexts\": {{\n{body}\n}}}}\n")
@@ -460,7 +469,7 @@ class Priors:
         body = "\n".join(line for line in text.splitlines() if not line.startswith("#"))
         try:
             data = json.loads(body)
-        except ValueError:
+        except (ValueError, RecursionError):  # (nested too deeply: the YAML reader says so)
             data = read_yaml(path, "priors file", KnowledgeBaseError, text=text)
         return cls.from_dict(data, str(path), **params)
 

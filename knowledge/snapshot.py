@@ -37,6 +37,9 @@ KB_KEYS = ("schema_version", "kind", "rule", "inherit_reliability", "contexts", 
 #: them, those with a reliability of their own), `pairs` (how many pairs have an answer) and
 #: `index` (per block, each context's lines).
 KB_KEYS_3 = ("answered", "pairs", "index")
+#: Of those, the ones a schema 3 file of an earlier build of round 47 lacks (`pairs` came after
+#: schema 3 itself): such a file still loads, read whole (snapshot_view.lazy), which counts them.
+LATER_KEYS_3 = ("pairs",)
 #: Written only where there is something to write: `is_a_told`, the `is_a` edges as told where a
 #: rename that holds moved some (vocabulary.Vocabulary.correct; `is_a` has them as corrected);
 #: `fit` (schema 3), the EM's sums under the held estimates (incremental.FitStats.to_dict).
@@ -276,8 +279,8 @@ def kb_from_dict(data: Any, path: str | Path, cls: Any, *, keep_lines: bool = Fa
     path = Path(path)
     chk = Checker(path)
     data = chk.schema(data, KIND, READS)
-    required = KB_KEYS + (KB_KEYS_3 if data["schema_version"] >= 3 else ())
-    optional = OPTIONAL_KEYS if data["schema_version"] >= 3 else ("is_a_told",)
+    required = KB_KEYS + (tuple(k for k in KB_KEYS_3 if k not in LATER_KEYS_3) if data["schema_version"] >= 3 else ())
+    optional = OPTIONAL_KEYS + LATER_KEYS_3 if data["schema_version"] >= 3 else ("is_a_told",)
     missing = [k for k in required if k not in data]
     if missing:
         raise chk.fail("top level", f"missing {', '.join(missing)}: the file is cut short or was not written by "

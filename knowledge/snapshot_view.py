@@ -288,9 +288,10 @@ _COUNTS = re.compile(r"\d+(,\d+)*")
 def lazy(data: dict[str, Any]) -> bool:
     """Whether a schema 3 snapshot's head holds what `restore_lazy` needs beyond its required
     keys: where it has estimates, rho_O's denominator and the EM's sums (a save writes them but
-    where a source has no estimate yet, incremental.held_stats)."""
+    where a source has no estimate yet, incremental.held_stats), and the count of the pairs
+    answered (`pairs`: a schema 3 file of an earlier build lacks it, and is read whole)."""
     est = data.get("estimates")
-    return (est is None or (isinstance(est, dict) and "obligation_base" in est and "fit" in data))
+    return "pairs" in data and (est is None or (isinstance(est, dict) and "obligation_base" in est and "fit" in data))
 
 
 def restore_lazy(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dict[str, list[str]]) -> Lines:

@@ -178,7 +178,13 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
             added += _take_in(kb, path, replaced)  # another writer saved here since: take in what it holds
         bound = bound_to(kb, path)
         if bound:
+            vocabulary, known = kb.read.vocabulary, len(kb.read.vocabulary.contexts)
+            ahead = kb.log.mark()[1] < 0  # records of this KB not on the log yet: they go after these
             added += kb.take_in(kb.log.read_new(set_aside=True))  # what another writer appended since
+            if ahead and kb.read.vocabulary is vocabulary and len(vocabulary.contexts) != known:
+                # another writer's new place, on the log before this KB's records, came after them
+                # here: a load from the log's tail would put it before a new place they name
+                vocabulary.disordered = True
             kb.log.flush()
         else:  # a first save here, a copy, or merged evidence: a log of its own with every record
             before, borrowed = kb.log.file, kb.log.borrowed

@@ -471,3 +471,25 @@ def test_the_pairs_known_are_counted_as_they_come_and_read_back_from_the_head(tm
     for one in (kb, back):
         one.add_answer("a new place", "listen", "P", True, source="bob", evidence_id="late")
     assert back.read.known_pairs() == counted(back) == counted(kb) == kb.read.known_pairs()
+
+
+def test_a_schema_3_file_saved_before_the_heads_pairs_count_still_loads(tmp_path):
+    """Review of 38b0e25: a schema 3 snapshot as the build before the head's `pairs` sealed it
+    (no `pairs` line) was refused as "cut short" (`missing pairs`); it loads, read whole (which
+    counts the pairs answered), and its next save writes the count."""
+    import re
+
+    kb = history("adaptive", 120, 12, seed=4)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    text = path.read_text()
+    body = text[: text.index(INTERVALS_LINE)]
+    assert re.search(r"^pairs: \d+\n", body, re.M)
+    path.write_text(seal(re.sub(r"^pairs: \d+\n", "", body, count=1, flags=re.M)))  # as that build wrote it
+    back = NormKB.load(path)
+    check_consistent(back, path, full=True)
+    assert back.read.known_pairs() == kb.read.known_pairs() and back.read.table() == kb.read.table()
+    back.save(path)
+    assert re.search(r"^pairs: \d+\n", path.read_text(), re.M)
+    again = NormKB.load(path)
+    assert again.read.view.shards is not None and again.read.known_pairs() == kb.read.known_pairs()

@@ -325,3 +325,24 @@ def test_a_first_look_keeps_its_most_likely_contexts_and_the_file_reads_back(tmp
     assert yaml.safe_load(path.read_text())["contexts"]["small"] == {"room 0": 0.5, "room 1": 0.25}
     path.write_text("# an earlier build's\n" + yaml.safe_dump(p.to_dict(), sort_keys=False))
     assert Priors.load(path).visual == back.visual
+
+
+def test_the_priors_file_reads_back_as_floats_to_a_yaml_reader_and_a_damaged_one_is_refused(tmp_path):
+    """Review of 472ca19: JSON writes a small probability as 1e-06, which a YAML reader (PyYAML,
+    YAML 1.1) read as the string '1e-06': the file is "YAML too" only with 1.0e-06. Names with
+    quotes and other scripts read back; a file nested too deeply (damaged) is a KnowledgeBaseError,
+    not a RecursionError."""
+    import yaml
+
+    from knowledge.prior import Priors
+    from normbot.errors import KnowledgeBaseError
+
+    p = Priors()
+    p.begin('say "hi" \\ café 新しい部屋 😀', {"#hash: x": 0.000001, "- dash": 0.00004, "room": 0.5})
+    path = tmp_path / "kb.yaml.priors.yaml"
+    p.save(path)
+    assert Priors.load(path).visual == p.visual
+    assert yaml.safe_load(path.read_text())["contexts"] == p.visual
+    path.write_text("[" * 100_000)
+    with pytest.raises(KnowledgeBaseError, match="priors|YAML"):
+        Priors.load(path)

@@ -327,3 +327,22 @@ def test_a_new_context_its_records_name_writes_no_snapshot_one_they_do_not_does(
     kb.save(path, when_due=True)  # a tail would put the cellar first
     assert stamp(path) != before
     assert NormKB.load(path).read.contexts == kb.read.contexts
+
+
+def test_a_new_place_of_records_not_on_the_log_yet_and_another_writers_new_place_keep_their_order(tmp_path, kept):
+    """Review of 3639d1e: a KB that does not write ahead holds its records until its save, which
+    first takes in what another writer appended: the log then has the other writer's new place
+    before this KB's, which this KB saw first. A save when due wrote no snapshot (each new place
+    was named by its records), and a load gave the two places the other way round."""
+    kb, path = written_ahead(tmp_path)
+    kb.save(path)
+    mine = NormKB.load(path)  # not writing ahead: its records go to the log at its save
+    other = NormKB.load(path)
+    other.write_ahead(path)
+    mine.add_answer("kitchen", "walk", "P", True, source="ann", location="kitchen-1")
+    other.add_answer("hall", "walk", "P", True, source="ann", location="hall-1")
+    mine.save(path, when_due=True)
+    assert mine.read.contexts == ["library", "office", "kitchen", "hall"]
+    back = NormKB.load(path)
+    assert back.read.contexts == mine.read.contexts and back.read.table() == mine.read.table()
+    assert records(back) == records(mine)

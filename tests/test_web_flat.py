@@ -80,3 +80,41 @@ def test_the_page_says_how_many_more_places_there_are(browser: Any) -> None:  # 
         assert f"I know {20 - TABLE_PLACES} more (normbot kb show lists them all)" in text(browser, "legend-more")
     finally:
         web.close()
+
+
+def test_the_first_question_at_an_old_place_shows_that_place_in_the_table() -> None:
+    """Review of 1bf9c5c: the publisher refreshed the table before it settled the place's name
+    from the question, so the first norm question at a place outside the latest ones showed a
+    table without the place it asks about (until the next question)."""
+    from dialogue.questions import Question
+    from dialogue.web import AnswerBoard, LiveView, PagePublisher
+    from dialogue.web.summary import TABLE_PLACES
+
+    kb = many(TABLE_PLACES + 8)
+    view, board = LiveView(), AnswerBoard()
+    page = PagePublisher(view, board, kb)
+    page.begin_place("back-at-room-3")  # the place's name is not known yet
+    page.question("May I walk here?", Question("room 3", "walk", "P"))
+    assert view.get("location")["label"] == "room 3"
+    assert view.get("table")["operators"]["P"]["contexts"][0] == "room 3"
+
+
+def test_the_page_says_how_many_more_places_there_are_when_the_latest_have_no_norm(browser: Any) -> None:  # noqa: F811
+    """Review of 1bf9c5c: where none of the latest places has a norm yet (no answer there, a
+    don't-know), the page said "Nothing learned yet." and hid how many more places it knows,
+    though it knows norms of them."""
+    from dialogue.web import open_web
+    from dialogue.web.summary import TABLE_PLACES
+
+    kb = many(20)
+    for i in range(TABLE_PLACES):
+        kb.add_context(f"bare {i}")
+    web = open_web(port=0, keyboard=False, kb=kb, write=lambda words: None)
+    try:
+        web.page.refresh_table()
+        browser.get(web.server.url)
+        wait_for(lambda: browser.find_element("id", "legend-more").is_displayed(), 20, "the count of the other places")
+        assert "I know 20 more (normbot kb show lists them all)" in text(browser, "legend-more")
+        assert "Nothing learned yet." not in text(browser, "table")
+    finally:
+        web.close()

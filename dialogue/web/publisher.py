@@ -47,12 +47,12 @@ class PagePublisher:
     def question(self, text: str, about: Topic | None) -> OpenQuestion:
         """Put the question `text` (about `about`) on the board, and the page around it: the norm
         table as it is now, the known names, the place's name once a norm question settles it."""
-        self.refresh_table()
-        self._labels = list(self.kb.read.contexts) if self.kb is not None else []
-        self.view.set("status", {"text": None})  # the question says what the robot wants now
         place = self.view.get("location")
         if isinstance(about, Question) and place and place.get("label") != about.context:
             self.view.set("location", {**place, "label": about.context})  # the place's name is settled
+        self.refresh_table()  # (after: the table shows the place the robot is at, summary.shown_contexts)
+        self._labels = list(self.kb.read.contexts) if self.kb is not None else []
+        self.view.set("status", {"text": None})  # the question says what the robot wants now
         self.view.log("robot", text)
         return self.board.open(text, question_kind(about), topic_view(about))
 

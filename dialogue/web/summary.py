@@ -17,8 +17,8 @@ if TYPE_CHECKING:  # pragma: no cover
 TABLE_OPERATORS = (("P", "permitted"), ("O", "obligatory"), ("F", "forbidden"))
 
 
-#: How many places the page's norm table shows: the latest ones the robot first saw, and the one
-#: it is at. A table of every place would cost a pass over all of them at every question (1.1 s
+#: How many places the page's norm table shows: the one the robot is at, and the latest others
+#: it first saw. A table of every place would cost a pass over all of them at every question (1.1 s
 #: at 5,000 places: flat in history), and no phone shows 5,000 columns; `normbot kb show` lists
 #: them all, and the page says how many more there are.
 TABLE_PLACES = 12

@@ -352,13 +352,17 @@
     var t = state.table && state.table.operators && state.table.operators[state.op];
     var table = $("table"), here = state.location && state.location.label;
     clear(table);
+    var more = $("legend-more"), n = (t && t.more) || 0;
+    /* the table shows the latest places and this one: how many others there are (said too where
+       none of those has a norm yet: the robot may know norms of the others) */
+    more.textContent = n > 0 ? "The latest places only: I know " + n + " more (normbot kb show lists them all)." : "";
+    show(more, n > 0);
     if (!t || !t.contexts.length) {
       var body = el("tbody"), row = el("tr");
-      row.appendChild(el("td", "empty", "Nothing learned yet."));
+      row.appendChild(el("td", "empty", n > 0 ? "Nothing learned at the latest places yet." : "Nothing learned yet."));
       body.appendChild(row);
       table.appendChild(body);
       show($("legend-prior"), false);
-      show($("legend-more"), false);
       return;
     }
     var head = el("thead"), hr = el("tr");
@@ -392,10 +396,6 @@
     legend.textContent = said.length ? "~: a guess for a new place from the places it resembles, until someone " +
       "answers there (" + said.join("; ") + ")." : "";
     show(legend, said.length > 0);
-    /* the table shows the latest places and this one: how many others there are */
-    var more = $("legend-more"), n = t.more || 0;
-    more.textContent = n > 0 ? "The latest places only: I know " + n + " more (normbot kb show lists them all)." : "";
-    show(more, n > 0);
   }
   var SVG = "http://www.w3.org/2000/svg";
   function svg(tag, attrs, text) {
