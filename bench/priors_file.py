@@ -1,12 +1,14 @@
 """What the new places' priors file costs as the new places grow (flat in history): its save,
-which a session does at every new place (knowledge/prior.py `Priors.save`), and its load at a
+which a session does at every new place (knowledge/prior.py `Priors.save`), its load at a
 session's start, and its size.
 
     python bench/priors_file.py [--places 20 200 1000 5000]
 
 For each size a `Priors` of that many new places is made, each first seen with the scene
 model's evidence over every place before it (CBCL-PR gives every known class a probability, as
-the loop hands it to `Priors.begin`), then saved and loaded (wall seconds, median of 3).
+the loop hands it to `Priors.begin`), then saved whole; then three more new places come, each
+saved as a session saves it (a build whose save appends a line: that line; else the whole file)
+and the file loaded (wall seconds, medians of the three).
 """
 
 from __future__ import annotations
@@ -30,8 +32,8 @@ def main() -> None:
     ap.add_argument("--places", type=int, nargs="+", default=[20, 200, 1000, 5000])
     args = ap.parse_args()
     print(describe())
-    print("| new places | save s | load s | file MB |")
-    print("| --- | --- | --- | --- |")
+    print("| new places | a new place's save s | a save of the whole s | load s | file MB |")
+    print("| --- | --- | --- | --- | --- |")
     for n in args.places:
         rng = random.Random(0)
         priors = Priors()
@@ -41,8 +43,14 @@ def main() -> None:
             priors.begin(f"place {i}", {c: p / total for c, p in look.items()})
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "kb.yaml.priors.yaml"
+            t = time.perf_counter()
+            priors.save(path)
+            whole = time.perf_counter() - t
             saves, loads = [], []
-            for _ in range(3):
+            for k in range(3):  # one more new place each: its save (the session's, at a new place)
+                look = {f"place {j}": rng.random() for j in range(n)}
+                total = sum(look.values())
+                priors.begin(f"new place {k}", {c: p / total for c, p in look.items()})
                 t = time.perf_counter()
                 priors.save(path)
                 saves.append(time.perf_counter() - t)
@@ -50,7 +58,8 @@ def main() -> None:
                 Priors.load(path)
                 loads.append(time.perf_counter() - t)
             size = path.stat().st_size / 1e6
-        print(f"| {n:,} | {statistics.median(saves):.3f} | {statistics.median(loads):.3f} | {size:.2f} |", flush=True)
+        print(f"| {n:,} | {statistics.median(saves):.3f} | {whole:.3f} | {statistics.median(loads):.3f} | {size:.2f} |",
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -80,7 +80,12 @@ class Known(Protocol):
     def parent(self, context: str) -> str | None: ...
 
 KIND = "normbot-priors"
-SCHEMA_VERSION = 1
+#: 2 (round 47): a YAML list, one change a line (a new context's first look, or a look moved by a
+#: rename), each a JSON mapping, so a save appends its changes (flat in history: the file was
+#: written whole at every new place) and a reader that takes YAML reads it too. 1: one mapping of
+#: every context's look (still read; the next save writes 2).
+SCHEMA_VERSION = 2
+_HEADER = "# normbot: the new contexts' first look (knowledge/prior.py), one change a line\n"
 EVIDENCE_KINDS = ("visual", "name", "answers")
 #: words that say nothing about which room it is ("dining_room" and "living_room" share only "room")
 GENERIC_WORDS = frozenset({"room", "area", "place", "space", "the", "a", "an", "of", "s", "my", "our"})
@@ -167,6 +172,10 @@ class Priors:
     #: leave-one-context-out checks of the prior on the known contexts (prior_check.py); None: not used
     checks: Checks | None = field(default_factory=Checks)
     _names: dict[str, tuple[int, dict[str, float]]] = field(default_factory=dict, repr=False, compare=False)
+    #: the changes since the file was last written or read (`save` appends them: flat in
+    #: history), and that file as it was then ((path, size, mtime_ns); None: written whole next)
+    _changes: list[dict[str, Any]] = field(default_factory=list, init=False, repr=False, compare=False)
+    _file: tuple[str, int, int] | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         bad = [k for k in self.kinds if k not in EVIDENCE_KINDS]
@@ -194,6 +203,7 @@ class Priors:
             top = set(sorted(clean, key=lambda c: (-clean[c], c))[:LOOK_TOP])
             clean = {c: p for c, p in clean.items() if c in top}
         self.visual[context] = clean
+        self._changes.append({"begin": context, "look": clean})
 
     def __contains__(self, context: object) -> bool:
         return context in self.visual
@@ -231,6 +241,7 @@ class Priors:
             return False
         # in its place, so the order the contexts began in (`contexts`) is kept
         self.visual = {new if c == old else c: v for c, v in self.visual.items()}
+        self._changes.append({"move": [old, new]})
         self._names.pop(old, None)  # the name scores are `old`'s name's
         self._names.pop(new, None)
         return True
@@ -405,59 +416,85 @@ class Priors:
 
     # -- the sidecar file -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        return {"schema_version": SCHEMA_VERSION, "kind": KIND, "kinds": list(self.kinds),
+        """Every context's look as one mapping: schema 1's layout (`from_dict` reads it)."""
+        return {"schema_version": 1, "kind": KIND, "kinds": list(self.kinds),
                 "contexts": {c: {k: round(v, 6) for k, v in vis.items()} for c, vis in self.visual.items()}}
 
     @classmethod
     def from_dict(cls, data: Any, origin: str = "<memory>", **params: Any) -> "Priors":
+        """Priors from a schema 1 file's data (one mapping of every context's look)."""
         if not isinstance(data, dict) or data.get("kind") != KIND:
             raise KnowledgeBaseError(f"{origin}: not a priors file (kind: {KIND})")
-        if data.get("schema_version") != SCHEMA_VERSION:
+        if data.get("schema_version") != 1:
             raise KnowledgeBaseError(f"{origin}: schema_version {data.get('schema_version')!r}; this normbot reads "
-                                     f"{SCHEMA_VERSION}")
+                                     f"1 and {SCHEMA_VERSION}")
         contexts = data.get("contexts") or {}
         if not isinstance(contexts, dict):
             raise KnowledgeBaseError(f"{origin}: field 'contexts' must map context -> {{known: probability}}")
         out = cls(**params)
         for c, vis in contexts.items():
-            if vis is not None and not isinstance(vis, dict):
-                raise KnowledgeBaseError(f"{origin}: context {c!r}: the visual evidence must be a mapping")
-            try:
-                out.begin(str(c), vis or {})
-            except (TypeError, ValueError) as exc:
-                raise KnowledgeBaseError(f"{origin}: context {c!r}: {exc}") from exc
+            out._begin_read(origin, c, vis)
+        out._changes = []
         return out
 
-    def save(self, path: "str | Path") -> None:
-        """Write the priors file atomically (`sidecar(kb_path)` names it): JSON, which is YAML
-        too (a YAML reader reads it, and files of YAML still load), one context a line; the JSON
-        writer is some 50 times faster than the YAML one (18 s at 1,000 new places, each look
-        whole, round 47)."""
+    def _begin_read(self, origin: str, context: Any, vis: Any) -> None:
+        if vis is not None and not isinstance(vis, dict):
+            raise KnowledgeBaseError(f"{origin}: context {context!r}: the visual evidence must be a mapping")
+        try:
+            self.begin(str(context), vis or {})
+        except (TypeError, ValueError) as exc:
+            raise KnowledgeBaseError(f"{origin}: context {context!r}: {exc}") from exc
+
+    @staticmethod
+    def _line(change: dict[str, Any]) -> str:
+        """One change as the file's line: `- {JSON}` (probabilities rounded as `to_dict` does,
+        and written as a YAML reader reads a float: 1.0e-06, not JSON's 1e-06)."""
         import json
+
+        def number(p: float) -> str:
+            text = repr(round(float(p), 6))
+            return text.replace("e", ".0e", 1) if "e" in text and "." not in text else text
+
+        if "look" in change:
+            look = ", ".join(f"{json.dumps(k, ensure_ascii=False)}: {number(p)}" for k, p in change["look"].items())
+            return f'- {{"begin": {json.dumps(change["begin"], ensure_ascii=False)}, "look": {{{look}}}}}\n'
+        return f"- {json.dumps(change, ensure_ascii=False)}\n"
+
+    def save(self, path: "str | Path") -> None:
+        """Save to the priors file (`sidecar(kb_path)` names it): where it is the file this
+        object last wrote or read, untouched since, its changes are appended and fsynced (a new
+        place costs its own line, not the file); else the file is written whole, atomically (a
+        header line, then each context's look)."""
+        import os
 
         from normbot.fileio import atomic_write
 
-        def number(p: float) -> str:
-            # JSON writes 1e-06 for 0.000001, which a YAML 1.1 reader (PyYAML) takes for a string:
-            # 1.0e-06 is a float to both
-            text = repr(float(p))
-            return text.replace("e", ".0e", 1) if "e" in text and "." not in text else text
-
-        def look(v: Mapping[str, float]) -> str:
-            return "{" + ", ".join(f"{json.dumps(k, ensure_ascii=False)}: {number(p)}" for k, p in v.items()) + "}"
-
-        data = self.to_dict()
-        looks = data.pop("contexts")
-        head = json.dumps(data, ensure_ascii=False)[:-1]
-        body = ",\n".join(f"{json.dumps(c, ensure_ascii=False)}: {look(v)}" for c, v in looks.items())
-        with atomic_write(Path(path)) as fh:
-            fh.write("# normbot: the new contexts' first look (knowledge/prior.py)\n")
-            fh.write(f"{head}, \"contexts\": {{\n{body}\n}}}}\n")
+        path = Path(path)
+        here = self._file
+        try:
+            st = path.stat()
+            now: tuple[str, int, int] | None = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+        except FileNotFoundError:
+            now = None
+        if here is not None and now == here:
+            if self._changes:
+                with open(path, "a", encoding="utf-8") as fh:
+                    fh.write("".join(self._line(c) for c in self._changes))
+                    fh.flush()
+                    os.fsync(fh.fileno())
+        else:
+            head = self._line({"schema_version": SCHEMA_VERSION, "kind": KIND, "kinds": list(self.kinds)})
+            with atomic_write(path) as fh:
+                fh.write(_HEADER + head + "".join(self._line({"begin": c, "look": v}) for c, v in self.visual.items()))
+        self._changes = []
+        st = path.stat()
+        self._file = (str(path.resolve()), st.st_size, st.st_mtime_ns)
 
     @classmethod
     def load(cls, path: "str | Path", **params: Any) -> "Priors":
-        """Read a priors file (JSON as `save` writes it, or YAML as earlier builds did); a
-        missing file gives no priors."""
+        """Read a priors file (schema 2 as `save` writes it, or schema 1, JSON or YAML, as earlier
+        builds did); a missing file gives no priors. A last line cut short (a save killed while
+        it appended) is left out, and the next save writes the file whole."""
         import json
 
         from normbot.fileio import read_text, read_yaml
@@ -466,12 +503,47 @@ class Priors:
         if not path.exists():
             return cls(**params)
         text = read_text(path, "priors file", KnowledgeBaseError)
-        body = "\n".join(line for line in text.splitlines() if not line.startswith("#"))
-        try:
-            data = json.loads(body)
-        except (ValueError, RecursionError):  # (nested too deeply: the YAML reader says so)
-            data = read_yaml(path, "priors file", KnowledgeBaseError, text=text)
-        return cls.from_dict(data, str(path), **params)
+        lines = [line for line in text.split("\n") if line and not line.startswith("#")]
+        if not lines or not lines[0].startswith("- "):  # schema 1: one mapping
+            body = "\n".join(lines)
+            try:
+                data = json.loads(body)
+            except (ValueError, RecursionError):  # (nested too deeply: the YAML reader says so)
+                data = read_yaml(path, "priors file", KnowledgeBaseError, text=text)
+            return cls.from_dict(data, str(path), **params)
+        torn = not text.endswith("\n")
+        changes = []
+        for i, line in enumerate(lines):
+            try:
+                change = json.loads(line[2:]) if line.startswith("- ") else None
+            except (ValueError, RecursionError):
+                change = None
+            if not isinstance(change, dict):
+                if torn and i == len(lines) - 1:
+                    break  # cut short by a kill: that change was not saved
+                raise KnowledgeBaseError(f"{path}: line {text.split(chr(10)).index(line) + 1} is not a change "
+                                         "(expected '- {\"begin\": ..., \"look\": {...}}' or '- {\"move\": [old, new]}'); "
+                                         "restore the file from a copy, or delete it (the new places' priors are lost)")
+            changes.append(change)
+        head = changes[0] if changes else {}
+        if head.get("kind") != KIND or head.get("schema_version") != SCHEMA_VERSION:
+            raise KnowledgeBaseError(f"{path}: not a priors file of schema {SCHEMA_VERSION} (kind: {KIND}), "
+                                     f"got {head.get('kind')!r} schema {head.get('schema_version')!r}")
+        out = cls(**params)
+        for change in changes[1:]:
+            if "begin" in change:
+                out._begin_read(str(path), change["begin"], change.get("look"))
+            elif (isinstance(change.get("move"), list) and len(change["move"]) == 2
+                  and all(isinstance(x, str) for x in change["move"])):
+                old, new = change["move"]
+                out.visual = {new if c == old else c: v for c, v in out.visual.items()}
+            else:
+                raise KnowledgeBaseError(f"{path}: a change that is neither a first look nor a move: {change!r}")
+        out._changes = []
+        if not torn:
+            st = path.stat()
+            out._file = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+        return out
 
 
 def sidecar(kb_path: "str | Path") -> Path:

@@ -322,8 +322,12 @@ def test_a_first_look_keeps_its_most_likely_contexts_and_the_file_reads_back(tmp
     p.save(path)
     back = Priors.load(path)
     assert back.visual == {c: {k: round(v, 6) for k, v in vis.items()} for c, vis in p.visual.items()}
-    assert yaml.safe_load(path.read_text())["contexts"]["small"] == {"room 0": 0.5, "room 1": 0.25}
-    path.write_text("# an earlier build's\n" + yaml.safe_dump(p.to_dict(), sort_keys=False))
+    changes = yaml.safe_load(path.read_text())  # a YAML list of changes, each a JSON mapping
+    assert changes[0]["kind"] == "normbot-priors" and changes[-1] == {"begin": "small", "look": {"room 0": 0.5, "room 1": 0.25}}
+    old = p.to_dict() | {"schema_version": 1}
+    path.write_text("# an earlier build's\n" + yaml.safe_dump(old, sort_keys=False))
+    assert Priors.load(path).visual == back.visual
+    path.write_text("# an earlier build's, as JSON\n" + json.dumps(old))
     assert Priors.load(path).visual == back.visual
 
 
@@ -342,7 +346,52 @@ def test_the_priors_file_reads_back_as_floats_to_a_yaml_reader_and_a_damaged_one
     path = tmp_path / "kb.yaml.priors.yaml"
     p.save(path)
     assert Priors.load(path).visual == p.visual
-    assert yaml.safe_load(path.read_text())["contexts"] == p.visual
+    assert {c["begin"]: c["look"] for c in yaml.safe_load(path.read_text())[1:]} == p.visual
     path.write_text("[" * 100_000)
     with pytest.raises(KnowledgeBaseError, match="priors|YAML"):
         Priors.load(path)
+
+
+def test_the_priors_file_takes_each_change_as_one_appended_line(tmp_path):
+    """Flat in history: a new place's save appends its first look's line (the file was written
+    whole at every new place: 0.38 s at 5,000 new places); a rename's move likewise; a file
+    changed by another writer since, or one read from schema 1, is written whole; a last line cut
+    short by a kill is left out and the next save writes the file whole again."""
+    from knowledge.prior import Priors
+
+    path = tmp_path / "kb.yaml.priors.yaml"
+    p = Priors()
+    for i in range(30):
+        p.begin(f"room {i}", {f"room {j}": 1.0 / (j + 2) for j in range(i)})
+    p.save(path)
+    before = path.read_bytes()
+    p.begin("nursery", {"room 3": 0.7, "room 4": 0.3})
+    p.save(path)
+    after = path.read_bytes()
+    assert after.startswith(before) and after[len(before):].count(b"\n") == 1  # one line more
+    assert p.carry("nursery", "playroom")
+    p.save(path)
+    assert path.read_bytes().startswith(after) and b'"move": ["nursery", "playroom"]' in path.read_bytes()
+    back = Priors.load(path)
+    assert back.visual == {c: {k: round(v, 6) for k, v in vis.items()} for c, vis in p.visual.items()}
+    assert back.contexts[-1] == "playroom"
+    back.begin("attic", {"room 1": 1.0})  # the loaded object appends too
+    back.save(path)
+    assert Priors.load(path).contexts[-1] == "attic"
+
+    other = Priors.load(path)  # another writer saves in between: the next save writes whole (as
+    other.begin("cellar", {"room 2": 1.0})  # every save did before: the file is its writer's, the
+    other.save(path)  # session's, which holds its state folder)
+    size = path.stat().st_size
+    back.begin("hall", {"room 2": 1.0})
+    back.save(path)
+    assert Priors.load(path).contexts == back.contexts and path.stat().st_size != size
+
+    text = path.read_text()
+    path.write_text(text + '- {"begin": "torn", "look": {"room')  # a kill in the middle of an append
+    cut = Priors.load(path)
+    assert "torn" not in cut.contexts and cut.contexts == Priors.load(tmp_path / "none").contexts + back.contexts
+    cut.begin("kept", {"room 1": 1.0})
+    cut.save(path)  # written whole: the torn line is gone
+    assert path.read_text().endswith("\n") and Priors.load(path).contexts[-1] == "kept"
+    assert "torn" not in path.read_text()
