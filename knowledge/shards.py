@@ -2,16 +2,18 @@
 KB than the places it meets).
 
 A load of a snapshot as a save wrote it (its seal holds, snapshot.SEAL) does not turn its lines
-into the view at once: it sorts them by context (`Shards.raw`), and a context's lines become
-its norms, counts, folds and posteriors the first time anything reads or writes one of them
-(`Shards.need`). The view's maps are `LazyMap`s: a lookup of one key reads that key's context
+into the view at once: the save grouped them by context and the head's `index` says where each
+context's run is (`Shards.raw`, `offsets`), and a context's lines become its norms, counts,
+folds and posteriors the first time anything reads or writes one of them (`Shards.need`); once
+every context is read the maps are plain dicts again (`ReadMap`). The view's maps are `LazyMap`s: a lookup of one key reads that key's context
 (the first field of every key), and what reads the whole map (iterating it, its length, a copy)
 reads every context first. So nothing can see a map without the contexts it asks about: the
 view is the one an eager load gives, only filled later. A save writes an unread context's lines
 as they were read (nothing about it changed: a change reads it first).
 
 What a start-up needs beyond the places it meets is in the snapshot's head (snapshot.py): each
-source's answer counts, the EM's sums (incremental.FitStats.stored) and rho_O's denominator.
+source's answer counts, the number of pairs answered, the EM's sums (incremental.FitStats.stored)
+and rho_O's denominator.
 """
 
 from __future__ import annotations
@@ -25,8 +27,8 @@ from normbot.errors import KnowledgeBaseError
 Shard = dict[str, list[str]]
 #: How many contexts `Shards.need` reads one at a time before it reads all the rest at once: a
 #: place reads a handful (its own, its prior's pool, the load's check), while a walk over every
-#: context (the page's norm table, `kb show`) pays each one's E-step part (incremental.FitStats.seen)
-#: where one E-step over them all costs less.
+#: context (`kb show`) pays each one's reading on its own, where one pass over every block reads
+#: them all for less.
 ONE_BY_ONE = 256
 #: The key under which a context's reading gets the places of the lines just before and after its
 #: run in each block (block, index): they must be of other contexts, or the head's index cut a
