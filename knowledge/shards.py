@@ -63,7 +63,11 @@ class Shards:
 
     def lines(self, context: str, block: str) -> list[str]:
         """An unread context's lines of one block, as the file has them."""
-        i, off = self.raw[context], self.offsets[block]
+        return self._run(block, self.raw[context])
+
+    def _run(self, block: str, i: int) -> list[str]:
+        """The lines of the context at place i of the vocabulary in one block (the index's run)."""
+        off = self.offsets[block]
         return self.blocks[block][off[i]:off[i + 1]]
 
     def need(self, context: str) -> None:
@@ -94,46 +98,45 @@ class Shards:
         left = dict(self.raw)
         places = list(left.values())
         self.raw.clear()
-        self._plain(True)  # nothing left to read on a lookup: the reading itself at dict speed
+        self._all_read(True)  # nothing left to read on a lookup: the reading itself at dict speed
         shard = {}
         for block, off in self.offsets.items():
-            lines = self.blocks[block]
             if len(places) == len(off) - 1:  # none read yet: the whole block
-                shard[block] = lines
+                shard[block] = self.blocks[block]
             else:
-                shard[block] = [line for i in places for line in lines[off[i]:off[i + 1]]]
+                shard[block] = [line for i in places for line in self._run(block, i)]
         try:
             self._read(None, shard)
         except BaseException as exc:
             self._failed(None, left, exc)
             raise
 
-    def _plain(self, plain: bool) -> None:
+    def _all_read(self, read: bool) -> None:
         """Every map as a `ReadMap` (all read) or back as a `LazyMap` (a reading that failed)."""
         for m in self.maps:
-            m.__class__ = ReadMap if plain else LazyMap
+            m.__class__ = ReadMap if read else LazyMap
 
     def _take(self, context: str) -> None:
         i = self.raw.pop(context)
         shard: Shard = {}
         edges = []  # the lines just outside the context's run, per block: another context's
         for block, off in self.offsets.items():
-            lines, lo, hi = self.blocks[block], off[i], off[i + 1]
-            if hi > lo:
-                shard[block] = lines[lo:hi]
-            edges.extend((block, j) for j in (lo - 1, hi) if 0 <= j < len(lines))
+            run = self._run(block, i)
+            if run:
+                shard[block] = run
+            edges.extend((block, j) for j in (off[i] - 1, off[i + 1]) if 0 <= j < len(self.blocks[block]))
         try:
             self._read(context, {**shard, EDGES: edges})  # type: ignore[dict-item]
         except BaseException as exc:
             self._failed(context, {context: i}, exc)
             raise
         if not self.raw:
-            self._plain(True)
+            self._all_read(True)
 
     def _failed(self, context: str | None, unread: dict[str, int], exc: BaseException) -> None:
         """A reading that raised: its contexts part read, unread again and refused (`broken`)."""
         self.raw.update(unread)
-        self._plain(False)
+        self._all_read(False)
         self.broken[context] = exc if isinstance(exc, Exception) else KnowledgeBaseError(
             f"the reading of {'the snapshot' if context is None else repr(context)}'s lines was interrupted "
             f"({type(exc).__name__}); load the KB again")
@@ -157,7 +160,23 @@ def _plain(value: Any) -> Any:
     return dict(value) if isinstance(value, LazyMap) else value
 
 
-class LazyMap(dict):
+class _Reads:
+    """What `LazyMap` and `LazySet` share: a lookup of one key reads its context (the key's first
+    field; a key that is no tuple is of no context, and in no map), a whole read every context."""
+
+    __slots__ = ()
+    _shards: Shards
+
+    def _one(self, key: Any) -> None:
+        if self._shards.raw and isinstance(key, tuple) and key:
+            self._shards.need(key[0])
+
+    def _all(self) -> None:
+        if self._shards.raw:
+            self._shards.need_all()
+
+
+class LazyMap(_Reads, dict):
     """A dict whose keys are tuples led by a context, filled from `Shards` when first asked: a
     lookup reads its key's context, anything that sees the whole map reads them all. A copy
     (copy, deepcopy, pickle) is a plain dict of every entry."""
@@ -168,14 +187,6 @@ class LazyMap(dict):
         dict.__init__(self)
         self._shards = shards
         shards.maps.append(self)
-
-    def _one(self, key: Any) -> None:
-        if self._shards.raw and isinstance(key, tuple) and key:  # (another key is of no context: in no map)
-            self._shards.need(key[0])
-
-    def _all(self) -> None:
-        if self._shards.raw:
-            self._shards.need_all()
 
     # one key: its context
     def __getitem__(self, key: Any) -> Any:
@@ -292,7 +303,7 @@ class LazyMap(dict):
 
 
 class ReadMap(dict):
-    """A `LazyMap` whose contexts are all read (`Shards._plain` sets its class): a dict, its every
+    """A `LazyMap` whose contexts are all read (`Shards._all_read` sets its class): a dict, its every
     method dict's own; a copy is a plain dict."""
 
     __slots__ = ("_shards",)
@@ -304,7 +315,7 @@ class ReadMap(dict):
         return (dict, (dict(self),))
 
 
-class LazySet(MutableSet):
+class LazySet(_Reads, MutableSet):
     """A set of tuples led by a context, filled from `Shards` as `LazyMap` is: membership, `add`
     and `discard` read the element's context, anything that sees the whole set reads them all. A
     copy is a plain set (or frozenset, `frozen`).
@@ -319,14 +330,6 @@ class LazySet(MutableSet):
         self._shards = shards
         self._frozen = frozen
         self._items: set[Any] = set()
-
-    def _all(self) -> None:
-        if self._shards.raw:
-            self._shards.need_all()
-
-    def _one(self, key: Any) -> None:
-        if self._shards.raw and isinstance(key, tuple) and key:
-            self._shards.need(key[0])
 
     def put(self, key: Any) -> None:
         """Add an element of the context being read (snapshot_view: nothing more read)."""
