@@ -6,6 +6,7 @@ emitter (snapshot_view.py reads them into the view, every field checked).
 from __future__ import annotations
 
 import re
+from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from .evidence import find_log, log_id
 from .ds import Interval
 from .rows import ANSWER_TEXT, NONE, SEP, escape, to_row
 from .reader import KBReader
-from .shards import LazyMap
+from .shards import LazyMap, ReadMap
 from .snapshot_view import LINES as _LINES, Lines, alike, alike_interval, gc_paused, lazy, restore_lazy, restore_view
 
 #: 3 (round 47): schema 2 with each block's lines grouped by context, the head's `index`,
@@ -81,19 +82,18 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
     if shards is not None:
         shards.intact()  # a context part read (its reading refused) is not written so
     unread = shards.raw if shards else {}
-    # the entries read so far (an unread context's lines are written as they were read: nothing
-    # about it changed, a change reads it first)
-    loaded = (lambda m: m.loaded()) if unread else (lambda m: m.items())
-    norms: dict[str, list[str]] = {}
-    for key, iv in loaded(view.norms):
+    # per context, its lines: rendered from the entries read so far, each block's (an unread
+    # context's lines are written as they were read: nothing about it changed, a change reads it)
+    norms: defaultdict[str, list[str]] = defaultdict(list)
+    for key, iv in _read_so_far(view.norms):
         hit = cache.norms.get(key)
         if hit is None or not alike_interval(hit[0], iv):
             c, a, op = key
             hit = (iv, f"{n(c)}{SEP}{n(a)}{SEP}{op}{SEP}{iv[0]!r}{SEP}{iv[1]!r}")
         fresh.norms[key] = hit
-        _at(norms, key[0]).append(hit[1])
-    answers: dict[str, list[str]] = {}
-    for pair, counts in loaded(tally.pairs):
+        norms[key[0]].append(hit[1])
+    answers: defaultdict[str, list[str]] = defaultdict(list)
+    for pair, counts in _read_so_far(tally.pairs):
         kinds = tuple(counts.items())
         got = cache.answers.get(pair)
         if got is None or got[0] != kinds:
@@ -101,27 +101,27 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
             got = (kinds, [SEP.join((n(c), n(a), op, ANSWER_TEXT[ans], n(src), NONE if own is None else repr(own), str(k)))
                            for (op, ans, src, own), k in kinds])
         fresh.answers[pair] = got
-        _at(answers, pair[0]).extend(got[1])
-    folds: dict[str, list[str]] = {}
-    for (c, a), per in loaded(view.folds):
-        _at(folds, c).extend(SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O")))) for name, f in per.items())
+        answers[pair[0]].extend(got[1])
+    folds: defaultdict[str, list[str]] = defaultdict(list)
+    for (c, a), per in _read_so_far(view.folds):
+        folds[c].extend(SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O")))) for name, f in per.items())
     packs = [to_row(ev) for ev in view.packs.values()]
     # a refitting rule's save refits, so its estimates fit the counts stored; a folding rule's are
     # a report, not stored (a snapshot is a function of the evidence: a merge of a KB with itself
     # is the same file), and fitted once on the first reading after a load
     est = view.held if read.rule.refits else None
-    posterior: dict[str, list[str]] = {}
+    posterior: defaultdict[str, list[str]] = defaultdict(list)
     fit = None
     if est is not None:
         post = est.posterior
-        for (c, a, op), p in (post.loaded() if isinstance(post, LazyMap) else post.items()):
+        for (c, a, op), p in _read_so_far(post):
             if op == "P":
                 o = post.get((c, a, "O"))
                 line = cache.posterior.get((c, a))
                 if line is None or not (alike(line[0], p) and alike(line[1], o)):
                     line = (p, o, SEP.join((n(c), n(a), repr(p), NONE if o is None else repr(o))))
                 fresh.posterior[(c, a)] = line
-                _at(posterior, c).append(line[2])
+                posterior[c].append(line[2])
         fit = view.fit_stats()
     _LINES[view] = fresh
     order = {c: i for i, c in enumerate(read.contexts)}
@@ -130,15 +130,14 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
     for key, done in (("norms", norms), ("answers", answers), ("folds", folds), ("posterior", posterior)):
         # grouped by context, in the vocabulary's order, and the head's index says how many lines
         # each has: a load reads them one context at a time (snapshot_view.restore_lazy)
-        got = {c: lines for c, lines in done.items()}
         for c in unread:
             lines = shards.lines(c, key)  # type: ignore[union-attr]
             if lines:
-                got[c] = lines
-        names = sorted(got, key=lambda c: order.get(c, len(order)))
-        blocks[key] = [line for c in names for line in got[c]]
+                done[c] = lines
+        names = sorted(done, key=lambda c: order.get(c, len(order)))
+        blocks[key] = [line for c in names for line in done[c]]
         assert all(c in order for c in names), "a context with lines is in the vocabulary (a load refuses one that is not)"
-        index[key] = ",".join(str(len(got[c])) if c in got else "0" for c in read.contexts) if got else ""
+        index[key] = ",".join(str(len(done[c])) if c in done else "0" for c in read.contexts) if done else ""
     blocks = {k: blocks[k] for k in BLOCKS}
     estimates = _estimates(est)
     if estimates is not None:
@@ -167,11 +166,10 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
     }
 
 
-def _at(groups: dict[str, list[str]], context: str) -> list[str]:
-    got = groups.get(context)
-    if got is None:
-        got = groups[context] = []
-    return got
+def _read_so_far(m: Any) -> Any:
+    """A map's entries read so far (a snapshot's unread contexts' are not: shards.LazyMap.loaded),
+    reading nothing; a plain dict's every entry."""
+    return m.loaded() if isinstance(m, (LazyMap, ReadMap)) else m.items()
 
 
 def _block(key: str, text: str) -> str:
