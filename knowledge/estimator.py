@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any, NamedTuple
 
 from normbot.errors import KnowledgeBaseError
@@ -118,6 +117,10 @@ class Estimates:
     obligations_asked: frozenset[NormKey] = frozenset()
     permission_norms: int = 0  # how many P norms rho_P is taken over
     log_posterior: float = 0.0  # of the answers under these estimates (what picks among EM's fixed points)
+    #: `obligation_base` as computed once (or read from a snapshot's head, which has it without
+    #: every pair's posterior read): a field, so that a copy over the same posteriors
+    #: (`dataclasses.replace`, the incremental refit's) has it too
+    obligation_sum: float | None = field(default=None, compare=False, repr=False)
 
     def error(self, source: str | None) -> float:
         """The estimated error rate of `source`; the prior's for a source not seen yet."""
@@ -154,13 +157,17 @@ class Estimates:
         total = rate * (a + b + base) - a
         return min(max((a + total - p) / (a + b + base - permitted), 0.0), 1.0)
 
-    @cached_property
+    @property
     def obligation_base(self) -> float:
         """The expected number of permitted pairs among those whose obligation was asked: the
-        denominator of rho_O's M-step, for its leave-one-out (`rate`)."""
-        # fsum: exactly rounded, so the same whatever order the set gives (its order follows the
-        # strings' hashes, which change from one process to the next)
-        return math.fsum(self.posterior.get((c, a, "P"), 0.0) for c, a, _ in self.obligations_asked)
+        denominator of rho_O's M-step, for its leave-one-out (`rate`); computed once
+        (`obligation_sum`)."""
+        if self.obligation_sum is None:
+            # fsum: exactly rounded, so the same whatever order the set gives (its order follows
+            # the strings' hashes, which change from one process to the next)
+            object.__setattr__(self, "obligation_sum", math.fsum(
+                self.posterior.get((c, a, "P"), 0.0) for c, a, _ in self.obligations_asked))
+        return self.obligation_sum  # type: ignore[return-value]
 
     def base_support(self, op: str, leave_out: tuple[str, str] | None = None) -> Interval:
         """The base rate as a simple support function for primary norm `op` (P or O), its rate

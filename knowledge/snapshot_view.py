@@ -12,6 +12,7 @@ import math
 import re
 import weakref
 from contextlib import contextmanager
+from dataclasses import replace
 from itertools import accumulate
 from typing import Any, Callable, Iterator
 
@@ -268,9 +269,7 @@ def restore_view(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
     r.answers(blocks["answers"])
     r.folds(blocks["folds"])
     _head(chk, read, data, blocks)
-    if data["estimates"] is None:
-        if blocks["posterior"]:
-            raise chk.fail("posterior", "holds lines but the file has no estimates")
+    if _estimates(chk, data, blocks) is None:
         read.view.held = None
     else:
         r.posteriors(blocks["posterior"])
@@ -295,9 +294,10 @@ def lazy(data: dict[str, Any]) -> bool:
 
 
 def restore_lazy(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dict[str, list[str]]) -> Lines:
-    """`restore_view` one context at a time (shards.py): the lines sorted by context now, each
-    context's read into the view when first needed; what a start-up needs of every context (each
-    source's answer counts, the EM's sums, rho_O's denominator) from the head. For a snapshot as a
+    """`restore_view` one context at a time (shards.py): each context's run of lines found by
+    the head's `index`, and read into the view when first needed; what a start-up needs of every
+    context (each source's answer counts, the pairs answered, the EM's sums, rho_O's
+    denominator) from the head. For a snapshot as a
     save wrote it (its seal holds): a field a save wrote wrong would be found when its context is
     read, not at the load."""
     view, tally = read.view, read.view.tally
@@ -339,20 +339,27 @@ def restore_lazy(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
         if any(offsets[b][i + 1] > offsets[b][i] for b in INDEXED):
             raw[c] = i
     _head(chk, read, data, blocks)
-    est = data["estimates"]
+    est = _estimates(chk, data, blocks)
     if est is None:
-        if blocks["posterior"]:
-            raise chk.fail("posterior", "holds lines but the file has no estimates")
         view.held = None
     else:
-        view.held = _read_estimates(chk, est, tally, posterior, o_keys)  # type: ignore[arg-type]
         base = est["obligation_base"]
         if not isinstance(base, (int, float)) or isinstance(base, bool) or not 0.0 <= base:
             raise chk.fail("estimates.obligation_base", f"expected a number >= 0, got {base!r}")
-        view.held.__dict__["obligation_base"] = float(base)  # its cached_property, as stored (a sum over every pair)
+        # (rho_O's denominator as stored: a sum over every pair's posterior)
+        view.held = replace(_read_estimates(chk, est, tally, posterior, o_keys), obligation_sum=float(base))  # type: ignore[arg-type]
         view.restore_stats(_read_fit(chk, data["fit"], view.held))
     view.fitted = view.held is not None
     return lines
+
+
+def _estimates(chk: Checker, data: dict[str, Any], blocks: dict[str, list[str]]) -> Any:
+    """The file's held estimates (its `estimates` mapping), None where it has none (a folding
+    rule's, or none fitted yet), and then no posterior lines."""
+    est = data["estimates"]
+    if est is None and blocks["posterior"]:
+        raise chk.fail("posterior", "holds lines but the file has no estimates")
+    return est
 
 
 def _read_fit(chk: Checker, fit: Any, est: rel.Estimates) -> Any:

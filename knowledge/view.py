@@ -273,11 +273,7 @@ class NormView:
             moved = self._stats.step(self.tally, self._changed)
             self._changed = set()
             if moved is not None and moved[0] <= MOVE:
-                kept = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
-                if "obligation_base" in self.held.__dict__:  # the same posteriors: the same sum (a
-                    # snapshot read one context at a time has it from its head, not from them all)
-                    kept.__dict__["obligation_base"] = self.held.__dict__["obligation_base"]
-                self.held = kept
+                self.held = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
                 self.fitted = True
                 return refits
         whole = self._stats.whole(self.tally) if self._stats is not None else None
