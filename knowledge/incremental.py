@@ -57,13 +57,8 @@ class FitStats:
     def __init__(self, kept: tuple[Problem, list[str], list[PairKey]], est: Estimates) -> None:
         problem, sources, pairs = kept
         np = self.np
-        self.prior: Prior = est.prior
-        self.sources = list(sources)
-        self.error = np.array([est.error(s) for s in sources], dtype=float)
-        self.rates = (est.permitted_rate, est.obligation_rate)
-        # the weight each source's answers get (its cautious error rate's: it also moves with the
-        # number of answers, not only with the rate)
-        self.weights = np.array([est.reliability(s) for s in sources], dtype=float)
+        self._hold(est, sources)
+        self.error, self.weights = np.array(self.error, dtype=float), np.array(self.weights, dtype=float)
         pi, miss, logz = e_step(problem, self.error, *self.rates)
         self._base = (problem, pi, miss, logz)
         self._pairs = pairs
@@ -79,21 +74,28 @@ class FitStats:
         self.permitted_asked = float((pi[asked, 1] + pi[asked, 2]).sum())
         self.loglik = float(logz.sum())
 
+    def _hold(self, est: Estimates, sources: list[str]) -> None:
+        """The held estimates these statistics are under, per source (lists: `_arrays`)."""
+        self.prior: Prior = est.prior
+        self.sources = list(sources)
+        self.error = [est.error(s) for s in self.sources]
+        self.rates = (est.permitted_rate, est.obligation_rate)
+        # the weight each source's answers get (its cautious error rate's: it also moves with the
+        # number of answers, not only with the rate)
+        self.weights = [est.reliability(s) for s in self.sources]
+
     @classmethod
     def stored(cls, data: dict[str, Any], est: Estimates) -> "FitStats":
         """The statistics as a snapshot stored them (`to_dict`) under its held estimates `est`:
-        the sums, and no pair's part yet. A pair's part is computed when its context is first
-        read (`seen`, shards.py), before anything changes it: a start-up reads no pair it does
-        not meet (flat in history). `whole` then gives None (a full refit reads every pair)."""
+        the sums, and no pair's part. A pair's counts are kept as its context is first read
+        (`seen`, shards.py), and its part computed from them only if it changes (`_take_out`):
+        a start-up reads no pair it does not meet (flat in history). `whole` then gives None (a
+        full refit reads every pair)."""
         self = cls.__new__(cls)
-        self.prior = est.prior
-        self.sources = [str(s) for s in data["sources"]]
-        if self.sources != sorted(self.sources) or any(s not in est.sources for s in self.sources):
-            raise ValueError(f"sources {self.sources!r} not sorted or not all estimated")
-        # lists until first used (`_arrays`): a start-up that refits nothing imports no numpy
-        self.error = [est.error(s) for s in self.sources]  # type: ignore[assignment]
-        self.rates = (est.permitted_rate, est.obligation_rate)
-        self.weights = [est.reliability(s) for s in self.sources]  # type: ignore[assignment]
+        sources = [str(s) for s in data["sources"]]
+        if sources != sorted(sources) or any(s not in est.sources for s in sources):
+            raise ValueError(f"sources {sources!r} not sorted or not all estimated")
+        self._hold(est, sources)  # lists until first used (`_arrays`): a start-up that refits nothing imports no numpy
         self._base = None
         self._pairs, self._index = [], {}
         self._fresh, self._overlay = {}, {}
