@@ -99,6 +99,12 @@ class EvidenceLog:
         """How many bytes of the file this log has taken in (what a snapshot records)."""
         return self._size
 
+    @property
+    def unlogged(self) -> int:
+        """How many of its records are in memory only, not yet in the file (a log that does not
+        write ahead: its save appends them)."""
+        return len(self._unlogged)
+
     def holds(self, eid: str) -> bool:
         """Whether the record with this id is in memory (no file read: for records read back from the log)."""
         return eid in self._rows

@@ -179,7 +179,7 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
         bound = bound_to(kb, path)
         if bound:
             vocabulary, known = kb.read.vocabulary, len(kb.read.vocabulary.contexts)
-            ahead = kb.log.mark()[1] < 0  # records of this KB not on the log yet: they go after these
+            ahead = kb.log.unlogged > 0  # records of this KB not on the log yet: they go after these
             added += kb.take_in(kb.log.read_new(set_aside=True))  # what another writer appended since
             if ahead and kb.read.vocabulary is vocabulary and len(vocabulary.contexts) != known:
                 # another writer's new place, on the log before this KB's records, came after them
