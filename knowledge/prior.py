@@ -239,12 +239,16 @@ class Priors:
         the KB, so the row carried is made under `new`'s name and answers from then on."""
         if old == new or old not in self.visual or new in self.visual or new in answered:
             return False
-        # in its place, so the order the contexts began in (`contexts`) is kept
-        self.visual = {new if c == old else c: v for c, v in self.visual.items()}
+        self._move(old, new)
         self._changes.append({"move": [old, new]})
+        return True
+
+    def _move(self, old: str, new: str) -> None:
+        """`old`'s look as `new`'s, in its place, so the order the contexts began in
+        (`contexts`) is kept (`carry`, and a priors file's move read back)."""
+        self.visual = {new if c == old else c: v for c, v in self.visual.items()}
         self._names.pop(old, None)  # the name scores are `old`'s name's
         self._names.pop(new, None)
-        return True
 
     # -- the row ----------------------------------------------------------------------------------
     def _name_scores(self, reader: Known, context: str) -> dict[str, float]:
@@ -535,8 +539,7 @@ class Priors:
                 out._begin_read(str(path), change["begin"], change.get("look"))
             elif (isinstance(change.get("move"), list) and len(change["move"]) == 2
                   and all(isinstance(x, str) for x in change["move"])):
-                old, new = change["move"]
-                out.visual = {new if c == old else c: v for c, v in out.visual.items()}
+                out._move(*change["move"])
             else:
                 raise KnowledgeBaseError(f"{path}: a change that is neither a first look nor a move: {change!r}")
         out._changes = []
