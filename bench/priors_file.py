@@ -8,7 +8,10 @@ For each size a `Priors` of that many new places is made, each first seen with t
 model's evidence over every place before it (CBCL-PR gives every known class a probability, as
 the loop hands it to `Priors.begin`), then saved whole; then three more new places come, each
 saved as a session saves it (a build whose save appends a line: that line; else the whole file)
-and the file loaded (wall seconds, medians of the three).
+and the file loaded (wall seconds, medians of the three). `--renamed` of the places (a tenth by
+default) are renamed before the whole save, as `kb rename` does it (`Priors.carry`): each is a
+move line the load replays. The load is what a session's start-up pays: it does not read a
+place's look until that place's prior is asked for.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from knowledge.prior import Priors  # noqa: E402
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--places", type=int, nargs="+", default=[20, 200, 1000, 5000])
+    ap.add_argument("--renamed", type=float, default=0.1, help="share of the places renamed (default 0.1)")
     args = ap.parse_args()
     print(describe())
     print("| new places | a new place's save s | a save of the whole s | load s | file MB |")
@@ -41,6 +45,8 @@ def main() -> None:
             look = {f"place {j}": rng.random() for j in range(i)}
             total = sum(look.values()) or 1.0
             priors.begin(f"place {i}", {c: p / total for c, p in look.items()})
+        for i in rng.sample(range(n), int(n * args.renamed)):
+            priors.carry(f"place {i}", f"renamed place {i}")
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "kb.yaml.priors.yaml"
             t = time.perf_counter()

@@ -49,6 +49,7 @@ norms moved (bench/prior_cost.py, docs/BENCHMARKS.md: flat from 16 to 1,666 cont
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from dataclasses import dataclass, field, replace
@@ -168,7 +169,10 @@ class Priors:
     min_support: int = 2
     pool_recent: int = 32
     pool_top: int = 16
-    visual: dict[str, dict[str, float]] = field(default_factory=dict)  # context -> {known: probability}
+    #: context -> its first look {known: probability}, in the order the contexts began; a look
+    #: read from a file is kept as its line's text until something reads it (`look`): a start-up
+    #: splits each line, and parses only the looks the session uses (flat in history)
+    looks: dict[str, "dict[str, float] | str"] = field(default_factory=dict, repr=False)
     #: leave-one-context-out checks of the prior on the known contexts (prior_check.py); None: not used
     checks: Checks | None = field(default_factory=Checks)
     _names: dict[str, tuple[int, dict[str, float]]] = field(default_factory=dict, repr=False, compare=False)
@@ -176,6 +180,7 @@ class Priors:
     #: history), and that file as it was then ((path, size, mtime_ns); None: written whole next)
     _changes: list[dict[str, Any]] = field(default_factory=list, init=False, repr=False, compare=False)
     _file: tuple[str, int, int] | None = field(default=None, init=False, repr=False, compare=False)
+    _origin: str = field(default="<memory>", init=False, repr=False, compare=False)  # for a look's error
 
     def __post_init__(self) -> None:
         bad = [k for k in self.kinds if k not in EVIDENCE_KINDS]
@@ -194,32 +199,68 @@ class Priors:
         its `LOOK_TOP` most likely contexts (the scene model gives every known one a probability:
         kept whole, the looks grew with the square of the places, and the file rewritten at each
         new place with them)."""
+        clean = self._clean(context, visual or {})
+        self.looks[context] = clean
+        self._changes.append({"begin": context, "look": clean})
+
+    @staticmethod
+    def _clean(context: str, visual: Mapping[str, float]) -> dict[str, float]:
+        """The look `begin` keeps: finite positive probabilities of other contexts, the
+        `LOOK_TOP` likeliest."""
         clean: dict[str, float] = {}
-        for c, p in (visual or {}).items():
+        for c, p in visual.items():
             p = float(p)
             if c != context and math.isfinite(p) and p > 0.0:
                 clean[str(c)] = p
         if len(clean) > LOOK_TOP:
             top = set(sorted(clean, key=lambda c: (-clean[c], c))[:LOOK_TOP])
             clean = {c: p for c, p in clean.items() if c in top}
-        self.visual[context] = clean
-        self._changes.append({"begin": context, "look": clean})
+        return clean
+
+    def look(self, context: str) -> dict[str, float]:
+        """`context`'s first look ({} for a context not begun), parsed from its file line the
+        first time it is read."""
+        got = self.looks.get(context)
+        if got is None:
+            return {}
+        if isinstance(got, str):
+            try:
+                data = json.loads(got)
+                if not isinstance(data, dict):
+                    raise ValueError("the visual evidence must be a mapping")
+                got = self._clean(context, data)
+            except (TypeError, ValueError, RecursionError) as exc:
+                raise KnowledgeBaseError(f"{self._origin}: context {context!r}: its first look is damaged ({exc}); "
+                                         "restore the file from a copy, or delete it (the new places' priors are "
+                                         "lost)") from exc
+            self.looks[context] = got
+        return got
+
+    @property
+    def visual(self) -> dict[str, dict[str, float]]:
+        """Every new context's first look, in the order they began (reads every look)."""
+        return {c: self.look(c) for c in self.looks}
 
     def __contains__(self, context: object) -> bool:
-        return context in self.visual
+        return context in self.looks
 
     def union(self, other: "Priors | None") -> "Priors":
         """These priors' settings, with the new contexts of both (a context begun in both keeps
         this one's first look): what a merge of two KBs carries (knowledge.operations.merge)."""
-        out = replace(self, visual={c: dict(v) for c, v in self.visual.items()}, _names={},
+        def copy(looks: dict[str, "dict[str, float] | str"]) -> dict[str, "dict[str, float] | str"]:
+            return {c: (v if isinstance(v, str) else dict(v)) for c, v in looks.items()}
+
+        out = replace(self, looks=copy(self.looks), _names={},
                       checks=replace(self.checks, _done={}) if self.checks is not None else None)
-        for c, v in (other.visual.items() if other is not None else ()):
-            out.visual.setdefault(c, dict(v))
+        out._origin = self._origin
+        for c, v in (copy(other.looks).items() if other is not None else ()):
+            if c not in out.looks:
+                out.looks[c] = v
         return out
 
     @property
     def contexts(self) -> list[str]:
-        return list(self.visual)
+        return list(self.looks)
 
     def carry(self, old: str, new: str, answered: Container[str] = ()) -> bool:
         """Move `old`'s first look (what its prior row is made from) to `new`, as a rename or an
@@ -237,7 +278,7 @@ class Priors:
 
         `old`'s look is the prior's only stored evidence: the name and the answers are read from
         the KB, so the row carried is made under `new`'s name and answers from then on."""
-        if old == new or old not in self.visual or new in self.visual or new in answered:
+        if old == new or old not in self.looks or new in self.looks or new in answered:
             return False
         self._move(old, new)
         self._changes.append({"move": [old, new]})
@@ -246,7 +287,7 @@ class Priors:
     def _move(self, old: str, new: str) -> None:
         """`old`'s look as `new`'s, in its place, so the order the contexts began in
         (`contexts`) is kept (`carry`, and a priors file's move read back)."""
-        self.visual = {new if c == old else c: v for c, v in self.visual.items()}
+        self.looks = {new if c == old else c: v for c, v in self.looks.items()}
         self._names.pop(old, None)  # the name scores are `old`'s name's
         self._names.pop(new, None)
 
@@ -274,7 +315,7 @@ class Priors:
             return [c for c in contexts if c != context]
         picked = dict.fromkeys(contexts[-self.pool_recent:])
         if "visual" in self.kinds:
-            look = self.visual.get(context, {})
+            look = self.look(context)
             picked.update(dict.fromkeys(sorted(look, key=lambda c: -look[c])[: self.pool_top]))
         if "name" in self.kinds:
             names = self._name_scores(reader, context)
@@ -305,7 +346,8 @@ class Priors:
         n = len(known)
         parts: list[tuple[str, dict[str, float]]] = []
         if "visual" in self.kinds:
-            vis = {c: self.visual.get(context, {}).get(c, 0.0) for c in known}
+            look = self.look(context)
+            vis = {c: look.get(c, 0.0) for c in known}
             total = sum(vis.values())
             if total > 0:
                 parts.append(("visual", {c: v / total for c, v in vis.items()}))
@@ -453,12 +495,12 @@ class Priors:
     def _line(change: dict[str, Any]) -> str:
         """One change as the file's line: `- {JSON}` (probabilities rounded as `to_dict` does,
         and written as a YAML reader reads a float: 1.0e-06, not JSON's 1e-06)."""
-        import json
-
         def number(p: float) -> str:
             text = repr(round(float(p), 6))
             return text.replace("e", ".0e", 1) if "e" in text and "." not in text else text
 
+        if isinstance(change.get("look"), str):  # a look read from the file and not used since: as it was
+            return f'- {{"begin": {json.dumps(change["begin"], ensure_ascii=False)}, "look": {change["look"]}}}\n'
         if "look" in change:
             look = ", ".join(f"{json.dumps(k, ensure_ascii=False)}: {number(p)}" for k, p in change["look"].items())
             return f'- {{"begin": {json.dumps(change["begin"], ensure_ascii=False)}, "look": {{{look}}}}}\n'
@@ -489,7 +531,7 @@ class Priors:
         else:
             head = self._line({"schema_version": SCHEMA_VERSION, "kind": KIND, "kinds": list(self.kinds)})
             with atomic_write(path) as fh:
-                fh.write(_HEADER + head + "".join(self._line({"begin": c, "look": v}) for c, v in self.visual.items()))
+                fh.write(_HEADER + head + "".join(self._line({"begin": c, "look": v}) for c, v in self.looks.items()))
         self._changes = []
         st = path.stat()
         self._file = (str(path.resolve()), st.st_size, st.st_mtime_ns)
@@ -499,8 +541,6 @@ class Priors:
         """Read a priors file (schema 2 as `save` writes it, or schema 1, JSON or YAML, as earlier
         builds did); a missing file gives no priors. A last line cut short (a save killed while
         it appended) is left out, and the next save writes the file whole."""
-        import json
-
         from normbot.fileio import read_text, read_yaml
 
         path = Path(path)
@@ -516,37 +556,89 @@ class Priors:
                 data = read_yaml(path, "priors file", KnowledgeBaseError, text=text)
             return cls.from_dict(data, str(path), **params)
         torn = not text.endswith("\n")
-        changes = []
+        head: Any = None
+        entries: list[list[Any]] = []  # [context, its look or its line's text], in the order begun
+        at: dict[str, int] = {}  # context -> its entry
         for i, line in enumerate(lines):
-            try:
-                change = json.loads(line[2:]) if line.startswith("- ") else None
-            except (ValueError, RecursionError):
-                change = None
+            last_torn = torn and i == len(lines) - 1
+            quick = None if (i == 0 or last_torn) else _begin_line(line)
+            if quick is not None:  # a first look as `save` writes it: kept as text until read
+                change: Any = {"begin": quick[0], "look": quick[1]}
+            else:
+                try:
+                    change = json.loads(line[2:]) if line.startswith("- ") else None
+                except (ValueError, RecursionError):
+                    change = None
             if not isinstance(change, dict):
-                if torn and i == len(lines) - 1:
+                if last_torn:
                     break  # cut short by a kill: that change was not saved
                 raise KnowledgeBaseError(f"{path}: line {text.split(chr(10)).index(line) + 1} is not a change "
                                          "(expected '- {\"begin\": ..., \"look\": {...}}' or '- {\"move\": [old, new]}'); "
                                          "restore the file from a copy, or delete it (the new places' priors are lost)")
-            changes.append(change)
-        head = changes[0] if changes else {}
-        if head.get("kind") != KIND or head.get("schema_version") != SCHEMA_VERSION:
-            raise KnowledgeBaseError(f"{path}: not a priors file of schema {SCHEMA_VERSION} (kind: {KIND}), "
-                                     f"got {head.get('kind')!r} schema {head.get('schema_version')!r}")
-        out = cls(**params)
-        for change in changes[1:]:
-            if "begin" in change:
-                out._begin_read(str(path), change["begin"], change.get("look"))
+            if i == 0:
+                head = change
+                if head.get("kind") != KIND or head.get("schema_version") != SCHEMA_VERSION:
+                    raise KnowledgeBaseError(f"{path}: not a priors file of schema {SCHEMA_VERSION} (kind: {KIND}), "
+                                             f"got {head.get('kind')!r} schema {head.get('schema_version')!r}")
+            elif "begin" in change:
+                context, look = str(change["begin"]), change.get("look")
+                if not isinstance(look, str):  # a line written another way: checked now
+                    if look is not None and not isinstance(look, dict):
+                        raise KnowledgeBaseError(f"{path}: context {context!r}: the visual evidence must be a mapping")
+                    try:
+                        look = cls._clean(context, look or {})
+                    except (TypeError, ValueError) as exc:
+                        raise KnowledgeBaseError(f"{path}: context {context!r}: {exc}") from exc
+                if context in at:  # begun again: the later look, in the first one's place
+                    entries[at[context]][1] = look
+                else:
+                    at[context] = len(entries)
+                    entries.append([context, look])
             elif (isinstance(change.get("move"), list) and len(change["move"]) == 2
                   and all(isinstance(x, str) for x in change["move"])):
-                out._move(*change["move"])
+                old, new = change["move"]
+                if old == new or old not in at:
+                    continue
+                if new in at:  # onto a context of its own (not what `carry` writes): as `_move` does it
+                    moved = {new if c == old else c: v for c, v in entries}
+                    entries = [[c, v] for c, v in moved.items()]
+                    at = {c: k for k, (c, _) in enumerate(entries)}
+                else:  # in its place, in constant time (a file of many renames reads in one pass)
+                    k = at.pop(old)
+                    entries[k][0] = new
+                    at[new] = k
             else:
                 raise KnowledgeBaseError(f"{path}: a change that is neither a first look nor a move: {change!r}")
+        if head is None:
+            raise KnowledgeBaseError(f"{path}: not a priors file of schema {SCHEMA_VERSION} (kind: {KIND}), "
+                                     "got None schema None")
+        out = cls(**params)
+        out.looks = {c: v for c, v in entries}
+        out._origin = str(path)
         out._changes = []
         if not torn:
             st = path.stat()
             out._file = (str(path.resolve()), st.st_size, st.st_mtime_ns)
         return out
+
+
+_BEGIN, _LOOK = '- {"begin": ', ', "look": '
+_NAME = json.JSONDecoder().raw_decode
+
+
+def _begin_line(line: str) -> tuple[str, str] | None:
+    """(context, its look's text) of a first look's line as `Priors._line` writes it, read
+    without parsing the look (`Priors.look` parses it when it is used); None for any other line
+    (read whole then)."""
+    if not line.startswith(_BEGIN) or not line.endswith("}}"):
+        return None
+    try:
+        context, end = _NAME(line, len(_BEGIN))
+    except ValueError:
+        return None
+    if not isinstance(context, str) or not line.startswith(_LOOK, end) or line[end + len(_LOOK)] != "{":
+        return None
+    return context, line[end + len(_LOOK):-1]
 
 
 def sidecar(kb_path: "str | Path") -> Path:

@@ -395,3 +395,103 @@ def test_the_priors_file_takes_each_change_as_one_appended_line(tmp_path):
     cut.save(path)  # written whole: the torn line is gone
     assert path.read_text().endswith("\n") and Priors.load(path).contexts[-1] == "kept"
     assert "torn" not in path.read_text()
+
+
+def test_a_loaded_priors_file_parses_a_look_only_when_it_is_used(tmp_path):
+    """Flat in history: a session's start-up read every look of the priors file (0.24 s at
+    5,000 new places, 500 of them renamed: bench/priors_file.py); it now keeps each look as its
+    line's text and parses the one a prior row asks for. The rows, the looks and a whole save
+    are as they were."""
+    from knowledge.prior import Priors
+
+    path = tmp_path / "kb.yaml.priors.yaml"
+    p = Priors()
+    for i in range(20):
+        p.begin(f"room {i}", {f"room {j}": 1.0 / (j + 2) for j in range(i)})
+    p.save(path)
+    back = Priors.load(path)
+    assert all(isinstance(v, str) for v in back.looks.values())  # nothing parsed yet
+    assert back.look("room 5") == {f"room {j}": round(1.0 / (j + 2), 6) for j in range(5)}
+    assert [c for c, v in back.looks.items() if not isinstance(v, str)] == ["room 5"]
+    assert "room 19" in back and back.contexts == p.contexts and back.look("attic") == {}
+
+    kb, eager = NormKB("adaptive"), NormKB("adaptive")
+    kb.use_priors(Priors.load(path))
+    eager.use_priors(Priors.load(path))
+    assert len(eager.priors.visual) == 20  # every look read
+    for kbx in (kb, eager):
+        for k in range(6):
+            kbx.add_answer(f"room {k}", "walk", "P", True, source="ann")
+            kbx.add_answer(f"room {k}", "talkLoudly", "P", k % 2 == 1, source="ann")
+        kbx.add_context("room 10")
+        kbx.add_context("room 19")
+    for c in ("room 10", "room 19"):
+        assert kb.read.prior_row(c) == eager.read.prior_row(c) and kb.read.prior_row(c).like()
+
+    other = tmp_path / "other.priors.yaml"  # a whole save writes an unread look's line as it was
+    back.begin("attic", {"room 1": 1.0})
+    back.save(other)
+    assert other.read_text().split("\n")[2:] == path.read_text().split("\n")[2:-1] + [other.read_text().split("\n")[-2], ""]
+    assert Priors.load(other).visual == {**Priors.load(path).visual, "attic": {"room 1": 1.0}}
+
+
+def test_a_priors_file_replays_its_renames_in_one_pass_as_they_were_made(tmp_path):
+    """The load replays each move in its place in constant time (each move rebuilt the whole
+    mapping: quadratic in a file of many renames), with the order and the looks `carry` gave,
+    a chain of renames and a rename back included; a move onto a context of its own (a file
+    edited by hand) reads as `_move` makes it."""
+    import random
+
+    from knowledge.prior import Priors
+
+    rng = random.Random(7)
+    p = Priors()
+    names = [f"room {i}" for i in range(40)]
+    for i, c in enumerate(names):
+        p.begin(c, {names[j]: 1.0 / (j + 1) for j in range(i)})
+    for step in range(60):
+        old = rng.choice(p.contexts)
+        p.carry(old, f"{old.split(' (')[0]} ({step})" if step % 7 else names[0] if names[0] not in p else old + "!")
+    path = tmp_path / "kb.yaml.priors.yaml"
+    p.save(path)  # whole
+    q = Priors.load(path)
+    for step in range(30):  # then appended, one save each
+        old = rng.choice(q.contexts)
+        q.carry(old, old + f" [{step}]")
+        q.save(path)
+    back = Priors.load(path)
+    assert back.contexts == q.contexts and back.visual == q.visual
+
+    text = path.read_text() + f'- {{"move": [{json.dumps(q.contexts[0])}, {json.dumps(q.contexts[5])}]}}\n'
+    path.write_text(text)  # onto a context that has a look of its own
+    ref = Priors.load(path)
+    q._move(q.contexts[0], q.contexts[5])
+    assert ref.contexts == q.contexts and ref.visual == q.visual
+
+
+def test_a_damaged_look_is_named_when_read_and_by_kb_validate(tmp_path, capsys):
+    """A look's line is parsed when the look is used: a damaged one (a file edited by hand) is a
+    KnowledgeBaseError naming the file and the place then, and `normbot kb validate` reads every
+    look, so it finds it first."""
+    from agent.cli import main
+    from knowledge.prior import Priors, sidecar
+    from normbot.errors import KnowledgeBaseError
+
+    kb_path = tmp_path / "kb.yaml"
+    kb = NormKB("adaptive")
+    kb.add_answer("bedroom", "walk", "P", True, source="ann")
+    kb.save(kb_path)
+    p = Priors()
+    p.begin("nursery", {"bedroom": 1.0})
+    p.begin("attic", {"bedroom": 1.0})
+    p.save(sidecar(kb_path))
+    assert main(["kb", "validate", str(kb_path)]) == 0
+    assert "the first looks of 2 new places" in capsys.readouterr().out
+    text = sidecar(kb_path).read_text().replace('"bedroom": 1.0}}\n- {"begin": "attic"', '"bedroom": 1.0,}}\n- {"begin": "attic"')
+    sidecar(kb_path).write_text(text)
+    back = Priors.load(sidecar(kb_path))  # the start-up does not read it
+    assert back.look("attic") == {"bedroom": 1.0}
+    with pytest.raises(KnowledgeBaseError, match=r"priors\.yaml: context 'nursery': its first look is damaged"):
+        back.look("nursery")
+    assert main(["kb", "validate", str(kb_path)]) == 2
+    assert "context 'nursery': its first look is damaged" in capsys.readouterr().err

@@ -131,10 +131,12 @@ def _validate(args: argparse.Namespace) -> int:
     check_consistent(kb, args.kb, full=True)  # every interval recomputed from the evidence log
     stored = sum(1 for c in kb.read.contexts for a in kb.read.actions for op in ("P", "O") if kb.read.has_evidence(c, a, op))
     from agent.commands import plural
+    from knowledge.prior import Priors, sidecar
 
+    looks = Priors.load(sidecar(args.kb)).visual  # every first look read (a session reads only those it uses)
     print(f"{args.kb}: valid: {plural(len(kb.read.contexts), 'context')}, {plural(len(kb.read.actions), 'action')}, "
           f"{plural(len(kb), 'evidence record')}, {plural(stored, 'norm')} (P and O; F is read from P), all "
-          "consistent with the evidence")
+          "consistent with the evidence" + (f"; the first looks of {plural(len(looks), 'new place')}" if looks else ""))
     return 0
 
 
