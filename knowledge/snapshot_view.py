@@ -130,14 +130,15 @@ def _unit(chk: Checker, text: str, where: str) -> float:
         raise chk.fail(where, str(exc)) from None
 
 
-def _interval(chk: Checker, text: str, where: str) -> Interval | None:
+def _interval(chk: Checker, text: str, where: Callable[[], str]) -> Interval | None:
+    """A fold's 'bel,pl' (`where()`: the error's place, computed only for an error)."""
     if text == NONE:
         return None
     try:
         bel, pl = text.split(",")
         return Interval(parse_unit(bel), parse_unit(pl))
     except ValueError as exc:
-        raise chk.fail(where, f"expected 'bel,pl' with 0 <= bel <= pl <= 1 or '-', got {text!r} ({exc})") from None
+        raise chk.fail(where(), f"expected 'bel,pl' with 0 <= bel <= pl <= 1 or '-', got {text!r} ({exc})") from None
 
 
 def _fields(chk: Checker, line: str, n: int, where: str, layout: str) -> list[str]:
@@ -207,9 +208,9 @@ class _Restore:
         chk, folds, number = self.chk, self.view.folds, self._number("folds", raw)
         for i, c, a, name, p_iv, o_iv in _rows(chk, raw, "folds", "context|action|fold|P|O", self.contexts,
                                                self.actions, number, self.only):
-            where = f"folds line {number(i)}"
-            if name not in FOLDS:
-                raise chk.fail(f"{where} field 'fold'", f"expected one of {', '.join(FOLDS)}, got {name!r}")
+            where = lambda: f"folds line {number(i)}"  # noqa: E731 (an error's only: a line's number is
+            if name not in FOLDS:  # found by value in a context's lines, a pass over the block)
+                raise chk.fail(f"{where()} field 'fold'", f"expected one of {', '.join(FOLDS)}, got {name!r}")
             fold = {op: iv for op, iv in (("P", _interval(chk, p_iv, where)), ("O", _interval(chk, o_iv, where))) if iv}
             if fold:
                 folds.setdefault((c, a), {})[name] = fold

@@ -493,3 +493,47 @@ def test_a_schema_3_file_saved_before_the_heads_pairs_count_still_loads(tmp_path
     assert re.search(r"^pairs: \d+\n", path.read_text(), re.M)
     again = NormKB.load(path)
     assert again.read.view.shards is not None and again.read.known_pairs() == kb.read.known_pairs()
+
+
+@pytest.mark.parametrize("rule", ["paper", "dempster"])
+def test_a_whole_read_after_some_contexts_computes_no_line_number(tmp_path, monkeypatch, rule):
+    """Round 48: the folds' reading computed each line's number in the file's block ("folds line
+    7", for an error) before any error. A context's lines are found in the block by value, a
+    pass over it, so the whole read that follows a few contexts' (the first question after a
+    start-up, under a folding rule) took 48 s at 100,000 answers (bench/kb_session.py --rule
+    dempster). No line's number is computed unless a line is wrong; a wrong one is still named."""
+    from knowledge import snapshot_view
+
+    kb = history(rule, 3000, 120, seed=4)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    real = snapshot_view._Restore._number
+
+    def counted(self, block, lines):
+        number = real(self, block, lines)
+        if lines is self.blocks[block]:
+            return number
+
+        def never(i):
+            raise AssertionError(f"{block} line {i}'s number computed without an error")
+        return never
+
+    monkeypatch.setattr(snapshot_view._Restore, "_number", counted)
+    back = NormKB.load(path)
+    names = list(back.read.view.shards.raw)
+    for c in names[:5]:
+        back.read.interval(c, "walk", "P")  # a few contexts one at a time
+    assert dict(back.read.view.folds) == dict(eager(path).read.view.folds)  # then the rest at once
+    same_view(back, eager(path))
+
+    monkeypatch.setattr(snapshot_view._Restore, "_number", real)
+    text = path.read_text()
+    head, sep, _ = text.partition("folds: |")
+    body = text[len(head) + len(sep):].split("\n")
+    first = next(i for i, line in enumerate(body) if line.strip() and "|" in line)
+    fields = body[first].split("|")
+    fields[-1] = "0.9,0.1"  # bel above pl
+    body[first] = "|".join(fields)
+    path.write_text(head + sep + "\n".join(body))  # edited: the seal no longer matches, read whole
+    with pytest.raises(KnowledgeBaseError, match="folds line 1"):
+        NormKB.load(path)
