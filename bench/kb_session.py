@@ -8,7 +8,7 @@ save when due. Prints the start-up and each place's wall seconds, how many of th
 contexts are still unread after it (knowledge/shards.py; "-": a build that reads them all at
 the load), and how many full refits ran.
 
-    python bench/kb_session.py [--answers 100000] [--contexts 5000]
+    python bench/kb_session.py [--answers 100000] [--contexts 5000] [--rule adaptive|dempster|paper]
 
 To compare two versions, run it in both checkouts, in turns.
 """
@@ -66,9 +66,9 @@ for i, (who, c) in enumerate(visits):
 """
 
 
-def build(n: int, contexts: int, path: Path) -> None:
+def build(n: int, contexts: int, path: Path, rule: str = "adaptive") -> None:
     rng = random.Random(0)
-    kb = NormKB("adaptive")
+    kb = NormKB(rule)
     truth: dict[tuple[str, str], tuple[bool, bool]] = {}
     for i in range(n):
         c, a = f"ctx{rng.randrange(contexts)}", rng.choice(PEPPER_ACTIONS)
@@ -88,11 +88,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--answers", type=int, default=100000)
     ap.add_argument("--contexts", type=int, default=5000)
+    ap.add_argument("--rule", default="adaptive", help="the KB's combination rule (default adaptive)")
     args = ap.parse_args()
     print(describe())
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "kb.yaml"
-        build(args.answers, args.contexts, path)
+        build(args.answers, args.contexts, path, args.rule)
         out = subprocess.run([sys.executable, "-c", _SESSION, str(path), str(args.contexts)], check=True,
                              capture_output=True, text=True, cwd=ROOT).stdout
     print("| step | wall s | contexts unread after | full refits so far |")

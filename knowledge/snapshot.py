@@ -106,10 +106,10 @@ def kb_to_dict(read: KBReader) -> dict[str, Any]:
     for (c, a), per in _read_so_far(view.folds):
         folds[c].extend(SEP.join((n(c), n(a), name, _iv(f.get("P")), _iv(f.get("O")))) for name, f in per.items())
     packs = [to_row(ev) for ev in view.packs.values()]
-    # a refitting rule's save refits, so its estimates fit the counts stored; a folding rule's are
-    # a report, not stored (a snapshot is a function of the evidence: a merge of a KB with itself
-    # is the same file), and fitted once on the first reading after a load
-    est = view.held if read.rule.refits else None
+    # a save refits (store.save_kb), so the held estimates fit the counts stored, under any rule:
+    # a folding rule's norms do not read them, but its question policy does, and a load that
+    # had to fit them afresh cost an EM over every pair at the first question (flat in history)
+    est = view.held
     posterior: defaultdict[str, list[str]] = defaultdict(list)
     fit = None
     if est is not None:

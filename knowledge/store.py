@@ -193,8 +193,7 @@ def save_kb(kb: Stored, path: str | Path, *, lock: bool = True, adopt: bool = Fa
                 warnings.warn(f"{path}: its evidence log was {before} (the KB was copied or renamed without its "
                               f"log); it has one of its own now, {kb.log.file.name}, with all {len(kb)} records "
                               f"({before.name} is left as it was)", NormbotWarning, stacklevel=3)
-        if kb.rule.refits:
-            kb.refit()  # the snapshot holds the estimates its answers give
+        kb.refit()  # the snapshot holds the estimates its answers give (a folding rule's: reported, and read by the policy)
         if when_due and ours and bound and not kb.log.superseded and not _due(kb, key):
             return added  # every record is on the log (flushed above): a load reads them from its tail
         text = seal(dumps(kb_to_dict(kb.read)))

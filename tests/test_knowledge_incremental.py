@@ -203,10 +203,11 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
     """A folding rule reports estimates (and the question policy reads them) but weighs no norm
     with them. They are held from one place's end to the next as a refitting rule's are, so the
     next question costs the same at any size of KB (bench/question_cost.py): no EM runs while a
-    place's answers come in, and a place's end refits incrementally. The snapshot does not hold
-    them (a folding rule's snapshot is a function of its evidence), so after a load the first
-    reading fits them once, and the next questions fit nothing. Its norms are the folds' whatever
-    the estimates, and a save fits nothing."""
+    place's answers come in, and a place's end refits incrementally. The snapshot holds them, as a
+    refitting rule's (a save refits first, so they fit the counts stored): after a load the first
+    question fits nothing (it fitted them afresh, an EM over every pair: 3.3 s at 100,000
+    answers, bench/kb_session.py --rule dempster). Its norms are the folds' whatever the
+    estimates."""
     from dialogue import ScriptedChannel, UncertaintyPolicy, ask_norms
     from knowledge import rules
 
@@ -232,15 +233,17 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
     back = NormKB.load(tmp_path / "kb.yaml")
     assert fits == []  # a load fits nothing
     back.write_ahead(tmp_path / "kb.yaml")
+    assert back.read.estimates().error("person1") == kb.read.estimates().error("person1")  # as saved
+    assert fits == []  # the first reading after the load fits nothing
     ask_norms(ScriptedChannel(["no", "yes", "yes"]), back, "office", UncertaintyPolicy(), budget=3, location="office-new")
-    assert len(fits) <= 2  # the first reading after the load, and at most the place's end
+    assert len(fits) <= 1  # at most the place's end
     assert back.read.estimates().error("person1") == pytest.approx(kb.read.estimates().error("person1"), abs=0.01)
-    fits.clear()
     back.add_answer("office", "walk", "P", True, source="person0")  # `normbot kb answer`: load, answer, save
     back.save(tmp_path / "kb.yaml")
-    assert fits == []  # a folding rule's save fits nothing (its norms do not need the estimates)
+    fits.clear()
     again = NormKB.load(tmp_path / "kb.yaml")
     assert again.view.norms == back.view.norms and again.verify() == []
+    assert again.read.estimates().error("person1") == back.read.estimates().error("person1") and fits == []
 
 
 def test_the_first_place_after_a_load_refits_incrementally_too(tmp_path):
