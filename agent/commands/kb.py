@@ -169,7 +169,7 @@ def _merge(args: argparse.Namespace) -> int:
             before = len(out)
             out.absorb(a)
             out.absorb(b)
-            if carried.visual:
+            if carried.looks:
                 carried.save(sidecar(args.output))
         print(f"{args.output} existed, so A and B were merged into it (nothing of it was lost): its {before} "
               f"evidence records + {len(out) - before} new from {args.a} and {args.b} -> {len(out)} "
@@ -180,7 +180,7 @@ def _merge(args: argparse.Namespace) -> int:
     merged = merge(a, b)
     track(merged, args.output)  # as absent now: one written there meanwhile is merged in, not overwritten
     merged.save(args.output)
-    if carried.visual:
+    if carried.looks:
         carried.save(sidecar(args.output))
     print(f"merged {len(a)} + {len(b)} evidence records into {len(merged)} (shared ids counted once) -> {args.output}")
     return 0
