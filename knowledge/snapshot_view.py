@@ -355,8 +355,8 @@ def restore_lazy(chk: Checker, read: KBReader, data: dict[str, Any], blocks: dic
 
 
 def _estimates(chk: Checker, data: dict[str, Any], blocks: dict[str, list[str]]) -> Any:
-    """The file's held estimates (its `estimates` mapping), None where it has none (a folding
-    rule's, or none fitted yet), and then no posterior lines."""
+    """The file's held estimates (its `estimates` mapping), None where it has none (none fitted
+    yet, or a folding rule's saved before round 48), and then no posterior lines."""
     est = data["estimates"]
     if est is None and blocks["posterior"]:
         raise chk.fail("posterior", "holds lines but the file has no estimates")
