@@ -172,7 +172,7 @@ class Priors:
     #: context -> its first look {known: probability}, in the order the contexts began; a look
     #: read from a file is kept as its line's text until something reads it (`look`): a start-up
     #: splits each line, and parses only the looks the session uses (flat in history)
-    looks: dict[str, "dict[str, float] | str"] = field(default_factory=dict, repr=False)
+    looks: dict[str, "dict[str, float] | Unread"] = field(default_factory=dict, repr=False)
     #: leave-one-context-out checks of the prior on the known contexts (prior_check.py); None: not used
     checks: Checks | None = field(default_factory=Checks)
     _names: dict[str, tuple[int, dict[str, float]]] = field(default_factory=dict, repr=False, compare=False)
@@ -180,7 +180,6 @@ class Priors:
     #: history), and that file as it was then ((path, size, mtime_ns); None: written whole next)
     _changes: list[dict[str, Any]] = field(default_factory=list, init=False, repr=False, compare=False)
     _file: tuple[str, int, int] | None = field(default=None, init=False, repr=False, compare=False)
-    _origin: str = field(default="<memory>", init=False, repr=False, compare=False)  # for a look's error
 
     def __post_init__(self) -> None:
         bad = [k for k in self.kinds if k not in EVIDENCE_KINDS]
@@ -223,14 +222,16 @@ class Priors:
         got = self.looks.get(context)
         if got is None:
             return {}
-        if isinstance(got, str):
+        if isinstance(got, Unread):
             try:
                 data = json.loads(got)
                 if not isinstance(data, dict):
                     raise ValueError("the visual evidence must be a mapping")
-                got = self._clean(context, data)
+                # cleaned under the name it began under, as `begin` cleaned it (a rename since
+                # moves the look as it was)
+                got = self._clean(got.began, data)
             except (TypeError, ValueError, RecursionError) as exc:
-                raise KnowledgeBaseError(f"{self._origin}: context {context!r}: its first look is damaged ({exc}); "
+                raise KnowledgeBaseError(f"{got.origin}: context {context!r}: its first look is damaged ({exc}); "
                                          "restore the file from a copy, or delete it (the new places' priors are "
                                          "lost)") from exc
             self.looks[context] = got
@@ -247,12 +248,11 @@ class Priors:
     def union(self, other: "Priors | None") -> "Priors":
         """These priors' settings, with the new contexts of both (a context begun in both keeps
         this one's first look): what a merge of two KBs carries (knowledge.operations.merge)."""
-        def copy(looks: dict[str, "dict[str, float] | str"]) -> dict[str, "dict[str, float] | str"]:
-            return {c: (v if isinstance(v, str) else dict(v)) for c, v in looks.items()}
+        def copy(looks: dict[str, "dict[str, float] | Unread"]) -> dict[str, "dict[str, float] | Unread"]:
+            return {c: (v if isinstance(v, Unread) else dict(v)) for c, v in looks.items()}
 
         out = replace(self, looks=copy(self.looks), _names={},
                       checks=replace(self.checks, _done={}) if self.checks is not None else None)
-        out._origin = self._origin
         for c, v in (copy(other.looks).items() if other is not None else ()):
             if c not in out.looks:
                 out.looks[c] = v
@@ -499,8 +499,6 @@ class Priors:
             text = repr(round(float(p), 6))
             return text.replace("e", ".0e", 1) if "e" in text and "." not in text else text
 
-        if isinstance(change.get("look"), str):  # a look read from the file and not used since: as it was
-            return f'- {{"begin": {json.dumps(change["begin"], ensure_ascii=False)}, "look": {change["look"]}}}\n'
         if "look" in change:
             look = ", ".join(f"{json.dumps(k, ensure_ascii=False)}: {number(p)}" for k, p in change["look"].items())
             return f'- {{"begin": {json.dumps(change["begin"], ensure_ascii=False)}, "look": {{{look}}}}}\n'
@@ -531,7 +529,8 @@ class Priors:
         else:
             head = self._line({"schema_version": SCHEMA_VERSION, "kind": KIND, "kinds": list(self.kinds)})
             with atomic_write(path) as fh:
-                fh.write(_HEADER + head + "".join(self._line({"begin": c, "look": v}) for c, v in self.looks.items()))
+                # every look read (a damaged one is refused here, not copied), as `_line` writes it
+                fh.write(_HEADER + head + "".join(self._line({"begin": c, "look": v}) for c, v in self.visual.items()))
         self._changes = []
         st = path.stat()
         self._file = (str(path.resolve()), st.st_size, st.st_mtime_ns)
@@ -556,14 +555,15 @@ class Priors:
                 data = read_yaml(path, "priors file", KnowledgeBaseError, text=text)
             return cls.from_dict(data, str(path), **params)
         torn = not text.endswith("\n")
+        origin = str(path)
         head: Any = None
         entries: list[list[Any]] = []  # [context, its look or its line's text], in the order begun
         at: dict[str, int] = {}  # context -> its entry
         for i, line in enumerate(lines):
             last_torn = torn and i == len(lines) - 1
-            quick = None if (i == 0 or last_torn) else _begin_line(line)
+            quick = None if (i == 0 or last_torn) else _begin_line(line, origin)
             if quick is not None:  # a first look as `save` writes it: kept as text until read
-                change: Any = {"begin": quick[0], "look": quick[1]}
+                change: Any = {"begin": quick.began, "look": quick}
             else:
                 try:
                     change = json.loads(line[2:]) if line.startswith("- ") else None
@@ -582,7 +582,7 @@ class Priors:
                                              f"got {head.get('kind')!r} schema {head.get('schema_version')!r}")
             elif "begin" in change:
                 context, look = str(change["begin"]), change.get("look")
-                if not isinstance(look, str):  # a line written another way: checked now
+                if not isinstance(look, Unread):  # a line written another way: checked now
                     if look is not None and not isinstance(look, dict):
                         raise KnowledgeBaseError(f"{path}: context {context!r}: the visual evidence must be a mapping")
                     try:
@@ -614,7 +614,6 @@ class Priors:
                                      "got None schema None")
         out = cls(**params)
         out.looks = {c: v for c, v in entries}
-        out._origin = str(path)
         out._changes = []
         if not torn:
             st = path.stat()
@@ -622,23 +621,44 @@ class Priors:
         return out
 
 
+class Unread(str):
+    """A first look as its file line has it, not parsed yet (`Priors.look` parses it): the JSON
+    text, the context it began under (`began`: it is cleaned under that name, as `begin` cleans
+    a look) and the file it came from (`origin`, for an error)."""
+
+    began: str
+    origin: str
+
+    def __new__(cls, text: str, began: str, origin: str) -> "Unread":
+        out = super().__new__(cls, text)
+        out.began, out.origin = began, origin
+        return out
+
+    def __getnewargs__(self) -> tuple[str, str, str]:  # a copy or a pickle makes one again
+        return str(self), self.began, self.origin
+
+
 _BEGIN, _LOOK = '- {"begin": ', ', "look": '
 _NAME = json.JSONDecoder().raw_decode
 
 
-def _begin_line(line: str) -> tuple[str, str] | None:
-    """(context, its look's text) of a first look's line as `Priors._line` writes it, read
-    without parsing the look (`Priors.look` parses it when it is used); None for any other line
-    (read whole then)."""
+def _begin_line(line: str, origin: str) -> Unread | None:
+    """A first look's line as `Priors._line` writes it, read without parsing the look: its text
+    (an `Unread`); None for any other line (read whole then). The look's text must be one
+    mapping with no braces in it but its own, closing the line: a line with a key after the
+    look, or a name with a brace, is read whole."""
     if not line.startswith(_BEGIN) or not line.endswith("}}"):
         return None
     try:
         context, end = _NAME(line, len(_BEGIN))
     except ValueError:
         return None
-    if not isinstance(context, str) or not line.startswith(_LOOK, end) or line[end + len(_LOOK)] != "{":
+    if not isinstance(context, str) or not line.startswith(_LOOK, end):
         return None
-    return context, line[end + len(_LOOK):-1]
+    text = line[end + len(_LOOK):-1]
+    if not text.startswith("{") or "{" in text[1:] or "}" in text[:-1]:
+        return None
+    return Unread(text, context, origin)
 
 
 def sidecar(kb_path: "str | Path") -> Path:
@@ -647,4 +667,4 @@ def sidecar(kb_path: "str | Path") -> Path:
     return p.with_name(p.name + ".priors.yaml")
 
 
-__all__ = ["EVIDENCE_KINDS", "LOOK_TOP", "PriorRow", "Priors", "name_match", "name_words", "sidecar"]
+__all__ = ["EVIDENCE_KINDS", "LOOK_TOP", "PriorRow", "Priors", "Unread", "name_match", "name_words", "sidecar"]

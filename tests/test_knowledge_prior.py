@@ -495,3 +495,47 @@ def test_a_damaged_look_is_named_when_read_and_by_kb_validate(tmp_path, capsys):
         back.look("nursery")
     assert main(["kb", "validate", str(kb_path)]) == 2
     assert "context 'nursery': its first look is damaged" in capsys.readouterr().err
+
+
+def test_a_look_read_later_is_the_look_read_at_once(tmp_path):
+    """Review of round 48's lazy looks: a look is cleaned under the name it began under (a
+    rename onto a known context kept that context's weight: the look read after the rename lost
+    it); a look given as a JSON string is refused at the load, not taken for a look's text (a
+    whole save then wrote a file no load read); a line with a key after the look is read whole,
+    as before; an unread look copies and pickles; a damaged look names the file it came from
+    after a merge (`union`)."""
+    import copy
+    import pickle
+
+    from knowledge.prior import Priors, Unread
+    from normbot.errors import KnowledgeBaseError
+
+    path = tmp_path / "kb.yaml.priors.yaml"
+    p = Priors()
+    p.begin("nursery", {"bedroom": 0.6, "office": 0.4})
+    p.save(path)
+    assert p.carry("nursery", "bedroom")
+    p.save(path)
+    assert Priors.load(path).visual == p.visual == {"bedroom": {"bedroom": 0.6, "office": 0.4}}
+    back = Priors.load(path)
+    assert back.carry("bedroom", "nursery") and back.visual == {"nursery": {"bedroom": 0.6, "office": 0.4}}
+
+    head = path.read_text().split("\n")[:2]
+    path.write_text("\n".join(head + ['- {"begin": "attic", "look": "oops"}', ""]))
+    with pytest.raises(KnowledgeBaseError, match="attic.*must be a mapping"):
+        Priors.load(path)
+    path.write_text("\n".join(head + ['- {"begin": "attic", "look": {"bedroom": 1.0}, "note": {}}', ""]))
+    assert Priors.load(path).visual == {"attic": {"bedroom": 1.0}}
+    path.write_text("\n".join(head + ['- {"begin": "a{b}", "look": {"c}d": 1.0}}', ""]))
+    assert Priors.load(path).visual == {"a{b}": {"c}d": 1.0}}
+
+    path.write_text("\n".join(head + ['- {"begin": "attic", "look": {"bedroom": 1.0,}}', ""]))
+    unread = Priors.load(path)
+    assert isinstance(unread.looks["attic"], Unread)
+    for twin in (copy.deepcopy(unread), pickle.loads(pickle.dumps(unread))):
+        assert isinstance(twin.looks["attic"], Unread) and twin.looks["attic"].began == "attic"
+    merged = Priors().union(unread)
+    with pytest.raises(KnowledgeBaseError, match=r"priors\.yaml: context 'attic': its first look is damaged"):
+        merged.look("attic")
+    with pytest.raises(KnowledgeBaseError, match="damaged"):
+        merged.save(tmp_path / "other.priors.yaml")  # written whole: every look read, a damaged one refused
