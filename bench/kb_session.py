@@ -2,13 +2,14 @@
 `--answers` answers (three people wrong 5%, 10%, 20% of the time; 30% of the questions about
 obligations) over `--contexts` contexts is built and saved; then, in a fresh process, a session
 opens it as `normbot run` does (load, its check, `write_ahead`) and visits six places (known
-ones and two new ones), each: three questions chosen by the default policy and answered by a
+ones and two new ones), then `--newcomer` (3) known places with a person it has never heard, each: three questions chosen by the default policy and answered by a
 simulated person (dialogue.OracleChannel, wrong 10% of the time), the refit, the decisions, the
 save when due. Prints the start-up and each place's wall seconds, how many of the snapshot's
 contexts are still unread after it (knowledge/shards.py; "-": a build that reads them all at
-the load), and how many full refits ran.
+the load), and how many full refits and local refits (incremental.FitStats.local: a few
+people's rates over their own pairs) ran.
 
-    python bench/kb_session.py [--answers 100000] [--contexts 5000] [--rule adaptive|dempster|paper]
+    python bench/kb_session.py [--answers 100000] [--contexts 5000] [--rule adaptive|dempster|paper] [--newcomer 3]
 
 To compare two versions, run it in both checkouts, in turns.
 """
@@ -52,6 +53,7 @@ for c in [f"ctx{i}" for i in range(n_contexts)] + ["new place", "new room 2"]:
 truth = TruthTable(norms)
 policy = make_policy("uncertainty", seed=0, thresholds=policy_thresholds(default_thresholds()))
 visits = [("ann", "ctx3"), ("bob", "ctx77"), ("cat", "new place"), ("ann", "ctx3"), ("bob", "new room 2"), ("ann", "ctx900")]
+visits += [("dan", c) for c in ("ctx12", "ctx345", "ctx2222")][:int(sys.argv[3])]  # --newcomer: a person never heard before
 for i, (who, c) in enumerate(visits):
     t = time.perf_counter()
     kb.add_context(c)
@@ -62,7 +64,7 @@ for i, (who, c) in enumerate(visits):
     kb.save(path, when_due=True)
     shards = getattr(kb.read.view, "shards", None)
     unread = len(shards.raw) if shards is not None else "-"
-    print(f"{c}|{time.perf_counter() - t:.3f}|{unread}|{kb.view.full_fits}", flush=True)
+    print(f"{c} ({who})|{time.perf_counter() - t:.3f}|{unread}|{kb.view.full_fits}|{getattr(kb.view, 'local_fits', '-')}", flush=True)
 """
 
 
@@ -89,19 +91,21 @@ def main() -> None:
     ap.add_argument("--answers", type=int, default=100000)
     ap.add_argument("--contexts", type=int, default=5000)
     ap.add_argument("--rule", default="adaptive", help="the KB's combination rule (default adaptive)")
+    ap.add_argument("--newcomer", type=int, default=3, choices=range(4),
+                    help="places visited after the six by a person the KB has never heard (default 3)")
     args = ap.parse_args()
     print(describe())
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "kb.yaml"
         build(args.answers, args.contexts, path, args.rule)
-        out = subprocess.run([sys.executable, "-c", _SESSION, str(path), str(args.contexts)], check=True,
+        out = subprocess.run([sys.executable, "-c", _SESSION, str(path), str(args.contexts), str(args.newcomer)], check=True,
                              capture_output=True, text=True, cwd=ROOT).stdout
-    print("| step | wall s | contexts unread after | full refits so far |")
-    print("| --- | --- | --- | --- |")
+    print("| step | wall s | contexts unread after | full refits so far | local refits so far |")
+    print("| --- | --- | --- | --- | --- |")
     for line in out.splitlines():
         step, secs, *rest = line.split("|")
-        unread, fulls = (rest + ["", ""])[:2] if len(rest) >= 2 else ("", "")
-        print(f"| {step} | {secs} | {unread} | {fulls} |")
+        unread, fulls, local = (rest + ["", "", ""])[:3]
+        print(f"| {step} | {secs} | {unread} | {fulls} | {local} |")
 
 
 if __name__ == "__main__":

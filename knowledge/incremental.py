@@ -15,7 +15,14 @@ wrong answers, the pair's log likelihood), and their sums per source and overall
    estimates stay: the held ones are the EM's fixed point to within that, and every norm whose
    pair did not change keeps its interval, exactly the interval the held estimates give (the
    changed pairs' were recomputed as their answers came in, under the same estimates);
-3. otherwise, or when a source has no statistics yet (a new person), a full refit (from the
+3. otherwise, where what moved is a few people's error rates and nothing else (a new person's
+   first places: their rate moves with every answer), those people's rates are fitted by EM
+   over their own pairs only, the others' and the base rates held (`local`, since round 48): a
+   pair without an answer of theirs has the same E-step under the new rates, so the sums stay
+   exact, and the result is kept only where one M-step over every pair then moves nothing by
+   more than `MOVE`, as in 2 (a newcomer's place at 100,000 answers: 0.8-1.3 s -> 0.26 s,
+   bench/kb_session.py);
+4. otherwise a full refit (from the
    prior, its restarts and the held estimates, as before) and new statistics. Its problem, the
    answers as arrays, is put together from the last full fit's and the changed pairs' (`whole`:
    the same arrays, without reading every pair's counts again), and every norm's interval is
@@ -38,7 +45,10 @@ from __future__ import annotations
 import heapq
 from typing import Any, Iterable
 
-from .estimator import Estimates, Prior, cautious, log_prior, weight, m_error
+from dataclasses import replace
+
+from .estimator import (_RESTART_ERROR, _TIE, Estimates, Prior, SourceEstimate, _log_error_prior, cautious, judged,
+                        log_prior, weight, m_error)
 from .problem import Problem, e_step, whole_problem
 from .tally import PairKey, Tally
 
@@ -47,6 +57,10 @@ from .tally import PairKey, Tally
 #: move (d weight / d e = -1 / (1 - e)^2, d base support / d rho = 2), so 1e-4 keeps every
 #: interval within about 2e-4 to 1e-3 (a norm whose answers are split) of a full refit's (tests/test_knowledge_incremental.py asks 1e-3).
 MOVE = 1e-4
+#: The most pairs a `local` refit redoes (and at most a twentieth of all: in a small KB a few
+#: people's rates are the KB's, and a full refit, its restarts included, is cheap): a person
+#: with more answers than that moves rarely, and is refitted with everyone.
+LOCAL_PAIRS = 2000
 
 
 class FitStats:
@@ -65,6 +79,8 @@ class FitStats:
         self._index = {pair: i for i, pair in enumerate(pairs)}
         self._fresh: dict[PairKey, tuple[Problem, int]] = {}  # a changed pair's entries as `step` last built them
         self._kinds: dict[PairKey, tuple] = {}  # stored statistics only (`seen`)
+        self._since: set[str] = set()  # people first heard since these statistics were made (`_extend`)
+        self._unfitted: set[str] = set()  # people the held estimates have no estimate of (`step` keeps nothing)
         self._overlay: dict[PairKey, tuple[Any, float, float, float, float]] = {}
         self.wrong = problem.wrong_per_source(miss) if sources else np.zeros(0)
         asked = problem.asked_o
@@ -100,6 +116,7 @@ class FitStats:
         self._pairs, self._index = [], {}
         self._fresh, self._overlay = {}, {}
         self._kinds: dict[PairKey, tuple] = {}  # pairs' counts as their context was read (`seen`)
+        self._since, self._unfitted = set(), set()
         self.wrong = [float(x) for x in data["wrong"]]  # type: ignore[assignment]
         if len(self.wrong) != len(self.sources):
             raise ValueError(f"{len(self.wrong)} wrong-answer sums for {len(self.sources)} sources")
@@ -145,7 +162,9 @@ class FitStats:
 
     def to_dict(self) -> dict[str, Any]:
         """The sums, for the snapshot's head (`stored` reads them back, every float exact)."""
-        return {"sources": list(self.sources), "wrong": [float(x) for x in self.wrong], "permitted": self.permitted,
+        order = sorted(range(len(self.sources)), key=lambda i: self.sources[i])  # (a person first heard since: after the others)
+        return {"sources": [self.sources[i] for i in order], "wrong": [float(self.wrong[i]) for i in order],
+                "permitted": self.permitted,
                 "pairs": self.pairs, "required_asked": self.required_asked, "permitted_asked": self.permitted_asked,
                 "loglik": self.loglik}
 
@@ -167,14 +186,16 @@ class FitStats:
         perm = float(pi[i, 1] + pi[i, 2])
         return wrong, perm, float(pi[i, 2]) if asked else 0.0, perm if asked else 0.0, float(logz[i])
 
-    def step(self, tally: Tally, changed: Iterable[PairKey]) -> tuple[float, float] | None:
+    def step(self, tally: Tally, changed: Iterable[PairKey]) -> tuple[float, float]:
         """Redo the changed pairs' E-step under the held estimates and fold them into the sums;
         then one M-step: (the largest move of a rate, the log posterior of all the answers at the
-        held estimates), or None when a source has no statistics (a full refit is needed)."""
-        np = self.np
-        if set(tally.claims) - set(self.sources):
-            return None
+        held estimates). A person first heard since (no statistics yet) is added at the prior's
+        error rate (`_extend`), and the move is then infinite: the held estimates have none of
+        theirs, so they never stay (`local` may fit them)."""
         self._arrays()
+        new = sorted(set(tally.claims) - set(self.sources))
+        if new:
+            self._extend(new)
         todo = sorted(p for p in set(changed) if tally.pairs.get(p))
         if self._kinds:
             self._take_out(todo)
@@ -188,10 +209,16 @@ class FitStats:
                     self._add(old, -1.0)
                 else:
                     self.pairs += 1
-                new = self._part(problem, pi, miss, logz, i)
-                self._overlay[pair] = new
-                self._add(new, 1.0)
-        prior = self.prior
+                new_part = self._part(problem, pi, miss, logz, i)
+                self._overlay[pair] = new_part
+                self._add(new_part, 1.0)
+        move = self._mstep(tally)[-1]
+        return (float("inf") if self._unfitted else move), self.loglik + log_prior(self.prior, self.error, *self.rates)
+
+    def _mstep(self, tally: Tally) -> tuple[Any, float, float, Any, float]:
+        """One M-step from the sums: (the error rates, rho_P, rho_O, the answers' weights, the
+        largest move of any of them from the held ones)."""
+        np, prior = self.np, self.prior
         answers = np.array([tally.answers[s] - tally.fixed[s] for s in self.sources], dtype=float)
         error = m_error(prior, self.wrong, answers, self.error) if self.sources else self.error
         rp = (prior.permitted[0] + self.permitted) / (sum(prior.permitted) + self.pairs)
@@ -200,7 +227,118 @@ class FitStats:
         move = max(abs(rp - self.rates[0]), abs(ro - self.rates[1]),
                    float(np.abs(error - self.error).max()) if self.sources else 0.0,
                    float(np.abs(weights - self.weights).max()) if self.sources else 0.0)
-        return move, self.loglik + log_prior(prior, self.error, *self.rates)
+        return error, rp, ro, weights, move
+
+    def _extend(self, new: list[str]) -> None:
+        """People first heard since these statistics were made, after the others (the sums'
+        per-source arrays grow; a part made before has no answer of theirs: zeros, `_add`)."""
+        np, prior = self.np, self.prior
+        self.sources = self.sources + new
+        self.error = np.concatenate([self.error, np.full(len(new), prior.error)])
+        self.weights = np.concatenate([self.weights, np.full(len(new), weight(cautious(prior.error, 0.0, prior.strength)))])
+        self.wrong = np.concatenate([self.wrong, np.zeros(len(new))])
+        self._since = self._since | set(new)
+        self._unfitted = self._unfitted | set(new)
+
+    def local(self, tally: Tally, est: Estimates) -> tuple[Estimates, list[PairKey]] | None:
+        """The estimates refitted where only a few people's error rates move, after a `step`
+        whose move kept nothing (a new person's first places, whose rate moves with every
+        answer): (the new estimates, the pairs whose intervals they change), or None when a full
+        refit is needed.
+
+        The people whose rate or weight the step moves by more than `MOVE` (M) are fitted by EM
+        over their own pairs only, the others' rates and both base rates held: a pair without an
+        answer of theirs has the same E-step under the new rates as under the held ones, so the
+        sums stay exact. EM runs from their held rates, from the prior's, from "nearly worthless"
+        and from the prior's mirror (a contrary person), and the start of the highest posterior
+        is kept. Taken only where M's pairs are known to these statistics (those of a full fit,
+        or people first heard since the statistics were stored), are at most `LOCAL_PAIRS` and a
+        twentieth of all, the base rates do not move, two starts that trust M differently are
+        not as well supported (the answers then cannot tell: a full refit decides), and the
+        M-step over every pair then moves no rate and no weight by more than `MOVE`: the held
+        estimates a full refit warm-started from them would keep."""
+        np, prior = self.np, self.prior
+        error, rp, ro, weights, _ = self._mstep(tally)
+        if max(abs(rp - self.rates[0]), abs(ro - self.rates[1])) > MOVE:
+            return None
+        moving = [i for i, s in enumerate(self.sources)
+                  if abs(error[i] - self.error[i]) > MOVE or abs(weights[i] - self.weights[i]) > MOVE]
+        if not moving:
+            return None
+        names = {self.sources[i] for i in moving}
+        if self._base is None and not names <= self._since:
+            return None  # stored statistics: their pairs outside the changed ones are not known
+        pairs = self._pairs_of(tally, names)
+        if pairs is None or len(pairs) > min(LOCAL_PAIRS, self.pairs // 20):
+            return None
+        problem = Problem(tally, self.sources, pairs)
+        at = np.array(moving, dtype=np.int64)
+        answers = np.array([tally.answers[self.sources[i]] - tally.fixed[self.sources[i]] for i in moving], dtype=float)
+        fits = []
+        for start in (self.error[at], np.full(len(at), prior.error), np.full(len(at), _RESTART_ERROR),
+                      np.full(len(at), 1.0 - prior.error)):
+            e = self.error.copy()
+            e[at] = start
+            for _ in range(200):
+                pi, miss, logz = e_step(problem, e, *self.rates)
+                step = m_error(prior, problem.wrong_per_source(miss)[at], answers, e[at])
+                delta = float(np.abs(step - e[at]).max())
+                e[at] = step
+                if delta < 1e-9:
+                    break
+            pi, miss, logz = e_step(problem, e, *self.rates)
+            fits.append((float(logz.sum()) + float(_log_error_prior(prior, e[at]).sum()), e, pi, miss, logz))
+        best = max(fits, key=lambda f: f[0])
+        if any(abs(f[0] - best[0]) <= _TIE and ((f[1][at] < 0.5) != (best[1][at] < 0.5)).any() for f in fits):
+            return None  # the answers cannot tell whether to trust them: the full refit's `untold` decides
+        _, e, pi, miss, logz = best
+        for i, pair in enumerate(pairs):  # their parts under the new rates, in the sums
+            old = self._old(pair)
+            if old is not None:
+                self._add(old, -1.0)
+            else:
+                self.pairs += 1
+            part = self._part(problem, pi, miss, logz, i)
+            self._overlay[pair] = part
+            self._fresh[pair] = (problem, i)
+            self._add(part, 1.0)
+        self.error = e
+        contradicted = {self.sources[i]: float(self.wrong[i]) for i in moving}
+        for i in moving:
+            s = self.sources[i]
+            self.weights[i] = weight(cautious(float(e[i]), judged(float(e[i]), contradicted[s], prior), prior.strength))
+        if self._mstep(tally)[-1] > MOVE:
+            return None  # not a fixed point of every answer: a full refit (it replaces these statistics)
+        sources = dict(est.sources)
+        for i in moving:
+            s = self.sources[i]
+            sources[s] = SourceEstimate(s, tally.answers[s], tally.unknown[s], float(e[i]), float(self.weights[i]),
+                                        contradicted[s], tally.fixed[s], True)
+        self._unfitted -= names
+        if self._unfitted:
+            return None  # (someone first heard since, with no answer of their own to fit: a full refit)
+        out = replace(est, sources=dict(sorted(sources.items())), latest_source=tally.latest_source,
+                      log_posterior=self.loglik + log_prior(prior, self.error, *self.rates))
+        return out, pairs
+
+    def _pairs_of(self, tally: Tally, names: set[str]) -> list[PairKey] | None:
+        """Every pair with an answer of `names`, sorted: from the last full fit's problem (those
+        of its pairs not changed since) and the pairs changed since; None where a part of them
+        is not known here."""
+        np = self.np
+        out = {p for p in self._overlay if any(k[2] in names and k[3] is None for k in tally.pairs.get(p, {}))}
+        if self._base is not None:
+            base = self._base[0]
+            known = [i for i, s in enumerate(self.sources) if s in names and i < len(base.answers)]
+            if known:
+                hit = np.isin(base.src, np.array(known, dtype=np.int64))
+                for i in np.unique(base.pair_of[hit]).tolist():
+                    pair = self._pairs[i]
+                    if pair not in self._overlay:
+                        out.add(pair)
+        elif self._kinds and any(k[0][2] in names for kinds in self._kinds.values() for k in kinds):
+            return None
+        return sorted(out)
 
     def whole(self, tally: Tally) -> tuple[Problem, list[str], list[PairKey]] | None:
         """`tally`'s whole problem (problem.whole_problem), the very arrays, put together from the
@@ -210,7 +348,7 @@ class FitStats:
         NormView.refit does): a pair changed since that step is not seen (its entries are the
         step's)."""
         if sorted(tally.claims) != self.sources or self._base is None:
-            return None
+            return None  # (people first heard since the last full fit come after the others: in order only by chance)
         new = sorted(p for p in self._fresh if p not in self._index)
         pairs = list(heapq.merge(self._pairs, new))
         if len(pairs) != sum(1 for counts in tally.pairs.values() if counts):
@@ -230,6 +368,8 @@ class FitStats:
     def _add(self, part: tuple[Any, float, float, float, float], sign: float) -> None:
         wrong, perm, req_asked, perm_asked, logz = part
         if len(self.sources):
+            if len(wrong) < len(self.wrong):  # a part made before a person was first heard (`_extend`)
+                wrong = self.np.concatenate([wrong, self.np.zeros(len(self.wrong) - len(wrong))])
             self.wrong = self.wrong + sign * wrong
         self.permitted += sign * perm
         self.required_asked += sign * req_asked
@@ -252,13 +392,15 @@ class _Zero(dict):
         return 0
 
 
-def held_stats(tally: Tally, est: Estimates) -> "FitStats | None":
+def held_stats(tally: Tally, est: Estimates) -> "FitStats":
     """The statistics a full fit ending at `est` would have kept, from the held estimates alone
-    (after a load): every pair's E-step under them. None where a source that answered has no
-    estimate in `est` (a new person: a full refit is needed)."""
-    if any(s not in est.sources or not est.sources[s].estimated for s in tally.claims):
-        return None
-    return FitStats(whole_problem(tally), est)
+    (after a load): every pair's E-step under them. A person with no estimate in `est` (first
+    heard since) is taken at the prior's error rate, as `FitStats._extend` takes them, and the
+    next `step` keeps nothing (`local` may fit them)."""
+    out = FitStats(whole_problem(tally), est)
+    out._unfitted = {s for s in out.sources if s not in est.sources or not est.sources[s].estimated}
+    out._since = set(out._unfitted)
+    return out
 
 
-__all__ = ["MOVE", "FitStats", "held_stats"]
+__all__ = ["LOCAL_PAIRS", "MOVE", "FitStats", "held_stats"]

@@ -93,6 +93,7 @@ class NormView:
         self._changed: set[PairKey] = set()  # the pairs changed since they were last folded into `_stats`
         #: how many full fits `refit` has done (the rest were incremental): bench/refit_cost.py counts them
         self.full_fits = 0
+        self.local_fits = 0  # refits of a few people's rates over their own pairs (incremental.FitStats.local)
         self._implied: dict[PairKey, dict[str, bool | None]] = {}
         self.packs: dict[str, Evidence] = {}  # the pack entries by id (few, and stable: a pack loaded twice adds nothing)
         self._pack_pairs: dict[PairKey, list[Evidence]] = {}
@@ -272,9 +273,18 @@ class NormView:
         if self._stats is not None and self.held is not None:
             moved = self._stats.step(self.tally, self._changed)
             self._changed = set()
-            if moved is not None and moved[0] <= MOVE:
+            if moved[0] <= MOVE:
                 self.held = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
                 self.fitted = True
+                return refits
+            local = self._stats.local(self.tally, self.held)  # a few people's rates moved: their pairs only
+            if local is not None:
+                self.held, pairs = local
+                self.local_fits += 1
+                self.fitted = True
+                if refits:
+                    for pair in pairs:
+                        self._update(pair)
                 return refits
         whole = self._stats.whole(self.tally) if self._stats is not None else None
         self._drop_stored()  # a full fit reads every pair: no stored part is needed on the way
@@ -303,7 +313,8 @@ class NormView:
         """The EM's statistics under the held estimates, for the snapshot's head (`fit`): the last
         fit's, the changed pairs folded in; made from the held estimates where there are none
         (`held_stats`, once); None where a source has no estimate (a full refit is due)."""
-        if self.held is None:
+        if self.held is None or any(s not in self.held.sources or not self.held.sources[s].estimated
+                                    for s in self.tally.claims):
             return None
         if self._stats is None:
             self._stats, self._changed = held_stats(self.tally, self.held), set()

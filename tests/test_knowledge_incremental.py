@@ -285,7 +285,8 @@ def test_a_full_refit_after_places_reads_only_the_changed_pairs_counts(monkeypat
     `FitStats.whole` puts together from the last full fit's arrays and the changed pairs' as the
     step built them: the very arrays `whole_problem` builds from every count, so the very
     estimates, place after place, with new pairs, obligations, answers of a reliability of their
-    own and a new person (who has no statistics: a problem built afresh)."""
+    own and a new person (after the others: joined where their name sorts last, else a problem
+    built afresh)."""
     import numpy as np
 
     from knowledge import PEPPER_ACTIONS
@@ -307,13 +308,14 @@ def test_a_full_refit_after_places_reads_only_the_changed_pairs_counts(monkeypat
                           location=f"{c}-{place}")
         view, whole = kb.view, None
         if view._stats is not None:
-            view._stats.step(view.tally, view._changed)
+            newcomer = bool(set(view.tally.claims) - set(view._stats.sources))
+            new_person += newcomer
+            view._stats.step(view.tally, view._changed)  # a new person: after the others (FitStats._extend)
             view._changed = set()
             whole = view._stats.whole(view.tally)
-            if set(view.tally.claims) != set(view._stats.sources):
-                assert whole is None  # a new person: no statistics of theirs to join
-                new_person += 1
-            else:
+            if view._stats.sources != sorted(view.tally.claims):
+                assert whole is None  # not in order: a problem built afresh
+            else:  # in order (a new person whose name sorts last, too): the very arrays
                 assert whole is not None
                 ref, sources, pairs = real(view.tally)
                 assert (whole[1], whole[2]) == (sources, pairs)
@@ -329,3 +331,60 @@ def test_a_full_refit_after_places_reads_only_the_changed_pairs_counts(monkeypat
             assert len(built) == before  # the full refit took the joined problem
             full += 1
     assert joined >= 30 and full >= 10 and new_person >= 1
+
+
+@pytest.mark.parametrize("newcomer_error", [0.1, 0.95])
+def test_a_new_persons_places_refit_their_own_pairs_only(monkeypatch, tmp_path, newcomer_error):
+    """Flat in history (round 48): a person first heard by a large KB moves their own error rate
+    at every place, and every such place ran a full EM over every pair (0.4-0.8 s at 100,000
+    answers, bench/kb_session.py). Their rate is now fitted over their own pairs, the others' and
+    the base rates held (incremental.FitStats.local): no full EM, and every interval within 1e-3
+    of a full refit warm from the held estimates; a contrary newcomer (wrong 95 times in 100) is
+    found as one, as the full refit finds them; a save and a load keep what it gave."""
+    from knowledge import PEPPER_ACTIONS, rules
+
+    rng = random.Random(3)
+    kb = NormKB("adaptive")
+    truth = {}
+    for i in range(20000):
+        c, a = f"ctx{rng.randrange(1500)}", rng.choice(PEPPER_ACTIONS)
+        p = truth.setdefault((c, a), rng.random() < 0.7)
+        who = ("ann", "bob")[i % 2]
+        kb.add_answer(c, a, "P", p if rng.random() >= (0.05, 0.2)[i % 2] else not p, source=who)
+    kb.refit()
+    full = []
+    real = rules.rel.estimate
+    monkeypatch.setattr(rules.rel, "estimate", lambda *args, **kw: full.append(1) or real(*args, **kw))
+    for place in range(8):
+        c = f"ctx{rng.randrange(1500)}"
+        for a in rng.sample(PEPPER_ACTIONS, 3):
+            right = truth.setdefault((c, a), True)
+            kb.add_answer(c, a, "P", right if rng.random() >= newcomer_error else not right, source="abe",
+                          location=f"{c}-{place}")
+        kb.refit()
+        assert kb.view.check() == []
+        tally = kb.read.tally()
+        ref = real(tally, kb.rule.prior, start=kb.read.estimates())
+        want = intervals(tally, ref, base_rate=True)
+        assert set(want) == set(kb.view.norms)
+        assert max(max(abs(kb.view.norms[k].bel - iv.bel), abs(kb.view.norms[k].pl - iv.pl))
+                   for k, iv in want.items()) <= 1e-3
+        held = kb.read.estimates()
+        assert abs(held.error("abe") - ref.error("abe")) < 0.01 and held.sources["abe"].estimated
+    assert (kb.read.estimates().error("abe") > 0.5) == (newcomer_error > 0.5)  # after 24 answers
+    # (the base rates and the others' rates drift a little with every place, and a full refit
+    # takes them back when they have moved by MOVE: at most once here, twice for the contrary
+    # newcomer, whose answers turn the pairs' posteriors further)
+    assert len(full) <= (1 if newcomer_error < 0.5 else 2) and kb.view.local_fits >= 6
+    fulls = len(full)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    assert back.read.estimates().error("abe") == kb.read.estimates().error("abe")
+    assert dict(back.view.norms) == dict(kb.view.norms)
+    c = f"ctx{rng.randrange(1500)}"
+    for kbx in (kb, back):  # the place after the load: the stored sums, a person first heard since them
+        kbx.add_answer(c, "walk", "P", True, source="cid", evidence_id="e-cid", location=f"{c}-9")
+        kbx.refit()
+    assert back.read.estimates().error("cid") == pytest.approx(kb.read.estimates().error("cid"), abs=1e-6)
+    assert back.view.local_fits == 1 and len(full) == fulls
