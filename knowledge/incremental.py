@@ -244,9 +244,12 @@ class FitStats:
         """The estimates refitted where only a few people's error rates move, after a `step`
         whose move kept nothing (a new person's first places, whose rate moves with every
         answer): (the new estimates, the pairs whose intervals they change), or None when a full
-        refit is needed.
+        refit is needed (more than one person moved, among others).
 
-        The people whose rate or weight the step moves by more than `MOVE` (M) are fitted by EM
+        Where a statistic is changed and None is returned after all, a full refit follows
+        (NormView.refit), which replaces these statistics.
+
+        The one person whose rate or weight the step moves by more than `MOVE` (M) is fitted by EM
         over their own pairs only, the others' rates and both base rates held: a pair without an
         answer of theirs has the same E-step under the new rates as under the held ones, so the
         sums stay exact. EM runs from their held rates, from the prior's, from "nearly worthless"
@@ -263,7 +266,10 @@ class FitStats:
             return None
         moving = [i for i, s in enumerate(self.sources)
                   if abs(error[i] - self.error[i]) > MOVE or abs(weights[i] - self.weights[i]) > MOVE]
-        if not moving:
+        if len(moving) != 1:
+            # one person: the starts below reach every basin of their rate. Two or more (two
+            # newcomers who answer as mirrors) have fits that trust one and not the other, which
+            # starts giving them one rate never reach: the full refit's restarts do (review)
             return None
         names = {self.sources[i] for i in moving}
         if self._base is None and not names <= self._since:

@@ -333,6 +333,44 @@ def test_a_full_refit_after_places_reads_only_the_changed_pairs_counts(monkeypat
     assert joined >= 30 and full >= 10 and new_person >= 1
 
 
+def _two_people(n: int, contexts: int) -> tuple[random.Random, NormKB, dict]:
+    """A KB of `n` P answers from ann (wrong 5 in 100) and bob (20 in 100), refitted."""
+    from knowledge import PEPPER_ACTIONS
+
+    rng = random.Random(3)
+    kb = NormKB("adaptive")
+    truth: dict = {}
+    for i in range(n):
+        c, a = f"ctx{rng.randrange(contexts)}", rng.choice(PEPPER_ACTIONS)
+        p = truth.setdefault((c, a), rng.random() < 0.7)
+        kb.add_answer(c, a, "P", p if rng.random() >= (0.05, 0.2)[i % 2] else not p, source=("ann", "bob")[i % 2])
+    kb.refit()
+    return rng, kb, truth
+
+
+def test_two_newcomers_who_answer_as_mirrors_are_refitted_with_everyone():
+    """Review of the local refit: two people first heard together, each answering the opposite
+    of the other on new pairs, were fitted at one shared rate (0.32, then 0.35; norms [0.23,
+    0.77]) where a full refit finds that the answers cannot tell whom to trust (0.5 each, norms
+    [0, 1]): starts that give both one rate never reach the fits that trust one of them. Only
+    one person's rate is refitted alone."""
+    from knowledge import PEPPER_ACTIONS
+
+    rng, kb, _ = _two_people(20000, 1500)
+    for place in range(4):
+        c, acts = f"fresh{place}", rng.sample(PEPPER_ACTIONS, 4)
+        for j, a in enumerate(acts):
+            kb.add_answer(c, a, "P", j % 2 == 0, source="xan", location=c)
+            kb.add_answer(c, a, "P", j % 2 != 0, source="yuk", location=c)
+        kb.refit()
+        held = kb.read.estimates()
+        full = estimate(kb.read.tally(), kb.rule.prior, start=held)
+        assert held.error("xan") == pytest.approx(full.error("xan"), abs=1e-6)
+        assert held.log_posterior >= full.log_posterior - 1e-6
+    assert held.error("xan") == held.error("yuk") == 0.5 and kb.view.norms[(c, acts[0], "P")] == (0.0, 1.0)
+    assert kb.view.local_fits == 0
+
+
 @pytest.mark.parametrize("newcomer_error", [0.1, 0.95])
 def test_a_new_persons_places_refit_their_own_pairs_only(monkeypatch, tmp_path, newcomer_error):
     """Flat in history (round 48): a person first heard by a large KB moves their own error rate
@@ -343,15 +381,7 @@ def test_a_new_persons_places_refit_their_own_pairs_only(monkeypatch, tmp_path, 
     found as one, as the full refit finds them; a save and a load keep what it gave."""
     from knowledge import PEPPER_ACTIONS, rules
 
-    rng = random.Random(3)
-    kb = NormKB("adaptive")
-    truth = {}
-    for i in range(20000):
-        c, a = f"ctx{rng.randrange(1500)}", rng.choice(PEPPER_ACTIONS)
-        p = truth.setdefault((c, a), rng.random() < 0.7)
-        who = ("ann", "bob")[i % 2]
-        kb.add_answer(c, a, "P", p if rng.random() >= (0.05, 0.2)[i % 2] else not p, source=who)
-    kb.refit()
+    rng, kb, truth = _two_people(20000, 1500)
     full = []
     real = rules.rel.estimate
     monkeypatch.setattr(rules.rel, "estimate", lambda *args, **kw: full.append(1) or real(*args, **kw))
