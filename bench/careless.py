@@ -10,7 +10,8 @@ permitted with a share drawn per context from [0.3, 0.9] (beQuiet always: stayin
 never a breach, and the cautious default never refuses it) and obligatory with
 probability 0.25 when permitted (the neutral prior's mean), so the shipped tables' base rates are
 not the only ones tried. For every table, noise and visits, over `--tours` tours from each seed
-of `--seeds` (the tours of `eval questions`), one Markdown row:
+of `--seeds` (the tours of `eval questions`: seed s runs tours s, s + 1, ..., so seeds closer
+than `--tours` share tours; `--seeds 0 1000 2000` are three seeds' worth), one Markdown row:
 
 - each rule's final decision accuracy (mean over all tours), and the Bayes references'
   (bench/bayes_reference.py: neutral prior, and the table's own base rates, the error rate known;
