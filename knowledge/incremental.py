@@ -201,19 +201,23 @@ class FitStats:
             self._take_out(todo)
         if todo:
             problem = Problem(tally, self.sources, todo)
-            pi, miss, logz = e_step(problem, self.error, *self.rates)
-            for i, pair in enumerate(todo):
-                self._fresh[pair] = (problem, i)
-                old = self._old(pair)
-                if old is not None:
-                    self._add(old, -1.0)
-                else:
-                    self.pairs += 1
-                new_part = self._part(problem, pi, miss, logz, i)
-                self._overlay[pair] = new_part
-                self._add(new_part, 1.0)
+            self._put(problem, todo, *e_step(problem, self.error, *self.rates))
         move = self._mstep(tally)[-1]
         return (float("inf") if self._unfitted else move), self.loglik + log_prior(self.prior, self.error, *self.rates)
+
+    def _put(self, problem: Problem, pairs: list[PairKey], pi: Any, miss: Any, logz: Any) -> None:
+        """`pairs` (`problem`'s, in order) with their parts from its E-step (pi, miss, logz) in
+        the sums, in place of the parts they had."""
+        for i, pair in enumerate(pairs):
+            self._fresh[pair] = (problem, i)
+            old = self._old(pair)
+            if old is not None:
+                self._add(old, -1.0)
+            else:
+                self.pairs += 1
+            part = self._part(problem, pi, miss, logz, i)
+            self._overlay[pair] = part
+            self._add(part, 1.0)
 
     def _mstep(self, tally: Tally) -> tuple[Any, float, float, Any, float]:
         """One M-step from the sums: (the error rates, rho_P, rho_O, the answers' weights, the
@@ -298,16 +302,7 @@ class FitStats:
         if any(abs(f[0] - best[0]) <= _TIE and ((f[1][at] < 0.5) != (best[1][at] < 0.5)).any() for f in fits):
             return None  # the answers cannot tell whether to trust them: the full refit's `untold` decides
         _, e, pi, miss, logz = best
-        for i, pair in enumerate(pairs):  # their parts under the new rates, in the sums
-            old = self._old(pair)
-            if old is not None:
-                self._add(old, -1.0)
-            else:
-                self.pairs += 1
-            part = self._part(problem, pi, miss, logz, i)
-            self._overlay[pair] = part
-            self._fresh[pair] = (problem, i)
-            self._add(part, 1.0)
+        self._put(problem, pairs, pi, miss, logz)  # their parts under the new rates, in the sums
         self.error = e
         contradicted = {self.sources[i]: float(self.wrong[i]) for i in moving}
         for i in moving:
