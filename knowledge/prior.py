@@ -484,10 +484,15 @@ class Priors:
         return out
 
     def _begin_read(self, origin: str, context: Any, vis: Any) -> None:
+        self.begin(str(context), self._read_look(origin, str(context), vis))
+
+    @classmethod
+    def _read_look(cls, origin: str, context: str, vis: Any) -> dict[str, float]:
+        """A look as a file has it, checked and kept as `begin` keeps it (an error names the file)."""
         if vis is not None and not isinstance(vis, dict):
             raise KnowledgeBaseError(f"{origin}: context {context!r}: the visual evidence must be a mapping")
         try:
-            self.begin(str(context), vis or {})
+            return cls._clean(context, vis or {})
         except (TypeError, ValueError) as exc:
             raise KnowledgeBaseError(f"{origin}: context {context!r}: {exc}") from exc
 
@@ -583,12 +588,7 @@ class Priors:
             elif "begin" in change:
                 context, look = str(change["begin"]), change.get("look")
                 if not isinstance(look, Unread):  # a line written another way: checked now
-                    if look is not None and not isinstance(look, dict):
-                        raise KnowledgeBaseError(f"{path}: context {context!r}: the visual evidence must be a mapping")
-                    try:
-                        look = cls._clean(context, look or {})
-                    except (TypeError, ValueError) as exc:
-                        raise KnowledgeBaseError(f"{path}: context {context!r}: {exc}") from exc
+                    look = cls._read_look(origin, context, look)
                 if context in at:  # begun again: the later look, in the first one's place
                     entries[at[context]][1] = look
                 else:
