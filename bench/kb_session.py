@@ -6,8 +6,8 @@ ones and two new ones), then `--newcomer` (3) known places with a person it has 
 simulated person (dialogue.OracleChannel, wrong 10% of the time), the refit, the decisions, the
 save when due. Prints the start-up and each place's wall seconds, how many of the snapshot's
 contexts are still unread after it (knowledge/shards.py; "-": a build that reads them all at
-the load), and how many full refits and local refits (incremental.FitStats.local: a few
-people's rates over their own pairs) ran.
+the load), and how many full refits and local refits (incremental.FitStats.local: one
+person's rate over their own pairs) ran.
 
     python bench/kb_session.py [--answers 100000] [--contexts 5000] [--rule adaptive|dempster|paper] [--newcomer 3]
 

@@ -15,12 +15,12 @@ wrong answers, the pair's log likelihood), and their sums per source and overall
    estimates stay: the held ones are the EM's fixed point to within that, and every norm whose
    pair did not change keeps its interval, exactly the interval the held estimates give (the
    changed pairs' were recomputed as their answers came in, under the same estimates);
-3. otherwise, where what moved is a few people's error rates and nothing else (a new person's
-   first places: their rate moves with every answer), those people's rates are fitted by EM
-   over their own pairs only, the others' and the base rates held (`local`, since round 48): a
+3. otherwise, where what moved is one person's error rate and nothing else (a new person's
+   first places: their rate moves with every answer), that rate is fitted by EM over their
+   own pairs only, the others' and the base rates held (`local`, since round 48): a
    pair without an answer of theirs has the same E-step under the new rates, so the sums stay
    exact, and the result is kept only where one M-step over every pair then moves nothing by
-   more than `MOVE`, as in 2 (a newcomer's place at 100,000 answers: 0.8-1.3 s -> 0.26 s,
+   more than `MOVE`, as in 2 (a newcomer's place at 100,000 answers: 1.1-1.9 s -> 0.26-0.40 s,
    bench/kb_session.py);
 4. otherwise a full refit (from the
    prior, its restarts and the held estimates, as before) and new statistics. Its problem, the
@@ -245,7 +245,7 @@ class FitStats:
         self._unfitted = self._unfitted | set(new)
 
     def local(self, tally: Tally, est: Estimates) -> tuple[Estimates, list[PairKey]] | None:
-        """The estimates refitted where only a few people's error rates move, after a `step`
+        """The estimates refitted where only one person's error rate moves, after a `step`
         whose move kept nothing (a new person's first places, whose rate moves with every
         answer): (the new estimates, the pairs whose intervals they change), or None when a full
         refit is needed (more than one person moved, among others).

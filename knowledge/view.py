@@ -93,7 +93,7 @@ class NormView:
         self._changed: set[PairKey] = set()  # the pairs changed since they were last folded into `_stats`
         #: how many full fits `refit` has done (the rest were incremental): bench/refit_cost.py counts them
         self.full_fits = 0
-        self.local_fits = 0  # refits of a few people's rates over their own pairs (incremental.FitStats.local)
+        self.local_fits = 0  # refits of one person's rate over their own pairs (incremental.FitStats.local)
         self._implied: dict[PairKey, dict[str, bool | None]] = {}
         self.packs: dict[str, Evidence] = {}  # the pack entries by id (few, and stable: a pack loaded twice adds nothing)
         self._pack_pairs: dict[PairKey, list[Evidence]] = {}
@@ -277,7 +277,7 @@ class NormView:
                 self.held = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
                 self.fitted = True
                 return refits
-            local = self._stats.local(self.tally, self.held)  # a few people's rates moved: their pairs only
+            local = self._stats.local(self.tally, self.held)  # one person's rate moved: their pairs only
             if local is not None:
                 self.held, pairs = local
                 self.local_fits += 1
