@@ -255,8 +255,8 @@ class FitStats:
 
         The one person whose rate or weight the step moves by more than `MOVE` (M) is fitted by EM
         over their own pairs only, the others' rates and both base rates held: a pair without an
-        answer of theirs has the same E-step under the new rates as under the held ones, so the
-        sums stay exact. EM runs from their held rates, from the prior's, from "nearly worthless"
+        answer of theirs has the same E-step under the new rate as under the held one, so the
+        sums stay exact. EM runs from their held rate, from the prior's, from "nearly worthless"
         and from the prior's mirror (a contrary person), and the start of the highest posterior
         is kept. Taken only where M's pairs are known to these statistics (those of a full fit,
         or people first heard since the statistics were stored), are at most `LOCAL_PAIRS` and a
