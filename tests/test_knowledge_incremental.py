@@ -43,6 +43,16 @@ def world(seed: int) -> dict:
     return {(c, a): rng.random() < 0.6 for c in CONTEXTS for a in ACTIONS}
 
 
+def count_fits(monkeypatch) -> tuple[list, object]:
+    """(a list that grows by one at every full EM the KB's rule runs, the real `estimate`)."""
+    from knowledge import rules
+
+    fits: list = []
+    real = rules.rel.estimate
+    monkeypatch.setattr(rules.rel, "estimate", lambda *args, **kw: fits.append(1) or real(*args, **kw))
+    return fits, real
+
+
 @st.composite
 def histories(draw):
     """Places visited by people of unequal care (error 0.02 to 0.3), in chunks (one refit per place)."""
@@ -168,7 +178,6 @@ def test_a_place_in_a_large_kb_refits_only_its_changed_pairs(monkeypatch):
     no pass over every norm), and every interval still is within 1e-3 of a full batch fit, and
     exactly what the held estimates give (`view.check`)."""
     from knowledge import PEPPER_ACTIONS
-    from knowledge import rules
 
     rng = random.Random(11)
     kb = NormKB("adaptive")
@@ -180,9 +189,7 @@ def test_a_place_in_a_large_kb_refits_only_its_changed_pairs(monkeypatch):
         who = ("ann", "bob")[i % 2]
         kb.add_answer(c, a, "P", p if rng.random() >= people[who] else not p, source=who)
     kb.refit()
-    full = []
-    real = rules.rel.estimate
-    monkeypatch.setattr(rules.rel, "estimate", lambda *args, **kw: full.append(1) or real(*args, **kw))
+    full, _ = count_fits(monkeypatch)
     for place in range(6):
         c = f"ctx{rng.randrange(300)}"
         for a in rng.sample(PEPPER_ACTIONS, 3):
@@ -209,7 +216,6 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
     answers, bench/kb_session.py --rule dempster). Its norms are the folds' whatever the
     estimates."""
     from dialogue import ScriptedChannel, UncertaintyPolicy, ask_norms
-    from knowledge import rules
 
     kb = NormKB(rule)
     rng, truth = random.Random(5), world(5)
@@ -221,9 +227,7 @@ def test_a_folding_rules_estimates_are_held_between_places(rule, tmp_path, monke
     ref = estimate(tally)
     assert abs(held.error("person1") - ref.error("person1")) < 0.01  # the place-by-place fit is the batch fit's
 
-    fits = []
-    real = rules.rel.estimate
-    monkeypatch.setattr(rules.rel, "estimate", lambda *args, **kw: fits.append(1) or real(*args, **kw))
+    fits, _ = count_fits(monkeypatch)
     channel = ScriptedChannel(["yes", "no", "yes"])
     ask_norms(channel, kb, "kitchen", UncertaintyPolicy(), budget=3, location="kitchen-new")
     assert len(fits) <= 1  # at most the place's end, never one per question
@@ -379,12 +383,10 @@ def test_a_new_persons_places_refit_their_own_pairs_only(monkeypatch, tmp_path, 
     the base rates held (incremental.FitStats.local): no full EM, and every interval within 1e-3
     of a full refit warm from the held estimates; a contrary newcomer (wrong 95 times in 100) is
     found as one, as the full refit finds them; a save and a load keep what it gave."""
-    from knowledge import PEPPER_ACTIONS, rules
+    from knowledge import PEPPER_ACTIONS
 
     rng, kb, truth = _two_people(20000, 1500)
-    full = []
-    real = rules.rel.estimate
-    monkeypatch.setattr(rules.rel, "estimate", lambda *args, **kw: full.append(1) or real(*args, **kw))
+    full, real = count_fits(monkeypatch)
     for place in range(8):
         c = f"ctx{rng.randrange(1500)}"
         for a in rng.sample(PEPPER_ACTIONS, 3):
