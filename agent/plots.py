@@ -98,7 +98,8 @@ def demo_cells(kb: NormKB) -> tuple[list[str], list[str], dict[tuple[int, int], 
     from knowledge.table import inherited_table, prior_table
 
     read = kb.read
-    own, inherited, prior = read.table("P"), inherited_table(read, "P"), prior_table(read, "P")
+    own = read.table("P")
+    inherited, prior = inherited_table(read, "P", own=own), prior_table(read, "P")
     contexts = [c for c in read.contexts if c in own or c in inherited or c in prior]
     actions = list(read.actions)
     cells: dict[tuple[int, int], tuple[Any, str]] = {}

@@ -36,13 +36,14 @@ def prior_table(kb: KBReader, operator: str = "P", contexts: Sequence[str] | Non
     return out
 
 
-def inherited_table(kb: KBReader, operator: str = "P",
-                    contexts: Sequence[str] | None = None) -> dict[str, dict[str, tuple[Interval, str]]]:
+def inherited_table(kb: KBReader, operator: str = "P", contexts: Sequence[str] | None = None,
+                    own: dict[str, dict[str, Interval]] | None = None) -> dict[str, dict[str, tuple[Interval, str]]]:
     """{context: {action: (interval, ancestor)}} for the norms a context has no evidence of its
     own for but inherits through `is_a` (the interval as the reasoner reads it, discounted);
-    `contexts`: of those only."""
+    `contexts`: of those only; `own`: `kb.table(operator, contexts)`, where the caller has it."""
     check_operator(operator)
-    own = kb.table(operator, contexts)
+    if own is None:
+        own = kb.table(operator, contexts)
     out: dict[str, dict[str, tuple[Interval, str]]] = {}
     for c in (kb.contexts if contexts is None else contexts):
         if kb.parent(c) is None:
@@ -59,7 +60,8 @@ def inherited_table(kb: KBReader, operator: str = "P",
 def table_rows(kb: KBReader, operator: str = "P", contexts: Sequence[str] | None = None) -> tuple[list[str], list[list[str]]]:
     """Header and rows of cells `[a,b]` (2 decimals), `[a,b]*` where inherited through is_a,
     `-` where no evidence exists; `contexts`: the columns among those only (in that order)."""
-    table, inherited = kb.table(operator, contexts), inherited_table(kb, operator, contexts)
+    table = kb.table(operator, contexts)
+    inherited = inherited_table(kb, operator, contexts, own=table)
     prior = prior_table(kb, operator, contexts)
     contexts = [c for c in (kb.contexts if contexts is None else contexts) if c in table or c in inherited or c in prior]
 
