@@ -9,7 +9,10 @@ Pure and fast: `decide(kb, belief)` returns one `Decision` per action. The rules
    functions is linear in the masses): Bel = sum w_c Bel_c, Pl = sum w_c Pl_c.
 2. Blocked: Pl(P) < `block_pl` (equivalently Bel(F) > 1 - block_pl): it is forbidden, or not
    plausibly permitted.
-3. Required: Bel(O) >= `require_bel`: an obligation is acted on only when believed.
+3. Required: Bel(O) >= `require_bel` and Bel(P) >= `allow_bel`: an obligation is acted on only
+   when believed, and only where the action is believed permitted as surely as an allowed one
+   must be, so a required action is never done where an allowed one would not be (what
+   "required" adds is rule 6's: the speech modes it excludes are blocked).
 4. Allowed: Bel(P) >= `allow_bel`.
    Both need more belief than disbelief as well (`knowledge.ds.acts`: Bel > 1 - Pl): a yes-no tie whose
    masses round to exactly [0.5, 0.5] (one person's yes, yes, no, no at a weight of
@@ -151,7 +154,8 @@ def decide(kb: NormKB, belief: Mapping[str, float], *, thresholds: Thresholds | 
         t = uniform or thresholds.for_action(action)  # type: ignore[union-attr]
         if p[1] < t.block_pl:
             status, rule = Status.BLOCKED, "blocked-pl"
-        elif acts(o, t.require_bel) and not all(kb.read.rests_on_prior(c, action, "O") for c, _ in weights):
+        elif (acts(o, t.require_bel) and acts(p, t.allow_bel)
+              and not all(kb.read.rests_on_prior(c, action, "O") for c, _ in weights)):
             status, rule = Status.REQUIRED, "required-bel"
         elif acts(p, t.allow_bel):
             status, rule = Status.ALLOWED, "allowed-bel"

@@ -3,10 +3,20 @@
 # that is permitted, and more for some actions than for others. So the belief needed to act grows
 # with what a wrong act costs:
 #   allow_bel    do the action only when Bel(P) >= allow_bel;
-#   require_bel  act on an obligation only when Bel(O) >= require_bel (an obligation is acted on
-#                only when believed: one answer from a person of the documented reliability, wrong
-#                1 time in 10, gives Bel 0.77 (issue 28's cautious weights), so an obligation is
-#                confirmed, or comes from a person found careful, before the robot acts on it);
+#   require_bel  act on an obligation only when Bel(O) >= require_bel, and only where the action is
+#                believed permitted at its allow_bel as well (the reasoner's rule 3). So a required
+#                action is never done where an allowed one would not be: what "required" adds is
+#                that the robot refrains from the speech modes the obligation excludes (rule 6: a
+#                required beQuiet silences speech). Taking a must for a may fails the obligation;
+#                taking a may for a must only keeps the robot quieter than it needs to be. So the
+#                line is a little above even odds, 0.6: under `adaptive` an obligation's belief is
+#                its posterior (reliability.temper), right as often as it says (issue 28, item 1).
+#                One "yes, you must" from a person nothing is known about (Bel(O) 0.59 where the
+#                prior expects 1 obligation in 4) waits for a second; from a person found careful
+#                it is acted on. talkLoudly keeps 0.9: a required talkLoudly silences the quiet
+#                modes, the one obligation whose wrong use is a loud act of its own.
+#                (Until round 49 the default was 0.85: beliefs that were right 6 to 8 times in 10
+#                were left undecided, and an undecided obligation is a failed one.)
 #   block_pl     forbidden when Pl(P) < block_pl. It stays 0.5: between the two lines the robot asks,
 #                and under the cautious default it refrains anyway.
 # Every value is in [0, 1]; allow_bel and require_bel are at least 0.5 (a norm whose own answers all
@@ -17,7 +27,7 @@
 # 0.52 and 0.77.
 schema_version: 1
 kind: normbot-thresholds
-default: {block_pl: 0.5, allow_bel: 0.5, require_bel: 0.85}
+default: {block_pl: 0.5, allow_bel: 0.5, require_bel: 0.6}
 min_weight: 0.01   # contexts believed with less weight than this count as unknown
 actions:
   talkLoudly:  {allow_bel: 0.75, require_bel: 0.9, why: "disturbs everyone around; a required talkLoudly silences the quiet modes"}

@@ -26,7 +26,7 @@ worth asking. The caller enforces the budget (see `session.ask_norms`); `plan` p
   would never confirm anything. The decided state uses the reasoner's thresholds (`thresholds`:
   one (block_pl, allow_bel, require_bel) for every action, or per action as the agent passes
   them from agent/thresholds.yaml; blocked if Pl(P) < block_pl, required if Bel(O) >=
-  require_bel, allowed if Bel(P) >= allow_bel, else uncertain, which is never right); w_plan(a) = planned_weight (2) for a planned action.
+  require_bel and Bel(P) >= allow_bel, allowed if Bel(P) >= allow_bel, else uncertain, which is never right); w_plan(a) = planned_weight (2) for a planned action.
   "I don't know" is no evidence: it changes neither the posterior nor the intervals.
 
   A new context's prior (knowledge/prior.py) enters through the intervals: the decision now and
@@ -153,7 +153,9 @@ def decided(p: Any, o: Any, thresholds: tuple[float, float, float] = (0.5, 0.5, 
     block_pl, allow_bel, require_bel = thresholds
     if p[1] < block_pl:
         return 0
-    if acts(o, require_bel):  # the reasoner's own test: at the threshold, and more belief than disbelief
+    # the reasoner's own test: at the threshold, and more belief than disbelief; and an obligation is
+    # acted on only where the action is believed permitted as surely as an allowed one must be
+    if acts(o, require_bel) and acts(p, allow_bel):
         return 2
     if acts(p, allow_bel):
         return 1

@@ -32,6 +32,24 @@ def test_obligation_requires():
     assert d["watch"].reason == "I was told I must do it here: 1 of 1 answer"
 
 
+def test_an_obligation_is_acted_on_only_where_the_action_is_surely_permitted():
+    """Rule 3 (round 49): Bel(O) past require_bel is not enough where Bel(P) is short of the
+    action's allow_bel: a required action is never done where an allowed one would not be. The
+    question policy draws the same line (dialogue.policies.decided)."""
+    from dialogue.policies import decided
+
+    kb = NormKB("dempster")
+    kb.add_answer("office", "watch", "O", True, reliability=0.7)  # Bel(O) = Bel(P) = 0.7
+    t = Thresholds(allow_bel=0.75, require_bel=0.6)
+    d = decide(kb, {"office": 1.0}, thresholds=t)["watch"]
+    assert d.o.bel >= t.require_bel and d.p.bel < t.allow_bel
+    assert d.status is Status.UNCERTAIN and not d.permitted
+    assert decided(d.p, d.o, (t.block_pl, t.allow_bel, t.require_bel)) is None
+    surer = Thresholds(allow_bel=0.7, require_bel=0.6)  # permitted surely enough: the must is acted on
+    assert decide(kb, {"office": 1.0}, thresholds=surer)["watch"].status is Status.REQUIRED
+    assert decided(d.p, d.o, (surer.block_pl, surer.allow_bel, surer.require_bel)) == 2
+
+
 def test_a_must_held_short_of_acting_on_says_it_was_told_must():
     """Review (round 46): a "yes, you must" held below require_bel (reliability.temper) read "I was
     told it is allowed here", hiding the must and why it waits."""
