@@ -10,6 +10,11 @@ the load), and how many full refits and local refits (incremental.FitStats.local
 person's rate over their own pairs) ran.
 
     python bench/kb_session.py [--answers 100000] [--contexts 5000] [--rule adaptive|dempster|paper] [--newcomer 3]
+                               [--kb-answer N]
+
+`--kb-answer N` then times N calls of `normbot kb answer` (each a fresh process that loads the KB,
+records one answer by `human`, refits and saves): a person with few answers returning after a
+start-up at every call (the head's `fit.places`, round 49).
 
 To compare two versions, run it in both checkouts, in turns.
 """
@@ -21,6 +26,7 @@ import random
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -93,6 +99,9 @@ def main() -> None:
     ap.add_argument("--rule", default="adaptive", help="the KB's combination rule (default adaptive)")
     ap.add_argument("--newcomer", type=int, default=3, choices=range(4),
                     help="places visited after the six by a person the KB has never heard (default 3)")
+    ap.add_argument("--kb-answer", type=int, default=0, metavar="N",
+                    help="then N answers by `normbot kb answer` (a fresh process each, source `human`, each in "
+                         "a context of its own), each timed whole (default 0)")
     args = ap.parse_args()
     print(describe())
     with tempfile.TemporaryDirectory() as d:
@@ -100,6 +109,12 @@ def main() -> None:
         build(args.answers, args.contexts, path, args.rule)
         out = subprocess.run([sys.executable, "-c", _SESSION, str(path), str(args.contexts), str(args.newcomer)], check=True,
                              capture_output=True, text=True, cwd=ROOT).stdout
+        cli = Path(sys.executable).with_name("normbot")
+        for i in range(args.kb_answer):
+            c = f"ctx{(97 * i + 11) % args.contexts}"
+            t = time.perf_counter()
+            subprocess.run([str(cli), "kb", "answer", str(path), c, "walk", "yes"], check=True, capture_output=True, cwd=ROOT)
+            out += f"kb answer {c} (human)|{time.perf_counter() - t:.3f}|||\n"
     print("| step | wall s | contexts unread after | full refits so far | local refits so far |")
     print("| --- | --- | --- | --- | --- |")
     for line in out.splitlines():

@@ -21,7 +21,9 @@ wrong answers, the pair's log likelihood), and their sums per source and overall
    pair without an answer of theirs has the same E-step under the new rates, so the sums stay
    exact, and the result is kept only where one M-step over every pair then moves nothing by
    more than `MOVE`, as in 2 (a newcomer's place at 100,000 answers: 1.1-1.9 s -> 0.26-0.40 s,
-   bench/kb_session.py);
+   bench/kb_session.py). After a load, the pairs of a person who returns lie in contexts not
+   read yet: the statistics list the contexts of each person with at most `LOCAL_PAIRS`
+   answers (`places`, saved with the sums), and `local` reads those (round 49);
 4. otherwise a full refit (from the
    prior, its restarts and the held estimates, as before) and new statistics. Its problem, the
    answers as arrays, is put together from the last full fit's and the changed pairs' (`whole`:
@@ -50,6 +52,7 @@ from dataclasses import replace
 from .estimator import (_RESTART_ERROR, _TIE, Estimates, Prior, SourceEstimate, _log_error_prior, cautious, judged,
                         log_prior, weight, m_error)
 from .problem import Problem, e_step, whole_problem
+from .shards import LazyMap
 from .tally import PairKey, Tally
 
 #: The largest move of an error rate or base rate, in one EM iteration from the held estimates,
@@ -83,6 +86,7 @@ class FitStats:
         self._unfitted: set[str] = set()  # people the held estimates have no estimate of (`step` keeps nothing)
         self._overlay: dict[PairKey, tuple[Any, float, float, float, float]] = {}
         self.wrong = problem.wrong_per_source(miss) if sources else np.zeros(0)
+        self.places = self._places(problem, pairs)
         asked = problem.asked_o
         self.permitted = float((pi[:, 1] + pi[:, 2]).sum())
         self.pairs = len(pairs)
@@ -99,6 +103,33 @@ class FitStats:
         # the weight each source's answers get (its cautious error rate's: it also moves with the
         # number of answers, not only with the rate)
         self.weights = [est.reliability(s) for s in self.sources]
+
+    def _places(self, problem: Problem, pairs: list[PairKey]) -> dict[str, set[str]]:
+        """{person: the contexts of their answers} for each person with at most `LOCAL_PAIRS`
+        answers weighed by their estimate: what `local` reads of a returning person's pairs after
+        a load (the snapshot's head keeps it: `to_dict`). One pass over those people's entries."""
+        np = self.np
+        few = [i for i in range(len(self.sources)) if i < len(problem.answers) and problem.answers[i] <= LOCAL_PAIRS]
+        out: dict[str, set[str]] = {self.sources[i]: set() for i in few}
+        if few:
+            hit = np.isin(problem.src, np.array(few, dtype=np.int64))
+            for i, j in set(zip(problem.src[hit].tolist(), problem.pair_of[hit].tolist())):
+                out[self.sources[i]].add(pairs[j][0])
+        return out
+
+    def _place(self, tally: Tally, pairs: list[PairKey]) -> None:
+        """`places` kept whole as `pairs` change: each context joins its people's, and a person past
+        `LOCAL_PAIRS` answers leaves them (a context whose answers were moved away stays listed:
+        a context too many costs `local` one read, one too few would be a pair missed)."""
+        places, heard = self.places, set()
+        for pair in pairs:
+            for kind in tally.pairs.get(pair, ()):
+                if kind[3] is None and kind[2] in places:
+                    places[kind[2]].add(pair[0])
+                    heard.add(kind[2])
+        for person in heard:
+            if tally.answers[person] - tally.fixed[person] > LOCAL_PAIRS:
+                del places[person]
 
     @classmethod
     def stored(cls, data: dict[str, Any], est: Estimates) -> "FitStats":
@@ -123,6 +154,10 @@ class FitStats:
         self.permitted, self.required_asked = float(data["permitted"]), float(data["required_asked"])
         self.permitted_asked, self.loglik = float(data["permitted_asked"]), float(data["loglik"])
         self.pairs = int(data["pairs"])
+        places = data.get("places", {})  # (a file of round 48 has none: their first place is a full refit, as then)
+        if not isinstance(places, dict) or any(str(p) not in sources or not isinstance(c, list) for p, c in places.items()):
+            raise ValueError("places: expected {person: [context, ...]} for estimated people")
+        self.places = {str(p): {str(x) for x in c} for p, c in places.items()}
         return self
 
     def seen(self, tally: Tally, pairs: list[PairKey]) -> None:
@@ -166,7 +201,8 @@ class FitStats:
         return {"sources": [self.sources[i] for i in order], "wrong": [float(self.wrong[i]) for i in order],
                 "permitted": self.permitted,
                 "pairs": self.pairs, "required_asked": self.required_asked, "permitted_asked": self.permitted_asked,
-                "loglik": self.loglik}
+                "loglik": self.loglik,
+                "places": {p: sorted(self.places[p]) for p in sorted(self.places)}}
 
     def _old(self, pair: PairKey) -> tuple[Any, float, float, float, float] | None:
         """A pair's part of the sums: (wrong per source, P(permitted), P(required) if its
@@ -197,6 +233,7 @@ class FitStats:
         if new:
             self._extend(new)
         todo = sorted(p for p in set(changed) if tally.pairs.get(p))
+        self._place(tally, todo)
         if self._kinds:
             self._take_out(todo)
         if todo:
@@ -243,6 +280,8 @@ class FitStats:
         self.wrong = np.concatenate([self.wrong, np.zeros(len(new))])
         self._since = self._since | set(new)
         self._unfitted = self._unfitted | set(new)
+        for person in new:
+            self.places.setdefault(person, set())
 
     def local(self, tally: Tally, est: Estimates) -> tuple[Estimates, list[PairKey]] | None:
         """The estimates refitted where only one person's error rate moves, after a `step`
@@ -276,11 +315,12 @@ class FitStats:
             # starts giving them one rate never reach: the full refit's restarts do (review)
             return None
         names = {self.sources[i] for i in moving}
-        if self._base is None and not names <= self._since:
+        if self._base is None and not names <= self._since | set(self.places):
             return None  # stored statistics: their pairs outside the changed ones are not known
         pairs = self._pairs_of(tally, names)
         if pairs is None or len(pairs) > min(LOCAL_PAIRS, self.pairs // 20):
             return None
+        self._take_out(pairs)  # (stored statistics: the parts of pairs read but not changed, under the held estimates)
         problem = Problem(tally, self.sources, pairs)
         at = np.array(moving, dtype=np.int64)
         answers = np.array([tally.answers[self.sources[i]] - tally.fixed[self.sources[i]] for i in moving], dtype=float)
@@ -337,6 +377,14 @@ class FitStats:
                     pair = self._pairs[i]
                     if pair not in self._overlay:
                         out.add(pair)
+        elif names <= set(self.places):
+            # stored statistics: every context of theirs read (a lookup reads its key's context,
+            # shards.LazyMap, and their pairs' counts as read are kept, `seen`)
+            for context in sorted(set().union(*(self.places[n] for n in names))):
+                tally.pairs.get((context, ""))
+            if not isinstance(tally.pairs, LazyMap):
+                return None  # so many contexts that all were read: these statistics are dropped (NormView._drop_stored)
+            out |= {p for p, kinds in self._kinds.items() if any(k[0][2] in names and k[0][3] is None for k in kinds)}
         elif self._kinds and any(k[0][2] in names for kinds in self._kinds.values() for k in kinds):
             return None
         return sorted(out)

@@ -420,3 +420,49 @@ def test_a_new_persons_places_refit_their_own_pairs_only(monkeypatch, tmp_path, 
         kbx.refit()
     assert back.read.estimates().error("cid") == pytest.approx(kb.read.estimates().error("cid"), abs=1e-6)
     assert back.view.local_fits == 1 and len(full) == fulls
+
+
+def test_a_returning_person_after_a_load_refits_their_own_pairs_only(monkeypatch, tmp_path):
+    """Flat in history (round 49): a person with few answers came back after a start-up, and
+    their first place was a full EM over every pair (`kb answer` loads the KB at every call: 3 s
+    per answer at 100,000 answers), because their earlier pairs lay in contexts the load had not
+    read. The snapshot's head now lists each such person's contexts (`fit.places`), so their
+    rate is fitted over their own pairs (incremental.FitStats.local), reading only those
+    contexts: no full EM, the same estimates as the KB that was never saved, every interval
+    within 1e-3 of a full refit."""
+    rng, kb, truth = _two_people(20000, 1500)
+    full, real = count_fits(monkeypatch)
+
+    def place(kbx: NormKB, c: str, k: int) -> None:
+        for a in ("walk", "listen", "watch"):
+            right = truth.setdefault((c, a), True)
+            kbx.add_answer(c, a, "P", right if k % 5 else not right, source="abe", location=f"{c}-{k}")
+        kbx.refit()
+
+    for k in range(4):
+        place(kb, f"ctx{rng.randrange(1500)}", k)
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    fulls = len(full)
+    back = NormKB.load(path)
+    shards = back.view.shards
+    unread = len(shards.raw)
+    assert back.read.estimates().error("abe") == kb.read.estimates().error("abe")
+    c = f"ctx{rng.randrange(1500)}"
+    for kbx in (kb, back):
+        place(kbx, c, 7)
+    assert len(full) == fulls and back.view.local_fits == 1  # abe's own pairs, no full EM
+    abe_contexts = {p[0] for p in kb.read.tally().pairs if any(k[2] == "abe" for k in kb.read.tally().pairs[p])}
+    assert unread - len(shards.raw) <= len(abe_contexts)  # only their contexts were read
+    assert back.read.estimates().error("abe") == pytest.approx(kb.read.estimates().error("abe"), abs=1e-9)
+    tally = back.read.tally()  # (reads the rest)
+    ref = real(tally, back.rule.prior, start=back.read.estimates())
+    want = intervals(tally, ref, base_rate=True)
+    assert max(max(abs(back.view.norms[k].bel - iv.bel), abs(back.view.norms[k].pl - iv.pl))
+               for k, iv in want.items()) <= 1e-3
+    old = NormKB.load(path)  # as a file of round 48 reads (its head lists no places): a full refit, as then
+    old.view.stored_stats().places.clear()
+    fulls = len(full)
+    place(old, c, 7)
+    assert len(full) == fulls + 1 and old.view.local_fits == 0
+    assert old.read.estimates().error("abe") == pytest.approx(kb.read.estimates().error("abe"), abs=1e-3)
