@@ -56,16 +56,19 @@ _FRESH_OPEN = ("import sys, time\nfrom knowledge import NormKB\nfrom knowledge.s
                "print(time.perf_counter() - t)")
 
 
-def build(n_answers: int, n_contexts: int, seed: int = 0) -> NormKB:
+def build(n_answers: int, n_contexts: int, seed: int = 0, people: int = 3) -> NormKB:
+    """N answers over the contexts, in turns from `people` people (the three of PEOPLE; more
+    take their error rates in turn, named p3, p4, ...)."""
     rng = random.Random(seed)
     truth = {}
     kb = NormKB("adaptive")
-    names = list(PEOPLE)
+    names = list(PEOPLE) + [f"p{i}" for i in range(3, people)]
+    error = {n: PEOPLE.get(n, list(PEOPLE.values())[i % 3]) for i, n in enumerate(names)}
     for i in range(n_answers):
         c, a = f"ctx{rng.randrange(n_contexts)}", rng.choice(PEPPER_ACTIONS)
         p = truth.setdefault((c, a), rng.random() < 0.8)
-        who = names[i % 3]
-        said = p if rng.random() >= PEOPLE[who] else not p
+        who = names[i % len(names)]
+        said = p if rng.random() >= error[who] else not p
         kb.add_answer(c, a, "P", said, source=who, evidence_id=f"e{i}", location=f"{c}-{i // 3}",
                       time=f"2026-01-01T00:00:00.{i % 1000000:06d}+00:00")
     return kb

@@ -2,9 +2,10 @@
 consistency check) and the first save (`write_ahead`: from then on every answer is appended and
 fsynced first), each timed inside a fresh process, as `normbot run` starts.
 
-    python bench/kb_startup.py [--answers 1000 100000] [--contexts 5000] [--runs 7]
+    python bench/kb_startup.py [--answers 1000 100000] [--contexts 5000] [--people 3] [--runs 7]
 
-For each size a KB of N answers from three people (bench/answer_cost.py's `build`) is built and
+For each size a KB of N answers from `--people` people in turns (bench/answer_cost.py's
+`build`; many people with few answers each are what the head's `fit.places` lists) is built and
 saved once; then `--runs` fresh processes each copy it aside, open it and save it, and the medians
 are printed (seconds, wall time). To compare two versions, run it in both checkouts; on a shared
 machine, in turns (the machine's speed moves from one hour to the next).
@@ -49,6 +50,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--answers", type=int, nargs="+", default=[1000, 100000])
     ap.add_argument("--contexts", type=int, default=5000)
+    ap.add_argument("--people", type=int, default=3)
     ap.add_argument("--runs", type=int, default=7)
     args = ap.parse_args()
     print(describe())
@@ -57,7 +59,7 @@ def main() -> None:
     for n in args.answers:
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "kb.yaml"
-            build(n, args.contexts).save(path)
+            build(n, args.contexts, people=args.people).save(path)
             runs = []
             for _ in range(args.runs):
                 out = subprocess.run([sys.executable, "-c", _START, str(path)], check=True, capture_output=True,

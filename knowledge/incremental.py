@@ -23,7 +23,8 @@ wrong answers, the pair's log likelihood), and their sums per source and overall
    more than `MOVE`, as in 2 (a newcomer's place at 100,000 answers: 1.1-1.9 s -> 0.26-0.40 s,
    bench/kb_session.py). After a load, the pairs of a person who returns lie in contexts not
    read yet: the statistics list the contexts of each person with at most `LOCAL_PAIRS`
-   answers (`places`, saved with the sums), and `local` reads those (round 49);
+   answers in at most `LOCAL_CONTEXTS` contexts (`places`, saved with the sums), and `local`
+   reads those (round 49);
 4. otherwise a full refit (from the
    prior, its restarts and the held estimates, as before) and new statistics. Its problem, the
    answers as arrays, is put together from the last full fit's and the changed pairs' (`whole`:
@@ -64,6 +65,12 @@ MOVE = 1e-4
 #: people's rates are the KB's, and a full refit, its restarts included, is cheap): a person
 #: with more answers than that moves rarely, and is refitted with everyone.
 LOCAL_PAIRS = 2000
+#: The most contexts `places` lists for one person (`_places`): a person who answered in more is
+#: not listed, and their first place after a load is a full refit, as before round 49. It keeps
+#: the snapshot's head to at most this many names per person, a size that grows with the people,
+#: not their answers, and a returning person's reads well under shards.ONE_BY_ONE (past which a
+#: load reads every context, and these statistics are dropped).
+LOCAL_CONTEXTS = 32
 
 
 class FitStats:
@@ -106,8 +113,9 @@ class FitStats:
 
     def _places(self, problem: Problem, pairs: list[PairKey]) -> dict[str, set[str]]:
         """{person: the contexts of their answers} for each person with at most `LOCAL_PAIRS`
-        answers weighed by their estimate: what `local` reads of a returning person's pairs after
-        a load (the snapshot's head keeps it: `to_dict`). One pass over those people's entries."""
+        answers weighed by their estimate, in at most `LOCAL_CONTEXTS` contexts: what `local`
+        reads of a returning person's pairs after a load (the snapshot's head keeps it:
+        `to_dict`). One pass over those people's entries."""
         np = self.np
         few = [i for i in range(len(self.sources)) if i < len(problem.answers) and problem.answers[i] <= LOCAL_PAIRS]
         out: dict[str, set[str]] = {self.sources[i]: set() for i in few}
@@ -115,12 +123,13 @@ class FitStats:
             hit = np.isin(problem.src, np.array(few, dtype=np.int64))
             for i, j in set(zip(problem.src[hit].tolist(), problem.pair_of[hit].tolist())):
                 out[self.sources[i]].add(pairs[j][0])
-        return out
+        return {p: c for p, c in out.items() if len(c) <= LOCAL_CONTEXTS}
 
     def _place(self, tally: Tally, pairs: list[PairKey]) -> None:
         """`places` kept whole as `pairs` change: each context joins its people's, and a person past
-        `LOCAL_PAIRS` answers leaves them (a context whose answers were moved away stays listed:
-        a context too many costs `local` one read, one too few would be a pair missed)."""
+        `LOCAL_PAIRS` answers or `LOCAL_CONTEXTS` contexts leaves them for good (a context whose
+        answers were moved away stays listed: a context too many costs `local` one read, one too
+        few would be a pair missed)."""
         places, heard = self.places, set()
         for pair in pairs:
             for kind in tally.pairs.get(pair, ()):
@@ -128,7 +137,7 @@ class FitStats:
                     places[kind[2]].add(pair[0])
                     heard.add(kind[2])
         for person in heard:
-            if tally.answers[person] - tally.fixed[person] > LOCAL_PAIRS:
+            if tally.answers[person] - tally.fixed[person] > LOCAL_PAIRS or len(places[person]) > LOCAL_CONTEXTS:
                 del places[person]
 
     @classmethod
@@ -155,9 +164,10 @@ class FitStats:
         self.permitted_asked, self.loglik = float(data["permitted_asked"]), float(data["loglik"])
         self.pairs = int(data["pairs"])
         places = data.get("places", {})  # (a file of round 48 has none: their first place is a full refit, as then)
-        if not isinstance(places, dict) or any(str(p) not in sources or not isinstance(c, list) for p, c in places.items()):
+        known = set(sources)
+        if not isinstance(places, dict) or any(str(p) not in known or not isinstance(c, list) for p, c in places.items()):
             raise ValueError("places: expected {person: [context, ...]} for estimated people")
-        self.places = {str(p): {str(x) for x in c} for p, c in places.items()}
+        self.places = {str(p): {str(x) for x in c} for p, c in places.items() if len(c) <= LOCAL_CONTEXTS}
         return self
 
     def seen(self, tally: Tally, pairs: list[PairKey]) -> None:
@@ -315,7 +325,7 @@ class FitStats:
             # starts giving them one rate never reach: the full refit's restarts do (review)
             return None
         names = {self.sources[i] for i in moving}
-        if self._base is None and not names <= self._since | set(self.places):
+        if self._base is None and not names <= self._since | self.places.keys():
             return None  # stored statistics: their pairs outside the changed ones are not known
         pairs = self._pairs_of(tally, names)
         if pairs is None or len(pairs) > min(LOCAL_PAIRS, self.pairs // 20):
@@ -377,10 +387,14 @@ class FitStats:
                     pair = self._pairs[i]
                     if pair not in self._overlay:
                         out.add(pair)
-        elif names <= set(self.places):
+        elif names <= self.places.keys():
             # stored statistics: every context of theirs read (a lookup reads its key's context,
-            # shards.LazyMap, and their pairs' counts as read are kept, `seen`)
-            for context in sorted(set().union(*(self.places[n] for n in names))):
+            # shards.LazyMap, and their pairs' counts as read are kept, `seen`); none where they
+            # are more than `local` takes (each context holds one pair of theirs at least)
+            contexts = set().union(*(self.places[n] for n in names))
+            if len(contexts) > min(LOCAL_PAIRS, self.pairs // 20):
+                return None
+            for context in sorted(contexts):
                 tally.pairs.get((context, ""))
             if not isinstance(tally.pairs, LazyMap):
                 return None  # so many contexts that all were read: these statistics are dropped (NormView._drop_stored)
@@ -452,4 +466,4 @@ def held_stats(tally: Tally, est: Estimates) -> "FitStats":
     return out
 
 
-__all__ = ["LOCAL_PAIRS", "MOVE", "FitStats", "held_stats"]
+__all__ = ["LOCAL_CONTEXTS", "LOCAL_PAIRS", "MOVE", "FitStats", "held_stats"]

@@ -466,3 +466,42 @@ def test_a_returning_person_after_a_load_refits_their_own_pairs_only(monkeypatch
     place(old, c, 7)
     assert len(full) == fulls + 1 and old.view.local_fits == 0
     assert old.read.estimates().error("abe") == pytest.approx(kb.read.estimates().error("abe"), abs=1e-3)
+
+
+def test_a_person_past_local_contexts_is_not_listed_and_is_refitted_with_everyone(monkeypatch, tmp_path):
+    """Review of round 49: the head's `fit.places` listed every context of each person with at
+    most LOCAL_PAIRS answers, a listing that grew with the answers (25,446 names for 30 people
+    in a KB of 30,000 answers: 0.25 s more per load). A person is now listed only while their
+    contexts are at most LOCAL_CONTEXTS; one who passes it leaves the listing for good, and
+    their first place after a load is a full refit, with the estimates of the KB never saved."""
+    from knowledge import incremental
+
+    monkeypatch.setattr(incremental, "LOCAL_CONTEXTS", 3)
+    rng, kb, truth = _two_people(20000, 1500)
+    full, _ = count_fits(monkeypatch)
+
+    def place(kbx: NormKB, c: str, k: int) -> None:
+        for a in ("walk", "listen", "watch"):
+            right = truth.setdefault((c, a), True)
+            kbx.add_answer(c, a, "P", right if k % 5 else not right, source="abe", location=f"{c}-{k}")
+        kbx.refit()
+
+    contexts = [f"ctx{c}" for c in rng.sample(range(1500), 5)]
+    for k, c in enumerate(contexts[:3]):
+        place(kb, c, k)
+    assert kb.view.fit_stats().places["abe"] == set(contexts[:3])
+    place(kb, contexts[3], 3)
+    assert "abe" not in kb.view.fit_stats().places  # four contexts: past the cap
+    place(kb, contexts[0], 4)  # back in a listed context: still out (it left for good)
+    assert "abe" not in kb.view.fit_stats().places
+    path = tmp_path / "kb.yaml"
+    kb.save(path)
+    back = NormKB.load(path)
+    assert "abe" not in back.view.stored_stats().places
+    assert all(len(c) <= 3 for c in back.view.stored_stats().places.values())
+    fulls = len(full)
+    place(kb, contexts[4], 7)
+    fulls_kb = len(full) - fulls
+    place(back, contexts[4], 7)
+    assert back.view.local_fits == 0 and len(full) - fulls - fulls_kb == 1  # after the load: a full refit
+    assert back.read.estimates().error("abe") == pytest.approx(kb.read.estimates().error("abe"), abs=1e-3)
