@@ -422,6 +422,14 @@ def test_a_new_persons_places_refit_their_own_pairs_only(monkeypatch, tmp_path, 
     assert back.view.local_fits == 1 and len(full) == fulls
 
 
+def _abe_place(kb: NormKB, truth: dict, c: str, k: int) -> None:
+    """abe's k-th place: three P answers in context c, every fifth place wrong, then a refit."""
+    for a in ("walk", "listen", "watch"):
+        right = truth.setdefault((c, a), True)
+        kb.add_answer(c, a, "P", right if k % 5 else not right, source="abe", location=f"{c}-{k}")
+    kb.refit()
+
+
 def test_a_returning_person_after_a_load_refits_their_own_pairs_only(monkeypatch, tmp_path):
     """Flat in history (round 49): a person with few answers came back after a start-up, and
     their first place was a full EM over every pair (`kb answer` loads the KB at every call: 3 s
@@ -434,10 +442,7 @@ def test_a_returning_person_after_a_load_refits_their_own_pairs_only(monkeypatch
     full, real = count_fits(monkeypatch)
 
     def place(kbx: NormKB, c: str, k: int) -> None:
-        for a in ("walk", "listen", "watch"):
-            right = truth.setdefault((c, a), True)
-            kbx.add_answer(c, a, "P", right if k % 5 else not right, source="abe", location=f"{c}-{k}")
-        kbx.refit()
+        _abe_place(kbx, truth, c, k)
 
     for k in range(4):
         place(kb, f"ctx{rng.randrange(1500)}", k)
@@ -481,10 +486,7 @@ def test_a_person_past_local_contexts_is_not_listed_and_is_refitted_with_everyon
     full, _ = count_fits(monkeypatch)
 
     def place(kbx: NormKB, c: str, k: int) -> None:
-        for a in ("walk", "listen", "watch"):
-            right = truth.setdefault((c, a), True)
-            kbx.add_answer(c, a, "P", right if k % 5 else not right, source="abe", location=f"{c}-{k}")
-        kbx.refit()
+        _abe_place(kbx, truth, c, k)
 
     contexts = [f"ctx{c}" for c in rng.sample(range(1500), 5)]
     for k, c in enumerate(contexts[:3]):
