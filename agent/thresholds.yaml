@@ -14,11 +14,11 @@
 #                One "yes, you must" from a person nothing is known about (Bel(O) 0.59 where the
 #                prior expects 1 obligation in 4) waits for a second; from a person judged on a
 #                few answers it is 0.65-0.71 and acted on. Those lone yeses are not yet as right
-#                as they say where people err (right 0.56-0.60 at noise 0.1 on paper_contexts,
-#                none on permissive_household, which has no obligation: docs/BENCHMARKS.md,
-#                round 49); acting on one does no action that is not allowed (the permission
-#                check), it only keeps the robot quieter, and 0.6 decided more pairs right than 0.75 or 0.85 in nearly
-#                every row measured. talkLoudly keeps 0.9: a required talkLoudly silences the
+#                as they say where people err (at noise 0.1 right 0.56 on paper_contexts, 0.60
+#                on coherent12, none on permissive_household, which has no obligation:
+#                docs/BENCHMARKS.md, round 49); acting on one does no action that is not allowed
+#                (the permission check), it only keeps the robot quieter, and 0.6 decided more
+#                pairs right than 0.75 in 14 of 18 rows measured and than 0.85 in 16. talkLoudly keeps 0.9: a required talkLoudly silences the
 #                quiet modes, the one obligation whose wrong use is a loud act of its own.
 #                (Until round 49 the default was 0.85, without the permission check: beliefs
 #                right 6 to 8 times in 10 were left undecided, and an undecided obligation is a
