@@ -46,7 +46,7 @@ over every pair). Restarts (estimator.estimate) run with the full refits only.
 from __future__ import annotations
 
 import heapq
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from dataclasses import replace
 
@@ -293,7 +293,8 @@ class FitStats:
         for person in new:
             self.places.setdefault(person, set())
 
-    def local(self, tally: Tally, est: Estimates) -> tuple[Estimates, list[PairKey]] | None:
+    def local(self, tally: Tally, est: Estimates,
+              need: Callable[[str], None] | None = None) -> tuple[Estimates, list[PairKey]] | None:
         """The estimates refitted where only one person's error rate moves, after a `step`
         whose move kept nothing (a new person's first places, whose rate moves with every
         answer): (the new estimates, the pairs whose intervals they change), or None when a full
@@ -312,7 +313,9 @@ class FitStats:
         twentieth of all, the base rates do not move, two starts that trust M differently are
         not as well supported (the answers then cannot tell: a full refit decides), and the
         M-step over every pair then moves no rate and no weight by more than `MOVE`: the held
-        estimates a full refit warm-started from them would keep."""
+        estimates a full refit warm-started from them would keep. `need` reads a context not
+        read yet (shards.Shards.need): after a load, M's pairs are in the contexts `places`
+        lists for them, and without it stored statistics take no local refit."""
         np, prior = self.np, self.prior
         error, rp, ro, weights, _ = self._mstep(tally)
         if max(abs(rp - self.rates[0]), abs(ro - self.rates[1])) > MOVE:
@@ -327,8 +330,8 @@ class FitStats:
         names = {self.sources[i] for i in moving}
         if self._base is None and not names <= self._since | self.places.keys():
             return None  # stored statistics: their pairs outside the changed ones are not known
-        pairs = self._pairs_of(tally, names)
-        if pairs is None or len(pairs) > min(LOCAL_PAIRS, self.pairs // 20):
+        pairs = self._pairs_of(tally, names, need)
+        if pairs is None or len(pairs) > self._most_local():
             return None
         self._take_out(pairs)  # (stored statistics: the parts of pairs read but not changed, under the held estimates)
         problem = Problem(tally, self.sources, pairs)
@@ -372,10 +375,15 @@ class FitStats:
                       log_posterior=self.loglik + log_prior(prior, self.error, *self.rates))
         return out, pairs
 
-    def _pairs_of(self, tally: Tally, names: set[str]) -> list[PairKey] | None:
+    def _most_local(self) -> int:
+        """The most pairs a `local` refit redoes: `LOCAL_PAIRS`, and a twentieth of all."""
+        return min(LOCAL_PAIRS, self.pairs // 20)
+
+    def _pairs_of(self, tally: Tally, names: set[str], need: Callable[[str], None] | None) -> list[PairKey] | None:
         """Every pair with an answer of `names`, sorted: from the last full fit's problem (those
-        of its pairs not changed since) and the pairs changed since; None where a part of them
-        is not known here."""
+        of its pairs not changed since) and the pairs changed since, or for stored statistics
+        from the contexts `places` lists, each read with `need` (shards.Shards.need); None where
+        a part of them is not known here."""
         np = self.np
         out = {p for p in self._overlay if any(k[2] in names and k[3] is None for k in tally.pairs.get(p, {}))}
         if self._base is not None:
@@ -388,14 +396,14 @@ class FitStats:
                     if pair not in self._overlay:
                         out.add(pair)
         elif names <= self.places.keys():
-            # stored statistics: every context of theirs read (a lookup reads its key's context,
-            # shards.LazyMap, and their pairs' counts as read are kept, `seen`); none where they
-            # are more than `local` takes (each context holds one pair of theirs at least)
+            # stored statistics: every context of theirs read (their pairs' counts as read are
+            # kept, `seen`); none where they are more than `local` takes (each context holds one
+            # pair of theirs at least), or where nothing can read them
             contexts = set().union(*(self.places[n] for n in names))
-            if len(contexts) > min(LOCAL_PAIRS, self.pairs // 20):
+            if need is None or len(contexts) > self._most_local():
                 return None
             for context in sorted(contexts):
-                tally.pairs.get((context, ""))
+                need(context)
             if not isinstance(tally.pairs, LazyMap):
                 return None  # so many contexts that all were read: these statistics are dropped (NormView._drop_stored)
             out |= {p for p, kinds in self._kinds.items() if any(k[0][2] in names and k[0][3] is None for k in kinds)}

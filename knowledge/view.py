@@ -277,7 +277,8 @@ class NormView:
                 self.held = replace(self.held, latest_source=self.tally.latest_source, log_posterior=moved[1])
                 self.fitted = True
                 return refits
-            local = self._stats.local(self.tally, self.held)  # one person's rate moved: their pairs only
+            need = self.shards.need if self.shards is not None else None  # (stored statistics: a returning person's contexts)
+            local = self._stats.local(self.tally, self.held, need)  # one person's rate moved: their pairs only
             if local is not None:
                 self.held, pairs = local
                 self.local_fits += 1
